@@ -1,0 +1,64 @@
+"""The one error family of usdwear.
+
+Every message names where the problem is (prim, attribute, file), the value received and what
+to do, on one line: ``</Garage/Stairs> wear:minUsage = 1.4: must be in [0, 1]``.
+"""
+
+from __future__ import annotations
+
+
+class UsdwearError(Exception):
+    """Base of every error usdwear raises on purpose. The CLI prints it as one line (exit 1/2)."""
+
+    #: exit code the CLI returns for this kind of error
+    exit_code = 1
+
+
+class SchemaRegistrationError(UsdwearError):
+    """The WearAPI schemas could not be registered with USD's plugin system."""
+
+    exit_code = 2
+
+
+class StageError(UsdwearError):
+    """A stage could not be opened or is not usable at all."""
+
+    exit_code = 2
+
+
+class SettingError(UsdwearError):
+    """A wear setting is out of range or of the wrong kind.
+
+    Attributes are kept so reports can be machine-readable.
+    """
+
+    def __init__(self, prim_path: str, attribute: str, value, requirement: str):
+        self.prim_path = str(prim_path)
+        self.attribute = attribute
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"<{self.prim_path}> {attribute} = {value!r}: {requirement}")
+
+
+class StoryNameError(UsdwearError):
+    """A story name cannot be used (not an identifier, reserved, or unsafe as a file name)."""
+
+
+class GeometryError(UsdwearError):
+    """A mesh cannot be baked as it is (missing UVs, degenerate, NaN points, ...).
+
+    ``code`` is a stable identifier (e.g. ``WearMissingUVs``) shared with ``usdwear validate``.
+    """
+
+    def __init__(self, prim_path: str, code: str, message: str):
+        self.prim_path = str(prim_path)
+        self.code = code
+        super().__init__(f"<{self.prim_path}> {code}: {message}")
+
+
+class UsageMapError(UsdwearError):
+    """A usage map is missing, unreadable or of an unsupported kind."""
+
+
+class TextureError(UsdwearError):
+    """An image could not be read or written."""

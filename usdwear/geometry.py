@@ -1,0 +1,73 @@
+"""The geometry of one mesh as pure arrays: what every bake kernel reads.
+
+Built from USD by :mod:`usdwear.usd.geometry`; consumed by :mod:`usdwear.bake` without any
+knowledge of prims or paths. Conventions used everywhere in usdwear:
+
+- ``points`` are in **world space, stage units** (multiply by ``meters_per_unit`` for metres).
+- Triangles wind counter-clockwise seen from the side their normal points to (right-handed;
+  ``leftHanded`` meshes are flipped on extraction).
+- UVs follow USD's ``st`` convention: (0, 0) is the *lower-left* of the image. An image row
+  ``r`` of an ``N``-texel map covers ``t`` in ``[1 - (r+1)/N, 1 - r/N]``: row 0 is the top.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class MeshGeometry:
+    """Triangulated geometry of one mesh.
+
+    Attributes
+    ----------
+    prim_path : str
+        Path of the source prim, for messages only.
+    points : (n, 3) float64
+        World-space positions, stage units.
+    triangles : (m, 3) int32
+        Indices into ``points``, counter-clockwise (right-handed).
+    uvs : (m, 3, 2) float32 or None
+        UV of each triangle corner (face-varying, flattened), ``st`` convention. ``None`` for a
+        mesh read only as an occluder.
+    normals : (m, 3, 3) float32
+        Unit world-space shading normal of each triangle corner (authored, else computed).
+    object_points : (n, 3) float64
+        Positions in the prim's own (object) space, stage units: seam-free 3D patterns are
+        evaluated here so they stay put when the asset moves.
+    up_axis : (3,) float64
+        Unit world-space up vector of the stage (from ``upAxis``; never assume Z).
+    meters_per_unit : float
+        The stage's ``metersPerUnit``.
+    face_indices : (m,) int32
+        Source face each triangle comes from (for messages and uniform primvars).
+    corner_usage : (m, 3) float32 or None
+        Painted usage from the ``primvars:wear:usage`` primvar, per triangle corner, if any.
+    """
+
+    prim_path: str
+    points: np.ndarray
+    triangles: np.ndarray
+    uvs: np.ndarray | None
+    normals: np.ndarray
+    object_points: np.ndarray
+    up_axis: np.ndarray
+    meters_per_unit: float
+    face_indices: np.ndarray
+    corner_usage: np.ndarray | None = None
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.triangles.shape[0])
+
+    def corner_positions(self) -> np.ndarray:
+        """(m, 3, 3) float64 world-space position of each triangle corner."""
+        return self.points[self.triangles]
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds ``(lo, hi)``, each (3,) float64, stage units."""
+        used = self.points[np.unique(self.triangles)]
+        return used.min(axis=0), used.max(axis=0)
