@@ -1,0 +1,152 @@
+"""``RayScene``: batched occlusion and intersection queries on embree (via embreex).
+
+embreex runs one batch single-threaded but releases the GIL, so a batch is split into chunks
+run on a thread pool: on two cores this is about 1.7x one thread.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
+
+#: rays per embree call; large enough to amortise the call, small enough to balance threads
+CHUNK_RAYS = 1 << 16
+
+
+def default_workers() -> int:
+    """Threads used for ray batches: ``$USDWEAR_RAY_THREADS``, else the machine's cores."""
+    env = os.environ.get("USDWEAR_RAY_THREADS")
+    if env:
+        return max(1, int(env))
+    return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class RayHits:
+    """Closest hits of a ray batch.
+
+    Attributes
+    ----------
+    triangle : (k,) int32
+        Triangle index within its mesh, -1 for a miss.
+    mesh : (k,) int32
+        Index of the mesh (order of ``RayScene`` construction), -1 for a miss.
+    u, v : (k,) float32
+        Barycentrics of the hit: the point is ``(1-u-v)*p0 + u*p1 + v*p2``.
+    distance : (k,) float32
+        Ray parameter of the hit (in units of the direction's length), ``inf`` for a miss.
+    """
+
+    triangle: np.ndarray
+    mesh: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    distance: np.ndarray
+
+
+class RayScene:
+    """Static triangle scene for batched ray queries.
+
+    Parameters
+    ----------
+    meshes : sequence of (vertices, triangles)
+        ``vertices`` (n, 3) float, ``triangles`` (m, 3) int. Converted to float32 / int32.
+    workers : int, optional
+        Threads for ray batches (default :func:`default_workers`).
+    """
+
+    def __init__(self, meshes, *, workers: int | None = None):
+        self._scene = rtcore_scene.EmbreeScene()
+        self._keep = []  # embree reads the buffers in place: keep them alive with the scene
+        self.triangle_counts = []
+        for vertices, triangles in meshes:
+            vertices = np.ascontiguousarray(vertices, dtype=np.float32).reshape(-1, 3)
+            triangles = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
+            if len(triangles) == 0:
+                # keep mesh numbering aligned with the caller's list
+                vertices = np.zeros((3, 3), np.float32)
+                triangles = np.zeros((0, 3), np.int32)
+                self.triangle_counts.append(0)
+                self._keep.append(None)
+                continue
+            TriangleMesh(self._scene, vertices, triangles)
+            self._keep.append((vertices, triangles))
+            self.triangle_counts.append(len(triangles))
+        self._geom_to_mesh = np.array(
+            [i for i, k in enumerate(self._keep) if k is not None] or [-1], dtype=np.int32
+        )
+        self.workers = workers or default_workers()
+        self._empty = all(k is None for k in self._keep)
+
+    def _chunks(self, count: int):
+        return [(s, min(s + CHUNK_RAYS, count)) for s in range(0, count, CHUNK_RAYS)]
+
+    def _map(self, fn, count: int):
+        chunks = self._chunks(count)
+        if self.workers == 1 or len(chunks) == 1:
+            for chunk in chunks:
+                fn(*chunk)
+            return
+        with ThreadPoolExecutor(self.workers) as pool:
+            list(pool.map(lambda c: fn(*c), chunks))
+
+    def occluded(self, origins, directions, max_distance=np.inf) -> np.ndarray:
+        """(k,) bool: does each ray hit anything within ``max_distance``.
+
+        ``origins``, ``directions`` : (k, 3); ``max_distance`` : float or (k,).
+        """
+        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        count = len(origins)
+        result = np.zeros(count, dtype=bool)
+        if self._empty or count == 0:
+            return result
+        dists = np.broadcast_to(np.asarray(max_distance, np.float32), (count,))
+        dists = np.ascontiguousarray(np.minimum(dists, np.float32(1e30)))
+
+        def run(start, stop):
+            hit = self._scene.run(
+                origins[start:stop], directions[start:stop], query="OCCLUDED",
+                dists=dists[start:stop].copy(),
+            )
+            result[start:stop] = hit != -1
+
+        self._map(run, count)
+        return result
+
+    def intersect(self, origins, directions, max_distance=np.inf) -> RayHits:
+        """Closest hit of each ray within ``max_distance`` (see :class:`RayHits`)."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        count = len(origins)
+        triangle = np.full(count, -1, np.int32)
+        mesh = np.full(count, -1, np.int32)
+        u = np.zeros(count, np.float32)
+        v = np.zeros(count, np.float32)
+        distance = np.full(count, np.inf, np.float32)
+        if self._empty or count == 0:
+            return RayHits(triangle, mesh, u, v, distance)
+        dists = np.broadcast_to(np.asarray(max_distance, np.float32), (count,))
+        dists = np.ascontiguousarray(np.minimum(dists, np.float32(1e30)))
+
+        def run(start, stop):
+            out = self._scene.run(
+                origins[start:stop], directions[start:stop], output=1,
+                dists=dists[start:stop].copy(),
+            )
+            prim = out["primID"]
+            hit = prim != -1
+            sl = slice(start, stop)
+            triangle[sl] = prim
+            mesh[sl] = np.where(hit, self._geom_to_mesh[np.maximum(out["geomID"], 0)], -1)
+            u[sl] = np.where(hit, out["u"], 0)
+            v[sl] = np.where(hit, out["v"], 0)
+            distance[sl] = np.where(hit, out["tfar"], np.inf)
+
+        self._map(run, count)
+        return RayHits(triangle, mesh, u, v, distance)
