@@ -1,22 +1,206 @@
-"""Command line: thin wrappers that parse arguments, call the library and format results."""
+"""The ``usdwear`` command line.
+
+Thin by design: each command parses its arguments, calls the library (``usdwear.pipeline``,
+``usdwear.schema.settings``, ...), formats the result and returns an exit code:
+0 success, 1 content problems (validation failures, processing errors), 2 usage errors or
+tool failures. Errors print as one line naming prim, attribute and fix; ``--debug`` shows
+the traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import logging
 import sys
+
+from usdwear.errors import UsdwearError
+
+log = logging.getLogger("usdwear")
+
+EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
+
+
+# --- plugin-path ---------------------------------------------------------------------------
+
+
+def _add_plugin_path(sub):
+    p = sub.add_parser(
+        "plugin-path",
+        help="print the schema plugin folder for PXR_PLUGINPATH_NAME",
+        description="Print the folder holding usdwear's plugInfo.json. DCC launchers that "
+        "start USD before Python can import usdwear set PXR_PLUGINPATH_NAME to it.",
+    )
+    p.set_defaults(run=_run_plugin_path)
+
+
+def _run_plugin_path(args) -> int:
+    from usdwear.schema import PLUGIN_DIR
+
+    print(PLUGIN_DIR)
+    return EXIT_OK
+
+
+# --- apply ---------------------------------------------------------------------------------
+
+
+_APPLY_OPTIONS = (
+    # (flag, field, type, help)
+    ("--under-material", "under_material", str, "cement | wood: what the paint covers"),
+    (
+        "--paint-color",
+        "paint_color",
+        float,
+        "linear RGB of the paint, three numbers in [0.02, 0.9]",
+    ),
+    ("--default-usage-map", "usage_map", str, "usage map for every story without its own"),
+    ("--min-usage", "min_usage", float, "lower end of the usage remap, [0, 1]"),
+    ("--max-usage", "max_usage", float, "upper end of the usage remap, [0, 1]"),
+    ("--stairs", "stairs", None, "extra wear on up-facing step edges (on/off)"),
+    ("--pattern-scale", "pattern_scale", float, "pattern size in metres, [0.01, 100]"),
+    ("--seed", "seed", int, "pattern seed"),
+    ("--resolution", "resolution", int, "texture size in texels, [16, 8192]"),
+    ("--uv-set", "uv_set", str, "UV primvar name (default st)"),
+    ("--default-story", "default_story", str, "story selected by default"),
+    ("--ao-distance", "ao_distance", float, "AO ray length in metres, 0 = automatic"),
+    ("--bake-alone", "bake_alone", None, "bake AO from the mesh alone (on/off)"),
+)
+
+
+def _on_off(text: str) -> bool:
+    value = text.lower()
+    if value in ("on", "true", "1", "yes"):
+        return True
+    if value in ("off", "false", "0", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
+
+
+def _add_apply(sub):
+    p = sub.add_parser(
+        "apply",
+        help="apply WearAPI (and a story) to a prim and author settings",
+        description="Apply WearAPI to PRIM_PATH in STAGE (its root layer is edited and saved "
+        "atomically, or written to -o) and author the given settings. With --story, also "
+        "apply WearStoryAPI:<story> and author its usage map and scale.",
+    )
+    p.add_argument("prim_path", metavar="PRIM_PATH")
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument("--story", help="story context to declare (an identifier, not 'none')")
+    p.add_argument("--usage-map", help="usage map of --story (path, stored as given)")
+    p.add_argument("--usage-scale", type=float, help="usage scale of --story, [0, 4]")
+    for flag, field, kind, text in _APPLY_OPTIONS:
+        if field == "paint_color":
+            p.add_argument(
+                flag, dest=field, type=float, nargs=3, metavar=("R", "G", "B"), help=text
+            )
+        else:
+            p.add_argument(flag, dest=field, type=kind or _on_off, help=text)
+    p.add_argument("-o", "--output", help="write the edited root layer here instead")
+    p.set_defaults(run=_run_apply)
+
+
+def _run_apply(args) -> int:
+    from usdwear.errors import SettingError, StageError, StoryNameError
+    from usdwear.schema import settings
+    from usdwear.usd.stage_io import open_stage, save_layer_atomically
+
+    if (args.usage_map or args.usage_scale is not None) and not args.story:
+        raise _UsageError("--usage-map and --usage-scale belong to a story: add --story NAME")
+    stage = open_stage(args.stage)
+    prim = stage.GetPrimAtPath(args.prim_path)
+    if not prim:
+        raise StageError(f"<{args.prim_path}> no such prim in {args.stage}")
+    values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
+    if "paint_color" in values:
+        values["paint_color"] = tuple(values["paint_color"])
+    stage.SetEditTarget(stage.GetRootLayer())
+    try:
+        settings.apply_wear(prim, **values)
+        if args.story:
+            settings.apply_story(
+                prim, args.story, usage_map=args.usage_map, usage_scale=args.usage_scale
+            )
+        # re-read to range-check the combination (e.g. min < max) before anything is saved
+        settings.effective_settings(prim)
+    except (SettingError, StoryNameError) as error:
+        # the values came from this command line: a usage error, and nothing is saved
+        raise _UsageError(str(error)) from error
+    out = save_layer_atomically(stage.GetRootLayer(), args.output or args.stage)
+    print(
+        f"applied WearAPI to <{args.prim_path}>"
+        + (f", story {args.story}" if args.story else "")
+        + f" -> {out}"
+    )
+    return EXIT_OK
+
+
+# --- info ----------------------------------------------------------------------------------
+
+
+def _add_info(sub):
+    p = sub.add_parser(
+        "info",
+        help="list wear roots, meshes, stories and effective settings",
+        description="List every wear root of STAGE with its meshes, stories and the "
+        "effective settings of each mesh (nearest ancestor-or-self wins).",
+    )
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(run=_run_info)
+
+
+def _run_info(args) -> int:
+    from usdwear.schema.info import describe_stage, format_description
+    from usdwear.usd.stage_io import open_stage
+
+    description = describe_stage(open_stage(args.stage))
+    if args.json:
+        print(json.dumps(description, indent=2, sort_keys=True))
+    else:
+        print(format_description(description))
+    return EXIT_OK
+
+
+# --- main ----------------------------------------------------------------------------------
+
+
+class _UsageError(UsdwearError):
+    exit_code = EXIT_USAGE
+
+
+_COMMANDS = (_add_plugin_path, _add_apply, _add_info)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="usdwear",
+        description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
+        "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    parser.add_argument("-v", "--verbose", action="store_true", help="show info logs")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in _COMMANDS:
+        add(sub)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="usdwear")
-    sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("plugin-path", help="print the schema plugin folder for PXR_PLUGINPATH_NAME")
+    parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command == "plugin-path":
-        from usdwear.schema import PLUGIN_DIR
-
-        print(PLUGIN_DIR)
-        return 0
-    return 2
+    level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
+    logging.basicConfig(level=level, format="usdwear: %(levelname)s: %(message)s")
+    try:
+        return args.run(args)
+    except UsdwearError as error:
+        if args.debug:
+            raise
+        print(f"usdwear {args.command}: error: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print(f"usdwear {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

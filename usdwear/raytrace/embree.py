@@ -111,7 +111,9 @@ class RayScene:
 
         def run(start, stop):
             hit = self._scene.run(
-                origins[start:stop], directions[start:stop], query="OCCLUDED",
+                origins[start:stop],
+                directions[start:stop],
+                query="OCCLUDED",
                 dists=dists[start:stop].copy(),
             )
             result[start:stop] = hit != -1
@@ -136,7 +138,9 @@ class RayScene:
 
         def run(start, stop):
             out = self._scene.run(
-                origins[start:stop], directions[start:stop], output=1,
+                origins[start:stop],
+                directions[start:stop],
+                output=1,
                 dists=dists[start:stop].copy(),
             )
             prim = out["primID"]

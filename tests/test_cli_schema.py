@@ -1,0 +1,83 @@
+"""``usdwear apply``, ``info`` and ``plugin-path`` as a user runs them."""
+
+from __future__ import annotations
+
+import json
+
+from pxr import Usd, UsdGeom
+
+from usdwear.cli import main
+from usdwear.schema import PLUGIN_DIR
+
+
+def _write_stage(path):
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.Xform.Define(stage, "/Asset")
+    UsdGeom.Mesh.Define(stage, "/Asset/Mesh")
+    stage.GetRootLayer().Save()
+    return path
+
+
+def test_plugin_path(capsys):
+    assert main(["plugin-path"]) == 0
+    assert capsys.readouterr().out.strip() == str(PLUGIN_DIR)
+
+
+def test_apply_then_info_json(tmp_path, capsys):
+    path = _write_stage(tmp_path / "asset.usda")
+    assert (
+        main(
+            [
+                "apply",
+                "/Asset",
+                str(path),
+                "--under-material",
+                "wood",
+                "--stairs",
+                "on",
+                "--story",
+                "busy",
+                "--usage-map",
+                "maps/busy.png",
+                "--usage-scale",
+                "0.5",
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["info", str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    (root,) = report["wear_roots"]
+    assert root["path"] == "/Asset" and root["stories"] == ["busy"]
+    (mesh,) = root["meshes"]
+    assert mesh["settings"]["under_material"] == "wood"
+    assert mesh["settings"]["stairs"] is True
+    assert mesh["stories"]["busy"]["usage_scale"] == 0.5
+
+
+def test_apply_refuses_bad_values_and_keeps_the_file(tmp_path, capsys):
+    path = _write_stage(tmp_path / "asset.usda")
+    before = path.read_bytes()
+    assert main(["apply", "/Asset", str(path), "--min-usage", "1.4"]) == 2
+    err = capsys.readouterr().err
+    assert "wear:minUsage" in err and "1.4" in err and "Traceback" not in err
+    assert main(["apply", "/Asset", str(path), "--story", "../x"]) == 2
+    assert main(["apply", "/Asset", str(path), "--story", "none"]) == 2
+    assert path.read_bytes() == before
+
+
+def test_missing_stage_and_prim(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "nope.usda")]) == 2
+    path = _write_stage(tmp_path / "asset.usda")
+    assert main(["apply", "/Nope", str(path)]) == 2
+    assert "/Nope" in capsys.readouterr().err
+
+
+def test_info_text_lists_roots_meshes_stories(tmp_path, capsys):
+    path = _write_stage(tmp_path / "asset.usda")
+    main(["apply", "/Asset", str(path), "--story", "quiet"])
+    capsys.readouterr()
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "wear root </Asset>" in out and "mesh </Asset/Mesh>" in out and "quiet" in out

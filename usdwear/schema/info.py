@@ -1,0 +1,91 @@
+"""What ``usdwear info`` reports: wear roots, meshes, stories and effective settings."""
+
+from __future__ import annotations
+
+from pxr import Usd
+
+from usdwear.errors import UsdwearError
+from usdwear.schema import settings
+
+
+def describe_stage(stage: Usd.Stage) -> dict:
+    """A JSON-ready description of every wear root of ``stage``.
+
+    Settings problems are reported per mesh under ``"error"`` rather than raised, so one bad
+    value does not hide the rest of the stage.
+    """
+    from pxr import UsdGeom
+
+    roots = []
+    for root in settings.find_wear_roots(stage):
+        names = settings.stories(root)
+        try:
+            default = settings.default_story(root)
+        except UsdwearError as error:
+            default, root_error = None, str(error)
+        else:
+            root_error = None
+        meshes = []
+        for mesh in settings.wear_meshes(root):
+            entry = {"path": str(mesh.GetPath())}
+            try:
+                entry["settings"] = settings.effective_settings(mesh).as_dict()
+                entry["stories"] = {
+                    name: settings.story_settings(mesh, name).as_dict() for name in names
+                }
+            except UsdwearError as error:
+                entry["error"] = str(error)
+            meshes.append(entry)
+        roots.append(
+            {
+                "path": str(root.GetPath()),
+                "stories": names,
+                "default_story": default,
+                "error": root_error,
+                "meshes": meshes,
+            }
+        )
+    return {
+        "stage": stage.GetRootLayer().realPath or stage.GetRootLayer().identifier,
+        "up_axis": str(UsdGeom.GetStageUpAxis(stage)),
+        "meters_per_unit": UsdGeom.GetStageMetersPerUnit(stage),
+        "wear_roots": roots,
+    }
+
+
+def _format_value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_format_value(v) for v in value) + ")"
+    return str(value)
+
+
+def format_description(description: dict) -> str:
+    """Human-readable text of :func:`describe_stage`'s result."""
+    lines = [
+        f"{description['stage']}  (upAxis {description['up_axis']}, "
+        f"metersPerUnit {description['meters_per_unit']:g})"
+    ]
+    if not description["wear_roots"]:
+        lines.append("  no wear roots: apply WearAPI with 'usdwear apply PRIM STAGE'")
+    for root in description["wear_roots"]:
+        lines.append(
+            f"wear root <{root['path']}>  stories: {', '.join(root['stories'])}  "
+            f"(default {root['default_story']})"
+        )
+        if root["error"]:
+            lines.append(f"  error: {root['error']}")
+        for mesh in root["meshes"]:
+            lines.append(f"  mesh <{mesh['path']}>")
+            if "error" in mesh:
+                lines.append(f"    error: {mesh['error']}")
+                continue
+            shown = {k: v for k, v in mesh["settings"].items() if k != "usage_map_authored"}
+            lines.append("    " + "  ".join(f"{k}={_format_value(v)}" for k, v in shown.items()))
+            for name, story in mesh["stories"].items():
+                lines.append(
+                    f"    story {name}: usage_map={story['usage_map_authored']} "
+                    f"usage_scale={story['usage_scale']:g}"
+                )
+    return "\n".join(lines)

@@ -1,0 +1,50 @@
+"""Opening stages and saving layers safely."""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+from pathlib import Path
+
+from pxr import Sdf, Tf, Usd
+
+from usdwear.errors import StageError
+
+log = logging.getLogger(__name__)
+
+
+def open_stage(path: str | os.PathLike, *, load_payloads: bool = True) -> Usd.Stage:
+    """Open a stage from a file, or raise StageError naming the file and the reason."""
+    path = Path(path)
+    if not path.is_file():
+        raise StageError(f"{path}: no such stage file; check the path")
+    try:
+        load = Usd.Stage.LoadAll if load_payloads else Usd.Stage.LoadNone
+        stage = Usd.Stage.Open(str(path), load)
+    except Tf.ErrorException as error:
+        reason = str(error).strip().splitlines()[-1] if str(error).strip() else "unknown error"
+        raise StageError(f"{path}: USD cannot open this stage: {reason}") from error
+    if stage is None:
+        raise StageError(f"{path}: USD cannot open this stage")
+    return stage
+
+
+def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
+    """Write ``layer`` to ``path`` through a temp file + rename: never a half-written file.
+
+    The layer's own identifier is left untouched (it may be anonymous).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        if not layer.Export(tmp):
+            raise StageError(f"{path}: could not write the layer")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
