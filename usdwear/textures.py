@@ -1,0 +1,575 @@
+"""Image files in and out: the only module that touches OpenImageIO and OpenColorIO.
+
+Conventions shared with every array in usdwear (see :mod:`usdwear.bake.maps`):
+
+* Arrays are ``(H, W)`` or ``(H, W, C)`` float32, **row 0 = top of the image**, exactly as the
+  file stores them. USD's ``st = (0, 0)`` is the image's *lower-left* corner, so texel row ``r``
+  covers ``t = 1 - (r + 0.5) / H``. Nothing in this module ever flips rows.
+* Integer files are normalised on read (8-bit code 255 and 16-bit code 65535 read as 1.0).
+* Alpha is read and written *unassociated* (``oiio:UnassociatedAlpha = 1``): colour under an
+  alpha of 0 keeps its value instead of being premultiplied to black.
+* Colour conversions go through OpenColorIO's built-in config ``ocio://default`` (never
+  ``$OCIO``: a studio config may rename or redefine spaces, and texture encoding must be the
+  standard sRGB curve whatever the site). The transform is the *colour space* conversion
+  ``lin_rec709_scene -> srgb_rec709_scene`` (alias ``"sRGB - Texture"``): the piecewise sRGB
+  curve on Rec.709 primaries, which is what ``sourceColorSpace = "sRGB"`` undoes in every Hydra
+  delegate. It is deliberately **not** a display/view transform (``sRGB - Display`` with an
+  ACES view would tone-map albedo and not invert on read).
+
+Files written are deterministic (no timestamps or software tags; the same pixels give the same
+bytes) and atomic (a temp file in the target folder, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import PyOpenColorIO as OCIO
+from OpenImageIO import ImageBufAlgo
+
+from usdwear.errors import SettingError, TextureError, UsageMapError
+
+_LOG = logging.getLogger(__name__)
+
+#: Rec.709 / sRGB luminance weights for R, G, B (ITU-R BT.709)
+REC709_LUMA = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+
+#: OpenColorIO config used for every colour conversion (built in, independent of $OCIO)
+OCIO_CONFIG_URI = "ocio://default"
+#: scene-linear Rec.709 primaries (what the layering code produces for base colour)
+LINEAR_REC709 = "lin_rec709_scene"
+#: sRGB-encoded Rec.709 texture space ("sRGB - Texture")
+SRGB_REC709 = "srgb_rec709_scene"
+#: OIIO colour-space tag for non-colour data (PNG: no sRGB/gAMA chunks are written)
+RAW_COLOR_SPACE = "Raw"
+
+#: OCIO optimisation for processors: lossless, so no fast pow/exp approximations (exact curve
+#: within float precision, the same on every CPU; measured cost is small, see benchmarks)
+_OCIO_OPTIMIZATION = OCIO.OPTIMIZATION_LOSSLESS
+
+#: zlib level for PNG (libpng's default is 6). Measured on a noisy 1024^2 RGB map: level 6
+#: 0.23 s / 2.04 MB, level 3 0.18 s / 2.09 MB, level 1 0.17 s / 2.10 MB (adaptive row filter).
+PNG_COMPRESSION_LEVEL = 3
+#: PNG row filter (libpng PNG_FILTER_UP): one fixed filter instead of libpng's per-row search
+#: of all five halves the write time for ~3 % larger files (0.088 s vs 0.18 s at level 3).
+PNG_ROW_FILTER = 0x20
+#: EXR compression: zip is lossless, deterministic and read by every EXR reader
+EXR_COMPRESSION = "zip"
+
+#: resampling filter for usage maps: a tent (width 2 output texels) is non-negative, so the
+#: result stays inside the range of the input (no ringing: untouched 0 stays >= 0, no overshoot
+#: past 1); it averages properly when shrinking and is bilinear interpolation when enlarging.
+USAGE_RESIZE_FILTER = "triangle"
+
+#: largest finite half-float value
+HALF_MAX = float(np.finfo(np.float16).max)
+
+#: texture kinds :func:`write_texture` knows
+TEXTURE_KINDS = ("color", "data", "normal")
+
+#: marker in temporary file names (``.<stem>.tmp-<pid>-<thread><suffix>``)
+TEMP_MARKER = ".tmp-"
+
+
+@dataclass(frozen=True)
+class _Encoding:
+    """How one ``bit_depth`` is stored: OIIO pixel type, file extension, integer code range."""
+
+    pixel_type: str
+    extension: str
+    max_code: int  # 0 for floating-point formats
+
+
+_ENCODINGS = {
+    8: _Encoding("uint8", ".png", 255),
+    16: _Encoding("uint16", ".png", 65535),
+    "half": _Encoding("half", ".exr", 0),
+    "float": _Encoding("float", ".exr", 0),
+}
+
+_CHANNEL_NAMES = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
+
+
+@dataclass(frozen=True)
+class ImageInfo:
+    """Header of an image file (no pixels decoded).
+
+    Attributes
+    ----------
+    width, height, channels : int
+    format : str
+        Stored pixel type as OIIO names it: ``'uint8'``, ``'uint16'``, ``'half'``, ``'float'``...
+    color_space : str
+        OIIO's ``oiio:ColorSpace`` for the file (``''`` if none). Note that OIIO reports PNG and
+        JPEG files without colour chunks as sRGB (``srgb_rec709_scene``): the tag tells what
+        the file *claims*, never what the pixels mean to usdwear.
+    alpha_channel : int
+        Index of the alpha channel, -1 if there is none.
+    """
+
+    width: int
+    height: int
+    channels: int
+    format: str
+    color_space: str
+    alpha_channel: int = -1
+
+
+@dataclass(frozen=True)
+class ReaderSettings:
+    """What a ``UsdUVTexture`` reading a file written by :func:`write_texture` must author.
+
+    Attributes
+    ----------
+    source_color_space : str
+        ``"sRGB"`` for 8/16-bit colour, ``"raw"`` for data, normals and (linear) EXR colour.
+    scale, bias : tuple of 4 floats
+        ``inputs:scale`` / ``inputs:bias``: ``(2, 2, 2, 1)`` / ``(-1, -1, -1, 0)`` for
+        PNG normals (stored as ``n * 0.5 + 0.5``), identity otherwise.
+    """
+
+    source_color_space: str
+    scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    bias: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# colour
+
+
+@functools.cache
+def _ocio_config() -> OCIO.Config:
+    return OCIO.Config.CreateFromFile(OCIO_CONFIG_URI)
+
+
+@functools.cache
+def _cpu_processor(source: str, destination: str) -> OCIO.CPUProcessor:
+    """Cached OCIO CPU processor (processors are immutable and thread-safe)."""
+    processor = _ocio_config().getProcessor(source, destination)
+    return processor.getOptimizedCPUProcessor(_OCIO_OPTIMIZATION)
+
+
+def _apply_transfer(values: np.ndarray, source: str, destination: str) -> np.ndarray:
+    """Apply a per-channel OCIO conversion (same primaries) to an array of any shape."""
+    array = np.asarray(values, dtype=np.float32)
+    flat = np.array(array, dtype=np.float32, copy=True).reshape(-1)
+    padding = (-flat.size) % 3
+    if padding:
+        flat = np.concatenate([flat, np.zeros(padding, dtype=np.float32)])
+    _cpu_processor(source, destination).applyRGB(flat)
+    return flat[: array.size].reshape(array.shape)
+
+
+def encode_srgb(linear: np.ndarray) -> np.ndarray:
+    """Encode scene-linear Rec.709 values with the sRGB curve (OCIO, ``ocio://default``).
+
+    Parameters
+    ----------
+    linear : array_like of any shape, float
+        Linear values; each element is encoded on its own (the sRGB curve is per channel and
+        both spaces share Rec.709 primaries), so pass colour channels only, never alpha.
+
+    Returns
+    -------
+    ndarray, same shape, float32
+        sRGB-encoded values (not clamped; linear 0.5 gives ~0.7354).
+    """
+    return _apply_transfer(linear, LINEAR_REC709, SRGB_REC709)
+
+
+def decode_srgb(srgb: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`encode_srgb`: sRGB-encoded values to scene-linear Rec.709, float32."""
+    return _apply_transfer(srgb, SRGB_REC709, LINEAR_REC709)
+
+
+def reader_settings(kind: str, bit_depth: int | str) -> ReaderSettings:
+    """The ``UsdUVTexture`` settings that decode a file written with ``kind`` / ``bit_depth``."""
+    encoding = _encoding(bit_depth)
+    _check_kind(kind)
+    integer = encoding.max_code > 0
+    if kind == "color":
+        return ReaderSettings("sRGB" if integer else "raw")
+    if kind == "normal" and integer:
+        return ReaderSettings("raw", (2.0, 2.0, 2.0, 1.0), (-1.0, -1.0, -1.0, 0.0))
+    return ReaderSettings("raw")
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+
+
+def _read_config() -> oiio.ImageSpec:
+    config = oiio.ImageSpec()
+    # keep colour as stored under alpha (OIIO premultiplies PNG colour otherwise)
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    return config
+
+
+def _open(path: Path) -> oiio.ImageInput | None:
+    return oiio.ImageInput.open(str(path), _read_config())
+
+
+def image_info(path: str | os.PathLike) -> ImageInfo:
+    """Read only the header of an image (fast: no pixels are decoded).
+
+    Raises
+    ------
+    TextureError
+        If the file is missing or not an image OIIO can open.
+    """
+    path = Path(path)
+    image_input = _open(path)
+    if image_input is None:
+        raise TextureError(f"{path}: cannot open image ({oiio.geterror() or 'unknown error'})")
+    try:
+        spec = image_input.spec()
+        return ImageInfo(
+            width=spec.width,
+            height=spec.height,
+            channels=spec.nchannels,
+            format=str(spec.format),
+            color_space=spec.get_string_attribute("oiio:ColorSpace", ""),
+            alpha_channel=spec.alpha_channel,
+        )
+    finally:
+        image_input.close()
+
+
+def _read_pixels(path: Path) -> tuple[np.ndarray | None, oiio.ImageSpec | None, str]:
+    """Decode subimage 0 / mip 0 as (H, W, C) float32; ``(None, spec, why)`` on failure."""
+    image_input = _open(path)
+    if image_input is None:
+        return None, None, oiio.geterror() or "not an image OIIO can read"
+    try:
+        spec = image_input.spec()
+        if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
+            return None, spec, "empty image"
+        pixels = image_input.read_image(0, 0, 0, spec.nchannels, "float")
+        error = image_input.geterror()
+    finally:
+        image_input.close()
+    if pixels is None or error:
+        return None, spec, error or "pixel data could not be decoded"
+    pixels = np.asarray(pixels, dtype=np.float32)
+    pixels = pixels.reshape(spec.height, spec.width, spec.nchannels)
+    return pixels, spec, ""
+
+
+def read_image(path: str | os.PathLike) -> np.ndarray:
+    """Read an image's stored values.
+
+    Returns
+    -------
+    (H, W, C) float32
+        Row 0 = top. Integer formats are normalised to [0, 1]; no colour decoding, alpha
+        unassociated (colour under alpha 0 is kept).
+
+    Raises
+    ------
+    TextureError
+        If the file is missing, unreadable or empty.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise TextureError(f"{path}: file not found")
+    pixels, _spec, why = _read_pixels(path)
+    if pixels is None:
+        raise TextureError(f"{path}: cannot read image ({why})")
+    return pixels
+
+
+def _usage_error(
+    path: Path, prim_path: str | None, attribute: str | None, problem: str, fix: str
+) -> UsageMapError:
+    where = f"<{prim_path}> " if prim_path else ""
+    name = f"{attribute} = " if attribute else "usage map "
+    return UsageMapError(f"{where}{name}@{path}@: {problem}; {fix}")
+
+
+def _usage_from_channels(pixels: np.ndarray, alpha_channel: int) -> np.ndarray | None:
+    """(H, W, C) stored values -> (H, W) usage, ignoring alpha; None if the layout is unknown."""
+    channels = pixels.shape[2]
+    colour = [c for c in range(channels) if c != alpha_channel]
+    if channels == 2 and alpha_channel < 0:
+        # grey + alpha files whose alpha is not flagged (e.g. channel names Y, A2)
+        colour = [0]
+    if len(colour) == 1:
+        return pixels[:, :, colour[0]]
+    if len(colour) >= 3:
+        return np.tensordot(pixels[:, :, colour[:3]], REC709_LUMA, axes=([2], [0]))
+    return None
+
+
+def _resize(values: np.ndarray, resolution: int) -> np.ndarray:
+    """(H, W) float32 -> (resolution, resolution) float32 with :data:`USAGE_RESIZE_FILTER`."""
+    height, width = values.shape
+    source = oiio.ImageBuf(oiio.ImageSpec(width, height, 1, "float"))
+    source.set_pixels(oiio.ROI(), np.ascontiguousarray(values[:, :, None]))
+    resized = ImageBufAlgo.resize(
+        source, USAGE_RESIZE_FILTER, roi=oiio.ROI(0, resolution, 0, resolution, 0, 1, 0, 1)
+    )
+    if resized.has_error:
+        raise TextureError(f"resize to {resolution}x{resolution} failed: {resized.geterror()}")
+    return np.asarray(resized.get_pixels(oiio.FLOAT), dtype=np.float32)[:, :, 0]
+
+
+def read_usage_map(
+    path: str | os.PathLike,
+    *,
+    resolution: int,
+    prim_path: str | None = None,
+    attribute: str | None = None,
+) -> np.ndarray:
+    """Read a painted usage map (white = heavily used) as an N x N array.
+
+    Usage is **data**: values are used exactly as stored, whatever colour space the file is
+    tagged with (no sRGB decoding; an artist painting 50 % grey means usage 0.5). Any size,
+    PNG/EXR/TIFF/JPEG, 8/16-bit/half/float, grey, grey+alpha, RGB or RGBA is accepted: RGB is
+    reduced to Rec.709 luminance of the stored values, alpha is ignored (and read unassociated,
+    so colour under alpha 0 is not lost). Other sizes are resampled with a tent filter
+    (:data:`USAGE_RESIZE_FILTER`: area-averaging when shrinking, bilinear when enlarging, never
+    outside the input's range); non-square maps are stretched to the square UV space.
+
+    Parameters
+    ----------
+    path : path-like
+        Image file.
+    resolution : int
+        ``N``, width and height of the result.
+    prim_path, attribute : str, optional
+        Where the map was authored, for error messages (``</Garage/Stairs> wear:usageMap``).
+
+    Returns
+    -------
+    (N, N) float32 in [0, 1]
+        Row 0 = top of the image (``t`` near 1); column 0 = ``u`` near 0.
+
+    Raises
+    ------
+    SettingError
+        ``resolution`` is not a positive integer.
+    UsageMapError
+        The file is missing, unreadable, empty, has an unsupported channel layout or holds
+        NaN / infinite values. Float values outside [0, 1] are clamped with a logged warning.
+    """
+    if (
+        isinstance(resolution, bool)
+        or not isinstance(resolution, int | np.integer)
+        or resolution < 1
+    ):
+        raise SettingError(
+            prim_path or "", "wear:resolution", resolution, "must be an integer >= 1"
+        )
+    resolution = int(resolution)
+    path = Path(path)
+    if not path.is_file():
+        raise _usage_error(
+            path,
+            prim_path,
+            attribute,
+            "file not found",
+            "paint the map there or fix the asset path (relative paths resolve against the layer)",
+        )
+    pixels, spec, why = _read_pixels(path)
+    if pixels is None:
+        problem = "image is empty" if why == "empty image" else f"unreadable image ({why})"
+        raise _usage_error(
+            path, prim_path, attribute, problem, "re-export it as an 8/16-bit PNG or an EXR"
+        )
+    finite = np.isfinite(pixels)
+    if not finite.all():
+        raise _usage_error(
+            path,
+            prim_path,
+            attribute,
+            f"{int((~finite).sum())} NaN or infinite values",
+            "re-export the map with finite values in [0, 1]",
+        )
+    usage = _usage_from_channels(pixels, spec.alpha_channel)
+    if usage is None:
+        raise _usage_error(
+            path,
+            prim_path,
+            attribute,
+            f"unsupported channel layout {tuple(spec.channelnames)}",
+            "use a grey, grey+alpha, RGB or RGBA image",
+        )
+    low, high = float(usage.min()), float(usage.max())
+    if low < 0.0 or high > 1.0:
+        _LOG.warning(
+            "%s%s: usage values in [%g, %g] clamped to [0, 1]",
+            f"<{prim_path}> {attribute or 'usage map'} " if prim_path else "usage map ",
+            path,
+            low,
+            high,
+        )
+        usage = np.clip(usage, 0.0, 1.0)
+    if usage.shape != (resolution, resolution):
+        usage = _resize(np.ascontiguousarray(usage, dtype=np.float32), resolution)
+    # the tent filter is a convex combination; clip only float rounding at the ends
+    return np.ascontiguousarray(np.clip(usage, 0.0, 1.0), dtype=np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+
+
+def _encoding(bit_depth: int | str) -> _Encoding:
+    if isinstance(bit_depth, bool) or bit_depth not in _ENCODINGS:
+        raise TextureError(
+            f"bit_depth = {bit_depth!r}: must be one of {', '.join(map(repr, _ENCODINGS))}"
+        )
+    return _ENCODINGS[bit_depth]
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in TEXTURE_KINDS:
+        raise TextureError(f"kind = {kind!r}: must be one of {', '.join(TEXTURE_KINDS)}")
+
+
+def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> np.ndarray:
+    """(H, W, C) float32 as given -> the array to hand to OIIO (uint8/uint16/float32)."""
+    integer = encoding.max_code > 0
+    stored = pixels
+    if kind == "color" and integer:
+        colour_channels = 3 if pixels.shape[2] >= 3 else 1
+        stored = pixels.copy()
+        stored[:, :, :colour_channels] = encode_srgb(pixels[:, :, :colour_channels])
+    elif kind == "normal" and integer:
+        stored = pixels * np.float32(0.5) + np.float32(0.5)
+    if integer:
+        codes = np.rint(np.clip(stored, 0.0, 1.0) * np.float32(encoding.max_code))
+        return codes.astype(np.uint8 if encoding.max_code == 255 else np.uint16)
+    if encoding.pixel_type == "half" and float(np.abs(stored).max(initial=0.0)) > HALF_MAX:
+        raise TextureError(f"{path}: values beyond half-float range ({HALF_MAX}); use 'float'")
+    return np.ascontiguousarray(stored, dtype=np.float32)
+
+
+def _spec(shape: tuple[int, int, int], kind: str, encoding: _Encoding) -> oiio.ImageSpec:
+    height, width, channels = shape
+    spec = oiio.ImageSpec(width, height, channels, encoding.pixel_type)
+    spec.channelnames = _CHANNEL_NAMES[channels]
+    spec.alpha_channel = channels - 1 if channels in (2, 4) else -1
+    integer = encoding.max_code > 0
+    if kind == "color":
+        spec.attribute("oiio:ColorSpace", SRGB_REC709 if integer else LINEAR_REC709)
+    else:
+        spec.attribute("oiio:ColorSpace", RAW_COLOR_SPACE)
+    # stored colour is not premultiplied; without this OIIO divides colour by alpha on write
+    spec.attribute("oiio:UnassociatedAlpha", 1)
+    # an empty DateTime keeps OpenEXR from stamping the write time (capDate): same bytes
+    spec.attribute("DateTime", "")
+    if encoding.extension == ".png":
+        spec.attribute("png:compressionLevel", PNG_COMPRESSION_LEVEL)
+        spec.attribute("png:filter", PNG_ROW_FILTER)
+    else:
+        spec.attribute("compression", EXR_COMPRESSION)
+    return spec
+
+
+def _write_file(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
+    """Write ``stored`` (H, W, C) to ``path`` with OIIO; raise TextureError on any failure."""
+    image_output = oiio.ImageOutput.create(str(path))
+    if image_output is None:
+        raise TextureError(f"{path}: no image writer ({oiio.geterror()})")
+    if not image_output.open(str(path), spec):
+        raise TextureError(f"{path}: cannot open for writing ({image_output.geterror()})")
+    try:
+        written = image_output.write_image(stored)
+    finally:
+        closed = image_output.close()
+    if not written or not closed:
+        raise TextureError(f"{path}: write failed ({image_output.geterror()})")
+
+
+def _temp_path(path: Path) -> Path:
+    # same folder (os.replace must not cross file systems) and same suffix (OIIO picks the
+    # format from it); pid + thread keep concurrent writers of one name apart
+    name = f".{path.stem}{TEMP_MARKER}{os.getpid()}-{threading.get_ident()}{path.suffix}"
+    return path.with_name(name)
+
+
+def write_texture(
+    path: str | os.PathLike,
+    pixels: np.ndarray,
+    *,
+    kind: str = "color",
+    bit_depth: int | str = 8,
+) -> Path:
+    """Write a texture deterministically and atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        Target file: ``.png`` for ``bit_depth`` 8 or 16, ``.exr`` for ``"half"`` / ``"float"``.
+        The folder must exist.
+    pixels : (H, W) or (H, W, C) float, C in 1..4
+        Row 0 = top. 2 and 4 channels carry (unassociated) alpha in the last channel.
+
+        * ``kind="color"``: **linear** Rec.709. PNG: colour channels are sRGB-encoded with
+          OCIO (``lin_rec709_scene -> srgb_rec709_scene``), then quantised; tagged sRGB
+          (author ``sourceColorSpace = "sRGB"``). EXR: stored linear, tagged
+          ``lin_rec709_scene`` (author ``"raw"``).
+        * ``kind="data"``: stored as given, tagged ``Raw``.
+        * ``kind="normal"``: (H, W, 3) unit vectors in [-1, 1] (tangent space, +Y). PNG stores
+          ``n * 0.5 + 0.5`` (read back with scale 2, bias -1, :func:`reader_settings`); EXR
+          stores the vectors as they are.
+
+        Integer formats clamp to [0, 1] and round to the nearest code. Alpha is never encoded.
+    kind : {"color", "data", "normal"}
+    bit_depth : {8, 16, "half", "float"}
+
+    Returns
+    -------
+    Path
+        ``path``. The same pixels always give byte-identical files; the file appears under its
+        final name only complete (temp file + ``os.replace``), an older file stays intact until
+        then and no temp file is left behind on failure.
+
+    Raises
+    ------
+    TextureError
+        Bad kind / bit depth / extension / shape, NaN or infinite pixels, or a failed write.
+    """
+    path = Path(path)
+    encoding = _encoding(bit_depth)
+    _check_kind(kind)
+    if path.suffix.lower() != encoding.extension:
+        raise TextureError(
+            f"{path}: bit_depth {bit_depth!r} is written as {encoding.extension}, "
+            f"not {path.suffix or 'no extension'}; rename the file"
+        )
+    array = np.asarray(pixels, dtype=np.float32)
+    if array.ndim == 2:
+        array = array[:, :, None]
+    if array.ndim != 3 or array.shape[2] not in _CHANNEL_NAMES or 0 in array.shape:
+        raise TextureError(
+            f"{path}: pixels of shape {np.shape(pixels)}: need (H, W) or (H, W, 1..4)"
+        )
+    if kind == "normal" and array.shape[2] != 3:
+        raise TextureError(f"{path}: a normal map needs (H, W, 3) pixels, got {array.shape}")
+    finite = np.isfinite(array)
+    if not finite.all():
+        raise TextureError(f"{path}: {int((~finite).sum())} NaN or infinite pixel values")
+    stored = _encode(array, kind, encoding, path)
+    spec = _spec(array.shape, kind, encoding)
+
+    temp = _temp_path(path)
+    try:
+        _write_file(temp, stored, spec)
+        os.replace(temp, path)
+    except BaseException as error:
+        temp.unlink(missing_ok=True)
+        if isinstance(error, TextureError):
+            raise
+        if isinstance(error, Exception):
+            raise TextureError(f"{path}: write failed ({error})") from error
+        raise
+    return path
