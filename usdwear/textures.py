@@ -212,6 +212,12 @@ def _read_config() -> oiio.ImageSpec:
     return config
 
 
+def _one_line(message: str) -> str:
+    """OIIO/libpng errors span lines and repeat themselves; errors here are one line."""
+    parts = [part.strip() for part in message.splitlines() if part.strip()]
+    return "; ".join(dict.fromkeys(parts))
+
+
 def _open(path: Path) -> oiio.ImageInput | None:
     return oiio.ImageInput.open(str(path), _read_config())
 
@@ -227,7 +233,8 @@ def image_info(path: str | os.PathLike) -> ImageInfo:
     path = Path(path)
     image_input = _open(path)
     if image_input is None:
-        raise TextureError(f"{path}: cannot open image ({oiio.geterror() or 'unknown error'})")
+        why = _one_line(oiio.geterror()) or "not an image OIIO can read"
+        raise TextureError(f"{path}: cannot open image ({why})")
     try:
         spec = image_input.spec()
         return ImageInfo(
@@ -244,9 +251,11 @@ def image_info(path: str | os.PathLike) -> ImageInfo:
 
 def _read_pixels(path: Path) -> tuple[np.ndarray | None, oiio.ImageSpec | None, str]:
     """Decode subimage 0 / mip 0 as (H, W, C) float32; ``(None, spec, why)`` on failure."""
+    if path.stat().st_size == 0:
+        return None, None, "empty image"
     image_input = _open(path)
     if image_input is None:
-        return None, None, oiio.geterror() or "not an image OIIO can read"
+        return None, None, _one_line(oiio.geterror()) or "not an image OIIO can read"
     try:
         spec = image_input.spec()
         if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
@@ -256,7 +265,7 @@ def _read_pixels(path: Path) -> tuple[np.ndarray | None, oiio.ImageSpec | None, 
     finally:
         image_input.close()
     if pixels is None or error:
-        return None, spec, error or "pixel data could not be decoded"
+        return None, spec, _one_line(error) or "pixel data could not be decoded"
     pixels = np.asarray(pixels, dtype=np.float32)
     pixels = pixels.reshape(spec.height, spec.width, spec.nchannels)
     return pixels, spec, ""
@@ -379,7 +388,7 @@ def read_usage_map(
         )
     pixels, spec, why = _read_pixels(path)
     if pixels is None:
-        problem = "image is empty" if why == "empty image" else f"unreadable image ({why})"
+        problem = "file is empty" if why == "empty image" else f"unreadable image ({why})"
         raise _usage_error(
             path, prim_path, attribute, problem, "re-export it as an 8/16-bit PNG or an EXR"
         )
@@ -478,15 +487,17 @@ def _write_file(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
     """Write ``stored`` (H, W, C) to ``path`` with OIIO; raise TextureError on any failure."""
     image_output = oiio.ImageOutput.create(str(path))
     if image_output is None:
-        raise TextureError(f"{path}: no image writer ({oiio.geterror()})")
+        raise TextureError(f"{path}: no image writer ({_one_line(oiio.geterror())})")
     if not image_output.open(str(path), spec):
-        raise TextureError(f"{path}: cannot open for writing ({image_output.geterror()})")
+        raise TextureError(
+            f"{path}: cannot open for writing ({_one_line(image_output.geterror())})"
+        )
     try:
         written = image_output.write_image(stored)
     finally:
         closed = image_output.close()
     if not written or not closed:
-        raise TextureError(f"{path}: write failed ({image_output.geterror()})")
+        raise TextureError(f"{path}: write failed ({_one_line(image_output.geterror())})")
 
 
 def _temp_path(path: Path) -> Path:
