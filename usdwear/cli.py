@@ -162,6 +162,121 @@ def _run_info(args) -> int:
     return EXIT_OK
 
 
+# --- process -------------------------------------------------------------------------------
+
+
+def _add_process(sub):
+    p = sub.add_parser(
+        "process",
+        help="bake, derive wear and write the wearStory variants (the main job)",
+        description="For every wear root, mesh and story of STAGE: bake the geometry maps "
+        "(from the cache when unchanged), derive the wear masks, layer the materials, write "
+        "textures and author the overlay STAGE.wear.usda with one wearStory variant per story "
+        "plus 'none'. The source layers are never modified; re-runs skip what is unchanged.",
+    )
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument("-o", "--output", help="overlay path (default: STAGE.wear.usda beside STAGE)")
+    p.add_argument("--story", action="append", dest="stories", metavar="NAME",
+                   help="process only this story (repeatable)")
+    p.add_argument("--only", action="append", metavar="PRIM",
+                   help="process only meshes at or under PRIM (repeatable)")
+    p.add_argument("--resolution", type=int, help="override wear:resolution for every mesh")
+    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
+    p.add_argument("--jobs", type=int, default=1, help="meshes processed in parallel")
+    p.add_argument("--format", choices=("png", "exr"), default="png", dest="texture_format",
+                   help="texture format: png (8-bit sRGB colour, raw data) or exr (half)")
+    p.add_argument("--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or "
+                   "STAGE_wear/.cache)")
+    p.add_argument("--force", action="store_true", help="re-derive every texture")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(run=_run_process)
+
+
+def _run_process(args) -> int:
+    from pathlib import Path
+
+    from usdwear.pipeline import ProcessOptions, process
+    from usdwear.progress import TerminalProgress
+
+    if args.resolution is not None and not 16 <= args.resolution <= 8192:
+        raise _UsageError(f"--resolution {args.resolution}: must be in [16, 8192]")
+    if args.rays < 1 or args.jobs < 1:
+        raise _UsageError("--rays and --jobs must be at least 1")
+    options = ProcessOptions(
+        output=Path(args.output) if args.output else None,
+        stories=args.stories,
+        only=args.only,
+        resolution=args.resolution,
+        jobs=args.jobs,
+        force=args.force,
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
+        texture_format=args.texture_format,
+        ao_rays=args.rays,
+    )
+    result = process(args.stage, options, progress=TerminalProgress())
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2, sort_keys=True))
+    else:
+        for error in result.errors:
+            print(f"usdwear process: error: {error}", file=sys.stderr)
+        print(result.summary())
+    return EXIT_CONTENT if result.errors else EXIT_OK
+
+
+# --- bake ----------------------------------------------------------------------------------
+
+
+def _add_bake(sub):
+    p = sub.add_parser(
+        "bake",
+        help="bake the geometry maps of every wear mesh and write them as images",
+        description="Bake AO, curvature, world normal, up-facing, position and coverage of "
+        "every wear mesh of STAGE and write each map as a PNG under --out, to look at them.",
+    )
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument("--out", required=True, help="folder for the map images")
+    p.add_argument("--only", action="append", metavar="PRIM", help="meshes at or under PRIM")
+    p.add_argument("--resolution", type=int, help="override wear:resolution")
+    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
+    p.add_argument("--cache-dir", help="bake cache folder (default: none, always bake)")
+    p.set_defaults(run=_run_bake)
+
+
+def _run_bake(args) -> int:
+    from pathlib import Path
+
+    from usdwear.pipeline import ProcessOptions, bake_to_images
+    from usdwear.progress import TerminalProgress
+
+    options = ProcessOptions(
+        only=args.only, resolution=args.resolution, ao_rays=args.rays,
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
+    )
+    written, errors = bake_to_images(args.stage, Path(args.out), options,
+                                     progress=TerminalProgress())
+    for error in errors:
+        print(f"usdwear bake: error: {error}", file=sys.stderr)
+    print(f"{len(written)} map images written to {args.out}")
+    return EXIT_CONTENT if errors else EXIT_OK
+
+
+# --- commands that live with their own package ---------------------------------------------
+
+
+def _add_from(module_name: str):
+    def add(sub):
+        import importlib
+
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as error:  # a missing optional command must not break the others
+            log.debug("command module %s unavailable: %s", module_name, error)
+            return
+        module.add_parser(sub)
+
+    return add
+
+
 # --- main ----------------------------------------------------------------------------------
 
 
@@ -169,7 +284,15 @@ class _UsageError(UsdwearError):
     exit_code = EXIT_USAGE
 
 
-_COMMANDS = (_add_plugin_path, _add_apply, _add_info)
+_COMMANDS = (
+    _add_process,
+    _add_bake,
+    _add_from("usdwear.validate.command"),
+    _add_apply,
+    _add_info,
+    _add_from("usdwear.preview.command"),
+    _add_plugin_path,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,747 @@
+"""``usdwear process`` as named phases a Python user can call one by one.
+
+    collect ─▶ bake ─▶ derive (usage, masks, layering) ─▶ write ─▶ author ─▶ report
+
+Incremental by construction: each (mesh, story) gets an *inputs hash* of everything its
+textures are derived from (bake key: geometry, occluders in reach and bake settings; the
+usage map's bytes; the story and wear settings; the texture options; the code version).
+Texture files carry a short form of that hash in their names, so
+
+- a re-run whose hashes match the overlay's recorded ones writes nothing;
+- new textures never overwrite the files the previous overlay points at: until the new
+  overlay is renamed into place (atomically) the previous output stays complete and usable;
+- files no longer referenced are removed only after the new overlay is in place.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import re
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+
+import usdwear
+from usdwear.errors import GeometryError, UsageMapError, UsdwearError
+from usdwear.progress import Progress
+from usdwear.schema import settings as wear_settings
+from usdwear.usd.stage_io import open_stage, save_layer_atomically
+
+log = logging.getLogger(__name__)
+
+#: bump when a change to derivation makes old textures wrong (forces re-processing)
+PIPELINE_VERSION = "1"
+PROVENANCE_KEY = "usdwear"
+MATERIALS_SCOPE = "WearMaterials"
+COLLECTION_PREFIX = "wear_"
+#: channel name -> (texture kind for usdwear.textures, PNG bit depth)
+TEXTURE_CHANNELS = {
+    "baseColor": ("color", 8),
+    "roughness": ("data", 8),
+    "normal": ("normal", 16),
+    "occlusion": ("data", 8),
+}
+_HASH_CHARS = 12
+
+
+@dataclass
+class ProcessOptions:
+    """Options of :func:`process` (the CLI flags of ``usdwear process``)."""
+
+    output: Path | None = None
+    stories: list[str] | None = None
+    only: list[str] | None = None
+    resolution: int | None = None
+    jobs: int = 1
+    force: bool = False
+    cache_dir: Path | None = None
+    texture_format: str = "png"
+    ao_rays: int = 64
+
+
+@dataclass
+class MeshTask:
+    """One wear mesh to process: where it is, its settings and its geometry."""
+
+    root_path: str
+    mesh_path: str
+    mesh_id: str
+    settings: wear_settings.WearSettings
+    stories: dict[str, wear_settings.StorySettings]
+    geometry: object = None  # MeshGeometry
+
+
+@dataclass
+class RootTask:
+    """One wear root: its meshes, its stories and the default selection."""
+
+    path: str
+    root_id: str
+    stories: list[str]
+    default_story: str
+    meshes: list[MeshTask] = field(default_factory=list)
+
+
+@dataclass
+class StoryResult:
+    """What was produced for one (mesh, story)."""
+
+    mesh_path: str
+    story: str
+    inputs_hash: str
+    textures: dict[str, str]  # channel -> path relative to the overlay's folder ("./...")
+    written: bool
+
+
+@dataclass
+class ProcessResult:
+    """Summary of one :func:`process` run (``--json`` prints :meth:`as_dict`)."""
+
+    source: str
+    overlay: str
+    roots: int = 0
+    meshes: int = 0
+    stories: int = 0
+    textures_written: int = 0
+    textures_skipped: int = 0
+    bakes_cached: int = 0
+    bakes_computed: int = 0
+    seconds: float = 0.0
+    errors: list[str] = field(default_factory=list)
+    results: list[StoryResult] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        data = {k: v for k, v in self.__dict__.items() if k != "results"}
+        data["materials"] = [r.__dict__ for r in self.results]
+        return data
+
+    def summary(self) -> str:
+        return (
+            f"{self.meshes} meshes x {self.stories} stories in {self.roots} wear roots: "
+            f"{self.textures_written} textures written, {self.textures_skipped} skipped, "
+            f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
+            f"{len(self.errors)} errors, {self.seconds:.1f} s -> {self.overlay}"
+        )
+
+
+# --- names ---------------------------------------------------------------------------------
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
+
+
+def path_id(path: str) -> str:
+    """An identifier- and file-name-safe id of a prim path: ``/A/B`` -> ``A__B``."""
+    return _UNSAFE.sub("_", str(path).strip("/").replace("/", "__")) or "root"
+
+
+def default_overlay_path(source: Path) -> Path:
+    """``shot.usda`` -> ``shot.wear.usda`` beside it."""
+    return source.with_name(source.stem + ".wear" + source.suffix)
+
+
+def texture_folder_name(overlay: Path) -> str:
+    """``shot.wear.usda`` -> ``shot_wear`` (the folder beside the overlay)."""
+    stem = overlay.stem
+    stem = stem[: -len(".wear")] if stem.endswith(".wear") else stem
+    return stem + "_wear"
+
+
+# --- collect -------------------------------------------------------------------------------
+
+
+def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
+    """Find wear roots, their meshes and stories, with settings validated.
+
+    Raises a UsdwearError naming the prim and attribute for any invalid setting.
+    """
+    roots = []
+    for root in wear_settings.find_wear_roots(stage):
+        names = wear_settings.stories(root)
+        for name in names:
+            if name != wear_settings.IMPLICIT_STORY:
+                wear_settings.check_story_name(name)
+        selected = [s for s in names if not options.stories or s in options.stories]
+        task = RootTask(
+            path=str(root.GetPath()),
+            root_id=path_id(root.GetPath()),
+            stories=selected,
+            default_story=wear_settings.default_story(root),
+        )
+        taken = set()
+        for mesh in wear_settings.wear_meshes(root):
+            mesh_path = str(mesh.GetPath())
+            if options.only and not any(
+                mesh_path == p or mesh_path.startswith(p.rstrip("/") + "/") for p in options.only
+            ):
+                continue
+            mesh_id = path_id(mesh.GetPath().MakeRelativePath(root.GetPath()))
+            while mesh_id in taken:  # paths that differ only in unsafe characters
+                mesh_id += "_"
+            taken.add(mesh_id)
+            task.meshes.append(
+                MeshTask(
+                    root_path=task.path,
+                    mesh_path=mesh_path,
+                    mesh_id=mesh_id,
+                    settings=wear_settings.effective_settings(mesh),
+                    stories={s: wear_settings.story_settings(mesh, s) for s in selected},
+                )
+            )
+        roots.append(task)
+    if options.stories:
+        known = {s for r in roots for s in r.stories}
+        missing = sorted(set(options.stories) - known)
+        if missing:
+            raise UsdwearError(
+                f"--story {missing[0]}: no wear root has this story; stories: "
+                f"{sorted({s for r in wear_settings.find_wear_roots(stage) for s in wear_settings.stories(r)})}"
+            )
+    return roots
+
+
+def extract_geometry(stage: Usd.Stage, roots: list[RootTask]) -> tuple[list, list[str]]:
+    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
+
+    A mesh that cannot be baked is dropped from its root with its error returned, so one bad
+    mesh does not stop the others. Returns ``(occluders, errors)``.
+    """
+    from usdwear.usd.geometry import extract_mesh, scene_meshes
+
+    cache = UsdGeom.XformCache()
+    errors = []
+    for root in roots:
+        kept = []
+        for task in root.meshes:
+            try:
+                task.geometry = extract_mesh(
+                    stage.GetPrimAtPath(task.mesh_path),
+                    uv_set=task.settings.uv_set,
+                    xform_cache=cache,
+                )
+            except GeometryError as error:
+                errors.append(str(error))
+                continue
+            kept.append(task)
+        root.meshes = kept
+    return scene_meshes(stage, xform_cache=cache), errors
+
+
+# --- bake ----------------------------------------------------------------------------------
+
+
+def bake_settings_for(task: MeshTask, options: ProcessOptions):
+    """The BakeSettings of one mesh, in its stage's units."""
+    from usdwear.bake import BakeSettings
+
+    mpu = task.geometry.meters_per_unit
+    return BakeSettings(
+        resolution=options.resolution or task.settings.resolution,
+        ao_rays=options.ao_rays,
+        ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
+        seed=task.settings.seed,
+        bake_alone=task.settings.bake_alone,
+    )
+
+
+def occluders_for(task: MeshTask, scene: list) -> list:
+    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone)."""
+    if task.settings.bake_alone:
+        return []
+    return [g for g in scene if g.prim_path != task.mesh_path]
+
+
+def cache_directory(options: ProcessOptions, overlay: Path) -> Path:
+    if options.cache_dir:
+        return Path(options.cache_dir)
+    if os.environ.get("USDWEAR_CACHE"):
+        return Path(os.environ["USDWEAR_CACHE"])
+    return overlay.parent / texture_folder_name(overlay) / ".cache"
+
+
+# --- inputs hash (provenance) --------------------------------------------------------------
+
+
+def _file_digest(path: str | None) -> str:
+    if not path:
+        return "none"
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return f"unreadable:{path}"
+
+
+def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:
+    """Hash of everything the (mesh, story) textures are derived from."""
+    story_settings = task.stories[story]
+    record = {
+        "pipeline": PIPELINE_VERSION,
+        "bake": bake_key,
+        "settings": {k: v for k, v in task.settings.as_dict().items() if "usage_map" not in k},
+        "usage_scale": story_settings.usage_scale,
+        "usage_map": _file_digest(story_settings.usage_map),
+        "texture_format": options.texture_format,
+        "resolution": options.resolution or task.settings.resolution,
+    }
+    text = json.dumps(record, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def expected_inputs_hash(mesh_prim: Usd.Prim, story: str, *, options: ProcessOptions | None = None) -> str:
+    """The inputs hash ``process`` would record now for ``mesh_prim`` in ``story``.
+
+    Used by ``usdwear validate`` to report stale output. Extracts geometry (cheap) but never
+    bakes: the bake key is a hash of the bake's inputs, not of its result.
+    """
+    from usdwear.bake.cache import bake_key
+    from usdwear.usd.geometry import extract_mesh, scene_meshes
+
+    options = options or ProcessOptions()
+    stage = mesh_prim.GetStage()
+    root = wear_settings.wear_root_of(mesh_prim)
+    task = MeshTask(
+        root_path=str(root.GetPath()),
+        mesh_path=str(mesh_prim.GetPath()),
+        mesh_id=path_id(mesh_prim.GetPath().MakeRelativePath(root.GetPath())),
+        settings=wear_settings.effective_settings(mesh_prim),
+        stories={story: wear_settings.story_settings(mesh_prim, story)},
+    )
+    cache = UsdGeom.XformCache()
+    task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+    scene = scene_meshes(stage, xform_cache=cache)
+    key = bake_key(task.geometry, occluders_for(task, scene), bake_settings_for(task, options))
+    return inputs_hash(task, story, key, options)
+
+
+# --- derive --------------------------------------------------------------------------------
+
+
+def wear_parameters(task: MeshTask):
+    from usdwear.wear.masks import WearParameters
+
+    s = task.settings
+    return WearParameters(
+        under_material=s.under_material,
+        paint_color=s.paint_color,
+        stairs=s.stairs,
+        pattern_scale=s.pattern_scale,
+        seed=s.seed,
+    )
+
+
+def story_usage(task: MeshTask, story: str, maps) -> np.ndarray:
+    """Usage in [0, 1] per texel for one story: map, else primvar, else untouched (0)."""
+    from usdwear.textures import read_usage_map
+    from usdwear.wear.usage import remap_usage, usage_from_corners
+
+    s = task.stories[story]
+    if s.usage_map:
+        attribute = (
+            wear_settings.story_attribute(story, "usageMap")
+            if s.usage_map_authored != task.settings.usage_map_authored
+            else "wear:usageMap"
+        )
+        if not Path(s.usage_map).is_file():
+            raise UsageMapError(
+                f"<{task.mesh_path}> {attribute} = @{s.usage_map_authored}@: file not found "
+                f"(looked for {s.usage_map}); paint the map or fix the path"
+            )
+        painted = read_usage_map(
+            s.usage_map, resolution=maps.resolution, prim_path=task.mesh_path, attribute=attribute
+        )
+    elif task.geometry.corner_usage is not None:
+        painted = usage_from_corners(task.geometry.corner_usage, maps)
+    else:
+        log.warning(
+            "<%s> has no usage map and no %s primvar in story %s: treated as untouched "
+            "(usage 0)", task.mesh_path, wear_settings.USAGE_PRIMVAR, story,
+        )
+        painted = np.zeros((maps.resolution, maps.resolution), np.float32)
+    return remap_usage(
+        painted,
+        min_usage=task.settings.min_usage,
+        max_usage=task.settings.max_usage,
+        usage_scale=s.usage_scale,
+    )
+
+
+def derive(task: MeshTask, story: str, maps):
+    """Masks and PBR channels of one (mesh, story)."""
+    from usdwear.layer import derive as layer_derive
+
+    return layer_derive(maps, story_usage(task, story, maps), wear_parameters(task))
+
+
+# --- write ---------------------------------------------------------------------------------
+
+
+def texture_paths(root: RootTask, task: MeshTask, story: str, digest: str, options) -> dict:
+    """channel -> path relative to the overlay folder, content-addressed by ``digest``."""
+    ext = "exr" if options.texture_format == "exr" else "png"
+    short = digest[:_HASH_CHARS]
+    return {
+        channel: f"{root.root_id}/{story}/{task.mesh_id}.{short}.{channel}.{ext}"
+        for channel in TEXTURE_CHANNELS
+    }
+
+
+def write_channels(channels, folder: Path, relative: dict, options) -> None:
+    """Write the four texture files of one (mesh, story) atomically."""
+    from usdwear.textures import write_texture
+
+    arrays = {
+        "baseColor": channels.base_color,
+        "roughness": channels.roughness,
+        "normal": channels.normal,
+        "occlusion": channels.occlusion,
+    }
+    for channel, rel in relative.items():
+        kind, depth = TEXTURE_CHANNELS[channel]
+        bit_depth = "half" if options.texture_format == "exr" else depth
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_texture(path, arrays[channel], kind=kind, bit_depth=bit_depth)
+
+
+# --- author --------------------------------------------------------------------------------
+
+
+def _previous_records(overlay: Path) -> dict:
+    """(mesh path, story) -> (inputs hash, textures) recorded by an existing overlay."""
+    if not overlay.is_file():
+        return {}
+    # OpenAsAnonymous reads the file afresh: FindOrOpen could return a layer cached by an
+    # earlier run in this process
+    layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+    if layer is None:
+        return {}
+    records = {}
+
+    def visit(path):
+        spec = layer.GetObjectAtPath(path)
+        if isinstance(spec, Sdf.PrimSpec) and spec.typeName == "Material":
+            data = dict(spec.customData).get(PROVENANCE_KEY)
+            if data:
+                records[(data["mesh"], data["story"])] = (data["inputsHash"], dict(data["textures"]))
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return records
+
+
+def _author_material(stage, material_path: str, uv_set: str, textures: dict, meta: dict, exr: bool):
+    material = UsdShade.Material.Define(stage, material_path)
+    material.GetPrim().SetCustomDataByKey(PROVENANCE_KEY, meta)
+    surface = UsdShade.Shader.Define(stage, f"{material_path}/PreviewSurface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    surface.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(0)
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    reader = UsdShade.Shader.Define(stage, f"{material_path}/TexCoordReader")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_set)
+    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+    wiring = {
+        # channel: (shader name, surface input, input type, output, output type, colour space)
+        # EXR keeps colour linear (raw); PNG stores it sRGB-encoded
+        "baseColor": ("BaseColor", "diffuseColor", Sdf.ValueTypeNames.Color3f, "rgb",
+                      Sdf.ValueTypeNames.Float3, "raw" if exr else "sRGB"),
+        "roughness": ("Roughness", "roughness", Sdf.ValueTypeNames.Float, "r",
+                      Sdf.ValueTypeNames.Float, "raw"),
+        "normal": ("Normal", "normal", Sdf.ValueTypeNames.Normal3f, "rgb",
+                   Sdf.ValueTypeNames.Float3, "raw"),
+        "occlusion": ("Occlusion", "occlusion", Sdf.ValueTypeNames.Float, "r",
+                      Sdf.ValueTypeNames.Float, "raw"),
+    }
+    for channel, (name, target, target_type, output, output_type, space) in wiring.items():
+        tex = UsdShade.Shader.Define(stage, f"{material_path}/{name}")
+        tex.CreateIdAttr("UsdUVTexture")
+        tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(textures[channel]))
+        tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(space)
+        tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("clamp")
+        tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("clamp")
+        tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+        if channel == "normal" and not exr:
+            # 8/16-bit PNG stores n * 0.5 + 0.5: decode back to [-1, 1]
+            tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set((2.0, 2.0, 2.0, 1.0))
+            tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set((-1.0, -1.0, -1.0, 0.0))
+        out = tex.CreateOutput(output, output_type)
+        surface.CreateInput(target, target_type).ConnectToSource(out)
+    return material
+
+
+def author_overlay(source: Path, overlay: Path, roots: list[RootTask], records: dict) -> Sdf.Layer:
+    """Build the overlay layer in memory (written by the caller, atomically).
+
+    ``records``: (mesh path, story) -> StoryResult with texture paths relative to the overlay.
+    """
+    source_layer = Sdf.Layer.FindOrOpen(str(source))
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    UsdUtils.CopyLayerMetadata(source_layer, layer)
+    layer.subLayerPaths.clear()
+    rel_source = "./" + Path(os.path.relpath(source.resolve(), overlay.resolve().parent)).as_posix()
+    layer.customLayerData = {PROVENANCE_KEY: {"version": usdwear.__version__, "source": rel_source}}
+    # authored without the source composed in: only overs are written, and an anonymous layer
+    # would resolve the relative sublayer against the working directory
+    stage = Usd.Stage.Open(layer)
+    for root in roots:
+        prim = stage.OverridePrim(root.path)
+        vset = prim.GetVariantSets().AddVariantSet(wear_settings.VARIANT_SET)
+        for name in [wear_settings.NONE_STORY, *root.stories]:
+            vset.AddVariant(name)
+        for story in root.stories:
+            vset.SetVariantSelection(story)
+            with vset.GetVariantEditContext():
+                scope = f"{root.path}/{MATERIALS_SCOPE}/{story}"
+                UsdGeom.Scope.Define(stage, f"{root.path}/{MATERIALS_SCOPE}")
+                UsdGeom.Scope.Define(stage, scope)
+                binding_api = UsdShade.MaterialBindingAPI.Apply(prim)
+                for task in root.meshes:
+                    result = records.get((task.mesh_path, story))
+                    if result is None:
+                        continue  # failed mesh: keeps its authored look
+                    meta = {
+                        "inputsHash": result.inputs_hash,
+                        "story": story,
+                        "mesh": task.mesh_path,
+                        "version": usdwear.__version__,
+                        "textures": result.textures,
+                    }
+                    textures = {c: "./" + p for c, p in result.textures.items()}
+                    exr = any(p.endswith(".exr") for p in textures.values())
+                    material = _author_material(
+                        stage, f"{scope}/{task.mesh_id}", task.geometry.extras.get("uv_set", task.settings.uv_set)
+                        if task.geometry is not None else task.settings.uv_set,
+                        textures, meta, exr,
+                    )
+                    collection = Usd.CollectionAPI.Apply(prim, COLLECTION_PREFIX + task.mesh_id)
+                    collection.CreateIncludesRel().SetTargets([Sdf.Path(task.mesh_path)])
+                    collection.CreateExpansionRuleAttr(Usd.Tokens.expandPrims)
+                    binding_api.Bind(
+                        collection,
+                        material,
+                        bindingName=COLLECTION_PREFIX + task.mesh_id,
+                        bindingStrength=UsdShade.Tokens.strongerThanDescendants,
+                    )
+        vset.SetVariantSelection(root.default_story if root.default_story in root.stories
+                                 else (root.stories[0] if root.stories else wear_settings.NONE_STORY))
+    layer.subLayerPaths.append(rel_source)
+    return layer
+
+
+# --- looking at bakes and masks ----------------------------------------------------------
+
+
+def _map_images(maps) -> dict[str, np.ndarray]:
+    """Baked maps as displayable arrays in [0, 1] (signed maps remapped from [-1, 1])."""
+    return {
+        "ao": maps.ao,
+        "curvature": maps.curvature * 0.5 + 0.5,
+        "world_normal": maps.world_normal * 0.5 + 0.5,
+        "up_facing": maps.up_facing * 0.5 + 0.5,
+        "position": _normalise_position(maps.position),
+        "coverage": maps.coverage.astype(np.float32),
+    }
+
+
+def _normalise_position(position: np.ndarray) -> np.ndarray:
+    lo = position.reshape(-1, 3).min(axis=0)
+    hi = position.reshape(-1, 3).max(axis=0)
+    return ((position - lo) / np.maximum(hi - lo, 1e-12)).astype(np.float32)
+
+
+def _prepare(stage_path, options: ProcessOptions):
+    stage = open_stage(stage_path)
+    roots = collect(stage, options)
+    scene, errors = extract_geometry(stage, roots)
+    return stage, roots, scene, errors
+
+
+def _bake_task(task: MeshTask, scene, options: ProcessOptions):
+    from usdwear.bake import BakeCache, bake_mesh
+
+    settings = bake_settings_for(task, options)
+    occluders = occluders_for(task, scene)
+    if options.cache_dir:
+        return BakeCache(options.cache_dir).get_or_bake(task.geometry, occluders, settings)[0]
+    return bake_mesh(task.geometry, occluders=occluders, settings=settings)
+
+
+def bake_to_images(stage_path, out_dir: Path, options: ProcessOptions | None = None,
+                   progress: Progress | None = None) -> tuple[list[Path], list[str]]:
+    """``usdwear bake``: bake every wear mesh and write each map as a PNG under ``out_dir``.
+
+    Returns ``(written files, errors)``.
+    """
+    from usdwear.textures import write_texture
+
+    options = options or ProcessOptions()
+    progress = progress or Progress()
+    _, roots, scene, errors = _prepare(stage_path, options)
+    tasks = [(root, task) for root in roots for task in root.meshes]
+    written = []
+    progress.start("bake", len(tasks))
+    for root, task in tasks:
+        maps = _bake_task(task, scene, options)
+        folder = Path(out_dir) / root.root_id
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, image in _map_images(maps).items():
+            path = folder / f"{task.mesh_id}.{name}.png"
+            written.append(write_texture(path, image, kind="data", bit_depth=8))
+        progress.advance()
+    progress.finish()
+    return written, errors
+
+
+def debug_maps(stage_path, mesh_path: str, story: str | None = None,
+               resolution: int | None = None, options: ProcessOptions | None = None) -> dict:
+    """Every bake map, wear mask and PBR channel of one mesh and story, for looking at.
+
+    Returns an ordered ``{name: (N, N) or (N, N, 3) float32 in [0, 1]}``.
+    """
+    from dataclasses import fields
+
+    from usdwear.layer import debug_layers
+
+    options = options or ProcessOptions()
+    options.only = [mesh_path]
+    if resolution:
+        options.resolution = resolution
+    _, roots, scene, errors = _prepare(stage_path, options)
+    found = [(r, t) for r in roots for t in r.meshes if t.mesh_path == mesh_path]
+    if not found:
+        raise UsdwearError(
+            errors[0] if errors else f"<{mesh_path}> is not a wear mesh of {stage_path}"
+        )
+    root, task = found[0]
+    story = story or root.default_story
+    if story not in task.stories:
+        raise UsdwearError(f"<{mesh_path}> has no story {story!r}; stories: {root.stories}")
+    maps = _bake_task(task, scene, options)
+    masks, channels = derive(task, story, maps)
+    images = _map_images(maps)
+    images["usage"] = story_usage(task, story, maps)
+    images.update(debug_layers(masks))
+    for f in fields(channels):
+        value = getattr(channels, f.name)
+        if isinstance(value, np.ndarray):
+            images[f.name] = value * 0.5 + 0.5 if f.name == "normal" else value
+    return images
+
+
+# --- process -------------------------------------------------------------------------------
+
+
+def _remove_unreferenced(folder: Path, keep: set[str]) -> int:
+    """Delete texture files under ``folder`` that the new overlay no longer references."""
+    removed = 0
+    if not folder.is_dir():
+        return 0
+    for path in folder.rglob("*"):
+        if path.is_file() and ".cache" not in path.relative_to(folder).parts:
+            rel = path.relative_to(folder).as_posix()
+            if rel not in keep and path.suffix in (".png", ".exr"):
+                path.unlink()
+                removed += 1
+    return removed
+
+
+def process(stage_path: str | os.PathLike, options: ProcessOptions | None = None,
+            progress: Progress | None = None) -> ProcessResult:
+    """Run every phase on one stage; see the module docstring for the guarantees."""
+    from usdwear.bake.cache import BakeCache, bake_key
+
+    options = options or ProcessOptions()
+    progress = progress or Progress()
+    started = time.monotonic()
+    source = Path(stage_path)
+    overlay = Path(options.output) if options.output else default_overlay_path(source)
+    if overlay.resolve() == source.resolve():
+        raise UsdwearError(f"{overlay}: the output would overwrite the source stage; pick -o")
+    stage = open_stage(source)
+    result = ProcessResult(source=str(source), overlay=str(overlay))
+
+    roots = collect(stage, options)
+    if not roots:
+        raise UsdwearError(
+            f"{source}: no prim carries WearAPI; apply it first: usdwear apply PRIM {source}"
+        )
+    scene, geometry_errors = extract_geometry(stage, roots)
+    previous = {} if options.force else _previous_records(overlay)
+    folder_name = texture_folder_name(overlay)
+    folder = overlay.parent / folder_name
+    cache = BakeCache(cache_directory(options, overlay))
+
+    tasks = [(root, task) for root in roots for task in root.meshes]
+    result.roots = len(roots)
+    result.meshes = len(tasks)
+    result.stories = len({s for r in roots for s in r.stories})
+    records: dict = {}
+    result.errors.extend(geometry_errors)
+
+    def run_mesh(item):
+        root, task = item
+        settings = bake_settings_for(task, options)
+        occluders = occluders_for(task, scene)
+        key = bake_key(task.geometry, occluders, settings)
+        out = []
+        maps = None
+        cached = None
+        for story in root.stories:
+            digest = inputs_hash(task, story, key, options)
+            rel = texture_paths(root, task, story, digest, options)
+            prior = previous.get((task.mesh_path, story))
+            if prior and prior[0] == digest and all((folder / p).is_file() for p in rel.values()):
+                out.append(StoryResult(task.mesh_path, story, digest,
+                                       {c: f"{folder_name}/{p}" for c, p in rel.items()}, False))
+                continue
+            if maps is None:
+                maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
+            _, channels = derive(task, story, maps)
+            write_channels(channels, folder, rel, options)
+            out.append(StoryResult(task.mesh_path, story, digest,
+                                   {c: f"{folder_name}/{p}" for c, p in rel.items()}, True))
+        return task, out, cached
+
+    progress.start("process", len(tasks))
+    jobs = max(1, int(options.jobs))
+    with ThreadPoolExecutor(jobs) as pool:
+        futures = [pool.submit(run_mesh, item) for item in tasks]
+        for (root, task), future in zip(tasks, futures):
+            try:
+                task_done, story_results, cached = future.result()
+            except (GeometryError, UsageMapError, UsdwearError) as error:
+                result.errors.append(str(error))
+                log.error("%s", error)
+                progress.advance()
+                continue
+            if cached is True:
+                result.bakes_cached += 1
+            elif cached is False:
+                result.bakes_computed += 1
+            for r in story_results:
+                records[(r.mesh_path, r.story)] = r
+                result.results.append(r)
+                n = len(r.textures)
+                if r.written:
+                    result.textures_written += n
+                else:
+                    result.textures_skipped += n
+            progress.advance()
+    progress.finish()
+
+    layer = author_overlay(source, overlay, roots, records)
+    text = layer.ExportToString()
+    if not (overlay.is_file() and overlay.read_text() == text):
+        save_layer_atomically(layer, overlay)
+    keep = {Path(p).relative_to(folder_name).as_posix()
+            for r in records.values() for p in r.textures.values()}
+    if not result.errors:
+        _remove_unreferenced(folder, keep)
+    result.seconds = time.monotonic() - started
+    return result
