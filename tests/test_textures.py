@@ -138,6 +138,14 @@ def test_two_pixel_pattern_keeps_its_orientation(tmp_path):
     # bilinear from 2 rows to 4: texel centres at source rows -0.25, 0.25, 0.75, 1.25 (clamped)
     np.testing.assert_allclose(usage, np.repeat([[1.0], [0.75], [0.25], [0.0]], 4, 1), atol=1e-6)
 
+    top_half = np.zeros((40, 40, 1), np.float32)
+    top_half[:20] = 1.0
+    usage = read_usage_map(write_fixture(tmp_path / "half.exr", top_half, "float"), resolution=8)
+    # shrinking 5x: the tent (2 output texels wide) mixes only the two rows at the border
+    np.testing.assert_allclose(usage[:3], 1.0, atol=1e-6)
+    np.testing.assert_allclose(usage[5:], 0.0, atol=1e-6)
+    assert 1.0 > usage[3, 0] > 0.5 > usage[4, 0] > 0.0
+
     left_white = np.array([[[1.0], [0.0]]], np.float32)  # 2 wide, 1 high
     usage = read_usage_map(write_fixture(tmp_path / "lr.exr", left_white, "float"), resolution=4)
     np.testing.assert_allclose(usage, np.repeat([[1.0, 0.75, 0.25, 0.0]], 4, 0), atol=1e-6)
@@ -400,3 +408,23 @@ def test_write_replaces_an_older_file_and_returns_its_path(older_texture):
 def test_temp_file_shares_folder_and_extension(tmp_path):
     temp = textures._temp_path(tmp_path / "base.png")
     assert temp.parent == tmp_path and temp.suffix == ".png" and temp.name.startswith(".base")
+
+
+def test_remove_temp_files_removes_only_what_a_killed_write_left(tmp_path):
+    stale = textures._temp_path(tmp_path / "base.exr")
+    stale.write_bytes(b"half an exr")
+    keep = [tmp_path / "base.png", tmp_path / ".notes.tmp-draft.png", tmp_path / "x.tmp-1-2.png"]
+    for path in keep:
+        path.write_bytes(b"mine")
+    assert textures.remove_temp_files(tmp_path) == [stale]
+    assert not stale.exists() and all(path.exists() for path in keep)
+
+
+@pytest.mark.parametrize("name", ["u.png", "u.tif", "u.jpg", "u.exr"])
+def test_usage_map_formats_are_accepted(tmp_path, name):
+    pixel_type = "half" if name.endswith(".exr") else "uint8"
+    stored = np.full((8, 8, 3), 0.6, np.float32)
+    path = write_fixture(tmp_path / name, stored, pixel_type)
+    # 0.6 is 8-bit code 153 exactly and within 1e-4 in half; JPEG is lossy, a flat colour nearly
+    tolerance = 2 / U8 if name.endswith(".jpg") else 1e-4
+    np.testing.assert_allclose(read_usage_map(path, resolution=8), 0.6, atol=tolerance)

@@ -321,9 +321,13 @@ def _resize(values: np.ndarray, resolution: int) -> np.ndarray:
     height, width = values.shape
     source = oiio.ImageBuf(oiio.ImageSpec(width, height, 1, "float"))
     source.set_pixels(oiio.ROI(), np.ascontiguousarray(values[:, :, None]))
-    resized = ImageBufAlgo.resize(
-        source, USAGE_RESIZE_FILTER, roi=oiio.ROI(0, resolution, 0, resolution, 0, 1, 0, 1)
-    )
+    roi = oiio.ROI(0, resolution, 0, resolution, 0, 1, 0, 1)
+    if height <= resolution and width <= resolution:
+        # pure enlargement: the tent filter is bilinear interpolation, which resample does
+        # identically (within 2e-7) and ~10x faster (1024^2 -> 2048^2: 0.04 s vs 0.36 s)
+        resized = ImageBufAlgo.resample(source, True, roi=roi)
+    else:
+        resized = ImageBufAlgo.resize(source, USAGE_RESIZE_FILTER, roi=roi)
     if resized.has_error:
         raise TextureError(f"resize to {resolution}x{resolution} failed: {resized.geterror()}")
     return np.asarray(resized.get_pixels(oiio.FLOAT), dtype=np.float32)[:, :, 0]
@@ -505,6 +509,24 @@ def _temp_path(path: Path) -> Path:
     # format from it); pid + thread keep concurrent writers of one name apart
     name = f".{path.stem}{TEMP_MARKER}{os.getpid()}-{threading.get_ident()}{path.suffix}"
     return path.with_name(name)
+
+
+def remove_temp_files(folder: str | os.PathLike) -> list[Path]:
+    """Delete temp files a killed :func:`write_texture` left in ``folder``; return them.
+
+    Only names of the form ``.<stem>.tmp-<pid>-<thread>.<png|exr>`` are touched. Call it when no
+    other writer targets the folder (e.g. at the start of ``usdwear process``).
+    """
+    removed = []
+    for candidate in sorted(Path(folder).glob(f".*{TEMP_MARKER}*")):
+        counters = candidate.stem.rpartition(TEMP_MARKER)[2].split("-")
+        known_suffix = candidate.suffix in {e.extension for e in _ENCODINGS.values()}
+        if known_suffix and len(counters) == 2 and all(c.isdigit() for c in counters):
+            candidate.unlink(missing_ok=True)
+            removed.append(candidate)
+    if removed:
+        _LOG.info("removed %d stale temp texture(s) in %s", len(removed), folder)
+    return removed
 
 
 def write_texture(
