@@ -646,7 +646,9 @@ def _check_topology(path, counts, indices, holes, point_count) -> None:
         _vt_ints(indices), _vt_ints(counts), int(point_count)
     )
     if not valid:
-        raise _error(path, "WearBadTopology", f"faceVertexIndices / faceVertexCounts: {reason}")
+        raise _error(
+            path, "WearBadTopology", f"faceVertexIndices / faceVertexCounts: {reason.rstrip('.')}"
+        )
     outside = holes[(holes < 0) | (holes >= counts.size)]
     if outside.size:
         raise _error(
@@ -665,7 +667,11 @@ def _mesh_prim_checks(prim: Usd.Prim) -> str:
     if not prim:
         raise _error(path, "WearNotAMesh", "the prim does not exist")
     if not prim.IsLoaded():
-        raise _error(path, "WearUnloadedPayload", "the prim is inside an unloaded payload")
+        raise _error(
+            path,
+            "WearUnloadedPayload",
+            "the prim has, or sits inside, a payload that is not loaded",
+        )
     if not prim.IsA(UsdGeom.Mesh):
         raise _error(path, "WearNotAMesh", f"type {prim.GetTypeName() or 'none'!r} is not Mesh")
     return path
