@@ -468,6 +468,41 @@ def test_computed_normals_are_smooth_across_a_gentle_uv_seam():
     np.testing.assert_allclose(normals[1, 2], [0, 0, 1], atol=1e-6)  # far corner stays flat
 
 
+def test_computed_normals_split_at_a_sharp_edge_but_not_at_a_gentle_one():
+    # quad A flat, quad B folded 10 degrees up along x = 1, quad C a wall at y = 0 (90 degrees)
+    gentle = math.radians(10)
+    far_x = 1 + math.cos(gentle)
+    points = np.array(
+        [
+            (0, 0, 0),
+            (1, 0, 0),
+            (1, 1, 0),
+            (0, 1, 0),  # A
+            (far_x, 0, math.sin(gentle)),
+            (far_x, 1, math.sin(gentle)),  # B with 1, 2
+            (0, 0, -1),
+            (1, 0, -1),  # C with 0, 1
+        ],
+        dtype=np.float64,
+    )
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2], [0, 7, 1], [0, 6, 7]])
+    normals = smooth_corner_normals(points, triangles)
+    up, wall = np.array([0, 0, 1.0]), np.array([0, -1.0, 0])
+    folded = np.array([-math.sin(gentle), 0, math.cos(gentle)])
+    # at point 1: A contributes one triangle (area 1/2), B two (areas 1/2 each), C one (1/2)
+    expected = 0.5 * up + 1.0 * folded
+    np.testing.assert_allclose(normals[0, 1], expected / np.linalg.norm(expected), atol=1e-6)
+    np.testing.assert_allclose(normals[2, 0], normals[0, 1], atol=1e-6)
+    np.testing.assert_allclose(normals[4, 2], wall, atol=1e-6)  # the wall keeps its hard edge
+
+
+def test_uv_indices_out_of_range_raise_bad_primvar():
+    _, prim = quad_stage(st_indices=[0, 1, 2, 9])
+    with pytest.raises(GeometryError) as raised:
+        extract_mesh(prim)
+    assert raised.value.code == "WearBadPrimvar"
+
+
 # ------------------------------------------------------------------ time samples, payloads, codes
 
 
@@ -554,3 +589,12 @@ def test_scene_meshes_skips_broken_meshes_with_a_warning(caplog):
     with caplog.at_level(logging.WARNING, logger="usdwear.usd.geometry"):
         assert scene_meshes(stage) == []
     assert "WearOccluderSkipped" in caplog.text and "WearNonFinitePoints" in caplog.text
+
+
+def test_scene_meshes_reports_unloaded_payloads(caplog):
+    stage = Usd.Stage.Open(str(BAD / "unloaded_payload.usda"), Usd.Stage.LoadNone)
+    with caplog.at_level(logging.WARNING, logger="usdwear.usd.geometry"):
+        assert scene_meshes(stage) == []
+    assert "WearUnloadedPayload" in caplog.text
+    stage.Load("/Asset")
+    assert [geometry.prim_path for geometry in scene_meshes(stage)] == ["/Asset/Mesh"]
