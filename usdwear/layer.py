@@ -1,0 +1,158 @@
+"""Layer the materials through the masks into PBR channels (thesis 4.1 box D).
+
+Order, bottom to top: under-material ▸ paint ▸ dirt stain, film, deposit ▸ exposed
+under-surface where the paint wore through ▸ dust. Pure arrays in, arrays out.
+
+Normal maps are tangent space, OpenGL convention: +X towards increasing ``u`` (increasing
+column), +Y towards increasing ``t`` (decreasing row, row 0 is the top), +Z towards the viewer.
+They come from the gradient of the combined height (metres) in texture space, divided by
+``maps.texel_size`` (metres per texel), i.e. from the UV layout itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from usdwear.bake.maps import BakedMaps
+from usdwear.materials.dirt import DIRT_LEVELS
+from usdwear.wear import ops
+from usdwear.wear.masks import (
+    PatternCache,
+    WearMasks,
+    WearParameters,
+    compute_masks,
+    precompute_patterns,
+)
+
+#: how much the micro relief's cavities darken the baked AO (0 = baked AO only)
+MICRO_OCCLUSION = 0.25
+#: smallest texel size used for the normal map, metres (guards empty texels)
+MIN_TEXEL_SIZE = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class PBRChannels:
+    """UsdPreviewSurface inputs of one mesh in one story.
+
+    Attributes
+    ----------
+    base_color : (N, N, 3) float32
+        Linear Rec.709 albedo in [0, 1] (the texture writer converts to sRGB).
+    roughness : (N, N) float32 in [0, 1].
+    normal : (N, N, 3) float32
+        Unit tangent-space normals, +Y = towards increasing t (OpenGL), z > 0.
+    occlusion : (N, N) float32 in [0, 1].
+    height : (N, N) float32
+        Combined relief in metres (what the normal map was derived from).
+    metallic : float
+        Always 0: every layer is a dielectric.
+    """
+
+    base_color: np.ndarray
+    roughness: np.ndarray
+    normal: np.ndarray
+    occlusion: np.ndarray
+    height: np.ndarray
+    metallic: float = 0.0
+
+
+def normal_from_height(height: np.ndarray, texel_size: np.ndarray) -> np.ndarray:
+    """Tangent-space unit normals (N, N, 3) float32 from a height map.
+
+    Parameters
+    ----------
+    height : (N, N) float32, metres.
+    texel_size : (N, N) float32, metres per texel.
+
+    ``n = normalize(-dh/dx, -dh/dy, 1)`` with ``x`` along increasing column and ``y`` along
+    increasing ``t`` = decreasing row (so ``-dh/dy = +dh/drow / texel_size``).
+    """
+    height = np.asarray(height, dtype=np.float32)
+    size = np.maximum(np.asarray(texel_size, dtype=np.float32), np.float32(MIN_TEXEL_SIZE))
+    inv = np.float32(1.0) / size
+    if min(height.shape) > 1:
+        d_row, d_col = np.gradient(height)
+    else:
+        d_row = d_col = np.zeros_like(height)
+    normal = np.empty(height.shape + (3,), dtype=np.float32)
+    normal[..., 0] = -d_col * inv
+    normal[..., 1] = d_row * inv
+    normal[..., 2] = 1.0
+    length = np.sqrt(np.einsum("...i,...i->...", normal, normal))
+    normal /= length[..., None]
+    return normal
+
+
+def layer(
+    maps: BakedMaps,
+    masks: WearMasks,
+    params: WearParameters,
+    *,
+    patterns: PatternCache | None = None,
+) -> PBRChannels:
+    """Composite under-material, paint, dirt, exposed under-surface and dust (box D).
+
+    Parameters
+    ----------
+    maps : BakedMaps
+    masks : WearMasks
+        From :func:`usdwear.wear.masks.compute_masks` for the same maps and parameters.
+    params : WearParameters
+    patterns : PatternCache, optional
+        The one the masks were computed with (its materials are reused); built if omitted.
+    """
+    if patterns is None:
+        patterns = precompute_patterns(maps, params)
+    under, coat = patterns.under, patterns.paint
+    wear = masks.edge_wear
+    keep = np.float32(1.0) - wear
+
+    color = coat.base_color.copy()
+    roughness = coat.roughness.copy()
+    height = coat.height.copy()
+    for level in DIRT_LEVELS:
+        sample = patterns.dirt[level]
+        mask = masks.dirt(level)
+        color = ops.lerp(color, sample.base_color, mask)
+        roughness = ops.lerp(roughness, sample.roughness, mask)
+        height += sample.height * (mask * keep)
+    # exposed under-surface on top of the dirt: the coat (and what sat on it) is gone there
+    color = ops.lerp(color, under.base_color, wear)
+    roughness = ops.lerp(roughness, under.roughness, wear)
+    height = ops.lerp(height, under.height, wear)
+    color = ops.lerp(color, patterns.dust.base_color, masks.dust)
+    roughness = ops.lerp(roughness, patterns.dust.roughness, masks.dust)
+    height += patterns.dust.height * masks.dust
+
+    relief = ops.lerp(coat.relief(), under.relief(), wear)
+    cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
+    occlusion = np.clip(np.asarray(maps.ao, dtype=np.float32), 0.0, 1.0)
+    occlusion = occlusion * (np.float32(1.0) - np.float32(MICRO_OCCLUSION) * cavity)
+
+    return PBRChannels(
+        base_color=np.clip(color, 0.0, 1.0).astype(np.float32, copy=False),
+        roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32, copy=False),
+        normal=normal_from_height(height, maps.texel_size),
+        occlusion=np.clip(occlusion, 0.0, 1.0).astype(np.float32, copy=False),
+        height=height.astype(np.float32, copy=False),
+    )
+
+
+def derive(
+    maps: BakedMaps,
+    usage: np.ndarray,
+    params: WearParameters,
+    *,
+    patterns: PatternCache | None = None,
+) -> tuple[WearMasks, PBRChannels]:
+    """Masks and PBR channels of one mesh in one story (the pipeline's facade).
+
+    Pass the same ``patterns`` (from :func:`precompute_patterns`) for every story of a mesh so
+    the noise and materials are evaluated once.
+    """
+    if patterns is None:
+        patterns = precompute_patterns(maps, params)
+    masks = compute_masks(maps, usage, params, patterns=patterns)
+    return masks, layer(maps, masks, params, patterns=patterns)

@@ -1,0 +1,56 @@
+"""The result of every procedural material: linear colour, roughness and height per texel."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: physically plausible range of linear albedo for dielectrics (charcoal .. fresh snow)
+ALBEDO_RANGE = (0.02, 0.9)
+
+
+@dataclass(frozen=True, eq=False)
+class MaterialSample:
+    """One material evaluated on the texels of a mesh.
+
+    Attributes
+    ----------
+    base_color : (N, N, 3) float32
+        Linear Rec.709 albedo, within :data:`ALBEDO_RANGE`.
+    roughness : (N, N) float32
+        Perceptual roughness in [0, 1].
+    height : (N, N) float32
+        Surface relief in **metres** around the nominal surface (0 = nominal, < 0 = pits).
+    relief_depth : float
+        Typical peak-to-valley depth of ``height`` in metres: ``height / relief_depth + 0.5``
+        is a unitless [0, 1]-ish relief the wear filters read (thesis 4.1 box C).
+    """
+
+    base_color: np.ndarray
+    roughness: np.ndarray
+    height: np.ndarray
+    relief_depth: float
+
+    def relief(self) -> np.ndarray:
+        """(N, N) float32 unitless relief in [0, 1]: 0 deep pits / grooves, 1 peaks."""
+        out = self.height * np.float32(1.0 / self.relief_depth) + np.float32(0.5)
+        return np.clip(out, 0.0, 1.0)
+
+
+def tint(variation: np.ndarray, color, amount: float) -> np.ndarray:
+    """(N, N, 3) float32 colour ``color * (1 + amount * (2 variation - 1))``, clipped to albedo.
+
+    ``variation`` is an (N, N) [0, 1] noise with mean ~0.5; ``amount`` the relative swing.
+    """
+    color = np.asarray(color, dtype=np.float32)
+    factor = np.float32(1.0) + np.float32(amount) * (np.float32(2.0) * variation - np.float32(1.0))
+    return np.clip(factor[..., None] * color, *ALBEDO_RANGE).astype(np.float32)
+
+
+def check_position(position: np.ndarray) -> np.ndarray:
+    """Validate an (N, N, 3) object-space position map (metres) and return it as float32."""
+    position = np.asarray(position, dtype=np.float32)
+    if position.ndim != 3 or position.shape[-1] != 3:
+        raise ValueError(f"position must be (N, N, 3) metres, got {position.shape}")
+    return position

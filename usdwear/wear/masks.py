@@ -1,0 +1,548 @@
+"""Imperfection masks from baked maps and usage: edge wear, dirt x3, dust (thesis 3.2, 4.1).
+
+Two phases, so a story change costs only the second:
+
+1. :func:`precompute_patterns` (once per mesh and seed): every 3D noise, the materials, and the
+   story-independent parts of the filters (edge-wear looks, dirt base, dust base, the slope
+   blur of the usage map). Noise is evaluated on object-space position, so patterns neither
+   repeat nor break at UV seams (the limitations of the thesis's Substance filters, 3.2.1-3.2.3).
+2. :func:`compute_masks` (per story): usage enters, masks come out, all cheap array ops.
+
+Where each filter comes from:
+
+- *edge wear* (4.1, custom scratch filter): box A slope-blurs the usage map and makes a high and
+  a low variation of it (multiplied with exposure, broken up by grunge); box B fades wear on
+  steep faces by darkening their AO and gives them the low-use (grain) look; box C adds the
+  under-material's relief to curvature and AO so paint breaks along pores / grain; box D has two
+  metal-edge-wear looks (high use: large standard grunge, higher level and contrast; low use:
+  grain-following grunge, lower level and contrast); box E the stairs switch (up-facing convex
+  texels only, own pattern); box F overlays the high variation of usage on the high look, adds
+  the low look masked by the low variation, adds stairs, then a histogram scan.
+- *dirt* (3.2.1 + 4.1 custom dirt filter): occlusion from AO brightened on steep faces (box B),
+  minus curvature (dirt avoids edges), times a dirt grunge; three usage bands with thresholds
+  :data:`DIRT_THRESHOLDS` (box C), broken up by the overlay of the high and low wear results;
+  stain near heavy use, faint film at medium, dark deposit where use is low and occlusion high.
+- *dust* (3.2.2): usage near zero, up-facing, accessible (AO high), noisy; "one or the other" with
+  dirt (3.2.4): on every texel only the stronger of dust and dirt stays.
+
+All masks are (N, N) float32 in [0, 1], row 0 = top, like the maps.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from usdwear.bake.maps import BakedMaps
+from usdwear.materials import UNDER_MATERIALS, MaterialSample, dirt, dust, paint
+from usdwear.materials.dirt import DIRT_LEVELS
+from usdwear.materials.sample import ALBEDO_RANGE
+from usdwear.materials.wood import grain_stretch
+from usdwear.wear import noise, ops
+from usdwear.wear.usage import UsageInputError
+
+log = logging.getLogger(__name__)
+
+# --- usage bands (thesis 4.1 box C) ------------------------------------------------------------
+#: usage at or above which dirt is a stain / a film / a deposit (below the last: dust country)
+DIRT_THRESHOLDS = (0.46, 0.24, 0.08)
+#: half-width of the soft transition around each threshold (smaller than the gaps between them)
+DIRT_BAND_SOFTNESS = 0.05
+
+# --- slope blur of the usage map (box A) ------------------------------------------------------
+#: slope blur distance as a fraction of pattern_scale (converted to texels per mesh)
+USAGE_SLOPE_DISTANCE = 0.06
+USAGE_SLOPE_SAMPLES = 3
+#: size of the grunge that drives the slope blur, fraction of pattern_scale
+USAGE_SLOPE_GRUNGE_SIZE = 0.4
+
+# --- exposure (AO) and steep faces (box B) ------------------------------------------------------
+#: AO at or below which a texel counts as sheltered (no impact wear), at 1 fully exposed
+EXPOSURE_AO_RANGE = (0.45, 0.95)
+#: |up_facing| below the first value is a wall (steep) face, above the second a floor/ceiling
+WALL_UP_RANGE = (0.35, 0.7)
+#: factor on AO of wall faces for edge wear (fades scratches there, box B)
+WALL_AO_FADE = 0.65
+#: how much of the low-use (grain) grunge walls use instead of the standard one
+WALL_PATTERN_MIX = 0.7
+#: up_facing below the first value holds no dirt, above the second holds it fully
+DIRT_HOLD_UP_RANGE = (0.3, 0.65)
+#: up_facing range for dust (flatter than for dirt: dust slides off sooner)
+DUST_UP_RANGE = (0.55, 0.85)
+
+# --- edge shape (boxes A, C) -------------------------------------------------------------------
+#: curvature at which a convex edge counts fully
+CURVATURE_FULL = 0.5
+#: how much the under-material's relief adds to curvature (peaks break first, box C)
+RELIEF_TO_CURVATURE = 0.5
+#: how much the under-material's relief multiplies exposure (pits are sheltered, box C)
+RELIEF_TO_EXPOSURE = 0.35
+#: grunge never removes more than this fraction of the edge mask
+GRUNGE_FLOOR = 0.3
+
+# --- the two metal-edge-wear looks (box D) -----------------------------------------------------
+#: high use: standard grunge, scaled larger, higher level and contrast (sharp chips)
+HIGH_GRUNGE_SIZE = 0.5
+HIGH_WEAR_LEVEL = 0.62
+HIGH_WEAR_CONTRAST = 0.75
+#: low use: grain-following grunge, smaller, lower level and contrast (natural fall-off)
+LOW_GRUNGE_SIZE = 0.12
+LOW_GRAIN_STRETCH = 6.0
+LOW_WEAR_LEVEL = 0.45
+LOW_WEAR_CONTRAST = 0.5
+#: stairs (box E): own pattern, settings near the low look
+STAIRS_GRUNGE_SIZE = 0.25
+STAIRS_WEAR_LEVEL = 0.55
+STAIRS_WEAR_CONTRAST = 0.5
+#: up_facing and curvature ranges that make a step edge
+STAIRS_UP_RANGE = (0.5, 0.8)
+STAIRS_CURVATURE_RANGE = (0.05, 0.35)
+
+# --- usage variations and the final mix (boxes A, F) -------------------------------------------
+#: high variation: starts at this usage, peaks below 1 so overlay keeps the filter's shape
+HIGH_USE_START = 0.35
+HIGH_USE_PEAK = 0.65
+#: low variation: ramps over this usage range
+LOW_USE_RANGE = (0.12, 0.6)
+#: how much grunge breaks up the usage variations
+USAGE_BREAKUP = 0.6
+#: final histogram scan (its window starts above 0, so no usage keeps no wear)
+EDGE_SCAN_POSITION = 0.55
+EDGE_SCAN_CONTRAST = 0.4
+
+# --- dirt (3.2.1, 4.1) ------------------------------------------------------------------------
+#: occlusion (1 - adjusted AO) that counts as fully occluded
+OCCLUSION_FULL = 0.5
+#: how strongly convex curvature removes dirt
+DIRT_EDGE_MASKING = 1.0
+DIRT_GRUNGE_SIZE = 0.2
+DIRT_GRUNGE_AMOUNT = 0.6
+#: how much dirt grunge and wear results shift the usage bands (break-up, box C)
+DIRT_BAND_BREAKUP = 0.5
+DIRT_WEAR_PUSH = 0.35
+#: per level, heavy to low use: histogram scan (level, contrast) of the dirt base and amount
+DIRT_LEVEL_SCAN = {"stain": (0.8, 0.3), "film": (0.7, 0.2), "deposit": (0.4, 0.45)}
+DIRT_AMOUNT = {"stain": 0.5, "film": 0.22, "deposit": 0.95}
+
+# --- dust (3.2.2) -----------------------------------------------------------------------------
+DUST_NOISE_SIZE = 0.3
+DUST_NOISE_RANGE = (0.2, 0.7)
+DUST_AMOUNT = 0.9
+
+
+class PatternMismatchError(UsageInputError):
+    """A :class:`PatternCache` was built for other maps or other parameters."""
+
+
+@dataclass(frozen=True)
+class WearParameters:
+    """The artist's parameters of one mesh (thesis 3.3: only what is needed).
+
+    Attributes
+    ----------
+    under_material : str
+        ``'cement'`` or ``'wood'``: what the paint covers and worn paint reveals.
+    paint_color : (3,) float
+        Linear Rec.709 albedo of the paint, each in [0.02, 0.9].
+    stairs : bool
+        Extra wear along up-facing convex edges (steps).
+    pattern_scale : float
+        Material and grunge scale in metres, > 0.
+    seed : int
+        Pattern seed, >= 0.
+    grain_axis : int
+        Object-space axis (0 X, 1 Y, 2 Z) the wood grain runs along.
+    """
+
+    under_material: str = "cement"
+    paint_color: tuple[float, float, float] = (0.42, 0.45, 0.40)
+    stairs: bool = False
+    pattern_scale: float = 0.25
+    seed: int = 0
+    grain_axis: int = 0
+
+    def __post_init__(self):
+        if self.under_material not in UNDER_MATERIALS:
+            raise UsageInputError(
+                "under_material", self.under_material, f"must be one of {sorted(UNDER_MATERIALS)}"
+            )
+        color = tuple(float(c) for c in self.paint_color)
+        if len(color) != 3 or not all(ALBEDO_RANGE[0] <= c <= ALBEDO_RANGE[1] for c in color):
+            raise UsageInputError(
+                "paint_color", self.paint_color, f"needs 3 components in {list(ALBEDO_RANGE)}"
+            )
+        object.__setattr__(self, "paint_color", color)
+        if not (np.isfinite(self.pattern_scale) and self.pattern_scale > 0):
+            raise UsageInputError("pattern_scale", self.pattern_scale, "must be > 0 metres")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise UsageInputError("seed", self.seed, "must be an integer >= 0")
+        grain_stretch(self.grain_axis)
+
+
+@dataclass(frozen=True, eq=False)
+class PatternCache:
+    """Story-independent arrays of one mesh for one :class:`WearParameters` (see module doc).
+
+    Every (N, N) array is float32 in [0, 1] unless said otherwise.
+    """
+
+    key: tuple
+    resolution: int
+    under: MaterialSample
+    paint: MaterialSample
+    dirt: dict[str, MaterialSample]
+    dust: MaterialSample
+    usage_warp: ops.SlopeWarp
+    wall: np.ndarray
+    dirt_hold: np.ndarray
+    exposure: np.ndarray
+    edge_base: np.ndarray
+    grunge_high: np.ndarray
+    grunge_low: np.ndarray
+    grunge_stairs: np.ndarray
+    edge_filter_high: np.ndarray
+    edge_filter_low: np.ndarray
+    stairs_filter: np.ndarray
+    dirt_base: np.ndarray
+    dirt_edge_keep: np.ndarray
+    dirt_grunge: np.ndarray
+    dust_base: np.ndarray
+
+    def debug_layers(self) -> dict[str, np.ndarray]:
+        """Every (N, N) intermediate by name (prefixed ``pattern_``)."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray) and value.ndim == 2:
+                out[f"pattern_{f.name}"] = value
+        out["pattern_under_relief"] = self.under.relief()
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class WearMasks:
+    """The imperfection masks of one mesh in one story; each (N, N) float32 in [0, 1].
+
+    Attributes
+    ----------
+    usage : slope-blurred usage the masks were derived from.
+    edge_wear_high, edge_wear_low : the high- and low-use wear results (box G outputs).
+    stairs_wear : extra step-edge wear (zero when the stairs switch is off).
+    edge_wear : combined, histogram-scanned: where paint is worn through.
+    dirt_stain, dirt_film, dirt_deposit : the three dirt levels, heavy to low use.
+    dust : dust; never non-zero on a texel where any dirt level is.
+    extras : further named (N, N) intermediates for the debug view.
+    """
+
+    usage: np.ndarray
+    edge_wear_high: np.ndarray
+    edge_wear_low: np.ndarray
+    stairs_wear: np.ndarray
+    edge_wear: np.ndarray
+    dirt_stain: np.ndarray
+    dirt_film: np.ndarray
+    dirt_deposit: np.ndarray
+    dust: np.ndarray
+    extras: dict = field(default_factory=dict)
+
+    def dirt(self, level: str) -> np.ndarray:
+        """Mask of one dirt level by name (``'stain'``, ``'film'``, ``'deposit'``)."""
+        return getattr(self, f"dirt_{level}")
+
+
+def _pattern_key(maps: BakedMaps, params: WearParameters) -> tuple:
+    return (
+        maps.resolution,
+        params.under_material,
+        params.paint_color,
+        float(params.pattern_scale),
+        int(params.seed),
+        int(params.grain_axis),
+    )
+
+
+def _texels_per_metre(maps: BakedMaps) -> float:
+    sizes = maps.texel_size[maps.coverage] if maps.coverage.any() else maps.texel_size.ravel()
+    sizes = sizes[np.isfinite(sizes) & (sizes > 0)]
+    return 1.0 / float(np.median(sizes)) if sizes.size else 0.0
+
+
+def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache:
+    """Everything of the wear filters that does not depend on the story (see module doc).
+
+    Costs a handful of 3D noise evaluations over the texels; reuse the result for every story
+    of the mesh (and cache it on disk beside the bake if you like: it is a pure function of
+    ``maps`` and ``params``).
+    """
+    n = maps.resolution
+    position = np.asarray(maps.position, dtype=np.float32)
+    s = float(params.pattern_scale)
+    seed = int(params.seed)
+    one = np.float32(1.0)
+
+    under_fn = UNDER_MATERIALS[params.under_material]
+    if params.under_material == "wood":
+        under = under_fn(position, pattern_scale=s, seed=seed, grain_axis=params.grain_axis)
+        low_stretch = tuple(LOW_GRAIN_STRETCH if a == params.grain_axis else 1.0 for a in range(3))
+    else:
+        under = under_fn(position, pattern_scale=s, seed=seed)
+        low_stretch = (1.0, 1.0, 1.0)
+    coat = paint(under, params.paint_color, position, pattern_scale=s, seed=seed)
+    dirt_samples = {
+        level: dirt(position, level=level, pattern_scale=s, seed=seed) for level in DIRT_LEVELS
+    }
+    dust_sample = dust(position, pattern_scale=s, seed=seed)
+    relief = under.relief()
+
+    ao = np.clip(np.asarray(maps.ao, dtype=np.float32), 0.0, 1.0)
+    curvature = np.clip(np.asarray(maps.curvature, dtype=np.float32), -1.0, 1.0)
+    up = np.clip(np.asarray(maps.up_facing, dtype=np.float32), -1.0, 1.0)
+    convex = ops.levels(curvature, in_low=0.0, in_high=CURVATURE_FULL)
+
+    # box B: steep faces. Walls by |up|; dirt and dust need an up-facing surface to rest on.
+    wall = one - ops.smoothstep(np.abs(up), *WALL_UP_RANGE)
+    dirt_hold = ops.smoothstep(up, *DIRT_HOLD_UP_RANGE)
+
+    # boxes A-C: exposure and edge shape, the under-material's relief shaping both
+    ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
+    exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+    exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
+    edge_shape = ops.clamp01(convex + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5)))
+    edge_base = edge_shape * exposure
+
+    # box D: grunges (standard for high use, grain-following for low use, own one for stairs)
+    blotches = noise.fbm(position, scale=s * HIGH_GRUNGE_SIZE, seed=seed + 101, octaves=4)
+    chips = noise.worley(position, scale=s * HIGH_GRUNGE_SIZE * 0.3, seed=seed + 102)
+    grunge_high = ops.levels(
+        np.float32(0.65) * blotches + np.float32(0.35) * chips, in_low=0.3, in_high=0.7
+    )
+    grain = noise.fbm(
+        position, scale=s * LOW_GRUNGE_SIZE, seed=seed + 103, octaves=3, stretch=low_stretch
+    )
+    grunge_low = ops.levels(
+        np.float32(0.55) * grain + np.float32(0.45) * relief, in_low=0.25, in_high=0.75
+    )
+    grunge_stairs = ops.levels(
+        noise.fbm(position, scale=s * STAIRS_GRUNGE_SIZE, seed=seed + 104, octaves=3),
+        in_low=0.3,
+        in_high=0.7,
+    )
+    floor = np.float32(GRUNGE_FLOOR)
+    high_pattern = ops.lerp(grunge_high, grunge_low, wall * np.float32(WALL_PATTERN_MIX))
+    edge_filter_high = ops.histogram_scan(
+        edge_base * (floor + (one - floor) * high_pattern),
+        position=HIGH_WEAR_LEVEL,
+        contrast=HIGH_WEAR_CONTRAST,
+    )
+    edge_filter_low = ops.histogram_scan(
+        edge_base * (floor + (one - floor) * grunge_low),
+        position=LOW_WEAR_LEVEL,
+        contrast=LOW_WEAR_CONTRAST,
+    )
+    # box E: step edges = up-facing AND convex; raw AO (its own AO input), exactly 0 elsewhere
+    step_edge = ops.smoothstep(up, *STAIRS_UP_RANGE) * ops.smoothstep(
+        curvature, *STAIRS_CURVATURE_RANGE
+    )
+    stairs_exposure = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+    stairs_filter = step_edge * ops.histogram_scan(
+        step_edge * stairs_exposure * (floor + (one - floor) * grunge_stairs),
+        position=STAIRS_WEAR_LEVEL,
+        contrast=STAIRS_WEAR_CONTRAST,
+    )
+
+    # dirt: AO brightened on steep faces (box B), occlusion, minus curvature, times grunge
+    ao_dirt = ao + (one - ao) * (one - dirt_hold)
+    occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=OCCLUSION_FULL)
+    dirt_grunge = noise.fbm(position, scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
+    dirt_edge_keep = ops.clamp01(one - np.float32(DIRT_EDGE_MASKING) * convex)
+    dirt_base = occlusion * dirt_edge_keep
+    dirt_base *= one - np.float32(DIRT_GRUNGE_AMOUNT) * (one - dirt_grunge)
+
+    # dust: up-facing, accessible, noisy
+    dust_noise = ops.levels(
+        noise.fbm(position, scale=s * DUST_NOISE_SIZE, seed=seed + 106, octaves=3),
+        in_low=DUST_NOISE_RANGE[0],
+        in_high=DUST_NOISE_RANGE[1],
+    )
+    accessible = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+    dust_base = ops.smoothstep(up, *DUST_UP_RANGE) * accessible * dust_noise
+    dust_base *= np.float32(DUST_AMOUNT)
+
+    # box A: slope blur of the usage map along a grunge, distance in texels of this mesh
+    slope_grunge = noise.fbm(
+        position, scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3
+    )
+    distance_px = USAGE_SLOPE_DISTANCE * s * _texels_per_metre(maps)
+    distance_px = float(np.clip(distance_px, 0.0, n / 8.0))
+    usage_warp = ops.slope_warp(slope_grunge, distance_px=distance_px, samples=USAGE_SLOPE_SAMPLES)
+
+    return PatternCache(
+        key=_pattern_key(maps, params),
+        resolution=n,
+        under=under,
+        paint=coat,
+        dirt=dirt_samples,
+        dust=dust_sample,
+        usage_warp=usage_warp,
+        wall=wall,
+        dirt_hold=dirt_hold,
+        exposure=exposure,
+        edge_base=edge_base,
+        grunge_high=grunge_high,
+        grunge_low=grunge_low,
+        grunge_stairs=grunge_stairs,
+        edge_filter_high=edge_filter_high,
+        edge_filter_low=edge_filter_low,
+        stairs_filter=stairs_filter,
+        dirt_base=dirt_base,
+        dirt_edge_keep=dirt_edge_keep,
+        dirt_grunge=dirt_grunge,
+        dust_base=dust_base,
+    )
+
+
+def _check_usage(usage: np.ndarray, n: int) -> np.ndarray:
+    usage = np.asarray(usage, dtype=np.float32)
+    if usage.shape != (n, n):
+        raise UsageInputError("usage", usage.shape, f"must be ({n}, {n}) like the baked maps")
+    if not np.isfinite(usage).all():
+        raise UsageInputError("usage", "non-finite values", "must be finite")
+    return np.clip(usage, 0.0, 1.0)
+
+
+def compute_masks(
+    maps: BakedMaps,
+    usage: np.ndarray,
+    params: WearParameters,
+    *,
+    patterns: PatternCache | None = None,
+) -> WearMasks:
+    """Derive the imperfection masks of one mesh in one story.
+
+    Parameters
+    ----------
+    maps : BakedMaps
+    usage : (N, N) float32 in [0, 1]
+        Usage per texel (:func:`usdwear.wear.usage.remap_usage`), row 0 = top.
+    params : WearParameters
+    patterns : PatternCache, optional
+        From :func:`precompute_patterns` with the same maps and parameters; computed if omitted.
+
+    Returns
+    -------
+    WearMasks
+        Edge wear is 0 wherever the slope-blurred usage is 0 and never decreases when usage rises;
+        dirt is 0 on faces that cannot hold it; dust and dirt never share a texel.
+    """
+    if patterns is None:
+        patterns = precompute_patterns(maps, params)
+    elif patterns.key != _pattern_key(maps, params):
+        raise PatternMismatchError(
+            "patterns",
+            patterns.key,
+            f"were built for other maps/parameters; expected "
+            f"{_pattern_key(maps, params)}: call precompute_patterns(maps, params)",
+        )
+    one = np.float32(1.0)
+    used = patterns.usage_warp.apply(_check_usage(usage, maps.resolution))
+
+    # box A: high and low variations of usage, broken up by grunge, high one times exposure
+    usage_high = ops.levels(used, in_low=HIGH_USE_START, in_high=1.0, out_high=HIGH_USE_PEAK)
+    usage_high *= one - np.float32(USAGE_BREAKUP) * (one - patterns.grunge_high)
+    usage_high *= patterns.exposure
+    usage_low = ops.levels(used, in_low=LOW_USE_RANGE[0], in_high=LOW_USE_RANGE[1])
+    usage_low *= one - np.float32(USAGE_BREAKUP) * (one - patterns.grunge_low)
+
+    # box F: overlay the high usage on the high look, add the low look and the stairs, scan
+    edge_wear_high = ops.overlay(usage_high, patterns.edge_filter_high)
+    edge_wear_low = usage_low * patterns.edge_filter_low
+    combined = ops.screen(edge_wear_high, edge_wear_low)
+    if params.stairs:
+        stairs_wear = usage_low * patterns.stairs_filter
+        combined = ops.screen(combined, stairs_wear)
+    else:
+        stairs_wear = np.zeros_like(combined)
+    edge_wear = ops.histogram_scan(
+        combined, position=EDGE_SCAN_POSITION, contrast=EDGE_SCAN_CONTRAST
+    )
+
+    # box C: usage bands for dirt, broken up by dirt grunge and the overlay of the wear results
+    wear_mix = ops.overlay(edge_wear_high, edge_wear_low)
+    breakup = ops.clamp01(
+        np.float32(0.5)
+        + np.float32(DIRT_BAND_BREAKUP) * (patterns.dirt_grunge - np.float32(0.5))
+        + np.float32(DIRT_WEAR_PUSH) * wear_mix
+    )
+    usage_dirt = ops.overlay(used, breakup)
+    soft = DIRT_BAND_SOFTNESS
+    above = [ops.smoothstep(usage_dirt, t - soft, t + soft) for t in DIRT_THRESHOLDS]
+    bands = {
+        "stain": above[0],
+        "film": above[1] - above[0],
+        "deposit": above[2] - above[1],
+    }
+    dust_band = one - above[2]
+
+    # box E: each band times its own scan of the dirt base, on faces that can hold dirt
+    dirt_masks = {}
+    for level in DIRT_LEVELS:
+        position, contrast = DIRT_LEVEL_SCAN[level]
+        scanned = ops.histogram_scan(patterns.dirt_base, position=position, contrast=contrast)
+        mask = np.clip(bands[level], 0.0, 1.0) * scanned
+        mask *= patterns.dirt_hold * patterns.dirt_edge_keep * np.float32(DIRT_AMOUNT[level])
+        dirt_masks[level] = mask
+
+    # 3.2.4 "one or the other": the stronger of dust and dirt takes the texel
+    dust_wanted = dust_band * patterns.dust_base
+    dirt_any = np.maximum(
+        np.maximum(dirt_masks["stain"], dirt_masks["film"]), dirt_masks["deposit"]
+    )
+    dust_wins = dust_wanted > dirt_any
+    dust_mask = np.where(dust_wins, dust_wanted, np.float32(0.0))
+    for level in DIRT_LEVELS:
+        dirt_masks[level] = np.where(dust_wins, np.float32(0.0), dirt_masks[level])
+
+    extras = {
+        "usage_high": usage_high,
+        "usage_low": usage_low,
+        "wear_combined": combined,
+        "wear_mix": wear_mix,
+        "usage_dirt": usage_dirt,
+        "band_stain": bands["stain"],
+        "band_film": bands["film"],
+        "band_deposit": bands["deposit"],
+        "band_dust": dust_band,
+        "dust_wanted": dust_wanted,
+    }
+    return WearMasks(
+        usage=used,
+        edge_wear_high=edge_wear_high,
+        edge_wear_low=edge_wear_low,
+        stairs_wear=stairs_wear,
+        edge_wear=edge_wear,
+        dirt_stain=dirt_masks["stain"],
+        dirt_film=dirt_masks["film"],
+        dirt_deposit=dirt_masks["deposit"],
+        dust=dust_mask,
+        extras=extras,
+    )
+
+
+def debug_layers(masks: WearMasks, patterns: PatternCache | None = None) -> dict[str, np.ndarray]:
+    """Every mask and intermediate by name: ``{name: (N, N) float32 in [0, 1]}``.
+
+    Pass ``patterns`` to include the story-independent intermediates (``pattern_*``) too.
+    Names are stable identifiers, safe as file names.
+    """
+    out = {}
+    for f in fields(masks):
+        if f.name == "extras":
+            continue
+        out[f.name] = getattr(masks, f.name)
+    for name, value in masks.extras.items():
+        out[name] = value
+    if patterns is not None:
+        out.update(patterns.debug_layers())
+    return {name: np.clip(np.asarray(v, np.float32), 0.0, 1.0) for name, v in out.items()}

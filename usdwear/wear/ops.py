@@ -1,0 +1,223 @@
+"""Vectorised float32 image operations of the wear filters (the Substance nodes of thesis 4.1).
+
+Every function takes ``(N, N)`` (or any-shape, where noted) float32 arrays, returns a new array of
+the same shape and dtype, and never produces NaN or infinity for finite input. Values are meant
+to live in [0, 1]; functions whose name says so clamp.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+_EPS = np.float32(1e-6)
+
+
+def _f32(image) -> np.ndarray:
+    return np.asarray(image, dtype=np.float32)
+
+
+def clamp01(image: np.ndarray) -> np.ndarray:
+    """Clamp to [0, 1] (any shape, float32)."""
+    return np.clip(_f32(image), 0.0, 1.0)
+
+
+def smoothstep(image: np.ndarray, edge0: float, edge1: float) -> np.ndarray:
+    """Hermite step: exactly 0 at or below ``edge0``, exactly 1 at or above ``edge1``.
+
+    Any shape, float32. ``edge0 < edge1`` is required; for a falling step swap the arguments of
+    the result (``1 - smoothstep``).
+    """
+    if not edge0 < edge1:
+        raise ValueError(f"smoothstep needs edge0 < edge1, got {edge0!r}, {edge1!r}")
+    t = (_f32(image) - np.float32(edge0)) * np.float32(1.0 / (edge1 - edge0))
+    np.clip(t, 0.0, 1.0, out=t)
+    return t * t * (np.float32(3.0) - np.float32(2.0) * t)
+
+
+def levels(
+    image: np.ndarray,
+    *,
+    in_low: float = 0.0,
+    in_high: float = 1.0,
+    gamma: float = 1.0,
+    out_low: float = 0.0,
+    out_high: float = 1.0,
+) -> np.ndarray:
+    """Levels: map ``[in_low, in_high]`` to ``[out_low, out_high]`` with a midtone gamma.
+
+    Input is clamped to the input range first, so the result lies between ``out_low`` and
+    ``out_high``. Monotone non-decreasing when ``out_low <= out_high``.
+    """
+    if not in_low < in_high:
+        raise ValueError(f"levels needs in_low < in_high, got {in_low!r}, {in_high!r}")
+    if gamma <= 0:
+        raise ValueError(f"levels needs gamma > 0, got {gamma!r}")
+    t = (_f32(image) - np.float32(in_low)) * np.float32(1.0 / (in_high - in_low))
+    np.clip(t, 0.0, 1.0, out=t)
+    if gamma != 1.0:
+        np.power(t, np.float32(1.0 / gamma), out=t)
+    if out_low != 0.0 or out_high != 1.0:
+        t *= np.float32(out_high - out_low)
+        t += np.float32(out_low)
+    return t
+
+
+def histogram_scan_window(position: float, contrast: float) -> tuple[float, float]:
+    """Input window ``(low, high)`` of :func:`histogram_scan` for these settings."""
+    width = max(1.0 - float(contrast), 1e-4)
+    low = (1.0 - float(position)) * (1.0 + width) - width
+    return low, low + width
+
+
+def histogram_scan(image: np.ndarray, *, position: float, contrast: float) -> np.ndarray:
+    """Histogram scan as in Substance: threshold a mask with a soft window.
+
+    A linear ramp of width ``1 - contrast`` slides over the input as ``position`` goes from 0
+    (everything black) to 1 (everything white); ``position = 0.5, contrast = 0`` is the identity
+    and ``contrast = 1`` a hard threshold at ``1 - position``. Output in [0, 1], monotone
+    non-decreasing in the input and in ``position``. Inputs at or below the window's low end map
+    to exactly 0, so a window with ``low >= 0`` keeps 0 at 0.
+    """
+    if not 0.0 <= contrast <= 1.0 or not 0.0 <= position <= 1.0:
+        raise ValueError(
+            f"histogram_scan needs position and contrast in [0, 1], got {position!r}, {contrast!r}"
+        )
+    low, high = histogram_scan_window(position, contrast)
+    t = (_f32(image) - np.float32(low)) * np.float32(1.0 / (high - low))
+    np.clip(t, 0.0, 1.0, out=t)
+    return t
+
+
+def multiply(base: np.ndarray, blend: np.ndarray) -> np.ndarray:
+    """``base * blend`` (any shape)."""
+    return _f32(base) * _f32(blend)
+
+
+def screen(base: np.ndarray, blend: np.ndarray) -> np.ndarray:
+    """``1 - (1 - base)(1 - blend)``: lightens, 0 stays 0 only where both are 0 (any shape)."""
+    base, blend = _f32(base), _f32(blend)
+    return base + blend - base * blend
+
+
+def overlay(base: np.ndarray, blend: np.ndarray) -> np.ndarray:
+    """Overlay blend: multiply where ``base < 0.5``, screen where ``base >= 0.5`` (thesis 4.1 F).
+
+    ``2 base blend`` below one half, ``1 - 2 (1 - base)(1 - blend)`` above; continuous, monotone
+    non-decreasing in both arguments on [0, 1], ``overlay(0, x) = 0``, ``overlay(b, 0.5) = b``.
+    """
+    base, blend = _f32(base), _f32(blend)
+    low = np.float32(2.0) * base * blend
+    high = np.float32(1.0) - np.float32(2.0) * (np.float32(1.0) - base) * (np.float32(1.0) - blend)
+    return np.where(base < np.float32(0.5), low, high)
+
+
+def lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``a + (b - a) t``. ``t`` broadcasts: an (N, N) mask blends (N, N, 3) colours."""
+    a, b, t = _f32(a), _f32(b), _f32(t)
+    if a.ndim == t.ndim + 1:
+        t = t[..., None]
+    return a + (b - a) * t
+
+
+def gaussian_blur(image: np.ndarray, sigma_px: float) -> np.ndarray:
+    """Separable Gaussian blur of an (N, N) map, ``sigma_px`` in texels.
+
+    Borders repeat the edge texel (maps are dilated past UV islands, so nothing dark bleeds in).
+    """
+    image = _f32(image)
+    if sigma_px <= 0:
+        return image.copy()
+    return ndimage.gaussian_filter(image, sigma=float(sigma_px), mode="nearest", truncate=3.0)
+
+
+@dataclass(frozen=True, eq=False)
+class SlopeWarp:
+    """A precomputed slope blur: bilinear taps that follow the gradient of a slope map.
+
+    Built once per (mesh, pattern) by :func:`slope_warp`, applied to any number of maps (one per
+    story) by :meth:`apply` at the cost of a few gathers.
+
+    Attributes
+    ----------
+    indices : (samples, 4, N*N) int32
+        Flat indices of the four bilinear taps of every sample.
+    weights : (samples, 4, N*N) float32
+        Their weights (each sample's four sum to 1).
+    shape : (int, int)
+    """
+
+    indices: np.ndarray
+    weights: np.ndarray
+    shape: tuple[int, int]
+
+    def apply(self, image: np.ndarray) -> np.ndarray:
+        """Average of ``image`` sampled along the slope; (N, N) float32, same shape."""
+        image = _f32(image)
+        if image.shape != self.shape:
+            raise ValueError(f"slope warp built for {self.shape}, got an image {image.shape}")
+        flat = image.reshape(-1)
+        acc = np.zeros(flat.shape[0], dtype=np.float32)
+        for taps, weights in zip(self.indices, self.weights, strict=True):
+            for tap, weight in zip(taps, weights, strict=True):
+                acc += flat[tap] * weight
+        acc *= np.float32(1.0 / self.indices.shape[0])
+        return acc.reshape(self.shape)
+
+
+def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> SlopeWarp:
+    """Prepare a slope blur driven by the gradient of ``slope`` ((N, N) float32).
+
+    Each texel averages ``samples`` points spaced evenly up to ``distance_px`` texels along the
+    (unnormalised) gradient of the slope map, so steep parts of the slope map smear and displace
+    the image while flat parts leave it untouched (Substance's Slope Blur, "average" mode).
+    Being an average of samples, the result is linear and monotone in the image.
+    """
+    slope = _f32(slope)
+    if slope.ndim != 2:
+        raise ValueError(f"slope map must be (N, N), got {slope.shape}")
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples!r}")
+    rows, cols = slope.shape
+    grad_r, grad_c = np.gradient(slope)
+    # normalise by a robust gradient magnitude so distance_px means texels at a typical slope
+    scale = np.float32(np.percentile(np.hypot(grad_r, grad_c), 90) + 1e-12)
+    grad_r = (grad_r / scale).astype(np.float32)
+    grad_c = (grad_c / scale).astype(np.float32)
+    np.clip(grad_r, -1.5, 1.5, out=grad_r)
+    np.clip(grad_c, -1.5, 1.5, out=grad_c)
+    base_r, base_c = np.meshgrid(
+        np.arange(rows, dtype=np.float32), np.arange(cols, dtype=np.float32), indexing="ij"
+    )
+    all_idx = np.empty((samples, 4, rows * cols), dtype=np.int32)
+    all_w = np.empty((samples, 4, rows * cols), dtype=np.float32)
+    for s in range(samples):
+        step = np.float32(distance_px * (s + 1) / samples)
+        r = np.clip(base_r + grad_r * step, 0, rows - 1)
+        c = np.clip(base_c + grad_c * step, 0, cols - 1)
+        r0 = np.clip(np.floor(r), 0, max(rows - 2, 0)).astype(np.int32)
+        c0 = np.clip(np.floor(c), 0, max(cols - 2, 0)).astype(np.int32)
+        fr = np.clip(r - r0, 0, 1).astype(np.float32)
+        fc = np.clip(c - c0, 0, 1).astype(np.float32)
+        r1 = np.minimum(r0 + 1, rows - 1)
+        c1 = np.minimum(c0 + 1, cols - 1)
+        for k, (rr, cc, w) in enumerate(
+            (
+                (r0, c0, (1 - fr) * (1 - fc)),
+                (r0, c1, (1 - fr) * fc),
+                (r1, c0, fr * (1 - fc)),
+                (r1, c1, fr * fc),
+            )
+        ):
+            all_idx[s, k] = (rr * cols + cc).reshape(-1)
+            all_w[s, k] = w.reshape(-1)
+    return SlopeWarp(all_idx, all_w, (rows, cols))
+
+
+def slope_blur(
+    image: np.ndarray, slope: np.ndarray, *, distance_px: float, samples: int = 4
+) -> np.ndarray:
+    """One-shot slope blur of ``image`` by the gradient of ``slope`` (both (N, N) float32)."""
+    return slope_warp(slope, distance_px=distance_px, samples=samples).apply(image)

@@ -1,0 +1,108 @@
+"""Usage per texel: the painted map remapped by the min/max sliders and the story's usageScale.
+
+``usage = clamp(remap(painted, min_usage, max_usage) * usage_scale, 0, 1)`` (DESIGN.md), where
+``remap`` sends ``min_usage`` to 0 and ``max_usage`` to 1 (thesis 3.3: min and max sliders).
+Pure array functions; reading image files happens in :mod:`usdwear.textures`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from usdwear.bake.maps import BakedMaps
+from usdwear.errors import UsdwearError
+
+
+class UsageInputError(UsdwearError):
+    """A usage array or usage parameter handed to a wear kernel is not usable.
+
+    The pipeline validates settings first (with the prim path); this error names the kernel
+    argument, the value received and what is required.
+    """
+
+    def __init__(self, argument: str, value, requirement: str):
+        self.argument = argument
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{argument} = {value!r}: {requirement}")
+
+
+def remap_usage(
+    painted: np.ndarray, *, min_usage: float, max_usage: float, usage_scale: float = 1.0
+) -> np.ndarray:
+    """Turn a painted usage map into usage per texel.
+
+    Parameters
+    ----------
+    painted : (N, N) float
+        Painted usage, 0 = untouched, 1 = heavily used (row 0 = top, as every map).
+    min_usage, max_usage : float
+        Painted values at or below ``min_usage`` become 0, at or above ``max_usage`` become 1
+        (before the scale). ``0 <= min_usage < max_usage <= 1``.
+    usage_scale : float
+        How busy this prim is in the story (``wear:story:<story>:usageScale``), ``>= 0``.
+
+    Returns
+    -------
+    (N, N) float32 in [0, 1].
+    """
+    painted = np.asarray(painted)
+    if painted.ndim != 2:
+        raise UsageInputError("painted", painted.shape, "usage map must be one channel (N, N)")
+    if not 0.0 <= min_usage < max_usage <= 1.0:
+        raise UsageInputError(
+            "min_usage, max_usage",
+            (min_usage, max_usage),
+            "need 0 <= min_usage < max_usage <= 1",
+        )
+    if not (np.isfinite(usage_scale) and usage_scale >= 0.0):
+        raise UsageInputError("usage_scale", usage_scale, "must be a finite number >= 0")
+    values = painted.astype(np.float32, copy=True)
+    if not np.isfinite(values).all():
+        raise UsageInputError("painted", "non-finite values", "usage map must be finite")
+    values -= np.float32(min_usage)
+    values *= np.float32(usage_scale / (max_usage - min_usage))
+    np.clip(values, 0.0, 1.0, out=values)
+    return values
+
+
+def usage_from_corners(corner_usage: np.ndarray, maps: BakedMaps) -> np.ndarray:
+    """Rasterise per-corner usage (``primvars:wear:usage``) into an (N, N) painted map.
+
+    Each texel interpolates the three corner values of ``maps.triangle`` with
+    ``maps.barycentric`` (``b0 = 1 - b1 - b2``), so the result is exactly the primvar's linear
+    interpolation at the texel's surface point. Texels without a triangle get 0. Feed the result
+    to :func:`remap_usage` like a painted map.
+
+    Parameters
+    ----------
+    corner_usage : (m, 3) float
+        Usage at each triangle corner, in [0, 1] (values outside are clamped).
+    maps : BakedMaps
+
+    Returns
+    -------
+    (N, N) float32 in [0, 1].
+    """
+    corner_usage = np.asarray(corner_usage, dtype=np.float32)
+    if corner_usage.ndim != 2 or corner_usage.shape[1] != 3:
+        raise UsageInputError("corner_usage", corner_usage.shape, "must be (triangles, 3)")
+    if not np.isfinite(corner_usage).all():
+        raise UsageInputError("corner_usage", "non-finite values", "must be finite")
+    triangle = maps.triangle
+    valid = triangle >= 0
+    if valid.any() and int(triangle.max()) >= corner_usage.shape[0]:
+        raise UsageInputError(
+            "corner_usage",
+            corner_usage.shape,
+            f"has fewer rows than the mesh's triangles (needs > {int(triangle.max())})",
+        )
+    tri = np.where(valid, triangle, 0)
+    corners = corner_usage[tri]  # (N, N, 3)
+    b1 = maps.barycentric[..., 0].astype(np.float32)
+    b2 = maps.barycentric[..., 1].astype(np.float32)
+    out = corners[..., 0] * (np.float32(1.0) - b1 - b2) + corners[..., 1] * b1
+    out += corners[..., 2] * b2
+    out[~valid] = 0.0
+    np.clip(out, 0.0, 1.0, out=out)
+    return out
