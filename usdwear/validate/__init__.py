@@ -1,0 +1,108 @@
+"""``usdwear validate``: named, CI-friendly checks of wear inputs and process output.
+
+Public API::
+
+    from usdwear.validate import validate_file, validate_stage, RULES, register_validators
+    report = validate_file("shot.usda", strict=True)      # source (+ shot.wear.usda if present)
+    findings = validate_stage(stage, codes=["WearMissingUVs"])
+
+Rules live in :mod:`~usdwear.validate.rules`, their registration in USD's
+``UsdValidation.ValidationRegistry`` (keyword ``usdwear``) and the variant-by-variant runner
+in :mod:`~usdwear.validate.registry`, reports in :mod:`~usdwear.validate.report`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from usdwear.validate.registry import (
+    KEYWORD,
+    builtin_validator_names,
+    register_validators,
+    validate_stage,
+    validator_name,
+)
+from usdwear.validate.report import Report
+from usdwear.validate.rules import OVERLAY_SUFFIX, RULES, USDWEAR_KEY, Finding, Rule
+
+__all__ = [
+    "KEYWORD",
+    "RULES",
+    "Finding",
+    "Report",
+    "Rule",
+    "builtin_validator_names",
+    "overlay_beside",
+    "register_validators",
+    "validate_file",
+    "validate_stage",
+    "validator_name",
+]
+
+
+def overlay_beside(path: str | os.PathLike) -> Path | None:
+    """``<stem>.wear.usda`` beside a source stage if it exists (and is not ``path`` itself)."""
+    path = Path(path)
+    if path.name.endswith(OVERLAY_SUFFIX):
+        return None
+    candidate = path.with_name(path.stem + OVERLAY_SUFFIX)
+    return candidate if candidate.is_file() else None
+
+
+def validate_file(
+    path: str | os.PathLike,
+    *,
+    codes: Sequence[str] | None = None,
+    builtins: bool = True,
+    strict: bool = False,
+) -> Report:
+    """Validate a source stage (and its overlay beside it, if any) or an overlay stage.
+
+    A source stage gets the input checks (and the built-in validators); when
+    ``<stem>.wear.usda`` exists beside it, the overlay is validated too, so stale or
+    incomplete output is reported. An overlay stage (root layer ``customLayerData`` holds
+    ``usdwear``) composes its source, so one stage covers both.
+
+    Raises
+    ------
+    StageError
+        A stage cannot be opened (the CLI exits 2).
+    KeyError
+        ``codes`` names an unknown rule.
+    """
+    from usdwear.usd.stage_io import open_stage
+
+    path = Path(path)
+    stage = open_stage(path)
+    targets = [(path, stage)]
+    overlay = overlay_beside(path)
+    if overlay is not None and USDWEAR_KEY not in stage.GetRootLayer().customLayerData:
+        targets.append((overlay, open_stage(overlay)))
+    label_files = len(targets) > 1
+    merged: dict[tuple, Finding] = {}
+    for target_path, target in targets:
+        label = str(target_path) if label_files else ""
+        for finding in validate_stage(target, codes=codes, builtins=builtins, label=label):
+            key = finding.key()
+            if key in merged:
+                contexts = merged[key].contexts + tuple(
+                    c for c in finding.contexts if c not in merged[key].contexts
+                )
+                finding = Finding(
+                    finding.prim_path, finding.code, finding.message, finding.severity,
+                    finding.rule, contexts,
+                )  # fmt: skip
+            merged[key] = finding
+    ran = (
+        tuple(codes)
+        if codes is not None
+        else tuple(RULES) + (tuple(builtin_validator_names()) if builtins else ())
+    )
+    return Report(
+        stages=tuple(str(p) for p, _ in targets),
+        findings=tuple(merged.values()),
+        rules=ran,
+        strict=strict,
+    )

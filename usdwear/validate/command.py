@@ -1,0 +1,144 @@
+"""``usdwear validate``: argument parsing and the run function (registered by usdwear.cli).
+
+Exit codes: 0 clean, 1 failures (errors; warnings too with ``--strict``), 2 usage error or a
+stage that cannot be opened.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import textwrap
+from pathlib import Path
+
+EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``validate`` command to the ``usdwear`` sub-command parsers."""
+    parser = subparsers.add_parser(
+        "validate",
+        help="check wear inputs and process output (for CI)",
+        description="Run usdwear's rules and every built-in UsdValidation validator on STAGE, "
+        "as opened and with every wearStory variant of every wear root selected. A source "
+        "stage is checked as input; if <stem>.wear.usda exists beside it, that overlay is "
+        "checked too (present, complete, fresh). Exit 0 clean, 1 failures, 2 usage error or "
+        "a stage that cannot be opened.",
+    )
+    parser.add_argument("stage", metavar="STAGE", nargs="?", help="source or overlay stage")
+    parser.add_argument(
+        "--format", choices=("text", "json", "junit"), default="text", help="report format"
+    )
+    parser.add_argument("--output", metavar="FILE", help="write the report here (atomically)")
+    parser.add_argument("--strict", action="store_true", help="warnings fail too (exit 1)")
+    parser.add_argument(
+        "--list-rules", action="store_true", help="list usdwear rules and built-in validators"
+    )
+    parser.add_argument(
+        "--rule",
+        action="append",
+        metavar="CODE",
+        dest="rules",
+        help="run only this rule (usdwear code or built-in validator name); repeatable",
+    )
+    parser.add_argument("--no-builtins", action="store_true", help="run only usdwear's rules")
+    parser.set_defaults(run=run)
+    return parser
+
+
+def _list_rules() -> str:
+    from usdwear.validate import RULES, builtin_validator_names
+
+    lines = []
+    for rule in RULES.values():
+        lines.append(f"{rule.code} ({rule.severity})")
+        lines.extend(textwrap.wrap(rule.description, 88, initial_indent="    ",
+                                   subsequent_indent="    "))  # fmt: skip
+    lines.append("")
+    lines.append("built-in UsdValidation validators (run too unless --rule/--no-builtins):")
+    lines.extend(f"    {name}" for name in builtin_validator_names())
+    return "\n".join(lines)
+
+
+def _write(text: str, output: str | None) -> None:
+    if output is None:
+        print(text)
+        return
+    path = Path(output)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _usage(message: str) -> int:
+    print(f"usdwear validate: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def run(args) -> int:
+    """Run ``usdwear validate`` for parsed ``args``; the exit code."""
+    from usdwear.errors import StageError
+    from usdwear.validate import RULES, builtin_validator_names, register_validators
+    from usdwear.validate.report import FORMATTERS
+
+    register_validators()
+    if args.list_rules:
+        _write(_list_rules(), args.output)
+        return EXIT_OK
+    if not args.stage:
+        return _usage("STAGE is required (or use --list-rules)")
+    if args.rules:
+        known = set(RULES) | set(builtin_validator_names())
+        unknown = [code for code in args.rules if code not in known]
+        if unknown:
+            return _usage(
+                f"unknown rule {unknown[0]!r}; 'usdwear validate --list-rules' lists them"
+            )
+    from usdwear.validate import validate_file
+
+    try:
+        report = validate_file(
+            args.stage,
+            codes=args.rules,
+            builtins=not args.no_builtins,
+            strict=args.strict,
+        )
+    except StageError as error:
+        print(f"usdwear validate: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    _write(FORMATTERS[args.format](report), args.output)
+    if args.output and args.format != "text":
+        # keep a one-line summary on the console when the report goes to a file
+        counts = report.counts()
+        print(
+            f"usdwear validate: {'passed' if report.passed else 'FAILED'}: "
+            f"{counts['error']} error(s), {counts['warning']} warning(s) -> {args.output}"
+        )
+    return EXIT_OK if report.passed else EXIT_CONTENT
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m usdwear.validate.command``) until cli.py registers it."""
+    import usdwear  # noqa: F401  (registers the schema before any stage opens)
+
+    parser = argparse.ArgumentParser(prog="usdwear")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    try:
+        args = parser.parse_args(["validate", *(sys.argv[1:] if argv is None else argv)])
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
+    return args.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""UV overlap by rasterising UV triangles: a pure numpy kernel (no pxr, no paths).
+
+Two UV islands that share texels would receive the same texture: wear painted on one shows
+on the other. The check counts, for every texel centre of a modest ``N x N`` grid, how many
+triangles cover it. A centre covered by two or more triangles is an overlap. Triangles that
+merely share an edge do not overlap: a centre counts as covered only when it lies inside the
+triangle by more than :data:`INSIDE_EPSILON` (in barycentric units), so centres on a shared
+edge (or a shared corner) count for neither side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: grid size of the overlap check: 256^2 texels find overlaps larger than ~0.4 % of the UV
+#: width, far below anything a 1024^2 wear texture would show, at CI speed
+DEFAULT_RESOLUTION = 256
+#: barycentric margin a texel centre must be inside a triangle by to count as covered
+INSIDE_EPSILON = 1e-6
+#: candidate (triangle, texel) pairs processed per chunk: bounds memory to ~100 MB
+CHUNK_PAIRS = 2_000_000
+#: UV triangles with a smaller doubled area are skipped (they cover no texel centre)
+MIN_DOUBLE_AREA = 1e-14
+
+
+def uv_coverage(uvs: np.ndarray, *, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
+    """How many triangles cover each texel centre.
+
+    Parameters
+    ----------
+    uvs : (m, 3, 2) float
+        UV of each triangle corner, ``st`` convention ((0, 0) = lower-left). Values outside
+        [0, 1] are allowed; the parts outside the grid are ignored.
+    resolution : int
+        ``N``, texels per side.
+
+    Returns
+    -------
+    (N, N) int32
+        Coverage count per texel, row 0 = top (``t`` near 1), column 0 = ``u`` near 0.
+    """
+    n = int(resolution)
+    counts = np.zeros(n * n, dtype=np.int64)
+    tri = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2) * n  # texel units
+    if tri.shape[0] == 0:
+        return counts.reshape(n, n).astype(np.int32)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+        c[:, 0] - a[:, 0]
+    )
+    keep = np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA)
+    tri, double_area = tri[keep], double_area[keep]
+    # texel centres at i + 0.5: the candidate range of each triangle's bounding box
+    lo = np.clip(np.ceil(tri.min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
+    hi = np.clip(np.floor(tri.max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
+    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
+    height = np.maximum(hi[:, 1] - lo[:, 1], 0)
+    pairs = width * height
+    start = 0
+    order = np.arange(tri.shape[0])
+    while start < order.size:
+        # grow the chunk until it holds about CHUNK_PAIRS candidates (at least one triangle)
+        cumulative = np.cumsum(pairs[start:])
+        stop = start + max(1, int(np.searchsorted(cumulative, CHUNK_PAIRS, side="right")))
+        _accumulate(
+            counts, n, tri[start:stop], double_area[start:stop], lo[start:stop],
+            width[start:stop], pairs[start:stop],
+        )  # fmt: skip
+        start = stop
+    return counts.reshape(n, n).astype(np.int32)
+
+
+def _accumulate(counts, n, tri, double_area, lo, width, pairs) -> None:
+    """Add the coverage of a chunk of triangles to ``counts`` ((N*N,) int64, t-up rows)."""
+    total = int(pairs.sum())
+    if total == 0:
+        return
+    owner = np.repeat(np.arange(tri.shape[0]), pairs)
+    first = np.cumsum(pairs) - pairs
+    local = np.arange(total) - first[owner]
+    w = width[owner]
+    x = lo[owner, 0] + local % w
+    y = lo[owner, 1] + local // w
+    px, py = x + 0.5, y + 0.5
+    a, b, c = tri[owner, 0], tri[owner, 1], tri[owner, 2]
+    # barycentric weights of the centre, sign-normalised by the triangle's orientation
+    inv = 1.0 / double_area[owner]
+    w_a = ((b[:, 0] - px) * (c[:, 1] - py) - (b[:, 1] - py) * (c[:, 0] - px)) * inv
+    w_b = ((c[:, 0] - px) * (a[:, 1] - py) - (c[:, 1] - py) * (a[:, 0] - px)) * inv
+    w_c = 1.0 - w_a - w_b
+    inside = (w_a > INSIDE_EPSILON) & (w_b > INSIDE_EPSILON) & (w_c > INSIDE_EPSILON)
+    # row 0 = top: texel row index is N - 1 - y
+    index = (n - 1 - y[inside]) * n + x[inside]
+    counts += np.bincount(index, minlength=n * n)
+
+
+def overlap_fraction(uvs: np.ndarray, *, resolution: int = DEFAULT_RESOLUTION) -> float:
+    """Fraction of covered texel centres that more than one triangle covers (0 = no overlap).
+
+    Parameters
+    ----------
+    uvs : (m, 3, 2) float
+        UV of each triangle corner.
+    resolution : int
+        Grid size of :func:`uv_coverage`.
+
+    Returns
+    -------
+    float in [0, 1]
+    """
+    coverage = uv_coverage(uvs, resolution=resolution)
+    covered = int(np.count_nonzero(coverage))
+    if covered == 0:
+        return 0.0
+    return int(np.count_nonzero(coverage > 1)) / covered
