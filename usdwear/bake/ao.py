@@ -1,0 +1,154 @@
+"""Ambient occlusion: the cosine-weighted fraction of the hemisphere that is open.
+
+Thesis 3.4/4.1: AO drives dirt (crevices) and dust (sheltered places); it is *stage-aware*
+here, the ray scene holds the mesh and the neighbours that can shade it.
+
+Sampling: a few jittered-stratified cosine-weighted patterns of ``rays`` directions are drawn
+once from ``rng``; every point picks one pattern and a random rotation about its normal. The
+points keep stratification (low noise at 64 rays) while neighbouring texels decorrelate, and
+the per-ray cost is a handful of vector operations, so ray generation stays a small fraction of
+the embree time. Batches are generated in a background thread while the previous batch is
+traced.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from usdwear.raytrace import RayScene
+
+#: number of distinct stratified direction patterns points choose from
+PATTERN_COUNT = 32
+#: rays traced per batch (bounds memory; large enough to keep both embree threads busy)
+BATCH_RAYS = 1 << 21
+
+
+def _stratified_disc_patterns(rays: int, rng: np.random.Generator) -> np.ndarray:
+    """(PATTERN_COUNT, rays, 3) float32 cosine-weighted unit directions around +Z.
+
+    Jittered strata on the unit square (a ``nx x ny`` grid, ``nx * ny = rays`` for a square
+    number, otherwise a Latin-hypercube pairing), mapped with Malley's method (uniform disc
+    projected up onto the hemisphere, which is cosine-weighted).
+    """
+    nx = int(math.isqrt(rays))
+    if nx * nx == rays:
+        cell_x, cell_y = np.meshgrid(np.arange(nx), np.arange(nx), indexing="xy")
+        cell_x = np.broadcast_to(cell_x.ravel(), (PATTERN_COUNT, rays))
+        cell_y = np.broadcast_to(cell_y.ravel(), (PATTERN_COUNT, rays))
+        scale_x = scale_y = nx
+    else:
+        cell_x = np.broadcast_to(np.arange(rays), (PATTERN_COUNT, rays))
+        cell_y = np.argsort(rng.random((PATTERN_COUNT, rays)), axis=1)
+        scale_x = scale_y = rays
+    jitter = rng.random((PATTERN_COUNT, rays, 2))
+    s1 = (cell_x + jitter[..., 0]) / scale_x
+    s2 = (cell_y + jitter[..., 1]) / scale_y
+    radius = np.sqrt(s1)
+    angle = 2.0 * np.pi * s2
+    local = np.stack(
+        [radius * np.cos(angle), radius * np.sin(angle), np.sqrt(np.maximum(0.0, 1.0 - s1))],
+        axis=-1,
+    )
+    return local.astype(np.float32)
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (k, 3) float32 each, orthogonal to unit ``normals`` (k, 3).
+
+    Branch-free orthonormal basis (Duff et al. 2017, "Building an orthonormal basis, revisited").
+    """
+    n = np.asarray(normals, dtype=np.float32)
+    sign = np.where(n[:, 2] >= 0, np.float32(1.0), np.float32(-1.0))
+    a = -1.0 / (sign + n[:, 2])
+    b = n[:, 0] * n[:, 1] * a
+    tangent = np.stack([1.0 + sign * n[:, 0] * n[:, 0] * a, sign * b, -sign * n[:, 0]], axis=1)
+    bitangent = np.stack([b, sign + n[:, 1] * n[:, 1] * a, -n[:, 1]], axis=1)
+    return tangent.astype(np.float32), bitangent.astype(np.float32)
+
+
+def ambient_occlusion(
+    origins: np.ndarray,
+    normals: np.ndarray,
+    scene: RayScene,
+    *,
+    rays: int = 64,
+    max_distance: float,
+    offset: float,
+    rng: np.random.Generator | int | None = 0,
+    offset_normals: np.ndarray | None = None,
+) -> np.ndarray:
+    """Cosine-weighted ambient occlusion at surface points, 1 = fully open.
+
+    Parameters
+    ----------
+    origins : (k, 3) float
+        Surface points, same space and units as ``scene``.
+    normals : (k, 3) float
+        Unit shading normals; rays are spread over the hemisphere around them.
+    scene : RayScene
+        Everything that can occlude (the mesh itself and its neighbours).
+    rays : int
+        Rays per point (>= 1). Perfect squares get a jittered grid.
+    max_distance : float
+        Occluders farther than this (stage units) do not count.
+    offset : float
+        Rays start this far off the surface (stage units) to avoid self-hits; scale it with the
+        scene size (e.g. 1e-4 of its bounding diagonal).
+    rng : numpy Generator or int seed
+        Source of the sampling patterns; the same seed gives the same result.
+    offset_normals : (k, 3) float, optional
+        Unit geometric normals. When given, origins move along them (instead of ``normals``)
+        and ray directions below the geometric tangent plane are mirrored above it, so smooth
+        shading normals on coarse facets do not make a surface occlude itself.
+
+    Returns
+    -------
+    (k,) float32 in [0, 1]
+    """
+    if int(rays) < 1:
+        raise ValueError(f"rays = {rays!r}: must be a positive integer")
+    rays = int(rays)
+    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    origins = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
+    count = len(origins)
+    if count == 0:
+        return np.zeros(0, dtype=np.float32)
+    patterns = _stratified_disc_patterns(rays, rng)
+    choice = rng.integers(0, PATTERN_COUNT, size=count)
+    rotation = rng.random(count, dtype=np.float32) * np.float32(2.0 * np.pi)
+    lift = normals if offset_normals is None else np.asarray(offset_normals, np.float32)
+    start = origins + np.float32(offset) * lift
+    points_per_batch = max(1, BATCH_RAYS // rays)
+    batches = [(s, min(count, s + points_per_batch)) for s in range(0, count, points_per_batch)]
+
+    def directions(batch):
+        lo, hi = batch
+        n = normals[lo:hi]
+        t, b = tangent_frames(n)
+        cos_r, sin_r = np.cos(rotation[lo:hi])[:, None], np.sin(rotation[lo:hi])[:, None]
+        t, b = cos_r * t + sin_r * b, cos_r * b - sin_r * t
+        local = patterns[choice[lo:hi]]  # (p, rays, 3)
+        d = local[..., 0:1] * t[:, None, :]
+        d += local[..., 1:2] * b[:, None, :]
+        d += local[..., 2:3] * n[:, None, :]
+        if offset_normals is not None:
+            g = lift[lo:hi][:, None, :]
+            below = np.minimum(np.einsum("prc,pc->pr", d, lift[lo:hi]), 0.0)
+            d -= (2.0 * below)[..., None] * g
+        o = np.broadcast_to(start[lo:hi, None, :], d.shape)
+        return o.reshape(-1, 3), d.reshape(-1, 3)
+
+    result = np.empty(count, dtype=np.float32)
+    with ThreadPoolExecutor(1) as producer:
+        pending = producer.submit(directions, batches[0])
+        for index, (lo, hi) in enumerate(batches):
+            o, d = pending.result()
+            if index + 1 < len(batches):
+                pending = producer.submit(directions, batches[index + 1])
+            hit = scene.occluded(o, d, max_distance).reshape(hi - lo, rays)
+            result[lo:hi] = 1.0 - np.count_nonzero(hit, axis=1) / np.float32(rays)
+    return result

@@ -1,0 +1,291 @@
+"""``bake_mesh``: every geometry map of one mesh, from arrays to :class:`BakedMaps`.
+
+Phases: texel lookup (UV -> triangle, barycentric) -> surface attributes at the sampled texels
+-> stage-aware AO -> curvature -> spread onto the dilated map. Every kernel runs only on the
+sampled texels (covered + border); dilated texels copy their nearest sample.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from usdwear.bake.ao import ambient_occlusion
+from usdwear.bake.curvature import surface_curvature
+from usdwear.bake.lookup import texel_lookup
+from usdwear.bake.maps import BakedMaps
+from usdwear.bake.normals import (
+    geometric_normals,
+    interpolate_corners,
+    shading_normals,
+    texel_sizes,
+)
+from usdwear.errors import SettingError
+from usdwear.geometry import MeshGeometry
+from usdwear.raytrace import RayScene
+
+log = logging.getLogger(__name__)
+
+#: default AO reach: this fraction of the mesh's bounding-box diagonal
+AO_DISTANCE_FRACTION = 0.10
+#: default curvature radius: this fraction of the bounding diagonal ...
+CURVATURE_RADIUS_FRACTION = 0.02
+#: ... but never wider than this many metres (edge-wear bands are centimetres wide)
+CURVATURE_RADIUS_METRES = 0.03
+#: ray origins are lifted off the surface by this fraction of the bounding diagonal ...
+SELF_HIT_OFFSET_FRACTION = 1e-4
+#: ... and by at least this many float32 ulps of the largest coordinate (far from the origin)
+SELF_HIT_FLOAT32_ULPS = 64.0
+
+
+@dataclass(frozen=True)
+class BakeSettings:
+    """What to bake and how finely.
+
+    Attributes
+    ----------
+    resolution : int
+        Width and height ``N`` of every map (texels).
+    ao_rays : int
+        AO rays per texel.
+    ao_distance : float or None
+        AO reach in stage units; ``None`` = :data:`AO_DISTANCE_FRACTION` of the mesh's bounding
+        diagonal. Occluders farther than this from the mesh are ignored.
+    curvature_radius : float or None
+        Curvature neighbourhood radius in stage units; ``None`` = the smaller of
+        :data:`CURVATURE_RADIUS_FRACTION` of the diagonal and :data:`CURVATURE_RADIUS_METRES`.
+    dilation : int or None
+        Texels to fill past UV island borders; ``None`` fills the whole map.
+    seed : int
+        Seed of the AO and curvature sampling (same seed, same maps).
+    bake_alone : bool
+        Ignore the stage's other meshes (AO of the mesh by itself).
+    """
+
+    resolution: int = 1024
+    ao_rays: int = 64
+    ao_distance: float | None = None
+    curvature_radius: float | None = None
+    dilation: int | None = 8
+    seed: int = 0
+    bake_alone: bool = False
+
+
+@dataclass(frozen=True)
+class ResolvedBake:
+    """Settings with every automatic value fixed for one mesh (all lengths in stage units)."""
+
+    resolution: int
+    ao_rays: int
+    ao_distance: float
+    curvature_radius: float
+    offset: float
+    dilation: int | None
+    seed: int
+    bake_alone: bool
+
+
+def _check_settings(geometry: MeshGeometry, settings: BakeSettings) -> None:
+    def fail(attribute, value, requirement):
+        raise SettingError(geometry.prim_path, attribute, value, requirement)
+
+    if not isinstance(settings.resolution, (int, np.integer)) or settings.resolution < 1:
+        fail("wear:resolution", settings.resolution, "must be an integer >= 1")
+    if not isinstance(settings.ao_rays, (int, np.integer)) or settings.ao_rays < 1:
+        fail("BakeSettings.ao_rays", settings.ao_rays, "must be an integer >= 1")
+    for name in ("ao_distance", "curvature_radius"):
+        value = getattr(settings, name)
+        if value is not None and not (np.isfinite(value) and value > 0):
+            fail(
+                f"BakeSettings.{name}", value, "must be a positive distance in stage units or None"
+            )
+    if settings.dilation is not None and settings.dilation < 0:
+        fail("BakeSettings.dilation", settings.dilation, "must be >= 0 texels or None")
+
+
+def bounding_diagonal(geometry: MeshGeometry) -> float:
+    """Length of the diagonal of the mesh's world bounds, stage units."""
+    lo, hi = geometry.bounds()
+    return float(np.linalg.norm(hi - lo))
+
+
+def resolve_settings(geometry: MeshGeometry, settings: BakeSettings) -> ResolvedBake:
+    """Fix the automatic distances of ``settings`` for ``geometry`` (validated)."""
+    _check_settings(geometry, settings)
+    diagonal = bounding_diagonal(geometry)
+    if settings.ao_distance is None:
+        ao_distance = AO_DISTANCE_FRACTION * diagonal
+    else:
+        ao_distance = float(settings.ao_distance)
+    if settings.curvature_radius is None:
+        radius = min(
+            CURVATURE_RADIUS_FRACTION * diagonal,
+            CURVATURE_RADIUS_METRES / geometry.meters_per_unit,
+        )
+    else:
+        radius = float(settings.curvature_radius)
+    magnitude = float(np.abs(geometry.points).max()) if len(geometry.points) else 0.0
+    offset = max(
+        SELF_HIT_OFFSET_FRACTION * diagonal,
+        SELF_HIT_FLOAT32_ULPS * float(np.finfo(np.float32).eps) * magnitude,
+    )
+    return ResolvedBake(
+        resolution=int(settings.resolution),
+        ao_rays=int(settings.ao_rays),
+        ao_distance=float(ao_distance),
+        curvature_radius=float(radius),
+        offset=float(offset),
+        dilation=None if settings.dilation is None else int(settings.dilation),
+        seed=int(settings.seed),
+        bake_alone=bool(settings.bake_alone),
+    )
+
+
+def occluder_triangles(
+    geometry: MeshGeometry, occluders: Sequence[MeshGeometry], reach: float
+) -> np.ndarray:
+    """(k, 3, 3) float64 corners of the occluder triangles that can shade ``geometry``.
+
+    A triangle is kept when its bounding box overlaps the mesh's bounds grown by ``reach``
+    (stage units). ``geometry`` itself is skipped if it appears in ``occluders``. Order
+    follows ``occluders`` and their triangles, so the result is deterministic.
+    """
+    lo, hi = geometry.bounds()
+    lo, hi = lo - reach, hi + reach
+    kept = []
+    for other in occluders:
+        if other is geometry or other.triangle_count == 0:
+            continue
+        corners = other.corner_positions()
+        tri_lo, tri_hi = corners.min(axis=1), corners.max(axis=1)
+        near = np.all((tri_hi >= lo) & (tri_lo <= hi), axis=1)
+        if near.any():
+            kept.append(corners[near])
+    if not kept:
+        return np.zeros((0, 3, 3), dtype=np.float64)
+    return np.concatenate(kept)
+
+
+def _scene(geometry: MeshGeometry, occluder_corners: np.ndarray) -> RayScene:
+    meshes = [(geometry.points, geometry.triangles)]
+    if len(occluder_corners):
+        meshes.append(
+            (
+                occluder_corners.reshape(-1, 3),
+                np.arange(len(occluder_corners) * 3, dtype=np.int32).reshape(-1, 3),
+            )
+        )
+    return RayScene(meshes)
+
+
+def bake_resolved(
+    geometry: MeshGeometry, occluder_corners: np.ndarray, resolved: ResolvedBake
+) -> BakedMaps:
+    """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`)."""
+    started = time.perf_counter()
+    lookup = texel_lookup(geometry, resolved.resolution, dilation=resolved.dilation)
+    tri, bary = lookup.sample_triangle, lookup.sample_barycentric
+    corners = geometry.corner_positions()
+    positions = interpolate_corners(corners, tri, bary)
+    normals = shading_normals(geometry.normals, tri, bary)
+    offset_normals = geometric_normals(corners, geometry.normals)[tri]
+    ao_seed, curvature_seed = np.random.SeedSequence(resolved.seed).spawn(2)
+
+    scene = _scene(geometry, occluder_corners)
+    ao = ambient_occlusion(
+        positions,
+        normals,
+        scene,
+        rays=resolved.ao_rays,
+        max_distance=resolved.ao_distance,
+        offset=resolved.offset,
+        rng=np.random.default_rng(ao_seed),
+        offset_normals=offset_normals,
+    )
+    del scene
+    traced = time.perf_counter()
+    curvature = surface_curvature(
+        corners,
+        geometry.normals,
+        positions,
+        normals,
+        radius=resolved.curvature_radius,
+        rng=np.random.default_rng(curvature_seed),
+    )
+    up = np.asarray(geometry.up_axis, dtype=np.float64)
+    up_facing = normals @ (up / np.linalg.norm(up))
+    object_corners = geometry.object_points[geometry.triangles]
+    position = interpolate_corners(object_corners, tri, bary) * geometry.meters_per_unit
+    sizes = texel_sizes(corners, geometry.uvs, resolved.resolution, geometry.meters_per_unit)
+    texel_size = sizes[tri]
+    finite = np.isfinite(texel_size)
+    if not finite.all():
+        texel_size[~finite] = np.median(texel_size[finite]) if finite.any() else 0.0
+
+    def spread(values, fill, dtype=np.float32):
+        return lookup.expand(np.asarray(values, dtype=dtype), fill)
+
+    maps = BakedMaps(
+        resolution=resolved.resolution,
+        coverage=lookup.coverage,
+        triangle=spread(tri, -1, np.int32),
+        barycentric=spread(bary, 0.0),
+        ao=spread(ao, 1.0),
+        curvature=spread(curvature, 0.0),
+        world_normal=spread(normals, 0.0),
+        up_facing=spread(up_facing, 0.0),
+        position=spread(position, 0.0),
+        texel_size=spread(texel_size, 0.0),
+        meters_per_unit=float(geometry.meters_per_unit),
+    )
+    log.info(
+        "%s: baked %d^2 (%d samples, %d rays/texel, %d occluder triangles) in %.2f s "
+        "(AO + lookup %.2f s)",
+        geometry.prim_path,
+        resolved.resolution,
+        lookup.sample_count,
+        resolved.ao_rays,
+        len(occluder_corners),
+        time.perf_counter() - started,
+        traced - started,
+    )
+    return maps
+
+
+def bake_mesh(
+    geometry: MeshGeometry,
+    *,
+    occluders: Sequence[MeshGeometry] = (),
+    settings: BakeSettings,
+) -> BakedMaps:
+    """Bake every geometry map of ``geometry``.
+
+    Parameters
+    ----------
+    geometry : MeshGeometry
+        The mesh to bake (needs UVs inside [0, 1]).
+    occluders : sequence of MeshGeometry
+        Other meshes of the stage that may shade it (the whole stage is fine: only triangles
+        within the AO reach of the mesh's bounds are used; ``geometry`` itself is skipped).
+    settings : BakeSettings
+
+    Returns
+    -------
+    BakedMaps
+        Texels beyond the dilation distance have triangle -1, AO 1 and zeros elsewhere.
+
+    Raises
+    ------
+    GeometryError
+        ``WearMissingUVs``, ``WearUVOutOfRange``, ``WearZeroUVArea``.
+    SettingError
+        A setting out of range.
+    """
+    resolved = resolve_settings(geometry, settings)
+    chosen = () if resolved.bake_alone else occluders
+    corners = occluder_triangles(geometry, chosen, resolved.ao_distance + resolved.offset)
+    return bake_resolved(geometry, corners, resolved)
