@@ -14,6 +14,7 @@ import json
 import logging
 import sys
 
+from usdwear.errors import UsageError as _UsageError
 from usdwear.errors import UsdwearError
 
 log = logging.getLogger("usdwear")
@@ -176,17 +177,32 @@ def _add_process(sub):
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument("-o", "--output", help="overlay path (default: STAGE.wear.usda beside STAGE)")
-    p.add_argument("--story", action="append", dest="stories", metavar="NAME",
-                   help="process only this story (repeatable)")
-    p.add_argument("--only", action="append", metavar="PRIM",
-                   help="process only meshes at or under PRIM (repeatable)")
+    p.add_argument(
+        "--story",
+        action="append",
+        dest="stories",
+        metavar="NAME",
+        help="process only this story (repeatable)",
+    )
+    p.add_argument(
+        "--only",
+        action="append",
+        metavar="PRIM",
+        help="process only meshes at or under PRIM (repeatable)",
+    )
     p.add_argument("--resolution", type=int, help="override wear:resolution for every mesh")
     p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
     p.add_argument("--jobs", type=int, default=1, help="meshes processed in parallel")
-    p.add_argument("--format", choices=("png", "exr"), default="png", dest="texture_format",
-                   help="texture format: png (8-bit sRGB colour, raw data) or exr (half)")
-    p.add_argument("--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or "
-                   "STAGE_wear/.cache)")
+    p.add_argument(
+        "--format",
+        choices=("png", "exr"),
+        default="png",
+        dest="texture_format",
+        help="texture format: png (8-bit sRGB colour, raw data) or exr (half)",
+    )
+    p.add_argument(
+        "--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or STAGE_wear/.cache)"
+    )
     p.add_argument("--force", action="store_true", help="re-derive every texture")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=_run_process)
@@ -249,11 +265,14 @@ def _run_bake(args) -> int:
     from usdwear.progress import TerminalProgress
 
     options = ProcessOptions(
-        only=args.only, resolution=args.resolution, ao_rays=args.rays,
+        only=args.only,
+        resolution=args.resolution,
+        ao_rays=args.rays,
         cache_dir=Path(args.cache_dir) if args.cache_dir else None,
     )
-    written, errors = bake_to_images(args.stage, Path(args.out), options,
-                                     progress=TerminalProgress())
+    written, errors = bake_to_images(
+        args.stage, Path(args.out), options, progress=TerminalProgress()
+    )
     for error in errors:
         print(f"usdwear bake: error: {error}", file=sys.stderr)
     print(f"{len(written)} map images written to {args.out}")
@@ -278,10 +297,6 @@ def _add_from(module_name: str):
 
 
 # --- main ----------------------------------------------------------------------------------
-
-
-class _UsageError(UsdwearError):
-    exit_code = EXIT_USAGE
 
 
 _COMMANDS = (

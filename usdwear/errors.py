@@ -62,3 +62,9 @@ class UsageMapError(UsdwearError):
 
 class TextureError(UsdwearError):
     """An image could not be read or written."""
+
+
+class UsageError(UsdwearError):
+    """The command was asked for something that cannot be done as asked (exit code 2)."""
+
+    exit_code = 2

@@ -29,7 +29,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 import usdwear
-from usdwear.errors import GeometryError, UsageMapError, UsdwearError
+from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
 from usdwear.progress import Progress
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.stage_io import open_stage, save_layer_atomically
@@ -199,9 +199,11 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
         known = {s for r in roots for s in r.stories}
         missing = sorted(set(options.stories) - known)
         if missing:
-            raise UsdwearError(
-                f"--story {missing[0]}: no wear root has this story; stories: "
-                f"{sorted({s for r in wear_settings.find_wear_roots(stage) for s in wear_settings.stories(r)})}"
+            every = {
+                s for r in wear_settings.find_wear_roots(stage) for s in wear_settings.stories(r)
+            }
+            raise UsageError(
+                f"--story {missing[0]}: no wear root has this story; stories: {sorted(every)}"
             )
     return roots
 
@@ -293,7 +295,9 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def expected_inputs_hash(mesh_prim: Usd.Prim, story: str, *, options: ProcessOptions | None = None) -> str:
+def expected_inputs_hash(
+    mesh_prim: Usd.Prim, story: str, *, options: ProcessOptions | None = None
+) -> str:
     """The inputs hash ``process`` would record now for ``mesh_prim`` in ``story``.
 
     Used by ``usdwear validate`` to report stale output. Extracts geometry (cheap) but never
@@ -359,8 +363,10 @@ def story_usage(task: MeshTask, story: str, maps) -> np.ndarray:
         painted = usage_from_corners(task.geometry.corner_usage, maps)
     else:
         log.warning(
-            "<%s> has no usage map and no %s primvar in story %s: treated as untouched "
-            "(usage 0)", task.mesh_path, wear_settings.USAGE_PRIMVAR, story,
+            "<%s> has no usage map and no %s primvar in story %s: treated as untouched (usage 0)",
+            task.mesh_path,
+            wear_settings.USAGE_PRIMVAR,
+            story,
         )
         painted = np.zeros((maps.resolution, maps.resolution), np.float32)
     return remap_usage(
@@ -428,7 +434,10 @@ def _previous_records(overlay: Path) -> dict:
         if isinstance(spec, Sdf.PrimSpec) and spec.typeName == "Material":
             data = dict(spec.customData).get(PROVENANCE_KEY)
             if data:
-                records[(data["mesh"], data["story"])] = (data["inputsHash"], dict(data["textures"]))
+                records[(data["mesh"], data["story"])] = (
+                    data["inputsHash"],
+                    dict(data["textures"]),
+                )
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
     return records
@@ -449,14 +458,38 @@ def _author_material(stage, material_path: str, uv_set: str, textures: dict, met
     wiring = {
         # channel: (shader name, surface input, input type, output, output type, colour space)
         # EXR keeps colour linear (raw); PNG stores it sRGB-encoded
-        "baseColor": ("BaseColor", "diffuseColor", Sdf.ValueTypeNames.Color3f, "rgb",
-                      Sdf.ValueTypeNames.Float3, "raw" if exr else "sRGB"),
-        "roughness": ("Roughness", "roughness", Sdf.ValueTypeNames.Float, "r",
-                      Sdf.ValueTypeNames.Float, "raw"),
-        "normal": ("Normal", "normal", Sdf.ValueTypeNames.Normal3f, "rgb",
-                   Sdf.ValueTypeNames.Float3, "raw"),
-        "occlusion": ("Occlusion", "occlusion", Sdf.ValueTypeNames.Float, "r",
-                      Sdf.ValueTypeNames.Float, "raw"),
+        "baseColor": (
+            "BaseColor",
+            "diffuseColor",
+            Sdf.ValueTypeNames.Color3f,
+            "rgb",
+            Sdf.ValueTypeNames.Float3,
+            "raw" if exr else "sRGB",
+        ),
+        "roughness": (
+            "Roughness",
+            "roughness",
+            Sdf.ValueTypeNames.Float,
+            "r",
+            Sdf.ValueTypeNames.Float,
+            "raw",
+        ),
+        "normal": (
+            "Normal",
+            "normal",
+            Sdf.ValueTypeNames.Normal3f,
+            "rgb",
+            Sdf.ValueTypeNames.Float3,
+            "raw",
+        ),
+        "occlusion": (
+            "Occlusion",
+            "occlusion",
+            Sdf.ValueTypeNames.Float,
+            "r",
+            Sdf.ValueTypeNames.Float,
+            "raw",
+        ),
     }
     for channel, (name, target, target_type, output, output_type, space) in wiring.items():
         tex = UsdShade.Shader.Define(stage, f"{material_path}/{name}")
@@ -515,9 +548,14 @@ def author_overlay(source: Path, overlay: Path, roots: list[RootTask], records: 
                     textures = {c: "./" + p for c, p in result.textures.items()}
                     exr = any(p.endswith(".exr") for p in textures.values())
                     material = _author_material(
-                        stage, f"{scope}/{task.mesh_id}", task.geometry.extras.get("uv_set", task.settings.uv_set)
-                        if task.geometry is not None else task.settings.uv_set,
-                        textures, meta, exr,
+                        stage,
+                        f"{scope}/{task.mesh_id}",
+                        task.geometry.extras.get("uv_set", task.settings.uv_set)
+                        if task.geometry is not None
+                        else task.settings.uv_set,
+                        textures,
+                        meta,
+                        exr,
                     )
                     collection = Usd.CollectionAPI.Apply(prim, COLLECTION_PREFIX + task.mesh_id)
                     collection.CreateIncludesRel().SetTargets([Sdf.Path(task.mesh_path)])
@@ -528,8 +566,11 @@ def author_overlay(source: Path, overlay: Path, roots: list[RootTask], records: 
                         bindingName=COLLECTION_PREFIX + task.mesh_id,
                         bindingStrength=UsdShade.Tokens.strongerThanDescendants,
                     )
-        vset.SetVariantSelection(root.default_story if root.default_story in root.stories
-                                 else (root.stories[0] if root.stories else wear_settings.NONE_STORY))
+        vset.SetVariantSelection(
+            root.default_story
+            if root.default_story in root.stories
+            else (root.stories[0] if root.stories else wear_settings.NONE_STORY)
+        )
     layer.subLayerPaths.append(rel_source)
     return layer
 
@@ -572,8 +613,12 @@ def _bake_task(task: MeshTask, scene, options: ProcessOptions):
     return bake_mesh(task.geometry, occluders=occluders, settings=settings)
 
 
-def bake_to_images(stage_path, out_dir: Path, options: ProcessOptions | None = None,
-                   progress: Progress | None = None) -> tuple[list[Path], list[str]]:
+def bake_to_images(
+    stage_path,
+    out_dir: Path,
+    options: ProcessOptions | None = None,
+    progress: Progress | None = None,
+) -> tuple[list[Path], list[str]]:
     """``usdwear bake``: bake every wear mesh and write each map as a PNG under ``out_dir``.
 
     Returns ``(written files, errors)``.
@@ -598,8 +643,13 @@ def bake_to_images(stage_path, out_dir: Path, options: ProcessOptions | None = N
     return written, errors
 
 
-def debug_maps(stage_path, mesh_path: str, story: str | None = None,
-               resolution: int | None = None, options: ProcessOptions | None = None) -> dict:
+def debug_maps(
+    stage_path,
+    mesh_path: str,
+    story: str | None = None,
+    resolution: int | None = None,
+    options: ProcessOptions | None = None,
+) -> dict:
     """Every bake map, wear mask and PBR channel of one mesh and story, for looking at.
 
     Returns an ordered ``{name: (N, N) or (N, N, 3) float32 in [0, 1]}``.
@@ -651,8 +701,11 @@ def _remove_unreferenced(folder: Path, keep: set[str]) -> int:
     return removed
 
 
-def process(stage_path: str | os.PathLike, options: ProcessOptions | None = None,
-            progress: Progress | None = None) -> ProcessResult:
+def process(
+    stage_path: str | os.PathLike,
+    options: ProcessOptions | None = None,
+    progress: Progress | None = None,
+) -> ProcessResult:
     """Run every phase on one stage; see the module docstring for the guarantees."""
     from usdwear.bake.cache import BakeCache, bake_key
 
@@ -662,7 +715,7 @@ def process(stage_path: str | os.PathLike, options: ProcessOptions | None = None
     source = Path(stage_path)
     overlay = Path(options.output) if options.output else default_overlay_path(source)
     if overlay.resolve() == source.resolve():
-        raise UsdwearError(f"{overlay}: the output would overwrite the source stage; pick -o")
+        raise UsageError(f"{overlay}: the output would overwrite the source stage; pick -o")
     stage = open_stage(source)
     result = ProcessResult(source=str(source), overlay=str(overlay))
 
@@ -697,24 +750,38 @@ def process(stage_path: str | os.PathLike, options: ProcessOptions | None = None
             rel = texture_paths(root, task, story, digest, options)
             prior = previous.get((task.mesh_path, story))
             if prior and prior[0] == digest and all((folder / p).is_file() for p in rel.values()):
-                out.append(StoryResult(task.mesh_path, story, digest,
-                                       {c: f"{folder_name}/{p}" for c, p in rel.items()}, False))
+                out.append(
+                    StoryResult(
+                        task.mesh_path,
+                        story,
+                        digest,
+                        {c: f"{folder_name}/{p}" for c, p in rel.items()},
+                        False,
+                    )
+                )
                 continue
             if maps is None:
                 maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
             _, channels = derive(task, story, maps)
             write_channels(channels, folder, rel, options)
-            out.append(StoryResult(task.mesh_path, story, digest,
-                                   {c: f"{folder_name}/{p}" for c, p in rel.items()}, True))
+            out.append(
+                StoryResult(
+                    task.mesh_path,
+                    story,
+                    digest,
+                    {c: f"{folder_name}/{p}" for c, p in rel.items()},
+                    True,
+                )
+            )
         return task, out, cached
 
     progress.start("process", len(tasks))
     jobs = max(1, int(options.jobs))
     with ThreadPoolExecutor(jobs) as pool:
         futures = [pool.submit(run_mesh, item) for item in tasks]
-        for (root, task), future in zip(tasks, futures):
+        for future in futures:
             try:
-                task_done, story_results, cached = future.result()
+                _, story_results, cached = future.result()
             except (GeometryError, UsageMapError, UsdwearError) as error:
                 result.errors.append(str(error))
                 log.error("%s", error)
@@ -739,8 +806,11 @@ def process(stage_path: str | os.PathLike, options: ProcessOptions | None = None
     text = layer.ExportToString()
     if not (overlay.is_file() and overlay.read_text() == text):
         save_layer_atomically(layer, overlay)
-    keep = {Path(p).relative_to(folder_name).as_posix()
-            for r in records.values() for p in r.textures.values()}
+    keep = {
+        Path(p).relative_to(folder_name).as_posix()
+        for r in records.values()
+        for p in r.textures.values()
+    }
     if not result.errors:
         _remove_unreferenced(folder, keep)
     result.seconds = time.monotonic() - started

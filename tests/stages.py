@@ -1,0 +1,100 @@
+"""Small wear-ready stages written to disk for end-to-end tests of ``usdwear process``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
+
+from usdwear.schema import settings
+
+# Six faces of a box: (outward normal, u axis, v axis); each face gets its own UV chart in a
+# 3 x 2 atlas, so the layout never overlaps.
+_BOX_FACES = (
+    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
+    ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+    ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+    ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
+    ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
+)
+_CHART_PADDING = 0.03
+
+
+def define_box(stage, path, size, center) -> UsdGeom.Mesh:
+    """A box mesh of ``size`` (x, y, z) at ``center`` with a non-overlapping UV atlas."""
+    half = np.asarray(size, float) / 2
+    points, counts, indices, uvs = [], [], [], []
+    for face, (n, u, v) in enumerate(_BOX_FACES):
+        n, u, v = (np.asarray(a, float) for a in (n, u, v))
+        c = np.asarray(center, float) + n * half
+        eu, ev = np.abs(u) @ half, np.abs(v) @ half
+        base = len(points)
+        points += [
+            c - u * eu - v * ev,
+            c + u * eu - v * ev,
+            c + u * eu + v * ev,
+            c - u * eu + v * ev,
+        ]
+        counts.append(4)
+        indices += [base, base + 1, base + 2, base + 3]
+        col, row = face % 3, face // 3
+        u0, v0 = col / 3 + _CHART_PADDING, row / 2 + _CHART_PADDING
+        u1, v1 = (col + 1) / 3 - _CHART_PADDING, (row + 1) / 2 - _CHART_PADDING
+        uvs += [(u0, v0), (u1, v0), (u1, v1), (u0, v1)]
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr([Gf.Vec3f(*p) for p in points])
+    mesh.CreateFaceVertexCountsAttr(counts)
+    mesh.CreateFaceVertexIndicesAttr(indices)
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+        "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+    )
+    primvar.Set([Gf.Vec2f(*t) for t in uvs])
+    mesh.CreateExtentAttr(UsdGeom.Boundable.ComputeExtentFromPlugins(mesh, Usd.TimeCode.Default()))
+    return mesh
+
+
+def write_usage_map(path: Path, centre=(0.5, 0.5), size: int = 32) -> Path:
+    """A soft radial usage blob, 8-bit grey PNG."""
+    rows, cols = np.mgrid[0:size, 0:size] / size
+    image = np.clip(1 - ((cols - centre[0]) ** 2 + (rows - centre[1]) ** 2) * 4, 0, 1)
+    buf = oiio.ImageBuf(image.astype(np.float32)[..., None])
+    assert buf.write(str(path), oiio.UINT8), oiio.geterror()
+    return path
+
+
+def write_floor_and_block(folder: Path, *, up_axis="Z", meters_per_unit=1.0) -> Path:
+    """``shot.usda``: a floor slab and a block on it under wear root /Asset, stories busy
+    (own map) and quiet (default map, usage scale 0.3); the artist binds a material directly
+    on each mesh, which the story variants must override."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "shot.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, up_axis)
+    UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
+    root = UsdGeom.Xform.Define(stage, "/Asset").GetPrim()
+    stage.SetDefaultPrim(root)
+    k = 1.0 / meters_per_unit
+    if up_axis == "Z":
+        define_box(stage, "/Asset/Floor", (4 * k, 4 * k, 0.2 * k), (0, 0, -0.1 * k))
+        define_box(stage, "/Asset/Block", (k, k, k), (0, 0, 0.5 * k))
+    else:
+        define_box(stage, "/Asset/Floor", (4 * k, 0.2 * k, 4 * k), (0, -0.1 * k, 0))
+        define_box(stage, "/Asset/Block", (k, k, k), (0, 0.5 * k, 0))
+    material = UsdShade.Material.Define(stage, "/Asset/Looks/Artist")
+    shader = UsdShade.Shader.Define(stage, "/Asset/Looks/Artist/Surface")
+    shader.CreateIdAttr("UsdPreviewSurface")
+    material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+    for mesh in ("/Asset/Floor", "/Asset/Block"):
+        UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath(mesh)).Bind(material)
+    (folder / "maps").mkdir(exist_ok=True)
+    write_usage_map(folder / "maps" / "default.png")
+    write_usage_map(folder / "maps" / "busy.png", centre=(0.45, 0.7))
+    settings.apply_wear(root, usage_map="./maps/default.png", resolution=32, stairs=True)
+    settings.apply_story(root, "busy", usage_map="./maps/busy.png")
+    settings.apply_story(root, "quiet", usage_scale=0.3)
+    stage.GetRootLayer().Save()
+    return path

@@ -1,0 +1,190 @@
+"""End to end: ``usdwear process`` on small stages written to disk."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+
+import pytest
+from pxr import Usd, UsdShade, UsdValidation
+from stages import write_floor_and_block, write_usage_map
+
+from usdwear import pipeline
+from usdwear.cli import main
+from usdwear.pipeline import ProcessOptions, process
+
+FAST = dict(ao_rays=4)
+
+
+def _digest_tree(folder):
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and ".cache" not in p.parts
+    }
+
+
+def _bound(stage, mesh):
+    material, _ = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(mesh)).ComputeBoundMaterial()
+    return material
+
+
+def _builtin_validators():
+    registry = UsdValidation.ValidationRegistry()
+    return [
+        v
+        for v in registry.GetOrLoadAllValidators()
+        if not v.GetMetadata().name.startswith("usdwear")
+    ]
+
+
+@pytest.fixture
+def shot(tmp_path):
+    return write_floor_and_block(tmp_path / "shot")
+
+
+def test_every_variant_binds_its_story_materials(shot):
+    result = process(shot, ProcessOptions(**FAST))
+    assert not result.errors
+    overlay = shot.with_name("shot.wear.usda")
+    stage = Usd.Stage.Open(str(overlay))
+    variants = stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
+    assert variants.GetVariantNames() == ["busy", "none", "quiet"]
+    assert variants.GetVariantSelection() == "busy"  # no wear:defaultStory: first story
+    for story in ("busy", "quiet"):
+        variants.SetVariantSelection(story)
+        for mesh in ("/Asset/Floor", "/Asset/Block"):
+            material = _bound(stage, mesh)
+            assert material.GetPath() == f"/Asset/WearMaterials/{story}/{mesh.split('/')[-1]}"
+            for shader in ("BaseColor", "Roughness", "Normal", "Occlusion"):
+                file_input = UsdShade.Shader(material.GetPrim().GetChild(shader)).GetInput("file")
+                resolved = file_input.Get().resolvedPath
+                assert resolved and resolved.endswith(".png"), (story, mesh, shader)
+    variants.SetVariantSelection("none")
+    for mesh in ("/Asset/Floor", "/Asset/Block"):
+        assert _bound(stage, mesh).GetPath() == "/Asset/Looks/Artist"
+
+
+def test_overlay_copies_metadata_and_passes_builtin_validators(tmp_path):
+    shot = write_floor_and_block(tmp_path / "yup", up_axis="Y", meters_per_unit=0.01)
+    process(shot, ProcessOptions(**FAST))
+    stage = Usd.Stage.Open(str(shot.with_name("shot.wear.usda")))
+    layer = stage.GetRootLayer()
+    assert layer.pseudoRoot.GetInfo("upAxis") == "Y"
+    assert layer.pseudoRoot.GetInfo("metersPerUnit") == 0.01
+    assert layer.defaultPrim == "Asset"
+    context = UsdValidation.ValidationContext(_builtin_validators())
+    variants = stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
+    for story in variants.GetVariantNames():
+        variants.SetVariantSelection(story)
+        errors = context.Validate(stage)
+        assert not errors, (story, [e.GetMessage() for e in errors])
+
+
+def test_source_is_byte_identical_and_rerun_writes_nothing(shot):
+    before = _digest_tree(shot.parent / "maps") | {
+        "shot.usda": hashlib.sha256(shot.read_bytes()).hexdigest()
+    }
+    first = process(shot, ProcessOptions(**FAST))
+    assert first.textures_written == 2 * 2 * 4 and first.textures_skipped == 0
+    overlay_bytes = shot.with_name("shot.wear.usda").read_bytes()
+    second = process(shot, ProcessOptions(**FAST))
+    assert second.textures_written == 0 and second.textures_skipped == 16
+    assert second.bakes_computed == 0 and second.bakes_cached == 0  # no bake even loaded
+    assert shot.with_name("shot.wear.usda").read_bytes() == overlay_bytes
+    after = _digest_tree(shot.parent / "maps") | {
+        "shot.usda": hashlib.sha256(shot.read_bytes()).hexdigest()
+    }
+    assert after == before
+
+
+def test_edited_usage_map_rederives_only_that_story(shot):
+    process(shot, ProcessOptions(**FAST))
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.2, 0.2))
+    result = process(shot, ProcessOptions(**FAST))
+    written = {(r.mesh_path, r.story) for r in result.results if r.written}
+    assert written == {("/Asset/Floor", "busy"), ("/Asset/Block", "busy")}
+    assert result.textures_written == 8 and result.textures_skipped == 8
+    assert result.bakes_cached == 2 and result.bakes_computed == 0  # bakes from the cache
+    # the old busy textures are gone, every referenced one exists
+    folder = shot.parent / "shot_wear"
+    referenced = {p for r in result.results for p in r.textures.values()}
+    on_disk = {f"shot_wear/{k}" for k in _digest_tree(folder) if k.endswith(".png")}
+    assert on_disk == referenced
+
+
+def test_same_bytes_whatever_the_number_of_jobs(tmp_path):
+    one = write_floor_and_block(tmp_path / "one")
+    two = write_floor_and_block(tmp_path / "two")
+    process(one, ProcessOptions(jobs=1, **FAST))
+    process(two, ProcessOptions(jobs=2, **FAST))
+    assert _digest_tree(one.parent / "shot_wear") == _digest_tree(two.parent / "shot_wear")
+    assert (
+        one.with_name("shot.wear.usda").read_bytes() == two.with_name("shot.wear.usda").read_bytes()
+    )
+
+
+def test_moved_output_still_resolves(shot, tmp_path):
+    process(shot, ProcessOptions(**FAST))
+    moved = tmp_path / "moved"
+    shutil.copytree(shot.parent, moved)
+    shutil.rmtree(shot.parent)
+    stage = Usd.Stage.Open(str(moved / "shot.wear.usda"))
+    material = _bound(stage, "/Asset/Block")
+    file_value = UsdShade.Shader(material.GetPrim().GetChild("BaseColor")).GetInput("file").Get()
+    assert file_value.resolvedPath.startswith(str(moved))
+
+
+def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
+    process(shot, ProcessOptions(**FAST))
+    overlay = shot.with_name("shot.wear.usda")
+    previous_overlay = overlay.read_bytes()
+    previous_files = _digest_tree(shot.parent / "shot_wear")
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.8, 0.3))
+
+    import usdwear.textures as textures
+
+    real_write = textures.write_texture
+    calls = []
+
+    def dying_write(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # the farm kills the job mid-way
+        return real_write(*args, **kwargs)
+
+    monkeypatch.setattr(textures, "write_texture", dying_write)
+    with pytest.raises(KeyboardInterrupt):
+        process(shot, ProcessOptions(**FAST))
+    monkeypatch.setattr(textures, "write_texture", real_write)
+    assert overlay.read_bytes() == previous_overlay
+    now = _digest_tree(shot.parent / "shot_wear")
+    for name, digest in previous_files.items():
+        assert now[name] == digest  # every file the previous overlay uses is intact
+    assert not [n for n in now if ".tmp" in n]
+    result = process(shot, ProcessOptions(**FAST))  # the next run completes
+    assert not result.errors and result.textures_written == 8
+
+
+def test_missing_usage_map_is_a_named_error(shot, capsys):
+    (shot.parent / "maps" / "busy.png").unlink()
+    code = main(["process", str(shot), "--rays", "4"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "wear:story:busy:usageMap" in err and "busy.png" in err
+    assert "Traceback" not in err
+
+
+def test_story_filter_and_json_summary(shot, capsys):
+    import json
+
+    assert main(["process", str(shot), "--rays", "4", "--story", "quiet", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["textures_written"] == 8
+    assert {m["story"] for m in summary["materials"]} == {"quiet"}
+    assert main(["process", str(shot), "--story", "nosuch"]) == 2
+
+
+def test_output_never_overwrites_the_source(shot):
+    with pytest.raises(pipeline.UsdwearError):
+        process(shot, ProcessOptions(output=shot, **FAST))
