@@ -19,7 +19,7 @@ DIRT_LEVELS = ("stain", "film", "deposit")
 DIRT_COLORS = {
     "stain": (0.12, 0.095, 0.065),
     "film": (0.14, 0.115, 0.085),
-    "deposit": (0.055, 0.04, 0.026),
+    "deposit": (0.06, 0.045, 0.03),
 }
 DUST_COLOR = (0.50, 0.49, 0.47)
 #: relative colour swing of each layer

@@ -39,7 +39,6 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.materials import UNDER_MATERIALS, MaterialSample, dirt, dust, paint
 from usdwear.materials.dirt import DIRT_LEVELS
 from usdwear.materials.sample import ALBEDO_RANGE
-from usdwear.materials.wood import grain_stretch
 from usdwear.wear import noise, ops
 from usdwear.wear.usage import UsageInputError
 
@@ -75,6 +74,10 @@ DUST_UP_RANGE = (0.55, 0.85)
 # --- edge shape (boxes A, C) -------------------------------------------------------------------
 #: curvature at which a convex edge counts fully
 CURVATURE_FULL = 0.5
+#: wear spreads out from edges (thesis 3.2.3): blur radius of the convex mask, fraction of
+#: pattern_scale, and the weight of the spread part
+EDGE_SPREAD = 0.08
+EDGE_SPREAD_WEIGHT = 0.6
 #: how much the under-material's relief adds to curvature (peaks break first, box C)
 RELIEF_TO_CURVATURE = 0.5
 #: how much the under-material's relief multiplies exposure (pits are sheltered, box C)
@@ -103,7 +106,7 @@ STAIRS_CURVATURE_RANGE = (0.05, 0.35)
 # --- usage variations and the final mix (boxes A, F) -------------------------------------------
 #: high variation: starts at this usage, peaks below 1 so overlay keeps the filter's shape
 HIGH_USE_START = 0.35
-HIGH_USE_PEAK = 0.65
+HIGH_USE_PEAK = 0.8
 #: low variation: ramps over this usage range
 LOW_USE_RANGE = (0.12, 0.6)
 #: how much grunge breaks up the usage variations
@@ -178,7 +181,8 @@ class WearParameters:
             raise UsageInputError("pattern_scale", self.pattern_scale, "must be > 0 metres")
         if int(self.seed) != self.seed or self.seed < 0:
             raise UsageInputError("seed", self.seed, "must be an integer >= 0")
-        grain_stretch(self.grain_axis)
+        if self.grain_axis not in (0, 1, 2):
+            raise UsageInputError("grain_axis", self.grain_axis, "must be 0 (X), 1 (Y) or 2 (Z)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +212,7 @@ class PatternCache:
     dirt_base: np.ndarray
     dirt_edge_keep: np.ndarray
     dirt_grunge: np.ndarray
+    dirt_breakup: np.ndarray
     dust_base: np.ndarray
 
     def debug_layers(self) -> dict[str, np.ndarray]:
@@ -309,7 +314,12 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
     exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
     exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
-    edge_shape = ops.clamp01(convex + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5)))
+    spread_px = EDGE_SPREAD * s * _texels_per_metre(maps)
+    spread = ops.gaussian_blur(convex, spread_px)
+    spread *= np.float32(EDGE_SPREAD_WEIGHT / max(float(spread.max()), 1e-6))
+    edge_shape = ops.clamp01(
+        np.maximum(convex, spread) + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5))
+    )
     edge_base = edge_shape * exposure
 
     # box D: grunges (standard for high use, grain-following for low use, own one for stairs)
@@ -357,8 +367,10 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=OCCLUSION_FULL)
     dirt_grunge = noise.fbm(position, scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
     dirt_edge_keep = ops.clamp01(one - np.float32(DIRT_EDGE_MASKING) * convex)
-    dirt_base = occlusion * dirt_edge_keep
-    dirt_base *= one - np.float32(DIRT_GRUNGE_AMOUNT) * (one - dirt_grunge)
+    dirt_breakup = one - np.float32(DIRT_GRUNGE_AMOUNT) * (
+        one - ops.levels(dirt_grunge, in_low=0.3, in_high=0.7)
+    )
+    dirt_base = occlusion * dirt_edge_keep * dirt_breakup
 
     # dust: up-facing, accessible, noisy
     dust_noise = ops.levels(
@@ -399,6 +411,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
         dirt_base=dirt_base,
         dirt_edge_keep=dirt_edge_keep,
         dirt_grunge=dirt_grunge,
+        dirt_breakup=dirt_breakup,
         dust_base=dust_base,
     )
 
@@ -491,7 +504,8 @@ def compute_masks(
         position, contrast = DIRT_LEVEL_SCAN[level]
         scanned = ops.histogram_scan(patterns.dirt_base, position=position, contrast=contrast)
         mask = np.clip(bands[level], 0.0, 1.0) * scanned
-        mask *= patterns.dirt_hold * patterns.dirt_edge_keep * np.float32(DIRT_AMOUNT[level])
+        mask *= patterns.dirt_hold * patterns.dirt_edge_keep * patterns.dirt_breakup
+        mask *= np.float32(DIRT_AMOUNT[level])
         dirt_masks[level] = mask
 
     # 3.2.4 "one or the other": the stronger of dust and dirt takes the texel

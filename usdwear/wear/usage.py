@@ -1,7 +1,8 @@
 """Usage per texel: the painted map remapped by the min/max sliders and the story's usageScale.
 
 ``usage = clamp(remap(painted, min_usage, max_usage) * usage_scale, 0, 1)`` (DESIGN.md), where
-``remap`` sends ``min_usage`` to 0 and ``max_usage`` to 1 (thesis 3.3: min and max sliders).
+``remap`` sends ``min_usage`` and below to 0 and ``max_usage`` and above to 1
+(thesis 3.3: min and max sliders).
 Pure array functions; reading image files happens in :mod:`usdwear.textures`.
 """
 
@@ -61,7 +62,9 @@ def remap_usage(
     if not np.isfinite(values).all():
         raise UsageInputError("painted", "non-finite values", "usage map must be finite")
     values -= np.float32(min_usage)
-    values *= np.float32(usage_scale / (max_usage - min_usage))
+    values *= np.float32(1.0 / (max_usage - min_usage))
+    np.clip(values, 0.0, 1.0, out=values)  # the sliders: min -> 0, max -> 1
+    values *= np.float32(usage_scale)  # then how busy the prim is in this story
     np.clip(values, 0.0, 1.0, out=values)
     return values
 

@@ -1,0 +1,115 @@
+"""Layering into PBR channels: ranges, normals from height, layer order."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from wear_maps import flat_maps, stair_maps, step_usage
+
+from usdwear.layer import derive, layer, normal_from_height
+from usdwear.materials import ALBEDO_RANGE, cement, dirt, dust, paint, wood
+from usdwear.materials.dirt import DIRT_LEVELS
+from usdwear.wear.masks import WearParameters, compute_masks, precompute_patterns
+
+N = 64
+
+
+@pytest.mark.parametrize("under_material", ["cement", "wood"])
+def test_channels_finite_in_range_and_normals_unit(under_material):
+    maps = stair_maps(N)
+    usage = np.tile(np.linspace(0, 1, N, dtype=np.float32)[None, :], (N, 1))
+    params = WearParameters(under_material=under_material, stairs=True)
+    _, channels = derive(maps, usage, params)
+    assert channels.base_color.shape == (N, N, 3) and channels.base_color.dtype == np.float32
+    lo, hi = ALBEDO_RANGE
+    assert channels.base_color.min() >= lo - 1e-6 and channels.base_color.max() <= hi + 1e-6
+    for value in (channels.roughness, channels.occlusion):
+        assert value.shape == (N, N) and np.isfinite(value).all()
+        assert value.min() >= 0 and value.max() <= 1
+    assert np.allclose(np.linalg.norm(channels.normal, axis=-1), 1.0, atol=1e-5)
+    assert (channels.normal[..., 2] > 0).all()
+    assert channels.metallic == 0.0
+    assert (channels.occlusion <= maps.ao + 1e-6).all()
+
+
+def test_material_albedos_in_documented_ranges():
+    position = flat_maps(N).position
+    checks = {
+        "cement": (cement(position, pattern_scale=0.25, seed=0), 0.15, 0.55),
+        "wood": (wood(position, pattern_scale=0.25, seed=0), 0.04, 0.5),
+        "dust": (dust(position, pattern_scale=0.25, seed=0), 0.4, 0.6),
+    }
+    for level in DIRT_LEVELS:
+        checks[level] = (dirt(position, level=level, pattern_scale=0.25, seed=0), 0.03, 0.16)
+    for name, (sample, lo, hi) in checks.items():
+        tone = sample.base_color.mean(axis=-1)
+        assert tone.min() >= lo and tone.max() <= hi, name
+        assert sample.base_color.min() >= ALBEDO_RANGE[0], name
+        assert np.isfinite(sample.height).all() and np.isfinite(sample.roughness).all(), name
+    # dirt is darker than dust, deposit darker than stain
+    assert checks["deposit"][0].base_color.mean() < checks["stain"][0].base_color.mean()
+
+
+def test_paint_covers_the_under_material_and_keeps_its_relief():
+    position = stair_maps(N).position
+    under = cement(position, pattern_scale=0.25, seed=0)
+    coat = paint(under, (0.5, 0.1, 0.1), position, pattern_scale=0.25, seed=0)
+    assert (coat.height > under.height).all()  # the coat lies on top everywhere
+    assert np.corrcoef(coat.height.ravel(), under.height.ravel())[0, 1] > 0.9
+    assert np.allclose(coat.base_color.mean(axis=(0, 1)), (0.5, 0.1, 0.1), rtol=0.05)
+
+
+def test_no_usage_floor_shows_paint_and_dust_only():
+    maps = flat_maps(N)
+    params = WearParameters(paint_color=(0.5, 0.1, 0.1))
+    patterns = precompute_patterns(maps, params)
+    masks, channels = derive(maps, step_usage(N, 0.0), params, patterns=patterns)
+    no_dust = masks.dust == 0
+    assert no_dust.any()
+    assert np.allclose(channels.base_color[no_dust], patterns.paint.base_color[no_dust])
+    dusty = masks.dust > 0.5
+    assert (channels.base_color[dusty].mean(axis=-1) > 0.3).all()  # lighter than red paint
+
+
+def test_worn_through_paint_exposes_the_under_material():
+    maps = stair_maps(N)
+    params = WearParameters(under_material="wood")
+    patterns = precompute_patterns(maps, params)
+    masks = compute_masks(maps, step_usage(N, 1.0), params, patterns=patterns)
+    channels = layer(maps, masks, params, patterns=patterns)
+    worn = masks.edge_wear == 1
+    assert worn.any()
+    assert np.allclose(
+        channels.base_color[worn],
+        patterns.under.base_color[worn] * (1 - masks.dust[worn, None])
+        + patterns.dust.base_color[worn] * masks.dust[worn, None],
+        atol=1e-5,
+    )
+
+
+def test_normal_from_height_follows_opengl_convention():
+    n = 32
+    rows = np.arange(n, dtype=np.float32)[:, None].repeat(n, 1)
+    cols = rows.T.copy()
+    size = np.full((n, n), 0.001, dtype=np.float32)  # 1 mm texels
+    # height rising towards increasing t (decreasing row) by 0.5 mm per texel
+    up_t = normal_from_height(-0.0005 * rows, size)
+    expected = np.array([0.0, -0.5, 1.0]) / np.sqrt(1.25)
+    assert np.allclose(up_t, expected, atol=1e-5)
+    # height rising towards increasing u (column): normal tilts to -X
+    up_u = normal_from_height(0.0005 * cols, size)
+    assert np.allclose(up_u, np.array([-0.5, 0.0, 1.0]) / np.sqrt(1.25), atol=1e-5)
+    # the same height step over larger texels is a gentler slope
+    gentle = normal_from_height(0.0005 * cols, size * 10)
+    assert (gentle[..., 2] > up_u[..., 2]).all()
+    assert np.allclose(normal_from_height(np.zeros((n, n), np.float32), size), (0, 0, 1))
+
+
+def test_layering_is_deterministic():
+    maps = stair_maps(N)
+    usage = np.tile(np.linspace(0, 1, N, dtype=np.float32)[None, :], (N, 1))
+    params = WearParameters(seed=9)
+    _, a = derive(maps, usage, params)
+    _, b = derive(maps, usage, params)
+    for name in ("base_color", "roughness", "normal", "occlusion"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
