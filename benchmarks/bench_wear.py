@@ -1,0 +1,67 @@
+"""Benchmark of the story-change loop: masks + layering of one 1024^2 mesh for one story.
+
+Run: ``python benchmarks/bench_wear.py [--resolution 1024] [--repeat 3]``. Uses analytic stair
+maps (tests/wear_maps.py), so it needs no baker. Prints seconds per phase; the story phases
+(usage remap, masks, layer) are the < 1 s target, the pattern phase runs once per mesh and seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from wear_maps import stair_maps  # noqa: E402
+
+from usdwear.layer import layer  # noqa: E402
+from usdwear.wear import noise  # noqa: E402
+from usdwear.wear.masks import WearParameters, compute_masks, precompute_patterns  # noqa: E402
+from usdwear.wear.usage import remap_usage  # noqa: E402
+
+
+def timed(fn, repeat):
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--resolution", type=int, default=1024)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args(argv)
+    n = args.resolution
+    maps = stair_maps(n)
+    params = WearParameters(under_material="cement", stairs=True, seed=1)
+    painted = np.tile(np.linspace(0, 1, n, dtype=np.float32)[None, :], (n, 1))
+
+    t_noise, _ = timed(lambda: noise.fbm(maps.position, scale=0.25, seed=0, octaves=4), args.repeat)
+    t_patterns, patterns = timed(lambda: precompute_patterns(maps, params), 1)
+    t_usage, usage = timed(
+        lambda: remap_usage(painted, min_usage=0.1, max_usage=0.9, usage_scale=0.8), args.repeat
+    )
+    t_masks, masks = timed(
+        lambda: compute_masks(maps, usage, params, patterns=patterns), args.repeat
+    )
+    t_layer, _ = timed(lambda: layer(maps, masks, params, patterns=patterns), args.repeat)
+    story = t_usage + t_masks + t_layer
+    print(f"resolution {n}^2, best of {args.repeat}")
+    print(f"fbm 4 octaves (1 call)        {t_noise:7.3f} s")
+    print(f"patterns (once per mesh/seed) {t_patterns:7.3f} s")
+    print(f"usage remap                   {t_usage:7.3f} s")
+    print(f"masks                         {t_masks:7.3f} s")
+    print(f"layer                         {t_layer:7.3f} s")
+    print(f"story change total            {story:7.3f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
