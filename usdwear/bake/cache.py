@@ -91,7 +91,8 @@ class BakeCache:
         if not path.exists():
             return None
         try:
-            with np.load(path, allow_pickle=False) as entry:
+            # open the file ourselves: np.load leaks its handle when the content is not npz
+            with open(path, "rb") as stream, np.load(stream, allow_pickle=False) as entry:
                 arrays = {name: entry[name] for name in BakedMaps.ARRAY_FIELDS}
                 stored_key = str(entry["key"])
                 checksum = str(entry["checksum"])
