@@ -1,0 +1,1 @@
+"""Wear kernels: usage remap, 3D noise, image ops and the imperfection masks (pure arrays)."""
