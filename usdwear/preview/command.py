@@ -1,0 +1,164 @@
+"""``usdwear preview``: pictures of every story, ray-traced on the CPU (no Hydra, no GPU).
+
+Registered by :mod:`usdwear.cli` through :func:`add_parser`; :func:`run` returns the exit
+code (0 written, 1 content problem, 2 usage error) and raises ``UsdwearError`` for the CLI to
+print as one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from usdwear.errors import UsdwearError
+
+log = logging.getLogger(__name__)
+
+EXIT_OK = 0
+DEFAULT_SIZE = (512, 512)
+DEFAULT_SAMPLES = 4
+#: tile size of ``--maps`` grids, pixels
+MAPS_TILE = 192
+#: largest image side accepted (keeps a typo from allocating gigabytes)
+MAX_SIDE = 8192
+
+
+class PreviewUsageError(UsdwearError):
+    """A ``usdwear preview`` argument cannot be used."""
+
+    exit_code = 2
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= value <= MAX_SIDE:
+        raise argparse.ArgumentTypeError(f"{value} must be in [1, {MAX_SIDE}]")
+    return value
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``preview`` command to ``subparsers`` (from ``add_subparsers``)."""
+    parser = subparsers.add_parser(
+        "preview",
+        help="render pictures of every story (or a mesh's bake maps) to a PNG",
+        description="Render the (processed) stage for each selected story with a small CPU "
+        "ray tracer and write an sRGB PNG: one image for one story, a labelled contact sheet "
+        "(none plus every story) for several. With --maps MESH, write a labelled grid of that "
+        "mesh's bake maps and wear masks for one story instead. Story switches are made in "
+        "a session layer: no file is edited.",
+    )
+    parser.add_argument("stage", metavar="STAGE", help="stage to render (e.g. shot.wear.usda)")
+    parser.add_argument(
+        "--story",
+        default="all",
+        help="story to render: a wearStory variant name, none, a comma-separated list, or "
+        "all (default: none plus every story, as a contact sheet)",
+    )
+    parser.add_argument(
+        "--camera",
+        metavar="PRIM",
+        help="UsdGeom.Camera prim to render from "
+        "(default: a three-quarter view framed on the wear roots)",
+    )
+    parser.add_argument(
+        "--size",
+        nargs=2,
+        type=_positive,
+        metavar=("W", "H"),
+        default=list(DEFAULT_SIZE),
+        help="image (tile) size in pixels",
+    )
+    parser.add_argument(
+        "--samples",
+        type=_positive,
+        default=DEFAULT_SAMPLES,
+        help="camera rays per pixel, stratified (antialiasing)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed: same seed, same image")
+    parser.add_argument(
+        "--ambient-shadows",
+        action="store_true",
+        help="also ray-trace environment occlusion (slower)",
+    )
+    parser.add_argument(
+        "--maps",
+        metavar="MESH",
+        help="write the bake maps and wear masks of this mesh prim instead",
+    )
+    parser.add_argument(
+        "--resolution",
+        type=_positive,
+        help="with --maps: bake resolution (default: the mesh's wear:resolution)",
+    )
+    parser.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG to write")
+    parser.set_defaults(run=run)
+    return parser
+
+
+def _check_output(path: Path) -> Path:
+    if path.suffix.lower() != ".png":
+        raise PreviewUsageError(f"-o {path}: the preview is a PNG; name the file *.png")
+    if not path.parent.is_dir():
+        raise PreviewUsageError(f"-o {path}: folder {path.parent} does not exist; create it")
+    return path
+
+
+def _terminal_progress():
+    from usdwear.progress import TerminalProgress
+
+    return TerminalProgress()
+
+
+def run_maps(args) -> int:
+    """``--maps``: the bake maps and masks of one mesh and story, as a labelled grid."""
+    from usdwear.preview.sheet import maps_grid
+    from usdwear.textures import write_texture
+
+    try:
+        from usdwear.pipeline import debug_maps
+    except ImportError as error:
+        raise PreviewUsageError(f"--maps needs usdwear.pipeline.debug_maps ({error})") from None
+    output = _check_output(Path(args.output))
+    story = None if args.story == "all" else args.story
+    maps = debug_maps(args.stage, args.maps, story, resolution=args.resolution)
+    grid = maps_grid(maps, tile=MAPS_TILE)
+    write_texture(output, grid, kind="data")
+    print(f"usdwear preview: wrote {output}: {len(maps)} maps of <{args.maps}>")
+    return EXIT_OK
+
+
+def run(args) -> int:
+    """Run ``usdwear preview`` for parsed ``args``; returns the exit code."""
+    if args.maps:
+        return run_maps(args)
+    from usdwear.preview.scene import render_stories, resolve_stories
+    from usdwear.preview.sheet import labelled_grid
+    from usdwear.textures import write_texture
+    from usdwear.usd.stage_io import open_stage
+
+    output = _check_output(Path(args.output))
+    width, height = args.size
+    started = time.monotonic()
+    stage = open_stage(args.stage)
+    stories = resolve_stories(stage, args.story)
+    rendered = render_stories(
+        stage, stories, camera_path=args.camera, width=width, height=height,
+        samples=args.samples, seed=args.seed, environment_shadows=args.ambient_shadows,
+        progress=_terminal_progress(),
+    )  # fmt: skip
+    tiles = [(story, np.clip(image, 0.0, 1.0)) for story, image in rendered]
+    picture = tiles[0][1] if len(tiles) == 1 else labelled_grid(tiles)
+    write_texture(output, picture, kind="color")
+    seconds = time.monotonic() - started
+    print(
+        f"usdwear preview: wrote {output}: {', '.join(stories)} at {width}x{height}, "
+        f"{args.samples} samples/pixel, {seconds:.1f} s"
+    )
+    return EXIT_OK
