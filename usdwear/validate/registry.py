@@ -332,6 +332,8 @@ def _validator_names(codes: Sequence[str] | None, *, builtins: bool) -> list[str
             names.append(validator_name(code))
         elif code in known_builtins:
             names.append(code)
+        elif UsdValidation.ValidationRegistry().HasValidator(validator_name(code)):
+            names.append(validator_name(code))  # a rule registered with register_rule
         else:
             raise KeyError(code)
     return names

@@ -364,8 +364,9 @@ def _check_parameters(facts: StageFacts):
             except SettingError as error:
                 if error.requirement.startswith("must be in") or "one of" in error.requirement:
                     continue  # already reported where it is authored
-                if (error.prim_path, error.attribute) not in seen:
-                    seen.add((error.prim_path, error.attribute))
+                # a mesh inheriting the root's contradiction is not a second problem
+                if (error.attribute, error.requirement) not in seen:
+                    seen.add((error.attribute, error.requirement))
                     yield (
                         error.prim_path,
                         f"{error.attribute} = {_show(error.value)}: " + (error.requirement),
@@ -589,7 +590,8 @@ def _check_output_missing(facts: StageFacts):
             continue
         for mesh in facts.meshes(root):
             path = material_path(root, selected, mesh)
-            if not facts.stage.GetPrimAtPath(path).IsA(UsdShade.Material):
+            prim = facts.stage.GetPrimAtPath(path)
+            if not prim or not prim.IsA(UsdShade.Material):
                 yield (
                     mesh.GetPath(),
                     f"{wear_settings.VARIANT_SET}={selected}: no material <{path}>; run "

@@ -1,0 +1,278 @@
+"""usdwear validate on process output: hand-authored overlays (docs/output_contract.md), one
+defect each, and an end-to-end run on real ``process`` output when the pipeline is there."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf, Usd, UsdGeom, UsdShade
+
+from usdwear.textures import write_texture
+from usdwear.validate import validate_file, validate_stage
+
+SOURCE = """#usda 1.0
+(
+    defaultPrim = "Asset"
+    metersPerUnit = 1
+    upAxis = "Z"
+)
+
+def Xform "Asset" (
+    prepend apiSchemas = ["WearAPI", "WearStoryAPI:busy", "WearStoryAPI:quiet"]
+)
+{
+    asset wear:usageMap = @./usage.png@
+    int wear:resolution = 16
+    float wear:story:quiet:usageScale = 0.3
+
+    def Mesh "Mesh" (
+        prepend apiSchemas = ["MaterialBindingAPI"]
+    )
+    {
+        rel material:binding = </Looks/Artist>
+        int[] faceVertexCounts = [4]
+        int[] faceVertexIndices = [0, 1, 2, 3]
+        point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+        texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1)] (
+            interpolation = "faceVarying"
+        )
+    }
+}
+
+def Scope "Looks"
+{
+    def Material "Artist"
+    {
+    }
+}
+"""
+
+STORIES = ("busy", "quiet")
+CHANNELS = {
+    # shader: (file suffix, texture kind, PreviewSurface input, output, colour space)
+    "BaseColor": ("baseColor", "color", "diffuseColor", "rgb", "sRGB"),
+    "Roughness": ("roughness", "data", "roughness", "r", "raw"),
+    "Normal": ("normal", "normal", "normal", "rgb", "raw"),
+    "Occlusion": ("occlusion", "data", "occlusion", "r", "raw"),
+}
+_TYPES = {"rgb": Sdf.ValueTypeNames.Float3, "r": Sdf.ValueTypeNames.Float}
+
+
+def _write_textures(folder: Path, story: str) -> dict[str, str]:
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {}
+    flat = np.zeros((4, 4, 3), dtype=np.float32)
+    for shader, (suffix, kind, *_rest) in CHANNELS.items():
+        path = folder / f"Mesh_{suffix}.png"
+        if kind == "color":
+            write_texture(path, flat + 0.4, kind="color", bit_depth=8)
+        elif kind == "normal":
+            write_texture(path, flat + np.array([0, 0, 1], np.float32), kind="normal", bit_depth=16)
+        else:
+            write_texture(path, flat[:, :, 0] + 0.5, kind="data", bit_depth=8)
+        files[shader] = f"./shot_wear/Asset/{story}/{path.name}"
+    return files
+
+
+def _author_material(stage, path: str, files: dict[str, str], defect: str, story: str):
+    material = UsdShade.Material.Define(stage, path)
+    if defect != "no_provenance":
+        material.GetPrim().SetCustomDataByKey(
+            "usdwear", {"inputsHash": "0" * 64, "story": story, "mesh": "/Asset/Mesh"}
+        )
+    surface = UsdShade.Shader.Define(stage, f"{path}/PreviewSurface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    reader = UsdShade.Shader.Define(stage, f"{path}/TexCoordReader")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    varname_type = (
+        Sdf.ValueTypeNames.Token if defect == "token_varname" else Sdf.ValueTypeNames.String
+    )
+    reader.CreateInput("varname", varname_type).Set("st")
+    result = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+    for name, (_suffix, kind, target, output, space) in CHANNELS.items():
+        texture = UsdShade.Shader.Define(stage, f"{path}/{name}")
+        texture.CreateIdAttr("UsdUVTexture")
+        texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(files[name]))
+        if defect == "base_color_raw" and name == "BaseColor":
+            space = "raw"
+        if defect == "normal_srgb" and name == "Normal":
+            space = "sRGB"
+        texture.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(space)
+        wrap = "repeat" if defect == "wrap_repeat" and name == "Roughness" else "clamp"
+        texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(wrap)
+        texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("clamp")
+        texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(result)
+        if kind == "normal" and defect != "normal_no_scale_bias":
+            texture.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set((2.0, 2.0, 2.0, 1.0))
+            texture.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set((-1.0, -1.0, -1.0, 0.0))
+        out = texture.CreateOutput(output, _TYPES[output])
+        input_type = Sdf.ValueTypeNames.Normal3f if target == "normal" else _TYPES[output]
+        if target == "diffuseColor":
+            input_type = Sdf.ValueTypeNames.Color3f
+        surface.CreateInput(target, input_type).ConnectToSource(out)
+    return material
+
+
+def write_overlay(folder: Path, *, defect: str = "") -> Path:
+    """Write ``shot.usda`` (+ usage map) and a contract-conforming ``shot.wear.usda`` into
+    ``folder``, with one ``defect`` when asked; the overlay's path."""
+    source = folder / "shot.usda"
+    source.write_text(SOURCE)
+    write_texture(folder / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    overlay = folder / "shot.wear.usda"
+    layer = Sdf.Layer.CreateNew(str(overlay))
+    layer.customLayerData = {"usdwear": {"version": "test", "source": "./shot.usda"}}
+    layer.defaultPrim = "Asset"
+    stage = Usd.Stage.Open(layer)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    root = stage.OverridePrim("/Asset")
+    if defect != "no_variant_set":
+        variant_set = root.GetVariantSets().AddVariantSet("wearStory")
+        names = [] if defect == "no_none_variant" else ["none"]
+        stories = STORIES[:1] if defect == "missing_story_variant" else STORIES
+        extra = ["attic"] if defect == "removed_story_variant" else []
+        for name in [*names, *stories, *extra]:
+            variant_set.AddVariant(name)
+        for story in stories:
+            files = _write_textures(folder / "shot_wear" / "Asset" / story, story)
+            variant_set.SetVariantSelection(story)
+            with variant_set.GetVariantEditContext():
+                UsdGeom.Scope.Define(stage, "/Asset/WearMaterials")
+                UsdGeom.Scope.Define(stage, f"/Asset/WearMaterials/{story}")
+                if defect == "missing_material" and story == "quiet":
+                    continue
+                material = _author_material(
+                    stage, f"/Asset/WearMaterials/{story}/Mesh", files, defect, story
+                )
+                binding = UsdShade.MaterialBindingAPI.Apply(root)
+                collection = Usd.CollectionAPI.Apply(root, "wear_Mesh")
+                collection.CreateIncludesRel().SetTargets([Sdf.Path("/Asset/Mesh")])
+                strength = (
+                    UsdShade.Tokens.weakerThanDescendants
+                    if defect == "weak_binding"
+                    else UsdShade.Tokens.strongerThanDescendants
+                )
+                binding.Bind(
+                    collection, material, bindingName="wear_Mesh", bindingStrength=strength
+                )
+        variant_set.SetVariantSelection("busy")
+    if defect == "missing_texture":
+        (folder / "shot_wear" / "Asset" / "busy" / "Mesh_roughness.png").unlink()
+    layer.subLayerPaths.append("./shot.usda")
+    layer.Save()
+    _record_inputs_hashes(overlay, tampered=defect == "tampered_hash")
+    return overlay
+
+
+def _record_inputs_hashes(overlay: Path, *, tampered: bool) -> None:
+    """Record what ``process`` would record as inputsHash (needs the pipeline's function)."""
+    try:
+        from usdwear.pipeline import expected_inputs_hash
+    except ImportError:
+        return
+    stage = Usd.Stage.Open(str(overlay))
+    mesh = stage.GetPrimAtPath("/Asset/Mesh")
+    layer = stage.GetRootLayer()
+    for story in STORIES:
+        spec = layer.GetPrimAtPath(f"/Asset{{wearStory={story}}}WearMaterials/{story}/Mesh")
+        if spec is None or "usdwear" not in spec.customData:
+            continue
+        data = dict(spec.customData["usdwear"])
+        data["inputsHash"] = "f" * 64 if tampered else expected_inputs_hash(mesh, story)
+        spec.SetInfo("customData", {"usdwear": data})
+    layer.Save()
+
+
+def _wear_codes(path: Path) -> set[str]:
+    return {
+        f.code for f in validate_file(path, builtins=False).findings if f.code.startswith("Wear")
+    }
+
+
+def test_hand_authored_overlay_passes_every_validator(tmp_path):
+    report = validate_file(write_overlay(tmp_path))
+    assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
+
+
+@pytest.mark.parametrize(
+    ("defect", "code"),
+    [
+        ("no_variant_set", "WearOutputMissing"),
+        ("missing_story_variant", "WearOutputMissing"),
+        ("missing_material", "WearOutputMissing"),
+        ("missing_texture", "WearOutputMissing"),
+        ("no_none_variant", "WearOutputIncomplete"),
+        ("wrap_repeat", "WearOutputIncomplete"),
+        ("token_varname", "WearOutputIncomplete"),
+        ("no_provenance", "WearOutputIncomplete"),
+        ("weak_binding", "WearOutputIncomplete"),
+        ("removed_story_variant", "WearOutputStale"),
+        ("base_color_raw", "WearMaterialColorSpace"),
+        ("normal_srgb", "WearMaterialColorSpace"),
+        ("normal_no_scale_bias", "WearNormalMapEncoding"),
+    ],
+)
+def test_each_output_defect_reports_its_code(tmp_path, defect, code):
+    assert _wear_codes(write_overlay(tmp_path, defect=defect)) == {code}
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("usdwear.pipeline") is None, reason="usdwear.pipeline not there"
+)
+def test_a_recorded_hash_that_differs_from_the_inputs_is_stale(tmp_path):
+    assert _wear_codes(write_overlay(tmp_path, defect="tampered_hash")) == {"WearOutputStale"}
+
+
+def test_a_defect_inside_one_variant_names_that_variant(tmp_path):
+    report = validate_file(write_overlay(tmp_path, defect="missing_material"), builtins=False)
+    missing = [f for f in report.findings if f.code == "WearOutputMissing"]
+    assert len(missing) == 1
+    assert missing[0].contexts == ("</Asset>{wearStory=quiet}",)
+
+
+def test_source_stage_also_checks_the_overlay_beside_it(tmp_path):
+    overlay = write_overlay(tmp_path, defect="missing_texture")
+    source = tmp_path / "shot.usda"
+    report = validate_file(source, builtins=False)
+    assert report.stages == (str(source), str(overlay))
+    assert "WearOutputMissing" in {f.code for f in report.findings}
+    assert validate_file(source, builtins=False, codes=["WearParameterOutOfRange"]).passed
+
+
+def test_validation_restores_the_session_layer_and_selection(tmp_path):
+    stage = Usd.Stage.Open(str(write_overlay(tmp_path)))
+    variant_set = stage.GetPrimAtPath("/Asset").GetVariantSets().GetVariantSet("wearStory")
+    session_before = stage.GetSessionLayer().ExportToString()
+    validate_stage(stage, builtins=False)
+    assert variant_set.GetVariantSelection() == "busy"
+    assert stage.GetSessionLayer().ExportToString() == session_before
+
+
+# --- end to end on real process output ---------------------------------------------------
+
+_HAS_PIPELINE = importlib.util.find_spec("usdwear.pipeline") is not None
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_real_process_output_is_clean_then_stale_after_an_input_change(tmp_path):
+    from usdwear.pipeline import process
+
+    source = tmp_path / "shot.usda"
+    source.write_text(SOURCE)
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    process(source)
+    overlay = tmp_path / "shot.wear.usda"
+    report = validate_file(source)
+    assert report.stages == (str(source), str(overlay))
+    assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
+    # a new usage scale for one story: only that story's material is stale
+    source.write_text(SOURCE.replace("usageScale = 0.3", "usageScale = 0.6"))
+    stale = [f for f in validate_file(overlay, builtins=False).findings]
+    assert [(f.code, f.prim_path) for f in stale] == [
+        ("WearOutputStale", "/Asset/WearMaterials/quiet/Mesh")
+    ]
