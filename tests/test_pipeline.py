@@ -98,6 +98,14 @@ def test_source_is_byte_identical_and_rerun_writes_nothing(shot):
     assert after == before
 
 
+def test_cached_bakes_and_patterns_give_the_same_bytes(shot):
+    process(shot, ProcessOptions(**FAST))
+    cold = _digest_tree(shot.parent / "shot_wear")
+    forced = process(shot, ProcessOptions(force=True, **FAST))
+    assert forced.bakes_cached == 2 and forced.textures_written == 16
+    assert _digest_tree(shot.parent / "shot_wear") == cold
+
+
 def test_edited_usage_map_rederives_only_that_story(shot):
     process(shot, ProcessOptions(**FAST))
     write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.2, 0.2))

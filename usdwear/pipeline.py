@@ -377,11 +377,17 @@ def story_usage(task: MeshTask, story: str, maps) -> np.ndarray:
     )
 
 
-def derive(task: MeshTask, story: str, maps):
-    """Masks and PBR channels of one (mesh, story)."""
+def derive(task: MeshTask, story: str, maps, patterns=None):
+    """Masks and PBR channels of one (mesh, story).
+
+    ``patterns`` (``usdwear.wear.masks.precompute_patterns``) are story-independent: pass the
+    same ones for every story of a mesh.
+    """
     from usdwear.layer import derive as layer_derive
 
-    return layer_derive(maps, story_usage(task, story, maps), wear_parameters(task))
+    return layer_derive(
+        maps, story_usage(task, story, maps), wear_parameters(task), patterns=patterns
+    )
 
 
 # --- write ---------------------------------------------------------------------------------
@@ -708,6 +714,7 @@ def process(
 ) -> ProcessResult:
     """Run every phase on one stage; see the module docstring for the guarantees."""
     from usdwear.bake.cache import BakeCache, bake_key
+    from usdwear.wear.pattern_store import PatternStore
 
     options = options or ProcessOptions()
     progress = progress or Progress()
@@ -729,6 +736,7 @@ def process(
     folder_name = texture_folder_name(overlay)
     folder = overlay.parent / folder_name
     cache = BakeCache(cache_directory(options, overlay))
+    pattern_store = PatternStore(cache_directory(options, overlay))
 
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)
@@ -743,8 +751,7 @@ def process(
         occluders = occluders_for(task, scene)
         key = bake_key(task.geometry, occluders, settings)
         out = []
-        maps = None
-        cached = None
+        maps = patterns = cached = None
         for story in root.stories:
             digest = inputs_hash(task, story, key, options)
             rel = texture_paths(root, task, story, digest, options)
@@ -762,7 +769,8 @@ def process(
                 continue
             if maps is None:
                 maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
-            _, channels = derive(task, story, maps)
+                patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
+            _, channels = derive(task, story, maps, patterns)
             write_channels(channels, folder, rel, options)
             out.append(
                 StoryResult(
