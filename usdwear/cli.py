@@ -282,18 +282,16 @@ def _run_bake(args) -> int:
 # --- commands that live with their own package ---------------------------------------------
 
 
-def _add_from(module_name: str):
-    def add(sub):
-        import importlib
+def _add_validate(sub):
+    from usdwear.validate import command
 
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError as error:  # a missing optional command must not break the others
-            log.debug("command module %s unavailable: %s", module_name, error)
-            return
-        module.add_parser(sub)
+    command.add_parser(sub)
 
-    return add
+
+def _add_preview(sub):
+    from usdwear.preview import command
+
+    command.add_parser(sub)
 
 
 # --- main ----------------------------------------------------------------------------------
@@ -302,10 +300,10 @@ def _add_from(module_name: str):
 _COMMANDS = (
     _add_process,
     _add_bake,
-    _add_from("usdwear.validate.command"),
+    _add_validate,
     _add_apply,
     _add_info,
-    _add_from("usdwear.preview.command"),
+    _add_preview,
     _add_plugin_path,
 )
 

@@ -295,13 +295,28 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def recorded_options(record: dict | None) -> ProcessOptions:
+    """The ProcessOptions a material's ``customData.usdwear`` says it was made with.
+
+    ``process`` flags such as ``--resolution`` and ``--rays`` change the output, so staleness
+    must be judged against the options actually used, not the defaults.
+    """
+    used = (record or {}).get("options") or {}
+    return ProcessOptions(
+        resolution=used.get("resolution") or None,
+        ao_rays=int(used.get("aoRays", ProcessOptions.ao_rays)),
+        texture_format=str(used.get("textureFormat", ProcessOptions.texture_format)),
+    )
+
+
 def expected_inputs_hash(
     mesh_prim: Usd.Prim, story: str, *, options: ProcessOptions | None = None
 ) -> str:
     """The inputs hash ``process`` would record now for ``mesh_prim`` in ``story``.
 
-    Used by ``usdwear validate`` to report stale output. Extracts geometry (cheap) but never
-    bakes: the bake key is a hash of the bake's inputs, not of its result.
+    Used by ``usdwear validate`` to report stale output; pass the options the output was made
+    with (:func:`recorded_options` of the material's ``customData.usdwear``). Extracts
+    geometry (cheap) but never bakes: the bake key hashes the bake's inputs, not its result.
     """
     from usdwear.bake.cache import bake_key
     from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -514,11 +529,18 @@ def _author_material(stage, material_path: str, uv_set: str, textures: dict, met
     return material
 
 
-def author_overlay(source: Path, overlay: Path, roots: list[RootTask], records: dict) -> Sdf.Layer:
+def author_overlay(
+    source: Path,
+    overlay: Path,
+    roots: list[RootTask],
+    records: dict,
+    options: ProcessOptions | None = None,
+) -> Sdf.Layer:
     """Build the overlay layer in memory (written by the caller, atomically).
 
     ``records``: (mesh path, story) -> StoryResult with texture paths relative to the overlay.
     """
+    options = options or ProcessOptions()
     source_layer = Sdf.Layer.FindOrOpen(str(source))
     layer = Sdf.Layer.CreateAnonymous(".usda")
     UsdUtils.CopyLayerMetadata(source_layer, layer)
@@ -550,6 +572,11 @@ def author_overlay(source: Path, overlay: Path, roots: list[RootTask], records: 
                         "mesh": task.mesh_path,
                         "version": usdwear.__version__,
                         "textures": result.textures,
+                        "options": {
+                            "resolution": int(options.resolution or 0),
+                            "aoRays": int(options.ao_rays),
+                            "textureFormat": options.texture_format,
+                        },
                     }
                     textures = {c: "./" + p for c, p in result.textures.items()}
                     exr = any(p.endswith(".exr") for p in textures.values())
@@ -810,7 +837,7 @@ def process(
             progress.advance()
     progress.finish()
 
-    layer = author_overlay(source, overlay, roots, records)
+    layer = author_overlay(source, overlay, roots, records, options)
     text = layer.ExportToString()
     if not (overlay.is_file() and overlay.read_text() == text):
         save_layer_atomically(layer, overlay)

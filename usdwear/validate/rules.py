@@ -700,11 +700,8 @@ def _check_output_incomplete(facts: StageFacts):
 
 
 def _expected_hash_function():
-    try:
-        from usdwear.pipeline import expected_inputs_hash
-    except ImportError:
-        log.debug("usdwear.pipeline.expected_inputs_hash is not available: staleness unchecked")
-        return None
+    from usdwear.pipeline import expected_inputs_hash
+
     return expected_inputs_hash
 
 
@@ -726,8 +723,10 @@ def _check_output_stale(facts: StageFacts):
         recorded = data.get("inputsHash") if isinstance(data, dict) else None
         if not recorded:
             continue  # WearOutputIncomplete
+        from usdwear.pipeline import recorded_options
+
         try:
-            current = expected_inputs_hash(mesh, story)
+            current = expected_inputs_hash(mesh, story, options=recorded_options(data))
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
