@@ -115,3 +115,11 @@ def test_same_seed_same_maps_other_seed_other_noise():
         np.testing.assert_array_equal(getattr(first, name), getattr(again, name))
     assert (first.ao != other.ao).any()
     np.testing.assert_allclose(first.ao.mean(), other.ao.mean(), atol=0.02)
+
+
+def test_a_smooth_shaded_convex_mesh_does_not_occlude_itself():
+    # coarse facets with smooth normals: rays around the shading normal would dip under the
+    # facet; mirrored above it, a convex mesh alone stays fully open
+    sphere = meshes.uv_sphere(1.0, rings=6, segments=12)
+    maps = bake_mesh(sphere, settings=_settings(resolution=32, ao_rays=64, ao_distance=5.0))
+    assert (maps.ao == 1.0).all()

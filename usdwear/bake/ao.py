@@ -22,6 +22,8 @@ from usdwear.raytrace import RayScene
 
 #: number of distinct stratified direction patterns points choose from
 PATTERN_COUNT = 32
+#: shading normals closer than this (cosine) to the geometric normal need no mirroring
+LEANING_COS = 0.999999
 #: rays traced per batch (bounds memory; large enough to keep both embree threads busy)
 BATCH_RAYS = 1 << 21
 
@@ -125,22 +127,27 @@ def ambient_occlusion(
     points_per_batch = max(1, BATCH_RAYS // rays)
     batches = [(s, min(count, s + points_per_batch)) for s in range(0, count, points_per_batch)]
 
+    # only points whose shading normal leans away from the geometric one need the mirror step
+    if offset_normals is None:
+        leaning = np.zeros(count, dtype=bool)
+    else:
+        leaning = np.einsum("kd,kd->k", normals, lift) < LEANING_COS
+
     def directions(batch):
         lo, hi = batch
         n = normals[lo:hi]
         t, b = tangent_frames(n)
         cos_r, sin_r = np.cos(rotation[lo:hi])[:, None], np.sin(rotation[lo:hi])[:, None]
-        t, b = cos_r * t + sin_r * b, cos_r * b - sin_r * t
-        local = patterns[choice[lo:hi]]  # (p, rays, 3)
-        d = local[..., 0:1] * t[:, None, :]
-        d += local[..., 1:2] * b[:, None, :]
-        d += local[..., 2:3] * n[:, None, :]
-        if offset_normals is not None:
-            g = lift[lo:hi][:, None, :]
-            below = np.minimum(np.einsum("prc,pc->pr", d, lift[lo:hi]), 0.0)
-            d -= (2.0 * below)[..., None] * g
-        o = np.broadcast_to(start[lo:hi, None, :], d.shape)
-        return o.reshape(-1, 3), d.reshape(-1, 3)
+        # frame rows: rotated tangent, rotated bitangent, normal; one small matmul per point
+        frame = np.stack([cos_r * t + sin_r * b, cos_r * b - sin_r * t, n], axis=1)
+        d = np.matmul(patterns[choice[lo:hi]], frame)  # (p, rays, 3)
+        lean = np.flatnonzero(leaning[lo:hi])
+        if len(lean):
+            g = lift[lo:hi][lean][:, :, None]  # (q, 3, 1)
+            sub = d[lean]
+            below = np.minimum(np.matmul(sub, g), 0.0)  # (q, rays, 1)
+            d[lean] = sub - 2.0 * below * g.transpose(0, 2, 1)
+        return np.repeat(start[lo:hi], rays, axis=0), d.reshape(-1, 3)
 
     result = np.empty(count, dtype=np.float32)
     with ThreadPoolExecutor(1) as producer:

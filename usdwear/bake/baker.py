@@ -183,11 +183,28 @@ def _scene(geometry: MeshGeometry, occluder_corners: np.ndarray) -> RayScene:
 
 
 def bake_resolved(
-    geometry: MeshGeometry, occluder_corners: np.ndarray, resolved: ResolvedBake
+    geometry: MeshGeometry,
+    occluder_corners: np.ndarray,
+    resolved: ResolvedBake,
+    *,
+    timings: dict | None = None,
 ) -> BakedMaps:
-    """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`)."""
-    started = time.perf_counter()
+    """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`).
+
+    ``timings``, if given, receives the seconds of each phase (``lookup``, ``scene``, ``ao``,
+    ``curvature``, ``surface``) and the ``samples`` and ``rays`` counts.
+    """
+    timings = {} if timings is None else timings
+    started = clock = time.perf_counter()
+
+    def lap(name):
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
+
     lookup = texel_lookup(geometry, resolved.resolution, dilation=resolved.dilation)
+    lap("lookup")
     tri, bary = lookup.sample_triangle, lookup.sample_barycentric
     corners = geometry.corner_positions()
     positions = interpolate_corners(corners, tri, bary)
@@ -196,6 +213,7 @@ def bake_resolved(
     ao_seed, curvature_seed = np.random.SeedSequence(resolved.seed).spawn(2)
 
     scene = _scene(geometry, occluder_corners)
+    lap("scene")
     ao = ambient_occlusion(
         positions,
         normals,
@@ -207,7 +225,7 @@ def bake_resolved(
         offset_normals=offset_normals,
     )
     del scene
-    traced = time.perf_counter()
+    lap("ao")
     curvature = surface_curvature(
         corners,
         geometry.normals,
@@ -216,6 +234,7 @@ def bake_resolved(
         radius=resolved.curvature_radius,
         rng=np.random.default_rng(curvature_seed),
     )
+    lap("curvature")
     up = np.asarray(geometry.up_axis, dtype=np.float64)
     up_facing = normals @ (up / np.linalg.norm(up))
     object_corners = geometry.object_points[geometry.triangles]
@@ -242,16 +261,18 @@ def bake_resolved(
         texel_size=spread(texel_size, 0.0),
         meters_per_unit=float(geometry.meters_per_unit),
     )
+    lap("surface")
+    timings["samples"] = lookup.sample_count
+    timings["rays"] = lookup.sample_count * resolved.ao_rays
     log.info(
-        "%s: baked %d^2 (%d samples, %d rays/texel, %d occluder triangles) in %.2f s "
-        "(AO + lookup %.2f s)",
+        "%s: baked %d^2 (%d samples, %d rays/texel, %d occluder triangles) in %.2f s (AO %.2f s)",
         geometry.prim_path,
         resolved.resolution,
         lookup.sample_count,
         resolved.ao_rays,
         len(occluder_corners),
         time.perf_counter() - started,
-        traced - started,
+        timings["ao"],
     )
     return maps
 
