@@ -11,9 +11,11 @@ Shading model (physically plausible, deliberately simple):
   specular workflow), normal maps in tangent space (+Y) with per-triangle tangents from UV
   derivatives.
 * An image-like environment: a procedural sky / horizon / ground gradient around the stage's
-  up axis. Its diffuse light is integrated with stratified cosine-weighted samples around each
-  shading normal (optionally with shadow rays), its specular light is the environment in the
-  mirror direction blended towards that diffuse average as roughness grows. ``occlusion``
+  up axis. Its diffuse light is integrated with stratified cosine-weighted samples around the
+  shading normal: per hit with shadow rays (``environment_shadows``), or once into a table over
+  ``dot(normal, up)`` when unshadowed (the gradient only varies with height). Its specular
+  light is the environment in the mirror direction blended towards that diffuse average as
+  roughness grows. ``occlusion``
   multiplies all environment light, as in real-time delegates.
 * A directional key light with shadow rays.
 
@@ -48,6 +50,11 @@ DIELECTRIC_F0 = 0.04
 MIN_ALPHA = 1e-3
 #: width of the blend from the horizon colour into the ground colour, in dot(direction, up)
 GROUND_BLEND = 0.06
+#: entries of the unshadowed environment irradiance table (over dot(normal, up))
+IRRADIANCE_BINS = 257
+#: cosine-weighted samples per table entry, and their fixed seed
+IRRADIANCE_TABLE_SAMPLES = 1024
+IRRADIANCE_TABLE_SEED = 0
 #: smallest |det| of a UV triangle for which a tangent frame is derived
 MIN_UV_DET = 1e-12
 
@@ -67,7 +74,9 @@ class Lighting:
     key_irradiance : (3,) float
         Irradiance of the key light on a surface facing it.
     environment_samples : int
-        Cosine-weighted environment samples per camera ray.
+        Cosine-weighted environment samples (each with a shadow ray) per camera ray when
+        ``environment_shadows`` is on. Without shadows the diffuse environment light is
+        read from :func:`irradiance_table` instead (exact up to the table, noise-free).
     environment_shadows : bool
         Trace a shadow ray for each environment sample (ray-traced ambient occlusion on top
         of the material's ``occlusion``). Off by default, as real-time delegates render.
@@ -234,6 +243,53 @@ def cosine_directions(normal: np.ndarray, samples: int, rng: np.random.Generator
     return directions.astype(np.float32)
 
 
+def irradiance_table(lighting: Lighting, *, bins: int = IRRADIANCE_BINS) -> np.ndarray:
+    """Unshadowed diffuse environment light as a function of ``dot(normal, up)``.
+
+    Entry ``i`` is the mean environment radiance over cosine-weighted directions around a
+    normal with ``dot(normal, up) = -1 + 2 i / (bins - 1)`` (that mean is ``E / pi``, what a
+    Lambert albedo multiplies), estimated with :data:`IRRADIANCE_TABLE_SAMPLES` stratified
+    samples from a fixed seed. Returns (bins, 3) float32.
+    """
+    key = (
+        tuple(np.asarray(lighting.up, float).tolist()), tuple(lighting.sky_zenith),
+        tuple(lighting.sky_horizon), tuple(lighting.ground), bins,
+    )  # fmt: skip
+    if key not in _IRRADIANCE_TABLES:
+        _IRRADIANCE_TABLES[key] = _compute_irradiance_table(lighting, bins)
+    return _IRRADIANCE_TABLES[key]
+
+
+#: tables already computed, by environment (a few entries per process)
+_IRRADIANCE_TABLES: dict = {}
+
+
+def _compute_irradiance_table(lighting: Lighting, bins: int) -> np.ndarray:
+    heights = np.linspace(-1.0, 1.0, bins)
+    up = np.asarray(lighting.up, np.float64) / np.linalg.norm(lighting.up)
+    side = _any_unit_perpendicular(up)
+    normals = heights[:, None] * up + np.sqrt(1 - heights**2)[:, None] * side
+    directions = cosine_directions(
+        normals, IRRADIANCE_TABLE_SAMPLES, np.random.default_rng(IRRADIANCE_TABLE_SEED)
+    )
+    radiance = environment_radiance(directions, lighting)
+    return radiance.mean(axis=1, dtype=np.float64).astype(np.float32)
+
+
+def _any_unit_perpendicular(vector: np.ndarray) -> np.ndarray:
+    axis = np.eye(3)[int(np.argmin(np.abs(vector)))]
+    perpendicular = np.cross(vector, axis)
+    return perpendicular / np.linalg.norm(perpendicular)
+
+
+def _lookup_irradiance(table: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Linear interpolation of :func:`irradiance_table` at ``height`` (k,) -> (k, 3)."""
+    position = (np.clip(height, -1.0, 1.0) + 1.0) * ((len(table) - 1) / 2.0)
+    lower = np.minimum(position.astype(np.int64), len(table) - 2)
+    weight = (position - lower)[:, None].astype(np.float32)
+    return table[lower] * (1 - weight) + table[lower + 1] * weight
+
+
 def _shade_hits(
     scene: RayScene,
     arrays: _SceneArrays,
@@ -244,9 +300,11 @@ def _shade_hits(
     directions: np.ndarray,
     hits,
     rng: np.random.Generator,
+    irradiance_table: np.ndarray,
 ) -> np.ndarray:
     """Radiance (k, 3) float32 of hit rays (``hits`` already restricted to hits)."""
     count = len(origins)
+    up32 = np.asarray(lighting.up, np.float32)
     triangle = arrays.offsets[hits.mesh] + hits.triangle
     b1 = hits.u.astype(np.float64)[:, None]
     b2 = hits.v.astype(np.float64)[:, None]
@@ -309,15 +367,17 @@ def _shade_hits(
     radiance = emissive.copy()
 
     # environment: diffuse by cosine-weighted samples, specular in the mirror direction
-    env_dirs = cosine_directions(normal, lighting.environment_samples, rng)
-    env = environment_radiance(env_dirs, lighting)
     if lighting.environment_shadows:
         samples = lighting.environment_samples
+        env_dirs = cosine_directions(normal, samples, rng)
         blocked = scene.occluded(
             np.repeat(lifted, samples, axis=0), env_dirs.reshape(-1, 3)
         ).reshape(count, samples)
-        env = env * (~blocked)[..., None]
-    irradiance = env.mean(axis=1)  # = E / pi for a Lambert surface
+        env = environment_radiance(env_dirs, lighting) * (~blocked)[..., None]
+        irradiance = env.mean(axis=1)  # = E / pi for a Lambert surface
+    else:
+        # unshadowed, the integral depends on dot(normal, up) only: a noise-free table
+        irradiance = _lookup_irradiance(irradiance_table, normal32 @ up32)
     ambient = diffuse * irradiance
     if lighting.specular:
         fresnel_env = (
@@ -405,6 +465,7 @@ def render_image(
     images = images or {}
     arrays = _SceneArrays(meshes)
     scene = ray_scene or RayScene([(m.geometry.points, m.geometry.triangles) for m in meshes])
+    table = irradiance_table(lighting)
     image = np.zeros((height, width, 3), np.float32)
     rows_per_block = max(1, BLOCK_RAYS // (width * samples))
     for start in range(0, height, rows_per_block):
@@ -419,7 +480,7 @@ def render_image(
             subset = type(hits)(*(getattr(hits, f)[hit] for f in hits.__dataclass_fields__))
             radiance[hit] = _shade_hits(
                 scene, arrays, meshes, images, lighting,
-                origins[hit], directions[hit], subset, rng,
+                origins[hit], directions[hit], subset, rng, table,
             )  # fmt: skip
         block = radiance.reshape(len(rows), width, samples, 3).mean(axis=2)
         image[rows.start : rows.stop] = block
