@@ -199,6 +199,7 @@ class StageFacts:
         self._meshes: dict[Sdf.Path, list[Usd.Prim]] = {}
         self._stories: dict[Sdf.Path, list[str]] = {}
         self._xform_cache = UsdGeom.XformCache()
+        self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
 
     # -- wear roots -----------------------------------------------------------------------
 
@@ -235,11 +236,16 @@ class StageFacts:
     def mesh(self, prim: Usd.Prim) -> MeshFacts:
         from usdwear.usd.geometry import extract_mesh
 
+        # the geometry rules ask for every mesh in turn: one lookup per mesh and pass
+        known = self._mesh_by_path.get(prim.GetPath())
+        if known is not None:
+            return known
         matrix = self._xform_cache.GetLocalToWorldTransform(prim)
         stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
         key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
         cached = self._mesh_cache.get(key)
         if cached is not None:
+            self._mesh_by_path[prim.GetPath()] = cached
             return cached
         try:
             uv_set = wear_settings.effective_settings(prim).uv_set
@@ -256,6 +262,7 @@ class StageFacts:
             overlap = uv_raster.overlap_fraction(geometry.uvs)
             facts = MeshFacts(None, list(geometry.extras.get("warnings", [])), overlap)
         self._mesh_cache[key] = facts
+        self._mesh_by_path[prim.GetPath()] = facts
         return facts
 
     # -- images ---------------------------------------------------------------------------
@@ -897,8 +904,9 @@ def _input_rules() -> list[Rule]:
         Rule(
             "WearUVOverlap",
             WARNING,
-            "UV triangles of a wear mesh overlap (checked by rasterising the UV set at "
-            f"{uv_raster.DEFAULT_RESOLUTION}x{uv_raster.DEFAULT_RESOLUTION}): the overlapping "
+            "UV triangles of a wear mesh overlap (checked by rasterising the UV set on a grid "
+            f"of {uv_raster.MIN_RESOLUTION}^2 to {uv_raster.DEFAULT_RESOLUTION}^2 texels, finer "
+            "for meshes with more triangles): the overlapping "
             "surfaces share texels, so wear painted or baked for one shows on the other and "
             "AO mixes. Lay the islands out without overlap.",
             _check_uv_overlap,

@@ -12,9 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-#: grid size of the overlap check: 256^2 texels find overlaps larger than ~0.4 % of the UV
+#: largest grid of the overlap check: 256^2 texels find overlaps larger than ~0.4 % of the UV
 #: width, far below anything a 1024^2 wear texture would show, at CI speed
 DEFAULT_RESOLUTION = 256
+#: smallest grid :func:`check_resolution` picks (meshes with a handful of triangles)
+MIN_RESOLUTION = 64
+#: grid texels per side wanted per sqrt(triangle): islands of a mesh with m triangles are
+#: about 1/sqrt(m) of the UV width, so this keeps ~16 texels across a typical island
+TEXELS_PER_SQRT_TRIANGLE = 16
 #: barycentric margin a texel centre must be inside a triangle by to count as covered
 INSIDE_EPSILON = 1e-6
 #: candidate (triangle, texel) pairs processed per chunk: bounds memory to ~100 MB
@@ -94,20 +99,33 @@ def _accumulate(counts, n, tri, double_area, lo, width, pairs) -> None:
     counts += np.bincount(index, minlength=n * n)
 
 
-def overlap_fraction(uvs: np.ndarray, *, resolution: int = DEFAULT_RESOLUTION) -> float:
+def check_resolution(triangle_count: int) -> int:
+    """Grid size for the overlap check of a mesh with ``triangle_count`` triangles.
+
+    The cost is ~(covered texels x 2), independent of the triangle count, so small meshes
+    get a coarser grid: a power of two in [MIN_RESOLUTION, DEFAULT_RESOLUTION].
+    """
+    wanted = TEXELS_PER_SQRT_TRIANGLE * np.sqrt(max(int(triangle_count), 1))
+    power = int(np.ceil(np.log2(wanted)))
+    return int(np.clip(2**power, MIN_RESOLUTION, DEFAULT_RESOLUTION))
+
+
+def overlap_fraction(uvs: np.ndarray, *, resolution: int | None = None) -> float:
     """Fraction of covered texel centres that more than one triangle covers (0 = no overlap).
 
     Parameters
     ----------
     uvs : (m, 3, 2) float
         UV of each triangle corner.
-    resolution : int
-        Grid size of :func:`uv_coverage`.
+    resolution : int, optional
+        Grid size of :func:`uv_coverage`; by default :func:`check_resolution` of the mesh.
 
     Returns
     -------
     float in [0, 1]
     """
+    if resolution is None:
+        resolution = check_resolution(np.asarray(uvs).reshape(-1, 3, 2).shape[0])
     coverage = uv_coverage(uvs, resolution=resolution)
     covered = int(np.count_nonzero(coverage))
     if covered == 0:
