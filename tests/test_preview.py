@@ -418,3 +418,25 @@ def test_command_single_story_and_errors(tmp_path):
 
 def test_sheet_background_and_text_levels_are_distinct():
     assert TEXT_VALUE - BACKGROUND > 0.5
+
+
+def test_surface_network_is_read_as_authored(tmp_path):
+    (tmp_path / "maps").mkdir()
+    write_texture(tmp_path / "maps/n.png", np.zeros((4, 4, 3)) + [0, 0, 1], kind="normal",
+                  bit_depth=16)  # fmt: skip
+    stories = {"bumpy": {"base": (0.3, 0.2, 0.1), "normal": "maps/n.png"}}
+    stage = _open(build_stage(tmp_path, stories=stories))
+    select_story(stage, "bumpy")
+    (mesh,) = PreviewScene(stage).meshes()
+    network = mesh.network
+    assert network.material_path == "/World/WearMaterials/bumpy/Plane"
+    np.testing.assert_allclose(network.inputs["diffuseColor"], [0.3, 0.2, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(network.inputs["roughness"], [0.6], rtol=1e-6)
+    normal = network.inputs["normal"]
+    assert normal.path == str(tmp_path / "maps" / "n.png")
+    assert (normal.output, normal.source_color_space, normal.varname) == ("rgb", "raw", "st")
+    assert (normal.wrap_s, normal.wrap_t) == ("clamp", "clamp")
+    np.testing.assert_array_equal(normal.scale, [2, 2, 2, 1])
+    np.testing.assert_array_equal(normal.bias, [-1, -1, -1, 0])
+    assert network.uv_set == "st"
+    assert mesh.geometry.uvs is not None
