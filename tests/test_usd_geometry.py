@@ -539,9 +539,10 @@ def test_each_bad_fixture_raises_its_code(name):
     assert GEOMETRY_CODES[code].fix in str(raised.value)
 
 
-def test_every_bad_fixture_is_covered():
+def test_every_geometry_fixture_is_on_disk():
+    # tests/data/bad/ also holds the validate rules' fixtures (tests/test_validate*.py)
     on_disk = {path.name for path in BAD.glob("*.usda")}
-    assert on_disk == set(BAD_FIXTURE_CODES) | {"ngon_holes.usda", "unloaded_payload.usda"}
+    assert set(BAD_FIXTURE_CODES) | {"ngon_holes.usda", "unloaded_payload.usda"} <= on_disk
 
 
 def test_not_a_mesh_is_refused():
