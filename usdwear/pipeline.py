@@ -310,13 +310,19 @@ def recorded_options(record: dict | None) -> ProcessOptions:
 
 
 def expected_inputs_hash(
-    mesh_prim: Usd.Prim, story: str, *, options: ProcessOptions | None = None
+    mesh_prim: Usd.Prim,
+    story: str,
+    *,
+    options: ProcessOptions | None = None,
+    scene: list | None = None,
 ) -> str:
     """The inputs hash ``process`` would record now for ``mesh_prim`` in ``story``.
 
     Used by ``usdwear validate`` to report stale output; pass the options the output was made
     with (:func:`recorded_options` of the material's ``customData.usdwear``). Extracts
     geometry (cheap) but never bakes: the bake key hashes the bake's inputs, not its result.
+    ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass it when checking many meshes of
+    one stage so the occluders are read once, not once per mesh.
     """
     from usdwear.bake.cache import bake_key
     from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -333,7 +339,8 @@ def expected_inputs_hash(
     )
     cache = UsdGeom.XformCache()
     task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
-    scene = scene_meshes(stage, xform_cache=cache)
+    if scene is None:
+        scene = scene_meshes(stage, xform_cache=cache)
     key = bake_key(task.geometry, occluders_for(task, scene), bake_settings_for(task, options))
     return inputs_hash(task, story, key, options)
 
@@ -689,7 +696,7 @@ def debug_maps(
     """
     from dataclasses import fields
 
-    from usdwear.layer import debug_layers
+    from usdwear.wear.masks import debug_layers
 
     options = options or ProcessOptions()
     options.only = [mesh_path]

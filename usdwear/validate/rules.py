@@ -725,15 +725,19 @@ def _check_output_stale(facts: StageFacts):
     expected_inputs_hash = _expected_hash_function()
     if expected_inputs_hash is None:
         return
+    scene = None  # the stage's occluders, read once for every material's bake key
     for _root, story, mesh, material in _generated_materials(facts):
         data = material.GetPrim().GetCustomDataByKey(USDWEAR_KEY)
         recorded = data.get("inputsHash") if isinstance(data, dict) else None
         if not recorded:
             continue  # WearOutputIncomplete
         from usdwear.pipeline import recorded_options
+        from usdwear.usd.geometry import scene_meshes
 
         try:
-            current = expected_inputs_hash(mesh, story, options=recorded_options(data))
+            if scene is None:
+                scene = scene_meshes(facts.stage)
+            current = expected_inputs_hash(mesh, story, options=recorded_options(data), scene=scene)
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
