@@ -98,3 +98,41 @@ def write_floor_and_block(folder: Path, *, up_axis="Z", meters_per_unit=1.0) -> 
     settings.apply_story(root, "quiet", usage_scale=0.3)
     stage.GetRootLayer().Save()
     return path
+
+
+def write_instanced_set(folder: Path) -> Path:
+    """``set.usda``: two instanceable references and one payload of ``chair.usda``, whose root
+    carries WearAPI and a story, and whose meshes bind an artist material directly."""
+    folder.mkdir(parents=True, exist_ok=True)
+    asset = Usd.Stage.CreateNew(str(folder / "chair.usda"))
+    UsdGeom.SetStageUpAxis(asset, "Z")
+    root = UsdGeom.Xform.Define(asset, "/Chair").GetPrim()
+    asset.SetDefaultPrim(root)
+    define_box(asset, "/Chair/Seat", (1, 1, 0.2), (0, 0, 0.5))
+    define_box(asset, "/Chair/Leg", (0.1, 0.1, 0.4), (0, 0, 0.2))
+    material = UsdShade.Material.Define(asset, "/Chair/Looks/Artist")
+    shader = UsdShade.Shader.Define(asset, "/Chair/Looks/Artist/Surface")
+    shader.CreateIdAttr("UsdPreviewSurface")
+    material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+    for mesh in ("/Chair/Seat", "/Chair/Leg"):
+        UsdShade.MaterialBindingAPI.Apply(asset.GetPrimAtPath(mesh)).Bind(material)
+    (folder / "maps").mkdir(exist_ok=True)
+    write_usage_map(folder / "maps" / "chair.png")
+    settings.apply_wear(root, usage_map="./maps/chair.png", resolution=16)
+    settings.apply_story(root, "busy")
+    asset.GetRootLayer().Save()
+
+    path = folder / "set.usda"
+    shot = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(shot, "Z")
+    shot.SetDefaultPrim(UsdGeom.Xform.Define(shot, "/Set").GetPrim())
+    for i in range(2):
+        chair = UsdGeom.Xform.Define(shot, f"/Set/Chair_{i}").GetPrim()
+        chair.GetReferences().AddReference("./chair.usda")
+        chair.SetInstanceable(True)
+        UsdGeom.XformCommonAPI(chair).SetTranslate((2.0 * i, 0, 0))
+    loaded = UsdGeom.Xform.Define(shot, "/Set/Payloaded").GetPrim()
+    loaded.GetPayloads().AddPayload("./chair.usda")
+    UsdGeom.XformCommonAPI(loaded).SetTranslate((0, 3, 0))
+    shot.GetRootLayer().Save()
+    return path

@@ -196,3 +196,32 @@ def test_story_filter_and_json_summary(shot, capsys):
 def test_output_never_overwrites_the_source(shot):
     with pytest.raises(pipeline.UsdwearError):
         process(shot, ProcessOptions(output=shot, **FAST))
+
+
+def test_instanced_referenced_and_payloaded_assets(tmp_path):
+    from stages import write_instanced_set
+
+    shot = write_instanced_set(tmp_path / "set")
+    result = process(shot, ProcessOptions(**FAST))
+    assert not result.errors and result.roots == 3 and result.meshes == 6
+    stage = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
+    for root in ("/Set/Chair_0", "/Set/Chair_1", "/Set/Payloaded"):
+        variants = stage.GetPrimAtPath(root).GetVariantSet("wearStory")
+        for story, expected in (
+            ("busy", f"{root}/WearMaterials/busy/Seat"),
+            ("none", "/Set/Chair_0/Looks/Artist"),
+        ):
+            variants.SetVariantSelection(story)
+            seat = stage.GetPrimAtPath(f"{root}/Seat")
+            assert seat.IsInstanceProxy() == root.startswith("/Set/Chair")
+            material = _bound(stage, f"{root}/Seat")
+            if story == "none":
+                assert material.GetPath().name == "Artist"
+            else:
+                assert material.GetPath() == expected
+                assert material.GetPrim().IsValid()
+                texture = material.GetPrim().GetChild("BaseColor").GetAttribute("inputs:file").Get()
+                assert texture.resolvedPath
+    # world-space AO differs per instance: each instance gets its own textures
+    busy = {r.mesh_path: r.textures["occlusion"] for r in result.results}
+    assert busy["/Set/Chair_0/Seat"] != busy["/Set/Chair_1/Seat"]
