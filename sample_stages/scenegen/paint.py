@@ -26,7 +26,7 @@ _COVER_SLACK = 1e-6
 
 
 def _noise_tables(seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Permutation and lattice values of one seed (numpy's PCG64: the same on every platform)."""
+    """Permutation and lattice values of one seed (numpy PCG64 stream of the installed numpy)."""
     rng = np.random.default_rng(seed)
     return rng.permutation(NOISE_PERIOD), rng.random(NOISE_PERIOD)
 
