@@ -46,8 +46,8 @@ STAIRWELL = REPO / "sample_stages" / "stairwell" / "stairwell.usda"
 RESULTS = REPO / "benchmarks" / "RESULTS.md"
 
 
-def load_mesh():
-    """(geometry, occluders, description)."""
+def load_stairwell():
+    """(geometry, occluders, description) of the stairwell sample stage, or None."""
     if STAIRWELL.exists():
         try:
             from pxr import Usd
@@ -69,6 +69,11 @@ def load_mesh():
                 geometry = max(candidates, key=lambda g: g.triangle_count)
                 occluders = scene_meshes(stage, exclude=[geometry.prim_path])
                 return geometry, occluders, f"stairwell.usda {geometry.prim_path}"
+    return None
+
+
+def load_procedural():
+    """(geometry, occluders, description) of a ~34 k-triangle stair block beside a wall."""
     geometry = meshes.stair_block(20, subdivisions=20, prim_path="/Stairs")
     wall = meshes.translated(
         meshes.box((0.2, 6.0, 4.0), subdivisions=4, prim_path="/Wall"), (2.05, -0.2, 0.0)
@@ -77,10 +82,10 @@ def load_mesh():
 
 
 def raw_embree_seconds(scene, origins, normals, rays: int, max_distance: float, seed: int):
-    """Seconds embree alone needs for ``len(origins) * rays`` occlusion rays, same batches."""
+    """(wall, CPU) seconds embree alone needs for ``len(origins) * rays`` occlusion rays."""
     rng = np.random.default_rng(seed)
     per_batch = max(1, BATCH_RAYS // rays)
-    traced = 0.0
+    traced = cpu = 0.0
     for lo in range(0, len(origins), per_batch):
         hi = min(len(origins), lo + per_batch)
         n = normals[lo:hi]
@@ -94,10 +99,11 @@ def raw_embree_seconds(scene, origins, normals, rays: int, max_distance: float, 
             np.broadcast_to(origins[lo:hi, None, :], d.shape).reshape(-1, 3), dtype=np.float32
         )
         d = np.ascontiguousarray(d.reshape(-1, 3), dtype=np.float32)
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         scene.occluded(o, d, max_distance)
         traced += time.perf_counter() - start
-    return traced
+        cpu += time.process_time() - cpu_start
+    return traced, cpu
 
 
 def bench_resolution(geometry, occluders, resolution: int, rays: int, repeats: int):
@@ -116,7 +122,7 @@ def bench_resolution(geometry, occluders, resolution: int, rays: int, repeats: i
         np.float32
     )
     scene = _scene(geometry, corners)
-    best, total, raw = None, np.inf, np.inf
+    best, total, raw, raw_cpu = None, np.inf, np.inf, np.inf
     for _ in range(repeats):
         timings = {}
         start = time.perf_counter()
@@ -124,7 +130,8 @@ def bench_resolution(geometry, occluders, resolution: int, rays: int, repeats: i
         elapsed = time.perf_counter() - start
         if elapsed < total:
             best, total = timings, elapsed
-        raw = min(raw, raw_embree_seconds(scene, origins, normals, rays, resolved.ao_distance, 1))
+        wall, cpu = raw_embree_seconds(scene, origins, normals, rays, resolved.ao_distance, 1)
+        raw, raw_cpu = min(raw, wall), min(raw_cpu, cpu)
     timings = best
     return {
         "resolution": resolution,
@@ -136,6 +143,8 @@ def bench_resolution(geometry, occluders, resolution: int, rays: int, repeats: i
         "phases": {k: timings[k] for k in ("lookup", "scene", "ao", "curvature", "surface")},
         "ao_rays_per_s": timings["rays"] / timings["ao"],
         "raw_rays_per_s": timings["rays"] / raw,
+        "ao_rays_per_cpu_s": timings["rays"] / timings["ao_cpu"],
+        "raw_rays_per_cpu_s": timings["rays"] / raw_cpu,
     }
 
 
@@ -143,8 +152,8 @@ def peak_memory(resolution: int, rays: int) -> dict:
     """Bake once at ``resolution`` in a fresh process; its peak RSS in MiB and seconds."""
     code = (
         f"import resource, sys, time; sys.path.insert(0, {str(REPO / 'benchmarks')!r});"
-        "from bench_bake import load_mesh; from usdwear.bake import BakeSettings, bake_mesh;"
-        "g, occ, _ = load_mesh(); t = time.perf_counter();"
+        "from bench_bake import load_procedural; from usdwear.bake import BakeSettings, bake_mesh;"
+        "g, occ, _ = load_procedural(); t = time.perf_counter();"
         f"bake_mesh(g, occluders=occ, settings=BakeSettings(resolution={resolution}, "
         f"ao_rays={rays}));"
         "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
@@ -153,6 +162,7 @@ def peak_memory(resolution: int, rays: int) -> dict:
         [sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=REPO
     ).stdout.split()
     return {
+        "mesh": "the procedural stair block",
         "resolution": resolution,
         "rays": rays,
         "seconds": float(out[0]),
@@ -176,37 +186,48 @@ def machine() -> str:
     )
 
 
-def report(description: str, rows: list[dict], peak: dict | None, where: str, rays: int) -> str:
+def load_mesh():
+    """The stairwell stage's largest mesh if available, else the procedural stair block."""
+    return load_stairwell() or load_procedural()
+
+
+def report(rows: list[dict], peak: dict | None, where: str, rays: int) -> str:
     lines = [
         "## bake",
         "",
-        f"`python benchmarks/bench_bake.py` — {description}, {rays} AO rays/texel, "
-        f"stage-aware. Machine: {where}; {datetime.date.today().isoformat()}.",
+        f"`python benchmarks/bench_bake.py --write-results`: {rays} AO rays/texel, "
+        f"stage-aware (occluders in reach). Machine: {where}; "
+        f"{datetime.date.today().isoformat()}.",
         "",
-        "| N | triangles (+occluders) | sampled texels | total s | lookup | AO | curvature "
-        "| surface | AO Mrays/s | raw embree Mrays/s | AO / raw |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| mesh | N | triangles (+occluders) | sampled texels | total s | lookup | AO | curvature "
+        "| surface | AO Mrays/s | raw embree Mrays/s | AO / raw | AO / raw per CPU-s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         p = row["phases"]
         lines.append(
-            f"| {row['resolution']}^2 | {row['triangles']} (+{row['occluder_triangles']}) "
+            f"| {row['mesh']} | {row['resolution']}^2 "
+            f"| {row['triangles']} (+{row['occluder_triangles']}) "
             f"| {row['samples']} | **{row['total']:.2f}** | {p['lookup']:.2f} "
             f"| {p['ao']:.2f} | {p['curvature']:.2f} | {p['surface']:.2f} "
             f"| {row['ao_rays_per_s'] / 1e6:.2f} | {row['raw_rays_per_s'] / 1e6:.2f} "
-            f"| {row['ao_rays_per_s'] / row['raw_rays_per_s']:.0%} |"
+            f"| {row['ao_rays_per_s'] / row['raw_rays_per_s']:.0%} "
+            f"| {row['ao_rays_per_cpu_s'] / row['raw_rays_per_cpu_s']:.0%} |"
         )
     if peak:
         lines += [
             "",
-            f"Peak memory of one {peak['resolution']}^2 bake ({peak['rays']} rays, fresh "
-            f"process, `ru_maxrss`): **{peak['peak_mib']:.0f} MiB** in {peak['seconds']:.1f} s.",
+            f"Peak memory of one {peak['resolution']}^2 bake of {peak['mesh']} "
+            f"({peak['rays']} rays, fresh process, `ru_maxrss`): "
+            f"**{peak['peak_mib']:.0f} MiB** in {peak['seconds']:.1f} s.",
         ]
     lines += [
         "",
         "Seconds are wall time for all maps of the mesh (best of interleaved rounds); "
         '"raw embree" traces the same number of rays from the same origins on the same '
-        "`RayScene`, in the same batches, with directions made beforehand (untimed).",
+        "`RayScene`, in the same batches, with directions made beforehand (untimed). "
+        "The per-CPU-second ratio (process CPU time, all threads) is the load-independent "
+        "measure of the AO kernel's overhead on a shared machine.",
         "",
     ]
     return "\n".join(lines)
@@ -224,6 +245,17 @@ def write_results(section: str) -> None:
     os.replace(temporary, RESULTS)
 
 
+def print_row(row: dict) -> None:
+    phases = ", ".join(f"{k} {v:.2f}" for k, v in row["phases"].items())
+    print(
+        f"{row['resolution']}^2: {row['total']:.2f} s ({phases}); "
+        f"AO {row['ao_rays_per_s'] / 1e6:.2f} Mrays/s, "
+        f"raw embree {row['raw_rays_per_s'] / 1e6:.2f} Mrays/s "
+        f"({row['ao_rays_per_s'] / row['raw_rays_per_s']:.0%}; per CPU-second "
+        f"{row['ao_rays_per_cpu_s'] / row['raw_rays_per_cpu_s']:.0%})"
+    )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolutions", type=int, nargs="+", default=[1024, 2048])
@@ -232,27 +264,32 @@ def main(argv=None) -> int:
     parser.add_argument("--peak", type=int, default=0, help="also measure peak RSS at N^2")
     parser.add_argument("--peak-rays", type=int, default=64)
     parser.add_argument("--write-results", action="store_true")
+    parser.add_argument("--mesh", choices=["both", "stairwell", "procedural"], default="both")
     args = parser.parse_args(argv)
     where = machine()
-    geometry, occluders, description = load_mesh()
-    print(f"{description}: {geometry.triangle_count} triangles; {where}")
+    print(where)
     rows = []
-    for resolution in args.resolutions:
-        row = bench_resolution(geometry, occluders, resolution, args.rays, args.repeats)
-        rows.append(row)
-        phases = ", ".join(f"{k} {v:.2f}" for k, v in row["phases"].items())
-        print(
-            f"{resolution}^2: {row['total']:.2f} s ({phases}); AO {row['ao_rays_per_s'] / 1e6:.2f}"
-            f" Mrays/s, raw embree {row['raw_rays_per_s'] / 1e6:.2f} Mrays/s "
-            f"({row['ao_rays_per_s'] / row['raw_rays_per_s']:.0%})"
-        )
+    # the sample stage when it exists (real units and neighbours), and always the
+    # procedural block (large enough to load embree like a production mesh)
+    candidates = (
+        [load_stairwell(), load_procedural()]
+        if args.mesh == "both"
+        else [load_stairwell() if args.mesh == "stairwell" else load_procedural()]
+    )
+    for geometry, occluders, description in (c for c in candidates if c is not None):
+        print(f"{description}: {geometry.triangle_count} triangles")
+        for resolution in args.resolutions:
+            row = bench_resolution(geometry, occluders, resolution, args.rays, args.repeats)
+            row["mesh"] = description
+            rows.append(row)
+            print_row(row)
     peak = peak_memory(args.peak, args.peak_rays) if args.peak else None
     if peak:
         print(
             f"{peak['resolution']}^2 peak RSS {peak['peak_mib']:.0f} MiB ({peak['seconds']:.1f} s)"
         )
     if args.write_results:
-        write_results(report(description, rows, peak, where, args.rays))
+        write_results(report(rows, peak, where, args.rays))
     return 0
 
 

@@ -69,8 +69,8 @@ def test_box_edges_are_convex_and_inner_corners_concave():
 
 def test_subdividing_the_box_does_not_change_its_curvature():
     radius = 0.1
-    coarse = _bake(meshes.box(subdivisions=1), radius)
-    fine = _bake(meshes.box(subdivisions=6), radius)
+    coarse = _bake(meshes.box(subdivisions=1), radius, resolution=64)
+    fine = _bake(meshes.box(subdivisions=6), radius, resolution=64)
     np.testing.assert_array_equal(coarse.coverage, fine.coverage)
     difference = np.abs(coarse.curvature - fine.curvature)[coarse.coverage]
     assert difference.mean() < 0.03

@@ -134,3 +134,16 @@ def test_settings_out_of_range_are_named(field, value):
     with pytest.raises(SettingError) as error:
         bake_mesh(meshes.plane(), settings=_settings(**{field: value}))
     assert error.value.value == value
+
+
+def test_bake_and_key_report_missing_uvs_by_code():
+    import dataclasses
+
+    from usdwear.bake import bake_key
+    from usdwear.errors import GeometryError
+
+    geometry = dataclasses.replace(meshes.plane(), uvs=None)
+    for call in (lambda: bake_mesh(geometry, settings=_settings()), lambda: bake_key(geometry)):
+        with pytest.raises(GeometryError) as error:
+            call()
+        assert error.value.code == "WearMissingUVs"

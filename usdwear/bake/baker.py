@@ -16,7 +16,7 @@ import numpy as np
 
 from usdwear.bake.ao import ambient_occlusion
 from usdwear.bake.curvature import surface_curvature
-from usdwear.bake.lookup import texel_lookup
+from usdwear.bake.lookup import texel_lookup, validate_uvs
 from usdwear.bake.maps import BakedMaps
 from usdwear.bake.normals import (
     geometric_normals,
@@ -36,6 +36,8 @@ AO_DISTANCE_FRACTION = 0.10
 CURVATURE_RADIUS_FRACTION = 0.02
 #: ... but never wider than this many metres (edge-wear bands are centimetres wide)
 CURVATURE_RADIUS_METRES = 0.03
+#: ... and never narrower than this many texels (finer detail cannot show in the map)
+CURVATURE_RADIUS_TEXELS = 2.0
 #: ray origins are lifted off the surface by this fraction of the bounding diagonal ...
 SELF_HIT_OFFSET_FRACTION = 1e-4
 #: ... and by at least this many float32 ulps of the largest coordinate (far from the origin)
@@ -57,7 +59,8 @@ class BakeSettings:
         diagonal. Occluders farther than this from the mesh are ignored.
     curvature_radius : float or None
         Curvature neighbourhood radius in stage units; ``None`` = the smaller of
-        :data:`CURVATURE_RADIUS_FRACTION` of the diagonal and :data:`CURVATURE_RADIUS_METRES`.
+        :data:`CURVATURE_RADIUS_FRACTION` of the diagonal and :data:`CURVATURE_RADIUS_METRES`,
+        but at least :data:`CURVATURE_RADIUS_TEXELS` texels.
     dilation : int or None
         Texels to fill past UV island borders; ``None`` fills the whole map.
     seed : int
@@ -113,18 +116,38 @@ def bounding_diagonal(geometry: MeshGeometry) -> float:
     return float(np.linalg.norm(hi - lo))
 
 
+def mean_texel_length(geometry: MeshGeometry, resolution: int) -> float:
+    """Average surface length of one texel, stage units: sqrt(world area / UV area) / N."""
+    corners = geometry.corner_positions()
+    world = np.linalg.norm(
+        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
+    )
+    uv = np.asarray(geometry.uvs, dtype=np.float64)
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    uv_area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum()
+    return float(np.sqrt(world.sum() / max(uv_area, 1e-300)) / resolution)
+
+
 def resolve_settings(geometry: MeshGeometry, settings: BakeSettings) -> ResolvedBake:
-    """Fix the automatic distances of ``settings`` for ``geometry`` (validated)."""
+    """Fix the automatic distances of ``settings`` for ``geometry`` (both validated).
+
+    Raises the ``GeometryError`` of :func:`usdwear.bake.lookup.validate_uvs` or a
+    ``SettingError``.
+    """
     _check_settings(geometry, settings)
+    validate_uvs(geometry)
     diagonal = bounding_diagonal(geometry)
     if settings.ao_distance is None:
         ao_distance = AO_DISTANCE_FRACTION * diagonal
     else:
         ao_distance = float(settings.ao_distance)
     if settings.curvature_radius is None:
-        radius = min(
-            CURVATURE_RADIUS_FRACTION * diagonal,
-            CURVATURE_RADIUS_METRES / geometry.meters_per_unit,
+        radius = max(
+            min(
+                CURVATURE_RADIUS_FRACTION * diagonal,
+                CURVATURE_RADIUS_METRES / geometry.meters_per_unit,
+            ),
+            CURVATURE_RADIUS_TEXELS * mean_texel_length(geometry, settings.resolution),
         )
     else:
         radius = float(settings.curvature_radius)
@@ -191,17 +214,19 @@ def bake_resolved(
 ) -> BakedMaps:
     """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`).
 
-    ``timings``, if given, receives the seconds of each phase (``lookup``, ``scene``, ``ao``,
-    ``curvature``, ``surface``) and the ``samples`` and ``rays`` counts.
+    ``timings``, if given, receives the wall seconds of each phase (``lookup``, ``scene``,
+    ``ao``, ``curvature``, ``surface``), the process CPU seconds of each (``<phase>_cpu``, all
+    threads) and the ``samples`` and ``rays`` counts.
     """
     timings = {} if timings is None else timings
     started = clock = time.perf_counter()
+    cpu_clock = time.process_time()
 
     def lap(name):
-        nonlocal clock
-        now = time.perf_counter()
-        timings[name] = now - clock
-        clock = now
+        nonlocal clock, cpu_clock
+        now, cpu_now = time.perf_counter(), time.process_time()
+        timings[name], timings[f"{name}_cpu"] = now - clock, cpu_now - cpu_clock
+        clock, cpu_clock = now, cpu_now
 
     lookup = texel_lookup(geometry, resolved.resolution, dilation=resolved.dilation)
     lap("lookup")

@@ -29,6 +29,8 @@ from scipy.spatial import cKDTree
 NEIGHBOURS_TARGET = 96
 #: the cloud never exceeds this many points (bounds time and memory on huge meshes)
 MAX_CLOUD_POINTS = 200_000
+#: ... nor more than this many per evaluated point
+CLOUD_PER_QUERY = 8
 #: ... and never has fewer (small meshes still get a dense enough cloud)
 MIN_CLOUD_POINTS = 8_000
 #: neighbours with normals more opposite than this (cosine) belong to another surface sheet
@@ -85,23 +87,27 @@ def cloud_mean_curvature(cloud_points, cloud_normals, *, radius: float) -> np.nd
     both its points (the fit terms are symmetric). Points with no usable neighbour get 0.
     """
     points = np.asarray(cloud_points, dtype=np.float64)
-    normals = np.asarray(cloud_normals, dtype=np.float64)
     pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
+    # float32 relative to the centroid: half the bytes gathered, ample precision for a ratio
+    local = (points - points.mean(axis=0)).astype(np.float32)
+    normals = np.asarray(cloud_normals, dtype=np.float32)
+    inverse_squared_radius = np.float32(1.0 / (radius * radius))
     numerator = np.zeros(len(points))
     denominator = np.zeros(len(points))
     for lo in range(0, len(pairs), PAIR_BATCH):
-        a, b = i[lo : lo + PAIR_BATCH], j[lo : lo + PAIR_BATCH]
-        chord = points[a] - points[b]
+        a, b = pairs[lo : lo + PAIR_BATCH, 0], pairs[lo : lo + PAIR_BATCH, 1]
+        chord = local[a] - local[b]
+        normal_a, normal_b = normals[a], normals[b]
         squared = np.einsum("kd,kd->k", chord, chord)
-        same_sheet = np.einsum("kd,kd->k", normals[a], normals[b]) >= OPPOSITE_NORMAL_COS
+        same_sheet = np.einsum("kd,kd->k", normal_a, normal_b) >= OPPOSITE_NORMAL_COS
         # smooth fall-off so points entering/leaving the ball do not make noise
-        weight = np.where(same_sheet, 1.0 - squared / (radius * radius), 0.0)
-        along = np.einsum("kd,kd->k", normals[a] - normals[b], chord)
+        weight = np.where(same_sheet, 1.0 - squared * inverse_squared_radius, 0.0)
+        along = np.einsum("kd,kd->k", normal_a - normal_b, chord)
         # least-squares fit of dot(dn, dp) = H |dp|^2 over the neighbourhood
+        weighted_along, weighted_squared = weight * along, weight * squared
         for ends in (a, b):
-            numerator += np.bincount(ends, weight * along, minlength=len(points))
-            denominator += np.bincount(ends, weight * squared, minlength=len(points))
+            numerator += np.bincount(ends, weighted_along, minlength=len(points))
+            denominator += np.bincount(ends, weighted_squared, minlength=len(points))
     return np.where(denominator > 0, numerator / np.maximum(denominator, 1e-300), 0.0)
 
 
@@ -172,7 +178,9 @@ def surface_curvature(
         ).sum()
     )
     wanted = int(np.ceil(area * NEIGHBOURS_TARGET / (np.pi * radius * radius)))
-    count = int(np.clip(wanted, MIN_CLOUD_POINTS, MAX_CLOUD_POINTS))
+    # no denser than the points asked for: a coarse map cannot show finer detail anyway
+    ceiling = max(MIN_CLOUD_POINTS, min(MAX_CLOUD_POINTS, CLOUD_PER_QUERY * len(points)))
+    count = int(np.clip(wanted, MIN_CLOUD_POINTS, ceiling))
     cloud_points, cloud_normals = sample_surface(corners, corner_normals, count, rng)
     cloud_h = cloud_mean_curvature(cloud_points, cloud_normals, radius=radius)
     h = interpolate_cloud(points, normals, cloud_points, cloud_normals, cloud_h)
