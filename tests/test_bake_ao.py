@@ -123,3 +123,20 @@ def test_a_smooth_shaded_convex_mesh_does_not_occlude_itself():
     sphere = meshes.uv_sphere(1.0, rings=6, segments=12)
     maps = bake_mesh(sphere, settings=_settings(resolution=32, ao_rays=64, ao_distance=5.0))
     assert (maps.ao == 1.0).all()
+
+
+def test_shared_normal_shortcut_gives_the_same_rays(monkeypatch):
+    from usdwear.bake import ao as ao_module
+
+    rng = np.random.default_rng(5)
+    count = 2000
+    origins = np.column_stack(
+        [rng.uniform(0.01, 1.5, count), rng.uniform(-1, 1, count), np.zeros(count)]
+    )
+    normals = np.tile(UP, (count, 1))
+    kwargs = dict(rays=16, max_distance=1.0, offset=1e-6, rng=11)
+    shared = ambient_occlusion(origins, normals, _wall_scene(), **kwargs)
+    monkeypatch.setattr(ao_module, "MIN_SHARED_POINTS", count + 1)
+    per_point = ambient_occlusion(origins, normals, _wall_scene(), **kwargs)
+    np.testing.assert_array_equal(shared, per_point)
+    assert 0 < shared.mean() < 1

@@ -4,11 +4,12 @@ Thesis 3.4/4.1: AO drives dirt (crevices) and dust (sheltered places); it is *st
 here, the ray scene holds the mesh and the neighbours that can shade it.
 
 Sampling: a few jittered-stratified cosine-weighted patterns of ``rays`` directions are drawn
-once from ``rng``; every point picks one pattern and a random rotation about its normal. The
-points keep stratification (low noise at 64 rays) while neighbouring texels decorrelate, and
-the per-ray cost is a handful of vector operations, so ray generation stays a small fraction of
-the embree time. Batches are generated in a background thread while the previous batch is
-traced.
+once from ``rng``, each under a few random azimuths (the *direction sets*); every point picks
+one set, turned onto its normal. Points keep stratification (low noise at 64 rays) while
+neighbouring texels decorrelate. Turning a set costs one small matmul per point; points on flat
+panels share bit-identical normals, so their sets are turned once per normal and only looked
+up. Ray generation thus stays a small fraction of the embree time, and runs in a background
+thread while the previous batch is traced.
 """
 
 from __future__ import annotations
@@ -22,6 +23,13 @@ from usdwear.raytrace import RayScene
 
 #: number of distinct stratified direction patterns points choose from
 PATTERN_COUNT = 32
+#: random azimuths each pattern is turned by: PATTERN_COUNT * ROTATIONS direction sets
+ROTATIONS = 8
+SET_COUNT = PATTERN_COUNT * ROTATIONS
+#: points sharing one normal needed before its direction sets are turned into world space once
+MIN_SHARED_POINTS = 256
+#: at most this many shared-normal tables (each SET_COUNT x rays x 3 floats)
+MAX_SHARED_GROUPS = 256
 #: shading normals closer than this (cosine) to the geometric normal need no mirroring
 LEANING_COS = 0.999999
 #: rays traced per batch (bounds memory; large enough to keep both embree threads busy)
@@ -69,6 +77,53 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tangent = np.stack([1.0 + sign * n[:, 0] * n[:, 0] * a, sign * b, -sign * n[:, 0]], axis=1)
     bitangent = np.stack([b, sign + n[:, 1] * n[:, 1] * a, -n[:, 1]], axis=1)
     return tangent.astype(np.float32), bitangent.astype(np.float32)
+
+
+def _direction_sets(rays: int, rng: np.random.Generator) -> np.ndarray:
+    """(SET_COUNT, rays, 3) float32: every pattern under :data:`ROTATIONS` random azimuths."""
+    patterns = _stratified_disc_patterns(rays, rng)
+    angle = rng.random((PATTERN_COUNT, ROTATIONS)) * (2.0 * np.pi)
+    cos_a, sin_a = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    x, y, z = (patterns[:, None, :, i] for i in range(3))
+    turned = np.stack(
+        [
+            cos_a * x - sin_a * y,
+            sin_a * x + cos_a * y,
+            np.broadcast_to(z, cos_a.shape[:2] + z.shape[2:]),
+        ],
+        axis=-1,
+    )
+    return turned.reshape(SET_COUNT, rays, 3).astype(np.float32)
+
+
+def _frames(normals: np.ndarray) -> np.ndarray:
+    """(k, 3, 3) float32 rows (tangent, bitangent, normal): local -> world is ``local @ frame``."""
+    tangent, bitangent = tangent_frames(normals)
+    return np.stack([tangent, bitangent, np.asarray(normals, np.float32)], axis=1)
+
+
+def _shared_normals(normals: np.ndarray):
+    """Group points whose normals are bit-identical and common.
+
+    Returns (k,) int group per point (-1: not in a group) and (g, 3) float32 group normals.
+    Groups smaller than :data:`MIN_SHARED_POINTS` are not worth a table.
+    """
+    bits = np.ascontiguousarray(normals, dtype=np.float32).view(np.uint32).astype(np.uint64)
+    key = (bits[:, 0] << np.uint64(42)) ^ (bits[:, 1] << np.uint64(21)) ^ bits[:, 2]
+    unique, first, inverse, counts = np.unique(
+        key, return_index=True, return_inverse=True, return_counts=True
+    )
+    big = np.flatnonzero(counts >= MIN_SHARED_POINTS)[:MAX_SHARED_GROUPS]
+    remap = np.full(len(unique), -1, dtype=np.int64)
+    remap[big] = np.arange(len(big))
+    group = remap[inverse.ravel()]
+    group_normals = np.asarray(normals, np.float32)[first[big]]
+    # a hash collision would hand a point another normal's table: check, and drop those
+    member = group >= 0
+    same = np.zeros(len(normals), dtype=bool)
+    same[member] = (normals[member] == group_normals[group[member]]).all(axis=1)
+    group[member & ~same] = -1
+    return group, group_normals
 
 
 def ambient_occlusion(
@@ -119,9 +174,8 @@ def ambient_occlusion(
     count = len(origins)
     if count == 0:
         return np.zeros(0, dtype=np.float32)
-    patterns = _stratified_disc_patterns(rays, rng)
-    choice = rng.integers(0, PATTERN_COUNT, size=count)
-    rotation = rng.random(count, dtype=np.float32) * np.float32(2.0 * np.pi)
+    sets = _direction_sets(rays, rng)  # (SET_COUNT, rays, 3) around +Z
+    choice = rng.integers(0, SET_COUNT, size=count)
     lift = normals if offset_normals is None else np.asarray(offset_normals, np.float32)
     start = origins + np.float32(offset) * lift
     points_per_batch = max(1, BATCH_RAYS // rays)
@@ -132,15 +186,22 @@ def ambient_occlusion(
         leaning = np.zeros(count, dtype=bool)
     else:
         leaning = np.einsum("kd,kd->k", normals, lift) < LEANING_COS
+    # flat panels share normals: their direction sets are turned into world space once per
+    # normal, and a point then only looks its set up (no per-ray arithmetic at all)
+    group, group_normals = _shared_normals(normals)
+    tables = np.matmul(sets[None], _frames(group_normals)[:, None]) if len(group_normals) else None
 
     def directions(batch):
         lo, hi = batch
-        n = normals[lo:hi]
-        t, b = tangent_frames(n)
-        cos_r, sin_r = np.cos(rotation[lo:hi])[:, None], np.sin(rotation[lo:hi])[:, None]
-        # frame rows: rotated tangent, rotated bitangent, normal; one small matmul per point
-        frame = np.stack([cos_r * t + sin_r * b, cos_r * b - sin_r * t, n], axis=1)
-        d = np.matmul(patterns[choice[lo:hi]], frame)  # (p, rays, 3)
+        own = group[lo:hi]
+        shared = own >= 0
+        if shared.all():
+            d = tables[own, choice[lo:hi]]
+        else:
+            n = normals[lo:hi]
+            d = np.matmul(sets[choice[lo:hi]], _frames(n))  # (p, rays, 3)
+            if shared.any():
+                d[shared] = tables[own[shared], choice[lo:hi][shared]]
         lean = np.flatnonzero(leaning[lo:hi])
         if len(lean):
             g = lift[lo:hi][lean][:, :, None]  # (q, 3, 1)
