@@ -611,6 +611,9 @@ def author_overlay(
             if root.default_story in root.stories
             else (root.stories[0] if root.stories else wear_settings.NONE_STORY)
         )
+    # close the stage before adding the sublayer: an open stage would recompose and try to
+    # resolve the relative path against the anonymous layer
+    del stage
     layer.subLayerPaths.append(rel_source)
     return layer
 

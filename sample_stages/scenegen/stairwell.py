@@ -71,16 +71,24 @@ def build_stairs():
     return builder.build()
 
 
-def build_walls():
-    """The four inward-facing walls of one storey, in the flight's frame."""
+def build_walls(turned: bool):
+    """The two back walls of one storey (inward-facing), in the flight's frame.
+
+    The shaft is a cutaway, open towards +X and +Z of the stage, so a three-quarter view from
+    the front right (``usdwear preview``'s automatic camera) looks onto the stairs. Every storey
+    keeps the walls at stage x = 0 and stage z = near: a turned flight's frame is mirrored
+    in x and z, so it keeps the other two walls of its frame.
+    """
     length = RUN + 2 * LANDING_DEPTH
     near, far = -LANDING_DEPTH, RUN + LANDING_DEPTH
     up = (0, STOREY, 0)
     builder = MeshBuilder()
-    builder.add_rect((0, 0, far), (0, 0, -length), up, tag=WALL)  # faces +x
-    builder.add_rect((SHAFT_WIDTH, 0, near), (0, 0, length), up, tag=WALL)  # faces -x
-    builder.add_rect((0, 0, near), (SHAFT_WIDTH, 0, 0), up, tag=WALL)  # faces +z
-    builder.add_rect((SHAFT_WIDTH, 0, far), (-SHAFT_WIDTH, 0, 0), up, tag=WALL)  # faces -z
+    if not turned:
+        builder.add_rect((0, 0, far), (0, 0, -length), up, tag=WALL)  # faces +x
+        builder.add_rect((0, 0, near), (SHAFT_WIDTH, 0, 0), up, tag=WALL)  # faces +z
+    else:
+        builder.add_rect((SHAFT_WIDTH, 0, near), (0, 0, length), up, tag=WALL)  # faces -x
+        builder.add_rect((SHAFT_WIDTH, 0, far), (-SHAFT_WIDTH, 0, 0), up, tag=WALL)  # faces -z
     return builder.build()
 
 
@@ -159,7 +167,8 @@ def generate(out_dir: Path) -> None:
     folder = out_dir / NAME
     maps = folder / "maps"
     maps.mkdir(parents=True, exist_ok=True)
-    stairs, walls, floor = build_stairs(), build_walls(), build_floor()
+    stairs, floor = build_stairs(), build_floor()
+    walls_by_turn = {turned: build_walls(turned) for turned in (False, True)}
 
     stage = authoring.new_stage("Y", METERS_PER_UNIT, "Stairwell")
     root = stage.GetDefaultPrim()
@@ -193,6 +202,7 @@ def generate(out_dir: Path) -> None:
     paint_mesh_maps(floor, RESOLUTION, {maps / "floor.png": (floor_usage, 8)})
     for index in range(FLIGHTS):
         turned = index % 2 == 1
+        walls = walls_by_turn[turned]
         flight = authoring.define_xform(
             stage,
             f"/Stairwell/Flight_{index + 1}",
