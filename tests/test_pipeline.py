@@ -225,3 +225,46 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
     # world-space AO differs per instance: each instance gets its own textures
     busy = {r.mesh_path: r.textures["occlusion"] for r in result.results}
     assert busy["/Set/Chair_0/Seat"] != busy["/Set/Chair_1/Seat"]
+
+
+SAMPLE_NAMES = ("stairwell", "kitchen", "test_cube", "test_sphere")
+
+
+@pytest.mark.parametrize("name", SAMPLE_NAMES)
+def test_sample_stage_end_to_end(name, tmp_path):
+    from conftest import SAMPLE_STAGES
+
+    from usdwear.schema import settings
+    from usdwear.validate import validate_file
+
+    folder = tmp_path / name
+    shutil.copytree(
+        SAMPLE_STAGES / name, folder, ignore=shutil.ignore_patterns("*_wear", "*.wear.usda")
+    )
+    source = folder / f"{name}.usda"
+    before = _digest_tree(folder)
+    result = process(source, ProcessOptions(resolution=32, ao_rays=2))
+    assert not result.errors
+    after = _digest_tree(folder)
+    assert {k: after[k] for k in before} == before  # the source stage and maps are untouched
+
+    stage = Usd.Stage.Open(str(folder / f"{name}.wear.usda"))
+    context = UsdValidation.ValidationContext(_builtin_validators())
+    for root in settings.find_wear_roots(stage):
+        variants = root.GetVariantSet("wearStory")
+        stories = settings.stories(root)
+        assert variants.GetVariantNames() == sorted(["none", *stories])
+        for story in stories:
+            variants.SetVariantSelection(story)
+            for mesh in settings.wear_meshes(root):
+                material = _bound(stage, str(mesh.GetPath()))
+                assert material.GetPath().GetParentPath().name == story
+                custom = material.GetPrim().GetCustomDataByKey("usdwear")
+                assert custom["mesh"] == str(mesh.GetPath())
+                for shader in ("BaseColor", "Roughness", "Normal", "Occlusion"):
+                    file_value = material.GetPrim().GetChild(shader).GetAttribute("inputs:file")
+                    assert file_value.Get().resolvedPath
+            errors = context.Validate(stage)
+            assert not errors, (story, [e.GetMessage() for e in errors])
+    report = validate_file(source, strict=True)
+    assert not report.findings, [f.code for f in report.findings]
