@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
-from wear_maps import cylinder_maps
+from wear_maps import cylinder_maps, stair_maps
 
 from usdwear.materials import cement, wood
 from usdwear.wear import noise, ops
+from usdwear.wear.masks import WearParameters, precompute_patterns
 
 RNG = np.random.default_rng(7)
 POINTS = (RNG.random((20000, 3)) * 3.0 - 1.5).astype(np.float32)
@@ -114,3 +117,24 @@ def test_slope_blur_keeps_constants_and_flat_slope_is_identity():
     moved = ops.slope_blur(x, slope, distance_px=5.0)
     assert moved.shape == x.shape and np.isfinite(moved).all()
     assert not np.allclose(moved, x)
+
+
+def test_patterns_are_the_same_bytes_with_one_or_two_noise_threads(monkeypatch):
+    # chunks have fixed bounds and each is written into its own slice: threads change nothing
+    maps = stair_maps(96)
+    params = WearParameters(under_material="wood", stairs=True, seed=3)
+    monkeypatch.setattr(noise, "CHUNK", 1000)  # many chunks even at this small size
+    results = []
+    for workers in (1, 2):
+        monkeypatch.setattr(noise, "WORKERS", workers)
+        # every array of the cache: masks, materials, slope-warp taps
+        results.append(pickle.dumps(precompute_patterns(maps, params)))
+    assert results[0] == results[1]
+
+
+def test_noise_threads_come_from_the_environment(monkeypatch):
+    monkeypatch.setenv(noise.WORKERS_ENV, "3")
+    assert noise._workers_from_environment() == 3
+    monkeypatch.setenv(noise.WORKERS_ENV, "0")
+    with pytest.raises(ValueError, match=noise.WORKERS_ENV):
+        noise._workers_from_environment()

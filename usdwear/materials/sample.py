@@ -45,7 +45,8 @@ def tint(variation: np.ndarray, color, amount: float) -> np.ndarray:
     """
     color = np.asarray(color, dtype=np.float32)
     factor = np.float32(1.0) + np.float32(amount) * (np.float32(2.0) * variation - np.float32(1.0))
-    return np.clip(factor[..., None] * color, *ALBEDO_RANGE).astype(np.float32)
+    out = np.asarray(factor, dtype=np.float32)[..., None] * color
+    return np.clip(out, *ALBEDO_RANGE, out=out)
 
 
 def check_position(position: np.ndarray) -> np.ndarray:

@@ -12,10 +12,18 @@ in chunks small enough to stay in cache, which is what makes numpy fast here.
 
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
-#: number of points evaluated per chunk (keeps temporaries cache-resident)
+#: number of points evaluated per chunk (keeps temporaries cache-resident); fixed, so chunk
+#: boundaries never depend on the number of threads
 CHUNK = 1 << 15
+#: environment variable that sets :data:`WORKERS`, and its default (capped at the CPU count)
+WORKERS_ENV = "USDWEAR_NOISE_THREADS"
+DEFAULT_WORKERS = 2
 
 # Large odd constants of a spatial hash (Teschner-style primes) and a murmur-like finaliser.
 _HASH_X = np.uint32(0x8DA6B343)
@@ -69,77 +77,109 @@ def _octave_frames(seed: int, octaves: int) -> list[tuple[np.ndarray, np.ndarray
 
 
 _SIGN_BIT = np.uint32(0x80000000)
+_FLOAT_ONE = np.float32(1.0)
 
 
-def _signed(value: np.ndarray, bits: np.ndarray) -> np.ndarray:
-    """``value`` with its sign flipped where the top bit of ``bits`` (uint32) is set."""
-    return (value.view(np.uint32) ^ (bits & _SIGN_BIT)).view(np.float32)
+def _fade_into(t: np.ndarray) -> np.ndarray:
+    """Quintic fade 6t^5 - 15t^4 + 10t^3 of ``t`` in a new array: C2-continuous across cells."""
+    u = t * np.float32(6.0)
+    u -= np.float32(15.0)
+    u *= t
+    u += np.float32(10.0)
+    u *= t
+    u *= t
+    u *= t
+    return u
 
 
-def _fade(t: np.ndarray) -> np.ndarray:
-    """Quintic fade 6t^5 - 15t^4 + 10t^3: C2-continuous across lattice cells."""
-    return t * t * t * (t * (t * np.float32(6.0) - np.float32(15.0)) + np.float32(10.0))
+def _lerp_into(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``a + (b - a) t`` written into ``b`` (all (k,) float32)."""
+    b -= a
+    b *= t
+    b += a
+    return b
+
+
+def _axis_lattice(
+    q: np.ndarray, multiplier: np.uint32
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cell hash parts and fractions of one rotated coordinate; ``q`` becomes its fraction.
+
+    Returns ``(h0, h1, f0, f1)``: ``h0 = floor(q) * multiplier`` (uint32), ``h1`` the same for
+    the next cell (so neighbouring cells agree on shared corners), ``f0 = q - floor(q)`` and
+    ``f1 = f0 - 1`` (float32, the offsets from the two corners).
+    """
+    cell = np.floor(q)
+    h0 = cell.astype(np.int32).view(np.uint32)
+    h0 *= multiplier
+    h1 = h0 + multiplier
+    q -= cell
+    return h0, h1, q, q - _FLOAT_ONE
 
 
 def _gradient_chunk(x: np.ndarray, y: np.ndarray, z: np.ndarray, salt: np.uint32) -> np.ndarray:
-    """Gradient noise of contiguous (k,) float32 coordinates at lattice spacing 1, ~[-1, 1]."""
-    cx, cy, cz = np.floor(x), np.floor(y), np.floor(z)
-    fx, fy, fz = x - cx, y - cy, z - cz
-    hx0 = cx.astype(np.int32).view(np.uint32) * _HASH_X
-    hy0 = cy.astype(np.int32).view(np.uint32) * _HASH_Y
-    hz0 = cz.astype(np.int32).view(np.uint32) * _HASH_Z
-    hx1 = hx0 + _HASH_X  # (ix + 1) * HX: neighbouring cells agree on their shared corners
-    hy1 = hy0 + _HASH_Y
-    hz1 = hz0 + _HASH_Z
+    """Gradient noise of contiguous (k,) float32 coordinates (overwritten), lattice spacing 1.
+
+    Returns (k,) float32 in about [-1.05, 1.05]. Corner gradients are (+-1, +-1, +-1), the sign
+    of each component one bit of the corner's hash; every step runs in place on float32/uint32.
+    """
+    hx0, hx1, fx, mx = _axis_lattice(x, _HASH_X)
+    hy0, hy1, fy, my = _axis_lattice(y, _HASH_Y)
+    hz0, hz1, fz, mz = _axis_lattice(z, _HASH_Z)
     hx0 ^= salt
     hx1 ^= salt
-    one = np.float32(1.0)
-    gx = (fx, fx - one)
-    gy = (fy, fy - one)
-    gz = (fz, fz - one)
-    hxs, hys, hzs = (hx0, hx1), (hy0, hy1), (hz0, hz1)
-    ux, uy, uz = _fade(fx), _fade(fy), _fade(fz)
+    ux, uy, uz = _fade_into(fx), _fade_into(fy), _fade_into(fz)
+    gx = (fx.view(np.uint32), mx.view(np.uint32))
+    gy = (fy.view(np.uint32), my.view(np.uint32))
+    gz = (fz.view(np.uint32), mz.view(np.uint32))
+    hz = (hz0, hz1)
+    hxy = {(i, j): hx ^ hy for i, hx in enumerate((hx0, hx1)) for j, hy in enumerate((hy0, hy1))}
+    shift = np.uint32(13)
 
-    def corner(i, j, k):
-        h = _finalise(hxs[i] ^ hys[j] ^ hzs[k])
-        # gradient (±1, ±1, ±1): the sign of each component is one hash bit
-        out = _signed(gx[i], h)
-        out += _signed(gy[j], h << np.uint32(1))
-        out += _signed(gz[k], h << np.uint32(2))
+    def corner(i: int, j: int, k: int) -> np.ndarray:
+        h = hxy[i, j] ^ hz[k]
+        # avalanche: only the top three bits are read (the gradient signs), so the finaliser's
+        # last xor-shift (which never reaches them) is left out
+        h ^= h >> shift
+        h *= _HASH_MIX
+        value = h & _SIGN_BIT
+        value ^= gx[i]
+        h += h  # h << 1: the y sign bit at the top
+        y_term = h & _SIGN_BIT
+        y_term ^= gy[j]
+        h += h  # h << 2: the z sign bit at the top
+        h &= _SIGN_BIT
+        h ^= gz[k]
+        out = value.view(np.float32)
+        out += y_term.view(np.float32)
+        out += h.view(np.float32)
         return out
 
     layers = []
     for k in (0, 1):
-        rows = []
-        for j in (0, 1):
-            a = corner(0, j, k)
-            b = corner(1, j, k)
-            b -= a
-            b *= ux
-            b += a
-            rows.append(b)
-        rows[1] -= rows[0]
-        rows[1] *= uy
-        rows[1] += rows[0]
-        layers.append(rows[1])
-    layers[1] -= layers[0]
-    layers[1] *= uz
-    layers[1] += layers[0]
-    layers[1] *= _GRADIENT_NORM
-    return layers[1]
+        rows = [_lerp_into(corner(0, j, k), corner(1, j, k), ux) for j in (0, 1)]
+        layers.append(_lerp_into(rows[0], rows[1], uy))
+    return _lerp_into(layers[0], layers[1], uz)
 
 
-def _rotate(p: np.ndarray, rot: np.ndarray, offset: np.ndarray) -> list[np.ndarray]:
-    """Columns of ``p @ rot + offset`` as three contiguous (k,) float32 arrays."""
-    x, y, z = p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy()
+def _rotate(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, matrix: np.ndarray, offset: np.ndarray
+) -> list[np.ndarray]:
+    """Columns of ``[x y z] @ matrix + offset`` as three new contiguous (k,) float32 arrays."""
     cols = []
     for axis in range(3):
-        c = x * rot[0, axis]
-        c += y * rot[1, axis]
-        c += z * rot[2, axis]
+        c = x * matrix[0, axis]
+        t = y * matrix[1, axis]
+        c += t
+        np.multiply(z, matrix[2, axis], out=t)
+        c += t
         c += offset[axis]
         cols.append(c)
     return cols
+
+
+def _columns(flat: np.ndarray, start: int, stop: int) -> tuple[np.ndarray, ...]:
+    return tuple(np.ascontiguousarray(flat[start:stop, axis]) for axis in range(3))
 
 
 def _as_points(points: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -148,6 +188,54 @@ def _as_points(points: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
         raise ValueError(f"points must have shape (..., 3), got {points.shape}")
     flat = np.ascontiguousarray(points.reshape(-1, 3), dtype=np.float32)
     return flat, points.shape[:-1]
+
+
+def _workers_from_environment() -> int:
+    text = os.environ.get(WORKERS_ENV, "").strip()
+    if not text:
+        return max(1, min(DEFAULT_WORKERS, os.cpu_count() or 1))
+    try:
+        workers = int(text)
+    except ValueError:
+        workers = 0
+    if workers < 1:
+        raise ValueError(f"{WORKERS_ENV} = {text!r}: must be a whole number >= 1 (threads)")
+    return workers
+
+
+#: worker threads of the noise evaluation (``USDWEAR_NOISE_THREADS``; tests may set it). Chunk
+#: boundaries never depend on it and every chunk is written into its own slice, so the result
+#: is the same bytes for any worker count.
+WORKERS = _workers_from_environment()
+
+_pools: dict[tuple[int, int], ThreadPoolExecutor] = {}
+_pools_lock = threading.Lock()
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    # keyed by process id too: a forked child must not use its parent's (dead) threads
+    key = (os.getpid(), workers)
+    with _pools_lock:
+        pool = _pools.get(key)
+        if pool is None:
+            pool = _pools[key] = ThreadPoolExecutor(workers, thread_name_prefix="usdwear-noise")
+        return pool
+
+
+def _for_each_chunk(count: int, work) -> None:
+    """Call ``work(start, stop)`` for every :data:`CHUNK` of ``range(count)``, in threads.
+
+    ``work`` must write its result only into ``[start, stop)`` slices of preallocated arrays.
+    numpy releases the GIL inside its loops, so the :data:`WORKERS` threads run in parallel.
+    """
+    bounds = [(start, min(start + CHUNK, count)) for start in range(0, count, CHUNK)]
+    workers = min(int(WORKERS), len(bounds))
+    if workers <= 1:
+        for start, stop in bounds:
+            work(start, stop)
+        return
+    for future in [_pool(workers).submit(work, start, stop) for start, stop in bounds]:
+        future.result()
 
 
 def fbm(
@@ -184,30 +272,60 @@ def fbm(
         raise ValueError(f"scale must be > 0 metres, got {scale!r}")
     flat, shape = _as_points(points)
     frames = _octave_frames(seed, octaves)
-    inv = (1.0 / (scale * np.asarray(stretch, dtype=np.float64))).astype(np.float32)
+    inv = 1.0 / (scale * np.asarray(stretch, dtype=np.float64))
     amplitudes = gain ** np.arange(octaves)
     # normalise by the RMS amplitude so the result has a usable contrast (std ~0.14) whatever
     # the octave count; rare tails are clipped
-    norm = np.float32(FBM_CONTRAST * 0.5 / np.sqrt((amplitudes**2).sum()))
+    norm = FBM_CONTRAST * 0.5 / np.sqrt((amplitudes**2).sum())
+    # per octave one matrix: frequency scale (stretch, octave frequency) then rotation, and the
+    # weight of the octave with the gradient normalisation folded in
+    octave_terms = []
+    for octave, (rot, offset, salt) in enumerate(frames):
+        matrix = (inv[:, None] * rot.astype(np.float64) * lacunarity**octave).astype(np.float32)
+        weight = np.float32(amplitudes[octave] * norm * float(_GRADIENT_NORM))
+        octave_terms.append((matrix, offset, salt, weight))
     out = np.empty(flat.shape[0], dtype=np.float32)
-    for start in range(0, flat.shape[0], CHUNK):
-        p = flat[start : start + CHUNK] * inv
-        acc = np.zeros(p.shape[0], dtype=np.float32)
-        freq = 1.0
-        for (rot, offset, salt), amp in zip(frames, amplitudes, strict=True):
-            qx, qy, qz = _rotate(p, rot * np.float32(freq), offset)
-            acc += np.float32(amp) * _gradient_chunk(qx, qy, qz, salt)
-            freq *= lacunarity
-        acc *= norm
-        acc += np.float32(0.5)
-        out[start : start + CHUNK] = acc
-    np.clip(out, 0.0, 1.0, out=out)
+
+    def work(start: int, stop: int) -> None:
+        x, y, z = _columns(flat, start, stop)
+        acc = np.full(stop - start, 0.5, dtype=np.float32)
+        for matrix, offset, salt, weight in octave_terms:
+            value = _gradient_chunk(*_rotate(x, y, z, matrix, offset), salt)
+            value *= weight
+            acc += value
+        np.clip(acc, 0.0, 1.0, out=out[start:stop])
+
+    _for_each_chunk(flat.shape[0], work)
     return out.reshape(shape)
 
 
 def gradient_noise(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
     """One octave of gradient noise in [0, 1]; ``scale`` is the feature size in metres."""
     return fbm(points, scale=scale, seed=seed, octaves=1)
+
+
+def _worley_axis(
+    q: np.ndarray, multiplier: np.uint32
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Hash parts and feature offsets of one rotated coordinate for the two cells searched.
+
+    Returns ``((h_own, h_side), (base_own, base_side))``: uint32 hash parts of the point's own
+    cell and of its neighbour on the nearer side, and ``step + centre - fraction`` (float32),
+    the feature offset of each cell before its jitter.
+    """
+    cell = np.floor(q)
+    q -= cell  # fraction in [0, 1)
+    own = cell.astype(np.int32)
+    step = np.where(q >= np.float32(0.5), np.int32(1), np.int32(-1))
+    side = own + step
+    h_own = own.view(np.uint32) * multiplier
+    h_side = side.view(np.uint32)
+    h_side *= multiplier
+    centre = np.float32(0.5 - WORLEY_JITTER / 2.0)
+    base_own = np.float32(centre) - q
+    base_side = step.astype(np.float32)
+    base_side += base_own
+    return (h_own, h_side), (base_own, base_side)
 
 
 def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
@@ -225,32 +343,41 @@ def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
         raise ValueError(f"scale must be > 0 metres, got {scale!r}")
     flat, shape = _as_points(points)
     ((rot, offset, salt),) = _octave_frames(seed + 7919, 1)
-    rot = rot * np.float32(1.0 / scale)
+    matrix = rot * np.float32(1.0 / scale)
     out = np.empty(flat.shape[0], dtype=np.float32)
     jitter = np.float32(WORLEY_JITTER / 255.0)
-    centre = np.float32(0.5 - WORLEY_JITTER / 2.0)
-    for start in range(0, flat.shape[0], CHUNK):
-        p = flat[start : start + CHUNK] @ rot + offset
-        cell = np.floor(p)
-        f = p - cell
-        ci = cell.astype(np.int32)
+    byte_mask = np.uint32(0xFF)
+
+    def work(start: int, stop: int) -> None:
+        qx, qy, qz = _rotate(*_columns(flat, start, stop), matrix, offset)
+        hx, bx = _worley_axis(qx, _HASH_X)
+        hy, by = _worley_axis(qy, _HASH_Y)
+        hz, bz = _worley_axis(qz, _HASH_Z)
+        for h in hx:
+            h ^= salt
+        best = None
         # search the 2x2x2 cells nearest to the point (own cell and the closer neighbour)
-        side = np.where(f >= 0.5, 1, -1).astype(np.int32)
-        best = np.full(p.shape[0], np.inf, dtype=np.float32)
-        for corner in range(8):
-            pick = np.array([(corner >> a) & 1 for a in range(3)], dtype=np.int32)
-            step = side * pick
-            c = (ci + step).view(np.uint32)
-            h = _finalise((c[:, 0] * _HASH_X) ^ (c[:, 1] * _HASH_Y) ^ (c[:, 2] * _HASH_Z) ^ salt)
-            d2 = np.zeros(p.shape[0], dtype=np.float32)
-            for axis in range(3):
-                byte = ((h >> np.uint32(8 * axis)) & np.uint32(0xFF)).astype(np.float32)
-                feature = step[:, axis].astype(np.float32) + centre + byte * jitter
-                delta = feature - f[:, axis]
-                d2 += delta * delta
-            np.minimum(best, d2, out=best)
+        for i in (0, 1):
+            for j in (0, 1):
+                hxy = hx[i] ^ hy[j]
+                for k in (0, 1):
+                    h = _finalise(hxy ^ hz[k])
+                    d2 = None
+                    for bits, base in ((0, bx[i]), (8, by[j]), (16, bz[k])):
+                        byte = (h >> np.uint32(bits)) if bits else h.copy()
+                        byte &= byte_mask
+                        delta = byte.view(np.int32).astype(np.float32)
+                        delta *= jitter
+                        delta += base
+                        delta *= delta
+                        if d2 is None:
+                            d2 = delta
+                        else:
+                            d2 += delta
+                    best = d2 if best is None else np.minimum(best, d2, out=best)
         np.sqrt(best, out=best)
         best *= np.float32(1.0) / _WORLEY_MAX_DISTANCE
-        out[start : start + CHUNK] = best
-    np.clip(out, 0.0, 1.0, out=out)
+        np.clip(best, 0.0, 1.0, out=out[start:stop])
+
+    _for_each_chunk(flat.shape[0], work)
     return out.reshape(shape)

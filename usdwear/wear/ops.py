@@ -184,35 +184,45 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
     grad_r, grad_c = np.gradient(slope)
     # normalise by a robust gradient magnitude so distance_px means texels at a typical slope
     scale = np.float32(np.percentile(np.hypot(grad_r, grad_c), 90) + 1e-12)
-    grad_r = (grad_r / scale).astype(np.float32)
-    grad_c = (grad_c / scale).astype(np.float32)
+    grad_r = np.asarray(grad_r, dtype=np.float32) / scale
+    grad_c = np.asarray(grad_c, dtype=np.float32) / scale
     np.clip(grad_r, -1.5, 1.5, out=grad_r)
     np.clip(grad_c, -1.5, 1.5, out=grad_c)
-    base_r, base_c = np.meshgrid(
-        np.arange(rows, dtype=np.float32), np.arange(cols, dtype=np.float32), indexing="ij"
-    )
-    all_idx = np.empty((samples, 4, rows * cols), dtype=np.int32)
-    all_w = np.empty((samples, 4, rows * cols), dtype=np.float32)
+    base_r = np.arange(rows, dtype=np.float32)[:, None]
+    base_c = np.arange(cols, dtype=np.float32)[None, :]
+    all_idx = np.empty((samples, 4, rows, cols), dtype=np.int32)
+    all_w = np.empty((samples, 4, rows, cols), dtype=np.float32)
+    one = np.float32(1.0)
+
+    def taps(grad, base, length, step):
+        """Lower tap (int32), its float32 weight complement and the fraction along one axis."""
+        pos = grad * step
+        pos += base
+        np.clip(pos, 0, length - 1, out=pos)
+        low = np.floor(pos)
+        np.clip(low, 0, max(length - 2, 0), out=low)
+        pos -= low
+        np.clip(pos, 0, 1, out=pos)
+        return low.astype(np.int32), one - pos, pos
+
+    # float32 throughout; the upper tap is low + 1 (low <= length - 2) clamped for 1-texel maps
     for s in range(samples):
         step = np.float32(distance_px * (s + 1) / samples)
-        r = np.clip(base_r + grad_r * step, 0, rows - 1)
-        c = np.clip(base_c + grad_c * step, 0, cols - 1)
-        r0 = np.clip(np.floor(r), 0, max(rows - 2, 0)).astype(np.int32)
-        c0 = np.clip(np.floor(c), 0, max(cols - 2, 0)).astype(np.int32)
-        fr = np.clip(r - r0, 0, 1).astype(np.float32)
-        fc = np.clip(c - c0, 0, 1).astype(np.float32)
-        r1 = np.minimum(r0 + 1, rows - 1)
-        c1 = np.minimum(c0 + 1, cols - 1)
-        for k, (rr, cc, w) in enumerate(
-            (
-                (r0, c0, (1 - fr) * (1 - fc)),
-                (r0, c1, (1 - fr) * fc),
-                (r1, c0, fr * (1 - fc)),
-                (r1, c1, fr * fc),
-            )
-        ):
-            all_idx[s, k] = (rr * cols + cc).reshape(-1)
-            all_w[s, k] = w.reshape(-1)
+        r0, gr, fr = taps(grad_r, base_r, rows, step)
+        c0, gc, fc = taps(grad_c, base_c, cols, step)
+        r_step = min(1, rows - 1) * cols
+        c_step = min(1, cols - 1)
+        np.multiply(r0, cols, out=all_idx[s, 0])
+        all_idx[s, 0] += c0
+        np.add(all_idx[s, 0], c_step, out=all_idx[s, 1])
+        np.add(all_idx[s, 0], r_step, out=all_idx[s, 2])
+        np.add(all_idx[s, 2], c_step, out=all_idx[s, 3])
+        np.multiply(gr, gc, out=all_w[s, 0])
+        np.multiply(gr, fc, out=all_w[s, 1])
+        np.multiply(fr, gc, out=all_w[s, 2])
+        np.multiply(fr, fc, out=all_w[s, 3])
+    all_idx = all_idx.reshape(samples, 4, rows * cols)
+    all_w = all_w.reshape(samples, 4, rows * cols)
     return SlopeWarp(all_idx, all_w, (rows, cols))
 
 
