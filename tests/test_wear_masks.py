@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+import pickle
+
 import numpy as np
 import pytest
 from wear_maps import flat_maps, stair_maps, step_usage
 
 from usdwear.errors import UsdwearError
+from usdwear.wear import masks as masks_module
 from usdwear.wear.masks import (
     WearMasks,
     WearParameters,
@@ -175,3 +179,24 @@ def test_patterns_for_other_parameters_are_refused(setup):
 def test_bad_parameters_are_named_errors(kwargs):
     with pytest.raises(UsdwearError):
         WearParameters(**kwargs)
+
+
+def test_skipping_the_noise_on_unused_texels_changes_no_byte(monkeypatch):
+    # a third of the map beyond every UV island: no triangle, the baker's fill position
+    full = stair_maps(72)
+    unused = np.zeros((72, 72), dtype=bool)
+    unused[:, 48:] = True
+    maps = dataclasses.replace(
+        full,
+        coverage=full.coverage & ~unused,
+        triangle=np.where(unused, -1, full.triangle).astype(np.int32),
+        position=np.where(unused[..., None], np.float32(0.0), full.position),
+    )
+    assert masks_module._NoiseTexels(maps.position, maps.triangle).used is not None
+    for under in ("cement", "wood"):
+        params = WearParameters(under_material=under, seed=5)
+        skipped = pickle.dumps(precompute_patterns(maps, params))
+        monkeypatch.setattr(masks_module, "NOISE_SKIP_MIN_FRACTION", 2.0)  # never skip
+        everything = pickle.dumps(precompute_patterns(maps, params))
+        monkeypatch.undo()
+        assert skipped == everything

@@ -274,6 +274,71 @@ def _texels_per_metre(maps: BakedMaps) -> float:
     return 1.0 / float(np.median(sizes)) if sizes.size else 0.0
 
 
+#: skip the noise on unused texels only when at least this fraction of the map is unused (below
+#: it, scattering the results back costs about what the skipped noise would)
+NOISE_SKIP_MIN_FRACTION = 0.1
+
+
+class _NoiseTexels:
+    """The texels a mesh's noise is evaluated on, and how results go back onto the map.
+
+    Texels no triangle samples (``triangle < 0``, beyond the dilation margin) hold the same
+    position (the baker fills them with one value), so their noise is one value: it is evaluated
+    once, on one extra point, and every other texel exactly as before. Noise is a pure function
+    of position, so the expanded maps are the very bytes a full evaluation gives.
+    """
+
+    def __init__(self, position: np.ndarray, triangle: np.ndarray):
+        self.position = position
+        self.used = None
+        unused = np.asarray(triangle) < 0
+        if unused.mean() < NOISE_SKIP_MIN_FRACTION:
+            return
+        rest = position[unused]
+        if not (rest == rest[0]).all():
+            return
+        self.used = ~unused
+        self.points = np.concatenate([position[self.used], rest[:1]])[None]
+
+    def expand(self, values: np.ndarray) -> np.ndarray:
+        """(1, m + 1, ...) values of :attr:`points` -> (N, N, ...) values of every texel."""
+        if self.used is None:
+            return values
+        flat = values[0]
+        out = np.empty(self.used.shape + flat.shape[1:], flat.dtype)
+        out[...] = flat[-1]  # the one value of the unused texels
+        if flat.ndim == 1:
+            out[self.used] = flat[:-1]
+        else:  # whole texels as opaque items: one boolean scatter instead of one per channel
+            item = np.dtype((np.void, flat.dtype.itemsize * int(np.prod(flat.shape[1:]))))
+            rows = np.ascontiguousarray(flat[:-1]).reshape(flat.shape[0] - 1, -1)
+            texels = out.reshape(self.used.shape + (-1,)).view(item)[..., 0]
+            texels[self.used] = rows.view(item)[:, 0]
+        return out
+
+    def material(self, fn, **options) -> MaterialSample:
+        """A material function of position evaluated on the used texels, expanded."""
+        if self.used is None:
+            return fn(self.position, **options)
+        sample = fn(self.points, **options)
+        return MaterialSample(
+            base_color=self.expand(sample.base_color),
+            roughness=self.expand(sample.roughness),
+            height=self.expand(sample.height),
+            relief_depth=sample.relief_depth,
+        )
+
+    def fbm(self, **options) -> np.ndarray:
+        if self.used is None:
+            return noise.fbm(self.position, **options)
+        return self.expand(noise.fbm(self.points, **options))
+
+    def worley(self, **options) -> np.ndarray:
+        if self.used is None:
+            return noise.worley(self.position, **options)
+        return self.expand(noise.worley(self.points, **options))
+
+
 def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache:
     """Everything of the wear filters that does not depend on the story (see module doc).
 
@@ -286,19 +351,22 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     s = float(params.pattern_scale)
     seed = int(params.seed)
     one = np.float32(1.0)
+    texels = _NoiseTexels(position, maps.triangle)
 
     under_fn = UNDER_MATERIALS[params.under_material]
     if params.under_material == "wood":
-        under = under_fn(position, pattern_scale=s, seed=seed, grain_axis=params.grain_axis)
+        under = texels.material(under_fn, pattern_scale=s, seed=seed, grain_axis=params.grain_axis)
         low_stretch = tuple(LOW_GRAIN_STRETCH if a == params.grain_axis else 1.0 for a in range(3))
     else:
-        under = under_fn(position, pattern_scale=s, seed=seed)
+        under = texels.material(under_fn, pattern_scale=s, seed=seed)
         low_stretch = (1.0, 1.0, 1.0)
+    # on every texel: the coat's roughness follows the mean of the whole under-material map
     coat = paint(under, params.paint_color, position, pattern_scale=s, seed=seed)
     dirt_samples = {
-        level: dirt(position, level=level, pattern_scale=s, seed=seed) for level in DIRT_LEVELS
+        level: texels.material(dirt, level=level, pattern_scale=s, seed=seed)
+        for level in DIRT_LEVELS
     }
-    dust_sample = dust(position, pattern_scale=s, seed=seed)
+    dust_sample = texels.material(dust, pattern_scale=s, seed=seed)
     relief = under.relief()
 
     ao = np.clip(np.asarray(maps.ao, dtype=np.float32), 0.0, 1.0)
@@ -323,19 +391,17 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     edge_base = edge_shape * exposure
 
     # box D: grunges (standard for high use, grain-following for low use, own one for stairs)
-    blotches = noise.fbm(position, scale=s * HIGH_GRUNGE_SIZE, seed=seed + 101, octaves=4)
-    chips = noise.worley(position, scale=s * HIGH_GRUNGE_SIZE * 0.3, seed=seed + 102)
+    blotches = texels.fbm(scale=s * HIGH_GRUNGE_SIZE, seed=seed + 101, octaves=4)
+    chips = texels.worley(scale=s * HIGH_GRUNGE_SIZE * 0.3, seed=seed + 102)
     grunge_high = ops.levels(
         np.float32(0.65) * blotches + np.float32(0.35) * chips, in_low=0.3, in_high=0.7
     )
-    grain = noise.fbm(
-        position, scale=s * LOW_GRUNGE_SIZE, seed=seed + 103, octaves=3, stretch=low_stretch
-    )
+    grain = texels.fbm(scale=s * LOW_GRUNGE_SIZE, seed=seed + 103, octaves=3, stretch=low_stretch)
     grunge_low = ops.levels(
         np.float32(0.55) * grain + np.float32(0.45) * relief, in_low=0.25, in_high=0.75
     )
     grunge_stairs = ops.levels(
-        noise.fbm(position, scale=s * STAIRS_GRUNGE_SIZE, seed=seed + 104, octaves=3),
+        texels.fbm(scale=s * STAIRS_GRUNGE_SIZE, seed=seed + 104, octaves=3),
         in_low=0.3,
         in_high=0.7,
     )
@@ -365,7 +431,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     # dirt: AO brightened on steep faces (box B), occlusion, minus curvature, times grunge
     ao_dirt = ao + (one - ao) * (one - dirt_hold)
     occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=OCCLUSION_FULL)
-    dirt_grunge = noise.fbm(position, scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
+    dirt_grunge = texels.fbm(scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
     dirt_edge_keep = ops.clamp01(one - np.float32(DIRT_EDGE_MASKING) * convex)
     dirt_breakup = one - np.float32(DIRT_GRUNGE_AMOUNT) * (
         one - ops.levels(dirt_grunge, in_low=0.3, in_high=0.7)
@@ -374,7 +440,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
 
     # dust: up-facing, accessible, noisy
     dust_noise = ops.levels(
-        noise.fbm(position, scale=s * DUST_NOISE_SIZE, seed=seed + 106, octaves=3),
+        texels.fbm(scale=s * DUST_NOISE_SIZE, seed=seed + 106, octaves=3),
         in_low=DUST_NOISE_RANGE[0],
         in_high=DUST_NOISE_RANGE[1],
     )
@@ -383,9 +449,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     dust_base *= np.float32(DUST_AMOUNT)
 
     # box A: slope blur of the usage map along a grunge, distance in texels of this mesh
-    slope_grunge = noise.fbm(
-        position, scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3
-    )
+    slope_grunge = texels.fbm(scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3)
     distance_px = USAGE_SLOPE_DISTANCE * s * _texels_per_metre(maps)
     distance_px = float(np.clip(distance_px, 0.0, n / 8.0))
     usage_warp = ops.slope_warp(slope_grunge, distance_px=distance_px, samples=USAGE_SLOPE_SAMPLES)

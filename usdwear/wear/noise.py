@@ -20,7 +20,7 @@ import numpy as np
 
 #: number of points evaluated per chunk (keeps temporaries cache-resident); fixed, so chunk
 #: boundaries never depend on the number of threads
-CHUNK = 1 << 15
+CHUNK = 1 << 16
 #: environment variable that sets :data:`WORKERS`, and its default (capped at the CPU count)
 WORKERS_ENV = "USDWEAR_NOISE_THREADS"
 DEFAULT_WORKERS = 2
