@@ -140,7 +140,7 @@ def bench_resolution(geometry, occluders, resolution: int, rays: int, repeats: i
         "samples": timings["samples"],
         "rays": timings["rays"],
         "total": total,
-        "phases": {k: timings[k] for k in ("lookup", "scene", "ao", "curvature", "surface")},
+        "phases": {k: timings[k] for k in ("lookup", "points", "ao", "curvature", "surface")},
         "ao_rays_per_s": timings["rays"] / timings["ao"],
         "raw_rays_per_s": timings["rays"] / raw,
         "ao_rays_per_cpu_s": timings["rays"] / timings["ao_cpu"],

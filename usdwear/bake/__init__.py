@@ -1,11 +1,21 @@
 """Bake the geometry maps of a mesh (pure arrays: ``MeshGeometry`` in, ``BakedMaps`` out).
 
 ``bake_mesh`` runs every kernel; ``BakeCache`` stores results on disk keyed by a content hash
-(``bake_key``) of everything a bake reads.
+(``bake_key``) of everything a bake reads. The kernels are public for callers that need one
+map alone: ``texel_lookup`` (UV -> surface), ``ambient_occlusion``, ``surface_curvature``.
 """
 
-from usdwear.bake.baker import BakeSettings, bake_mesh, occluder_triangles, resolve_settings
+from usdwear.bake.ao import ambient_occlusion
+from usdwear.bake.baker import (
+    BakeSettings,
+    ResolvedBake,
+    bake_mesh,
+    occluder_triangles,
+    resolve_settings,
+)
 from usdwear.bake.cache import BAKE_VERSION, BakeCache, bake_key
+from usdwear.bake.curvature import surface_curvature
+from usdwear.bake.lookup import TexelLookup, texel_lookup, validate_uvs
 from usdwear.bake.maps import BakedMaps
 
 __all__ = [
@@ -13,8 +23,14 @@ __all__ = [
     "BakeCache",
     "BakeSettings",
     "BakedMaps",
+    "ResolvedBake",
+    "TexelLookup",
+    "ambient_occlusion",
     "bake_key",
     "bake_mesh",
     "occluder_triangles",
     "resolve_settings",
+    "surface_curvature",
+    "texel_lookup",
+    "validate_uvs",
 ]

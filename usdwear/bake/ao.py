@@ -108,13 +108,15 @@ def _shared_normals(normals: np.ndarray):
     Returns (k,) int group per point (-1: not in a group) and (g, 3) float32 group normals.
     Groups smaller than :data:`MIN_SHARED_POINTS` are not worth a table.
     """
-    bits = np.ascontiguousarray(normals, dtype=np.float32).view(np.uint32).astype(np.uint64)
-    key = (bits[:, 0] << np.uint64(42)) ^ (bits[:, 1] << np.uint64(21)) ^ bits[:, 2]
+    bits = np.ascontiguousarray(normals, dtype=np.float32).view(np.uint32)
+    key = bits[:, 0].astype(np.uint64) << np.uint64(42)
+    key ^= bits[:, 1].astype(np.uint64) << np.uint64(21)
+    key ^= bits[:, 2]
     unique, first, inverse, counts = np.unique(
         key, return_index=True, return_inverse=True, return_counts=True
     )
     big = np.flatnonzero(counts >= MIN_SHARED_POINTS)[:MAX_SHARED_GROUPS]
-    remap = np.full(len(unique), -1, dtype=np.int64)
+    remap = np.full(len(unique), -1, dtype=np.int32)
     remap[big] = np.arange(len(big))
     group = remap[inverse.ravel()]
     group_normals = np.asarray(normals, np.float32)[first[big]]
@@ -175,7 +177,7 @@ def ambient_occlusion(
     if count == 0:
         return np.zeros(0, dtype=np.float32)
     sets = _direction_sets(rays, rng)  # (SET_COUNT, rays, 3) around +Z
-    choice = rng.integers(0, SET_COUNT, size=count)
+    choice = rng.integers(0, SET_COUNT, size=count, dtype=np.int32)
     lift = normals if offset_normals is None else np.asarray(offset_normals, np.float32)
     start = origins + np.float32(offset) * lift
     points_per_batch = max(1, BATCH_RAYS // rays)

@@ -214,9 +214,9 @@ def bake_resolved(
 ) -> BakedMaps:
     """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`).
 
-    ``timings``, if given, receives the wall seconds of each phase (``lookup``, ``scene``,
-    ``ao``, ``curvature``, ``surface``), the process CPU seconds of each (``<phase>_cpu``, all
-    threads) and the ``samples`` and ``rays`` counts.
+    ``timings``, if given, receives the wall seconds of each phase (``lookup``, ``points``
+    (sample points, normals, ray scene), ``ao``, ``curvature``, ``surface``), the process CPU
+    seconds of each (``<phase>_cpu``, all threads) and the ``samples`` and ``rays`` counts.
     """
     timings = {} if timings is None else timings
     started = clock = time.perf_counter()
@@ -230,15 +230,20 @@ def bake_resolved(
 
     lookup = texel_lookup(geometry, resolved.resolution, dilation=resolved.dilation)
     lap("lookup")
+    # every per-sample array is float32 and is spread onto its map and dropped as soon as it
+    # is done: a 4096^2 bake holds ~10 M samples
     tri, bary = lookup.sample_triangle, lookup.sample_barycentric
+    maps = {
+        "coverage": lookup.coverage,
+        "triangle": lookup.expand(tri, -1),
+        "barycentric": lookup.expand(bary, 0.0),
+    }
     corners = geometry.corner_positions()
     positions = interpolate_corners(corners, tri, bary)
     normals = shading_normals(geometry.normals, tri, bary)
-    offset_normals = geometric_normals(corners, geometry.normals)[tri]
     ao_seed, curvature_seed = np.random.SeedSequence(resolved.seed).spawn(2)
-
     scene = _scene(geometry, occluder_corners)
-    lap("scene")
+    lap("points")
     ao = ambient_occlusion(
         positions,
         normals,
@@ -247,9 +252,11 @@ def bake_resolved(
         max_distance=resolved.ao_distance,
         offset=resolved.offset,
         rng=np.random.default_rng(ao_seed),
-        offset_normals=offset_normals,
+        offset_normals=geometric_normals(corners, geometry.normals).astype(np.float32)[tri],
     )
     del scene
+    maps["ao"] = lookup.expand(ao, 1.0)
+    del ao
     lap("ao")
     curvature = surface_curvature(
         corners,
@@ -259,32 +266,23 @@ def bake_resolved(
         radius=resolved.curvature_radius,
         rng=np.random.default_rng(curvature_seed),
     )
+    del positions
+    maps["curvature"] = lookup.expand(curvature, 0.0)
+    del curvature
     lap("curvature")
     up = np.asarray(geometry.up_axis, dtype=np.float64)
-    up_facing = normals @ (up / np.linalg.norm(up))
-    object_corners = geometry.object_points[geometry.triangles]
-    position = interpolate_corners(object_corners, tri, bary) * geometry.meters_per_unit
+    maps["up_facing"] = lookup.expand(normals @ (up / np.linalg.norm(up)).astype(np.float32), 0.0)
+    maps["world_normal"] = lookup.expand(normals, 0.0)
+    del normals
+    object_corners = geometry.object_points[geometry.triangles] * geometry.meters_per_unit
+    maps["position"] = lookup.expand(interpolate_corners(object_corners, tri, bary), 0.0)
     sizes = texel_sizes(corners, geometry.uvs, resolved.resolution, geometry.meters_per_unit)
-    texel_size = sizes[tri]
-    finite = np.isfinite(texel_size)
-    if not finite.all():
-        texel_size[~finite] = np.median(texel_size[finite]) if finite.any() else 0.0
-
-    def spread(values, fill, dtype=np.float32):
-        return lookup.expand(np.asarray(values, dtype=dtype), fill)
-
+    finite = np.isfinite(sizes)
+    # a degenerate-UV triangle owns no texel centre; keep its value finite all the same
+    sizes[~finite] = np.median(sizes[finite]) if finite.any() else 0.0
+    maps["texel_size"] = lookup.expand(sizes.astype(np.float32)[tri], 0.0)
     maps = BakedMaps(
-        resolution=resolved.resolution,
-        coverage=lookup.coverage,
-        triangle=spread(tri, -1, np.int32),
-        barycentric=spread(bary, 0.0),
-        ao=spread(ao, 1.0),
-        curvature=spread(curvature, 0.0),
-        world_normal=spread(normals, 0.0),
-        up_facing=spread(up_facing, 0.0),
-        position=spread(position, 0.0),
-        texel_size=spread(texel_size, 0.0),
-        meters_per_unit=float(geometry.meters_per_unit),
+        resolution=resolved.resolution, meters_per_unit=float(geometry.meters_per_unit), **maps
     )
     lap("surface")
     timings["samples"] = lookup.sample_count

@@ -27,7 +27,7 @@ from usdwear.geometry import MeshGeometry
 log = logging.getLogger(__name__)
 
 #: bump whenever a kernel changes what it computes: every cached bake becomes stale
-BAKE_VERSION = "1"
+BAKE_VERSION = "2"
 _ENTRY_SUFFIX = ".npz"
 
 

@@ -117,17 +117,17 @@ def interpolate_cloud(points, normals, cloud_points, cloud_normals, values) -> n
     Inverse-distance weights over the :data:`INTERPOLATION_NEIGHBOURS` nearest cloud points,
     times how much their normal agrees (the other face of a thin plate does not leak in).
     """
-    points = np.asarray(points, dtype=np.float64)
-    normals = np.asarray(normals, dtype=np.float64)
     tree = cKDTree(cloud_points)
     count = min(INTERPOLATION_NEIGHBOURS, len(cloud_points))
     result = np.empty(len(points))
     for lo in range(0, len(points), QUERY_BATCH):
         hi = min(len(points), lo + QUERY_BATCH)
-        distance, index = tree.query(points[lo:hi], k=count, workers=-1)
+        query = np.asarray(points[lo:hi], dtype=np.float64)
+        distance, index = tree.query(query, k=count, workers=-1)
         distance = distance.reshape(hi - lo, count)
         index = index.reshape(hi - lo, count)
-        agree = np.einsum("kd,kjd->kj", normals[lo:hi], cloud_normals[index])
+        query_normals = np.asarray(normals[lo:hi], dtype=np.float64)
+        agree = np.einsum("kd,kjd->kj", query_normals, cloud_normals[index])
         weight = np.clip(agree, 0.0, None) / (distance + 1e-12)
         total = weight.sum(axis=1)
         blended = (weight * values[index]).sum(axis=1) / np.maximum(total, 1e-300)

@@ -82,10 +82,9 @@ class TexelLookup:
     def expand(self, values: np.ndarray, fill) -> np.ndarray:
         """(N, N, ...) map of per-sample ``values`` (k, ...); texels with no source get ``fill``."""
         values = np.asarray(values)
-        out = np.empty(self.source.shape + values.shape[1:], dtype=values.dtype)
-        has = self.source >= 0
-        out[has] = values[self.source[has]]
-        out[~has] = fill
+        # one gather straight into the output (no masked temporaries), then the fill
+        out = np.take(values, np.maximum(self.source, 0), axis=0)
+        out[self.source < 0] = fill
         return out
 
 

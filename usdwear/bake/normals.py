@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: samples interpolated per chunk
+CHUNK = 1 << 20
+
 
 def corner_weights(barycentric: np.ndarray) -> np.ndarray:
     """(k, 3) float64 corner weights ``(1 - b1 - b2, b1, b2)`` from (k, 2) barycentrics."""
@@ -16,9 +19,17 @@ def corner_weights(barycentric: np.ndarray) -> np.ndarray:
 
 
 def interpolate_corners(corner_values: np.ndarray, triangle, barycentric) -> np.ndarray:
-    """(k, d) float64 per-sample value from per-corner values (m, 3, d)."""
-    weights = corner_weights(barycentric)
-    return np.einsum("kc,kcd->kd", weights, np.asarray(corner_values)[triangle])
+    """(k, d) float32 per-sample value from per-corner values (m, 3, d).
+
+    Interpolated in float64, in chunks of :data:`CHUNK` samples (bounded temporaries).
+    """
+    corner_values = np.asarray(corner_values)
+    out = np.empty((len(triangle), corner_values.shape[-1]), dtype=np.float32)
+    for lo in range(0, len(triangle), CHUNK):
+        hi = min(len(triangle), lo + CHUNK)
+        weights = corner_weights(barycentric[lo:hi])
+        out[lo:hi] = np.einsum("kc,kcd->kd", weights, corner_values[triangle[lo:hi]])
+    return out
 
 
 def unit(vectors: np.ndarray) -> np.ndarray:
@@ -28,8 +39,15 @@ def unit(vectors: np.ndarray) -> np.ndarray:
 
 
 def shading_normals(corner_normals, triangle, barycentric) -> np.ndarray:
-    """(k, 3) float64 unit interpolated shading normal per sample."""
-    return unit(interpolate_corners(corner_normals, triangle, barycentric))
+    """(k, 3) float32 unit interpolated shading normal per sample."""
+    corner_normals = np.asarray(corner_normals)
+    out = np.empty((len(triangle), 3), dtype=np.float32)
+    for lo in range(0, len(triangle), CHUNK):
+        hi = min(len(triangle), lo + CHUNK)
+        weights = corner_weights(barycentric[lo:hi])
+        blended = np.einsum("kc,kcd->kd", weights, corner_normals[triangle[lo:hi]])
+        out[lo:hi] = unit(blended)
+    return out
 
 
 def geometric_normals(corner_positions, corner_normals) -> np.ndarray:
