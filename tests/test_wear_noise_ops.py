@@ -107,6 +107,27 @@ def test_levels_and_blur_preserve_shape_and_constants():
     assert abs(float(blurred.mean()) - float(x.mean())) < 0.01
 
 
+@pytest.mark.parametrize("sigma", [ops.FFT_BLUR_MIN_SIGMA, 15.0])
+def test_wide_blur_is_the_truncated_gaussian_with_repeated_edges(sigma):
+    # the FFT path against the direct definition: normalised kernel to 3 sigma, edges repeated
+    x = RNG.random((50, 70)).astype(np.float32)
+    radius = int(ops.BLUR_TRUNCATE * sigma + 0.5)
+    taps = np.arange(-radius, radius + 1)
+    kernel = np.exp(-0.5 * (taps / sigma) ** 2)
+    kernel /= kernel.sum()
+    padded = np.pad(x.astype(np.float64), radius, mode="edge")
+    rows = sum(
+        w * padded[radius + t : radius + t + 50, :] for t, w in zip(taps, kernel, strict=True)
+    )
+    expected = sum(
+        w * rows[:, radius + t : radius + t + 70] for t, w in zip(taps, kernel, strict=True)
+    )
+    blurred = ops.gaussian_blur(x, sigma)
+    assert blurred.dtype == np.float32 and blurred.shape == x.shape
+    assert np.abs(blurred - expected).max() < 1e-5
+    assert np.allclose(ops.gaussian_blur(np.full((30, 40), 0.3, np.float32), sigma), 0.3)
+
+
 def test_slope_blur_keeps_constants_and_flat_slope_is_identity():
     x = RNG.random((48, 48)).astype(np.float32)
     flat = np.zeros((48, 48), dtype=np.float32)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import ndimage
 
 _EPS = np.float32(1e-6)
@@ -130,7 +131,42 @@ def gaussian_blur(image: np.ndarray, sigma_px: float) -> np.ndarray:
     image = _f32(image)
     if sigma_px <= 0:
         return image.copy()
-    return ndimage.gaussian_filter(image, sigma=float(sigma_px), mode="nearest", truncate=3.0)
+    if sigma_px < FFT_BLUR_MIN_SIGMA or image.ndim != 2:
+        return ndimage.gaussian_filter(
+            image, sigma=float(sigma_px), mode="nearest", truncate=BLUR_TRUNCATE
+        )
+    # wide kernels: the same truncated, normalised kernel applied through FFTs (the direct
+    # filter costs 2 * (6 sigma + 1) multiply-adds per texel)
+    out = image
+    for axis in (0, 1):
+        out = _fft_blur_axis(out, float(sigma_px), axis)
+    return out
+
+
+#: kernels reach BLUR_TRUNCATE sigmas; from FFT_BLUR_MIN_SIGMA texels on they run through FFTs
+BLUR_TRUNCATE = 3.0
+FFT_BLUR_MIN_SIGMA = 6.0
+
+
+def _fft_blur_axis(image: np.ndarray, sigma_px: float, axis: int) -> np.ndarray:
+    """Gaussian blur of a 2D float32 map along one axis, edge texels repeated (FFT, float32)."""
+    radius = int(BLUR_TRUNCATE * sigma_px + 0.5)
+    taps = np.arange(-radius, radius + 1, dtype=np.float64)
+    kernel = np.exp(-0.5 * (taps / sigma_px) ** 2)
+    kernel /= kernel.sum()
+    pad = [(0, 0), (0, 0)]
+    pad[axis] = (radius, radius)
+    padded = np.pad(image, pad, mode="edge")
+    length = image.shape[axis]
+    size = sp_fft.next_fast_len(length + 4 * radius, real=True)
+    spectrum = sp_fft.rfft(padded, size, axis=axis)
+    kernel_spectrum = sp_fft.rfft(kernel.astype(np.float32), size)
+    spectrum *= kernel_spectrum[:, None] if axis == 0 else kernel_spectrum[None, :]
+    full = sp_fft.irfft(spectrum, size, axis=axis)
+    index = [slice(None), slice(None)]
+    index[axis] = slice(2 * radius, 2 * radius + length)
+    out = np.ascontiguousarray(full[tuple(index)], dtype=np.float32)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
