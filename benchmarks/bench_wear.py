@@ -1,7 +1,8 @@
 """Benchmark of the story-change loop: masks + layering of one 1024^2 mesh for one story.
 
 Run: ``python benchmarks/bench_wear.py [--resolution 1024] [--repeat 3]``. Uses analytic stair
-maps (tests/wear_maps.py), so it needs no baker. Prints seconds per phase; the story phases
+maps (tests/wear_maps.py), so it needs no baker. Prints seconds per phase (patterns with 1 and with
+:data:`usdwear.wear.noise.WORKERS` noise threads, wall and CPU); the story phases
 (usage remap, masks, layer) are the < 1 s target, the pattern phase runs once per mesh and seed.
 """
 
@@ -33,6 +34,16 @@ def timed(fn, repeat):
     return best, result
 
 
+def timed_cpu(fn, repeat):
+    """Best wall seconds and the CPU seconds (all threads) of that run."""
+    best = (float("inf"), 0.0)
+    for _ in range(repeat):
+        start, cpu = time.perf_counter(), time.process_time()
+        fn()
+        best = min(best, (time.perf_counter() - start, time.process_time() - cpu))
+    return best
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=1024)
@@ -44,7 +55,11 @@ def main(argv=None) -> int:
     painted = np.tile(np.linspace(0, 1, n, dtype=np.float32)[None, :], (n, 1))
 
     t_noise, _ = timed(lambda: noise.fbm(maps.position, scale=0.25, seed=0, octaves=4), args.repeat)
-    t_patterns, patterns = timed(lambda: precompute_patterns(maps, params), 1)
+    pattern_times = {}
+    for workers in sorted({1, noise.WORKERS}):
+        noise.WORKERS = workers
+        pattern_times[workers] = timed_cpu(lambda: precompute_patterns(maps, params), args.repeat)
+    patterns = precompute_patterns(maps, params)
     t_usage, usage = timed(
         lambda: remap_usage(painted, min_usage=0.1, max_usage=0.9, usage_scale=0.8), args.repeat
     )
@@ -55,7 +70,9 @@ def main(argv=None) -> int:
     story = t_usage + t_masks + t_layer
     print(f"resolution {n}^2, best of {args.repeat}")
     print(f"fbm 4 octaves (1 call)        {t_noise:7.3f} s")
-    print(f"patterns (once per mesh/seed) {t_patterns:7.3f} s")
+    for workers, (wall, cpu) in pattern_times.items():
+        label = f"patterns, {workers} noise thread{'s' if workers > 1 else ''}"
+        print(f"{label:30s}{wall:7.3f} s  (cpu {cpu:.3f} s)")
     print(f"usage remap                   {t_usage:7.3f} s")
     print(f"masks                         {t_masks:7.3f} s")
     print(f"layer                         {t_layer:7.3f} s")

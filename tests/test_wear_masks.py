@@ -10,7 +10,9 @@ import pytest
 from wear_maps import flat_maps, stair_maps, step_usage
 
 from usdwear.errors import UsdwearError
+from usdwear.materials import UNDER_MATERIALS
 from usdwear.wear import masks as masks_module
+from usdwear.wear import noise
 from usdwear.wear.masks import (
     WearMasks,
     WearParameters,
@@ -200,3 +202,16 @@ def test_skipping_the_noise_on_unused_texels_changes_no_byte(monkeypatch):
         everything = pickle.dumps(precompute_patterns(maps, params))
         monkeypatch.undo()
         assert skipped == everything
+
+
+@pytest.mark.parametrize("under", ["cement", "wood"])
+def test_materials_evaluated_chunk_by_chunk_are_the_whole_map_bytes(monkeypatch, under):
+    monkeypatch.setattr(noise, "CHUNK", 1500)  # chunks straddle rows
+    position = stair_maps(64).position
+    whole = UNDER_MATERIALS[under](position, pattern_scale=0.25, seed=4)
+    chunked = masks_module._material_in_chunks(
+        UNDER_MATERIALS[under], position, pattern_scale=0.25, seed=4
+    )
+    for name in ("base_color", "roughness", "height"):
+        assert getattr(chunked, name).tobytes() == getattr(whole, name).tobytes(), name
+    assert chunked.relief_depth == whole.relief_depth

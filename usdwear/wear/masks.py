@@ -279,6 +279,33 @@ def _texels_per_metre(maps: BakedMaps) -> float:
 NOISE_SKIP_MIN_FRACTION = 0.1
 
 
+def _material_in_chunks(fn, points: np.ndarray, **options) -> MaterialSample:
+    """``fn(points, **options)`` for a per-texel material, evaluated on :data:`noise.CHUNK`
+    texels at a time; ``points`` (R, C, 3) float32, the result's arrays (R, C[, 3])."""
+    rows, cols = points.shape[:2]
+    flat = points.reshape(-1, 3)
+    base_color = np.empty((rows * cols, 3), dtype=np.float32)
+    roughness = np.empty(rows * cols, dtype=np.float32)
+    height = np.empty(rows * cols, dtype=np.float32)
+    depths = set()
+
+    def work(start: int, stop: int) -> None:
+        sample = fn(flat[start:stop][None], **options)
+        base_color[start:stop] = sample.base_color[0]
+        roughness[start:stop] = sample.roughness[0]
+        height[start:stop] = sample.height[0]
+        depths.add(sample.relief_depth)
+
+    noise.for_each_chunk(rows * cols, work)
+    (relief_depth,) = depths  # a constant of the material and its options
+    return MaterialSample(
+        base_color=base_color.reshape(rows, cols, 3),
+        roughness=roughness.reshape(rows, cols),
+        height=height.reshape(rows, cols),
+        relief_depth=relief_depth,
+    )
+
+
 class _NoiseTexels:
     """The texels a mesh's noise is evaluated on, and how results go back onto the map.
 
@@ -317,10 +344,15 @@ class _NoiseTexels:
         return out
 
     def material(self, fn, **options) -> MaterialSample:
-        """A material function of position evaluated on the used texels, expanded."""
+        """A material function of position evaluated on the used texels, expanded.
+
+        Materials are per-texel functions of position, so they run chunk by chunk (noise and
+        arithmetic together, in cache, on the noise threads) and give the same bytes.
+        """
+        points = self.position if self.used is None else self.points
+        sample = _material_in_chunks(fn, points, **options)
         if self.used is None:
-            return fn(self.position, **options)
-        sample = fn(self.points, **options)
+            return sample
         return MaterialSample(
             base_color=self.expand(sample.base_color),
             roughness=self.expand(sample.roughness),

@@ -222,19 +222,33 @@ def _pool(workers: int) -> ThreadPoolExecutor:
         return pool
 
 
-def _for_each_chunk(count: int, work) -> None:
+_in_worker = threading.local()
+
+
+def _run_in_worker(work, start: int, stop: int) -> None:
+    _in_worker.active = True
+    try:
+        work(start, stop)
+    finally:
+        _in_worker.active = False
+
+
+def for_each_chunk(count: int, work) -> None:
     """Call ``work(start, stop)`` for every :data:`CHUNK` of ``range(count)``, in threads.
 
-    ``work`` must write its result only into ``[start, stop)`` slices of preallocated arrays.
-    numpy releases the GIL inside its loops, so the :data:`WORKERS` threads run in parallel.
+    ``work`` must write its result only into ``[start, stop)`` slices of preallocated arrays,
+    so the result does not depend on :data:`WORKERS`. numpy releases the GIL inside its loops,
+    so the threads run in parallel. Called from inside a ``work`` (a material evaluated per
+    chunk calls the noise), it runs serially in that thread.
     """
     bounds = [(start, min(start + CHUNK, count)) for start in range(0, count, CHUNK)]
     workers = min(int(WORKERS), len(bounds))
-    if workers <= 1:
+    if workers <= 1 or getattr(_in_worker, "active", False):
         for start, stop in bounds:
             work(start, stop)
         return
-    for future in [_pool(workers).submit(work, start, stop) for start, stop in bounds]:
+    pool = _pool(workers)
+    for future in [pool.submit(_run_in_worker, work, start, stop) for start, stop in bounds]:
         future.result()
 
 
@@ -295,7 +309,7 @@ def fbm(
             acc += value
         np.clip(acc, 0.0, 1.0, out=out[start:stop])
 
-    _for_each_chunk(flat.shape[0], work)
+    for_each_chunk(flat.shape[0], work)
     return out.reshape(shape)
 
 
@@ -379,5 +393,5 @@ def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
         best *= np.float32(1.0) / _WORLEY_MAX_DISTANCE
         np.clip(best, 0.0, 1.0, out=out[start:stop])
 
-    _for_each_chunk(flat.shape[0], work)
+    for_each_chunk(flat.shape[0], work)
     return out.reshape(shape)
