@@ -414,7 +414,8 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
     exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
     exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
-    spread_px = EDGE_SPREAD * s * _texels_per_metre(maps)
+    texels_per_metre = _texels_per_metre(maps)
+    spread_px = EDGE_SPREAD * s * texels_per_metre
     spread = ops.gaussian_blur(convex, spread_px)
     spread *= np.float32(EDGE_SPREAD_WEIGHT / max(float(spread.max()), 1e-6))
     edge_shape = ops.clamp01(
@@ -482,7 +483,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
 
     # box A: slope blur of the usage map along a grunge, distance in texels of this mesh
     slope_grunge = texels.fbm(scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3)
-    distance_px = USAGE_SLOPE_DISTANCE * s * _texels_per_metre(maps)
+    distance_px = USAGE_SLOPE_DISTANCE * s * texels_per_metre
     distance_px = float(np.clip(distance_px, 0.0, n / 8.0))
     usage_warp = ops.slope_warp(slope_grunge, distance_px=distance_px, samples=USAGE_SLOPE_SAMPLES)
 

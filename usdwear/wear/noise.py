@@ -12,6 +12,7 @@ in chunks small enough to stay in cache, which is what makes numpy fast here.
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -60,8 +61,12 @@ def _finalise(h: np.ndarray) -> np.ndarray:
     return h
 
 
-def _octave_frames(seed: int, octaves: int) -> list[tuple[np.ndarray, np.ndarray, np.uint32]]:
-    """Per-octave random rotation (3, 3) float32, offset (3,) float32 and hash salt."""
+@functools.lru_cache(maxsize=256)
+def _octave_frames(seed: int, octaves: int) -> tuple[tuple[np.ndarray, np.ndarray, np.uint32], ...]:
+    """Per-octave random rotation (3, 3) float32, offset (3,) float32 and hash salt.
+
+    Cached (materials run per chunk and ask for the same frames many times); read-only arrays.
+    """
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x5EED])
     frames = []
     for octave in range(octaves):
@@ -70,10 +75,11 @@ def _octave_frames(seed: int, octaves: int) -> list[tuple[np.ndarray, np.ndarray
         if np.linalg.det(q) < 0:
             q[:, 0] = -q[:, 0]
         offset = rng.uniform(-1000.0, 1000.0, 3)
-        frames.append(
-            (q.astype(np.float32), offset.astype(np.float32), _seed_hash(seed, octave + 1))
-        )
-    return frames
+        rotation, offset = q.astype(np.float32), offset.astype(np.float32)
+        rotation.setflags(write=False)
+        offset.setflags(write=False)
+        frames.append((rotation, offset, _seed_hash(seed, octave + 1)))
+    return tuple(frames)
 
 
 _SIGN_BIT = np.uint32(0x80000000)
@@ -285,7 +291,7 @@ def fbm(
     if scale <= 0:
         raise ValueError(f"scale must be > 0 metres, got {scale!r}")
     flat, shape = _as_points(points)
-    frames = _octave_frames(seed, octaves)
+    frames = _octave_frames(int(seed), int(octaves))
     inv = 1.0 / (scale * np.asarray(stretch, dtype=np.float64))
     amplitudes = gain ** np.arange(octaves)
     # normalise by the RMS amplitude so the result has a usable contrast (std ~0.14) whatever
@@ -356,7 +362,7 @@ def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
     if scale <= 0:
         raise ValueError(f"scale must be > 0 metres, got {scale!r}")
     flat, shape = _as_points(points)
-    ((rot, offset, salt),) = _octave_frames(seed + 7919, 1)
+    ((rot, offset, salt),) = _octave_frames(int(seed) + 7919, 1)
     matrix = rot * np.float32(1.0 / scale)
     out = np.empty(flat.shape[0], dtype=np.float32)
     jitter = np.float32(WORLEY_JITTER / 255.0)

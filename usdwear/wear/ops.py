@@ -33,9 +33,14 @@ def smoothstep(image: np.ndarray, edge0: float, edge1: float) -> np.ndarray:
     """
     if not edge0 < edge1:
         raise ValueError(f"smoothstep needs edge0 < edge1, got {edge0!r}, {edge1!r}")
-    t = (_f32(image) - np.float32(edge0)) * np.float32(1.0 / (edge1 - edge0))
+    t = _f32(image) - np.float32(edge0)
+    t *= np.float32(1.0 / (edge1 - edge0))
     np.clip(t, 0.0, 1.0, out=t)
-    return t * t * (np.float32(3.0) - np.float32(2.0) * t)
+    out = t * t
+    t *= np.float32(-2.0)
+    t += np.float32(3.0)  # 3 - 2t, exactly
+    out *= t
+    return out
 
 
 def levels(
