@@ -199,16 +199,17 @@ def report(rows: list[dict], peak: dict | None, where: str, rays: int) -> str:
         f"stage-aware (occluders in reach). Machine: {where}; "
         f"{datetime.date.today().isoformat()}.",
         "",
-        "| mesh | N | triangles (+occluders) | sampled texels | total s | lookup | AO | curvature "
+        "| mesh | N | triangles (+occluders) | sampled texels | total s | lookup | points | AO "
+        "| curvature "
         "| surface | AO Mrays/s | raw embree Mrays/s | AO / raw | AO / raw per CPU-s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         p = row["phases"]
         lines.append(
             f"| {row['mesh']} | {row['resolution']}^2 "
             f"| {row['triangles']} (+{row['occluder_triangles']}) "
-            f"| {row['samples']} | **{row['total']:.2f}** | {p['lookup']:.2f} "
+            f"| {row['samples']} | **{row['total']:.2f}** | {p['lookup']:.2f} | {p['points']:.2f} "
             f"| {p['ao']:.2f} | {p['curvature']:.2f} | {p['surface']:.2f} "
             f"| {row['ao_rays_per_s'] / 1e6:.2f} | {row['raw_rays_per_s'] / 1e6:.2f} "
             f"| {row['ao_rays_per_s'] / row['raw_rays_per_s']:.0%} "
