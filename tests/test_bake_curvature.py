@@ -74,3 +74,13 @@ def test_subdividing_the_box_does_not_change_its_curvature():
     np.testing.assert_array_equal(coarse.coverage, fine.coverage)
     difference = np.abs(coarse.curvature - fine.curvature)[coarse.coverage]
     assert difference.mean() < 0.03
+
+
+def test_collapsed_surface_has_zero_curvature():
+    from usdwear.bake import surface_curvature
+
+    corners = np.zeros((4, 3, 3))
+    normals = np.tile([0.0, 0.0, 1.0], (4, 3, 1))
+    points = np.zeros((5, 3))
+    values = surface_curvature(corners, normals, points, np.tile([0.0, 0, 1], (5, 1)), radius=1.0)
+    np.testing.assert_array_equal(values, 0.0)

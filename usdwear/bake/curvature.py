@@ -177,6 +177,9 @@ def surface_curvature(
             np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
         ).sum()
     )
+    if not area > 0:
+        # a collapsed mesh has no shape to measure (and every cloud point would pair up)
+        return np.zeros(len(points), dtype=np.float32)
     wanted = int(np.ceil(area * NEIGHBOURS_TARGET / (np.pi * radius * radius)))
     # no denser than the points asked for: a coarse map cannot show finer detail anyway
     ceiling = max(MIN_CLOUD_POINTS, min(MAX_CLOUD_POINTS, CLOUD_PER_QUERY * len(points)))
