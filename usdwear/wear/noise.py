@@ -239,15 +239,22 @@ def _run_in_worker(work, start: int, stop: int) -> None:
         _in_worker.active = False
 
 
-def for_each_chunk(count: int, work) -> None:
-    """Call ``work(start, stop)`` for every :data:`CHUNK` of ``range(count)``, in threads.
+def chunk_size() -> int:
+    """The current :data:`CHUNK` (points per chunk)."""
+    return int(CHUNK)
+
+
+def for_each_chunk(count: int, work, *, step: int | None = None) -> None:
+    """Call ``work(start, stop)`` for every ``step`` (default :data:`CHUNK`) of ``range(count)``,
+    in threads.
 
     ``work`` must write its result only into ``[start, stop)`` slices of preallocated arrays,
     so the result does not depend on :data:`WORKERS`. numpy releases the GIL inside its loops,
     so the threads run in parallel. Called from inside a ``work`` (a material evaluated per
     chunk calls the noise), it runs serially in that thread.
     """
-    bounds = [(start, min(start + CHUNK, count)) for start in range(0, count, CHUNK)]
+    step = int(CHUNK if step is None else step)
+    bounds = [(start, min(start + step, count)) for start in range(0, count, step)]
     workers = min(int(WORKERS), len(bounds))
     if workers <= 1 or getattr(_in_worker, "active", False):
         for start, stop in bounds:

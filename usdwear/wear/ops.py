@@ -13,6 +13,9 @@ import numpy as np
 from scipy import fft as sp_fft
 from scipy import ndimage
 
+from usdwear.wear.noise import chunk_size as noise_chunk
+from usdwear.wear.noise import for_each_chunk
+
 _EPS = np.float32(1e-6)
 
 
@@ -246,22 +249,30 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
         np.clip(pos, 0, 1, out=pos)
         return low.astype(np.int32), one - pos, pos
 
-    # float32 throughout; the upper tap is low + 1 (low <= length - 2) clamped for 1-texel maps
-    for s in range(samples):
-        step = np.float32(distance_px * (s + 1) / samples)
-        r0, gr, fr = taps(grad_r, base_r, rows, step)
-        c0, gc, fc = taps(grad_c, base_c, cols, step)
-        r_step = min(1, rows - 1) * cols
-        c_step = min(1, cols - 1)
-        np.multiply(r0, cols, out=all_idx[s, 0])
-        all_idx[s, 0] += c0
-        np.add(all_idx[s, 0], c_step, out=all_idx[s, 1])
-        np.add(all_idx[s, 0], r_step, out=all_idx[s, 2])
-        np.add(all_idx[s, 2], c_step, out=all_idx[s, 3])
-        np.multiply(gr, gc, out=all_w[s, 0])
-        np.multiply(gr, fc, out=all_w[s, 1])
-        np.multiply(fr, gc, out=all_w[s, 2])
-        np.multiply(fr, fc, out=all_w[s, 3])
+    r_step = min(1, rows - 1) * cols
+    c_step = min(1, cols - 1)
+
+    def work(first: int, last: int) -> None:
+        # rows [first, last) of every sample; float32 throughout; the upper tap is low + 1
+        # (low <= length - 2), clamped for 1-texel maps
+        part = slice(first, last)
+        for s in range(samples):
+            step = np.float32(distance_px * (s + 1) / samples)
+            r0, gr, fr = taps(grad_r[part], base_r[part], rows, step)
+            c0, gc, fc = taps(grad_c[part], base_c, cols, step)
+            idx, w = all_idx[s, :, part], all_w[s, :, part]
+            np.multiply(r0, cols, out=idx[0])
+            idx[0] += c0
+            np.add(idx[0], c_step, out=idx[1])
+            np.add(idx[0], r_step, out=idx[2])
+            np.add(idx[2], c_step, out=idx[3])
+            np.multiply(gr, gc, out=w[0])
+            np.multiply(gr, fc, out=w[1])
+            np.multiply(fr, gc, out=w[2])
+            np.multiply(fr, fc, out=w[3])
+
+    # row blocks of about one noise chunk each, on the noise threads (same bytes for any count)
+    for_each_chunk(rows, work, step=max(1, noise_chunk() // max(cols, 1)))
     all_idx = all_idx.reshape(samples, 4, rows * cols)
     all_w = all_w.reshape(samples, 4, rows * cols)
     return SlopeWarp(all_idx, all_w, (rows, cols))
