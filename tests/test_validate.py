@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -98,11 +99,13 @@ def _sample_stages() -> list[Path]:
     return sorted(p for p in SAMPLES.glob("*/*.usda") if not p.name.endswith(".wear.usda"))
 
 
-@pytest.mark.parametrize("stage", _sample_stages() or [None], ids=lambda p: p and p.stem)
-def test_sample_stages_have_no_findings(stage):
-    if stage is None:
-        pytest.skip("no sample stages generated yet (sample_stages/*/*.usda)")
-    report = validate_file(stage, strict=True)
+@pytest.mark.parametrize("stage", _sample_stages(), ids=lambda p: p.stem)
+def test_sample_stages_have_no_findings(stage, tmp_path):
+    # a copy without any process output a developer left beside the sample (the README's
+    # first command writes one; after a code change it is rightly reported stale)
+    folder = tmp_path / stage.parent.name
+    shutil.copytree(stage.parent, folder, ignore=shutil.ignore_patterns("*_wear", "*.wear.usda"))
+    report = validate_file(folder / stage.name, strict=True)
     assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
 
 
