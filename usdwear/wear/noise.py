@@ -7,7 +7,9 @@ cells are hashed from their integer coordinates (no permutation table with a per
 octave is rotated and offset differently so lattice axes never line up.
 
 Inputs are ``(..., 3)`` float32 points; outputs are float32 arrays of shape ``(...)``. Work runs
-in chunks small enough to stay in cache, which is what makes numpy fast here.
+in chunks of :data:`CHUNK` points (temporaries stay in cache), each chunk written into its own
+slice of the result by one of :data:`WORKERS` threads (``USDWEAR_NOISE_THREADS``): every value
+is a function of its point only, so the bytes never depend on the thread count.
 """
 
 from __future__ import annotations
