@@ -113,3 +113,20 @@ def test_layering_is_deterministic():
     _, b = derive(maps, usage, params)
     for name in ("base_color", "roughness", "normal", "occlusion"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_normal_map_has_no_false_slope_across_island_borders():
+    # two islands side by side in UV, far apart in 3D, each with the same gentle ramp: the
+    # border column must get the ramp's normal, not a spike from differencing the two
+    n = 16
+    size = np.full((n, n), 0.01, np.float32)
+    rows, cols = np.mgrid[0:n, 0:n].astype(np.float32)
+    position = np.zeros((n, n, 3), np.float32)
+    position[..., 0] = cols * 0.01
+    position[..., 1] = rows * 0.01
+    position[:, n // 2 :, 2] = 5.0  # right island lies 5 m away
+    height = 0.0001 * (cols % (n // 2))  # same ramp on both islands, jump at the border
+    normal = normal_from_height(height, size, position)
+    assert np.allclose(normal, normal[0, 1], atol=1e-6)
+    spiky = normal_from_height(height, size)  # without positions the border spikes
+    assert not np.allclose(spiky, spiky[0, 1], atol=1e-3)

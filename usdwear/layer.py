@@ -58,13 +58,53 @@ class PBRChannels:
     metallic: float = 0.0
 
 
-def normal_from_height(height: np.ndarray, texel_size: np.ndarray) -> np.ndarray:
+#: a neighbour texel farther than this many texel sizes in 3D lies on another UV island
+ISLAND_JUMP_TEXELS = 3.0
+
+
+def _axis_slope(height, valid_prev, valid_next, axis: int) -> np.ndarray:
+    """dh per texel along ``axis``: central difference where both neighbours are on the same
+    surface, one-sided where only one is, 0 where neither (an isolated texel)."""
+    prev = np.roll(height, 1, axis=axis)
+    nxt = np.roll(height, -1, axis=axis)
+    central = (nxt - prev) * np.float32(0.5)
+    forward = nxt - height
+    backward = height - prev
+    return np.where(
+        valid_prev & valid_next,
+        central,
+        np.where(valid_next, forward, np.where(valid_prev, backward, np.float32(0.0))),
+    ).astype(np.float32)
+
+
+def _same_surface(position, texel_size, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """(valid_prev, valid_next) (N, N) bool: is the neighbour along ``axis`` a continuation
+    of this texel's surface (not across a UV island border, not past the map edge)."""
+    limit = np.float32(ISLAND_JUMP_TEXELS) * texel_size
+    valid = []
+    for shift in (1, -1):
+        step = np.linalg.norm(np.roll(position, shift, axis=axis) - position, axis=-1)
+        ok = step <= limit
+        edge = [slice(None)] * 2
+        edge[axis] = 0 if shift == 1 else -1
+        ok[tuple(edge)] = False  # np.roll wrapped around the map
+        valid.append(ok)
+    return valid[0], valid[1]
+
+
+def normal_from_height(
+    height: np.ndarray, texel_size: np.ndarray, position: np.ndarray | None = None
+) -> np.ndarray:
     """Tangent-space unit normals (N, N, 3) float32 from a height map.
 
     Parameters
     ----------
     height : (N, N) float32, metres.
     texel_size : (N, N) float32, metres per texel.
+    position : (N, N, 3) float32, metres, optional
+        Surface position of each texel (``BakedMaps.position``). Neighbours more than
+        :data:`ISLAND_JUMP_TEXELS` texels away in 3D belong to another UV island and are not
+        differenced across, so island borders get no false slopes (seam lines in the normal map).
 
     ``n = normalize(-dh/dx, -dh/dy, 1)`` with ``x`` along increasing column and ``y`` along
     increasing ``t`` = decreasing row (so ``-dh/dy = +dh/drow / texel_size``).
@@ -73,7 +113,12 @@ def normal_from_height(height: np.ndarray, texel_size: np.ndarray) -> np.ndarray
     size = np.maximum(np.asarray(texel_size, dtype=np.float32), np.float32(MIN_TEXEL_SIZE))
     inv = np.float32(1.0) / size
     if min(height.shape) > 1:
-        d_row, d_col = np.gradient(height)
+        if position is None:
+            d_row, d_col = np.gradient(height)
+        else:
+            position = np.asarray(position, dtype=np.float32)
+            d_row = _axis_slope(height, *_same_surface(position, size, 0), axis=0)
+            d_col = _axis_slope(height, *_same_surface(position, size, 1), axis=1)
     else:
         d_row = d_col = np.zeros_like(height)
     normal = np.empty(height.shape + (3,), dtype=np.float32)
@@ -134,7 +179,7 @@ def layer(
     return PBRChannels(
         base_color=np.clip(color, 0.0, 1.0).astype(np.float32, copy=False),
         roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32, copy=False),
-        normal=normal_from_height(height, maps.texel_size),
+        normal=normal_from_height(height, maps.texel_size, maps.position),
         occlusion=np.clip(occlusion, 0.0, 1.0).astype(np.float32, copy=False),
         height=height.astype(np.float32, copy=False),
     )
