@@ -792,32 +792,17 @@ def process(
         for story in root.stories:
             digest = inputs_hash(task, story, key, options)
             rel = texture_paths(root, task, story, digest, options)
+            textures = {c: f"{folder_name}/{p}" for c, p in rel.items()}
             prior = previous.get((task.mesh_path, story))
-            if prior and prior[0] == digest and all((folder / p).is_file() for p in rel.values()):
-                out.append(
-                    StoryResult(
-                        task.mesh_path,
-                        story,
-                        digest,
-                        {c: f"{folder_name}/{p}" for c, p in rel.items()},
-                        False,
-                    )
-                )
-                continue
-            if maps is None:
-                maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
-                patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
-            _, channels = derive(task, story, maps, patterns)
-            write_channels(channels, folder, rel, options)
-            out.append(
-                StoryResult(
-                    task.mesh_path,
-                    story,
-                    digest,
-                    {c: f"{folder_name}/{p}" for c, p in rel.items()},
-                    True,
-                )
-            )
+            unchanged = prior and prior[0] == digest
+            if not (unchanged and all((folder / p).is_file() for p in rel.values())):
+                if maps is None:
+                    maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
+                    patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
+                _, channels = derive(task, story, maps, patterns)
+                write_channels(channels, folder, rel, options)
+                unchanged = False
+            out.append(StoryResult(task.mesh_path, story, digest, textures, not unchanged))
         return task, out, cached
 
     progress.start("process", len(tasks))

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import astuple
 from pathlib import Path
 
 import numpy as np
 
+from usdwear.atomic import replacing
 from usdwear.bake.baker import BakeSettings, bake_resolved, occluder_triangles, resolve_settings
 from usdwear.bake.maps import BakedMaps
 from usdwear.geometry import MeshGeometry
@@ -113,23 +112,15 @@ class BakeCache:
         """Write ``maps`` under ``key`` atomically; returns the entry path."""
         arrays = {name: getattr(maps, name) for name in BakedMaps.ARRAY_FIELDS}
         path = self.path_for(key)
-        handle, temporary = tempfile.mkstemp(
-            dir=self.directory, prefix=f".{key[:16]}.", suffix=".tmp"
-        )
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                np.savez(
-                    stream,
-                    key=np.array(key),
-                    checksum=np.array(_content_checksum(arrays)),
-                    resolution=np.array(maps.resolution),
-                    meters_per_unit=np.array(maps.meters_per_unit),
-                    **arrays,
-                )
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        with replacing(path) as temporary, open(temporary, "wb") as stream:
+            np.savez(
+                stream,
+                key=np.array(key),
+                checksum=np.array(_content_checksum(arrays)),
+                resolution=np.array(maps.resolution),
+                meters_per_unit=np.array(maps.meters_per_unit),
+                **arrays,
+            )
         return path
 
     def get_or_bake(

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import logging
 import os
-import tempfile
 from pathlib import Path
 
 from pxr import Sdf, Tf, Usd
 
+from usdwear.atomic import replacing
 from usdwear.errors import StageError
 
 log = logging.getLogger(__name__)
@@ -36,15 +36,7 @@ def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
     The layer's own identifier is left untouched (it may be anonymous).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        if not layer.Export(tmp):
+    with replacing(path, suffix=path.suffix) as temporary:
+        if not layer.Export(str(temporary)):
             raise StageError(f"{path}: could not write the layer")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path

@@ -7,11 +7,10 @@ stage that cannot be opened.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import textwrap
-from pathlib import Path
+
+from usdwear.atomic import replacing
 
 EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
 
@@ -66,17 +65,8 @@ def _write(text: str, output: str | None) -> None:
     if output is None:
         print(text)
         return
-    path = Path(output)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with replacing(output) as temporary:
+        temporary.write_text(text + "\n", encoding="utf-8")
 
 
 def _usage(message: str) -> int:

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
 import pickle
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
+from usdwear.atomic import replacing
 from usdwear.bake.maps import BakedMaps
 from usdwear.wear.masks import PatternCache, WearParameters, precompute_patterns
 
@@ -61,16 +60,8 @@ class PatternStore:
 
     def store(self, key: str, patterns: PatternCache) -> Path:
         path = self.path_for(key)
-        handle, temporary = tempfile.mkstemp(
-            dir=self.directory, prefix=f".{key[:16]}.", suffix=".tmp"
-        )
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                pickle.dump((key, patterns), stream, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        with replacing(path) as temporary, open(temporary, "wb") as stream:
+            pickle.dump((key, patterns), stream, protocol=pickle.HIGHEST_PROTOCOL)
         return path
 
     def get_or_compute(
