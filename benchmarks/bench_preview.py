@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from machine import cpu_model
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
 import usdwear  # noqa: F401  (registers the schema before any stage opens)
@@ -37,16 +37,6 @@ from usdwear.usd.stage_io import open_stage
 TEXTURE_SIZE = 512
 SPHERE_RINGS, SPHERE_SEGMENTS = 100, 100
 POLE_GAP = 0.01
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _sphere(stage, path, radius, centre):
@@ -201,7 +191,7 @@ def main(argv=None) -> int:
         ray_scene = RayScene([(m.geometry.points, m.geometry.triangles) for m in meshes])
         raw = _best(lambda: ray_scene.intersect(origins, directions), args.repeat)
 
-    print(f"machine: nproc {len(__import__('os').sched_getaffinity(0))}, {_cpu_model()}, "
+    print(f"machine: nproc {len(__import__('os').sched_getaffinity(0))}, {cpu_model()}, "
           f"python {sys.version.split()[0]}")  # fmt: skip
     print(f"stage: {stage_path if args.stage else 'built-in sphere + floor'}, story {story}, "
           f"{len(meshes)} meshes, {triangles} triangles")  # fmt: skip

@@ -11,50 +11,47 @@ Works on a copy of the sample in a temp folder (the repo is never touched) and p
 from __future__ import annotations
 
 import argparse
-import platform
 import resource
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from machine import describe
 
 import usdwear  # noqa: F401  (registers the schema before any stage opens)
-from usdwear import textures
-from usdwear.pipeline import ProcessOptions, collect, process
+from usdwear.pipeline import ProcessOptions, process
 from usdwear.usd.stage_io import open_stage
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_STAGE = REPO / "sample_stages" / "stairwell" / "stairwell.usda"
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+def _change_one_story(stage_path: Path) -> tuple[str, int]:
+    """Layout's story change: raise one prim's usageScale in one story (the last one authored).
 
+    Returns ``(description, meshes affected)``; saved into the copy's root layer.
+    """
+    from pxr import Usd
 
-def _edit_one_story_map(stage_path: Path, options: ProcessOptions) -> tuple[str, int]:
-    """Rewrite the usage map of the first story that has its own; returns (story, meshes)."""
-    roots = collect(open_stage(stage_path), options)
-    for root in roots:
-        for story in root.stories:
-            users = [t for t in root.meshes if t.stories[story].usage_map]
-            own = {t.stories[story].usage_map for t in users}
-            if len(own) == 1:
-                path = own.pop()
-                image = textures.read_image(path)[..., 0]
-                edited = np.clip(np.roll(image, image.shape[1] // 7, axis=1) * 0.9, 0, 1)
-                textures.write_texture(Path(path), edited, kind="data", bit_depth=8)
-                affected = [t for t in roots[0].meshes if t.stories[story].usage_map == path]
-                return story, len(affected)
-    raise SystemExit("no story with its own usage map to edit")
+    from usdwear.schema import settings
+
+    stage = open_stage(stage_path)
+    authored = [
+        attr
+        for prim in stage.Traverse()
+        for attr in prim.GetAttributes()
+        if attr.GetName().endswith(":usageScale") and attr.HasAuthoredValue()
+    ]
+    if not authored:
+        raise SystemExit("no usageScale authored: nothing to change")
+    attr = authored[-1]
+    attr.Set(min(4.0, attr.Get() + 0.2))
+    stage.GetRootLayer().Save()
+    prim = attr.GetPrim()
+    affected = [m for m in settings.wear_meshes(prim)] if prim.IsA(Usd.Typed) else []
+    story = attr.GetName().split(":")[2]
+    return f"{prim.GetPath()} {story} usageScale +0.2", max(len(affected), 1)
 
 
 def main(argv=None) -> int:
@@ -81,14 +78,13 @@ def main(argv=None) -> int:
         warm = process(stage, options)
         t_warm = time.perf_counter() - t0
 
-        story, affected = _edit_one_story_map(stage, options)
+        story, affected = _change_one_story(stage)
         t0 = time.perf_counter()
         changed = process(stage, options)
         t_changed = time.perf_counter() - t0
 
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"machine: {platform.node()} | {_cpu_model()} | {__import__('os').cpu_count()} cores")
-    print(f"date: {time.strftime('%Y-%m-%d')}  python {sys.version.split()[0]}")
+    print(f"machine: {describe()}")
     print(
         f"stage: {args.stage.relative_to(REPO) if args.stage.is_relative_to(REPO) else args.stage}"
         f"  resolution {args.resolution}  rays {args.rays}  jobs {args.jobs}"
