@@ -68,7 +68,7 @@ def test_each_defect_fixture_reports_its_code(fixture, tmp_path):
     assert expected in codes
     finding = next(f for f in report.findings if f.code == expected)
     assert finding.severity == RULES[expected].severity
-    if expected in {"WearUVOverlap", "WearUsageMapNotSquare"}:
+    if expected in {"WearUVOverlap", "WearUsageMapNotSquare", "WearBadEdgeTopology"}:
         assert report.passed  # warnings only
     if RULES[expected].severity == ERROR:
         assert not report.passed
@@ -77,7 +77,7 @@ def test_each_defect_fixture_reports_its_code(fixture, tmp_path):
 _INPUT_FIXTURES = [
     "param_out_of_range", "min_not_below_max", "usage_scale_out_of_range", "story_name_invalid",
     "default_story_unknown", "unknown_api_schema", "usage_map_missing", "usage_map_unreadable",
-    "usage_map_type", "usage_map_not_square", "uv_overlap",
+    "usage_map_type", "usage_map_not_square", "uv_overlap", "non_manifold", "flipped_winding",
 ]  # fmt: skip
 
 

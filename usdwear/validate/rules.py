@@ -25,6 +25,7 @@ from usdwear.errors import GeometryError, SettingError, StoryNameError, TextureE
 from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered
 from usdwear.schema import settings as wear_settings
 from usdwear.validate import uv_raster
+from usdwear.validate.topology import Topology, mesh_topology
 
 log = logging.getLogger(__name__)
 
@@ -177,6 +178,7 @@ class MeshFacts:
     error: GeometryError | None
     warnings: list[tuple[str, str]]
     overlap: float | None
+    topology: Topology | None = None
 
 
 class StageFacts:
@@ -260,7 +262,12 @@ class StageFacts:
             facts = MeshFacts(error, [], None)
         else:
             overlap = uv_raster.overlap_fraction(geometry.uvs)
-            facts = MeshFacts(None, list(geometry.extras.get("warnings", [])), overlap)
+            facts = MeshFacts(
+                None,
+                list(geometry.extras.get("warnings", [])),
+                overlap,
+                mesh_topology(geometry.points, geometry.triangles),
+            )
         self._mesh_cache[key] = facts
         self._mesh_by_path[prim.GetPath()] = facts
         return facts
@@ -530,6 +537,27 @@ def _check_uv_overlap(facts: StageFacts):
                     f"{result.overlap:.1%} of the UV-covered texels are shared by two or more "
                     "triangles: those surfaces get the same wear; lay the islands out without "
                     "overlap (no stacked or mirrored islands)",
+                )
+
+
+def _check_topology(facts: StageFacts):
+    for root in facts.wear_roots():
+        for mesh in facts.meshes(root):
+            topology = facts.mesh(mesh).topology
+            if topology is None:
+                continue
+            if topology.non_manifold_edges:
+                yield (
+                    mesh.GetPath(),
+                    f"{topology.non_manifold_edges} edges are shared by three or more triangles "
+                    "(non-manifold): curvature there is unreliable, so edge wear may land on the "
+                    "wrong side; split the mesh or remove the extra faces",
+                )
+            elif not topology.winding_consistent:
+                yield (
+                    mesh.GetPath(),
+                    "neighbouring triangles disagree on their winding (some faces are flipped): "
+                    "normals and curvature flip with them; make the face orientation consistent",
                 )
 
 
@@ -914,6 +942,15 @@ def _input_rules() -> list[Rule]:
             "surfaces share texels, so wear painted or baked for one shows on the other and "
             "AO mixes. Lay the islands out without overlap.",
             _check_uv_overlap,
+        ),
+        Rule(
+            "WearBadEdgeTopology",
+            WARNING,
+            "A wear mesh has edges shared by three or more triangles (non-manifold) or "
+            "neighbouring triangles with opposite winding (checked with trimesh after welding "
+            "coincident points). Curvature, which places edge wear and keeps dirt off edges, "
+            "assumes a consistently wound 2-manifold; fix the topology in the DCC.",
+            _check_topology,
         ),
     ]
 
