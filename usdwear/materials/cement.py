@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.materials.sample import MaterialSample, check_position, tint
+from usdwear.materials.sample import MaterialSample, check_position, resolved, tint
 from usdwear.wear import noise, ops
 
 #: mean linear albedo of grey cement
@@ -23,7 +23,7 @@ AGGREGATE_SIZE = 0.08
 VARIATION_SIZE = 1.5
 GRIT_SIZE = 0.012
 #: depths in metres
-PORE_DEPTH = 0.0008
+PORE_DEPTH = 0.0004
 AGGREGATE_HEIGHT = 0.0003
 GRIT_HEIGHT = 0.00015
 #: F1 distance (unitless, 0..1) below which a pore is open
@@ -34,7 +34,9 @@ ROUGHNESS_VARIATION = 0.06
 RELIEF_DEPTH = PORE_DEPTH + AGGREGATE_HEIGHT
 
 
-def cement(position: np.ndarray, *, pattern_scale: float, seed: int) -> MaterialSample:
+def cement(
+    position: np.ndarray, *, pattern_scale: float, seed: int, texel_size: float = 0.0
+) -> MaterialSample:
     """Painted-cement under-material.
 
     Parameters
@@ -44,6 +46,9 @@ def cement(position: np.ndarray, *, pattern_scale: float, seed: int) -> Material
     pattern_scale : float
         Material scale in metres (``wear:patternScale``).
     seed : int
+    texel_size : float
+        Metres per texel of the map (0 = unknown): relief features too fine for it fade out
+        (:func:`usdwear.materials.sample.resolved`) instead of aliasing.
 
     Returns
     -------
@@ -64,12 +69,15 @@ def cement(position: np.ndarray, *, pattern_scale: float, seed: int) -> Material
     pore_tone = np.float32(1.0) - np.float32(0.35) * pores  # pores catch shadow and grime
     base = np.clip(base * (grain_tone * pore_tone)[..., None], 0.02, 0.9).astype(np.float32)
 
+    aggregate_height = AGGREGATE_HEIGHT * resolved(s * AGGREGATE_SIZE, texel_size)
+    pore_depth = PORE_DEPTH * resolved(s * PORE_SIZE, texel_size)
+    grit_height = GRIT_HEIGHT * resolved(s * GRIT_SIZE, texel_size)
     height = (
-        np.float32(AGGREGATE_HEIGHT) * grains
-        - np.float32(PORE_DEPTH) * pores
-        + np.float32(GRIT_HEIGHT) * (grit - np.float32(0.5))
+        np.float32(aggregate_height) * grains
+        - np.float32(pore_depth) * pores
+        + np.float32(grit_height) * (grit - np.float32(0.5))
     )
-    height -= np.float32(0.5 * AGGREGATE_HEIGHT - 0.5 * PORE_DEPTH)  # centre the relief
+    height -= np.float32(0.5 * aggregate_height - 0.5 * pore_depth)  # centre the relief
     roughness = np.float32(ROUGHNESS) + np.float32(ROUGHNESS_VARIATION) * (
         np.float32(2.0) * grit - np.float32(1.0)
     )

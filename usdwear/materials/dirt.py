@@ -17,16 +17,17 @@ from usdwear.wear import noise
 DIRT_LEVELS = ("stain", "film", "deposit")
 #: linear albedo of each level (dark browns) and of dust (light grey)
 DIRT_COLORS = {
-    "stain": (0.12, 0.095, 0.065),
-    "film": (0.14, 0.115, 0.085),
-    "deposit": (0.06, 0.045, 0.03),
+    "stain": (0.16, 0.13, 0.095),
+    "film": (0.15, 0.13, 0.10),
+    "deposit": (0.055, 0.045, 0.032),
 }
-DUST_COLOR = (0.50, 0.49, 0.47)
+#: light grey-beige
+DUST_COLOR = (0.52, 0.48, 0.42)
 #: relative colour swing of each layer
 DIRT_VARIATION = 0.12
 DUST_VARIATION = 0.06
-DIRT_ROUGHNESS = {"stain": 0.7, "film": 0.75, "deposit": 0.9}
-DUST_ROUGHNESS = 0.95
+DIRT_ROUGHNESS = {"stain": 0.7, "film": 0.75, "deposit": 0.8}
+DUST_ROUGHNESS = 0.92
 #: layer thickness in metres (a stain is in the paint, a deposit sits on top)
 DIRT_THICKNESS = {"stain": 0.0, "film": 0.00002, "deposit": 0.0004}
 DUST_THICKNESS = 0.00008

@@ -15,7 +15,7 @@ from usdwear.wear import noise
 #: fraction of the under-material's relief that shows through the coat
 RELIEF_KEPT = 0.75
 #: coat thickness in metres (what a worn-through edge steps down by)
-PAINT_THICKNESS = 0.00015
+PAINT_THICKNESS = 0.0001
 #: orange-peel relief in metres and its size as a fraction of pattern_scale
 ORANGE_PEEL_DEPTH = 0.00002
 ORANGE_PEEL_SIZE = 0.02
@@ -23,7 +23,7 @@ ORANGE_PEEL_SIZE = 0.02
 COLOR_VARIATION = 0.04
 VARIATION_SIZE = 0.8
 #: satin paint
-ROUGHNESS = 0.42
+ROUGHNESS = 0.45
 #: how much of the under-material's roughness variation shows through
 ROUGHNESS_KEPT = 0.25
 

@@ -49,6 +49,22 @@ def tint(variation: np.ndarray, color, amount: float) -> np.ndarray:
     return np.clip(out, *ALBEDO_RANGE, out=out)
 
 
+#: a relief feature fades in between these sizes in texels: finer ones would only alias into
+#: texel noise in the normal map (what the texture cannot hold, it must not pretend to)
+RESOLVE_TEXELS = (1.5, 4.0)
+
+
+def resolved(feature_size: float, texel_size: float) -> float:
+    """Amplitude factor in [0, 1] of a relief feature of ``feature_size`` metres on a map of
+    ``texel_size`` metres per texel: 1 when it spans >= 4 texels, 0 below 1.5, 1 if unknown (0)."""
+    if not texel_size > 0:
+        return 1.0
+    ratio = float(feature_size) / float(texel_size)
+    low, high = RESOLVE_TEXELS
+    t = min(max((ratio - low) / (high - low), 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
 def check_position(position: np.ndarray) -> np.ndarray:
     """Validate an (N, N, 3) object-space position map (metres) and return it as float32."""
     position = np.asarray(position, dtype=np.float32)

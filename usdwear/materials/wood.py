@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.materials.sample import MaterialSample, check_position
+from usdwear.materials.sample import MaterialSample, check_position, resolved
 from usdwear.wear import noise, ops
 
 #: light earlywood and dark latewood, linear albedo
@@ -27,7 +27,7 @@ LOG_OFFSET = 2.5
 #: ring warp strength, in rings
 RING_WARP = 1.5
 #: depth of the latewood grooves and of the fibres, metres
-RING_DEPTH = 0.0003
+RING_DEPTH = 0.00025
 FIBRE_DEPTH = 0.0001
 ROUGHNESS = 0.62
 RELIEF_DEPTH = RING_DEPTH + FIBRE_DEPTH
@@ -45,7 +45,12 @@ def grain_stretch(grain_axis: int) -> tuple[float, float, float]:
 
 
 def wood(
-    position: np.ndarray, *, pattern_scale: float, seed: int, grain_axis: int = GRAIN_AXIS
+    position: np.ndarray,
+    *,
+    pattern_scale: float,
+    seed: int,
+    grain_axis: int = GRAIN_AXIS,
+    texel_size: float = 0.0,
 ) -> MaterialSample:
     """Wood under-material with grain along object-space ``grain_axis`` (metres in, see module).
 
@@ -58,6 +63,8 @@ def wood(
     seed : int
     grain_axis : int
         0, 1 or 2: the object-space axis the grain runs along.
+    texel_size : float
+        Metres per texel (0 = unknown): grooves and fibres too fine for the map fade out.
 
     Returns
     -------
@@ -85,10 +92,13 @@ def wood(
         np.broadcast_to(np.asarray(LATEWOOD_COLOR, np.float32), position.shape),
         mix,
     )
-    height = -np.float32(RING_DEPTH) * latewood + np.float32(FIBRE_DEPTH) * (
+    # latewood bands are about a third of a ring wide; fibres are FIBRE_SIZE across the grain
+    ring_depth = RING_DEPTH * resolved(s * RING_SPACING / 3.0, texel_size)
+    fibre_depth = FIBRE_DEPTH * resolved(s * FIBRE_SIZE, texel_size)
+    height = -np.float32(ring_depth) * latewood + np.float32(fibre_depth) * (
         fibres - np.float32(0.5)
     )
-    height += np.float32(0.5 * RING_DEPTH)
+    height += np.float32(0.5 * ring_depth)
     roughness = np.float32(ROUGHNESS) + np.float32(0.1) * latewood
     return MaterialSample(
         base_color=np.clip(base, 0.02, 0.9).astype(np.float32),

@@ -111,6 +111,22 @@ HIGH_USE_PEAK = 0.8
 LOW_USE_RANGE = (0.12, 0.6)
 #: how much grunge breaks up the usage variations
 USAGE_BREAKUP = 0.6
+# --- walked surfaces (3.2.4: "worn off paint stay tight to the high amount of use") ----------
+#: feet abrade up-facing floors and treads too, not only edges: usage at which abrasion starts
+#: and where it is full (on the slope-blurred usage)
+WALK_USE_RANGE = (0.3, 0.95)
+#: how far grunge pushes the abrasion threshold: at full use only the deepest grunge valleys
+#: keep paint, near the lane's border only grunge peaks wear through (smaller, more separated)
+WALK_GRUNGE_DEPTH = 2.6
+#: mix of the walk grunge: large blotches/chips, grain-following specks, under-material relief
+WALK_GRUNGE_MIX = (0.6, 0.25, 0.15)
+#: input window that spreads the mixed walk grunge over [0, 1]
+WALK_GRUNGE_WINDOW = (0.45, 1.0)
+#: curvature boost: convex edges (nosings) inside a lane wear this much sooner
+WALK_EDGE_BOOST = 2.5
+#: soft threshold of the abrasion (input window on use - grunge push)
+WALK_SCAN = (0.05, 0.3)
+
 #: final histogram scan (its window starts above 0, so no usage keeps no wear)
 EDGE_SCAN_POSITION = 0.55
 EDGE_SCAN_CONTRAST = 0.4
@@ -126,13 +142,21 @@ DIRT_GRUNGE_AMOUNT = 0.6
 DIRT_BAND_BREAKUP = 0.5
 DIRT_WEAR_PUSH = 0.35
 #: per level, heavy to low use: histogram scan (level, contrast) of the dirt base and amount
-DIRT_LEVEL_SCAN = {"stain": (0.8, 0.3), "film": (0.7, 0.2), "deposit": (0.4, 0.45)}
-DIRT_AMOUNT = {"stain": 0.5, "film": 0.22, "deposit": 0.95}
+DIRT_LEVEL_SCAN = {"stain": (0.8, 0.3), "film": (0.7, 0.2), "deposit": (0.55, 0.45)}
+DIRT_AMOUNT = {"stain": 0.8, "film": 0.5, "deposit": 0.95}
+#: fraction of each level laid over its whole band regardless of occlusion (3.2.4: the stain
+#: covers the used area, "the original clean paint is never fully seen"; a film sits on the
+#: paint at medium use; the deposit is thick only where occlusion traps it)
+DIRT_COVER = {"stain": 0.7, "film": 0.55, "deposit": 0.12}
 
 # --- dust (3.2.2) -----------------------------------------------------------------------------
 DUST_NOISE_SIZE = 0.3
 DUST_NOISE_RANGE = (0.2, 0.7)
 DUST_AMOUNT = 0.9
+
+
+#: changes whenever the filters change what a PatternCache holds, so stored caches recompute
+PATTERNS_FORMAT = "walk-abrasion-1"
 
 
 class PatternMismatchError(UsageInputError):
@@ -203,6 +227,9 @@ class PatternCache:
     dirt_hold: np.ndarray
     exposure: np.ndarray
     edge_base: np.ndarray
+    walk_field: np.ndarray
+    walk_grunge: np.ndarray
+    walk_edge: np.ndarray
     grunge_high: np.ndarray
     grunge_low: np.ndarray
     grunge_stairs: np.ndarray
@@ -214,6 +241,17 @@ class PatternCache:
     dirt_grunge: np.ndarray
     dirt_breakup: np.ndarray
     dust_base: np.ndarray
+    #: what the filters computed when these arrays were made (see :data:`PATTERNS_FORMAT`)
+    format_version: str = field(default="")
+
+    def __setstate__(self, state):
+        # a pickled cache (usdwear.wear.pattern_store) of older filters must not be trusted
+        if state.get("format_version") != PATTERNS_FORMAT:
+            raise ValueError(
+                f"pattern cache format {state.get('format_version')!r}, expected "
+                f"{PATTERNS_FORMAT!r}: recompute with precompute_patterns"
+            )
+        self.__dict__.update(state)
 
     def debug_layers(self) -> dict[str, np.ndarray]:
         """Every (N, N) intermediate by name (prefixed ``pattern_``)."""
@@ -386,11 +424,19 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     texels = _NoiseTexels(position, maps.triangle)
 
     under_fn = UNDER_MATERIALS[params.under_material]
+    texels_per_metre = _texels_per_metre(maps)
+    texel_size = 1.0 / texels_per_metre if texels_per_metre > 0 else 0.0
     if params.under_material == "wood":
-        under = texels.material(under_fn, pattern_scale=s, seed=seed, grain_axis=params.grain_axis)
+        under = texels.material(
+            under_fn,
+            pattern_scale=s,
+            seed=seed,
+            grain_axis=params.grain_axis,
+            texel_size=texel_size,
+        )
         low_stretch = tuple(LOW_GRAIN_STRETCH if a == params.grain_axis else 1.0 for a in range(3))
     else:
-        under = texels.material(under_fn, pattern_scale=s, seed=seed)
+        under = texels.material(under_fn, pattern_scale=s, seed=seed, texel_size=texel_size)
         low_stretch = (1.0, 1.0, 1.0)
     # on every texel: the coat's roughness follows the mean of the whole under-material map
     coat = paint(under, params.paint_color, position, pattern_scale=s, seed=seed)
@@ -414,12 +460,12 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
     exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
     exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
-    texels_per_metre = _texels_per_metre(maps)
     spread_px = EDGE_SPREAD * s * texels_per_metre
     spread = ops.gaussian_blur(convex, spread_px)
     spread *= np.float32(EDGE_SPREAD_WEIGHT / max(float(spread.max()), 1e-6))
+    edge_core = np.maximum(convex, spread)
     edge_shape = ops.clamp01(
-        np.maximum(convex, spread) + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5))
+        edge_core + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5))
     )
     edge_base = edge_shape * exposure
 
@@ -450,6 +496,17 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
         position=LOW_WEAR_LEVEL,
         contrast=LOW_WEAR_CONTRAST,
     )
+    # walked surfaces: up-facing floors and treads, and the edges beside them (nosings)
+    walk_field = np.maximum(ops.smoothstep(up, *STAIRS_UP_RANGE), edge_shape)
+    walk_field *= exposure
+    mix_high, mix_low, mix_relief = (np.float32(w) for w in WALK_GRUNGE_MIX)
+    walk_grunge = ops.levels(
+        mix_high * grunge_high + mix_low * grunge_low + mix_relief * relief,
+        in_low=WALK_GRUNGE_WINDOW[0],
+        in_high=WALK_GRUNGE_WINDOW[1],
+    )
+    walk_edge = np.float32(WALK_EDGE_BOOST) * edge_core * exposure
+
     # box E: step edges = up-facing AND convex; raw AO (its own AO input), exactly 0 elsewhere
     step_edge = ops.smoothstep(up, *STAIRS_UP_RANGE) * ops.smoothstep(
         curvature, *STAIRS_CURVATURE_RANGE
@@ -499,6 +556,9 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
         dirt_hold=dirt_hold,
         exposure=exposure,
         edge_base=edge_base,
+        walk_field=walk_field,
+        walk_grunge=walk_grunge,
+        walk_edge=walk_edge,
         grunge_high=grunge_high,
         grunge_low=grunge_low,
         grunge_stairs=grunge_stairs,
@@ -510,6 +570,7 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
         dirt_grunge=dirt_grunge,
         dirt_breakup=dirt_breakup,
         dust_base=dust_base,
+        format_version=PATTERNS_FORMAT,
     )
 
 
@@ -569,6 +630,13 @@ def compute_masks(
     edge_wear_high = ops.overlay(usage_high, patterns.edge_filter_high)
     edge_wear_low = usage_low * patterns.edge_filter_low
     combined = ops.screen(edge_wear_high, edge_wear_low)
+    # walked surfaces: use (boosted at edges) minus the grunge's push, softly thresholded
+    walk_use = ops.levels(used, in_low=WALK_USE_RANGE[0], in_high=WALK_USE_RANGE[1])
+    walk_drive = walk_use * (patterns.walk_field + patterns.walk_edge) - np.float32(
+        WALK_GRUNGE_DEPTH
+    ) * (one - patterns.walk_grunge)
+    walk_wear = ops.smoothstep(walk_drive, *WALK_SCAN)
+    combined = ops.screen(combined, walk_wear)
     if params.stairs:
         stairs_wear = usage_low * patterns.stairs_filter
         combined = ops.screen(combined, stairs_wear)
@@ -600,7 +668,8 @@ def compute_masks(
     for level in DIRT_LEVELS:
         position, contrast = DIRT_LEVEL_SCAN[level]
         scanned = ops.histogram_scan(patterns.dirt_base, position=position, contrast=contrast)
-        mask = np.clip(bands[level], 0.0, 1.0) * scanned
+        cover = np.float32(DIRT_COVER[level])
+        mask = np.clip(bands[level], 0.0, 1.0) * (cover + (one - cover) * scanned)
         mask *= patterns.dirt_hold * patterns.dirt_edge_keep * patterns.dirt_breakup
         mask *= np.float32(DIRT_AMOUNT[level])
         dirt_masks[level] = mask
@@ -618,6 +687,7 @@ def compute_masks(
     extras = {
         "usage_high": usage_high,
         "usage_low": usage_low,
+        "walk_wear": walk_wear,
         "wear_combined": combined,
         "wear_mix": wear_mix,
         "usage_dirt": usage_dirt,
