@@ -268,3 +268,22 @@ def test_sample_stage_end_to_end(name, tmp_path):
             assert not errors, (story, [e.GetMessage() for e in errors])
     report = validate_file(source, strict=True)
     assert not report.findings, [f.code for f in report.findings]
+
+
+def test_a_broken_mesh_keeps_the_previous_overlay(shot, capsys):
+    from pxr import Gf, Vt
+
+    process(shot, ProcessOptions(**FAST))
+    overlay = shot.with_name("shot.wear.usda")
+    previous = overlay.read_bytes()
+    stage = Usd.Stage.Open(str(shot))
+    stage.GetPrimAtPath("/Asset/Block").GetAttribute("primvars:st").Set(
+        Vt.Vec2fArray([Gf.Vec2f(2.0, 3.0)] * 24)
+    )
+    stage.GetRootLayer().Save()
+    code = main(["process", str(shot), "--rays", "4"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "</Asset/Block> WearUVOutOfRange" in captured.err
+    assert "NOT updated" in captured.out
+    assert overlay.read_bytes() == previous  # the floor's and block's materials are all kept

@@ -114,6 +114,7 @@ class ProcessResult:
     bakes_cached: int = 0
     bakes_computed: int = 0
     seconds: float = 0.0
+    overlay_written: bool = False
     errors: list[str] = field(default_factory=list)
     results: list[StoryResult] = field(default_factory=list)
 
@@ -127,7 +128,8 @@ class ProcessResult:
             f"{self.meshes} meshes x {self.stories} stories in {self.roots} wear roots: "
             f"{self.textures_written} textures written, {self.textures_skipped} skipped, "
             f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
-            f"{len(self.errors)} errors, {self.seconds:.1f} s -> {self.overlay}"
+            f"{len(self.errors)} errors, {self.seconds:.1f} s -> "
+            + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
         )
 
 
@@ -832,16 +834,19 @@ def process(
             progress.advance()
     progress.finish()
 
-    layer = author_overlay(source, overlay, roots, records, options)
-    text = layer.ExportToString()
-    if not (overlay.is_file() and overlay.read_text() == text):
-        save_layer_atomically(layer, overlay)
-    keep = {
-        Path(p).relative_to(folder_name).as_posix()
-        for r in records.values()
-        for p in r.textures.values()
-    }
     if not result.errors:
+        # with errors the previous overlay stays: writing one without the failed meshes would
+        # drop their materials from every shot that uses it (the summary says NOT updated)
+        layer = author_overlay(source, overlay, roots, records, options)
+        text = layer.ExportToString()
+        if not (overlay.is_file() and overlay.read_text() == text):
+            save_layer_atomically(layer, overlay)
+        result.overlay_written = True
+        keep = {
+            Path(p).relative_to(folder_name).as_posix()
+            for r in records.values()
+            for p in r.textures.values()
+        }
         _remove_unreferenced(folder, keep)
     result.seconds = time.monotonic() - started
     return result

@@ -23,7 +23,10 @@ def open_stage(path: str | os.PathLike, *, load_payloads: bool = True) -> Usd.St
         load = Usd.Stage.LoadAll if load_payloads else Usd.Stage.LoadNone
         stage = Usd.Stage.Open(str(path), load)
     except Tf.ErrorException as error:
-        reason = str(error).strip().splitlines()[-1] if str(error).strip() else "unknown error"
+        text = str(error).strip()
+        reason = text.splitlines()[-1] if text else "unknown error"
+        # drop USD's "Error in '<function>' at line N in file <cpp> : " prefix
+        reason = reason.rsplit(" : ", 1)[-1].strip().strip("'")
         raise StageError(f"{path}: USD cannot open this stage: {reason}") from error
     if stage is None:
         raise StageError(f"{path}: USD cannot open this stage")
