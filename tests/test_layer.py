@@ -130,3 +130,19 @@ def test_normal_map_has_no_false_slope_across_island_borders():
     assert np.allclose(normal, normal[0, 1], atol=1e-6)
     spiky = normal_from_height(height, size)  # without positions the border spikes
     assert not np.allclose(spiky, spiky[0, 1], atol=1e-3)
+
+
+@pytest.mark.parametrize("material", [cement, wood])
+def test_relief_finer_than_the_texel_fades_instead_of_aliasing(material):
+    position = flat_maps(N, size=0.5).position
+    fine = material(position, pattern_scale=0.3, seed=0, texel_size=0.0001)
+    coarse = material(position, pattern_scale=0.3, seed=0, texel_size=0.05)
+    assert np.ptp(coarse.height) < 0.05 * np.ptp(fine.height)
+    # the colour does not depend on the map's texel size
+    assert np.array_equal(fine.base_color, coarse.base_color)
+
+
+@pytest.mark.parametrize("material, deepest", [(cement, 0.0012), (wood, 0.0005)])
+def test_relief_amplitude_is_sub_millimetre(material, deepest):
+    sample = material(flat_maps(N, size=0.2).position, pattern_scale=0.3, seed=0)
+    assert 0.0001 < np.ptp(sample.height) < deepest

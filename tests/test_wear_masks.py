@@ -215,3 +215,43 @@ def test_materials_evaluated_chunk_by_chunk_are_the_whole_map_bytes(monkeypatch,
     for name in ("base_color", "roughness", "height"):
         assert getattr(chunked, name).tobytes() == getattr(whole, name).tobytes(), name
     assert chunked.relief_depth == whole.relief_depth
+
+
+@pytest.mark.parametrize("under", ["cement", "wood"])
+def test_heavy_use_wears_a_flat_floor_through_in_patches_zero_use_never(under):
+    """3.2.4: worn-off paint stays tight to heavy use, also on flat walked surfaces."""
+    maps = flat_maps(N, up=1.0)
+    params = WearParameters(under_material=under, seed=5)
+    patterns = precompute_patterns(maps, params)
+    heavy = compute_masks(maps, np.ones((N, N), np.float32), params, patterns=patterns)
+    assert (heavy.edge_wear > 0.99).any()  # worn through to the under-material somewhere
+    assert (heavy.edge_wear < 0.01).any()  # ... in patches: paint survives between them
+    none = compute_masks(maps, np.zeros((N, N), np.float32), params, patterns=patterns)
+    assert (none.edge_wear == 0).all()
+
+
+def test_worn_patches_shrink_as_use_falls():
+    maps = flat_maps(N, up=1.0)
+    params = WearParameters(seed=2)
+    patterns = precompute_patterns(maps, params)
+    worn = [
+        (compute_masks(maps, np.full((N, N), u, np.float32), params, patterns=patterns).edge_wear
+         > 0.5).mean()
+        for u in (0.5, 0.75, 1.0)
+    ]  # fmt: skip
+    assert worn[0] < worn[1] < worn[2]
+
+
+def test_stain_covers_open_heavily_used_floor_not_only_corners():
+    """3.2.4: where use is heavy the paint is never seen clean, even with nothing occluding."""
+    maps = flat_maps(N, up=1.0)  # AO 1 everywhere
+    masks = compute_masks(maps, np.full((N, N), 0.8, np.float32), WearParameters(seed=1))
+    assert (masks.dirt_stain > 0).mean() > 0.5
+
+
+def test_stale_pickled_patterns_refuse_to_load(stairs):
+    patterns = precompute_patterns(stairs, WearParameters(seed=3))
+    assert pickle.loads(pickle.dumps(patterns)).format_version == masks_module.PATTERNS_FORMAT
+    stale = dataclasses.replace(patterns, format_version="old")
+    with pytest.raises(ValueError):
+        pickle.loads(pickle.dumps(stale))

@@ -117,11 +117,11 @@ USAGE_BREAKUP = 0.6
 WALK_USE_RANGE = (0.3, 0.95)
 #: how far grunge pushes the abrasion threshold: at full use only the deepest grunge valleys
 #: keep paint, near the lane's border only grunge peaks wear through (smaller, more separated)
-WALK_GRUNGE_DEPTH = 2.6
+WALK_GRUNGE_DEPTH = 1.8
 #: mix of the walk grunge: large blotches/chips, grain-following specks, under-material relief
 WALK_GRUNGE_MIX = (0.6, 0.25, 0.15)
 #: input window that spreads the mixed walk grunge over [0, 1]
-WALK_GRUNGE_WINDOW = (0.45, 1.0)
+WALK_GRUNGE_WINDOW = (0.4, 0.88)
 #: curvature boost: convex edges (nosings) inside a lane wear this much sooner
 WALK_EDGE_BOOST = 2.5
 #: soft threshold of the abrasion (input window on use - grunge push)
