@@ -287,3 +287,19 @@ def test_a_broken_mesh_keeps_the_previous_overlay(shot, capsys):
     assert "</Asset/Block> WearUVOutOfRange" in captured.err
     assert "NOT updated" in captured.out
     assert overlay.read_bytes() == previous  # the floor's and block's materials are all kept
+
+
+def test_partial_runs_keep_every_other_material(shot):
+    process(shot, ProcessOptions(**FAST))
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.3, 0.6))
+    partial = process(shot, ProcessOptions(only=["/Asset/Block"], stories=["busy"], **FAST))
+    assert {(r.mesh_path, r.story) for r in partial.results} == {("/Asset/Block", "busy")}
+    stage = Usd.Stage.Open(str(shot.with_name("shot.wear.usda")))
+    variants = stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
+    for story in ("busy", "quiet"):
+        variants.SetVariantSelection(story)
+        for mesh in ("/Asset/Floor", "/Asset/Block"):
+            material = _bound(stage, mesh)
+            assert material.GetPath().GetParentPath().name == story
+            texture = material.GetPrim().GetChild("BaseColor").GetAttribute("inputs:file").Get()
+            assert texture.resolvedPath, (story, mesh)

@@ -837,7 +837,22 @@ def process(
     if not result.errors:
         # with errors the previous overlay stays: writing one without the failed meshes would
         # drop their materials from every shot that uses it (the summary says NOT updated)
-        layer = author_overlay(source, overlay, roots, records, options)
+        everything = roots
+        if options.only or options.stories:
+            # --only / --story re-derive a subset: every other (mesh, story) keeps what the
+            # previous overlay recorded for it, so a partial run never drops materials
+            everything = collect(stage, ProcessOptions())
+            for root in everything:
+                for task in root.meshes:
+                    for story in root.stories:
+                        prior = previous.get((task.mesh_path, story))
+                        if (task.mesh_path, story) in records or prior is None:
+                            continue
+                        if all((overlay.parent / p).is_file() for p in prior[1].values()):
+                            records[(task.mesh_path, story)] = StoryResult(
+                                task.mesh_path, story, prior[0], prior[1], False
+                            )
+        layer = author_overlay(source, overlay, everything, records, options)
         text = layer.ExportToString()
         if not (overlay.is_file() and overlay.read_text() == text):
             save_layer_atomically(layer, overlay)
