@@ -156,7 +156,7 @@ DUST_AMOUNT = 0.9
 
 
 #: changes whenever the filters change what a PatternCache holds, so stored caches recompute
-PATTERNS_FORMAT = "walk-abrasion-1"
+PATTERNS_FORMAT = "walk-abrasion-2"
 
 
 class PatternMismatchError(UsageInputError):
