@@ -37,7 +37,7 @@ from usdwear.usd.stage_io import open_stage, save_layer_atomically
 log = logging.getLogger(__name__)
 
 #: bump when a change to derivation makes old textures wrong (forces re-processing)
-PIPELINE_VERSION = "1"
+PIPELINE_VERSION = "2"
 PROVENANCE_KEY = "usdwear"
 MATERIALS_SCOPE = "WearMaterials"
 COLLECTION_PREFIX = "wear_"
@@ -725,7 +725,11 @@ def debug_maps(
     for f in fields(channels):
         value = getattr(channels, f.name)
         if isinstance(value, np.ndarray):
-            images[f.name] = value * 0.5 + 0.5 if f.name == "normal" else value
+            if f.name == "normal":
+                value = value * 0.5 + 0.5
+            elif f.name == "height":  # metres: stretch its range to be visible
+                value = (value - value.min()) / max(float(np.ptp(value)), 1e-12)
+            images[f.name] = value
     return images
 
 
