@@ -182,33 +182,84 @@ class SlopeWarp:
     """A precomputed slope blur: bilinear taps that follow the gradient of a slope map.
 
     Built once per (mesh, pattern) by :func:`slope_warp`, applied to any number of maps (one per
-    story) by :meth:`apply` at the cost of a few gathers.
+    story) by :meth:`apply`. Only the normalised gradient is kept (two (N, N) float32 maps, not
+    ``samples x 4`` index and weight maps: at 4096^2 that is 134 MB instead of 1.6 GB); the taps
+    are rebuilt row block by row block on the noise threads with the same float32 arithmetic,
+    so the result is the same bytes.
 
     Attributes
     ----------
-    indices : (samples, 4, N*N) int32
-        Flat indices of the four bilinear taps of every sample.
-    weights : (samples, 4, N*N) float32
-        Their weights (each sample's four sum to 1).
+    grad_r, grad_c : (N, N) float32
+        Gradient of the slope map along rows / columns, normalised and clipped to [-1.5, 1.5].
+    distance_px : float
+        Distance of the farthest sample, texels at a typical slope.
+    samples : int
     shape : (int, int)
     """
 
-    indices: np.ndarray
-    weights: np.ndarray
+    grad_r: np.ndarray
+    grad_c: np.ndarray
+    distance_px: float
+    samples: int
     shape: tuple[int, int]
+
+    def _taps(self, first: int, last: int, sample: int):
+        """Flat indices (4, m) int32 and weights (4, m) float32 of rows ``[first, last)``."""
+        rows, cols = self.shape
+        part = slice(first, last)
+        step = np.float32(self.distance_px * (sample + 1) / self.samples)
+        base_r = np.arange(first, last, dtype=np.float32)[:, None]
+        base_c = np.arange(cols, dtype=np.float32)[None, :]
+        r0, gr, fr = _tap_axis(self.grad_r[part], base_r, rows, step)
+        c0, gc, fc = _tap_axis(self.grad_c[part], base_c, cols, step)
+        # the upper tap is low + 1 (low <= length - 2), clamped for 1-texel maps
+        r_step = min(1, rows - 1) * cols
+        c_step = min(1, cols - 1)
+        idx = np.empty((4,) + r0.shape, dtype=np.int32)
+        w = np.empty((4,) + r0.shape, dtype=np.float32)
+        np.multiply(r0, cols, out=idx[0])
+        idx[0] += c0
+        np.add(idx[0], c_step, out=idx[1])
+        np.add(idx[0], r_step, out=idx[2])
+        np.add(idx[2], c_step, out=idx[3])
+        np.multiply(gr, gc, out=w[0])
+        np.multiply(gr, fc, out=w[1])
+        np.multiply(fr, gc, out=w[2])
+        np.multiply(fr, fc, out=w[3])
+        return idx.reshape(4, -1), w.reshape(4, -1)
 
     def apply(self, image: np.ndarray) -> np.ndarray:
         """Average of ``image`` sampled along the slope; (N, N) float32, same shape."""
         image = _f32(image)
         if image.shape != self.shape:
             raise ValueError(f"slope warp built for {self.shape}, got an image {image.shape}")
+        rows, cols = self.shape
         flat = image.reshape(-1)
-        acc = np.zeros(flat.shape[0], dtype=np.float32)
-        for taps, weights in zip(self.indices, self.weights, strict=True):
-            for tap, weight in zip(taps, weights, strict=True):
-                acc += flat[tap] * weight
-        acc *= np.float32(1.0 / self.indices.shape[0])
-        return acc.reshape(self.shape)
+        out = np.zeros(self.shape, dtype=np.float32)
+        inverse = np.float32(1.0 / self.samples)
+
+        def work(first: int, last: int) -> None:
+            acc = out[first:last].reshape(-1)
+            for sample in range(self.samples):
+                taps, weights = self._taps(first, last, sample)
+                for tap, weight in zip(taps, weights, strict=True):
+                    acc += flat[tap] * weight
+            acc *= inverse
+
+        for_each_chunk(rows, work, step=max(1, noise_chunk() // max(cols, 1)))
+        return out
+
+
+def _tap_axis(grad, base, length, step):
+    """Lower tap (int32), its float32 weight complement and the fraction along one axis."""
+    pos = grad * step
+    pos += base
+    np.clip(pos, 0, length - 1, out=pos)
+    low = np.floor(pos)
+    np.clip(low, 0, max(length - 2, 0), out=low)
+    pos -= low
+    np.clip(pos, 0, 1, out=pos)
+    return low.astype(np.int32), np.float32(1.0) - pos, pos
 
 
 def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> SlopeWarp:
@@ -224,7 +275,6 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
         raise ValueError(f"slope map must be (N, N), got {slope.shape}")
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples!r}")
-    rows, cols = slope.shape
     grad_r, grad_c = np.gradient(slope)
     # normalise by a robust gradient magnitude so distance_px means texels at a typical slope
     scale = np.float32(np.percentile(np.hypot(grad_r, grad_c), 90) + 1e-12)
@@ -232,50 +282,7 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
     grad_c = np.asarray(grad_c, dtype=np.float32) / scale
     np.clip(grad_r, -1.5, 1.5, out=grad_r)
     np.clip(grad_c, -1.5, 1.5, out=grad_c)
-    base_r = np.arange(rows, dtype=np.float32)[:, None]
-    base_c = np.arange(cols, dtype=np.float32)[None, :]
-    all_idx = np.empty((samples, 4, rows, cols), dtype=np.int32)
-    all_w = np.empty((samples, 4, rows, cols), dtype=np.float32)
-    one = np.float32(1.0)
-
-    def taps(grad, base, length, step):
-        """Lower tap (int32), its float32 weight complement and the fraction along one axis."""
-        pos = grad * step
-        pos += base
-        np.clip(pos, 0, length - 1, out=pos)
-        low = np.floor(pos)
-        np.clip(low, 0, max(length - 2, 0), out=low)
-        pos -= low
-        np.clip(pos, 0, 1, out=pos)
-        return low.astype(np.int32), one - pos, pos
-
-    r_step = min(1, rows - 1) * cols
-    c_step = min(1, cols - 1)
-
-    def work(first: int, last: int) -> None:
-        # rows [first, last) of every sample; float32 throughout; the upper tap is low + 1
-        # (low <= length - 2), clamped for 1-texel maps
-        part = slice(first, last)
-        for s in range(samples):
-            step = np.float32(distance_px * (s + 1) / samples)
-            r0, gr, fr = taps(grad_r[part], base_r[part], rows, step)
-            c0, gc, fc = taps(grad_c[part], base_c, cols, step)
-            idx, w = all_idx[s, :, part], all_w[s, :, part]
-            np.multiply(r0, cols, out=idx[0])
-            idx[0] += c0
-            np.add(idx[0], c_step, out=idx[1])
-            np.add(idx[0], r_step, out=idx[2])
-            np.add(idx[2], c_step, out=idx[3])
-            np.multiply(gr, gc, out=w[0])
-            np.multiply(gr, fc, out=w[1])
-            np.multiply(fr, gc, out=w[2])
-            np.multiply(fr, fc, out=w[3])
-
-    # row blocks of about one noise chunk each, on the noise threads (same bytes for any count)
-    for_each_chunk(rows, work, step=max(1, noise_chunk() // max(cols, 1)))
-    all_idx = all_idx.reshape(samples, 4, rows * cols)
-    all_w = all_w.reshape(samples, 4, rows * cols)
-    return SlopeWarp(all_idx, all_w, (rows, cols))
+    return SlopeWarp(grad_r, grad_c, float(distance_px), int(samples), slope.shape)
 
 
 def slope_blur(
