@@ -146,3 +146,23 @@ def test_relief_finer_than_the_texel_fades_instead_of_aliasing(material):
 def test_relief_amplitude_is_sub_millimetre(material, deepest):
     sample = material(flat_maps(N, size=0.2).position, pattern_scale=0.3, seed=0)
     assert 0.0001 < np.ptp(sample.height) < deepest
+
+
+@pytest.mark.parametrize("block_rows", [1, 7, N])
+def test_story_channels_in_row_blocks_match_layer_of_whole_masks(monkeypatch, block_rows):
+    # the pipeline's low-memory path must be the very bytes of masks + layer on whole maps
+    from usdwear.layer import story_channels
+    from usdwear.wear import masks as wear_masks
+
+    maps = stair_maps(N)
+    usage = np.tile(np.linspace(0, 1, N, dtype=np.float32)[None, :], (N, 1))
+    params = WearParameters(under_material="wood", stairs=True)
+    patterns = precompute_patterns(maps, params)
+    whole = layer(
+        maps, compute_masks(maps, usage, params, patterns=patterns), params, patterns=patterns
+    )
+    monkeypatch.setattr(wear_masks, "BLOCK_TEXELS", block_rows * N)
+    blocks = story_channels(maps, usage, params, patterns=patterns)
+    assert sorted(blocks) == ["base_color", "height", "occlusion", "roughness"]
+    for name, value in blocks.items():
+        assert value.tobytes() == getattr(whole, name).tobytes(), name

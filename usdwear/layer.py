@@ -17,11 +17,13 @@ import numpy as np
 
 from usdwear.bake.maps import BakedMaps
 from usdwear.materials.dirt import DIRT_LEVELS
-from usdwear.wear import ops
+from usdwear.wear import noise, ops
 from usdwear.wear.masks import (
     PatternCache,
     WearMasks,
     WearParameters,
+    _check_usage,
+    _pattern_key,
     compute_masks,
     precompute_patterns,
 )
@@ -83,8 +85,12 @@ def _same_surface(position, texel_size, axis: int) -> tuple[np.ndarray, np.ndarr
     limit = np.float32(ISLAND_JUMP_TEXELS) * texel_size
     valid = []
     for shift in (1, -1):
-        step = np.linalg.norm(np.roll(position, shift, axis=axis) - position, axis=-1)
-        ok = step <= limit
+        # |roll(p) - p| as np.linalg.norm computes it, with one (N, N, 3) temporary
+        step = np.roll(position, shift, axis=axis)
+        step -= position
+        step *= step
+        ok = np.sqrt(step.sum(axis=-1)) <= limit
+        del step
         edge = [slice(None)] * 2
         edge[axis] = 0 if shift == 1 else -1
         ok[tuple(edge)] = False  # np.roll wrapped around the map
@@ -150,39 +156,104 @@ def layer(
     """
     if patterns is None:
         patterns = precompute_patterns(maps, params)
+    surface = _allocate_surface(maps.resolution)
+    _layer_rows(maps, masks, patterns, slice(None), surface)
+    height = surface.pop("height")
+    return PBRChannels(
+        **surface,
+        normal=normal_from_height(height, maps.texel_size, maps.position),
+        height=height,
+    )
+
+
+def _allocate_surface(n: int) -> dict[str, np.ndarray]:
+    return {
+        "base_color": np.empty((n, n, 3), dtype=np.float32),
+        "roughness": np.empty((n, n), dtype=np.float32),
+        "occlusion": np.empty((n, n), dtype=np.float32),
+        "height": np.empty((n, n), dtype=np.float32),
+    }
+
+
+def _blend(into: np.ndarray, top: np.ndarray, mask: np.ndarray) -> None:
+    """``into = lerp(into, top, mask)`` in place (same float32 arithmetic as ops.lerp)."""
+    step = np.subtract(top, into, dtype=np.float32)
+    step *= mask[..., None] if into.ndim == mask.ndim + 1 else mask
+    into += step
+
+
+def _relief(sample, rows: slice) -> np.ndarray:
+    """Rows of ``sample.relief()`` without computing the whole map."""
+    out = sample.height[rows] * np.float32(1.0 / sample.relief_depth) + np.float32(0.5)
+    return np.clip(out, 0.0, 1.0, out=out)
+
+
+def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows: slice, out):
+    """Composite rows ``rows`` into ``out`` (base_color, roughness, occlusion, height arrays
+    of the whole map); ``masks`` hold those rows only. Per texel, so blocks give the same
+    bytes as the whole map."""
     under, coat = patterns.under, patterns.paint
     wear = masks.edge_wear
     keep = np.float32(1.0) - wear
-
-    color = coat.base_color.copy()
-    roughness = coat.roughness.copy()
-    height = coat.height.copy()
+    color = out["base_color"][rows]
+    roughness = out["roughness"][rows]
+    height = out["height"][rows]
+    color[...] = coat.base_color[rows]
+    roughness[...] = coat.roughness[rows]
+    height[...] = coat.height[rows]
     for level in DIRT_LEVELS:
         sample = patterns.dirt[level]
         mask = masks.dirt(level)
-        color = ops.lerp(color, sample.base_color, mask)
-        roughness = ops.lerp(roughness, sample.roughness, mask)
-        height += sample.height * (mask * keep)
+        _blend(color, sample.base_color[rows], mask)
+        _blend(roughness, sample.roughness[rows], mask)
+        height += sample.height[rows] * (mask * keep)
     # exposed under-surface on top of the dirt: the coat (and what sat on it) is gone there
-    color = ops.lerp(color, under.base_color, wear)
-    roughness = ops.lerp(roughness, under.roughness, wear)
-    height = ops.lerp(height, under.height, wear)
-    color = ops.lerp(color, patterns.dust.base_color, masks.dust)
-    roughness = ops.lerp(roughness, patterns.dust.roughness, masks.dust)
-    height += patterns.dust.height * masks.dust
+    _blend(color, under.base_color[rows], wear)
+    _blend(roughness, under.roughness[rows], wear)
+    _blend(height, under.height[rows], wear)
+    dust = patterns.dust
+    _blend(color, dust.base_color[rows], masks.dust)
+    _blend(roughness, dust.roughness[rows], masks.dust)
+    height += dust.height[rows] * masks.dust
+    np.clip(color, 0.0, 1.0, out=color)
+    np.clip(roughness, 0.0, 1.0, out=roughness)
 
-    relief = ops.lerp(coat.relief(), under.relief(), wear)
+    relief = _relief(coat, rows)
+    _blend(relief, _relief(under, rows), wear)
     cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
-    occlusion = np.clip(np.asarray(maps.ao, dtype=np.float32), 0.0, 1.0)
-    occlusion = occlusion * (np.float32(1.0) - np.float32(MICRO_OCCLUSION) * cavity)
+    occlusion = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
+    occlusion *= np.float32(1.0) - np.float32(MICRO_OCCLUSION) * cavity
+    np.clip(occlusion, 0.0, 1.0, out=out["occlusion"][rows])
 
-    return PBRChannels(
-        base_color=np.clip(color, 0.0, 1.0).astype(np.float32, copy=False),
-        roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32, copy=False),
-        normal=normal_from_height(height, maps.texel_size, maps.position),
-        occlusion=np.clip(occlusion, 0.0, 1.0).astype(np.float32, copy=False),
-        height=height.astype(np.float32, copy=False),
-    )
+
+def story_channels(
+    maps: BakedMaps, usage: np.ndarray, params: WearParameters, *, patterns: PatternCache
+) -> dict[str, np.ndarray]:
+    """Base colour, roughness, occlusion and height of one story, masks never held whole.
+
+    The same bytes as ``layer(maps, compute_masks(maps, usage, ...), ...)`` but the masks and
+    the layering run in row blocks of about :data:`usdwear.wear.masks.BLOCK_TEXELS` texels on
+    the noise threads, so only the four result maps are full-size (a 4096^2 story needs
+    ~0.4 GB for them instead of ~3 GB of masks and temporaries). Derive the normal map with
+    :func:`normal_from_height` from ``height`` (it needs the neighbours).
+
+    Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32.
+    """
+    from usdwear.wear.masks import BLOCK_TEXELS, story_masks
+
+    if patterns.key != _pattern_key(maps, params):
+        compute_masks(maps, usage, params, patterns=patterns)  # raises PatternMismatchError
+    n = maps.resolution
+    used = patterns.usage_warp.apply(_check_usage(usage, n))
+    surface = _allocate_surface(n)
+
+    def work(first: int, last: int) -> None:
+        rows = slice(first, last)
+        masks = story_masks(used[rows], patterns, stairs=params.stairs, rows=rows, extras=False)
+        _layer_rows(maps, masks, patterns, rows, surface)
+
+    noise.for_each_chunk(n, work, step=max(1, BLOCK_TEXELS // max(n, 1)))
+    return surface
 
 
 def derive(

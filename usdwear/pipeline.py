@@ -414,6 +414,30 @@ def derive(task: MeshTask, story: str, maps, patterns=None):
     )
 
 
+def channel_arrays(task: MeshTask, story: str, maps, patterns):
+    """``(channel, array)`` of one (mesh, story) for :func:`write_channels`, one at a time.
+
+    Base colour, roughness and occlusion come from ``usdwear.layer.story_channels`` (masks in
+    row blocks); the normal map is derived only after they were handed out, so a caller that
+    drops each array after writing it never holds more than the surface maps and one normal.
+    """
+    from usdwear.layer import normal_from_height, story_channels
+
+    surface = story_channels(
+        maps, story_usage(task, story, maps), wear_parameters(task), patterns=patterns
+    )
+    for channel, name in (
+        ("baseColor", "base_color"),
+        ("roughness", "roughness"),
+        ("occlusion", "occlusion"),
+    ):
+        yield channel, surface.pop(name)
+    height = surface.pop("height")
+    normal = normal_from_height(height, maps.texel_size, maps.position)
+    del height
+    yield "normal", normal
+
+
 # --- write ---------------------------------------------------------------------------------
 
 
@@ -428,21 +452,27 @@ def texture_paths(root: RootTask, task: MeshTask, story: str, digest: str, optio
 
 
 def write_channels(channels, folder: Path, relative: dict, options) -> None:
-    """Write the four texture files of one (mesh, story) atomically."""
+    """Write the four texture files of one (mesh, story) atomically.
+
+    ``channels``: a ``usdwear.layer.PBRChannels`` or an iterable of ``(channel, array)``
+    (:func:`channel_arrays`), each array dropped as soon as its file is written.
+    """
     from usdwear.textures import write_texture
 
-    arrays = {
-        "baseColor": channels.base_color,
-        "roughness": channels.roughness,
-        "normal": channels.normal,
-        "occlusion": channels.occlusion,
-    }
-    for channel, rel in relative.items():
+    if hasattr(channels, "base_color"):
+        channels = [
+            ("baseColor", channels.base_color),
+            ("roughness", channels.roughness),
+            ("normal", channels.normal),
+            ("occlusion", channels.occlusion),
+        ]
+    for channel, array in channels:
         kind, depth = TEXTURE_CHANNELS[channel]
         bit_depth = "half" if options.texture_format == "exr" else depth
-        path = folder / rel
+        path = folder / relative[channel]
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_texture(path, arrays[channel], kind=kind, bit_depth=bit_depth)
+        write_texture(path, array, kind=kind, bit_depth=bit_depth)
+        del array
 
 
 # --- author --------------------------------------------------------------------------------
@@ -805,8 +835,7 @@ def process(
                 if maps is None:
                     maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
                     patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
-                _, channels = derive(task, story, maps, patterns)
-                write_channels(channels, folder, rel, options)
+                write_channels(channel_arrays(task, story, maps, patterns), folder, rel, options)
                 unchanged = False
             out.append(StoryResult(task.mesh_path, story, digest, textures, not unchanged))
         return task, out, cached

@@ -574,6 +574,17 @@ def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache
     )
 
 
+class _PatternRows:
+    """Rows ``rows`` of every (N, N) array of a PatternCache, by attribute name (views)."""
+
+    def __init__(self, patterns: PatternCache, rows: slice):
+        self._patterns = patterns
+        self._rows = rows
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        return getattr(self._patterns, name)[self._rows]
+
+
 def _check_usage(usage: np.ndarray, n: int) -> np.ndarray:
     usage = np.asarray(usage, dtype=np.float32)
     if usage.shape != (n, n):
@@ -616,29 +627,51 @@ def compute_masks(
             f"were built for other maps/parameters; expected "
             f"{_pattern_key(maps, params)}: call precompute_patterns(maps, params)",
         )
-    one = np.float32(1.0)
     used = patterns.usage_warp.apply(_check_usage(usage, maps.resolution))
+    return story_masks(used, patterns, stairs=params.stairs)
 
+
+#: texels per row block of :func:`usdwear.layer.story_channels` (about 1 MB per float32 map)
+BLOCK_TEXELS = 1 << 18
+
+
+def story_masks(
+    used: np.ndarray,
+    patterns: PatternCache,
+    *,
+    stairs: bool,
+    rows: slice = slice(None),
+    extras: bool = True,
+) -> WearMasks:
+    """The masks of rows ``rows`` of the map from the slope-blurred usage of those rows.
+
+    Every step after the slope blur is per texel, so a map can be done in row blocks (what
+    :func:`usdwear.layer.story_channels` does to keep a 4096^2 map's temporaries small): the
+    blocks give the same bytes as the whole map. ``used`` : (R, N) float32, rows ``rows`` of
+    ``usage_warp.apply(usage)``. ``extras=False`` drops the debug intermediates.
+    """
+    one = np.float32(1.0)
+    p = _PatternRows(patterns, rows)
     # box A: high and low variations of usage, broken up by grunge, high one times exposure
     usage_high = ops.levels(used, in_low=HIGH_USE_START, in_high=1.0, out_high=HIGH_USE_PEAK)
-    usage_high *= one - np.float32(USAGE_BREAKUP) * (one - patterns.grunge_high)
-    usage_high *= patterns.exposure
+    usage_high *= one - np.float32(USAGE_BREAKUP) * (one - p.grunge_high)
+    usage_high *= p.exposure
     usage_low = ops.levels(used, in_low=LOW_USE_RANGE[0], in_high=LOW_USE_RANGE[1])
-    usage_low *= one - np.float32(USAGE_BREAKUP) * (one - patterns.grunge_low)
+    usage_low *= one - np.float32(USAGE_BREAKUP) * (one - p.grunge_low)
 
     # box F: overlay the high usage on the high look, add the low look and the stairs, scan
-    edge_wear_high = ops.overlay(usage_high, patterns.edge_filter_high)
-    edge_wear_low = usage_low * patterns.edge_filter_low
+    edge_wear_high = ops.overlay(usage_high, p.edge_filter_high)
+    edge_wear_low = usage_low * p.edge_filter_low
     combined = ops.screen(edge_wear_high, edge_wear_low)
     # walked surfaces: use (boosted at edges) minus the grunge's push, softly thresholded
     walk_use = ops.levels(used, in_low=WALK_USE_RANGE[0], in_high=WALK_USE_RANGE[1])
-    walk_drive = walk_use * (patterns.walk_field + patterns.walk_edge) - np.float32(
-        WALK_GRUNGE_DEPTH
-    ) * (one - patterns.walk_grunge)
+    walk_drive = walk_use * (p.walk_field + p.walk_edge) - np.float32(WALK_GRUNGE_DEPTH) * (
+        one - p.walk_grunge
+    )
     walk_wear = ops.smoothstep(walk_drive, *WALK_SCAN)
     combined = ops.screen(combined, walk_wear)
-    if params.stairs:
-        stairs_wear = usage_low * patterns.stairs_filter
+    if stairs:
+        stairs_wear = usage_low * p.stairs_filter
         combined = ops.screen(combined, stairs_wear)
     else:
         stairs_wear = np.zeros_like(combined)
@@ -650,7 +683,7 @@ def compute_masks(
     wear_mix = ops.overlay(edge_wear_high, edge_wear_low)
     breakup = ops.clamp01(
         np.float32(0.5)
-        + np.float32(DIRT_BAND_BREAKUP) * (patterns.dirt_grunge - np.float32(0.5))
+        + np.float32(DIRT_BAND_BREAKUP) * (p.dirt_grunge - np.float32(0.5))
         + np.float32(DIRT_WEAR_PUSH) * wear_mix
     )
     usage_dirt = ops.overlay(used, breakup)
@@ -667,15 +700,15 @@ def compute_masks(
     dirt_masks = {}
     for level in DIRT_LEVELS:
         position, contrast = DIRT_LEVEL_SCAN[level]
-        scanned = ops.histogram_scan(patterns.dirt_base, position=position, contrast=contrast)
+        scanned = ops.histogram_scan(p.dirt_base, position=position, contrast=contrast)
         cover = np.float32(DIRT_COVER[level])
         mask = np.clip(bands[level], 0.0, 1.0) * (cover + (one - cover) * scanned)
-        mask *= patterns.dirt_hold * patterns.dirt_edge_keep * patterns.dirt_breakup
+        mask *= p.dirt_hold * p.dirt_edge_keep * p.dirt_breakup
         mask *= np.float32(DIRT_AMOUNT[level])
         dirt_masks[level] = mask
 
     # 3.2.4 "one or the other": the stronger of dust and dirt takes the texel
-    dust_wanted = dust_band * patterns.dust_base
+    dust_wanted = dust_band * p.dust_base
     dirt_any = np.maximum(
         np.maximum(dirt_masks["stain"], dirt_masks["film"]), dirt_masks["deposit"]
     )
@@ -684,19 +717,23 @@ def compute_masks(
     for level in DIRT_LEVELS:
         dirt_masks[level] = np.where(dust_wins, np.float32(0.0), dirt_masks[level])
 
-    extras = {
-        "usage_high": usage_high,
-        "usage_low": usage_low,
-        "walk_wear": walk_wear,
-        "wear_combined": combined,
-        "wear_mix": wear_mix,
-        "usage_dirt": usage_dirt,
-        "band_stain": bands["stain"],
-        "band_film": bands["film"],
-        "band_deposit": bands["deposit"],
-        "band_dust": dust_band,
-        "dust_wanted": dust_wanted,
-    }
+    extras = (
+        {
+            "usage_high": usage_high,
+            "usage_low": usage_low,
+            "walk_wear": walk_wear,
+            "wear_combined": combined,
+            "wear_mix": wear_mix,
+            "usage_dirt": usage_dirt,
+            "band_stain": bands["stain"],
+            "band_film": bands["film"],
+            "band_deposit": bands["deposit"],
+            "band_dust": dust_band,
+            "dust_wanted": dust_wanted,
+        }
+        if extras
+        else {}
+    )
     return WearMasks(
         usage=used,
         edge_wear_high=edge_wear_high,
