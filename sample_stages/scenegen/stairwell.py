@@ -180,7 +180,7 @@ def generate(out_dir: Path) -> None:
         root,
         {
             "underMaterial": "cement",
-            "paintColor": (0.32, 0.40, 0.34),
+            "paintColor": (0.09, 0.16, 0.12),  # dark industrial floor green: bare cement reads
             "minUsage": 0.0,
             "maxUsage": 0.9,
             "stairs": True,
