@@ -81,3 +81,16 @@ def test_info_text_lists_roots_meshes_stories(tmp_path, capsys):
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "wear root </Asset>" in out and "mesh </Asset/Mesh>" in out and "quiet" in out
+
+
+def test_default_usage_map_and_story_map_are_separate(tmp_path, capsys):
+    # the README tour's first command
+    path = _write_stage(tmp_path / "asset.usda")
+    assert main(["apply", "/Asset", str(path), "--default-usage-map", "./maps/usage.png"]) == 0
+    assert main(["apply", "/Asset", str(path), "--story", "busy",
+                 "--usage-map", "./maps/busy.png"]) == 0  # fmt: skip
+    capsys.readouterr()
+    main(["info", str(path), "--json"])
+    (mesh,) = json.loads(capsys.readouterr().out)["wear_roots"][0]["meshes"]
+    assert mesh["settings"]["usage_map_authored"] == "./maps/usage.png"
+    assert mesh["stories"]["busy"]["usage_map_authored"] == "./maps/busy.png"

@@ -203,3 +203,21 @@ def test_raw_api_schema_metadata_is_read_without_has_api():
     root.SetMetadata("apiSchemas", listop)
     assert settings.has_wear_api(root)
     assert settings.story_instances(root) == ["busy"]
+
+
+def test_story_name_with_trailing_newline_is_refused():
+    with pytest.raises(StoryNameError):
+        settings.check_story_name("quiet\n")
+
+
+def test_class_prims_are_not_wear_roots_and_settings_stop_at_the_root():
+    stage = Usd.Stage.CreateInMemory()
+    template = stage.CreateClassPrim("/_WearDefaults")
+    settings.apply_wear(template, seed=5)
+    parent = UsdGeom.Xform.Define(stage, "/World").GetPrim()
+    parent.CreateAttribute("wear:seed", Sdf.ValueTypeNames.Int).Set(99)  # above any root
+    root = UsdGeom.Xform.Define(stage, "/World/Asset").GetPrim()
+    settings.apply_wear(root)
+    mesh = UsdGeom.Mesh.Define(stage, "/World/Asset/Mesh").GetPrim()
+    assert [p.GetPath() for p in settings.find_wear_roots(stage)] == ["/World/Asset"]
+    assert settings.effective_settings(mesh).seed == 0  # the fallback, not /World's 99

@@ -15,6 +15,8 @@ import logging
 import os
 import sys
 
+from pxr import Tf
+
 from usdwear.errors import UsageError as _UsageError
 from usdwear.errors import UsdwearError
 
@@ -89,8 +91,16 @@ def _add_apply(sub):
     p.add_argument("prim_path", metavar="PRIM_PATH")
     p.add_argument("stage", metavar="STAGE")
     p.add_argument("--story", help="story context to declare (an identifier, not 'none')")
-    p.add_argument("--usage-map", help="usage map of --story (path, stored as given)")
-    p.add_argument("--usage-scale", type=float, help="usage scale of --story, [0, 4]")
+    # dest names apart from the WearAPI fields: --default-usage-map is the field usage_map
+    p.add_argument(
+        "--usage-map", dest="story_usage_map", help="usage map of --story (path, stored as given)"
+    )
+    p.add_argument(
+        "--usage-scale",
+        dest="story_usage_scale",
+        type=float,
+        help="usage scale of --story, [0, 4]",
+    )
     for flag, field, kind, text in _APPLY_OPTIONS:
         if field == "paint_color":
             p.add_argument(
@@ -107,7 +117,7 @@ def _run_apply(args) -> int:
     from usdwear.schema import settings
     from usdwear.usd.stage_io import open_stage, save_layer_atomically
 
-    if (args.usage_map or args.usage_scale is not None) and not args.story:
+    if (args.story_usage_map or args.story_usage_scale is not None) and not args.story:
         raise _UsageError("--usage-map and --usage-scale belong to a story: add --story NAME")
     stage = open_stage(args.stage)
     prim = stage.GetPrimAtPath(args.prim_path)
@@ -121,7 +131,10 @@ def _run_apply(args) -> int:
         settings.apply_wear(prim, **values)
         if args.story:
             settings.apply_story(
-                prim, args.story, usage_map=args.usage_map, usage_scale=args.usage_scale
+                prim,
+                args.story,
+                usage_map=args.story_usage_map,
+                usage_scale=args.story_usage_scale,
             )
         # re-read to range-check the combination (e.g. min < max) before anything is saved
         settings.effective_settings(prim)
@@ -342,6 +355,14 @@ def main(argv: list[str] | None = None) -> int:
         # the reader went away (usdwear info STAGE | head): not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return EXIT_OK
+    except (OSError, MemoryError, Tf.ErrorException) as error:
+        # the file system, the machine or USD itself failed: a tool failure (exit 2), told in
+        # one line like every other error (--debug shows the traceback)
+        if args.debug:
+            raise
+        reason = " ".join(str(error).split()) or type(error).__name__
+        print(f"usdwear {args.command}: error: {type(error).__name__}: {reason}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -23,6 +23,9 @@ def default_workers() -> int:
     env = os.environ.get("USDWEAR_RAY_THREADS")
     if env:
         return max(1, int(env))
+    # the cores this process may run on (a farm slot or taskset), not the machine's count
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
     return max(1, os.cpu_count() or 1)
 
 

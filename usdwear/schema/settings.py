@@ -130,7 +130,9 @@ def story_instances(prim: Usd.Prim) -> list[str]:
 
 
 def _traverse(prim: Usd.Prim) -> Usd.PrimRange:
-    return Usd.PrimRange(prim, Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate))
+    # what a render sees: active, loaded, defined, non-abstract prims (no classes, no pure
+    # overs), instance proxies included
+    return Usd.PrimRange(prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
 
 
 def find_wear_roots(stage: Usd.Stage) -> list[Usd.Prim]:
@@ -203,7 +205,7 @@ def check_story_name(name: str) -> str:
     it must be an identifier (which also rules out ``/``, ``..`` and spaces), not ``none``
     (the as-authored variant), not a WearStoryAPI property name, not a Python keyword.
     """
-    if not isinstance(name, str) or not _IDENTIFIER.match(name):
+    if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name):
         raise StoryNameError(
             f"story name {name!r} is not an identifier: use letters, digits and '_', "
             "starting with a letter (e.g. busy, elevator, dailyUse)"
@@ -229,10 +231,14 @@ def check_story_name(name: str) -> str:
 
 
 def _nearest_authored(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
+    """The attribute ``name`` authored on ``prim`` or its nearest ancestor, up to and
+    including the wear root (opinions above the wear root are not wear settings)."""
     while prim and not prim.IsPseudoRoot():
         attr = prim.GetAttribute(name)
         if attr and attr.HasAuthoredValue():
             return attr
+        if has_wear_api(prim) and wear_root_of(prim) == prim:
+            return None
         prim = prim.GetParent()
     return None
 
