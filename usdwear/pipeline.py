@@ -15,6 +15,7 @@ Texture files carry a short form of that hash in their names, so
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -835,6 +836,11 @@ def process(
                 if maps is None:
                     maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
                     patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
+                    # the stories read only usage lookup, AO, texel size and position: drop
+                    # the rest of the bake (335 MB at 4096^2) while they run
+                    maps = dataclasses.replace(
+                        maps, curvature=None, world_normal=None, up_facing=None
+                    )
                 write_channels(channel_arrays(task, story, maps, patterns), folder, rel, options)
                 unchanged = False
             out.append(StoryResult(task.mesh_path, story, digest, textures, not unchanged))
