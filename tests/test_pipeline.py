@@ -6,7 +6,7 @@ import hashlib
 import shutil
 
 import pytest
-from pxr import Usd, UsdShade, UsdValidation
+from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
 from stages import write_floor_and_block, write_usage_map
 
 from usdwear import pipeline
@@ -303,3 +303,106 @@ def test_partial_runs_keep_every_other_material(shot):
             assert material.GetPath().GetParentPath().name == story
             texture = material.GetPrim().GetChild("BaseColor").GetAttribute("inputs:file").Get()
             assert texture.resolvedPath, (story, mesh)
+
+
+# --- review findings: partial, concurrent and unusual runs ----------------------------------
+
+
+def _busy_files(stage_path, mesh):
+    stage = Usd.Stage.Open(str(stage_path))
+    stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory").SetVariantSelection("busy")
+    material = _bound(stage, mesh)
+    return material.GetPrim().GetCustomDataByKey("usdwear")
+
+
+def test_output_may_not_overwrite_a_sublayer(tmp_path, shot):
+    wrapper = tmp_path / "wrapper.usda"
+    layer = Sdf.Layer.CreateNew(str(wrapper))
+    layer.subLayerPaths.append(str(shot))
+    layer.Save()
+    before = shot.read_bytes()
+    with pytest.raises(pipeline.UsageError):
+        process(wrapper, ProcessOptions(output=shot, **FAST))
+    assert shot.read_bytes() == before
+
+
+def test_concurrent_partial_runs_merge_under_the_lock(shot, monkeypatch):
+    process(shot, ProcessOptions(**FAST))
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.7, 0.2))
+    captured = {}
+    real_write = pipeline._write_overlay
+    monkeypatch.setattr(pipeline, "_write_overlay", lambda *a: captured.setdefault("a", a))
+    process(shot, ProcessOptions(only=["/Asset/Floor"], **FAST))  # run A, paused before writing
+    monkeypatch.setattr(pipeline, "_write_overlay", real_write)
+    process(shot, ProcessOptions(only=["/Asset/Block"], **FAST))  # run B finishes first
+    with pipeline._overlay_lock(shot.with_name("shot.wear.usda")):
+        real_write(*captured["a"])  # then A writes
+    overlay = shot.with_name("shot.wear.usda")
+    fresh = process(shot, ProcessOptions(**FAST))  # nothing left to do: both runs landed
+    assert fresh.textures_written == 0
+    for mesh in ("/Asset/Floor", "/Asset/Block"):
+        record = _busy_files(overlay, mesh)
+        assert all((shot.parent / p).is_file() for p in record["textures"].values())
+
+
+def test_force_with_only_keeps_the_other_meshes(shot):
+    process(shot, ProcessOptions(**FAST))
+    result = process(shot, ProcessOptions(force=True, only=["/Asset/Block"], **FAST))
+    assert result.textures_written == 8
+    overlay = shot.with_name("shot.wear.usda")
+    record = _busy_files(overlay, "/Asset/Floor")
+    assert all((shot.parent / p).is_file() for p in record["textures"].values())
+
+
+def test_unknown_only_prim_is_a_usage_error(shot):
+    assert main(["process", str(shot), "--only", "/Asset/Blok"]) == 2
+
+
+def test_primvar_usage_edit_is_detected(tmp_path):
+    from pxr import Vt
+
+    shot = write_floor_and_block(tmp_path / "primvar")
+    stage = Usd.Stage.Open(str(shot))
+    root = stage.GetPrimAtPath("/Asset")
+    root.GetAttribute("wear:usageMap").Clear()
+    root.GetAttribute("wear:story:busy:usageMap").Clear()
+    for mesh in ("/Asset/Floor", "/Asset/Block"):
+        primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath(mesh)).CreatePrimvar(
+            "wear:usage", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex
+        )
+        primvar.Set(Vt.FloatArray([0.2] * 24))
+    stage.GetRootLayer().Save()
+    process(shot, ProcessOptions(**FAST))
+    UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Asset/Block")).GetPrimvar("wear:usage").Set(
+        Vt.FloatArray([0.9] * 24)
+    )
+    stage.GetRootLayer().Save()
+    again = process(shot, ProcessOptions(**FAST))
+    assert {r.mesh_path for r in again.results if r.written} == {"/Asset/Block"}
+
+
+def test_files_usdwear_did_not_write_survive(shot):
+    process(shot, ProcessOptions(**FAST))
+    artist = shot.parent / "shot_wear" / "notes" / "reference.png"
+    artist.parent.mkdir(parents=True)
+    write_usage_map(artist)
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.1, 0.9))
+    process(shot, ProcessOptions(**FAST))
+    assert artist.is_file()
+
+
+def test_symlinked_output_folder_keeps_the_sublayer_resolvable(shot, tmp_path):
+    real = tmp_path / "real" / "deep"
+    real.mkdir(parents=True)
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    process(shot, ProcessOptions(output=link / "out.usda", **FAST))
+    stage = Usd.Stage.Open(str(link / "out.usda"))
+    assert stage.GetPrimAtPath("/Asset/Block").IsA(UsdGeom.Mesh)
+
+
+def test_binary_overlay_reruns(shot, tmp_path):
+    out = tmp_path / "out.usdc"
+    process(shot, ProcessOptions(output=out, **FAST))
+    again = process(shot, ProcessOptions(output=out, **FAST))
+    assert again.textures_written == 0 and not again.errors

@@ -22,9 +22,12 @@ import logging
 import os
 import re
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
@@ -99,6 +102,19 @@ class StoryResult:
     inputs_hash: str
     textures: dict[str, str]  # channel -> path relative to the overlay's folder ("./...")
     written: bool
+    #: UV primvar the material reads and the process options it was made with; set for
+    #: records carried over from a previous overlay (a run's own come from its task/options)
+    uv_set: str = ""
+    options: dict | None = None
+
+
+class PriorRecord(NamedTuple):
+    """What an existing overlay's material says about one (mesh, story)."""
+
+    inputs_hash: str
+    textures: dict
+    uv_set: str
+    options: dict
 
 
 @dataclass
@@ -198,6 +214,18 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
                 )
             )
         roots.append(task)
+    if options.only:
+        found = [t.mesh_path for r in roots for t in r.meshes]
+        for wanted in options.only:
+            if not any(m == wanted or m.startswith(wanted.rstrip("/") + "/") for m in found):
+                raise UsageError(
+                    f"--only {wanted}: no wear mesh at or under this prim; wear meshes: "
+                    + ", ".join(
+                        str(m.GetPath())
+                        for r in wear_settings.find_wear_roots(stage)
+                        for m in wear_settings.wear_meshes(r)
+                    )
+                )
     if options.stories:
         known = {s for r in roots for s in r.stories}
         missing = sorted(set(options.stories) - known)
@@ -282,6 +310,13 @@ def _file_digest(path: str | None) -> str:
         return f"unreadable:{path}"
 
 
+def _array_digest(values) -> str:
+    if values is None:
+        return "none"
+    values = np.ascontiguousarray(values)
+    return hashlib.sha256(values.tobytes() + str(values.shape).encode()).hexdigest()
+
+
 def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:
     """Hash of everything the (mesh, story) textures are derived from."""
     story_settings = task.stories[story]
@@ -291,11 +326,22 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
         "settings": {k: v for k, v in task.settings.as_dict().items() if "usage_map" not in k},
         "usage_scale": story_settings.usage_scale,
         "usage_map": _file_digest(story_settings.usage_map),
+        # a mesh painted through primvars:wear:usage: its values are an input too
+        "corner_usage": _array_digest(task.geometry.corner_usage if task.geometry else None),
         "texture_format": options.texture_format,
         "resolution": options.resolution or task.settings.resolution,
     }
     text = json.dumps(record, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def recorded_options_of(options: ProcessOptions) -> dict:
+    """The options a material records (what changes its output besides its inputs)."""
+    return {
+        "resolution": int(options.resolution or 0),
+        "aoRays": int(options.ao_rays),
+        "textureFormat": options.texture_format,
+    }
 
 
 def recorded_options(record: dict | None) -> ProcessOptions:
@@ -479,8 +525,8 @@ def write_channels(channels, folder: Path, relative: dict, options) -> None:
 # --- author --------------------------------------------------------------------------------
 
 
-def _previous_records(overlay: Path) -> dict:
-    """(mesh path, story) -> (inputs hash, textures) recorded by an existing overlay."""
+def _previous_records(overlay: Path) -> dict[tuple[str, str], PriorRecord]:
+    """(mesh path, story) -> PriorRecord of every material an existing overlay holds."""
     if not overlay.is_file():
         return {}
     # OpenAsAnonymous reads the file afresh: FindOrOpen could return a layer cached by an
@@ -494,10 +540,14 @@ def _previous_records(overlay: Path) -> dict:
         spec = layer.GetObjectAtPath(path)
         if isinstance(spec, Sdf.PrimSpec) and spec.typeName == "Material":
             data = dict(spec.customData).get(PROVENANCE_KEY)
-            if data:
-                records[(data["mesh"], data["story"])] = (
+            if data and "inputsHash" in data and "textures" in data:
+                reader = layer.GetPrimAtPath(path.AppendChild("TexCoordReader"))
+                varname = reader.attributes.get("inputs:varname") if reader else None
+                records[(data["mesh"], data["story"])] = PriorRecord(
                     data["inputsHash"],
                     dict(data["textures"]),
+                    str(varname.default) if varname is not None else "",
+                    dict(data.get("options", {})),
                 )
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
@@ -585,7 +635,10 @@ def author_overlay(
     layer = Sdf.Layer.CreateAnonymous(".usda")
     UsdUtils.CopyLayerMetadata(source_layer, layer)
     layer.subLayerPaths.clear()
-    rel_source = "./" + Path(os.path.relpath(source.resolve(), overlay.resolve().parent)).as_posix()
+    # lexical paths, as USD anchors them: resolving symlinks here would point the sublayer
+    # somewhere else once USD applies it to the overlay's own (unresolved) folder
+    relative = os.path.relpath(os.path.abspath(source), os.path.dirname(os.path.abspath(overlay)))
+    rel_source = "./" + Path(relative).as_posix()
     layer.customLayerData = {PROVENANCE_KEY: {"version": usdwear.__version__, "source": rel_source}}
     # authored without the source composed in: only overs are written, and an anonymous layer
     # would resolve the relative sublayer against the working directory
@@ -612,20 +665,16 @@ def author_overlay(
                         "mesh": task.mesh_path,
                         "version": usdwear.__version__,
                         "textures": result.textures,
-                        "options": {
-                            "resolution": int(options.resolution or 0),
-                            "aoRays": int(options.ao_rays),
-                            "textureFormat": options.texture_format,
-                        },
+                        "options": result.options or recorded_options_of(options),
                     }
                     textures = {c: "./" + p for c, p in result.textures.items()}
                     exr = any(p.endswith(".exr") for p in textures.values())
                     material = _author_material(
                         stage,
                         f"{scope}/{task.mesh_id}",
-                        task.geometry.extras.get("uv_set", task.settings.uv_set)
-                        if task.geometry is not None
-                        else task.settings.uv_set,
+                        result.uv_set
+                        or (task.geometry.extras.get("uv_set") if task.geometry else None)
+                        or task.settings.uv_set,
                         textures,
                         meta,
                         exr,
@@ -767,18 +816,87 @@ def debug_maps(
 # --- process -------------------------------------------------------------------------------
 
 
-def _remove_unreferenced(folder: Path, keep: set[str]) -> int:
-    """Delete texture files under ``folder`` that the new overlay no longer references."""
-    removed = 0
-    if not folder.is_dir():
-        return 0
-    for path in folder.rglob("*"):
-        if path.is_file() and ".cache" not in path.relative_to(folder).parts:
-            rel = path.relative_to(folder).as_posix()
-            if rel not in keep and path.suffix in (".png", ".exr"):
-                path.unlink()
-                removed += 1
-    return removed
+def _refuse_overwriting_inputs(stage: Usd.Stage, overlay: Path) -> None:
+    """UsageError if ``overlay`` is any layer the stage is built from (root or sublayer)."""
+    target = os.path.realpath(overlay)
+    for layer in stage.GetUsedLayers():
+        if layer.realPath and os.path.realpath(layer.realPath) == target:
+            raise UsageError(
+                f"{overlay}: is a layer of the source stage ({layer.identifier}); the output "
+                "would overwrite it: pick another -o"
+            )
+
+
+@contextmanager
+def _overlay_lock(overlay: Path) -> Iterator[None]:
+    """Exclusive lock of one overlay between concurrent ``process`` runs (farm scale-out with
+    ``--only``): each re-reads the overlay under the lock and merges into it."""
+    import fcntl
+
+    overlay.parent.mkdir(parents=True, exist_ok=True)
+    with open(overlay.parent / f".{overlay.name}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, options) -> None:
+    """Merge this run's records with the overlay on disk, author it and clean up (locked).
+
+    Every (mesh, story) this run did not produce (``--only``/``--story``, or another run that
+    finished meanwhile) keeps what the overlay on disk records for it. Only texture files
+    the overlay on disk referenced and the new one does not are deleted: never unknown files
+    (an artist's, or a concurrent run's not yet authored).
+    """
+    current = _previous_records(overlay)
+    merged = dict(records)
+    everything = roots
+    if options.only or options.stories or current.keys() - records.keys():
+        everything = collect(stage, ProcessOptions())
+    for root in everything:
+        for task in root.meshes:
+            for story in root.stories:
+                prior = current.get((task.mesh_path, story))
+                if (task.mesh_path, story) in merged or prior is None:
+                    continue
+                if all((overlay.parent / p).is_file() for p in prior.textures.values()):
+                    merged[(task.mesh_path, story)] = StoryResult(
+                        task.mesh_path,
+                        story,
+                        prior.inputs_hash,
+                        prior.textures,
+                        False,
+                        uv_set=prior.uv_set,
+                        options=prior.options,
+                    )
+    layer = author_overlay(source, overlay, everything, merged, options)
+    if overlay.suffix == ".usda" and overlay.is_file():
+        unchanged = overlay.read_bytes() == layer.ExportToString().encode()
+    else:
+        unchanged = False
+    if not unchanged:
+        save_layer_atomically(layer, overlay)
+    kept = {p for r in merged.values() for p in r.textures.values()}
+    for prior in current.values():
+        for path in prior.textures.values():
+            if path not in kept and _is_texture_path(path):
+                (overlay.parent / path).unlink(missing_ok=True)
+
+
+_TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr)$")
+
+
+def _is_texture_path(path: str) -> bool:
+    """True for paths usdwear itself names (``.../<mesh_id>.<hash12>.<channel>.<ext>``) that
+    stay inside the overlay's folder."""
+    parts = Path(path).parts
+    return (
+        ".." not in parts
+        and not Path(path).is_absolute()
+        and bool(_TEXTURE_NAME.match(parts[-1] if parts else ""))
+    )
 
 
 def process(
@@ -795,9 +913,8 @@ def process(
     started = time.monotonic()
     source = Path(stage_path)
     overlay = Path(options.output) if options.output else default_overlay_path(source)
-    if overlay.resolve() == source.resolve():
-        raise UsageError(f"{overlay}: the output would overwrite the source stage; pick -o")
     stage = open_stage(source)
+    _refuse_overwriting_inputs(stage, overlay)
     result = ProcessResult(source=str(source), overlay=str(overlay))
 
     roots = collect(stage, options)
@@ -806,7 +923,7 @@ def process(
             f"{source}: no prim carries WearAPI; apply it first: usdwear apply PRIM {source}"
         )
     scene, geometry_errors = extract_geometry(stage, roots)
-    previous = {} if options.force else _previous_records(overlay)
+    previous = _previous_records(overlay)  # --force re-derives, but keeps what it does not touch
     folder_name = texture_folder_name(overlay)
     folder = overlay.parent / folder_name
     cache = BakeCache(cache_directory(options, overlay))
@@ -831,7 +948,7 @@ def process(
             rel = texture_paths(root, task, story, digest, options)
             textures = {c: f"{folder_name}/{p}" for c, p in rel.items()}
             prior = previous.get((task.mesh_path, story))
-            unchanged = prior and prior[0] == digest
+            unchanged = prior and prior[0] == digest and not options.force
             if not (unchanged and all((folder / p).is_file() for p in rel.values())):
                 if maps is None:
                     maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
@@ -848,7 +965,8 @@ def process(
 
     progress.start("process", len(tasks))
     jobs = max(1, int(options.jobs))
-    with ThreadPoolExecutor(jobs) as pool:
+    pool = ThreadPoolExecutor(jobs)
+    try:
         futures = [pool.submit(run_mesh, item) for item in tasks]
         for future in futures:
             try:
@@ -871,36 +989,18 @@ def process(
                 else:
                     result.textures_skipped += n
             progress.advance()
+    except BaseException:
+        # Ctrl-C or a failure: meshes not started yet are dropped, not run to the end
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     progress.finish()
 
     if not result.errors:
         # with errors the previous overlay stays: writing one without the failed meshes would
         # drop their materials from every shot that uses it (the summary says NOT updated)
-        everything = roots
-        if options.only or options.stories:
-            # --only / --story re-derive a subset: every other (mesh, story) keeps what the
-            # previous overlay recorded for it, so a partial run never drops materials
-            everything = collect(stage, ProcessOptions())
-            for root in everything:
-                for task in root.meshes:
-                    for story in root.stories:
-                        prior = previous.get((task.mesh_path, story))
-                        if (task.mesh_path, story) in records or prior is None:
-                            continue
-                        if all((overlay.parent / p).is_file() for p in prior[1].values()):
-                            records[(task.mesh_path, story)] = StoryResult(
-                                task.mesh_path, story, prior[0], prior[1], False
-                            )
-        layer = author_overlay(source, overlay, everything, records, options)
-        text = layer.ExportToString()
-        if not (overlay.is_file() and overlay.read_text() == text):
-            save_layer_atomically(layer, overlay)
+        with _overlay_lock(overlay):
+            _write_overlay(stage, source, overlay, roots, records, options)
         result.overlay_written = True
-        keep = {
-            Path(p).relative_to(folder_name).as_posix()
-            for r in records.values()
-            for p in r.textures.values()
-        }
-        _remove_unreferenced(folder, keep)
     result.seconds = time.monotonic() - started
     return result
