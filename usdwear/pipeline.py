@@ -196,14 +196,15 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
         taken = set()
         for mesh in wear_settings.wear_meshes(root):
             mesh_path = str(mesh.GetPath())
-            if options.only and not any(
-                mesh_path == p or mesh_path.startswith(p.rstrip("/") + "/") for p in options.only
-            ):
-                continue
+            # ids are given over every mesh of the root, so --only cannot change them
             mesh_id = path_id(mesh.GetPath().MakeRelativePath(root.GetPath()))
             while mesh_id in taken:  # paths that differ only in unsafe characters
                 mesh_id += "_"
             taken.add(mesh_id)
+            if options.only and not any(
+                mesh_path == p or mesh_path.startswith(p.rstrip("/") + "/") for p in options.only
+            ):
+                continue
             task.meshes.append(
                 MeshTask(
                     root_path=task.path,
@@ -323,7 +324,12 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
     record = {
         "pipeline": PIPELINE_VERSION,
         "bake": bake_key,
-        "settings": {k: v for k, v in task.settings.as_dict().items() if "usage_map" not in k},
+        # the usage map enters by content below; the default story changes no texture
+        "settings": {
+            k: v
+            for k, v in task.settings.as_dict().items()
+            if "usage_map" not in k and k != "default_story"
+        },
         "usage_scale": story_settings.usage_scale,
         "usage_map": _file_digest(story_settings.usage_map),
         # a mesh painted through primvars:wear:usage: its values are an input too
