@@ -151,8 +151,8 @@ DIRT_COVER = {"stain": 0.7, "film": 0.55, "deposit": 0.12}
 
 # --- dust (3.2.2) -----------------------------------------------------------------------------
 DUST_NOISE_SIZE = 0.3
-DUST_NOISE_RANGE = (0.2, 0.7)
-DUST_AMOUNT = 0.9
+DUST_NOISE_RANGE = (-0.5, 1.2)  # gentle variation: a film, not clouds
+DUST_AMOUNT = 0.6  # dust greys the paint; it never hides it
 
 
 #: changes whenever the filters change what a PatternCache holds, so stored caches recompute

@@ -24,7 +24,7 @@ from usdwear.wear.masks import PatternCache, WearParameters, precompute_patterns
 log = logging.getLogger(__name__)
 
 #: bump when precompute_patterns changes what it returns
-PATTERN_VERSION = "3"
+PATTERN_VERSION = "4"
 _SUFFIX = ".patterns.pkl"
 
 
