@@ -64,11 +64,17 @@ def test_no_usage_floor_shows_paint_and_dust_only():
     params = WearParameters(paint_color=(0.5, 0.1, 0.1))
     patterns = precompute_patterns(maps, params)
     masks, channels = derive(maps, step_usage(N, 0.0), params, patterns=patterns)
-    no_dust = masks.dust == 0
-    assert no_dust.any()
-    assert np.allclose(channels.base_color[no_dust], patterns.paint.base_color[no_dust])
-    dusty = masks.dust > 0.5
-    assert (channels.base_color[dusty].mean(axis=-1) > 0.3).all()  # lighter than red paint
+    # nothing but paint under a film of dust: no wear, no dirt
+    assert masks.edge_wear.max() == 0
+    assert max(masks.dirt_stain.max(), masks.dirt_film.max(), masks.dirt_deposit.max()) == 0
+    dust = masks.dust[..., None]
+    expected = patterns.paint.base_color * (1 - dust) + patterns.dust.base_color * dust
+    assert np.allclose(channels.base_color, expected, atol=1e-5)
+    assert masks.dust.min() > 0  # an untouched open floor gathers dust all over
+    dusty = masks.dust > 0.3
+    assert dusty.any()
+    lighter = channels.base_color.mean(axis=-1) > patterns.paint.base_color.mean(axis=-1)
+    assert lighter[dusty].all()  # dust lightens the dark red paint
 
 
 def test_worn_through_paint_exposes_the_under_material():
