@@ -206,7 +206,13 @@ def _add_process(sub):
     )
     p.add_argument("--resolution", type=int, help="override wear:resolution for every mesh")
     p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
-    p.add_argument("--jobs", type=int, default=1, help="meshes processed in parallel")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="meshes processed in parallel (default 1: rays and noise already use every "
+        "core; more jobs overlap the single-threaded parts at the cost of memory)",
+    )
     p.add_argument(
         "--format",
         choices=("png", "exr"),
@@ -327,6 +333,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="usdwear",
         description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
         "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
+        epilog="exit codes: 0 success, 1 content problems (validation failures, processing "
+        "errors), 2 usage errors or tool failures. Environment: USDWEAR_CACHE (bake and "
+        "pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process may use), "
+        "USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     parser.add_argument("-v", "--verbose", action="store_true", help="show info logs")
