@@ -57,6 +57,17 @@ def define_box(stage, path, size, center) -> UsdGeom.Mesh:
     return mesh
 
 
+def bind_artist_material(stage, path: str, meshes) -> UsdShade.Material:
+    """A plain UsdPreviewSurface bound directly on ``meshes``: what story variants must beat."""
+    material = UsdShade.Material.Define(stage, path)
+    shader = UsdShade.Shader.Define(stage, f"{path}/Surface")
+    shader.CreateIdAttr("UsdPreviewSurface")
+    material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+    for mesh in meshes:
+        UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath(mesh)).Bind(material)
+    return material
+
+
 def write_usage_map(path: Path, centre=(0.5, 0.5), size: int = 32) -> Path:
     """A soft radial usage blob, 8-bit grey PNG."""
     rows, cols = np.mgrid[0:size, 0:size] / size
@@ -84,12 +95,7 @@ def write_floor_and_block(folder: Path, *, up_axis="Z", meters_per_unit=1.0) -> 
     else:
         define_box(stage, "/Asset/Floor", (4 * k, 0.2 * k, 4 * k), (0, -0.1 * k, 0))
         define_box(stage, "/Asset/Block", (k, k, k), (0, 0.5 * k, 0))
-    material = UsdShade.Material.Define(stage, "/Asset/Looks/Artist")
-    shader = UsdShade.Shader.Define(stage, "/Asset/Looks/Artist/Surface")
-    shader.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
-    for mesh in ("/Asset/Floor", "/Asset/Block"):
-        UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath(mesh)).Bind(material)
+    bind_artist_material(stage, "/Asset/Looks/Artist", ("/Asset/Floor", "/Asset/Block"))
     (folder / "maps").mkdir(exist_ok=True)
     write_usage_map(folder / "maps" / "default.png")
     write_usage_map(folder / "maps" / "busy.png", centre=(0.45, 0.7))
@@ -110,12 +116,7 @@ def write_instanced_set(folder: Path) -> Path:
     asset.SetDefaultPrim(root)
     define_box(asset, "/Chair/Seat", (1, 1, 0.2), (0, 0, 0.5))
     define_box(asset, "/Chair/Leg", (0.1, 0.1, 0.4), (0, 0, 0.2))
-    material = UsdShade.Material.Define(asset, "/Chair/Looks/Artist")
-    shader = UsdShade.Shader.Define(asset, "/Chair/Looks/Artist/Surface")
-    shader.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
-    for mesh in ("/Chair/Seat", "/Chair/Leg"):
-        UsdShade.MaterialBindingAPI.Apply(asset.GetPrimAtPath(mesh)).Bind(material)
+    bind_artist_material(asset, "/Chair/Looks/Artist", ("/Chair/Seat", "/Chair/Leg"))
     (folder / "maps").mkdir(exist_ok=True)
     write_usage_map(folder / "maps" / "chair.png")
     settings.apply_wear(root, usage_map="./maps/chair.png", resolution=16)

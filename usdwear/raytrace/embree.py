@@ -98,19 +98,25 @@ class RayScene:
         with ThreadPoolExecutor(self.workers) as pool:
             list(pool.map(lambda c: fn(*c), chunks))
 
+    @staticmethod
+    def _rays(origins, directions, max_distance):
+        """Contiguous float32 (k, 3) origins and directions and (k,) finite max distances."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        dists = np.broadcast_to(np.asarray(max_distance, np.float32), (len(origins),))
+        # embree wants a finite tfar
+        return origins, directions, np.ascontiguousarray(np.minimum(dists, np.float32(1e30)))
+
     def occluded(self, origins, directions, max_distance=np.inf) -> np.ndarray:
         """(k,) bool: does each ray hit anything within ``max_distance``.
 
         ``origins``, ``directions`` : (k, 3); ``max_distance`` : float or (k,).
         """
-        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
-        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        origins, directions, dists = self._rays(origins, directions, max_distance)
         count = len(origins)
         result = np.zeros(count, dtype=bool)
         if self._empty or count == 0:
             return result
-        dists = np.broadcast_to(np.asarray(max_distance, np.float32), (count,))
-        dists = np.ascontiguousarray(np.minimum(dists, np.float32(1e30)))
 
         def run(start, stop):
             hit = self._scene.run(
@@ -126,8 +132,7 @@ class RayScene:
 
     def intersect(self, origins, directions, max_distance=np.inf) -> RayHits:
         """Closest hit of each ray within ``max_distance`` (see :class:`RayHits`)."""
-        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
-        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        origins, directions, dists = self._rays(origins, directions, max_distance)
         count = len(origins)
         triangle = np.full(count, -1, np.int32)
         mesh = np.full(count, -1, np.int32)
@@ -136,8 +141,6 @@ class RayScene:
         distance = np.full(count, np.inf, np.float32)
         if self._empty or count == 0:
             return RayHits(triangle, mesh, u, v, distance)
-        dists = np.broadcast_to(np.asarray(max_distance, np.float32), (count,))
-        dists = np.ascontiguousarray(np.minimum(dists, np.float32(1e30)))
 
         def run(start, stop):
             out = self._scene.run(
