@@ -182,44 +182,39 @@ def _blend(into: np.ndarray, top: np.ndarray, mask: np.ndarray) -> None:
     into += step
 
 
-def _relief(sample, rows: slice) -> np.ndarray:
-    """Rows of ``sample.relief()`` without computing the whole map."""
-    out = sample.height[rows] * np.float32(1.0 / sample.relief_depth) + np.float32(0.5)
-    return np.clip(out, 0.0, 1.0, out=out)
-
-
 def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows: slice, out):
     """Composite rows ``rows`` into ``out`` (base_color, roughness, occlusion, height arrays
     of the whole map); ``masks`` hold those rows only. Per texel, so blocks give the same
     bytes as the whole map."""
-    under, coat = patterns.under, patterns.paint
+    under, coat = patterns.under.rows(rows), patterns.paint.rows(rows)
     wear = masks.edge_wear
     keep = np.float32(1.0) - wear
     color = out["base_color"][rows]
     roughness = out["roughness"][rows]
     height = out["height"][rows]
-    color[...] = coat.base_color[rows]
-    roughness[...] = coat.roughness[rows]
-    height[...] = coat.height[rows]
+    color[...] = coat.base_color
+    roughness[...] = coat.roughness
+    height[...] = coat.height
     for level in DIRT_LEVELS:
-        sample = patterns.dirt[level]
+        sample = patterns.dirt[level].rows(rows)
         mask = masks.dirt(level)
-        _blend(color, sample.base_color[rows], mask)
-        _blend(roughness, sample.roughness[rows], mask)
-        height += sample.height[rows] * (mask * keep)
+        _blend(color, sample.base_color, mask)
+        _blend(roughness, sample.roughness, mask)
+        height += sample.height * (mask * keep)
+        del sample
     # exposed under-surface on top of the dirt: the coat (and what sat on it) is gone there
-    _blend(color, under.base_color[rows], wear)
-    _blend(roughness, under.roughness[rows], wear)
-    _blend(height, under.height[rows], wear)
-    dust = patterns.dust
-    _blend(color, dust.base_color[rows], masks.dust)
-    _blend(roughness, dust.roughness[rows], masks.dust)
-    height += dust.height[rows] * masks.dust
+    _blend(color, under.base_color, wear)
+    _blend(roughness, under.roughness, wear)
+    _blend(height, under.height, wear)
+    dust = patterns.dust.rows(rows)
+    _blend(color, dust.base_color, masks.dust)
+    _blend(roughness, dust.roughness, masks.dust)
+    height += dust.height * masks.dust
     np.clip(color, 0.0, 1.0, out=color)
     np.clip(roughness, 0.0, 1.0, out=roughness)
 
-    relief = _relief(coat, rows)
-    _blend(relief, _relief(under, rows), wear)
+    relief = coat.relief()
+    _blend(relief, under.relief(), wear)
     cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
     occlusion = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
     occlusion *= np.float32(1.0) - np.float32(MICRO_OCCLUSION) * cavity

@@ -41,7 +41,7 @@ from usdwear.usd.stage_io import open_stage, save_layer_atomically
 log = logging.getLogger(__name__)
 
 #: bump when a change to derivation makes old textures wrong (forces re-processing)
-PIPELINE_VERSION = "3"
+PIPELINE_VERSION = "4"
 PROVENANCE_KEY = "usdwear"
 MATERIALS_SCOPE = "WearMaterials"
 COLLECTION_PREFIX = "wear_"

@@ -35,11 +35,14 @@ def paint(
     *,
     pattern_scale: float,
     seed: int,
+    mean_under_roughness: float | None = None,
 ) -> MaterialSample:
     """Paint coat of linear RGB ``paint_color`` over ``under`` (each component clamped to albedo).
 
     Returns a MaterialSample whose height is measured from the same nominal surface as
     ``under`` (so ``paint.height - under.height`` is the coat thickness, >= 0).
+    The coat's roughness follows ``under.roughness`` around its mean; pass the mean of the
+    whole map as ``mean_under_roughness`` when ``under`` and ``position`` are a row block.
     """
     position = check_position(position)
     color = np.clip(np.asarray(paint_color, dtype=np.float32).reshape(3), *ALBEDO_RANGE)
@@ -52,7 +55,10 @@ def paint(
     )
     # never below the under-surface: the coat covers it
     height = np.maximum(height + np.float32(PAINT_THICKNESS), under.height + np.float32(1e-6))
-    mean_under = np.float32(under.roughness.mean()) if under.roughness.size else np.float32(0)
+    if mean_under_roughness is not None:
+        mean_under = np.float32(mean_under_roughness)
+    else:
+        mean_under = np.float32(under.roughness.mean()) if under.roughness.size else np.float32(0)
     roughness = np.float32(ROUGHNESS) + np.float32(ROUGHNESS_KEPT) * (under.roughness - mean_under)
     return MaterialSample(
         base_color=base,

@@ -32,6 +32,15 @@ class MaterialSample:
     height: np.ndarray
     relief_depth: float
 
+    def rows(self, rows: slice = slice(None)) -> MaterialSample:
+        """Rows ``rows`` of every map as float32 (views when stored as float32)."""
+        return MaterialSample(
+            base_color=np.asarray(self.base_color[rows], dtype=np.float32),
+            roughness=np.asarray(self.roughness[rows], dtype=np.float32),
+            height=np.asarray(self.height[rows], dtype=np.float32),
+            relief_depth=self.relief_depth,
+        )
+
     def relief(self) -> np.ndarray:
         """(N, N) float32 unitless relief in [0, 1]: 0 deep pits / grooves, 1 peaks."""
         out = self.height * np.float32(1.0 / self.relief_depth) + np.float32(0.5)

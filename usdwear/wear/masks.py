@@ -36,8 +36,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from usdwear.bake.maps import BakedMaps
-from usdwear.materials import UNDER_MATERIALS, MaterialSample, dirt, dust, paint
-from usdwear.materials.dirt import DIRT_LEVELS
+from usdwear.materials import UNDER_MATERIALS, MaterialSample, paint
+from usdwear.materials.dirt import DIRT_LEVELS, DUST, ClumpLayer, clump_options
 from usdwear.materials.sample import ALBEDO_RANGE
 from usdwear.wear import noise, ops
 from usdwear.wear.usage import UsageInputError
@@ -156,7 +156,22 @@ DUST_AMOUNT = 0.6  # dust greys the paint; it never hides it
 
 
 #: changes whenever the filters change what a PatternCache holds, so stored caches recompute
-PATTERNS_FORMAT = "walk-abrasion-2"
+PATTERNS_FORMAT = "walk-abrasion-3-compact"
+#: the (N, N) float32 maps of a PatternCache besides materials and the slope warp
+_PATTERN_MAPS = (
+    "exposure",
+    "walk_reach",
+    "walk_grunge",
+    "grunge_high",
+    "grunge_low",
+    "edge_filter_high",
+    "edge_filter_low",
+    "stairs_filter",
+    "dirt_base",
+    "dirt_keep",
+    "dirt_grunge",
+    "dust_base",
+)
 
 
 class PatternMismatchError(UsageInputError):
@@ -220,26 +235,20 @@ class PatternCache:
     resolution: int
     under: MaterialSample
     paint: MaterialSample
-    dirt: dict[str, MaterialSample]
-    dust: MaterialSample
+    dirt: dict[str, ClumpLayer]
+    dust: ClumpLayer
     usage_warp: ops.SlopeWarp
-    wall: np.ndarray
-    dirt_hold: np.ndarray
     exposure: np.ndarray
-    edge_base: np.ndarray
-    walk_field: np.ndarray
+    walk_reach: np.ndarray
     walk_grunge: np.ndarray
-    walk_edge: np.ndarray
     grunge_high: np.ndarray
     grunge_low: np.ndarray
-    grunge_stairs: np.ndarray
     edge_filter_high: np.ndarray
     edge_filter_low: np.ndarray
     stairs_filter: np.ndarray
     dirt_base: np.ndarray
-    dirt_edge_keep: np.ndarray
+    dirt_keep: np.ndarray
     dirt_grunge: np.ndarray
-    dirt_breakup: np.ndarray
     dust_base: np.ndarray
     #: what the filters computed when these arrays were made (see :data:`PATTERNS_FORMAT`)
     format_version: str = field(default="")
@@ -260,7 +269,7 @@ class PatternCache:
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray) and value.ndim == 2:
                 out[f"pattern_{f.name}"] = value
-        out["pattern_under_relief"] = self.under.relief()
+        out["pattern_under_relief"] = self.under.rows().relief()
         return out
 
 
@@ -409,168 +418,303 @@ class _NoiseTexels:
         return self.expand(noise.worley(self.points, **options))
 
 
-def precompute_patterns(maps: BakedMaps, params: WearParameters) -> PatternCache:
+def _allocate_in_memory(name: str, shape: tuple, dtype) -> np.ndarray:
+    return np.empty(shape, dtype=dtype)
+
+
+#: storage dtype of material colour and roughness in a PatternCache: float16 keeps ~3 decimal
+#: digits in [0, 1], far finer than the 8-bit textures they end up in, for half the bytes
+MATERIAL_STORAGE_DTYPE = np.float16
+
+
+class _BlockTexels(_NoiseTexels):
+    """:class:`_NoiseTexels` of one row block, with the skip decision made on the whole map
+    (``used`` rows of the block, ``unused_point`` the one position of every unused texel)."""
+
+    def __init__(self, position, used, unused_point):
+        self.position = position
+        self.used = used
+        if used is not None:
+            self.points = np.concatenate([position[used], unused_point])[None]
+
+
+def _unused_texels(position: np.ndarray, triangle: np.ndarray):
+    """``(used (N, N) bool, (1, 3) position of every unused texel)`` when the noise may skip
+    the unused texels (see :class:`_NoiseTexels`), else ``(None, None)``."""
+    unused = np.asarray(triangle) < 0
+    if unused.mean() < NOISE_SKIP_MIN_FRACTION:
+        return None, None
+    rest = position[unused]
+    if not (rest == rest[0]).all():
+        return None, None
+    return ~unused, rest[:1].copy()
+
+
+def precompute_patterns(
+    maps: BakedMaps,
+    params: WearParameters,
+    *,
+    block_rows: int | None = None,
+    allocate=None,
+) -> PatternCache:
     """Everything of the wear filters that does not depend on the story (see module doc).
 
     Costs a handful of 3D noise evaluations over the texels; reuse the result for every story
-    of the mesh (and cache it on disk beside the bake if you like: it is a pure function of
-    ``maps`` and ``params``).
+    of the mesh (:mod:`usdwear.wear.pattern_store` keeps it on disk). Per-texel work (noise,
+    materials, their combinations) runs in row blocks of ``block_rows`` rows (default about
+    :data:`BLOCK_TEXELS` texels) on the noise threads, each block written straight into its
+    rows of the results; only the filters that need whole maps (the edge-spread blur, the
+    slope warp's gradient, the mean under-material roughness) hold an (N, N) float32 map. The
+    bytes do not depend on ``block_rows`` or the thread count.
+
+    ``allocate(name, shape, dtype)`` makes each result array (default: ``np.empty``); it may
+    return any object that takes ``out[rows] = block`` and gives ``out[rows]`` back (a file
+    region, so a 4096^2 mesh never holds its patterns in memory).
     """
+    allocate = allocate or _allocate_in_memory
     n = maps.resolution
     position = np.asarray(maps.position, dtype=np.float32)
     s = float(params.pattern_scale)
     seed = int(params.seed)
     one = np.float32(1.0)
-    texels = _NoiseTexels(position, maps.triangle)
+    floor = np.float32(GRUNGE_FLOOR)
+    used, unused_point = _unused_texels(position, maps.triangle)
+    step = int(block_rows) if block_rows else max(1, BLOCK_TEXELS // max(n, 1))
+    if step < 1:
+        raise UsageInputError("block_rows", block_rows, "must be >= 1")
 
     under_fn = UNDER_MATERIALS[params.under_material]
     texels_per_metre = _texels_per_metre(maps)
     texel_size = 1.0 / texels_per_metre if texels_per_metre > 0 else 0.0
+    under_options = {"pattern_scale": s, "seed": seed, "texel_size": texel_size}
     if params.under_material == "wood":
-        under = texels.material(
-            under_fn,
-            pattern_scale=s,
-            seed=seed,
-            grain_axis=params.grain_axis,
-            texel_size=texel_size,
-        )
+        under_options["grain_axis"] = params.grain_axis
         low_stretch = tuple(LOW_GRAIN_STRETCH if a == params.grain_axis else 1.0 for a in range(3))
     else:
-        under = texels.material(under_fn, pattern_scale=s, seed=seed, texel_size=texel_size)
         low_stretch = (1.0, 1.0, 1.0)
-    # on every texel: the coat's roughness follows the mean of the whole under-material map
-    coat = paint(under, params.paint_color, position, pattern_scale=s, seed=seed)
-    dirt_samples = {
-        level: texels.material(dirt, level=level, pattern_scale=s, seed=seed)
-        for level in DIRT_LEVELS
+
+    # whole-map filter 1: wear spreads out from convex edges (a blur, normalised by its max)
+    convex_map = ops.levels(
+        np.clip(np.asarray(maps.curvature, dtype=np.float32), -1.0, 1.0),
+        in_low=0.0,
+        in_high=CURVATURE_FULL,
+    )
+    spread_map = ops.gaussian_blur(convex_map, EDGE_SPREAD * s * texels_per_metre)
+    del convex_map
+    spread_map *= np.float32(EDGE_SPREAD_WEIGHT / max(float(spread_map.max()), 1e-6))
+
+    color_dtype = MATERIAL_STORAGE_DTYPE
+    out = {
+        "under.base_color": allocate("under.base_color", (n, n, 3), color_dtype),
+        "under.roughness": allocate("under.roughness", (n, n), color_dtype),
+        "under.height": allocate("under.height", (n, n), np.float32),
     }
-    dust_sample = texels.material(dust, pattern_scale=s, seed=seed)
-    relief = under.relief()
+    clump_kinds = (*DIRT_LEVELS, DUST)
+    for kind in clump_kinds:
+        out[f"clumps.{kind}"] = allocate(f"clumps.{kind}", (n, n), np.float32)
+    for name in _PATTERN_MAPS:
+        out[name] = allocate(name, (n, n), np.float32)
+    # whole-map inputs of the later filters: the paint reads the mean under roughness, the
+    # slope warp the gradient of its grunge
+    under_roughness = np.empty((n, n), dtype=np.float32)
+    slope_grunge = np.empty((n, n), dtype=np.float32)
+    relief_depths = set()
 
-    ao = np.clip(np.asarray(maps.ao, dtype=np.float32), 0.0, 1.0)
-    curvature = np.clip(np.asarray(maps.curvature, dtype=np.float32), -1.0, 1.0)
-    up = np.clip(np.asarray(maps.up_facing, dtype=np.float32), -1.0, 1.0)
-    convex = ops.levels(curvature, in_low=0.0, in_high=CURVATURE_FULL)
+    def texels_of(rows: slice) -> _BlockTexels:
+        return _BlockTexels(position[rows], None if used is None else used[rows], unused_point)
 
-    # box B: steep faces. Walls by |up|; dirt and dust need an up-facing surface to rest on.
-    wall = one - ops.smoothstep(np.abs(up), *WALL_UP_RANGE)
-    dirt_hold = ops.smoothstep(up, *DIRT_HOLD_UP_RANGE)
+    def filters(first: int, last: int) -> None:
+        rows = slice(first, last)
+        texels = texels_of(rows)
+        under = texels.material(under_fn, **under_options)
+        relief_depths.add(under.relief_depth)
+        out["under.base_color"][rows] = under.base_color
+        out["under.roughness"][rows] = under.roughness
+        out["under.height"][rows] = under.height
+        under_roughness[rows] = under.roughness
+        relief = under.relief()
+        del under
+        for kind in clump_kinds:
+            out[f"clumps.{kind}"][rows] = texels.fbm(
+                **clump_options(kind, pattern_scale=s, seed=seed)
+            )
 
-    # boxes A-C: exposure and edge shape, the under-material's relief shaping both
-    ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
-    exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
-    exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
-    spread_px = EDGE_SPREAD * s * texels_per_metre
-    spread = ops.gaussian_blur(convex, spread_px)
-    spread *= np.float32(EDGE_SPREAD_WEIGHT / max(float(spread.max()), 1e-6))
-    edge_core = np.maximum(convex, spread)
-    edge_shape = ops.clamp01(
-        edge_core + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5))
-    )
-    edge_base = edge_shape * exposure
+        ao = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
+        curvature = np.clip(np.asarray(maps.curvature[rows], dtype=np.float32), -1.0, 1.0)
+        up = np.clip(np.asarray(maps.up_facing[rows], dtype=np.float32), -1.0, 1.0)
+        convex = ops.levels(curvature, in_low=0.0, in_high=CURVATURE_FULL)
 
-    # box D: grunges (standard for high use, grain-following for low use, own one for stairs)
-    blotches = texels.fbm(scale=s * HIGH_GRUNGE_SIZE, seed=seed + 101, octaves=4)
-    chips = texels.worley(scale=s * HIGH_GRUNGE_SIZE * 0.3, seed=seed + 102)
-    grunge_high = ops.levels(
-        np.float32(0.65) * blotches + np.float32(0.35) * chips, in_low=0.3, in_high=0.7
-    )
-    grain = texels.fbm(scale=s * LOW_GRUNGE_SIZE, seed=seed + 103, octaves=3, stretch=low_stretch)
-    grunge_low = ops.levels(
-        np.float32(0.55) * grain + np.float32(0.45) * relief, in_low=0.25, in_high=0.75
-    )
-    grunge_stairs = ops.levels(
-        texels.fbm(scale=s * STAIRS_GRUNGE_SIZE, seed=seed + 104, octaves=3),
-        in_low=0.3,
-        in_high=0.7,
-    )
-    floor = np.float32(GRUNGE_FLOOR)
-    high_pattern = ops.lerp(grunge_high, grunge_low, wall * np.float32(WALL_PATTERN_MIX))
-    edge_filter_high = ops.histogram_scan(
-        edge_base * (floor + (one - floor) * high_pattern),
-        position=HIGH_WEAR_LEVEL,
-        contrast=HIGH_WEAR_CONTRAST,
-    )
-    edge_filter_low = ops.histogram_scan(
-        edge_base * (floor + (one - floor) * grunge_low),
-        position=LOW_WEAR_LEVEL,
-        contrast=LOW_WEAR_CONTRAST,
-    )
-    # walked surfaces: up-facing floors and treads, and the edges beside them (nosings)
-    walk_field = np.maximum(ops.smoothstep(up, *STAIRS_UP_RANGE), edge_shape)
-    walk_field *= exposure
-    mix_high, mix_low, mix_relief = (np.float32(w) for w in WALK_GRUNGE_MIX)
-    walk_grunge = ops.levels(
-        mix_high * grunge_high + mix_low * grunge_low + mix_relief * relief,
-        in_low=WALK_GRUNGE_WINDOW[0],
-        in_high=WALK_GRUNGE_WINDOW[1],
-    )
-    walk_edge = np.float32(WALK_EDGE_BOOST) * edge_core * exposure
+        # box B: steep faces. Walls by |up|; dirt and dust need an up-facing surface to rest on.
+        wall = one - ops.smoothstep(np.abs(up), *WALL_UP_RANGE)
+        dirt_hold = ops.smoothstep(up, *DIRT_HOLD_UP_RANGE)
 
-    # box E: step edges = up-facing AND convex; raw AO (its own AO input), exactly 0 elsewhere
-    step_edge = ops.smoothstep(up, *STAIRS_UP_RANGE) * ops.smoothstep(
-        curvature, *STAIRS_CURVATURE_RANGE
-    )
-    stairs_exposure = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
-    stairs_filter = step_edge * ops.histogram_scan(
-        step_edge * stairs_exposure * (floor + (one - floor) * grunge_stairs),
-        position=STAIRS_WEAR_LEVEL,
-        contrast=STAIRS_WEAR_CONTRAST,
-    )
+        # boxes A-C: exposure and edge shape, the under-material's relief shaping both
+        ao_edge = ao * (one - np.float32(1.0 - WALL_AO_FADE) * wall)
+        exposure = ops.levels(ao_edge, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+        exposure *= one - np.float32(RELIEF_TO_EXPOSURE) * (one - relief)
+        out["exposure"][rows] = exposure
+        edge_core = np.maximum(convex, spread_map[rows])
+        edge_shape = ops.clamp01(
+            edge_core + np.float32(RELIEF_TO_CURVATURE) * (relief - np.float32(0.5))
+        )
+        edge_base = edge_shape * exposure
 
-    # dirt: AO brightened on steep faces (box B), occlusion, minus curvature, times grunge
-    ao_dirt = ao + (one - ao) * (one - dirt_hold)
-    occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=OCCLUSION_FULL)
-    dirt_grunge = texels.fbm(scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
-    dirt_edge_keep = ops.clamp01(one - np.float32(DIRT_EDGE_MASKING) * convex)
-    dirt_breakup = one - np.float32(DIRT_GRUNGE_AMOUNT) * (
-        one - ops.levels(dirt_grunge, in_low=0.3, in_high=0.7)
-    )
-    dirt_base = occlusion * dirt_edge_keep * dirt_breakup
+        # box D: grunges (standard for high use, grain-following for low use, own one for stairs)
+        blotches = texels.fbm(scale=s * HIGH_GRUNGE_SIZE, seed=seed + 101, octaves=4)
+        chips = texels.worley(scale=s * HIGH_GRUNGE_SIZE * 0.3, seed=seed + 102)
+        grunge_high = ops.levels(
+            np.float32(0.65) * blotches + np.float32(0.35) * chips, in_low=0.3, in_high=0.7
+        )
+        del blotches, chips
+        out["grunge_high"][rows] = grunge_high
+        grain = texels.fbm(
+            scale=s * LOW_GRUNGE_SIZE, seed=seed + 103, octaves=3, stretch=low_stretch
+        )
+        grunge_low = ops.levels(
+            np.float32(0.55) * grain + np.float32(0.45) * relief, in_low=0.25, in_high=0.75
+        )
+        del grain
+        out["grunge_low"][rows] = grunge_low
+        grunge_stairs = ops.levels(
+            texels.fbm(scale=s * STAIRS_GRUNGE_SIZE, seed=seed + 104, octaves=3),
+            in_low=0.3,
+            in_high=0.7,
+        )
+        high_pattern = ops.lerp(grunge_high, grunge_low, wall * np.float32(WALL_PATTERN_MIX))
+        out["edge_filter_high"][rows] = ops.histogram_scan(
+            edge_base * (floor + (one - floor) * high_pattern),
+            position=HIGH_WEAR_LEVEL,
+            contrast=HIGH_WEAR_CONTRAST,
+        )
+        del high_pattern, wall
+        out["edge_filter_low"][rows] = ops.histogram_scan(
+            edge_base * (floor + (one - floor) * grunge_low),
+            position=LOW_WEAR_LEVEL,
+            contrast=LOW_WEAR_CONTRAST,
+        )
+        del edge_base
+        # walked surfaces: up-facing floors and treads, and the edges beside them (nosings);
+        # the stories read only the sum of the field and the edge boost
+        walk_field = np.maximum(ops.smoothstep(up, *STAIRS_UP_RANGE), edge_shape)
+        walk_field *= exposure
+        mix_high, mix_low, mix_relief = (np.float32(w) for w in WALK_GRUNGE_MIX)
+        out["walk_grunge"][rows] = ops.levels(
+            mix_high * grunge_high + mix_low * grunge_low + mix_relief * relief,
+            in_low=WALK_GRUNGE_WINDOW[0],
+            in_high=WALK_GRUNGE_WINDOW[1],
+        )
+        walk_edge = np.float32(WALK_EDGE_BOOST) * edge_core * exposure
+        out["walk_reach"][rows] = walk_field + walk_edge
+        del walk_field, walk_edge, edge_core, edge_shape, exposure, relief
 
-    # dust: up-facing, accessible, noisy
-    dust_noise = ops.levels(
-        texels.fbm(scale=s * DUST_NOISE_SIZE, seed=seed + 106, octaves=3),
-        in_low=DUST_NOISE_RANGE[0],
-        in_high=DUST_NOISE_RANGE[1],
-    )
-    accessible = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
-    dust_base = ops.smoothstep(up, *DUST_UP_RANGE) * accessible * dust_noise
-    dust_base *= np.float32(DUST_AMOUNT)
+        # box E: step edges = up-facing AND convex; raw AO (its own AO input), exactly 0 elsewhere
+        step_edge = ops.smoothstep(up, *STAIRS_UP_RANGE) * ops.smoothstep(
+            curvature, *STAIRS_CURVATURE_RANGE
+        )
+        stairs_exposure = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+        out["stairs_filter"][rows] = step_edge * ops.histogram_scan(
+            step_edge * stairs_exposure * (floor + (one - floor) * grunge_stairs),
+            position=STAIRS_WEAR_LEVEL,
+            contrast=STAIRS_WEAR_CONTRAST,
+        )
+        del step_edge, stairs_exposure, grunge_stairs
 
-    # box A: slope blur of the usage map along a grunge, distance in texels of this mesh
-    slope_grunge = texels.fbm(scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3)
+        # dirt: AO brightened on steep faces (box B), occlusion, minus curvature, times grunge
+        ao_dirt = ao + (one - ao) * (one - dirt_hold)
+        occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=OCCLUSION_FULL)
+        dirt_grunge = texels.fbm(scale=s * DIRT_GRUNGE_SIZE, seed=seed + 105, octaves=4)
+        out["dirt_grunge"][rows] = dirt_grunge
+        dirt_edge_keep = ops.clamp01(one - np.float32(DIRT_EDGE_MASKING) * convex)
+        dirt_breakup = one - np.float32(DIRT_GRUNGE_AMOUNT) * (
+            one - ops.levels(dirt_grunge, in_low=0.3, in_high=0.7)
+        )
+        out["dirt_base"][rows] = occlusion * dirt_edge_keep * dirt_breakup
+        # what every dirt level is multiplied with (box E)
+        out["dirt_keep"][rows] = dirt_hold * dirt_edge_keep * dirt_breakup
+
+        # dust: up-facing, accessible, noisy
+        dust_noise = ops.levels(
+            texels.fbm(scale=s * DUST_NOISE_SIZE, seed=seed + 106, octaves=3),
+            in_low=DUST_NOISE_RANGE[0],
+            in_high=DUST_NOISE_RANGE[1],
+        )
+        accessible = ops.levels(ao, in_low=EXPOSURE_AO_RANGE[0], in_high=EXPOSURE_AO_RANGE[1])
+        dust_base = ops.smoothstep(up, *DUST_UP_RANGE) * accessible * dust_noise
+        dust_base *= np.float32(DUST_AMOUNT)
+        out["dust_base"][rows] = dust_base
+
+        # box A: the grunge that drives the slope blur of the usage map (warped whole below)
+        slope_grunge[rows] = texels.fbm(
+            scale=s * USAGE_SLOPE_GRUNGE_SIZE, seed=seed + 107, octaves=3
+        )
+
+    noise.for_each_chunk(n, filters, step=step)
+
+    # whole-map filter 2: slope blur of the usage map along a grunge, distance in texels
     distance_px = USAGE_SLOPE_DISTANCE * s * texels_per_metre
     distance_px = float(np.clip(distance_px, 0.0, n / 8.0))
-    usage_warp = ops.slope_warp(slope_grunge, distance_px=distance_px, samples=USAGE_SLOPE_SAMPLES)
+    warp = ops.slope_warp(slope_grunge, distance_px=distance_px, samples=USAGE_SLOPE_SAMPLES)
+    slope_grunge = None  # freed (the blocks that wrote it are done)
+    grad_r = allocate("usage_warp.grad_r", (n, n), np.float32)
+    grad_c = allocate("usage_warp.grad_c", (n, n), np.float32)
+    grad_r[:] = warp.grad_r
+    grad_c[:] = warp.grad_c
+    usage_warp = ops.SlopeWarp(grad_r, grad_c, warp.distance_px, warp.samples, warp.shape)
+    del warp
+
+    # the coat: its roughness follows the mean of the whole under-material map
+    mean_under = float(under_roughness.mean()) if under_roughness.size else 0.0
+    for name, dtype, shape in (
+        ("paint.base_color", color_dtype, (n, n, 3)),
+        ("paint.roughness", color_dtype, (n, n)),
+        ("paint.height", np.float32, (n, n)),
+    ):
+        out[name] = allocate(name, shape, dtype)
+    (relief_depth,) = relief_depths if relief_depths else {0.0}
+    under_height = out["under.height"]
+
+    def coat(first: int, last: int) -> None:
+        rows = slice(first, last)
+        under = MaterialSample(
+            base_color=None,
+            roughness=under_roughness[rows],
+            height=np.asarray(under_height[rows], dtype=np.float32),
+            relief_depth=relief_depth,
+        )
+        # per texel but not through the noise skip: the coat reads the under-material's rows
+        sample = paint(
+            under,
+            params.paint_color,
+            position[rows],
+            pattern_scale=s,
+            seed=seed,
+            mean_under_roughness=mean_under,
+        )
+        out["paint.base_color"][rows] = sample.base_color
+        out["paint.roughness"][rows] = sample.roughness
+        out["paint.height"][rows] = sample.height
+
+    noise.for_each_chunk(n, coat, step=step)
+    under_roughness = None  # freed
+
+    def sample_of(prefix: str) -> MaterialSample:
+        return MaterialSample(
+            base_color=out[f"{prefix}.base_color"],
+            roughness=out[f"{prefix}.roughness"],
+            height=out[f"{prefix}.height"],
+            relief_depth=relief_depth,
+        )
 
     return PatternCache(
         key=_pattern_key(maps, params),
         resolution=n,
-        under=under,
-        paint=coat,
-        dirt=dirt_samples,
-        dust=dust_sample,
+        under=sample_of("under"),
+        paint=sample_of("paint"),
+        dirt={level: ClumpLayer(out[f"clumps.{level}"], level) for level in DIRT_LEVELS},
+        dust=ClumpLayer(out[f"clumps.{DUST}"], DUST),
         usage_warp=usage_warp,
-        wall=wall,
-        dirt_hold=dirt_hold,
-        exposure=exposure,
-        edge_base=edge_base,
-        walk_field=walk_field,
-        walk_grunge=walk_grunge,
-        walk_edge=walk_edge,
-        grunge_high=grunge_high,
-        grunge_low=grunge_low,
-        grunge_stairs=grunge_stairs,
-        edge_filter_high=edge_filter_high,
-        edge_filter_low=edge_filter_low,
-        stairs_filter=stairs_filter,
-        dirt_base=dirt_base,
-        dirt_edge_keep=dirt_edge_keep,
-        dirt_grunge=dirt_grunge,
-        dirt_breakup=dirt_breakup,
-        dust_base=dust_base,
         format_version=PATTERNS_FORMAT,
+        **{name: out[name] for name in _PATTERN_MAPS},
     )
 
 
@@ -665,9 +809,7 @@ def story_masks(
     combined = ops.screen(edge_wear_high, edge_wear_low)
     # walked surfaces: use (boosted at edges) minus the grunge's push, softly thresholded
     walk_use = ops.levels(used, in_low=WALK_USE_RANGE[0], in_high=WALK_USE_RANGE[1])
-    walk_drive = walk_use * (p.walk_field + p.walk_edge) - np.float32(WALK_GRUNGE_DEPTH) * (
-        one - p.walk_grunge
-    )
+    walk_drive = walk_use * p.walk_reach - np.float32(WALK_GRUNGE_DEPTH) * (one - p.walk_grunge)
     walk_wear = ops.smoothstep(walk_drive, *WALK_SCAN)
     combined = ops.screen(combined, walk_wear)
     if stairs:
@@ -703,7 +845,7 @@ def story_masks(
         scanned = ops.histogram_scan(p.dirt_base, position=position, contrast=contrast)
         cover = np.float32(DIRT_COVER[level])
         mask = np.clip(bands[level], 0.0, 1.0) * (cover + (one - cover) * scanned)
-        mask *= p.dirt_hold * p.dirt_edge_keep * p.dirt_breakup
+        mask *= p.dirt_keep
         mask *= np.float32(DIRT_AMOUNT[level])
         dirt_masks[level] = mask
 

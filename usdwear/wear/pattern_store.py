@@ -4,11 +4,15 @@ Patterns (3D noise, materials, filtered geometry masks) depend only on the baked
 wear parameters, never on usage: computing them is most of the cost of a mesh's first story,
 so a story change must load them instead (DESIGN: a story change in about a second per mesh).
 
-Entries are ``.npz`` files read with ``allow_pickle=False``: the PatternCache dataclass tree is
-flattened into named arrays plus a JSON description of its structure, so a store shared on a
-farm (``$USDWEAR_CACHE``) can never run code from a file someone else wrote. Writes are atomic
-renames; an unreadable or foreign entry is recomputed with a warning. A loaded entry is
-bit-identical to a computed one, so outputs do not depend on whether the store hit.
+An entry is one file: the raw arrays, then a JSON footer describing the PatternCache tree and
+where each array lies, then a 16-byte trailer (footer length, magic). Nothing is unpickled, so
+a store shared on a farm (``$USDWEAR_CACHE``) can never run code from a file someone else wrote.
+Arrays stay on disk: :func:`precompute_patterns` writes its row blocks straight into the file
+and a loaded entry reads rows with ``os.pread`` when the story step asks for them (no memory
+mapping, whose resident pages would count as the process's memory), so a 4096^2 mesh never
+holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps the file it opened);
+an unreadable or foreign entry is recomputed with a warning. Rows read back are bit-identical
+to computed ones, so outputs do not depend on whether the store hit.
 """
 
 from __future__ import annotations
@@ -17,6 +21,9 @@ import dataclasses
 import hashlib
 import json
 import logging
+import os
+import struct
+import weakref
 from dataclasses import asdict
 from pathlib import Path
 
@@ -34,8 +41,112 @@ from usdwear.wear.masks import (
 log = logging.getLogger(__name__)
 
 #: bump when precompute_patterns changes what it returns
-PATTERN_VERSION = "4"
-_SUFFIX = ".patterns.npz"
+PATTERN_VERSION = "5"
+_SUFFIX = ".patterns.bin"
+_MAGIC = b"USDWPAT1"
+_TRAILER = 16
+_ALIGN = 64
+#: the only array dtypes an entry may hold
+_DTYPES = {"<f4", "<f2", "<i4", "|b1"}
+
+
+class StoredArray:
+    """One array of a pattern entry, on disk: ``a[rows]`` reads those rows (a new array),
+    ``a[rows] = block`` writes them; ``np.asarray(a)`` reads it whole.
+
+    Parameters
+    ----------
+    handle : _Handle
+        The open entry file (shared by its arrays; closed when the last one goes).
+    offset : int
+        Byte offset of row 0; rows are C-contiguous, ``shape[1:]`` items each.
+    shape : tuple of int
+    dtype : numpy dtype (little-endian float32/float16/int32 or bool)
+    """
+
+    def __init__(self, handle, offset: int, shape: tuple, dtype):
+        self._handle = handle
+        self.offset = int(offset)
+        self.shape = tuple(int(d) for d in shape)
+        self.dtype = np.dtype(dtype)
+        self.ndim = len(self.shape)
+        self._row_items = int(np.prod(self.shape[1:], dtype=np.int64))
+        self.nbytes = self.shape[0] * self._row_items * self.dtype.itemsize
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def _rows(self, index) -> tuple[int, int]:
+        if not isinstance(index, slice):
+            raise TypeError("a StoredArray is read by row slices: use np.asarray() for others")
+        first, last, step = index.indices(self.shape[0])
+        if step != 1:
+            raise TypeError("a StoredArray is read by contiguous row slices")
+        return first, max(first, last)
+
+    def __getitem__(self, index) -> np.ndarray:
+        if not isinstance(index, slice):
+            return np.asarray(self)[index]
+        first, last = self._rows(index)
+        row_bytes = self._row_items * self.dtype.itemsize
+        size = (last - first) * row_bytes
+        buffer = bytearray(size)
+        view = memoryview(buffer)
+        done = 0
+        while done < size:  # pread may return less than asked for
+            got = os.preadv(self._handle.fd, [view[done:]], self.offset + first * row_bytes + done)
+            if got <= 0:
+                raise OSError(f"{self._handle.path}: truncated pattern entry")
+            done += got
+        return np.frombuffer(buffer, dtype=self.dtype).reshape((last - first,) + self.shape[1:])
+
+    def __setitem__(self, index, value) -> None:
+        first, last = self._rows(index)
+        block = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(value, dtype=self.dtype), (last - first,) + self.shape[1:])
+        )
+        row_bytes = self._row_items * self.dtype.itemsize
+        data = memoryview(block.reshape(-1).view(np.uint8))
+        done = 0
+        while done < len(data):
+            done += os.pwrite(self._handle.fd, data[done:], self.offset + first * row_bytes + done)
+
+    def __array__(self, dtype=None, copy=None):
+        whole = self[:]
+        return whole if dtype is None else whole.astype(dtype)
+
+
+class _Handle:
+    """An open entry file; closed when no StoredArray refers to it any more."""
+
+    def __init__(self, path: Path, flags: int):
+        self.path = path
+        self.fd = os.open(path, flags)
+        weakref.finalize(self, os.close, self.fd)
+
+
+class _EntryWriter:
+    """Lays arrays out in a new entry file (``allocate``) and writes the footer (``finish``)."""
+
+    def __init__(self, path: Path):
+        self.handle = _Handle(path, os.O_RDWR)
+        self.arrays: dict[str, dict] = {}
+        self.end = 0
+
+    def allocate(self, name: str, shape: tuple, dtype) -> StoredArray:
+        dtype = np.dtype(dtype).newbyteorder("<") if np.dtype(dtype).itemsize > 1 else dtype
+        array = StoredArray(self.handle, self.end, shape, dtype)
+        self.arrays[name] = {"offset": array.offset, "shape": list(array.shape),
+                             "dtype": array.dtype.str}  # fmt: skip
+        self.end += -(-array.nbytes // _ALIGN) * _ALIGN
+        return array
+
+    def finish(self, structure: dict) -> None:
+        structure = dict(structure, arrays=self.arrays)
+        footer = json.dumps(structure).encode()
+        trailer = struct.pack("<Q", len(footer)) + _MAGIC
+        os.pwrite(self.handle.fd, footer + trailer, self.end)
+        os.ftruncate(self.handle.fd, self.end + len(footer) + len(trailer))
 
 
 def pattern_key(bake_key: str, params: WearParameters) -> str:
@@ -46,15 +157,16 @@ def pattern_key(bake_key: str, params: WearParameters) -> str:
 
 def _known_types() -> dict[str, type]:
     from usdwear.materials import MaterialSample
+    from usdwear.materials.dirt import ClumpLayer
     from usdwear.wear.ops import SlopeWarp
 
     # the only classes an entry may describe: nothing else is ever constructed on load
-    return {cls.__name__: cls for cls in (PatternCache, MaterialSample, SlopeWarp)}
+    return {cls.__name__: cls for cls in (PatternCache, MaterialSample, ClumpLayer, SlopeWarp)}
 
 
 def _flatten(value, name: str, arrays: dict) -> object:
     """JSON description of ``value``; its arrays go into ``arrays`` under dotted names."""
-    if isinstance(value, np.ndarray):
+    if isinstance(value, (np.ndarray, StoredArray)):
         arrays[name] = value
         return {"array": name}
     if dataclasses.is_dataclass(value):
@@ -104,11 +216,26 @@ class PatternStore:
         if not path.exists():
             return None
         try:
-            with open(path, "rb") as stream, np.load(stream, allow_pickle=False) as entry:
-                header = json.loads(str(entry["__structure__"]))
-                if header.get("key") != key:
-                    raise ValueError("entry does not hold this key")
-                arrays = {name: entry[name] for name in entry.files if name != "__structure__"}
+            handle = _Handle(path, os.O_RDONLY)
+            size = os.fstat(handle.fd).st_size
+            trailer = os.pread(handle.fd, _TRAILER, size - _TRAILER) if size >= _TRAILER else b""
+            if len(trailer) != _TRAILER or trailer[8:] != _MAGIC:
+                raise ValueError("not a usdwear pattern entry")
+            (length,) = struct.unpack("<Q", trailer[:8])
+            start = size - _TRAILER - length
+            if start < 0:
+                raise ValueError("truncated footer")
+            header = json.loads(os.pread(handle.fd, length, start).decode())
+            if header.get("key") != key:
+                raise ValueError("entry does not hold this key")
+            arrays = {}
+            for name, info in header["arrays"].items():
+                if info["dtype"] not in _DTYPES:
+                    raise ValueError(f"array {name} has dtype {info['dtype']!r}")
+                array = StoredArray(handle, info["offset"], info["shape"], info["dtype"])
+                if array.offset < 0 or array.offset + array.nbytes > start:
+                    raise ValueError(f"array {name} lies outside the entry")
+                arrays[name] = array
             patterns = _rebuild(header["patterns"], arrays, _known_types())
             if not isinstance(patterns, PatternCache):
                 raise ValueError("entry does not hold a PatternCache")
@@ -122,21 +249,41 @@ class PatternStore:
         return patterns
 
     def store(self, key: str, patterns: PatternCache) -> Path:
+        """Write computed ``patterns`` (in memory or another entry's) under ``key``."""
         path = self.path_for(key)
-        arrays: dict[str, np.ndarray] = {}
-        structure = {"key": key, "patterns": _flatten(patterns, "p", arrays)}
-        with replacing(path) as temporary, open(temporary, "wb") as stream:
-            np.savez(stream, __structure__=np.array(json.dumps(structure)), **arrays)
+        with replacing(path) as temporary:
+            writer = _EntryWriter(temporary)
+            arrays: dict = {}
+            structure = {"key": key, "patterns": _flatten(patterns, "p", arrays)}
+            for name, value in arrays.items():
+                writer.allocate(name, value.shape, value.dtype)[:] = np.asarray(value)
+            writer.finish(structure)
         return path
 
     def get_or_compute(
-        self, maps: BakedMaps, params: WearParameters, bake_key: str
+        self, maps: BakedMaps, params: WearParameters, bake_key: str, *, block_rows=None
     ) -> tuple[PatternCache, bool]:
-        """``(patterns, hit)``: the stored patterns of these inputs, computed on a miss."""
+        """``(patterns, hit)``: the stored patterns of these inputs, computed on a miss
+        (straight into a new entry, block by block) and read back from it."""
         key = pattern_key(bake_key, params)
         patterns = self.load(key)
         if patterns is not None:
             return patterns, True
-        patterns = precompute_patterns(maps, params)
-        self.store(key, patterns)
+        path = self.path_for(key)
+        with replacing(path) as temporary:
+            writer = _EntryWriter(temporary)
+            patterns = precompute_patterns(
+                maps, params, block_rows=block_rows, allocate=writer.allocate
+            )
+            names = {}
+            structure = {"key": key, "patterns": _flatten(patterns, "p", names)}
+            # the arrays were laid out under the names precompute_patterns gave them
+            by_offset = {info["offset"]: name for name, info in writer.arrays.items()}
+            renamed = {n: writer.arrays[by_offset[a.offset]] for n, a in names.items()}
+            writer.arrays = renamed
+            writer.finish(structure)
+            del patterns
+        patterns = self.load(key)
+        if patterns is None:
+            raise OSError(f"{path}: the pattern entry just written cannot be read back")
         return patterns, False
