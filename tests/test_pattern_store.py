@@ -47,6 +47,14 @@ def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path, monkeypatch):
     from usdwear.wear import noise
 
     maps, params = stair_maps(N), WearParameters(under_material="wood", stairs=True, seed=5)
+    # the top rows sample no triangle (one shared position): whole blocks skip their noise
+    unused = np.zeros((N, N), bool)
+    unused[:10] = True
+    maps = dataclasses.replace(
+        maps,
+        triangle=np.where(unused, -1, maps.triangle).astype(np.int32),
+        position=np.where(unused[..., None], maps.position[0, 0], maps.position),
+    )
     reference = _contents(precompute_patterns(maps, params, block_rows=N))
     monkeypatch.setattr(noise, "WORKERS", 1)
     assert _contents(precompute_patterns(maps, params, block_rows=3)) == reference

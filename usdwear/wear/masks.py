@@ -381,6 +381,8 @@ class _NoiseTexels:
         flat = values[0]
         out = np.empty(self.used.shape + flat.shape[1:], flat.dtype)
         out[...] = flat[-1]  # the one value of the unused texels
+        if flat.shape[0] == 1:  # a row block without a used texel
+            return out
         if flat.ndim == 1:
             out[self.used] = flat[:-1]
         else:  # whole texels as opaque items: one boolean scatter instead of one per channel

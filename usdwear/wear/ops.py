@@ -275,11 +275,14 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
         raise ValueError(f"slope map must be (N, N), got {slope.shape}")
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples!r}")
-    grad_r, grad_c = np.gradient(slope)
+    grad_r, grad_c = (np.asarray(g, dtype=np.float32) for g in np.gradient(slope))
     # normalise by a robust gradient magnitude so distance_px means texels at a typical slope
-    scale = np.float32(np.percentile(np.hypot(grad_r, grad_c), 90) + 1e-12)
-    grad_r = np.asarray(grad_r, dtype=np.float32) / scale
-    grad_c = np.asarray(grad_c, dtype=np.float32) / scale
+    # (in place: at 4096^2 every extra map is 67 MB)
+    magnitude = np.hypot(grad_r, grad_c)
+    scale = np.float32(np.percentile(magnitude, 90, overwrite_input=True) + 1e-12)
+    del magnitude
+    grad_r /= scale
+    grad_c /= scale
     np.clip(grad_r, -1.5, 1.5, out=grad_r)
     np.clip(grad_c, -1.5, 1.5, out=grad_c)
     return SlopeWarp(grad_r, grad_c, float(distance_px), int(samples), slope.shape)
