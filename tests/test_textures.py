@@ -324,6 +324,29 @@ def test_writes_are_deterministic_and_carry_no_timestamps(tmp_path, bit_depth, s
         assert b"capDate" not in first and b"DateTime" not in first
 
 
+@pytest.mark.parametrize("kind", ["color", "data", "normal"])
+@pytest.mark.parametrize("bit_depth, suffix", [(8, ".png"), (16, ".png"), ("half", ".exr")])
+def test_encoding_in_row_blocks_gives_the_same_bytes(
+    tmp_path, monkeypatch, kind, bit_depth, suffix
+):
+    pixels = np.random.default_rng(3).random((37, 16, 3), dtype=np.float32) * 1.2 - 0.1
+    if kind == "normal":
+        pixels /= np.linalg.norm(pixels, axis=-1, keepdims=True)
+    whole = write_texture(tmp_path / f"whole{suffix}", pixels, kind=kind, bit_depth=bit_depth)
+    monkeypatch.setattr(textures, "ENCODE_BLOCK_TEXELS", 16 * 5)  # 5 rows, a ragged last block
+    blocks = write_texture(tmp_path / f"blocks{suffix}", pixels, kind=kind, bit_depth=bit_depth)
+    assert whole.read_bytes() == blocks.read_bytes()
+
+
+def test_nan_in_a_later_row_block_still_fails(tmp_path, monkeypatch):
+    monkeypatch.setattr(textures, "ENCODE_BLOCK_TEXELS", 8)
+    pixels = np.full((8, 8, 3), 0.5, np.float32)
+    pixels[7, 7] = np.inf
+    with pytest.raises(TextureError, match="3 NaN or infinite"):
+        write_texture(tmp_path / "a.png", pixels)
+    assert leftovers(tmp_path) == []
+
+
 @pytest.mark.parametrize(
     "name, bit_depth", [("a.exr", 8), ("a.png", "half"), ("a.tif", 16), ("a", "float")]
 )

@@ -839,8 +839,11 @@ def _overlay_lock(overlay: Path) -> Iterator[None]:
     ``--only``): each re-reads the overlay under the lock and merges into it."""
     import fcntl
 
-    overlay.parent.mkdir(parents=True, exist_ok=True)
-    with open(overlay.parent / f".{overlay.name}.lock", "w") as handle:
+    # the lock file lives in the run's own output folder, not beside the artist's stage; it
+    # stays (deleting a flock'ed file lets a waiting run lock a different inode)
+    folder = overlay.parent / texture_folder_name(overlay)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / f".{overlay.name}.lock", "w") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield

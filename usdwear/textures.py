@@ -447,22 +447,53 @@ def _check_kind(kind: str) -> None:
         raise TextureError(f"kind = {kind!r}: must be one of {', '.join(TEXTURE_KINDS)}")
 
 
+#: rows encoded at a time: the float temporaries of one block, not of the whole image
+ENCODE_BLOCK_TEXELS = 1 << 20
+
+
 def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> np.ndarray:
-    """(H, W, C) float32 as given -> the array to hand to OIIO (uint8/uint16/float32)."""
+    """(H, W, C) float32 as given -> the array to hand to OIIO (uint8/uint16/float32).
+
+    Raises TextureError on NaN / infinite pixels (or values beyond half range). Works in row
+    blocks (every step is per element, so the bytes do not depend on the block size): a
+    4096^2 colour map needs its 50 MB of codes and a few MB of temporaries, not five float
+    copies of 200 MB each.
+    """
     integer = encoding.max_code > 0
-    stored = pixels
-    if kind == "color" and integer:
-        colour_channels = 3 if pixels.shape[2] >= 3 else 1
-        stored = pixels.copy()
-        stored[:, :, :colour_channels] = encode_srgb(pixels[:, :, :colour_channels])
-    elif kind == "normal" and integer:
-        stored = pixels * np.float32(0.5) + np.float32(0.5)
+    height, width, channels = pixels.shape
+    step = max(1, ENCODE_BLOCK_TEXELS // max(width, 1))
     if integer:
-        codes = np.rint(np.clip(stored, 0.0, 1.0) * np.float32(encoding.max_code))
-        return codes.astype(np.uint8 if encoding.max_code == 255 else np.uint16)
-    if encoding.pixel_type == "half" and float(np.abs(stored).max(initial=0.0)) > HALF_MAX:
+        out = np.empty(pixels.shape, np.uint8 if encoding.max_code == 255 else np.uint16)
+    else:
+        out = np.ascontiguousarray(pixels, dtype=np.float32)
+    bad = 0
+    peak = 0.0
+    for first in range(0, height, step):
+        block = pixels[first : first + step]
+        finite = np.isfinite(block)
+        if not finite.all():
+            bad += int((~finite).sum())
+            continue
+        if not integer:
+            peak = max(peak, float(np.abs(block).max(initial=0.0)))
+            continue
+        if kind == "color":
+            colour_channels = 3 if channels >= 3 else 1
+            stored = block.copy()
+            stored[:, :, :colour_channels] = encode_srgb(block[:, :, :colour_channels])
+        elif kind == "normal":
+            stored = block * np.float32(0.5) + np.float32(0.5)
+        else:
+            stored = block.copy()
+        np.clip(stored, 0.0, 1.0, out=stored)
+        stored *= np.float32(encoding.max_code)
+        np.rint(stored, out=stored)
+        out[first : first + step] = stored
+    if bad:
+        raise TextureError(f"{path}: {bad} NaN or infinite pixel values")
+    if encoding.pixel_type == "half" and peak > HALF_MAX:
         raise TextureError(f"{path}: values beyond half-float range ({HALF_MAX}); use 'float'")
-    return np.ascontiguousarray(stored, dtype=np.float32)
+    return out
 
 
 def _spec(shape: tuple[int, int, int], kind: str, encoding: _Encoding) -> oiio.ImageSpec:
@@ -588,9 +619,6 @@ def write_texture(
         )
     if kind == "normal" and array.shape[2] != 3:
         raise TextureError(f"{path}: a normal map needs (H, W, 3) pixels, got {array.shape}")
-    finite = np.isfinite(array)
-    if not finite.all():
-        raise TextureError(f"{path}: {int((~finite).sum())} NaN or infinite pixel values")
     stored = _encode(array, kind, encoding, path)
     spec = _spec(array.shape, kind, encoding)
 
