@@ -43,6 +43,13 @@ def shot(tmp_path):
     return write_floor_and_block(tmp_path / "shot")
 
 
+def test_process_adds_only_the_overlay_and_its_folder_beside_the_stage(shot):
+    before = {p.name for p in shot.parent.iterdir()}
+    assert not process(shot, ProcessOptions(**FAST)).errors
+    added = {p.name for p in shot.parent.iterdir()} - before
+    assert added == {"shot.wear.usda", "shot_wear"}  # no lock or temp file beside the stage
+
+
 def test_every_variant_binds_its_story_materials(shot):
     result = process(shot, ProcessOptions(**FAST))
     assert not result.errors
