@@ -5,7 +5,10 @@
 Works on a copy of the sample in a temp folder (the repo is never touched) and prints:
 - cold: empty bake cache, every texture derived;
 - warm: nothing changed (target: well under a tenth of cold);
-- story change: one story's usage map edited (bakes from the cache; target ~1 s per mesh).
+- story change: one story's usageScale raised on a flight (bakes from the cache; target ~1 s
+  per mesh);
+- usage map repainted: one mesh's painted map brightened in a band (every story that reads it
+  re-derived; bakes and patterns from the cache).
 """
 
 from __future__ import annotations
@@ -54,6 +57,38 @@ def _change_one_story(stage_path: Path) -> tuple[str, int]:
     return f"{prim.GetPath()} {story} usageScale +0.2", max(len(affected), 1)
 
 
+def _repaint_one_usage_map(stage_path: Path) -> tuple[str, int]:
+    """An artist's repaint: brighten a horizontal band of the first authored usage map.
+
+    Returns ``(description, (mesh, story) pairs that read it)``.
+    """
+    import numpy as np
+    import OpenImageIO as oiio
+
+    from usdwear.schema import settings
+
+    stage = open_stage(stage_path)
+    for prim in stage.Traverse():
+        attr = prim.GetAttribute("wear:usageMap")
+        if attr and attr.HasAuthoredValue():
+            break
+    else:
+        raise SystemExit("no wear:usageMap authored: nothing to repaint")
+    path = attr.Get().resolvedPath
+    image = oiio.ImageBuf(path)
+    pixels = image.get_pixels(oiio.FLOAT)
+    rows = pixels.shape[0]
+    pixels[rows // 3 : rows // 2] = np.clip(pixels[rows // 3 : rows // 2] + 0.25, 0.0, 1.0)
+    spec = image.spec()
+    out = oiio.ImageBuf(oiio.ImageSpec(spec.width, spec.height, spec.nchannels, spec.format))
+    out.set_pixels(oiio.ROI(), pixels)
+    if not out.write(path):
+        raise SystemExit(f"{path}: {out.geterror()}")
+    # the default map: every story without its own map reads it (the samples author none)
+    pairs = len(settings.wear_meshes(prim)) * len(settings.stories(settings.wear_root_of(prim)))
+    return f"{Path(path).name} of {prim.GetPath()} brightened", pairs
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stage", type=Path, default=DEFAULT_STAGE)
@@ -83,6 +118,11 @@ def main(argv=None) -> int:
         changed = process(stage, options)
         t_changed = time.perf_counter() - t0
 
+        repaint, pairs = _repaint_one_usage_map(stage)
+        t0 = time.perf_counter()
+        repainted = process(stage, options)
+        t_repaint = time.perf_counter() - t0
+
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"machine: {describe()}")
     print(
@@ -102,6 +142,11 @@ def main(argv=None) -> int:
         f"story change  {t_changed:8.2f} s  story {story}: textures written "
         f"{changed.textures_written}, bakes cached {changed.bakes_cached}, "
         f"{t_changed / max(affected, 1):.2f} s per affected mesh ({affected} meshes)"
+    )
+    print(
+        f"usage repaint {t_repaint:8.2f} s  {repaint}: textures written "
+        f"{repainted.textures_written}, bakes cached {repainted.bakes_cached}, "
+        f"{t_repaint / max(pairs, 1):.2f} s per (mesh, story) ({pairs})"
     )
     print(f"peak RSS      {peak_mb:8.0f} MB")
     return 0

@@ -211,7 +211,8 @@ def _add_process(sub):
         type=int,
         default=1,
         help="meshes processed in parallel (default 1: rays and noise already use every "
-        "core; more jobs overlap the single-threaded parts at the cost of memory)",
+        "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
+        "holds one mesh: up to ~1.7 GB at 4096^2)",
     )
     p.add_argument(
         "--format",
