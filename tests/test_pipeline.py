@@ -181,6 +181,69 @@ def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
     assert not result.errors and result.textures_written == 8
 
 
+def _kill_after_writes(monkeypatch, count: int) -> None:
+    import usdwear.textures as textures
+
+    real_write = textures.write_texture
+    calls = []
+
+    def dying_write(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) > count:
+            raise KeyboardInterrupt  # the farm kills the job mid-way
+        return real_write(*args, **kwargs)
+
+    monkeypatch.setattr(textures, "write_texture", dying_write)
+
+
+def test_next_complete_run_sweeps_what_killed_runs_left(shot, monkeypatch):
+    process(shot, ProcessOptions(**FAST))
+    folder = shot.parent / "shot_wear"
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.8, 0.3))
+    with monkeypatch.context() as patch:
+        _kill_after_writes(patch, 4)  # one whole texture set of the new busy map lands
+        with pytest.raises(KeyboardInterrupt):
+            process(shot, ProcessOptions(**FAST))
+    story = folder / "Asset" / "busy"
+    temp = story / ".Floor.0123456789ab.baseColor.tmp-4242-17.png"  # a SIGKILL'ed write
+    temp.write_bytes(b"half a png")
+    artist = [story / "reference.png", story / "notes.txt", folder / "Asset" / "mine" / "a.png"]
+    for path in artist:
+        path.parent.mkdir(exist_ok=True)
+        path.write_bytes(b"the artist's")
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.2, 0.6))  # story changes again
+
+    result = process(shot, ProcessOptions(**FAST))
+    assert not result.errors and result.textures_written == 8
+    assert result.files_removed == 5  # the killed run's four textures and its temp file
+    referenced = {p for r in result.results for p in r.textures.values()}
+    on_disk = {
+        str(p.relative_to(shot.parent))
+        for p in folder.rglob("*")
+        if p.is_file() and ".cache" not in p.parts and not p.name.startswith(".")
+    }
+    assert on_disk == referenced | {str(p.relative_to(shot.parent)) for p in artist}
+
+
+def test_no_sweep_while_another_run_is_active_or_overlays_share_the_folder(shot, monkeypatch):
+    process(shot, ProcessOptions(**FAST))
+    overlay = shot.with_name("shot.wear.usda")
+    folder = shot.parent / "shot_wear"
+    orphan = folder / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
+    orphan.write_bytes(b"from a killed run")
+    other = pipeline._ActiveRun(folder, overlay)  # a concurrent run, still writing
+    assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
+    assert orphan.is_file()
+    other.close()
+    # a second overlay writing into the same folder: shot.usda and shot.wear.usda -> shot_wear
+    (folder / pipeline.OWNERS_FILE).write_text("shot.wear.usda\nshot.usda\n")
+    assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
+    assert orphan.is_file()
+    (folder / pipeline.OWNERS_FILE).unlink()
+    assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 1
+    assert not orphan.exists()
+
+
 def test_missing_usage_map_is_a_named_error(shot, capsys):
     (shot.parent / "maps" / "busy.png").unlink()
     code = main(["process", str(shot), "--rays", "4"])
@@ -336,15 +399,24 @@ def test_output_may_not_overwrite_a_sublayer(tmp_path, shot):
 def test_concurrent_partial_runs_merge_under_the_lock(shot, monkeypatch):
     process(shot, ProcessOptions(**FAST))
     write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.7, 0.2))
+    overlay = shot.with_name("shot.wear.usda")
     captured = {}
     real_write = pipeline._write_overlay
-    monkeypatch.setattr(pipeline, "_write_overlay", lambda *a: captured.setdefault("a", a))
+
+    def pause(*args):
+        captured["a"] = args
+        return set()
+
+    # run A is still running (holds its activity lock) while B starts and finishes
+    run_a = pipeline._ActiveRun(shot.parent / "shot_wear", overlay)
+    monkeypatch.setattr(pipeline, "_write_overlay", pause)
     process(shot, ProcessOptions(only=["/Asset/Floor"], **FAST))  # run A, paused before writing
     monkeypatch.setattr(pipeline, "_write_overlay", real_write)
-    process(shot, ProcessOptions(only=["/Asset/Block"], **FAST))  # run B finishes first
-    with pipeline._overlay_lock(shot.with_name("shot.wear.usda")):
+    b = process(shot, ProcessOptions(only=["/Asset/Block"], **FAST))  # run B finishes first
+    assert b.files_removed == 0  # A's new textures are not B's to sweep while A runs
+    with pipeline._overlay_lock(overlay):
         real_write(*captured["a"])  # then A writes
-    overlay = shot.with_name("shot.wear.usda")
+    run_a.close()
     fresh = process(shot, ProcessOptions(**FAST))  # nothing left to do: both runs landed
     assert fresh.textures_written == 0
     for mesh in ("/Asset/Floor", "/Asset/Block"):

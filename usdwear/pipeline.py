@@ -10,7 +10,8 @@ Texture files carry a short form of that hash in their names, so
 - a re-run whose hashes match the overlay's recorded ones writes nothing;
 - new textures never overwrite the files the previous overlay points at: until the new
   overlay is renamed into place (atomically) the previous output stays complete and usable;
-- files no longer referenced are removed only after the new overlay is in place.
+- files no longer referenced are removed only after the new overlay is in place, and what a
+  killed run wrote without authoring it is swept once no other run is active.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 import usdwear
+from usdwear.atomic import replacing
 from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
 from usdwear.progress import Progress
 from usdwear.schema import settings as wear_settings
@@ -132,6 +134,8 @@ class ProcessResult:
     bakes_computed: int = 0
     seconds: float = 0.0
     overlay_written: bool = False
+    #: texture / temp files no overlay referenced (left by killed or superseded runs), removed
+    files_removed: int = 0
     errors: list[str] = field(default_factory=list)
     results: list[StoryResult] = field(default_factory=list)
 
@@ -147,6 +151,7 @@ class ProcessResult:
             f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
             f"{len(self.errors)} errors, {self.seconds:.1f} s -> "
             + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
+            + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
         )
 
 
@@ -851,7 +856,93 @@ def _overlay_lock(overlay: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, options) -> None:
+class _ActiveRun:
+    """A shared ``flock`` every ``process`` run of one overlay holds from before its first
+    texture write to its end. A run that can turn it exclusive knows no other run is writing
+    into the folder, so files nobody references can only be left over from killed runs."""
+
+    def __init__(self, folder: Path, overlay: Path):
+        import fcntl
+
+        self._fcntl = fcntl
+        folder.mkdir(parents=True, exist_ok=True)
+        self._handle = open(folder / f".{overlay.name}.active", "w")
+        fcntl.flock(self._handle, fcntl.LOCK_SH)
+
+    def alone(self) -> bool:
+        """Try (without waiting) to hold the lock exclusively: True if no other run is active.
+
+        Converting may drop the shared lock first; call it only when this run writes no more.
+        """
+        try:
+            self._fcntl.flock(self._handle, self._fcntl.LOCK_EX | self._fcntl.LOCK_NB)
+        except OSError:
+            return False
+        return True
+
+    def close(self) -> None:
+        self._handle.close()  # releases the lock
+
+
+#: in a texture folder: the name of every overlay that has written into it, one per line
+OWNERS_FILE = ".overlays"
+
+
+def _claim_folder(overlay: Path) -> bool:
+    """Record ``overlay`` as a user of its texture folder (under the overlay lock); True if it
+    is the only one (``x.usda`` and ``x.wear.usda`` written as overlays beside each other
+    would share ``x_wear``: then neither sweeps the other's textures)."""
+    owners_file = overlay.parent / texture_folder_name(overlay) / OWNERS_FILE
+    try:
+        owners = set(owners_file.read_text().split())
+    except OSError:
+        owners = set()
+    if overlay.name not in owners:
+        owners.add(overlay.name)
+        owners_file.parent.mkdir(parents=True, exist_ok=True)
+        with replacing(owners_file) as temp:
+            temp.write_text("".join(f"{o}\n" for o in sorted(owners)))
+    return owners == {overlay.name}
+
+
+def sweep_orphans(overlay: Path, kept: set[str]) -> list[Path]:
+    """Delete what killed or superseded runs left in the overlay's texture folder.
+
+    Only usdwear's own names are touched: textures ``<mesh_id>.<hash12>.<channel>.<ext>`` that
+    ``kept`` (paths relative to the overlay's folder, as authored) does not list, and temp files
+    of interrupted writes; then story / root folders left empty. The bake cache, the lock files
+    and anything an artist put there stay. Call it only while no other run is active.
+    """
+    from usdwear.textures import remove_temp_files
+
+    folder = overlay.parent / texture_folder_name(overlay)
+    if not folder.is_dir():
+        return []
+    keep = {os.path.normpath(overlay.parent / p) for p in kept}
+    removed: list[Path] = []
+    for root_dir in sorted(p for p in folder.iterdir() if p.is_dir() and p.name != ".cache"):
+        emptied: set[Path] = set()  # folders this sweep took something out of
+        for directory, _subdirs, files in os.walk(root_dir, topdown=False):
+            here = Path(directory)
+            before = len(removed)
+            removed.extend(remove_temp_files(here))
+            for name in sorted(files):
+                path = here / name
+                if _TEXTURE_NAME.match(name) and os.path.normpath(path) not in keep:
+                    path.unlink(missing_ok=True)
+                    removed.append(path)
+            if len(removed) > before or here in emptied:
+                try:
+                    here.rmdir()  # only succeeds when empty
+                    emptied.add(here.parent)
+                except OSError:
+                    pass
+    if removed:
+        log.info("removed %d texture file(s) no overlay references in %s", len(removed), folder)
+    return removed
+
+
+def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, options) -> set[str]:
     """Merge this run's records with the overlay on disk, author it and clean up (locked).
 
     Every (mesh, story) this run did not produce (``--only``/``--story``, or another run that
@@ -892,6 +983,7 @@ def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, opt
         for path in prior.textures.values():
             if path not in kept and _is_texture_path(path):
                 (overlay.parent / path).unlink(missing_ok=True)
+    return kept
 
 
 _TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr)$")
@@ -974,6 +1066,7 @@ def process(
 
     progress.start("process", len(tasks))
     jobs = max(1, int(options.jobs))
+    active = _ActiveRun(folder, overlay)  # before the first texture write, held to the end
     pool = ThreadPoolExecutor(jobs)
     try:
         futures = [pool.submit(run_mesh, item) for item in tasks]
@@ -1001,15 +1094,22 @@ def process(
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, not run to the end
         pool.shutdown(wait=False, cancel_futures=True)
+        active.close()
         raise
     pool.shutdown()
     progress.finish()
 
-    if not result.errors:
-        # with errors the previous overlay stays: writing one without the failed meshes would
-        # drop their materials from every shot that uses it (the summary says NOT updated)
-        with _overlay_lock(overlay):
-            _write_overlay(stage, source, overlay, roots, records, options)
-        result.overlay_written = True
+    try:
+        if not result.errors:
+            # with errors the previous overlay stays: writing one without the failed meshes
+            # would drop their materials from every shot that uses it (summary: NOT updated)
+            with _overlay_lock(overlay):
+                kept = _write_overlay(stage, source, overlay, roots, records, options)
+                # textures of killed runs: swept only when no other run may be writing some
+                if _claim_folder(overlay) and active.alone():
+                    result.files_removed = len(sweep_orphans(overlay, kept))
+            result.overlay_written = True
+    finally:
+        active.close()
     result.seconds = time.monotonic() - started
     return result
