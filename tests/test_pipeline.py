@@ -227,21 +227,59 @@ def test_next_complete_run_sweeps_what_killed_runs_left(shot, monkeypatch):
 
 def test_no_sweep_while_another_run_is_active_or_overlays_share_the_folder(shot, monkeypatch):
     process(shot, ProcessOptions(**FAST))
-    overlay = shot.with_name("shot.wear.usda")
     folder = shot.parent / "shot_wear"
     orphan = folder / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
     orphan.write_bytes(b"from a killed run")
-    other = pipeline._ActiveRun(folder, overlay)  # a concurrent run, still writing
+    other = pipeline._ActiveRun(folder)  # a concurrent run (of any overlay), still writing
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
     other.close()
-    # a second overlay writing into the same folder: shot.usda and shot.wear.usda -> shot_wear
-    (folder / pipeline.OWNERS_FILE).write_text("shot.wear.usda\nshot.usda\n")
+    # a second overlay writing into the same folder: shot.wear.usdc -> shot_wear as well
+    sibling = shot.with_name("shot.wear.usdc")
+    sibling.write_bytes(b"")
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
-    (folder / pipeline.OWNERS_FILE).unlink()
+    sibling.unlink()
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 1
     assert not orphan.exists()
+
+
+def test_sweep_never_follows_a_linked_folder(shot, tmp_path):
+    process(shot, ProcessOptions(**FAST))
+    elsewhere = tmp_path / "other_show" / "Asset"
+    elsewhere.mkdir(parents=True)
+    theirs = elsewhere / "Floor.0123456789ab.baseColor.png"
+    theirs.write_bytes(b"another show's texture")
+    (shot.parent / "shot_wear" / "library").symlink_to(elsewhere, target_is_directory=True)
+    (shot.parent / "shot_wear" / "Asset" / "linked").symlink_to(elsewhere)
+    process(shot, ProcessOptions(force=True, **FAST))
+    assert theirs.read_bytes() == b"another show's texture"
+
+
+def test_an_aborted_run_keeps_its_activity_lock_until_its_threads_end(shot, monkeypatch):
+    import threading
+
+    release = threading.Event()
+    real = pipeline.write_channels
+
+    def write(channels, folder, relative, options):
+        if "Floor" in next(iter(relative.values())):
+            raise KeyboardInterrupt  # Ctrl-C reaches the main thread through the first mesh
+        release.wait(20)  # ... while the second mesh is still writing
+        return real(channels, folder, relative, options)
+
+    monkeypatch.setattr(pipeline, "write_channels", write)
+    with pytest.raises(KeyboardInterrupt):
+        process(shot, ProcessOptions(jobs=2, **FAST))
+    probe = pipeline._ActiveRun(shot.parent / "shot_wear")
+    assert not probe.alone()  # the aborted run's writer still holds it: no sweep now
+    release.set()
+    for _ in range(200):
+        if probe.alone():
+            break
+        threading.Event().wait(0.05)
+    assert probe.alone()
+    probe.close()
 
 
 def test_missing_usage_map_is_a_named_error(shot, capsys):
@@ -408,7 +446,7 @@ def test_concurrent_partial_runs_merge_under_the_lock(shot, monkeypatch):
         return set()
 
     # run A is still running (holds its activity lock) while B starts and finishes
-    run_a = pipeline._ActiveRun(shot.parent / "shot_wear", overlay)
+    run_a = pipeline._ActiveRun(shot.parent / "shot_wear")
     monkeypatch.setattr(pipeline, "_write_overlay", pause)
     process(shot, ProcessOptions(only=["/Asset/Floor"], **FAST))  # run A, paused before writing
     monkeypatch.setattr(pipeline, "_write_overlay", real_write)

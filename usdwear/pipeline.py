@@ -34,7 +34,6 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 import usdwear
-from usdwear.atomic import replacing
 from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
 from usdwear.progress import Progress
 from usdwear.schema import settings as wear_settings
@@ -856,17 +855,22 @@ def _overlay_lock(overlay: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-class _ActiveRun:
-    """A shared ``flock`` every ``process`` run of one overlay holds from before its first
-    texture write to its end. A run that can turn it exclusive knows no other run is writing
-    into the folder, so files nobody references can only be left over from killed runs."""
+#: in a texture folder: the shared ``flock`` of every run writing into it (see _ActiveRun)
+ACTIVE_LOCK = ".active.lock"
 
-    def __init__(self, folder: Path, overlay: Path):
+
+class _ActiveRun:
+    """A shared ``flock`` every ``process`` run writing into a texture folder holds from before
+    its first texture write to its end (one file per *folder*: every overlay that writes into
+    it takes the same lock). A run that can turn it exclusive knows no other run is writing
+    there, so files nobody references can only be left over from killed runs."""
+
+    def __init__(self, folder: Path):
         import fcntl
 
         self._fcntl = fcntl
         folder.mkdir(parents=True, exist_ok=True)
-        self._handle = open(folder / f".{overlay.name}.active", "w")
+        self._handle = open(folder / ACTIVE_LOCK, "w")
         fcntl.flock(self._handle, fcntl.LOCK_SH)
 
     def alone(self) -> bool:
@@ -883,26 +887,41 @@ class _ActiveRun:
     def close(self) -> None:
         self._handle.close()  # releases the lock
 
+    def close_when_done(self, pool: ThreadPoolExecutor) -> None:
+        """Release only after ``pool``'s running meshes stopped writing (an aborted run: Ctrl-C
+        returns at once, the lock stays held until the threads end or the process exits)."""
+        import threading
 
-#: in a texture folder: the name of every overlay that has written into it, one per line
-OWNERS_FILE = ".overlays"
+        def wait_then_close():
+            pool.shutdown(wait=True)
+            self.close()
+
+        threading.Thread(target=wait_then_close, name="usdwear-release", daemon=True).start()
 
 
-def _claim_folder(overlay: Path) -> bool:
-    """Record ``overlay`` as a user of its texture folder (under the overlay lock); True if it
-    is the only one (``x.usda`` and ``x.wear.usda`` written as overlays beside each other
-    would share ``x_wear``: then neither sweeps the other's textures)."""
-    owners_file = overlay.parent / texture_folder_name(overlay) / OWNERS_FILE
-    try:
-        owners = set(owners_file.read_text().split())
-    except OSError:
-        owners = set()
-    if overlay.name not in owners:
-        owners.add(overlay.name)
-        owners_file.parent.mkdir(parents=True, exist_ok=True)
-        with replacing(owners_file) as temp:
-            temp.write_text("".join(f"{o}\n" for o in sorted(owners)))
-    return owners == {overlay.name}
+_LAYER_SUFFIXES = (".usda", ".usdc", ".usd")
+
+
+def _folder_shared(overlay: Path, stage: Usd.Stage) -> bool:
+    """True if another overlay may write into this overlay's texture folder.
+
+    ``x.wear.usda``, ``x.wear.usdc``, ``x.usda`` ... beside each other all use ``x_wear``; any
+    of them that exists and is not a layer of the source stage (``x.usda`` usually *is* the
+    source) is taken for another overlay, whose textures are not this run's to sweep.
+    """
+    folder_name = texture_folder_name(overlay)
+    stem = folder_name[: -len("_wear")]
+    source_layers = {
+        os.path.realpath(layer.realPath) for layer in stage.GetUsedLayers() if layer.realPath
+    }
+    for base in (stem, stem + ".wear"):
+        for suffix in _LAYER_SUFFIXES:
+            sibling = overlay.parent / (base + suffix)
+            if sibling.name == overlay.name or not sibling.exists():
+                continue
+            if os.path.realpath(sibling) not in source_layers:
+                return True
+    return False
 
 
 def sweep_orphans(overlay: Path, kept: set[str]) -> list[Path]:
@@ -920,15 +939,18 @@ def sweep_orphans(overlay: Path, kept: set[str]) -> list[Path]:
         return []
     keep = {os.path.normpath(overlay.parent / p) for p in kept}
     removed: list[Path] = []
-    for root_dir in sorted(p for p in folder.iterdir() if p.is_dir() and p.name != ".cache"):
+    top = [p for p in folder.iterdir() if p.name != ".cache" and not p.is_symlink()]
+    for root_dir in sorted(p for p in top if p.is_dir()):
         emptied: set[Path] = set()  # folders this sweep took something out of
-        for directory, _subdirs, files in os.walk(root_dir, topdown=False):
+        # never into a linked folder (another show's output linked in stays untouched)
+        for directory, _subdirs, files in os.walk(root_dir, topdown=False, followlinks=False):
             here = Path(directory)
             before = len(removed)
             removed.extend(remove_temp_files(here))
             for name in sorted(files):
                 path = here / name
-                if _TEXTURE_NAME.match(name) and os.path.normpath(path) not in keep:
+                stray = _TEXTURE_NAME.match(name) and os.path.normpath(path) not in keep
+                if stray and not path.is_symlink():
                     path.unlink(missing_ok=True)
                     removed.append(path)
             if len(removed) > before or here in emptied:
@@ -1066,7 +1088,7 @@ def process(
 
     progress.start("process", len(tasks))
     jobs = max(1, int(options.jobs))
-    active = _ActiveRun(folder, overlay)  # before the first texture write, held to the end
+    active = _ActiveRun(folder)  # before the first texture write, held to the end
     pool = ThreadPoolExecutor(jobs)
     try:
         futures = [pool.submit(run_mesh, item) for item in tasks]
@@ -1094,7 +1116,7 @@ def process(
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, not run to the end
         pool.shutdown(wait=False, cancel_futures=True)
-        active.close()
+        active.close_when_done(pool)
         raise
     pool.shutdown()
     progress.finish()
@@ -1106,7 +1128,7 @@ def process(
             with _overlay_lock(overlay):
                 kept = _write_overlay(stage, source, overlay, roots, records, options)
                 # textures of killed runs: swept only when no other run may be writing some
-                if _claim_folder(overlay) and active.alone():
+                if not _folder_shared(overlay, stage) and active.alone():
                     result.files_removed = len(sweep_orphans(overlay, kept))
             result.overlay_written = True
     finally:
