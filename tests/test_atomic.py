@@ -26,3 +26,26 @@ def test_failure_keeps_the_old_file(tmp_path, failure):
         raise failure
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["layer.usda"]
+
+
+def test_only_old_temp_files_of_replacing_are_removed(tmp_path):
+    import os
+    import time
+
+    from usdwear.atomic import STALE_TEMP_SECONDS, remove_stale_temp_files
+
+    old = time.time() - STALE_TEMP_SECONDS - 60
+    names = {
+        ".key.patterns.bin.k3j2h1.tmp": old,  # a killed writer's, hours ago: removed
+        ".key.npz.a8b7c6.tmp": time.time(),  # a writer still at work: kept
+        "key.patterns.bin": old,  # an entry: kept
+        ".notes.txt": old,  # not a temp file: kept
+    }
+    for name, mtime in names.items():
+        (tmp_path / name).write_bytes(b"x")
+        os.utime(tmp_path / name, (mtime, mtime))
+    assert remove_stale_temp_files(tmp_path) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        set(names) - {".key.patterns.bin.k3j2h1.tmp"}
+    )
+    assert remove_stale_temp_files(tmp_path / "missing") == 0

@@ -91,3 +91,80 @@ def test_entries_of_older_filters_are_recomputed(stored):
     assert store.load(key) is None
     assert np.array_equal(store.get_or_compute(maps, params, "bake-key")[0].dust_base,
                           patterns.dust_base)  # fmt: skip
+
+
+def _footer(path):
+    import json
+    import struct
+
+    data = path.read_bytes()
+    (length,) = struct.unpack("<Q", data[-16:-8])
+    return data, json.loads(data[-16 - length : -16]), len(data) - 16 - length
+
+
+def _with_footer(path, data, header, start):
+    import json
+    import struct
+
+    footer = json.dumps(header).encode()
+    path.write_bytes(data[:start] + footer + struct.pack("<Q", len(footer)) + data[-8:])
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["flipped bytes", "zero-filled data", "dtype changed", "shape changed", "truncated"],
+)
+def test_a_damaged_entry_is_recomputed_never_used(stored, damage, caplog):
+    store, maps, params, patterns = stored
+    expected = _contents(patterns)  # read now: the damage below rewrites the file in place
+    path = store.path_for(pattern_key("bake-key", params))
+    data, header, start = _footer(path)
+    first = header["arrays"]["p.dust_base"]
+    if damage == "flipped bytes":
+        raw = bytearray(data)
+        for i in range(10):
+            raw[first["offset"] + 7 * i] ^= 0x5A
+        path.write_bytes(bytes(raw))
+    elif damage == "zero-filled data":  # a crash before the data reached the disk
+        path.write_bytes(bytes(start // 2) + data[start // 2 :])
+    elif damage == "dtype changed":
+        first["dtype"] = "<f2"
+        _with_footer(path, data, header, start)
+    elif damage == "shape changed":
+        first["shape"] = [-N, N]
+        _with_footer(path, data, header, start)
+    else:
+        path.write_bytes(data[: len(data) // 2] + data[-16:])
+    assert store.load(pattern_key("bake-key", params)) is None
+    assert "unusable" in caplog.text
+    again, hit = store.get_or_compute(maps, params, "bake-key")
+    assert not hit and _contents(again) == expected
+
+
+def test_a_failed_compute_closes_its_temp_file(tmp_path, monkeypatch):
+    import os
+
+    from usdwear.wear import pattern_store
+
+    def broken(*args, allocate, **kwargs):
+        allocate("x", (N, N), np.float32)
+        raise RuntimeError("filter bug")
+
+    monkeypatch.setattr(pattern_store, "precompute_patterns", broken)
+    before = len(os.listdir("/proc/self/fd"))
+    errors = []
+    for _ in range(5):
+        try:
+            PatternStore(tmp_path).get_or_compute(stair_maps(N), WearParameters(), "k")
+        except RuntimeError as error:
+            errors.append(error)  # keep the exceptions (and their frames) alive
+    assert len(os.listdir("/proc/self/fd")) == before
+    assert list(tmp_path.iterdir()) == []  # no temp file left either
+
+
+def test_debug_layers_are_the_same_for_stored_and_computed_patterns(stored):
+    store, maps, params, patterns = stored
+    loaded = store.load(pattern_key("bake-key", params))
+    fresh, kept = precompute_patterns(maps, params).debug_layers(), loaded.debug_layers()
+    assert fresh.keys() == kept.keys() and len(kept) > 10
+    assert all(np.array_equal(fresh[k], kept[k]) for k in fresh)

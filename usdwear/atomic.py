@@ -33,3 +33,35 @@ def replacing(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+#: a temp file of :func:`replacing` older than this was left by a killed writer (a 4096^2
+#: pattern entry, the slowest writer, takes about a minute)
+STALE_TEMP_SECONDS = 6 * 3600
+
+
+def remove_stale_temp_files(folder: str | os.PathLike, *, max_age: float = STALE_TEMP_SECONDS):
+    """Delete temp files :func:`replacing` left in ``folder`` (``.<name>.<random><suffix>``,
+    suffix ``.tmp``) that are older than ``max_age`` seconds; return how many.
+
+    A shared cache on a farm has no single owner to clean up after a killed job: the age keeps
+    every writer still at work safe.
+    """
+    import time
+
+    now = time.time()
+    removed = 0
+    try:
+        candidates = [p for p in Path(folder).iterdir() if p.name.startswith(".")]
+    except OSError:
+        return 0
+    for path in candidates:
+        if not path.name.endswith(".tmp") or path.is_symlink():
+            continue
+        try:
+            if path.is_file() and now - path.stat().st_mtime > max_age:
+                path.unlink()
+                removed += 1
+        except OSError:
+            pass  # another process removed it first, or it is not ours to remove
+    return removed

@@ -34,6 +34,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 import usdwear
+from usdwear.atomic import remove_stale_temp_files
 from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
 from usdwear.progress import Progress
 from usdwear.schema import settings as wear_settings
@@ -1051,6 +1052,9 @@ def process(
     folder = overlay.parent / folder_name
     cache = BakeCache(cache_directory(options, overlay))
     pattern_store = PatternStore(cache_directory(options, overlay))
+    stale = remove_stale_temp_files(cache_directory(options, overlay))
+    if stale:
+        log.info("removed %d temp file(s) killed cache writers left", stale)
 
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)

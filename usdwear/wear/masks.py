@@ -267,8 +267,8 @@ class PatternCache:
         out = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, np.ndarray) and value.ndim == 2:
-                out[f"pattern_{f.name}"] = value
+            if getattr(value, "ndim", 0) == 2:  # in memory or a pattern store's StoredArray
+                out[f"pattern_{f.name}"] = np.asarray(value)
         out["pattern_under_relief"] = self.under.rows().relief()
         return out
 

@@ -10,9 +10,12 @@ a store shared on a farm (``$USDWEAR_CACHE``) can never run code from a file som
 Arrays stay on disk: :func:`precompute_patterns` writes its row blocks straight into the file
 and a loaded entry reads rows with ``os.pread`` when the story step asks for them (no memory
 mapping, whose resident pages would count as the process's memory), so a 4096^2 mesh never
-holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps the file it opened);
-an unreadable or foreign entry is recomputed with a warning. Rows read back are bit-identical
-to computed ones, so outputs do not depend on whether the store hit.
+holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps the file it opened).
+Every array carries a CRC-32 of its bytes in the footer, checked (streaming, a few MB at a
+time) when an entry is loaded, with its shape and dtype: a truncated, zero-filled (a crash
+before the data reached the disk) or bit-flipped entry, or a foreign one, is recomputed with a
+warning, never used. Rows read back are bit-identical to computed ones, so outputs do not
+depend on whether the store hit.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import logging
 import os
 import struct
 import weakref
+import zlib
 from dataclasses import asdict
 from pathlib import Path
 
@@ -31,6 +35,7 @@ import numpy as np
 
 from usdwear.atomic import replacing
 from usdwear.bake.maps import BakedMaps
+from usdwear.errors import UsdwearError
 from usdwear.wear.masks import (
     PATTERNS_FORMAT,
     PatternCache,
@@ -41,13 +46,20 @@ from usdwear.wear.masks import (
 log = logging.getLogger(__name__)
 
 #: bump when precompute_patterns changes what it returns
-PATTERN_VERSION = "5"
+PATTERN_VERSION = "6"
 _SUFFIX = ".patterns.bin"
 _MAGIC = b"USDWPAT1"
 _TRAILER = 16
 _ALIGN = 64
 #: the only array dtypes an entry may hold
 _DTYPES = {"<f4", "<f2", "<i4", "|b1"}
+#: bytes read at a time when checksumming an entry
+_CHECK_BYTES = 1 << 22
+
+
+class PatternEntryError(UsdwearError):
+    """A pattern cache entry could not be read while a story used it (removed or replaced
+    under a running process, a network file system error)."""
 
 
 class StoredArray:
@@ -94,9 +106,19 @@ class StoredArray:
         view = memoryview(buffer)
         done = 0
         while done < size:  # pread may return less than asked for
-            got = os.preadv(self._handle.fd, [view[done:]], self.offset + first * row_bytes + done)
+            try:
+                got = os.preadv(
+                    self._handle.fd, [view[done:]], self.offset + first * row_bytes + done
+                )
+            except OSError as error:
+                raise PatternEntryError(
+                    f"{self._handle.path}: pattern cache entry unreadable ({error}); "
+                    "run again (it is recomputed if it is gone)"
+                ) from error
             if got <= 0:
-                raise OSError(f"{self._handle.path}: truncated pattern entry")
+                raise PatternEntryError(
+                    f"{self._handle.path}: pattern cache entry truncated while in use; run again"
+                )
             done += got
         return np.frombuffer(buffer, dtype=self.dtype).reshape((last - first,) + self.shape[1:])
 
@@ -115,6 +137,19 @@ class StoredArray:
         whole = self[:]
         return whole if dtype is None else whole.astype(dtype)
 
+    def crc32(self) -> int:
+        """CRC-32 of the array's bytes on disk, read :data:`_CHECK_BYTES` at a time."""
+        crc, done = 0, 0
+        while done < self.nbytes:
+            piece = os.pread(
+                self._handle.fd, min(_CHECK_BYTES, self.nbytes - done), self.offset + done
+            )
+            if not piece:
+                raise ValueError(f"{self._handle.path}: truncated array data")
+            crc = zlib.crc32(piece, crc)
+            done += len(piece)
+        return crc
+
 
 class _Handle:
     """An open entry file; closed when no StoredArray refers to it any more."""
@@ -122,7 +157,13 @@ class _Handle:
     def __init__(self, path: Path, flags: int):
         self.path = path
         self.fd = os.open(path, flags)
-        weakref.finalize(self, os.close, self.fd)
+        self._close = weakref.finalize(self, os.close, self.fd)
+
+    def close(self) -> None:
+        """Close now (a failed write: do not hold a deleted temp file's space until the
+        exception is gone); arrays still referring to it then fail instead of reading."""
+        self._close()
+        self.fd = -1
 
 
 class _EntryWriter:
@@ -130,19 +171,30 @@ class _EntryWriter:
 
     def __init__(self, path: Path):
         self.handle = _Handle(path, os.O_RDWR)
-        self.arrays: dict[str, dict] = {}
+        self.allocated: dict[int, StoredArray] = {}  # id -> array (kept alive, ids stay unique)
         self.end = 0
 
     def allocate(self, name: str, shape: tuple, dtype) -> StoredArray:
         dtype = np.dtype(dtype).newbyteorder("<") if np.dtype(dtype).itemsize > 1 else dtype
         array = StoredArray(self.handle, self.end, shape, dtype)
-        self.arrays[name] = {"offset": array.offset, "shape": list(array.shape),
-                             "dtype": array.dtype.str}  # fmt: skip
+        self.allocated[id(array)] = array
         self.end += -(-array.nbytes // _ALIGN) * _ALIGN
         return array
 
-    def finish(self, structure: dict) -> None:
-        structure = dict(structure, arrays=self.arrays)
+    def finish(self, structure: dict, arrays: dict[str, StoredArray]) -> None:
+        """Write the footer: ``structure`` plus where each of ``arrays`` (name -> an array
+        :meth:`allocate` made) lies, with its checksum."""
+        layout = {}
+        for name, array in arrays.items():
+            if self.allocated.get(id(array)) is not array:
+                raise ValueError(f"{name}: not an array of this entry")
+            layout[name] = {
+                "offset": array.offset,
+                "shape": list(array.shape),
+                "dtype": array.dtype.str,
+                "crc32": array.crc32(),
+            }
+        structure = dict(structure, arrays=layout)
         footer = json.dumps(structure).encode()
         trailer = struct.pack("<Q", len(footer)) + _MAGIC
         os.pwrite(self.handle.fd, footer + trailer, self.end)
@@ -202,7 +254,8 @@ def _rebuild(description, arrays, types: dict[str, type]):
 
 
 class PatternStore:
-    """A folder of :class:`PatternCache` entries (``.npz``) keyed by :func:`pattern_key`."""
+    """A folder of :class:`PatternCache` entries (``<key>.patterns.bin``) keyed by
+    :func:`pattern_key`."""
 
     def __init__(self, directory):
         self.directory = Path(directory)
@@ -212,52 +265,31 @@ class PatternStore:
         return self.directory / f"{key}{_SUFFIX}"
 
     def load(self, key: str) -> PatternCache | None:
+        """The entry of ``key``, checked; None if there is none or it is unusable."""
         path = self.path_for(key)
         if not path.exists():
             return None
         try:
-            handle = _Handle(path, os.O_RDONLY)
-            size = os.fstat(handle.fd).st_size
-            trailer = os.pread(handle.fd, _TRAILER, size - _TRAILER) if size >= _TRAILER else b""
-            if len(trailer) != _TRAILER or trailer[8:] != _MAGIC:
-                raise ValueError("not a usdwear pattern entry")
-            (length,) = struct.unpack("<Q", trailer[:8])
-            start = size - _TRAILER - length
-            if start < 0:
-                raise ValueError("truncated footer")
-            header = json.loads(os.pread(handle.fd, length, start).decode())
-            if header.get("key") != key:
-                raise ValueError("entry does not hold this key")
-            arrays = {}
-            for name, info in header["arrays"].items():
-                if info["dtype"] not in _DTYPES:
-                    raise ValueError(f"array {name} has dtype {info['dtype']!r}")
-                array = StoredArray(handle, info["offset"], info["shape"], info["dtype"])
-                if array.offset < 0 or array.offset + array.nbytes > start:
-                    raise ValueError(f"array {name} lies outside the entry")
-                arrays[name] = array
-            patterns = _rebuild(header["patterns"], arrays, _known_types())
-            if not isinstance(patterns, PatternCache):
-                raise ValueError("entry does not hold a PatternCache")
-            if patterns.format_version != PATTERNS_FORMAT:
-                raise ValueError(
-                    f"made by filters {patterns.format_version!r}, now {PATTERNS_FORMAT!r}"
-                )
+            return _read_entry(_Handle(path, os.O_RDONLY), key)
         except Exception as error:  # unreadable entries are recomputed, never trusted
             log.warning("pattern cache entry %s is unusable (%s): computing again", path, error)
             return None
-        return patterns
 
     def store(self, key: str, patterns: PatternCache) -> Path:
         """Write computed ``patterns`` (in memory or another entry's) under ``key``."""
         path = self.path_for(key)
         with replacing(path) as temporary:
             writer = _EntryWriter(temporary)
-            arrays: dict = {}
-            structure = {"key": key, "patterns": _flatten(patterns, "p", arrays)}
-            for name, value in arrays.items():
-                writer.allocate(name, value.shape, value.dtype)[:] = np.asarray(value)
-            writer.finish(structure)
+            try:
+                values: dict = {}
+                structure = {"key": key, "patterns": _flatten(patterns, "p", values)}
+                stored = {}
+                for name, value in values.items():
+                    stored[name] = writer.allocate(name, value.shape, value.dtype)
+                    stored[name][:] = np.asarray(value)
+                writer.finish(structure, stored)
+            finally:
+                writer.handle.close()
         return path
 
     def get_or_compute(
@@ -272,18 +304,57 @@ class PatternStore:
         path = self.path_for(key)
         with replacing(path) as temporary:
             writer = _EntryWriter(temporary)
-            patterns = precompute_patterns(
-                maps, params, block_rows=block_rows, allocate=writer.allocate
-            )
-            names = {}
-            structure = {"key": key, "patterns": _flatten(patterns, "p", names)}
-            # the arrays were laid out under the names precompute_patterns gave them
-            by_offset = {info["offset"]: name for name, info in writer.arrays.items()}
-            renamed = {n: writer.arrays[by_offset[a.offset]] for n, a in names.items()}
-            writer.arrays = renamed
-            writer.finish(structure)
-            del patterns
-        patterns = self.load(key)
-        if patterns is None:
-            raise OSError(f"{path}: the pattern entry just written cannot be read back")
-        return patterns, False
+            try:
+                patterns = precompute_patterns(
+                    maps, params, block_rows=block_rows, allocate=writer.allocate
+                )
+                arrays: dict = {}
+                structure = {"key": key, "patterns": _flatten(patterns, "p", arrays)}
+                writer.finish(structure, arrays)
+                del patterns, arrays
+            except BaseException:
+                writer.handle.close()
+                raise
+        # read back through the descriptor that wrote it: the entry stays ours even if another
+        # process replaces or a clean-up removes the path meanwhile
+        try:
+            return _read_entry(writer.handle, key, verify=False), False
+        except Exception as error:
+            raise OSError(f"{path}: the pattern entry just written cannot be read back") from error
+
+
+def _read_entry(handle: _Handle, key: str, *, verify: bool = True) -> PatternCache:
+    """Rebuild the PatternCache of an open entry; ValueError (or OSError) if it is not a
+    complete, intact entry of ``key``. ``verify=False`` skips the checksums (an entry this
+    process has just written through ``handle``)."""
+    size = os.fstat(handle.fd).st_size
+    trailer = os.pread(handle.fd, _TRAILER, size - _TRAILER) if size >= _TRAILER else b""
+    if len(trailer) != _TRAILER or trailer[8:] != _MAGIC:
+        raise ValueError("not a usdwear pattern entry")
+    (length,) = struct.unpack("<Q", trailer[:8])
+    start = size - _TRAILER - length
+    if start < 0:
+        raise ValueError("truncated footer")
+    header = json.loads(os.pread(handle.fd, length, start).decode())
+    if header.get("key") != key:
+        raise ValueError("entry does not hold this key")
+    n = header["patterns"]["fields"]["resolution"]["value"]
+    arrays = {}
+    for name, info in header["arrays"].items():
+        if info["dtype"] not in _DTYPES:
+            raise ValueError(f"array {name} has dtype {info['dtype']!r}")
+        shape = tuple(info["shape"])
+        if shape[:2] != (n, n) or len(shape) not in (2, 3) or shape[2:] not in ((), (3,)):
+            raise ValueError(f"array {name} has shape {shape}, expected ({n}, {n}[, 3])")
+        array = StoredArray(handle, info["offset"], shape, info["dtype"])
+        if array.offset < 0 or array.offset + array.nbytes > start:
+            raise ValueError(f"array {name} lies outside the entry")
+        if verify and array.crc32() != info.get("crc32"):
+            raise ValueError(f"array {name} does not match its checksum")
+        arrays[name] = array
+    patterns = _rebuild(header["patterns"], arrays, _known_types())
+    if not isinstance(patterns, PatternCache):
+        raise ValueError("entry does not hold a PatternCache")
+    if patterns.format_version != PATTERNS_FORMAT:
+        raise ValueError(f"made by filters {patterns.format_version!r}, now {PATTERNS_FORMAT!r}")
+    return patterns
