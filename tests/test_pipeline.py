@@ -43,6 +43,28 @@ def shot(tmp_path):
     return write_floor_and_block(tmp_path / "shot")
 
 
+@pytest.mark.parametrize("purpose", ["preview", "full"])
+def test_wear_beats_a_direct_binding_of_any_material_purpose(shot, purpose):
+    stage = Usd.Stage.Open(str(shot))
+    look = UsdShade.Material.Define(stage, f"/Asset/Looks/{purpose.title()}Look")
+    UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath("/Asset/Block")).Bind(
+        look, materialPurpose=purpose
+    )
+    stage.Save()
+    assert not process(shot, ProcessOptions(**FAST)).errors
+    overlay = Usd.Stage.Open(str(shot.with_name("shot.wear.usda")))
+    block = UsdShade.MaterialBindingAPI(overlay.GetPrimAtPath("/Asset/Block"))
+    variants = overlay.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
+    for story in ("busy", "quiet"):
+        variants.SetVariantSelection(story)
+        for asked in (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full):
+            bound = block.ComputeBoundMaterial(materialPurpose=asked)[0].GetPath()
+            assert bound == f"/Asset/WearMaterials/{story}/Block", (story, asked)
+    variants.SetVariantSelection("none")  # the asset as authored, purposes and all
+    assert block.ComputeBoundMaterial(materialPurpose=purpose)[0].GetPath() == look.GetPath()
+    assert block.ComputeBoundMaterial()[0].GetPath() == "/Asset/Looks/Artist"
+
+
 def test_process_adds_only_the_overlay_and_its_folder_beside_the_stage(shot):
     before = {p.name for p in shot.parent.iterdir()}
     assert not process(shot, ProcessOptions(**FAST)).errors

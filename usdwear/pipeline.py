@@ -155,6 +155,10 @@ class ProcessResult:
         )
 
 
+#: material purposes the wear binding is authored for (UsdShade's standard three)
+MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
+
+
 # --- names ---------------------------------------------------------------------------------
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_]")
@@ -693,12 +697,17 @@ def author_overlay(
                     collection = Usd.CollectionAPI.Apply(prim, COLLECTION_PREFIX + task.mesh_id)
                     collection.CreateIncludesRel().SetTargets([Sdf.Path(task.mesh_path)])
                     collection.CreateExpansionRuleAttr(Usd.Tokens.expandPrims)
-                    binding_api.Bind(
-                        collection,
-                        material,
-                        bindingName=COLLECTION_PREFIX + task.mesh_id,
-                        bindingStrength=UsdShade.Tokens.strongerThanDescendants,
-                    )
+                    # every purpose: a renderer asking for "preview" (Storm) or "full" falls
+                    # back to allPurpose only where no binding of its own purpose exists, so
+                    # a source's direct preview/full binding would beat an allPurpose one
+                    for purpose in MATERIAL_PURPOSES:
+                        binding_api.Bind(
+                            collection,
+                            material,
+                            bindingName=COLLECTION_PREFIX + task.mesh_id,
+                            bindingStrength=UsdShade.Tokens.strongerThanDescendants,
+                            materialPurpose=purpose,
+                        )
         vset.SetVariantSelection(
             root.default_story
             if root.default_story in root.stories
