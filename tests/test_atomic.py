@@ -49,3 +49,21 @@ def test_only_old_temp_files_of_replacing_are_removed(tmp_path):
         set(names) - {".key.patterns.bin.k3j2h1.tmp"}
     )
     assert remove_stale_temp_files(tmp_path / "missing") == 0
+
+
+def test_new_files_honour_the_umask_and_replaced_files_keep_their_mode(tmp_path):
+    import os
+    import stat
+
+    from usdwear import atomic
+
+    fresh = tmp_path / "fresh.usda"
+    with replacing(fresh) as temp:
+        temp.write_text("new")
+    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~atomic._UMASK  # not mkstemp's 0600
+    shared = tmp_path / "shared.usda"
+    shared.write_text("old")
+    os.chmod(shared, 0o664)
+    with replacing(shared) as temp:
+        temp.write_text("new")
+    assert stat.S_IMODE(shared.stat().st_mode) == 0o664 and shared.read_text() == "new"

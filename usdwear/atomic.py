@@ -10,6 +10,7 @@ intact. (``usdwear.textures`` names its temp files itself, so OpenImageIO sees t
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,9 +31,30 @@ def replacing(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path
     temporary = Path(temporary)
     try:
         yield temporary
+        # mkstemp makes the file private (0600): give it the mode of the file it replaces, or
+        # what a plain open() would (0666 less the umask), so the farm and other users can read
+        os.chmod(temporary, _mode_for(path))
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def _current_umask() -> int:
+    mask = os.umask(0o022)  # reading the umask means setting it: put it straight back
+    os.umask(mask)
+    return mask
+
+
+#: the process umask, read once (reading it is not thread-safe)
+_UMASK = _current_umask()
+
+
+def _mode_for(path: Path) -> int:
+    """Permission bits for a file written to ``path``: an existing file's, else the default."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        return 0o666 & ~_UMASK
 
 
 #: a temp file of :func:`replacing` older than this was left by a killed writer (a 4096^2
