@@ -94,3 +94,27 @@ def test_default_usage_map_and_story_map_are_separate(tmp_path, capsys):
     (mesh,) = json.loads(capsys.readouterr().out)["wear_roots"][0]["meshes"]
     assert mesh["settings"]["usage_map_authored"] == "./maps/usage.png"
     assert mesh["stories"]["busy"]["usage_map_authored"] == "./maps/busy.png"
+
+
+def test_version_and_log_flags_after_the_command(tmp_path, capsys):
+    import pytest
+
+    import usdwear
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0 and usdwear.__version__ in capsys.readouterr().out
+    missing = str(tmp_path / "nope.usda")
+    assert main(["info", missing]) == 2  # one line, no traceback
+    with pytest.raises(Exception, match="no such stage file"):
+        main(["info", missing, "--debug"])  # --debug after the command raises: a traceback
+    with pytest.raises(Exception, match="no such stage file"):
+        main(["--debug", "info", missing])  # and before it (not reset by the subcommand)
+
+
+def test_a_syntax_error_names_file_line_and_column(tmp_path, capsys):
+    bad = tmp_path / "bad.usda"
+    bad.write_text('#usda 1.0\ndef Xform "A" {\n  float x = \n')
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:3:3:" in err and "Traceback" not in err

@@ -122,7 +122,12 @@ def _run_apply(args) -> int:
     stage = open_stage(args.stage)
     prim = stage.GetPrimAtPath(args.prim_path)
     if not prim:
-        raise StageError(f"<{args.prim_path}> no such prim in {args.stage}")
+        import difflib
+
+        paths = [str(p.GetPath()) for p in stage.Traverse()]
+        close = difflib.get_close_matches(args.prim_path, paths, n=3, cutoff=0.75)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise StageError(f"<{args.prim_path}> no such prim in {args.stage}{hint}")
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
     if "paint_color" in values:
         values["paint_color"] = tuple(values["paint_color"])
@@ -339,12 +344,27 @@ def build_parser() -> argparse.ArgumentParser:
         "pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process may use), "
         "USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
     )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
-    parser.add_argument("-v", "--verbose", action="store_true", help="show info logs")
+    from usdwear import __version__
+
+    parser.add_argument("--version", action="version", version=f"usdwear {__version__}")
+    _add_log_flags(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _COMMANDS:
         add(sub)
+    for command in sub.choices.values():
+        # also after the command (usdwear process shot.usda --debug); SUPPRESS keeps a flag
+        # given before the command from being reset by the subcommand's default
+        _add_log_flags(command, argparse.SUPPRESS)
     return parser
+
+
+def _add_log_flags(parser: argparse.ArgumentParser, default) -> None:
+    parser.add_argument(
+        "--debug", action="store_true", default=default, help="show tracebacks and debug logs"
+    )
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", default=default, help="show info logs"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -372,7 +392,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         reason = " ".join(str(error).split()) or type(error).__name__
-        print(f"usdwear {args.command}: error: {type(error).__name__}: {reason}", file=sys.stderr)
+        hint = ""
+        if isinstance(error, PermissionError):
+            hint = "; check the folder's permissions" + (
+                " or write the output elsewhere with -o" if args.command == "process" else ""
+            )
+        print(
+            f"usdwear {args.command}: error: {type(error).__name__}: {reason}{hint}",
+            file=sys.stderr,
+        )
         return EXIT_USAGE
 
 

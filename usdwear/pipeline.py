@@ -119,6 +119,10 @@ class PriorRecord(NamedTuple):
     options: dict
 
 
+def _count(n: int, one: str, many: str | None = None) -> str:
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
 @dataclass
 class ProcessResult:
     """Summary of one :func:`process` run (``--json`` prints :meth:`as_dict`)."""
@@ -146,10 +150,11 @@ class ProcessResult:
 
     def summary(self) -> str:
         return (
-            f"{self.meshes} meshes x {self.stories} stories in {self.roots} wear roots: "
-            f"{self.textures_written} textures written, {self.textures_skipped} skipped, "
+            f"{_count(self.meshes, 'mesh', 'meshes')} x {_count(self.stories, 'story', 'stories')}"
+            f" in {_count(self.roots, 'wear root')}: "
+            f"{_count(self.textures_written, 'texture')} written, {self.textures_skipped} skipped, "
             f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
-            f"{len(self.errors)} errors, {self.seconds:.1f} s -> "
+            f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
             + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
             + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
         )
@@ -807,7 +812,12 @@ def debug_maps(
     options.only = [mesh_path]
     if resolution:
         options.resolution = resolution
-    _, roots, scene, errors = _prepare(stage_path, options)
+    try:
+        _, roots, scene, errors = _prepare(stage_path, options)
+    except UsageError as error:  # name the option the user gave (preview --maps)
+        raise UsageError(
+            str(error).replace(f"--only {mesh_path}:", f"--maps {mesh_path}:")
+        ) from error
     found = [(r, t) for r in roots for t in r.meshes if t.mesh_path == mesh_path]
     if not found:
         raise UsdwearError(
@@ -816,7 +826,9 @@ def debug_maps(
     root, task = found[0]
     story = story or root.default_story
     if story not in task.stories:
-        raise UsdwearError(f"<{mesh_path}> has no story {story!r}; stories: {root.stories}")
+        raise UsageError(
+            f"--story {story}: <{mesh_path}> has no such story; stories: {root.stories}"
+        )
     maps = _bake_task(task, scene, options)
     masks, channels = derive(task, story, maps)
     images = _map_images(maps)
@@ -1110,7 +1122,8 @@ def process(
                 _, story_results, cached = future.result()
             except (GeometryError, UsageMapError, UsdwearError) as error:
                 result.errors.append(str(error))
-                log.error("%s", error)
+                # told once, at the end of the run (result.errors); -v shows it as it happens
+                log.info("failed: %s", error)
                 progress.advance()
                 continue
             if cached is True:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 from pathlib import Path
 
 from pxr import Sdf, Tf, Usd
@@ -12,6 +13,22 @@ from usdwear.atomic import replacing
 from usdwear.errors import StageError
 
 log = logging.getLogger(__name__)
+
+
+def _tf_reason(error: Tf.ErrorException) -> str:
+    """The most useful line of a Tf error: a parser's ``file:line:col: message`` if there is
+    one (a syntax error), else the last error, without USD's C++ location prefix."""
+    reasons = []
+    for line in str(error).splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        # drop USD's "Error in '<function>' at line N in file <cpp> : " prefix
+        reasons.append(line.rsplit(" : ", 1)[-1].strip().strip("'"))
+    if not reasons:
+        return "unknown error"
+    located = [r for r in reasons if re.match(r".+:\d+:\d+: ", r)]
+    return located[0] if located else reasons[-1]
 
 
 def open_stage(path: str | os.PathLike, *, load_payloads: bool = True) -> Usd.Stage:
@@ -23,11 +40,7 @@ def open_stage(path: str | os.PathLike, *, load_payloads: bool = True) -> Usd.St
         load = Usd.Stage.LoadAll if load_payloads else Usd.Stage.LoadNone
         stage = Usd.Stage.Open(str(path), load)
     except Tf.ErrorException as error:
-        text = str(error).strip()
-        reason = text.splitlines()[-1] if text else "unknown error"
-        # drop USD's "Error in '<function>' at line N in file <cpp> : " prefix
-        reason = reason.rsplit(" : ", 1)[-1].strip().strip("'")
-        raise StageError(f"{path}: USD cannot open this stage: {reason}") from error
+        raise StageError(f"{path}: USD cannot open this stage: {_tf_reason(error)}") from error
     if stage is None:
         raise StageError(f"{path}: USD cannot open this stage")
     return stage
