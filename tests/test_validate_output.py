@@ -276,3 +276,24 @@ def test_real_process_output_is_clean_then_stale_after_an_input_change(tmp_path)
     assert [(f.code, f.prim_path) for f in stale] == [
         ("WearOutputStale", "/Asset/WearMaterials/quiet/Mesh")
     ]
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+@pytest.mark.parametrize("suffix", [".usd", ".usdc"])
+def test_a_usd_or_usdc_source_finds_the_overlay_process_wrote(tmp_path, suffix):
+    from usdwear.pipeline import default_overlay_path, process
+
+    source = tmp_path / f"cube{suffix}"
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer.ImportFromString(SOURCE)
+    layer.Export(str(source))
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    process(source)
+    overlay = default_overlay_path(source)
+    assert overlay.name == f"cube.wear{suffix}"
+    report = validate_file(source, builtins=False)
+    assert report.stages == (str(source), str(overlay))
+    assert report.findings == ()
+    # a repainted usage map makes the output stale, reported from the source stage too
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.9, np.float32), kind="data")
+    assert "WearOutputStale" in {f.code for f in validate_file(source, builtins=False).findings}

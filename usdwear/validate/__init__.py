@@ -25,7 +25,7 @@ from usdwear.validate.registry import (
     validator_name,
 )
 from usdwear.validate.report import Report
-from usdwear.validate.rules import OVERLAY_SUFFIX, RULES, USDWEAR_KEY, Finding, Rule
+from usdwear.validate.rules import RULES, USDWEAR_KEY, Finding, Rule
 
 __all__ = [
     "KEYWORD",
@@ -43,12 +43,19 @@ __all__ = [
 
 
 def overlay_beside(path: str | os.PathLike) -> Path | None:
-    """``<stem>.wear.usda`` beside a source stage if it exists (and is not ``path`` itself)."""
+    """The overlay ``usdwear process`` writes for a source stage, if it exists.
+
+    That is ``usdwear.pipeline.default_overlay_path``: the same suffix as the source
+    (``cube.usd`` -> ``cube.wear.usd``, ``shot.usdc`` -> ``shot.wear.usdc``). None when there is
+    no such file, or when it is ``path`` itself.
+    """
+    from usdwear.pipeline import default_overlay_path
+
     path = Path(path)
-    if path.name.endswith(OVERLAY_SUFFIX):
+    candidate = default_overlay_path(path)
+    if not candidate.is_file() or os.path.realpath(candidate) == os.path.realpath(path):
         return None
-    candidate = path.with_name(path.stem + OVERLAY_SUFFIX)
-    return candidate if candidate.is_file() else None
+    return candidate
 
 
 def validate_file(
@@ -60,10 +67,11 @@ def validate_file(
 ) -> Report:
     """Validate a source stage (and its overlay beside it, if any) or an overlay stage.
 
-    A source stage gets the input checks (and the built-in validators); when
-    ``<stem>.wear.usda`` exists beside it, the overlay is validated too, so stale or
-    incomplete output is reported. An overlay stage (root layer ``customLayerData`` holds
-    ``usdwear``) composes its source, so one stage covers both.
+    A source stage gets the input checks (and the built-in validators); when the overlay
+    ``process`` writes for it (:func:`overlay_beside`: ``<stem>.wear<suffix>``) exists beside
+    it, the overlay is validated too, so stale or incomplete output is reported. An overlay
+    stage (root layer ``customLayerData`` holds ``usdwear``) composes its source, so one
+    stage covers both.
 
     Raises
     ------

@@ -22,9 +22,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="check wear inputs and process output (for CI)",
         description="Run usdwear's rules and every built-in UsdValidation validator on STAGE, "
         "as opened and with every wearStory variant of every wear root selected. A source "
-        "stage is checked as input; if <stem>.wear.usda exists beside it, that overlay is "
-        "checked too (present, complete, fresh). Exit 0 clean, 1 failures, 2 usage error or "
-        "a stage that cannot be opened.",
+        "stage is checked as input; if the overlay process writes for it exists beside it "
+        "(shot.wear.usda for shot.usda, cube.wear.usd for cube.usd), that overlay is checked "
+        "too (present, complete, fresh). Exit 0 clean, 1 failures, 2 usage error or a stage "
+        "that cannot be opened.",
     )
     parser.add_argument("stage", metavar="STAGE", nargs="?", help="source or overlay stage")
     parser.add_argument(

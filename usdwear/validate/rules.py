@@ -38,8 +38,6 @@ SEVERITIES = (ERROR, WARNING, INFO)
 STAGE_SITE = "/"
 #: key of usdwear's dictionary in layer and material customData (docs/output_contract.md)
 USDWEAR_KEY = "usdwear"
-#: the overlay written beside ``shot.usda``
-OVERLAY_SUFFIX = ".wear.usda"
 #: scope under each wear root holding one scope of materials per story
 MATERIALS_SCOPE = "WearMaterials"
 #: fraction of covered UV texels shared by two triangles above which UVs overlap; a few
