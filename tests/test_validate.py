@@ -181,12 +181,40 @@ def test_rule_subset_and_list(capsys):
 def test_output_file_formats(tmp_path, capsys):
     bad = str(BAD / "default_story_unknown.usda")
     out = tmp_path / "report" / "junit.xml"
+    out.parent.mkdir()  # --output never creates folders (a typo would pass silently)
     assert _run([bad, "--format", "junit", "--output", str(out)]) == 1
     assert ("/Asset", "WearDefaultStoryUnknown", ERROR) in parse_junit(out.read_text())
     text = tmp_path / "report.txt"
     assert _run([bad, "--output", str(text)]) == 1
     assert text.read_text().startswith("</Asset> WearDefaultStoryUnknown: ")
     capsys.readouterr()
+
+
+def test_output_into_a_missing_folder_is_a_usage_error(tmp_path, capsys):
+    clean = str(DATA / "clean" / "wear_quad.usda")
+    missing = tmp_path / "nonexistent" / "v.xml"
+    assert _run([clean, "--format", "junit", "--output", str(missing)]) == 2
+    assert _run(["--list-rules", "--output", str(missing)]) == 2
+    assert not missing.parent.exists()  # nothing created
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(str(missing) in line for line in err)
+
+
+def test_text_output_to_a_file_still_prints_the_summary(tmp_path, capsys):
+    bad = str(BAD / "default_story_unknown.usda")
+    text = tmp_path / "report.txt"
+    assert _run([bad, "--output", str(text)]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and str(text) in out[0]
+    assert "WearDefaultStoryUnknown" in text.read_text()
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs /proc")
+def test_a_report_that_cannot_be_written_is_one_line_naming_the_file(capsys):
+    clean = str(DATA / "clean" / "wear_quad.usda")
+    assert _run([clean, "--format", "junit", "--output", "/proc/v.xml"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "/proc/v.xml" in err[0] and ".v.xml." not in err[0]
 
 
 # --- UV raster kernel ----------------------------------------------------------------------

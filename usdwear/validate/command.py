@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
+from pathlib import Path
 
 from usdwear.atomic import replacing
 
@@ -31,7 +32,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--format", choices=("text", "json", "junit"), default="text", help="report format"
     )
-    parser.add_argument("--output", metavar="FILE", help="write the report here (atomically)")
+    parser.add_argument(
+        "--output",
+        metavar="FILE",
+        help="write the report here (atomically; the folder must exist) and print only the "
+        "summary line",
+    )
     parser.add_argument("--strict", action="store_true", help="warnings fail too (exit 1)")
     parser.add_argument(
         "--list-rules", action="store_true", help="list usdwear rules and built-in validators"
@@ -62,12 +68,33 @@ def _list_rules() -> str:
     return "\n".join(lines)
 
 
-def _write(text: str, output: str | None) -> None:
+def _output_problem(output: str) -> str | None:
+    """Why ``--output FILE`` cannot be written, checked before any work; None if it can."""
+    path = Path(output)
+    folder = path.parent
+    if not folder.is_dir():
+        return (
+            f"--output {output}: the folder {folder} does not exist; create it first "
+            f"(mkdir -p {folder})"
+        )
+    if path.is_dir():
+        return f"--output {output}: is a folder; name a file to write the report to"
+    return None
+
+
+def _write(text: str, output: str | None) -> str | None:
+    """Print ``text`` or write it to ``output`` atomically; an error line if writing failed."""
     if output is None:
         print(text)
-        return
-    with replacing(output) as temporary:
-        temporary.write_text(text + "\n", encoding="utf-8")
+        return None
+    try:
+        with replacing(output) as temporary:
+            temporary.write_text(text + "\n", encoding="utf-8")
+    except OSError as error:
+        # the temp file beside it is ours: name the file the user asked for
+        reason = error.strerror or str(error)
+        return f"--output {output}: cannot write the report: {reason}"
+    return None
 
 
 def _usage(message: str) -> int:
@@ -82,9 +109,13 @@ def run(args) -> int:
     from usdwear.validate.report import FORMATTERS
 
     register_validators()
+    if args.output:
+        problem = _output_problem(args.output)
+        if problem:
+            return _usage(problem)
     if args.list_rules:
-        _write(_list_rules(), args.output)
-        return EXIT_OK
+        failed = _write(_list_rules(), args.output)
+        return _usage(failed) if failed else EXIT_OK
     if not args.stage:
         return _usage("STAGE is required (or use --list-rules)")
     if args.rules:
@@ -106,8 +137,10 @@ def run(args) -> int:
     except StageError as error:
         print(f"usdwear validate: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-    _write(FORMATTERS[args.format](report), args.output)
-    if args.output and args.format != "text":
+    failed = _write(FORMATTERS[args.format](report), args.output)
+    if failed:
+        return _usage(failed)
+    if args.output:
         # keep a one-line summary on the console when the report goes to a file
         counts = report.counts()
         print(
