@@ -178,6 +178,17 @@ def test_rule_subset_and_list(capsys):
     assert "usdShadeValidators:NormalMapTextureValidator" in listed
 
 
+def test_warning_rules_do_not_say_the_mesh_cannot_be_baked():
+    # a warning lets process go ahead: its description says what process does instead
+    for rule in RULES.values():
+        if rule.severity != ERROR:
+            assert "cannot be baked" not in rule.description, rule.code
+    for code in ("WearTimeSampledPoints", "WearDegenerateTriangles", "WearUVSetFallback",
+                 "WearBadNormals"):  # fmt: skip
+        assert RULES[code].severity == "warning"
+        assert "process" in RULES[code].description and "Fix: " in RULES[code].description
+
+
 def test_output_file_formats(tmp_path, capsys):
     bad = str(BAD / "default_story_unknown.usda")
     out = tmp_path / "report" / "junit.xml"

@@ -842,15 +842,61 @@ def _check_normal_encoding(facts: StageFacts):
 # the rule set
 
 
+def _fallback_descriptions() -> dict[str, str]:
+    """What ``process`` does instead for each geometry warning (usdwear.usd.geometry): a
+    warning never stops the bake, so its description must not say the mesh cannot be baked."""
+    from usdwear.usd.geometry import CREASE_ANGLE_DEGREES, FALLBACK_UV_SETS
+
+    return {
+        "WearTimeSampledPoints": (
+            "The points of a wear mesh vary over time (two or more time samples). process "
+            "still bakes it at one instant: the points' default value when one is authored, "
+            "else their earliest time sample (the finding names the time used), so the wear "
+            "fits that pose only. Fix: author a default (rest) value for points in the pose "
+            "to wear (process has no time option)."
+        ),
+        "WearDegenerateTriangles": (
+            "Some faces of a wear mesh have fewer than three vertices, or triangles have "
+            "(near) zero area in world space. process drops them and bakes the remaining "
+            "triangles; the dropped ones cover no texels (they show nothing anyway)."
+        ),
+        "WearUVSetFallback": (
+            "The UV primvar wear:uvSet names is missing on a wear mesh. process uses the "
+            "first UV set it finds instead, in this order: the varname of the bound "
+            "material's UsdPrimvarReader_float2 shaders, then "
+            + ", ".join(FALLBACK_UV_SETS)
+            + " (the finding names it); the wear material reads that set, so wear follows "
+            "its layout."
+        ),
+        "WearBadNormals": (
+            "Authored normals of a wear mesh are unusable. process computes normals "
+            "instead (area-weighted over welded vertices, split at creases sharper than "
+            f"{CREASE_ANGLE_DEGREES:g} degrees): for every corner when the normals have the "
+            "wrong count, interpolation or element size, only at the corners whose normal is "
+            "zero or not finite otherwise."
+        ),
+    }
+
+
+def _geometry_description(entry, fallbacks: dict[str, str]) -> str:
+    if entry.severity == ERROR:
+        return f"A wear mesh cannot be baked as it is: {entry.description}. Fix: {entry.fix}."
+    what = fallbacks.get(entry.code) or (
+        f"process bakes the wear mesh anyway, with a fallback: {entry.description}."
+    )
+    return what if " Fix: " in what else f"{what} Fix: {entry.fix}."
+
+
 def _geometry_rules() -> list[Rule]:
     from usdwear.usd.geometry import GEOMETRY_CODES
 
     skip = {"WearOccluderSkipped"}  # an occluder-only issue of process, not of a wear mesh
+    fallbacks = _fallback_descriptions()
     return [
         Rule(
             entry.code,
             entry.severity,
-            f"A wear mesh cannot be baked as it is: {entry.description}. Fix: {entry.fix}.",
+            _geometry_description(entry, fallbacks),
             _geometry_check(entry.code, entry.severity),
         )
         for entry in GEOMETRY_CODES.values()
