@@ -118,3 +118,26 @@ def test_a_syntax_error_names_file_line_and_column(tmp_path, capsys):
     assert main(["info", str(bad)]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:3:3:" in err and "Traceback" not in err
+
+
+def test_apply_to_another_folder_keeps_relative_paths_pointing_at_the_same_files(tmp_path):
+    path = _write_stage(tmp_path / "asset.usda")
+    (tmp_path / "maps").mkdir()
+    (tmp_path / "maps" / "used.png").write_bytes(b"")
+    main(["apply", "/Asset", str(path), "--default-usage-map", "./maps/used.png"])
+    out = tmp_path / "publish" / "v2" / "asset.usda"
+    out.parent.mkdir(parents=True)
+    assert main(["apply", "/Asset", str(path), "--seed", "4", "-o", str(out)]) == 0
+    published = Usd.Stage.Open(str(out))
+    value = published.GetAttributeAtPath("/Asset.wear:usageMap").Get()
+    assert value.path == "../../maps/used.png"
+    assert (out.parent / value.path).resolve() == (tmp_path / "maps" / "used.png").resolve()
+    assert "./maps/used.png" in path.read_text()  # the source keeps its own
+
+
+def test_apply_warns_about_a_missing_map_and_an_undeclared_default_story(tmp_path, caplog):
+    path = _write_stage(tmp_path / "asset.usda")
+    args = ["--default-usage-map", "./maps/later.png", "--default-story", "busy"]
+    assert main(["apply", "/Asset", str(path), *args]) == 0  # valid, maybe painted later
+    assert "maps/later.png" in caplog.text and "no such file" in caplog.text
+    assert "--default-story busy" in caplog.text

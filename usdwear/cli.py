@@ -146,13 +146,57 @@ def _run_apply(args) -> int:
     except (SettingError, StoryNameError) as error:
         # the values came from this command line: a usage error, and nothing is saved
         raise _UsageError(str(error)) from error
-    out = save_layer_atomically(stage.GetRootLayer(), args.output or args.stage)
+    _warn_about_apply(stage, prim, args)
+    layer = stage.GetRootLayer()
+    if args.output:
+        from pathlib import Path
+
+        from usdwear.usd.stage_io import reanchor_relative_paths
+
+        moved = reanchor_relative_paths(layer, Path(args.stage).parent, Path(args.output).parent)
+        if moved:
+            log.info("re-anchored %d relative asset path(s) for %s", moved, args.output)
+    out = save_layer_atomically(layer, args.output or args.stage)
     print(
         f"applied WearAPI to <{args.prim_path}>"
         + (f", story {args.story}" if args.story else "")
         + f" -> {out}"
     )
     return EXIT_OK
+
+
+def _warn_about_apply(stage, prim, args) -> None:
+    """Warnings for settings that are valid but probably not what was meant (nothing is
+    refused: the map may be painted later, the story declared next)."""
+    from pathlib import Path
+
+    from usdwear.schema import settings
+
+    # paths are authored for the source layer's folder (-o re-anchors them to the new one)
+    destination = Path(args.stage).parent
+    for flag, given in (
+        ("--default-usage-map", args.usage_map),
+        ("--usage-map", args.story_usage_map),
+    ):
+        if given and "://" not in given and not (destination / given).is_file():
+            log.warning(
+                "%s %s: no such file (relative to %s): process will fail on it until it is painted",
+                flag,
+                given,
+                destination,
+            )
+    if args.default_story:
+        root = settings.wear_root_of(prim) or prim
+        known = settings.stories(root)
+        if args.default_story not in known:
+            log.warning(
+                "--default-story %s: <%s> declares no such story yet (stories: %s); declare it "
+                "with --story %s",
+                args.default_story,
+                root.GetPath(),
+                ", ".join(known),
+                args.default_story,
+            )
 
 
 # --- info ----------------------------------------------------------------------------------

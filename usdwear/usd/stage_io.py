@@ -7,7 +7,7 @@ import os
 import re
 from pathlib import Path
 
-from pxr import Sdf, Tf, Usd
+from pxr import Sdf, Tf, Usd, UsdUtils
 
 from usdwear.atomic import replacing
 from usdwear.errors import StageError
@@ -56,3 +56,26 @@ def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
         if not layer.Export(str(temporary)):
             raise StageError(f"{path}: could not write the layer")
     return path
+
+
+def reanchor_relative_paths(layer: Sdf.Layer, source_dir: Path, target_dir: Path) -> int:
+    """Rewrite ``layer``'s anchored relative asset paths (``./x``, ``../x``: sublayers,
+    references, payloads, asset attributes) written for ``source_dir`` so they still name the
+    same files from ``target_dir``; return how many changed. For a layer saved elsewhere
+    (``apply -o``): without it every relative path would resolve next to the new file."""
+    source_dir, target_dir = Path(source_dir).resolve(), Path(target_dir).resolve()
+    changed = 0
+
+    def move(path: str) -> str:
+        nonlocal changed
+        if not path.startswith(("./", "../")):
+            return path  # absolute, search-path or resolver paths mean the same everywhere
+        target = os.path.relpath(os.path.normpath(source_dir / path), target_dir)
+        moved = target if target.startswith("../") else "./" + target
+        if moved != path:
+            changed += 1
+        return moved
+
+    if source_dir != target_dir:
+        UsdUtils.ModifyAssetPaths(layer, move)
+    return changed
