@@ -131,6 +131,25 @@ def test_json_and_junit_carry_the_same_findings():
     assert {c.get("classname").rsplit(".", 1)[-1] for c in cases} >= set(RULES)
 
 
+def test_junit_testcases_are_named_by_rule_and_site(tmp_path):
+    bad = validate_file(BAD / "usage_map_missing.usda")
+    clean = validate_file(DATA / "clean" / "wear_quad.usda")
+    for report in (bad, clean):
+        cases = list(ET.fromstring(format_junit(report)).iter("testcase"))
+        names = [c.get("name") for c in cases]
+        assert len(set(names)) == len(names)  # one testcase per (rule, site)
+        assert {c.get("classname") for c in cases} == set(report.rules)
+        for case in cases:
+            assert case.get("name").startswith(case.get("classname") + " ")
+    cases = ET.fromstring(format_junit(bad)).iter("testcase")
+    failed = {(c.get("classname"), c.get("name")) for c in cases if c.find("failure") is not None}
+    assert len(failed) == len(bad.findings)
+    for finding in bad.findings:
+        site = finding.prim_path
+        shown = site if Path(site).is_file() else f"<{site}>"  # a layer, or a prim path
+        assert (finding.rule, f"{finding.rule} {shown}") in failed
+
+
 def test_a_raising_python_validator_becomes_a_finding():
     def broken(_facts):
         raise ZeroDivisionError("rule bug")

@@ -1,6 +1,7 @@
 """Validation reports: human text, JSON and JUnit XML (standard library only).
 
-All three carry the same findings. JUnit has one ``testcase`` per (rule, site): a failing one
+All three carry the same findings. JUnit has one ``testcase`` per (rule, site), named
+``<code> <site>`` with the code as ``classname``: a failing one
 holds one ``<failure>`` (errors, and warnings under ``--strict``) or, for warnings otherwise,
 a ``<system-out>`` note, so GitLab and Jenkins list every problem by rule and prim. A clean
 run still has one passing testcase per rule that ran, so CI shows what was checked.
@@ -9,13 +10,14 @@ run still has one passing testcase per rule that ran, so CI shows what was check
 from __future__ import annotations
 
 import json
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from usdwear.validate.rules import ERROR, INFO, WARNING, Finding
+from usdwear.validate.rules import ERROR, INFO, STAGE_SITE, WARNING, Finding
 
-#: JUnit classname prefix of every testcase
+#: name of the JUnit ``testsuites`` element
 JUNIT_SUITE = "usdwear.validate"
 
 
@@ -92,8 +94,23 @@ def format_json(report: Report) -> str:
     return json.dumps(report.as_dict(), indent=2, sort_keys=True)
 
 
+def _junit_site(site: str, report: Report) -> str:
+    """How a testcase names its site: ``<prim path>``, a layer (built-in validators) by its
+    identifier, the stage files for stage-level findings (the pseudo-root ``/``)."""
+    if site == STAGE_SITE:
+        return ", ".join(report.stages) or STAGE_SITE
+    if site.startswith("/") and not os.path.isfile(site):  # a layer's identifier is its path
+        return f"<{site}>"
+    return site
+
+
 def format_junit(report: Report) -> str:
-    """JUnit XML: a ``testsuite`` whose testcases are (rule, site) pairs."""
+    """JUnit XML: a ``testsuite`` whose testcases are (rule, site) pairs.
+
+    Each testcase has ``classname`` = the rule code (or built-in validator name) and ``name`` =
+    ``<code> <site>`` (``WearOutputStale </Asset/WearMaterials/busy/Mesh>``), so CI lists every
+    problem by rule and prim; a rule without findings is one passing ``<code> <stage files>``.
+    """
     cases: dict[tuple[str, str], list[Finding]] = {}
     for finding in report.findings:
         cases.setdefault((finding.rule or finding.code, finding.prim_path), []).append(finding)
@@ -115,7 +132,11 @@ def format_junit(report: Report) -> str:
     )
     for (rule, site), found in cases.items():
         case = ET.SubElement(
-            suite, "testcase", classname=f"{JUNIT_SUITE}.{rule}", name=site, time="0"
+            suite,
+            "testcase",
+            classname=rule,
+            name=f"{rule} {_junit_site(site, report)}",
+            time="0",
         )
         failing = [finding for finding in found if report.failing(finding)]
         if failing:
@@ -130,7 +151,13 @@ def format_junit(report: Report) -> str:
             out = ET.SubElement(case, "system-out")
             out.text = "\n".join(_junit_line(finding) for finding in found)
     for rule in clean_rules:
-        ET.SubElement(suite, "testcase", classname=f"{JUNIT_SUITE}.{rule}", name="/", time="0")
+        ET.SubElement(
+            suite,
+            "testcase",
+            classname=rule,
+            name=f"{rule} {_junit_site(STAGE_SITE, report)}",
+            time="0",
+        )
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True)
 
