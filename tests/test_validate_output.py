@@ -50,6 +50,16 @@ def Scope "Looks"
 }
 """
 
+#: the source with direct preview- and full-purpose bindings on the mesh too (an asset made
+#: for Storm and a final renderer)
+PREVIEW_BOUND_SOURCE = SOURCE.replace(
+    "        rel material:binding = </Looks/Artist>\n",
+    "        rel material:binding = </Looks/Artist>\n"
+    "        rel material:binding:full = </Looks/Artist>\n"
+    "        rel material:binding:preview = </Looks/Artist>\n",
+)
+assert PREVIEW_BOUND_SOURCE != SOURCE
+
 STORIES = ("busy", "quiet")
 CHANNELS = {
     # shader: (file suffix, texture kind, PreviewSurface input, output, colour space)
@@ -121,7 +131,7 @@ def write_overlay(folder: Path, *, defect: str = "") -> Path:
     """Write ``shot.usda`` (+ usage map) and a contract-conforming ``shot.wear.usda`` into
     ``folder``, with one ``defect`` when asked; the overlay's path."""
     source = folder / "shot.usda"
-    source.write_text(SOURCE)
+    source.write_text(SOURCE if defect != "preview_binding" else PREVIEW_BOUND_SOURCE)
     write_texture(folder / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
     overlay = folder / "shot.wear.usda"
     layer = Sdf.Layer.CreateNew(str(overlay))
@@ -211,6 +221,7 @@ def test_hand_authored_overlay_passes_every_validator(tmp_path):
         ("token_varname", "WearOutputIncomplete"),
         ("no_provenance", "WearOutputIncomplete"),
         ("weak_binding", "WearOutputIncomplete"),
+        ("preview_binding", "WearOutputIncomplete"),
         ("removed_story_variant", "WearOutputStale"),
         ("base_color_raw", "WearMaterialColorSpace"),
         ("normal_srgb", "WearMaterialColorSpace"),
@@ -297,3 +308,27 @@ def test_a_usd_or_usdc_source_finds_the_overlay_process_wrote(tmp_path, suffix):
     # a repainted usage map makes the output stale, reported from the source stage too
     write_texture(tmp_path / "usage.png", np.full((16, 16), 0.9, np.float32), kind="data")
     assert "WearOutputStale" in {f.code for f in validate_file(source, builtins=False).findings}
+
+
+def test_a_direct_preview_binding_that_wins_names_the_mesh_and_purpose(tmp_path):
+    # the hand-authored overlay binds allPurpose only; the source binds preview and full too
+    report = validate_file(write_overlay(tmp_path, defect="preview_binding"), builtins=False)
+    incomplete = [f for f in report.findings if f.code == "WearOutputIncomplete"]
+    assert {f.prim_path for f in incomplete} == {"/Asset/Mesh"}
+    # one per story variant and purpose that resolves elsewhere (preview, full)
+    assert len(incomplete) == 2 * len(STORIES)
+    assert {c for f in incomplete for c in f.contexts} - {""} == {
+        f"</Asset>{{wearStory={story}}}" for story in STORIES
+    }
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_process_output_wins_over_direct_preview_and_full_bindings(tmp_path):
+    from usdwear.pipeline import process
+
+    source = tmp_path / "shot.usda"
+    source.write_text(PREVIEW_BOUND_SOURCE)
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    process(source)
+    report = validate_file(source, strict=True)
+    assert [f"{f.prim_path} {f.code}" for f in report.findings] == []

@@ -708,6 +708,15 @@ def _generated_materials(facts: StageFacts):
                 yield root, selected, mesh, UsdShade.Material(prim)
 
 
+#: material purposes a renderer may resolve: the wear material must win in each (a direct
+#: preview- or full-purpose binding in the source beats an allPurpose collection binding)
+MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
+
+
+def _purpose_name(purpose: str) -> str:
+    return repr(str(purpose)) if purpose else "allPurpose"
+
+
 def _check_output_incomplete(facts: StageFacts):
     for root, names, selected in _output_roots(facts):
         if wear_settings.NONE_STORY not in names:
@@ -721,14 +730,18 @@ def _check_output_incomplete(facts: StageFacts):
     for _root, story, mesh, material in _generated_materials(facts):
         for site, problem in _network_problems(material):
             yield site, f"{problem}; run usdwear process again"
-        bound, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial()
-        if not bound or bound.GetPath() != material.GetPath():
+        binding = UsdShade.MaterialBindingAPI(mesh)
+        for purpose in MATERIAL_PURPOSES:
+            bound, _ = binding.ComputeBoundMaterial(materialPurpose=purpose)
+            if bound and bound.GetPath() == material.GetPath():
+                continue
             shown = f"<{bound.GetPath()}>" if bound else "nothing"
             yield (
                 mesh.GetPath(),
-                f"{wear_settings.VARIANT_SET}={story}: the mesh is bound to {shown}, not to "
-                f"<{material.GetPath()}>; the wear root's collection binding must be "
-                "strongerThanDescendants (run usdwear process again)",
+                f"{wear_settings.VARIANT_SET}={story}, material purpose {_purpose_name(purpose)}: "
+                f"the mesh is bound to {shown}, not to <{material.GetPath()}>; the wear root's "
+                "collection binding must exist for this purpose and be strongerThanDescendants "
+                "(run usdwear process again)",
             )
 
 
@@ -1015,7 +1028,9 @@ def _output_rules() -> list[Rule]:
             "Generated output breaks docs/output_contract.md: no 'none' variant or default "
             "selection, a material network missing a shader, connection, clamp wrap mode or "
             "string varname, missing provenance customData, or a wear mesh not bound to its "
-            "story material (a direct binding in the source wins).",
+            "story material in the allPurpose, 'preview' or 'full' material purpose (a direct "
+            "binding in the source wins, e.g. a preview-purpose one over an allPurpose "
+            "collection binding).",
             _check_output_incomplete,
         ),
         Rule(
