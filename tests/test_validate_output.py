@@ -332,3 +332,25 @@ def test_process_output_wins_over_direct_preview_and_full_bindings(tmp_path):
     process(source)
     report = validate_file(source, strict=True)
     assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_output_made_with_overriding_options_is_a_warning(tmp_path):
+    from usdwear.pipeline import ProcessOptions, process
+
+    source = tmp_path / "shot.usda"
+    source.write_text(SOURCE)  # wear:resolution = 16
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    process(source, ProcessOptions(resolution=16))  # the same as the stage: no override
+    assert validate_file(source, strict=True).findings == ()
+    process(source, ProcessOptions(resolution=32))
+    report = validate_file(source, builtins=False)
+    assert {(f.code, f.severity) for f in report.findings} == {("WearOutputOverridden", "warning")}
+    assert {f.prim_path for f in report.findings} == {
+        f"/Asset/WearMaterials/{story}/Mesh" for story in STORIES
+    }
+    assert report.passed and not validate_file(source, strict=True).passed
+    process(source, ProcessOptions(ao_rays=8))
+    assert _wear_codes(source) == {"WearOutputOverridden"}
+    process(source)
+    assert _wear_codes(source) == set()

@@ -789,6 +789,38 @@ def _check_output_stale(facts: StageFacts):
             )
 
 
+def _check_output_overridden(facts: StageFacts):
+    from usdwear.pipeline import ProcessOptions
+
+    default_rays = ProcessOptions.ao_rays
+    for _root, _story, mesh, material in _generated_materials(facts):
+        data = material.GetPrim().GetCustomDataByKey(USDWEAR_KEY)
+        used = data.get("options") if isinstance(data, dict) else None
+        if not isinstance(used, dict):
+            continue  # made before options were recorded: nothing to compare
+        try:
+            wanted = wear_settings.effective_settings(mesh).resolution
+        except SettingError:
+            wanted = None  # reported by WearParameterOutOfRange
+        resolution = int(used.get("resolution") or 0)
+        if resolution and wanted is not None and resolution != wanted:
+            yield (
+                material.GetPath(),
+                f"customData usdwear.options.resolution = {resolution} but <{mesh.GetPath()}> "
+                f"says wear:resolution = {wanted}: made with a one-off process --resolution "
+                f"{resolution}; run usdwear process again without it (or author "
+                f"wear:resolution = {resolution})",
+            )
+        rays = used.get("aoRays")
+        if rays is not None and int(rays) < default_rays:
+            yield (
+                material.GetPath(),
+                f"customData usdwear.options.aoRays = {int(rays)}: fewer AO rays than process's "
+                f"default {default_rays} (a quick --rays run, noisy occlusion); run usdwear "
+                "process again without --rays",
+            )
+
+
 def _texture_expectations(facts: StageFacts, shader: UsdShade.Shader, kind: str):
     """textures.ReaderSettings the file of ``shader`` needs, or None if unknown."""
     from usdwear.textures import reader_settings
@@ -1041,6 +1073,18 @@ def _output_rules() -> list[Rule]:
             "and story (a usage map, a setting or the mesh changed), or a variant exists for "
             "a story that was removed. Re-run usdwear process.",
             _check_output_stale,
+        ),
+        Rule(
+            "WearOutputOverridden",
+            WARNING,
+            "Generated output was made with process options that override the stage: a "
+            "material's customData usdwear.options records a --resolution different from its "
+            "mesh's effective wear:resolution, or fewer AO rays (--rays) than the default. Such "
+            "output is not stale (it matches the options it was made with) but is not what the "
+            "stage asks for, typically a quick one-off run left behind; re-run usdwear process "
+            "without the overrides, or author the setting on the stage. A warning, so CI with "
+            "--strict catches it.",
+            _check_output_overridden,
         ),
         Rule(
             "WearMaterialColorSpace",
