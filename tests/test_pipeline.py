@@ -545,3 +545,19 @@ def test_binary_overlay_reruns(shot, tmp_path):
     process(shot, ProcessOptions(output=out, **FAST))
     again = process(shot, ProcessOptions(output=out, **FAST))
     assert again.textures_written == 0 and not again.errors
+
+
+def test_bake_images_of_a_processed_stage_come_from_its_cache(shot, tmp_path, monkeypatch):
+    import usdwear.bake as bake
+
+    process(shot, ProcessOptions(**FAST))
+
+    def no_rays(*args, **kwargs):
+        raise AssertionError("baked again although process cached this mesh")
+
+    import usdwear.bake.cache as bake_cache
+
+    monkeypatch.setattr(bake, "bake_mesh", no_rays)
+    monkeypatch.setattr(bake_cache, "bake_resolved", no_rays)
+    written, errors = pipeline.bake_to_images(shot, tmp_path / "maps", ProcessOptions(**FAST))
+    assert not errors and written

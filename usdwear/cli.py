@@ -93,12 +93,16 @@ def _add_apply(sub):
     p.add_argument("--story", help="story context to declare (an identifier, not 'none')")
     # dest names apart from the WearAPI fields: --default-usage-map is the field usage_map
     p.add_argument(
-        "--usage-map", dest="story_usage_map", help="usage map of --story (path, stored as given)"
+        "--usage-map",
+        dest="story_usage_map",
+        metavar="FILE",
+        help="usage map of --story (path, stored as given)",
     )
     p.add_argument(
         "--usage-scale",
         dest="story_usage_scale",
         type=float,
+        metavar="X",
         help="usage scale of --story, [0, 4]",
     )
     for flag, field, kind, text in _APPLY_OPTIONS:
@@ -286,8 +290,9 @@ def _run_process(args) -> int:
 
     if args.resolution is not None and not 16 <= args.resolution <= 8192:
         raise _UsageError(f"--resolution {args.resolution}: must be in [16, 8192]")
-    if args.rays < 1 or args.jobs < 1:
-        raise _UsageError("--rays and --jobs must be at least 1")
+    for flag, value in (("--rays", args.rays), ("--jobs", args.jobs)):
+        if value < 1:
+            raise _UsageError(f"{flag} {value}: must be at least 1")
     options = ProcessOptions(
         output=Path(args.output) if args.output else None,
         stories=args.stories,
@@ -324,7 +329,11 @@ def _add_bake(sub):
     p.add_argument("--only", action="append", metavar="PRIM", help="meshes at or under PRIM")
     p.add_argument("--resolution", type=int, help="override wear:resolution")
     p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
-    p.add_argument("--cache-dir", help="bake cache folder (default: none, always bake)")
+    p.add_argument(
+        "--cache-dir",
+        help="bake cache folder (default: the one process uses, when it exists: "
+        "$USDWEAR_CACHE or STAGE_wear/.cache; else always bake)",
+    )
     p.set_defaults(run=_run_bake)
 
 

@@ -248,9 +248,12 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
             every = {
                 s for r in wear_settings.find_wear_roots(stage) for s in wear_settings.stories(r)
             }
-            raise UsageError(
-                f"--story {missing[0]}: no wear root has this story; stories: {sorted(every)}"
+            why = (
+                "the variant of the asset as authored, nothing to process"
+                if missing[0] == wear_settings.NONE_STORY
+                else "no wear root has this story"
             )
+            raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
     return roots
 
 
@@ -658,7 +661,8 @@ def author_overlay(
     # lexical paths, as USD anchors them: resolving symlinks here would point the sublayer
     # somewhere else once USD applies it to the overlay's own (unresolved) folder
     relative = os.path.relpath(os.path.abspath(source), os.path.dirname(os.path.abspath(overlay)))
-    rel_source = "./" + Path(relative).as_posix()
+    relative = Path(relative).as_posix()
+    rel_source = relative if relative.startswith("../") else "./" + relative
     layer.customLayerData = {PROVENANCE_KEY: {"version": usdwear.__version__, "source": rel_source}}
     # authored without the source composed in: only overs are written, and an anonymous layer
     # would resolve the relative sublayer against the working directory
@@ -753,13 +757,18 @@ def _prepare(stage_path, options: ProcessOptions):
     return stage, roots, scene, errors
 
 
-def _bake_task(task: MeshTask, scene, options: ProcessOptions):
+def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path):
+    """The mesh's bake maps, from the cache ``process`` uses when there is one (``--cache-dir``,
+    ``$USDWEAR_CACHE`` or an existing ``shot_wear/.cache``): looking at maps of a processed
+    stage costs no ray work, and a fresh bake is kept for the next ``process``."""
     from usdwear.bake import BakeCache, bake_mesh
 
     settings = bake_settings_for(task, options)
     occluders = occluders_for(task, scene)
-    if options.cache_dir:
-        return BakeCache(options.cache_dir).get_or_bake(task.geometry, occluders, settings)[0]
+    overlay = Path(options.output) if options.output else default_overlay_path(Path(stage_path))
+    folder = cache_directory(options, overlay)
+    if options.cache_dir or os.environ.get("USDWEAR_CACHE") or folder.is_dir():
+        return BakeCache(folder).get_or_bake(task.geometry, occluders, settings)[0]
     return bake_mesh(task.geometry, occluders=occluders, settings=settings)
 
 
@@ -782,7 +791,7 @@ def bake_to_images(
     written = []
     progress.start("bake", len(tasks))
     for root, task in tasks:
-        maps = _bake_task(task, scene, options)
+        maps = _bake_task(task, scene, options, stage_path)
         folder = Path(out_dir) / root.root_id
         folder.mkdir(parents=True, exist_ok=True)
         for name, image in _map_images(maps).items():
@@ -829,7 +838,7 @@ def debug_maps(
         raise UsageError(
             f"--story {story}: <{mesh_path}> has no such story; stories: {root.stories}"
         )
-    maps = _bake_task(task, scene, options)
+    maps = _bake_task(task, scene, options, stage_path)
     masks, channels = derive(task, story, maps)
     images = _map_images(maps)
     images["usage"] = story_usage(task, story, maps)
@@ -1108,7 +1117,19 @@ def process(
                     )
                 write_channels(channel_arrays(task, story, maps, patterns), folder, rel, options)
                 unchanged = False
-            out.append(StoryResult(task.mesh_path, story, digest, textures, not unchanged))
+            out.append(
+                StoryResult(
+                    task.mesh_path,
+                    story,
+                    digest,
+                    textures,
+                    not unchanged,
+                    # what the material reads: the extracted set (a fallback may have applied)
+                    uv_set=(task.geometry.extras.get("uv_set") if task.geometry else None)
+                    or task.settings.uv_set,
+                    options=recorded_options_of(options),
+                )
+            )
         return task, out, cached
 
     progress.start("process", len(tasks))

@@ -73,13 +73,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         type=_positive,
         metavar=("W", "H"),
         default=list(DEFAULT_SIZE),
-        help="image (tile) size in pixels",
+        help=f"image (tile) size in pixels (default {DEFAULT_SIZE[0]} {DEFAULT_SIZE[1]})",
     )
     parser.add_argument(
         "--samples",
         type=_positive,
         default=DEFAULT_SAMPLES,
-        help="camera rays per pixel, stratified (antialiasing)",
+        help=f"camera rays per pixel, stratified (antialiasing; default {DEFAULT_SAMPLES})",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed: same seed, same image")
     parser.add_argument(

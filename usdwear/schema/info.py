@@ -61,6 +61,13 @@ def _format_value(value) -> str:
     return str(value)
 
 
+def _missing(path) -> str:
+    """`` (missing)`` for a usage map path that names no file."""
+    import os
+
+    return " (missing)" if path and not os.path.isfile(str(path)) else ""
+
+
 def format_description(description: dict) -> str:
     """Human-readable text of :func:`describe_stage`'s result."""
     lines = [
@@ -81,11 +88,16 @@ def format_description(description: dict) -> str:
             if "error" in mesh:
                 lines.append(f"    error: {mesh['error']}")
                 continue
-            shown = {k: v for k, v in mesh["settings"].items() if k != "usage_map_authored"}
-            lines.append("    " + "  ".join(f"{k}={_format_value(v)}" for k, v in shown.items()))
+            # the default story is the root's (shown above), not a per-mesh setting
+            skip = {"usage_map_authored", "default_story"}
+            shown = {k: v for k, v in mesh["settings"].items() if k not in skip}
+            words = [f"{k}={_format_value(v)}" for k, v in shown.items()]
+            words = [w + _missing(shown.get("usage_map")) if w.startswith("usage_map=") else w
+                     for w in words]  # fmt: skip
+            lines.append("    " + "  ".join(words))
             for name, story in mesh["stories"].items():
                 lines.append(
-                    f"    story {name}: usage_map={story['usage_map_authored']} "
-                    f"usage_scale={story['usage_scale']:g}"
+                    f"    story {name}: usage_map={story['usage_map_authored']}"
+                    f"{_missing(story.get('usage_map'))} usage_scale={story['usage_scale']:g}"
                 )
     return "\n".join(lines)
