@@ -354,3 +354,88 @@ def test_output_made_with_overriding_options_is_a_warning(tmp_path):
     assert _wear_codes(source) == {"WearOutputOverridden"}
     process(source)
     assert _wear_codes(source) == set()
+
+
+def _stale_causes(overlay: Path) -> dict[str, str]:
+    """story -> the cause code validate names for /Asset/Mesh's stale material in that story."""
+    from usdwear.pipeline import recorded_options
+    from usdwear.usd.geometry import scene_meshes
+    from usdwear.validate.staleness import stale_cause
+
+    stage = Usd.Stage.Open(str(overlay))
+    variants = stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
+    causes = {}
+    for story in STORIES:
+        variants.SetVariantSelection(story)
+        material = UsdShade.Material(stage.GetPrimAtPath(f"/Asset/WearMaterials/{story}/Mesh"))
+        data = material.GetPrim().GetCustomDataByKey("usdwear")
+        mesh = stage.GetPrimAtPath("/Asset/Mesh")
+        cause = stale_cause(
+            mesh, story, material, data, recorded_options(data), scene_meshes(stage)
+        )
+        causes[story] = cause.code
+    return causes
+
+
+def _processed(tmp_path: Path, source_text: str = SOURCE) -> Path:
+    from usdwear.pipeline import process
+
+    source = tmp_path / "shot.usda"
+    source.write_text(source_text)
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
+    process(source)
+    return tmp_path / "shot.wear.usda"
+
+
+def _stale_sites(overlay: Path) -> set[str]:
+    findings = validate_file(overlay, builtins=False).findings
+    return {f.prim_path for f in findings if f.code == "WearOutputStale"}
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_stale_output_names_a_repainted_usage_map(tmp_path):
+    overlay = _processed(tmp_path)
+    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.8, np.float32), kind="data")
+    assert _stale_sites(overlay) == {f"/Asset/WearMaterials/{s}/Mesh" for s in STORIES}
+    assert _stale_causes(overlay) == {story: "usage_map" for story in STORIES}
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_stale_output_names_a_setting_when_the_bake_is_unchanged(tmp_path):
+    overlay = _processed(tmp_path)
+    (tmp_path / "shot.usda").write_text(SOURCE.replace("usageScale = 0.3", "usageScale = 0.6"))
+    assert _stale_sites(overlay) == {"/Asset/WearMaterials/quiet/Mesh"}
+    assert _stale_causes(overlay)["quiet"] == "settings"
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_stale_output_names_the_geometry_when_no_cached_bake_matches(tmp_path):
+    overlay = _processed(tmp_path)
+    (tmp_path / "shot.usda").write_text(SOURCE.replace("(1, 1, 0)", "(1, 1, 0.25)"))
+    assert _stale_sites(overlay) == {f"/Asset/WearMaterials/{s}/Mesh" for s in STORIES}
+    assert _stale_causes(overlay) == {story: "geometry" for story in STORIES}
+
+
+@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
+def test_a_recorded_inputs_record_names_the_exact_change(tmp_path):
+    # what validate reads if process records customData usdwear.inputsRecord (proposed)
+    import json
+
+    from usdwear.pipeline import ProcessOptions
+    from usdwear.usd.geometry import scene_meshes
+    from usdwear.validate.staleness import RECORD_KEY, inputs_record
+
+    overlay = _processed(tmp_path)
+    stage = Usd.Stage.Open(str(overlay))
+    mesh = stage.GetPrimAtPath("/Asset/Mesh")
+    layer = Sdf.Layer.FindOrOpen(str(overlay))
+    for story in STORIES:
+        spec = layer.GetPrimAtPath(f"/Asset{{wearStory={story}}}WearMaterials/{story}/Mesh")
+        data = dict(spec.customData["usdwear"])
+        inputs = inputs_record(mesh, story, ProcessOptions(), scene_meshes(stage))
+        assert inputs.digest == data["inputsHash"]  # the mirror hashes what process hashes
+        data[RECORD_KEY] = json.dumps(inputs.record, sort_keys=True, default=str)
+        spec.SetInfo("customData", {"usdwear": data})
+    layer.Save()
+    (tmp_path / "shot.usda").write_text(SOURCE.replace("resolution = 16", "resolution = 32"))
+    assert _stale_causes(overlay) == {story: "settings" for story in STORIES}

@@ -781,11 +781,14 @@ def _check_output_stale(facts: StageFacts):
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
         if current != recorded:
+            from usdwear.validate.staleness import stale_cause
+
+            cause = stale_cause(mesh, story, material, data, recorded_options(data), scene)
             yield (
                 material.GetPath(),
-                f"customData usdwear.inputsHash = {recorded!r} but the inputs of "
-                f"<{mesh.GetPath()}> in story {story!r} now hash to {current!r}: the usage map, "
-                "a setting or the mesh changed; run usdwear process again",
+                f"<{mesh.GetPath()}> in story {story!r} no longer has the inputs its textures "
+                f"were made from (customData usdwear.inputsHash {recorded[:12]}...): "
+                f"{cause.detail}; run usdwear process again",
             )
 
 
@@ -1070,8 +1073,11 @@ def _output_rules() -> list[Rule]:
             ERROR,
             "Generated output no longer matches its inputs: a material's customData "
             "usdwear.inputsHash differs from usdwear.pipeline.expected_inputs_hash of its mesh "
-            "and story (a usage map, a setting or the mesh changed), or a variant exists for "
-            "a story that was removed. Re-run usdwear process.",
+            "and story (computed with the options it records), or a variant exists for a story "
+            "that was removed. The message names what changed where it can tell: the usage map "
+            "(modified after the textures, or newly authored), a wear setting (the bake still "
+            "matches a cached one), the geometry or a bake setting (no cached bake matches), "
+            "or the usdwear version. Re-run usdwear process.",
             _check_output_stale,
         ),
         Rule(
