@@ -343,7 +343,9 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
         ):
             variants.SetVariantSelection(story)
             seat = stage.GetPrimAtPath(f"{root}/Seat")
-            assert seat.IsInstanceProxy() == root.startswith("/Set/Chair")
+            # de-instanced by the overlay (in every variant): Hydra ignores bindings from
+            # outside a prototype, and each instance has textures of its own
+            assert not seat.IsInstanceProxy() and not stage.GetPrimAtPath(root).IsInstance()
             material = _bound(stage, f"{root}/Seat")
             if story == "none":
                 assert material.GetPath().name == "Artist"
@@ -355,6 +357,31 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
     # world-space AO differs per instance: each instance gets its own textures
     busy = {r.mesh_path: r.textures["occlusion"] for r in result.results}
     assert busy["/Set/Chair_0/Seat"] != busy["/Set/Chair_1/Seat"]
+    source = Usd.Stage.Open(str(shot))
+    assert source.GetPrimAtPath("/Set/Chair_0/Seat").IsInstanceProxy()  # the source keeps it
+
+
+def test_instances_below_a_wear_root_take_their_wear_materials(tmp_path):
+    from stages import write_instanced_set
+
+    from usdwear.schema import settings
+
+    shot = write_instanced_set(tmp_path / "set")
+    stage = Usd.Stage.Open(str(shot))
+    chair = Sdf.Layer.FindOrOpen(str(shot.with_name("chair.usda")))
+    chair.GetPrimAtPath("/Chair").SetInfo("apiSchemas", Sdf.TokenListOp())  # no wear inside
+    chair.Save()
+    stage = Usd.Stage.Open(str(shot))
+    root = stage.GetPrimAtPath("/Set")
+    settings.apply_wear(root, usage_map="./maps/chair.png", resolution=16)
+    settings.apply_story(root, "busy")
+    stage.GetRootLayer().Save()
+    assert not process(shot, ProcessOptions(**FAST)).errors
+    overlay = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
+    for chair_path in ("/Set/Chair_0", "/Set/Chair_1"):
+        assert not overlay.GetPrimAtPath(chair_path).IsInstance()
+        material = _bound(overlay, f"{chair_path}/Seat").GetPath()
+        assert material == f"/Set/WearMaterials/busy/{chair_path.split('/')[-1]}__Seat"
 
 
 SAMPLE_NAMES = ("stairwell", "kitchen", "test_cube", "test_sphere")

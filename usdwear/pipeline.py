@@ -93,6 +93,10 @@ class RootTask:
     stories: list[str]
     default_story: str
     meshes: list[MeshTask] = field(default_factory=list)
+    #: instance prims (the root itself or prims between it and its meshes) the overlay turns
+    #: into ordinary prims: Hydra does not honour a binding from outside an instance's
+    #: prototype, and every instance gets wear textures of its own anyway
+    instances: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -208,8 +212,15 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
             default_story=wear_settings.default_story(root),
         )
         taken = set()
+        instances: set[str] = set()
         for mesh in wear_settings.wear_meshes(root):
             mesh_path = str(mesh.GetPath())
+            if mesh.IsInstanceProxy():
+                above = mesh.GetParent()
+                while above and above.GetPath().HasPrefix(root.GetPath()):
+                    if above.IsInstance():
+                        instances.add(str(above.GetPath()))
+                    above = above.GetParent()
             # ids are given over every mesh of the root, so --only cannot change them
             mesh_id = path_id(mesh.GetPath().MakeRelativePath(root.GetPath()))
             while mesh_id in taken:  # paths that differ only in unsafe characters
@@ -228,6 +239,7 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
                     stories={s: wear_settings.story_settings(mesh, s) for s in selected},
                 )
             )
+        task.instances = sorted(instances)
         roots.append(task)
     if options.only:
         found = [t.mesh_path for r in roots for t in r.meshes]
@@ -669,6 +681,11 @@ def author_overlay(
     stage = Usd.Stage.Open(layer)
     for root in roots:
         prim = stage.OverridePrim(root.path)
+        for path in root.instances:
+            # a local opinion, outside the variant set: a variant is weaker than the source's
+            # own instanceable = true on the same prim and could not turn it off
+            stage.OverridePrim(path).SetInstanceable(False)
+            log.info("<%s>: de-instanced so its meshes can take their wear materials", path)
         vset = prim.GetVariantSets().AddVariantSet(wear_settings.VARIANT_SET)
         for name in [wear_settings.NONE_STORY, *root.stories]:
             vset.AddVariant(name)
