@@ -424,7 +424,8 @@ def test_sample_stage_end_to_end(name, tmp_path):
             errors = context.Validate(stage)
             assert not errors, (story, [e.GetMessage() for e in errors])
     report = validate_file(source, strict=True)
-    assert not report.findings, [f.code for f in report.findings]
+    # the one thing to report: this quick test run overrode the stage's resolution and rays
+    assert {f.code for f in report.findings} == {"WearOutputOverridden"}, report.findings
 
 
 def test_a_broken_mesh_keeps_the_previous_overlay(shot, capsys):
