@@ -417,25 +417,25 @@ def test_stale_output_names_the_geometry_when_no_cached_bake_matches(tmp_path):
 
 
 @pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
-def test_a_recorded_inputs_record_names_the_exact_change(tmp_path):
-    # what validate reads if process records customData usdwear.inputsRecord (proposed)
+def test_the_recorded_inputs_record_names_the_exact_change(tmp_path):
     import json
 
-    from usdwear.pipeline import ProcessOptions
-    from usdwear.usd.geometry import scene_meshes
-    from usdwear.validate.staleness import RECORD_KEY, inputs_record
+    from usdwear.pipeline import record_digest
 
     overlay = _processed(tmp_path)
-    stage = Usd.Stage.Open(str(overlay))
-    mesh = stage.GetPrimAtPath("/Asset/Mesh")
     layer = Sdf.Layer.FindOrOpen(str(overlay))
-    for story in STORIES:
+    for story in STORIES:  # process records what it hashed, beside the hash
         spec = layer.GetPrimAtPath(f"/Asset{{wearStory={story}}}WearMaterials/{story}/Mesh")
         data = dict(spec.customData["usdwear"])
-        inputs = inputs_record(mesh, story, ProcessOptions(), scene_meshes(stage))
-        assert inputs.digest == data["inputsHash"]  # the mirror hashes what process hashes
-        data[RECORD_KEY] = json.dumps(inputs.record, sort_keys=True, default=str)
-        spec.SetInfo("customData", {"usdwear": data})
-    layer.Save()
+        record = json.loads(data["inputsRecord"])
+        assert "mesh_bake" in record
+        record.pop("mesh_bake")
+        assert record_digest(record) == data["inputsHash"]
     (tmp_path / "shot.usda").write_text(SOURCE.replace("resolution = 16", "resolution = 32"))
     assert _stale_causes(overlay) == {story: "settings" for story in STORIES}
+    messages = {
+        f.message
+        for f in validate_file(overlay, builtins=False).findings
+        if f.code == "WearOutputStale"
+    }
+    assert messages and all("wear:resolution 16 -> 32" in m for m in messages)

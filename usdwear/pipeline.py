@@ -112,6 +112,9 @@ class StoryResult:
     #: records carried over from a previous overlay (a run's own come from its task/options)
     uv_set: str = ""
     options: dict | None = None
+    #: the inputs record hashed into inputs_hash, plus ``mesh_bake`` (the bake key of the
+    #: mesh alone, to tell its own geometry from its neighbours'), JSON; "" if unknown
+    record: str = ""
 
 
 class PriorRecord(NamedTuple):
@@ -121,6 +124,7 @@ class PriorRecord(NamedTuple):
     textures: dict
     uv_set: str
     options: dict
+    record: str = ""
 
 
 def _count(n: int, one: str, many: str | None = None) -> str:
@@ -163,6 +167,9 @@ class ProcessResult:
             + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
         )
 
+
+#: key of the inputs record (JSON) in a material's ``customData.usdwear``
+INPUTS_RECORD_KEY = "inputsRecord"
 
 #: material purposes the wear binding is authored for (UsdShade's standard three)
 MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
@@ -348,9 +355,24 @@ def _array_digest(values) -> str:
 
 
 def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:
-    """Hash of everything the (mesh, story) textures are derived from."""
+    """Hash of everything the (mesh, story) textures are derived from (:func:`inputs_record`)."""
+    return record_digest(inputs_record(task, story, bake_key, options))
+
+
+def record_digest(record: dict) -> str:
+    """sha256 hex of an :func:`inputs_record` (its canonical JSON)."""
+    text = json.dumps(record, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
+    """Everything the (mesh, story) textures are derived from, as JSON-able values.
+
+    Its digest is the material's ``inputsHash``; the record itself is kept beside it
+    (``customData.usdwear.inputsRecord``) so ``validate`` can name what changed.
+    """
     story_settings = task.stories[story]
-    record = {
+    return {
         "pipeline": PIPELINE_VERSION,
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture
@@ -366,8 +388,6 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
         "texture_format": options.texture_format,
         "resolution": options.resolution or task.settings.resolution,
     }
-    text = json.dumps(record, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def recorded_options_of(options: ProcessOptions) -> dict:
@@ -583,6 +603,7 @@ def _previous_records(overlay: Path) -> dict[tuple[str, str], PriorRecord]:
                     dict(data["textures"]),
                     str(varname.default) if varname is not None else "",
                     dict(data.get("options", {})),
+                    str(data.get(INPUTS_RECORD_KEY, "")),
                 )
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
@@ -702,6 +723,7 @@ def author_overlay(
                         continue  # failed mesh: keeps its authored look
                     meta = {
                         "inputsHash": result.inputs_hash,
+                        **({INPUTS_RECORD_KEY: result.record} if result.record else {}),
                         "story": story,
                         "mesh": task.mesh_path,
                         "version": usdwear.__version__,
@@ -1040,6 +1062,7 @@ def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, opt
                         False,
                         uv_set=prior.uv_set,
                         options=prior.options,
+                        record=prior.record,
                     )
     layer = author_overlay(source, overlay, everything, merged, options)
     if overlay.suffix == ".usda" and overlay.is_file():
@@ -1115,10 +1138,13 @@ def process(
         settings = bake_settings_for(task, options)
         occluders = occluders_for(task, scene)
         key = bake_key(task.geometry, occluders, settings)
+        mesh_key = bake_key(task.geometry, [], settings)
         out = []
         maps = patterns = cached = None
         for story in root.stories:
-            digest = inputs_hash(task, story, key, options)
+            record = inputs_record(task, story, key, options)
+            digest = record_digest(record)
+            record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
             rel = texture_paths(root, task, story, digest, options)
             textures = {c: f"{folder_name}/{p}" for c, p in rel.items()}
             prior = previous.get((task.mesh_path, story))
@@ -1145,6 +1171,7 @@ def process(
                     uv_set=(task.geometry.extras.get("uv_set") if task.geometry else None)
                     or task.settings.uv_set,
                     options=recorded_options_of(options),
+                    record=record_text,
                 )
             )
         return task, out, cached

@@ -5,9 +5,9 @@ pipeline version, bake key, wear settings, usage scale, usage map bytes, ``primv
 texture format, resolution) and the options it was made with, so the cause of a mismatch is
 named from what can be checked now, in this order:
 
-1. a recorded ``inputsRecord`` (the JSON of the record the hash was taken of, see
-   :func:`inputs_record`; written only by a ``process`` that records it): compared entry by
-   entry, so the changed setting is named with its old and new value;
+1. the recorded ``inputsRecord`` (the JSON of the record the hash was taken of,
+   ``usdwear.pipeline.inputs_record``; overlays written before it was recorded lack it):
+   compared entry by entry, so the changed setting is named with its old and new value;
 2. the usage map the story reads: modified after the textures were written (file times), or
    authored since (the recorded hash is that of the current inputs without a usage map);
 3. the bake: when the overlay's bake cache holds an entry for the current bake key, the
@@ -21,7 +21,6 @@ Otherwise the cause is ``unknown``. Each cause has a stable :attr:`StaleCause.co
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -42,7 +41,7 @@ USAGE_MAP, USAGE_PRIMVAR, SETTINGS, GEOMETRY, PIPELINE, UNKNOWN = (
     "unknown",
 )
 #: key of the (optional) recorded inputs record in the material's ``customData.usdwear``
-RECORD_KEY = "inputsRecord"
+RECORD_KEY = "inputsRecord"  # = usdwear.pipeline.INPUTS_RECORD_KEY
 #: texture shaders whose files tell when the material's textures were written
 _TEXTURE_SHADERS = ("BaseColor", "Roughness", "Normal", "Occlusion")
 #: settings that change the bake (the rest change only the derivation from it)
@@ -70,12 +69,11 @@ class _Inputs:
 
 
 def inputs_record(mesh: Usd.Prim, story: str, options, scene: list) -> _Inputs:
-    """The record ``usdwear.pipeline.inputs_hash`` hashes, rebuilt for the current stage.
+    """The record ``usdwear.pipeline.inputs_hash`` hashes (``pipeline.inputs_record``), for
+    the current stage.
 
     Plus ``mesh_bake``: the bake key of the mesh alone (no occluders), which is not hashed but
-    tells the mesh's own geometry from its neighbours'. The caller compares :attr:`digest`
-    with ``expected_inputs_hash``: a mismatch means this mirror is out of date and must not be
-    used to name causes.
+    tells the mesh's own geometry from its neighbours' (``process`` records it too).
     """
     from usdwear import pipeline
     from usdwear.bake.cache import bake_key
@@ -95,21 +93,8 @@ def inputs_record(mesh: Usd.Prim, story: str, options, scene: list) -> _Inputs:
     bake_settings = pipeline.bake_settings_for(task, options)
     key = bake_key(task.geometry, pipeline.occluders_for(task, scene), bake_settings)
     chosen = task.stories[story]
-    record = {
-        "pipeline": pipeline.PIPELINE_VERSION,
-        "bake": key,
-        "settings": {
-            k: v
-            for k, v in task.settings.as_dict().items()
-            if "usage_map" not in k and k != "default_story"
-        },
-        "usage_scale": chosen.usage_scale,
-        "usage_map": _file_digest(chosen.usage_map),
-        "corner_usage": _array_digest(task.geometry.corner_usage),
-        "texture_format": options.texture_format,
-        "resolution": options.resolution or task.settings.resolution,
-    }
-    digest = _digest(record)
+    record = pipeline.inputs_record(task, story, key, options)
+    digest = pipeline.record_digest(record)
     record["mesh_bake"] = bake_key(task.geometry, [], bake_settings)
     return _Inputs(
         record,
@@ -122,26 +107,9 @@ def inputs_record(mesh: Usd.Prim, story: str, options, scene: list) -> _Inputs:
 
 
 def _digest(record: dict) -> str:
-    text = json.dumps(record, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
+    from usdwear.pipeline import record_digest
 
-
-def _file_digest(path: str | None) -> str:
-    if not path:
-        return "none"
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return f"unreadable:{path}"
-
-
-def _array_digest(values) -> str:
-    import numpy as np
-
-    if values is None:
-        return "none"
-    values = np.ascontiguousarray(values)
-    return hashlib.sha256(values.tobytes() + str(values.shape).encode()).hexdigest()
+    return record_digest(record)
 
 
 def _usage_attribute(prim: Usd.Prim, story: str) -> str:
