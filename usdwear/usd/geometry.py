@@ -175,7 +175,7 @@ _CODES = (
         "WearTimeSampledPoints",
         WARNING,
         "points vary over time; the bake uses one instant (extras['time'])",
-        "bake at the wanted time code, or author a default (rest) value for points",
+        "author a default (rest) value for points: process bakes that, else the earliest sample",
     ),
     GeometryCode(
         "WearDegenerateTriangles",
