@@ -23,7 +23,6 @@ other side of a thin plate, not part of the local surface, and are ignored.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 #: target number of cloud points within ``radius`` of any surface point
 NEIGHBOURS_TARGET = 96
@@ -87,6 +86,8 @@ def cloud_mean_curvature(cloud_points, cloud_normals, *, radius: float) -> np.nd
     both its points (the fit terms are symmetric). Points with no usable neighbour get 0.
     """
     points = np.asarray(cloud_points, dtype=np.float64)
+    from scipy.spatial import cKDTree  # imported when baking: a cached story change skips it
+
     pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
     # float32 relative to the centroid: half the bytes gathered, ample precision for a ratio
     local = (points - points.mean(axis=0)).astype(np.float32)
@@ -117,6 +118,8 @@ def interpolate_cloud(points, normals, cloud_points, cloud_normals, values) -> n
     Inverse-distance weights over the :data:`INTERPOLATION_NEIGHBOURS` nearest cloud points,
     times how much their normal agrees (the other face of a thin plate does not leak in).
     """
+    from scipy.spatial import cKDTree
+
     tree = cKDTree(cloud_points)
     count = min(INTERPOLATION_NEIGHBOURS, len(cloud_points))
     result = np.empty(len(points))
