@@ -3,7 +3,6 @@ defect each, and an end-to-end run on real ``process`` output when the pipeline 
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -232,9 +231,6 @@ def test_each_output_defect_reports_its_code(tmp_path, defect, code):
     assert _wear_codes(write_overlay(tmp_path, defect=defect)) == {code}
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("usdwear.pipeline") is None, reason="usdwear.pipeline not there"
-)
 def test_a_recorded_hash_that_differs_from_the_inputs_is_stale(tmp_path):
     assert _wear_codes(write_overlay(tmp_path, defect="tampered_hash")) == {"WearOutputStale"}
 
@@ -266,18 +262,10 @@ def test_validation_restores_the_session_layer_and_selection(tmp_path):
 
 # --- end to end on real process output ---------------------------------------------------
 
-_HAS_PIPELINE = importlib.util.find_spec("usdwear.pipeline") is not None
 
-
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_real_process_output_is_clean_then_stale_after_an_input_change(tmp_path):
-    from usdwear.pipeline import process
-
+    overlay = _processed(tmp_path)
     source = tmp_path / "shot.usda"
-    source.write_text(SOURCE)
-    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
-    process(source)
-    overlay = tmp_path / "shot.wear.usda"
     report = validate_file(source)
     assert report.stages == (str(source), str(overlay))
     assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
@@ -289,7 +277,6 @@ def test_real_process_output_is_clean_then_stale_after_an_input_change(tmp_path)
     ]
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 @pytest.mark.parametrize("suffix", [".usd", ".usdc"])
 def test_a_usd_or_usdc_source_finds_the_overlay_process_wrote(tmp_path, suffix):
     from usdwear.pipeline import default_overlay_path, process
@@ -322,19 +309,12 @@ def test_a_direct_preview_binding_that_wins_names_the_mesh_and_purpose(tmp_path)
     }
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_process_output_wins_over_direct_preview_and_full_bindings(tmp_path):
-    from usdwear.pipeline import process
-
-    source = tmp_path / "shot.usda"
-    source.write_text(PREVIEW_BOUND_SOURCE)
-    write_texture(tmp_path / "usage.png", np.full((16, 16), 0.5, np.float32), kind="data")
-    process(source)
-    report = validate_file(source, strict=True)
+    _processed(tmp_path, PREVIEW_BOUND_SOURCE)
+    report = validate_file(tmp_path / "shot.usda", strict=True)
     assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_output_made_with_overriding_options_is_a_warning(tmp_path):
     from usdwear.pipeline import ProcessOptions, process
 
@@ -392,7 +372,6 @@ def _stale_sites(overlay: Path) -> set[str]:
     return {f.prim_path for f in findings if f.code == "WearOutputStale"}
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_stale_output_names_a_repainted_usage_map(tmp_path):
     overlay = _processed(tmp_path)
     write_texture(tmp_path / "usage.png", np.full((16, 16), 0.8, np.float32), kind="data")
@@ -400,7 +379,6 @@ def test_stale_output_names_a_repainted_usage_map(tmp_path):
     assert _stale_causes(overlay) == {story: "usage_map" for story in STORIES}
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_stale_output_names_a_setting_when_the_bake_is_unchanged(tmp_path):
     overlay = _processed(tmp_path)
     (tmp_path / "shot.usda").write_text(SOURCE.replace("usageScale = 0.3", "usageScale = 0.6"))
@@ -408,7 +386,6 @@ def test_stale_output_names_a_setting_when_the_bake_is_unchanged(tmp_path):
     assert _stale_causes(overlay)["quiet"] == "settings"
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_stale_output_names_the_geometry_when_no_cached_bake_matches(tmp_path):
     overlay = _processed(tmp_path)
     (tmp_path / "shot.usda").write_text(SOURCE.replace("(1, 1, 0)", "(1, 1, 0.25)"))
@@ -416,7 +393,6 @@ def test_stale_output_names_the_geometry_when_no_cached_bake_matches(tmp_path):
     assert _stale_causes(overlay) == {story: "geometry" for story in STORIES}
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="usdwear.pipeline not written yet")
 def test_the_recorded_inputs_record_names_the_exact_change(tmp_path):
     import json
 
