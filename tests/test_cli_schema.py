@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 from pxr import Usd, UsdGeom
 
@@ -141,3 +142,21 @@ def test_apply_warns_about_a_missing_map_and_an_undeclared_default_story(tmp_pat
     assert main(["apply", "/Asset", str(path), *args]) == 0  # valid, maybe painted later
     assert "maps/later.png" in caplog.text and "no such file" in caplog.text
     assert "--default-story busy" in caplog.text
+
+
+def test_apply_to_another_folder_re_anchors_search_paths_and_keeps_symlinked_folders(tmp_path):
+    src = tmp_path / "src"
+    src.mkdir()
+    path = _write_stage(src / "asset.usda")
+    (src / "maps").mkdir()
+    (src / "maps" / "used.png").write_bytes(b"")
+    main(["apply", "/Asset", str(path), "--default-usage-map", "maps/used.png"])  # search path
+    real = tmp_path / "real" / "deep" / "out"
+    real.mkdir(parents=True)
+    (tmp_path / "link").symlink_to(real, target_is_directory=True)
+    out = tmp_path / "link" / "asset.usda"
+    assert main(["apply", "/Asset", str(path), "--seed", "4", "-o", str(out)]) == 0
+    published = Usd.Stage.Open(str(out))
+    value = published.GetAttributeAtPath("/Asset.wear:usageMap").Get()
+    assert value.path == "../src/maps/used.png"  # as USD anchors it: by the folder as written
+    assert value.resolvedPath and os.path.samefile(value.resolvedPath, src / "maps" / "used.png")

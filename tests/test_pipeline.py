@@ -65,6 +65,22 @@ def test_wear_beats_a_direct_binding_of_any_material_purpose(shot, purpose):
     assert block.ComputeBoundMaterial()[0].GetPath() == "/Asset/Looks/Artist"
 
 
+def test_the_sweep_checks_for_sibling_overlays_only_once_it_is_alone(shot, monkeypatch):
+    process(shot, ProcessOptions(**FAST))
+    orphan = shot.parent / "shot_wear" / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
+    orphan.write_bytes(b"a sibling overlay's texture")
+    real_alone = pipeline._ActiveRun.alone
+
+    def sibling_lands_meanwhile(self):
+        # the sibling run (shot.wear.usdc, same folder) authors and ends while we wait
+        shot.with_name("shot.wear.usdc").write_bytes(b"")
+        return real_alone(self)
+
+    monkeypatch.setattr(pipeline._ActiveRun, "alone", sibling_lands_meanwhile)
+    assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
+    assert orphan.is_file()
+
+
 def test_process_adds_only_the_overlay_and_its_folder_beside_the_stage(shot):
     before = {p.name for p in shot.parent.iterdir()}
     assert not process(shot, ProcessOptions(**FAST)).errors
@@ -361,6 +377,29 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
     assert source.GetPrimAtPath("/Set/Chair_0/Seat").IsInstanceProxy()  # the source keeps it
 
 
+def test_a_wear_root_inside_an_instance_takes_its_wear_materials(tmp_path):
+    from stages import write_instanced_set
+
+    from usdwear.validate import validate_file
+
+    folder = tmp_path / "nest"
+    write_instanced_set(folder)  # chair.usda (the wear root) and set.usda
+    shot = Usd.Stage.CreateNew(str(folder / "shot.usda"))
+    UsdGeom.SetStageUpAxis(shot, "Z")
+    shot.SetDefaultPrim(UsdGeom.Xform.Define(shot, "/World").GetPrim())
+    room = UsdGeom.Xform.Define(shot, "/World/Room").GetPrim()
+    room.GetReferences().AddReference("./set.usda")
+    room.SetInstanceable(True)  # the whole set, wear roots and all, inside an instance
+    shot.GetRootLayer().Save()
+    assert not process(folder / "shot.usda", ProcessOptions(**FAST)).errors
+    overlay = Usd.Stage.Open(str(folder / "shot.wear.usda"))
+    assert not overlay.GetPrimAtPath("/World/Room").IsInstance()
+    material = _bound(overlay, "/World/Room/Chair_0/Seat").GetPath()
+    assert material == "/World/Room/Chair_0/WearMaterials/busy/Seat"
+    report = validate_file(folder / "shot.usda")  # every variant pass runs, none crashes
+    assert "WearOutputStale" not in {f.code for f in report.findings}
+
+
 def test_instances_below_a_wear_root_take_their_wear_materials(tmp_path):
     from stages import write_instanced_set
 
@@ -587,5 +626,17 @@ def test_bake_images_of_a_processed_stage_come_from_its_cache(shot, tmp_path, mo
 
     monkeypatch.setattr(bake, "bake_mesh", no_rays)
     monkeypatch.setattr(bake_cache, "bake_resolved", no_rays)
+    written, errors = pipeline.bake_to_images(shot, tmp_path / "maps", ProcessOptions(**FAST))
+    assert not errors and written
+
+
+def test_bake_images_do_not_fail_when_the_cache_cannot_be_written(shot, tmp_path, monkeypatch):
+    import usdwear.bake.cache as bake_cache
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    (shot.parent / "shot_wear" / ".cache").mkdir(parents=True)  # a cache that exists ...
+    monkeypatch.setattr(bake_cache.BakeCache, "store", full_disk)  # ... but cannot take more
     written, errors = pipeline.bake_to_images(shot, tmp_path / "maps", ProcessOptions(**FAST))
     assert not errors and written

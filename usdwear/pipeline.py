@@ -93,9 +93,9 @@ class RootTask:
     stories: list[str]
     default_story: str
     meshes: list[MeshTask] = field(default_factory=list)
-    #: instance prims (the root itself or prims between it and its meshes) the overlay turns
-    #: into ordinary prims: Hydra does not honour a binding from outside an instance's
-    #: prototype, and every instance gets wear textures of its own anyway
+    #: instance prims above its meshes (between, at or above the root) the overlay turns into
+    #: ordinary prims: Hydra does not honour a binding from outside an instance's prototype,
+    #: and every instance gets wear textures of its own anyway
     instances: list[str] = field(default_factory=list)
 
 
@@ -223,8 +223,10 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
         for mesh in wear_settings.wear_meshes(root):
             mesh_path = str(mesh.GetPath())
             if mesh.IsInstanceProxy():
+                # every instance above the mesh, also above the wear root (a set referenced
+                # as an instance): its prototype would keep the source's materials
                 above = mesh.GetParent()
-                while above and above.GetPath().HasPrefix(root.GetPath()):
+                while above and not above.IsPseudoRoot():
                     if above.IsInstance():
                         instances.add(str(above.GetPath()))
                     above = above.GetParent()
@@ -801,14 +803,23 @@ def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path):
     ``$USDWEAR_CACHE`` or an existing ``shot_wear/.cache``): looking at maps of a processed
     stage costs no ray work, and a fresh bake is kept for the next ``process``."""
     from usdwear.bake import BakeCache, bake_mesh
+    from usdwear.bake.cache import bake_key
 
     settings = bake_settings_for(task, options)
     occluders = occluders_for(task, scene)
     overlay = Path(options.output) if options.output else default_overlay_path(Path(stage_path))
     folder = cache_directory(options, overlay)
-    if options.cache_dir or os.environ.get("USDWEAR_CACHE") or folder.is_dir():
-        return BakeCache(folder).get_or_bake(task.geometry, occluders, settings)[0]
-    return bake_mesh(task.geometry, occluders=occluders, settings=settings)
+    if not (options.cache_dir or os.environ.get("USDWEAR_CACHE") or folder.is_dir()):
+        return bake_mesh(task.geometry, occluders=occluders, settings=settings)
+    key = bake_key(task.geometry, occluders, settings)
+    maps = BakeCache(folder).load(key) if folder.is_dir() else None
+    if maps is None:
+        maps = bake_mesh(task.geometry, occluders=occluders, settings=settings)
+        try:  # keeping it for the next process is a bonus: looking must not fail on it
+            BakeCache(folder).store(key, maps)
+        except OSError as error:
+            log.warning("%s: bake not cached in %s (%s)", task.mesh_path, folder, error)
+    return maps
 
 
 def bake_to_images(
@@ -1039,8 +1050,8 @@ def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, opt
 
     Every (mesh, story) this run did not produce (``--only``/``--story``, or another run that
     finished meanwhile) keeps what the overlay on disk records for it. Only texture files
-    the overlay on disk referenced and the new one does not are deleted: never unknown files
-    (an artist's, or a concurrent run's not yet authored).
+    the overlay on disk referenced and the new one does not are deleted here (files of killed
+    runs are :func:`sweep_orphans`' business, under the activity lock).
     """
     current = _previous_records(overlay)
     merged = dict(records)
@@ -1219,7 +1230,9 @@ def process(
             with _overlay_lock(overlay):
                 kept = _write_overlay(stage, source, overlay, roots, records, options)
                 # textures of killed runs: swept only when no other run may be writing some
-                if not _folder_shared(overlay, stage) and active.alone():
+                # exclusive first: a sibling overlay's run cannot start (or be between writing
+                # and authoring) once we hold it, so the sibling check that follows is current
+                if active.alone() and not _folder_shared(overlay, stage):
                     result.files_removed = len(sweep_orphans(overlay, kept))
             result.overlay_written = True
     finally:

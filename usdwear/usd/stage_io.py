@@ -59,17 +59,31 @@ def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
 
 
 def reanchor_relative_paths(layer: Sdf.Layer, source_dir: Path, target_dir: Path) -> int:
-    """Rewrite ``layer``'s anchored relative asset paths (``./x``, ``../x``: sublayers,
-    references, payloads, asset attributes) written for ``source_dir`` so they still name the
-    same files from ``target_dir``; return how many changed. For a layer saved elsewhere
+    """Rewrite ``layer``'s relative asset paths (``./x``, ``../x``, and search paths such as
+    ``maps/x`` that name a file next to the source: sublayers, references, payloads, asset
+    attributes) written for ``source_dir`` so they still name the same files from
+    ``target_dir``; return how many changed. For a layer saved elsewhere
     (``apply -o``): without it every relative path would resolve next to the new file."""
-    source_dir, target_dir = Path(source_dir).resolve(), Path(target_dir).resolve()
+    # lexical, as USD anchors them (resolving symlinks would point elsewhere once USD applies
+    # the path to the new layer's folder as written)
+    source_dir = Path(os.path.abspath(source_dir))
+    target_dir = Path(os.path.abspath(target_dir))
     changed = 0
 
     def move(path: str) -> str:
         nonlocal changed
-        if not path.startswith(("./", "../")):
-            return path  # absolute, search-path or resolver paths mean the same everywhere
+        anchored = path.startswith(("./", "../"))
+        # a search path ("maps/x.png") resolves next to the layer first: one that does so
+        # from the source folder is re-anchored too; absolute and resolver paths stay
+        nearby = (
+            not anchored
+            and path
+            and not os.path.isabs(path)
+            and ":" not in path
+            and (source_dir / path).exists()
+        )
+        if not (anchored or nearby):
+            return path
         target = os.path.relpath(os.path.normpath(source_dir / path), target_dir)
         moved = target if target.startswith("../") else "./" + target
         if moved != path:

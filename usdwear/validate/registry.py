@@ -213,6 +213,10 @@ def _variant_passes(facts: StageFacts) -> list[list[tuple[Usd.Prim, str]]]:
     """Pass k: (root, variant) for the k-th wearStory variant of every root that has one."""
     per_root = []
     for root in facts.wear_roots():
+        if root.IsInstanceProxy():
+            # no selection can be authored inside an instance (process de-instances what
+            # holds a wear root; a source stage inside an instance has no variants to try)
+            continue
         sets = root.GetVariantSets()
         if sets.HasVariantSet(wear_settings.VARIANT_SET):
             names = list(sets.GetVariantSet(wear_settings.VARIANT_SET).GetVariantNames())
