@@ -415,3 +415,11 @@ def test_the_recorded_inputs_record_names_the_exact_change(tmp_path):
         if f.code == "WearOutputStale"
     }
     assert messages and all("wear:resolution 16 -> 32" in m for m in messages)
+
+
+def test_validate_reads_the_names_process_writes():
+    from usdwear import pipeline
+    from usdwear.validate import rules, staleness
+
+    assert rules.MATERIAL_PURPOSES == pipeline.MATERIAL_PURPOSES
+    assert staleness.RECORD_KEY == pipeline.INPUTS_RECORD_KEY

@@ -928,7 +928,7 @@ def _overlay_lock(overlay: Path) -> Iterator[None]:
     # stays (deleting a flock'ed file lets a waiting run lock a different inode)
     folder = overlay.parent / texture_folder_name(overlay)
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / f".{overlay.name}.lock", "w") as handle:
+    with open(folder / f".{overlay.name}.lock", "a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield
@@ -951,7 +951,7 @@ class _ActiveRun:
 
         self._fcntl = fcntl
         folder.mkdir(parents=True, exist_ok=True)
-        self._handle = open(folder / ACTIVE_LOCK, "w")
+        self._handle = open(folder / ACTIVE_LOCK, "a")  # "a": a warm run leaves it untouched
         fcntl.flock(self._handle, fcntl.LOCK_SH)
 
     def alone(self) -> bool:
