@@ -375,6 +375,12 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
     assert busy["/Set/Chair_0/Seat"] != busy["/Set/Chair_1/Seat"]
     source = Usd.Stage.Open(str(shot))
     assert source.GetPrimAtPath("/Set/Chair_0/Seat").IsInstanceProxy()  # the source keeps it
+    # --keep-instances: instancing stays (for renderers that resolve bindings per proxy)
+    assert main(["process", str(shot), "--rays", "2", "--keep-instances"]) == 0
+    Sdf.Layer.FindOrOpen(str(shot.with_name("set.wear.usda"))).Reload()  # the test holds it
+    kept = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
+    assert kept.GetPrimAtPath("/Set/Chair_0").IsInstance()
+    assert _bound(kept, "/Set/Chair_0/Seat").GetPath() == "/Set/Chair_0/WearMaterials/busy/Seat"
 
 
 def test_a_wear_root_inside_an_instance_takes_its_wear_materials(tmp_path):

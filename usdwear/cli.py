@@ -278,6 +278,12 @@ def _add_process(sub):
         "--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or STAGE_wear/.cache)"
     )
     p.add_argument("--force", action="store_true", help="re-derive every texture")
+    p.add_argument(
+        "--keep-instances",
+        action="store_true",
+        help="do not de-instance instanceable prims above wear meshes (default: de-instance, "
+        "since Hydra shows a prototype's own materials on its instances)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=_run_process)
 
@@ -303,6 +309,7 @@ def _run_process(args) -> int:
         cache_dir=Path(args.cache_dir) if args.cache_dir else None,
         texture_format=args.texture_format,
         ao_rays=args.rays,
+        keep_instances=args.keep_instances,
     )
     result = process(args.stage, options, progress=TerminalProgress())
     if args.json:

@@ -70,6 +70,9 @@ class ProcessOptions:
     cache_dir: Path | None = None
     texture_format: str = "png"
     ao_rays: int = 64
+    #: leave instanceable prims above wear meshes instanced (Hydra then shows each prototype's
+    #: own materials on them: only for renderers that resolve bindings per instance proxy)
+    keep_instances: bool = False
 
 
 @dataclass
@@ -222,7 +225,7 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
         instances: set[str] = set()
         for mesh in wear_settings.wear_meshes(root):
             mesh_path = str(mesh.GetPath())
-            if mesh.IsInstanceProxy():
+            if mesh.IsInstanceProxy() and not options.keep_instances:
                 # every instance above the mesh, also above the wear root (a set referenced
                 # as an instance): its prototype would keep the source's materials
                 above = mesh.GetParent()
@@ -1057,7 +1060,7 @@ def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, opt
     merged = dict(records)
     everything = roots
     if options.only or options.stories or current.keys() - records.keys():
-        everything = collect(stage, ProcessOptions())
+        everything = collect(stage, ProcessOptions(keep_instances=options.keep_instances))
     for root in everything:
         for task in root.meshes:
             for story in root.stories:
