@@ -287,3 +287,12 @@ def test_subdivided_triangles_do_not_overlap():
     assert uv_coverage(fan).sum() == uv_coverage(corners[None]).sum()
     shuffled = fan[rng.permutation(3)][:, ::-1]  # order and winding do not matter
     assert np.array_equal(uv_coverage(shuffled), uv_coverage(fan))
+
+
+def test_validators_print_no_raw_usd_warnings_beside_the_report(capfd):
+    from usdwear.cli import main
+
+    assert main(["validate", str(BAD / "usage_map_missing.usda")]) == 1
+    out, err = capfd.readouterr()
+    assert "WearUsageMapMissing" in out
+    assert "Warning: in" not in out + err  # the finding says it once; no TF_WARNING echo

@@ -27,7 +27,7 @@ import logging
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from pxr import Sdf, Tf, Usd, UsdValidation
+from pxr import Sdf, Tf, Usd, UsdUtils, UsdValidation
 
 from usdwear.schema import settings as wear_settings
 from usdwear.validate import rules as wear_rules
@@ -195,6 +195,9 @@ def _run_pass(
     context: UsdValidation.ValidationContext, facts: StageFacts, names: Sequence[str]
 ) -> list[Finding]:
     _ActiveFacts.facts = facts
+    # validators (e.g. the built-in missing-reference one) also print TF_WARNINGs for what they
+    # report as findings: collect them instead of printing each twice beside the report
+    diagnostics = UsdUtils.CoalescingDiagnosticDelegate()
     try:
         errors = context.Validate(facts.stage)
     except (Tf.ErrorException, RuntimeError, Exception) as error:
@@ -202,6 +205,9 @@ def _run_pass(
         return [wear_rules.rule_failure(", ".join(names) or "UsdValidation", error)]
     finally:
         _ActiveFacts.facts = None
+        for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
+            log.debug("during validation: %s", diagnostic.commentary)
+        del diagnostics
     found = []
     for error in errors:
         if not error.HasNoError():
