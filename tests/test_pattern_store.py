@@ -110,14 +110,7 @@ def _with_footer(path, data, header, start):
     path.write_bytes(data[:start] + footer + struct.pack("<Q", len(footer)) + data[-8:])
 
 
-@pytest.mark.parametrize(
-    "damage",
-    ["flipped bytes", "zero-filled data", "dtype changed", "shape changed", "truncated"],
-)
-def test_a_damaged_entry_is_recomputed_never_used(stored, damage, caplog):
-    store, maps, params, patterns = stored
-    expected = _contents(patterns)  # read now: the damage below rewrites the file in place
-    path = store.path_for(pattern_key("bake-key", params))
+def _damage(path, damage):
     data, header, start = _footer(path)
     first = header["arrays"]["p.dust_base"]
     if damage == "flipped bytes":
@@ -126,19 +119,56 @@ def test_a_damaged_entry_is_recomputed_never_used(stored, damage, caplog):
             raw[first["offset"] + 7 * i] ^= 0x5A
         path.write_bytes(bytes(raw))
     elif damage == "zero-filled data":  # a crash before the data reached the disk
-        path.write_bytes(bytes(start // 2) + data[start // 2 :])
+        size = N * N * 4
+        at = first["offset"]
+        path.write_bytes(data[:at] + bytes(size) + data[at + size :])
     elif damage == "dtype changed":
         first["dtype"] = "<f2"
         _with_footer(path, data, header, start)
     elif damage == "shape changed":
         first["shape"] = [-N, N]
         _with_footer(path, data, header, start)
+    elif damage == "checksums dropped":
+        del first["crc32"]
+        _with_footer(path, data, header, start)
     else:
         path.write_bytes(data[: len(data) // 2] + data[-16:])
+
+
+@pytest.mark.parametrize("damage", ["shape changed", "checksums dropped", "truncated"])
+def test_a_damaged_entry_layout_is_recomputed_on_load(stored, damage, caplog):
+    store, maps, params, patterns = stored
+    expected = _contents(patterns)  # read now: the damage below rewrites the file in place
+    path = store.path_for(pattern_key("bake-key", params))
+    _damage(path, damage)
     assert store.load(pattern_key("bake-key", params)) is None
     assert "unusable" in caplog.text
     again, hit = store.get_or_compute(maps, params, "bake-key")
     assert not hit and _contents(again) == expected
+
+
+@pytest.mark.parametrize("damage", ["flipped bytes", "zero-filled data", "dtype changed"])
+def test_damaged_rows_are_never_used_and_the_entry_goes(stored, damage):
+    from usdwear.wear.pattern_store import PatternEntryError
+
+    store, maps, params, patterns = stored
+    expected = _contents(patterns)
+    path = store.path_for(pattern_key("bake-key", params))
+    _damage(path, damage)
+    loaded = store.load(pattern_key("bake-key", params))  # the layout is fine ...
+    with pytest.raises(PatternEntryError, match="checksum"):
+        loaded.dust_base[0:N]  # ... the rows are not: checked as they are read
+    assert not path.exists()  # removed: the next load computes them again
+    again, hit = store.get_or_compute(maps, params, "bake-key")
+    assert not hit and _contents(again) == expected
+
+
+def test_rows_are_checked_in_whole_chunks_whatever_slice_is_asked(stored):
+    store, maps, params, patterns = stored
+    loaded = store.load(pattern_key("bake-key", params))
+    whole = np.asarray(patterns.exposure)
+    for rows in (slice(0, N), slice(3, 7), slice(N - 1, N), slice(5, 5)):
+        assert np.array_equal(loaded.exposure[rows], whole[rows])
 
 
 def test_a_failed_compute_closes_its_temp_file(tmp_path, monkeypatch):

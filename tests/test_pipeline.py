@@ -646,3 +646,22 @@ def test_bake_images_do_not_fail_when_the_cache_cannot_be_written(shot, tmp_path
     monkeypatch.setattr(bake_cache.BakeCache, "store", full_disk)  # ... but cannot take more
     written, errors = pipeline.bake_to_images(shot, tmp_path / "maps", ProcessOptions(**FAST))
     assert not errors and written
+
+
+def test_a_damaged_pattern_entry_is_recomputed_during_a_story_change(shot, tmp_path, caplog):
+    process(shot, ProcessOptions(**FAST))
+    clean = tmp_path / "clean"
+    shutil.copytree(shot.parent, clean)
+    entries = sorted((shot.parent / "shot_wear" / ".cache").glob("*.patterns.bin"))
+    assert entries
+    for entry in entries:  # bit rot in every mesh's patterns
+        raw = bytearray(entry.read_bytes())
+        for i in range(0, len(raw) // 2, 997):
+            raw[i] ^= 0xFF
+        entry.write_bytes(bytes(raw))
+    for folder in (shot.parent, clean):  # the same story change on both copies
+        write_usage_map(folder / "maps" / "busy.png", centre=(0.7, 0.2))
+        result = process(folder / "shot.usda", ProcessOptions(**FAST))
+        assert not result.errors and result.textures_written == 8
+    assert "damaged" in caplog.text  # noticed (and told) on the first copy only
+    assert _digest_tree(shot.parent / "shot_wear") == _digest_tree(clean / "shot_wear")

@@ -1114,7 +1114,7 @@ def process(
 ) -> ProcessResult:
     """Run every phase on one stage; see the module docstring for the guarantees."""
     from usdwear.bake.cache import BakeCache, bake_key
-    from usdwear.wear.pattern_store import PatternStore
+    from usdwear.wear.pattern_store import PatternEntryError, PatternStore
 
     options = options or ProcessOptions()
     progress = progress or Progress()
@@ -1147,6 +1147,15 @@ def process(
     records: dict = {}
     result.errors.extend(geometry_errors)
 
+    def prepare(task, occluders, settings, key):
+        """``(maps, patterns, bake cache hit)`` of one mesh, from the caches when they hold it."""
+        maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
+        patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
+        # the stories read only usage lookup, AO, texel size and position: drop the rest of
+        # the bake (335 MB at 4096^2) while they run
+        maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
+        return maps, patterns, cached
+
     def run_mesh(item):
         root, task = item
         settings = bake_settings_for(task, options)
@@ -1165,14 +1174,19 @@ def process(
             unchanged = prior and prior[0] == digest and not options.force
             if not (unchanged and all((folder / p).is_file() for p in rel.values())):
                 if maps is None:
-                    maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
-                    patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
-                    # the stories read only usage lookup, AO, texel size and position: drop
-                    # the rest of the bake (335 MB at 4096^2) while they run
-                    maps = dataclasses.replace(
-                        maps, curvature=None, world_normal=None, up_facing=None
+                    maps, patterns, cached = prepare(task, occluders, settings, key)
+                try:
+                    write_channels(
+                        channel_arrays(task, story, maps, patterns), folder, rel, options
                     )
-                write_channels(channel_arrays(task, story, maps, patterns), folder, rel, options)
+                except PatternEntryError as error:
+                    # a damaged pattern entry (now removed): compute the patterns again and
+                    # derive the story once more (its textures are rewritten whole)
+                    log.warning("<%s>: %s", task.mesh_path, error)
+                    maps, patterns, _ = prepare(task, occluders, settings, key)
+                    write_channels(
+                        channel_arrays(task, story, maps, patterns), folder, rel, options
+                    )
                 unchanged = False
             out.append(
                 StoryResult(

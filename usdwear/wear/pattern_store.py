@@ -11,11 +11,13 @@ Arrays stay on disk: :func:`precompute_patterns` writes its row blocks straight 
 and a loaded entry reads rows with ``os.pread`` when the story step asks for them (no memory
 mapping, whose resident pages would count as the process's memory), so a 4096^2 mesh never
 holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps the file it opened).
-Every array carries a CRC-32 of its bytes in the footer, checked (streaming, a few MB at a
-time) when an entry is loaded, with its shape and dtype: a truncated, zero-filled (a crash
-before the data reached the disk) or bit-flipped entry, or a foreign one, is recomputed with a
-warning, never used. Rows read back are bit-identical to computed ones, so outputs do not
-depend on whether the store hit.
+Every array carries a CRC-32 per chunk of rows (the story step's row block) in the footer; a
+loaded entry checks its shapes and dtypes at once and each chunk as it is read, so an entry is
+read once, not twice. A truncated or foreign entry is recomputed on load; a zero-filled (a
+crash before the data reached the disk) or bit-flipped chunk raises
+:class:`PatternEntryError` when read and removes the entry (``process`` then recomputes the
+mesh's patterns and derives its story again): damaged data is never used. Rows read back are
+bit-identical to computed ones, so outputs do not depend on whether the store hit.
 """
 
 from __future__ import annotations
@@ -46,20 +48,28 @@ from usdwear.wear.masks import (
 log = logging.getLogger(__name__)
 
 #: bump when precompute_patterns changes what it returns
-PATTERN_VERSION = "6"
+PATTERN_VERSION = "7"
 _SUFFIX = ".patterns.bin"
 _MAGIC = b"USDWPAT1"
 _TRAILER = 16
 _ALIGN = 64
 #: the only array dtypes an entry may hold
 _DTYPES = {"<f4", "<f2", "<i4", "|b1"}
-#: bytes read at a time when checksumming an entry
-_CHECK_BYTES = 1 << 22
 
 
 class PatternEntryError(UsdwearError):
-    """A pattern cache entry could not be read while a story used it (removed or replaced
-    under a running process, a network file system error)."""
+    """A pattern cache entry could not be read while a story used it: damaged (a row chunk
+    does not match its checksum: the entry is then removed, so the next load recomputes),
+    removed or replaced under a running process, or a network file system error."""
+
+
+def _chunk_rows(shape: tuple) -> int:
+    """Rows per checksummed chunk: the story step's row block (``BLOCK_TEXELS`` texels), so
+    the reads it makes are whole chunks."""
+    from usdwear.wear.masks import BLOCK_TEXELS
+
+    width = shape[1] if len(shape) > 1 else 1
+    return max(1, BLOCK_TEXELS // max(int(width), 1))
 
 
 class StoredArray:
@@ -76,7 +86,7 @@ class StoredArray:
     dtype : numpy dtype (little-endian float32/float16/int32 or bool)
     """
 
-    def __init__(self, handle, offset: int, shape: tuple, dtype):
+    def __init__(self, handle, offset: int, shape: tuple, dtype, checksums=None):
         self._handle = handle
         self.offset = int(offset)
         self.shape = tuple(int(d) for d in shape)
@@ -84,6 +94,9 @@ class StoredArray:
         self.ndim = len(self.shape)
         self._row_items = int(np.prod(self.shape[1:], dtype=np.int64))
         self.nbytes = self.shape[0] * self._row_items * self.dtype.itemsize
+        self.chunk_rows = _chunk_rows(self.shape)
+        #: CRC-32 of each chunk of :attr:`chunk_rows` rows; None while being written
+        self.checksums = None if checksums is None else [int(c) for c in checksums]
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -96,10 +109,8 @@ class StoredArray:
             raise TypeError("a StoredArray is read by contiguous row slices")
         return first, max(first, last)
 
-    def __getitem__(self, index) -> np.ndarray:
-        if not isinstance(index, slice):
-            return np.asarray(self)[index]
-        first, last = self._rows(index)
+    def _read(self, first: int, last: int) -> bytearray:
+        """The bytes of rows ``[first, last)`` as stored (no checking)."""
         row_bytes = self._row_items * self.dtype.itemsize
         size = (last - first) * row_bytes
         buffer = bytearray(size)
@@ -120,7 +131,33 @@ class StoredArray:
                     f"{self._handle.path}: pattern cache entry truncated while in use; run again"
                 )
             done += got
-        return np.frombuffer(buffer, dtype=self.dtype).reshape((last - first,) + self.shape[1:])
+        return buffer
+
+    def __getitem__(self, index) -> np.ndarray:
+        if not isinstance(index, slice):
+            return np.asarray(self)[index]
+        first, last = self._rows(index)
+        rows = self.shape[1:]
+        if self.checksums is None or first == last:
+            buffer = self._read(first, last)
+            return np.frombuffer(buffer, dtype=self.dtype).reshape((last - first,) + rows)
+        # whole chunks, each checked against its checksum as it comes off the disk
+        step = self.chunk_rows
+        start, stop = first // step * step, min(self.shape[0], -(-last // step) * step)
+        buffer = self._read(start, stop)
+        chunk_bytes = step * self._row_items * self.dtype.itemsize
+        view = memoryview(buffer)
+        for k, at in enumerate(range(0, len(buffer), chunk_bytes)):
+            chunk = start // step + k
+            if zlib.crc32(view[at : at + chunk_bytes]) != self.checksums[chunk]:
+                self._handle.discard()
+                raise PatternEntryError(
+                    f"{self._handle.path}: pattern cache entry damaged (rows "
+                    f"{chunk * step}-{min(self.shape[0], (chunk + 1) * step) - 1} do not match "
+                    "their checksum): removed, it is recomputed"
+                )
+        whole = np.frombuffer(buffer, dtype=self.dtype).reshape((stop - start,) + rows)
+        return whole[first - start : last - start]
 
     def __setitem__(self, index, value) -> None:
         first, last = self._rows(index)
@@ -137,18 +174,13 @@ class StoredArray:
         whole = self[:]
         return whole if dtype is None else whole.astype(dtype)
 
-    def crc32(self) -> int:
-        """CRC-32 of the array's bytes on disk, read :data:`_CHECK_BYTES` at a time."""
-        crc, done = 0, 0
-        while done < self.nbytes:
-            piece = os.pread(
-                self._handle.fd, min(_CHECK_BYTES, self.nbytes - done), self.offset + done
-            )
-            if not piece:
-                raise ValueError(f"{self._handle.path}: truncated array data")
-            crc = zlib.crc32(piece, crc)
-            done += len(piece)
-        return crc
+    def chunk_checksums(self) -> list[int]:
+        """CRC-32 of each chunk of :attr:`chunk_rows` rows as stored now (for the footer)."""
+        out = []
+        for first in range(0, self.shape[0], self.chunk_rows):
+            last = min(self.shape[0], first + self.chunk_rows)
+            out.append(zlib.crc32(self._read(first, last)))
+        return out
 
 
 class _Handle:
@@ -164,6 +196,17 @@ class _Handle:
         exception is gone); arrays still referring to it then fail instead of reading."""
         self._close()
         self.fd = -1
+
+    def discard(self) -> None:
+        """Remove the damaged entry this handle reads, if the path still names this file (a
+        fresh entry another process put there meanwhile stays)."""
+        try:
+            mine, there = os.fstat(self.fd), os.stat(self.path)
+            if (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino):
+                os.unlink(self.path)
+                log.warning("%s: damaged pattern cache entry removed", self.path)
+        except OSError:
+            pass
 
 
 class _EntryWriter:
@@ -192,7 +235,8 @@ class _EntryWriter:
                 "offset": array.offset,
                 "shape": list(array.shape),
                 "dtype": array.dtype.str,
-                "crc32": array.crc32(),
+                "chunk_rows": array.chunk_rows,
+                "crc32": array.chunk_checksums(),
             }
         structure = dict(structure, arrays=layout)
         footer = json.dumps(structure).encode()
@@ -346,11 +390,18 @@ def _read_entry(handle: _Handle, key: str, *, verify: bool = True) -> PatternCac
         shape = tuple(info["shape"])
         if shape[:2] != (n, n) or len(shape) not in (2, 3) or shape[2:] not in ((), (3,)):
             raise ValueError(f"array {name} has shape {shape}, expected ({n}, {n}[, 3])")
-        array = StoredArray(handle, info["offset"], shape, info["dtype"])
+        checksums = info.get("crc32")
+        array = StoredArray(handle, info["offset"], shape, info["dtype"], checksums=[])
+        chunks = -(-shape[0] // array.chunk_rows)
+        if info.get("chunk_rows") != array.chunk_rows or not isinstance(checksums, list):
+            raise ValueError(f"array {name} has no checksums of {array.chunk_rows}-row chunks")
+        if len(checksums) != chunks:
+            raise ValueError(f"array {name} has {len(checksums)} checksums, expected {chunks}")
         if array.offset < 0 or array.offset + array.nbytes > start:
             raise ValueError(f"array {name} lies outside the entry")
-        if verify and array.crc32() != info.get("crc32"):
-            raise ValueError(f"array {name} does not match its checksum")
+        # checked as rows are read (one read, not two); an entry this process just wrote
+        # through ``handle`` needs none
+        array.checksums = [int(c) for c in checksums] if verify else None
         arrays[name] = array
     patterns = _rebuild(header["patterns"], arrays, _known_types())
     if not isinstance(patterns, PatternCache):
