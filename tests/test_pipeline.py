@@ -188,6 +188,19 @@ def test_moved_output_still_resolves(shot, tmp_path):
     assert file_value.resolvedPath.startswith(str(moved))
 
 
+def _wait_for_writers(folder, seconds: float = 20.0) -> None:
+    """Until no aborted run still holds the folder's activity lock (its threads ended)."""
+    import time
+
+    probe = pipeline._ActiveRun(folder)
+    try:
+        deadline = time.monotonic() + seconds
+        while not probe.alone() and time.monotonic() < deadline:
+            time.sleep(0.02)
+    finally:
+        probe.close()
+
+
 def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
     process(shot, ProcessOptions(**FAST))
     overlay = shot.with_name("shot.wear.usda")
@@ -209,6 +222,7 @@ def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
     monkeypatch.setattr(textures, "write_texture", dying_write)
     with pytest.raises(KeyboardInterrupt):
         process(shot, ProcessOptions(**FAST))
+    _wait_for_writers(shot.parent / "shot_wear")  # a worker may still be finishing a file
     monkeypatch.setattr(textures, "write_texture", real_write)
     assert overlay.read_bytes() == previous_overlay
     now = _digest_tree(shot.parent / "shot_wear")
@@ -381,6 +395,16 @@ def test_instanced_referenced_and_payloaded_assets(tmp_path):
     kept = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
     assert kept.GetPrimAtPath("/Set/Chair_0").IsInstance()
     assert _bound(kept, "/Set/Chair_0/Seat").GetPath() == "/Set/Chair_0/WearMaterials/busy/Seat"
+    # a later partial run keeps that choice (it is recorded in the overlay) ...
+    assert main(["process", str(shot), "--rays", "2", "--only", "/Set/Chair_0", "--force"]) == 0
+    Sdf.Layer.FindOrOpen(str(shot.with_name("set.wear.usda"))).Reload()
+    again = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
+    assert again.GetPrimAtPath("/Set/Chair_1").IsInstance()
+    # ... until a run says otherwise
+    assert main(["process", str(shot), "--rays", "2", "--no-keep-instances"]) == 0
+    Sdf.Layer.FindOrOpen(str(shot.with_name("set.wear.usda"))).Reload()
+    undone = Usd.Stage.Open(str(shot.with_name("set.wear.usda")))
+    assert not undone.GetPrimAtPath("/Set/Chair_1").IsInstance()
 
 
 def test_a_wear_root_inside_an_instance_takes_its_wear_materials(tmp_path):
@@ -404,6 +428,16 @@ def test_a_wear_root_inside_an_instance_takes_its_wear_materials(tmp_path):
     assert material == "/World/Room/Chair_0/WearMaterials/busy/Seat"
     report = validate_file(folder / "shot.usda")  # every variant pass runs, none crashes
     assert "WearOutputStale" not in {f.code for f in report.findings}
+    # --keep-instances keeps the chairs instanced, but not the room above their wear roots:
+    # inside it the overlay's opinions would be ignored
+    options = ProcessOptions(keep_instances=True, force=True, **FAST)
+    assert not process(folder / "shot.usda", options).errors
+    Sdf.Layer.FindOrOpen(str(folder / "shot.wear.usda")).Reload()
+    kept = Usd.Stage.Open(str(folder / "shot.wear.usda"))
+    assert not kept.GetPrimAtPath("/World/Room").IsInstance()
+    assert kept.GetPrimAtPath("/World/Room/Chair_0").IsInstance()
+    material = _bound(kept, "/World/Room/Chair_0/Seat").GetPath()
+    assert material == "/World/Room/Chair_0/WearMaterials/busy/Seat"
 
 
 def test_instances_below_a_wear_root_take_their_wear_materials(tmp_path):

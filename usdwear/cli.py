@@ -280,9 +280,11 @@ def _add_process(sub):
     p.add_argument("--force", action="store_true", help="re-derive every texture")
     p.add_argument(
         "--keep-instances",
-        action="store_true",
-        help="do not de-instance instanceable prims above wear meshes (default: de-instance, "
-        "since Hydra shows a prototype's own materials on its instances)",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="keep instanceable prims at or below wear roots instanced (default: de-instance "
+        "them, since Hydra shows a prototype's own materials on its instances; instances "
+        "above a wear root are always de-instanced). Unset: as the existing overlay chose",
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=_run_process)

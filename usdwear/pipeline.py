@@ -22,6 +22,7 @@ import json
 import logging
 import os
 import re
+import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -70,9 +71,11 @@ class ProcessOptions:
     cache_dir: Path | None = None
     texture_format: str = "png"
     ao_rays: int = 64
-    #: leave instanceable prims above wear meshes instanced (Hydra then shows each prototype's
-    #: own materials on them: only for renderers that resolve bindings per instance proxy)
-    keep_instances: bool = False
+    #: leave instanceable prims at or below wear roots instanced (Hydra then shows each
+    #: prototype's own materials on them: only for renderers that resolve bindings per
+    #: instance proxy); None: as the existing overlay records it (default False). Instances
+    #: *above* a wear root are de-instanced regardless: the overlay could not reach inside.
+    keep_instances: bool | None = None
 
 
 @dataclass
@@ -225,12 +228,13 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
         instances: set[str] = set()
         for mesh in wear_settings.wear_meshes(root):
             mesh_path = str(mesh.GetPath())
-            if mesh.IsInstanceProxy() and not options.keep_instances:
+            if mesh.IsInstanceProxy():
                 # every instance above the mesh, also above the wear root (a set referenced
                 # as an instance): its prototype would keep the source's materials
                 above = mesh.GetParent()
                 while above and not above.IsPseudoRoot():
-                    if above.IsInstance():
+                    kept = options.keep_instances and above.GetPath().HasPrefix(root.GetPath())
+                    if above.IsInstance() and not kept:
                         instances.add(str(above.GetPath()))
                     above = above.GetParent()
             # ids are given over every mesh of the root, so --only cannot change them
@@ -585,6 +589,15 @@ def write_channels(channels, folder: Path, relative: dict, options) -> None:
 # --- author --------------------------------------------------------------------------------
 
 
+def _recorded_keep_instances(overlay: Path) -> bool:
+    """Whether the existing overlay was written with ``keep_instances`` (False if none)."""
+    if not overlay.is_file():
+        return False
+    layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+    data = dict(layer.customLayerData).get(PROVENANCE_KEY, {}) if layer else {}
+    return bool(dict(data).get("keepInstances", False))
+
+
 def _previous_records(overlay: Path) -> dict[tuple[str, str], PriorRecord]:
     """(mesh path, story) -> PriorRecord of every material an existing overlay holds."""
     if not overlay.is_file():
@@ -701,7 +714,10 @@ def author_overlay(
     relative = os.path.relpath(os.path.abspath(source), os.path.dirname(os.path.abspath(overlay)))
     relative = Path(relative).as_posix()
     rel_source = relative if relative.startswith("../") else "./" + relative
-    layer.customLayerData = {PROVENANCE_KEY: {"version": usdwear.__version__, "source": rel_source}}
+    provenance = {"version": usdwear.__version__, "source": rel_source}
+    if options.keep_instances:
+        provenance["keepInstances"] = True  # partial runs later keep what this one chose
+    layer.customLayerData = {PROVENANCE_KEY: provenance}
     # authored without the source composed in: only overs are written, and an anonymous layer
     # would resolve the relative sublayer against the working directory
     stage = Usd.Stage.Open(layer)
@@ -1121,6 +1137,8 @@ def process(
     started = time.monotonic()
     source = Path(stage_path)
     overlay = Path(options.output) if options.output else default_overlay_path(source)
+    if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
+        options = dataclasses.replace(options, keep_instances=_recorded_keep_instances(overlay))
     stage = open_stage(source)
     _refuse_overwriting_inputs(stage, overlay)
     result = ProcessResult(source=str(source), overlay=str(overlay))
@@ -1147,10 +1165,13 @@ def process(
     records: dict = {}
     result.errors.extend(geometry_errors)
 
-    def prepare(task, occluders, settings, key):
-        """``(maps, patterns, bake cache hit)`` of one mesh, from the caches when they hold it."""
+    aborted = threading.Event()
+
+    def prepare(task, occluders, settings, key, fresh=False):
+        """``(maps, patterns, bake cache hit)`` of one mesh, from the caches when they hold it
+        (``fresh``: patterns computed again whatever the store holds)."""
         maps, cached = cache.get_or_bake(task.geometry, occluders, settings)
-        patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key)
+        patterns, _ = pattern_store.get_or_compute(maps, wear_parameters(task), key, fresh=fresh)
         # the stories read only usage lookup, AO, texel size and position: drop the rest of
         # the bake (335 MB at 4096^2) while they run
         maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
@@ -1165,6 +1186,8 @@ def process(
         out = []
         maps = patterns = cached = None
         for story in root.stories:
+            if aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+                break
             record = inputs_record(task, story, key, options)
             digest = record_digest(record)
             record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
@@ -1183,7 +1206,7 @@ def process(
                     # a damaged pattern entry (now removed): compute the patterns again and
                     # derive the story once more (its textures are rewritten whole)
                     log.warning("<%s>: %s", task.mesh_path, error)
-                    maps, patterns, _ = prepare(task, occluders, settings, key)
+                    maps, patterns, _ = prepare(task, occluders, settings, key, fresh=True)
                     write_channels(
                         channel_arrays(task, story, maps, patterns), folder, rel, options
                     )
@@ -1233,7 +1256,9 @@ def process(
                     result.textures_skipped += n
             progress.advance()
     except BaseException:
-        # Ctrl-C or a failure: meshes not started yet are dropped, not run to the end
+        # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
+        # their next story (a worker may already have picked up the next mesh)
+        aborted.set()
         pool.shutdown(wait=False, cancel_futures=True)
         active.close_when_done(pool)
         raise

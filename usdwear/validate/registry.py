@@ -191,6 +191,11 @@ class _Collector:
         return out
 
 
+#: C++ functions whose TF_WARNINGs a built-in validator also reports as findings (the missing-
+#: reference validator's dependency walk): not printed a second time
+_ECHOED_BY_FINDINGS = {"_EnqueueDependency"}
+
+
 def _run_pass(
     context: UsdValidation.ValidationContext, facts: StageFacts, names: Sequence[str]
 ) -> list[Finding]:
@@ -205,8 +210,16 @@ def _run_pass(
         return [wear_rules.rule_failure(", ".join(names) or "UsdValidation", error)]
     finally:
         _ActiveFacts.facts = None
+        told = set()
         for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
-            log.debug("during validation: %s", diagnostic.commentary)
+            # what a validator also reports as a finding stays out of the way (debug); any
+            # other warning may be the only sign of a problem: shown once
+            echo = diagnostic.sourceFunction.rsplit("::", 1)[-1] in _ECHOED_BY_FINDINGS
+            if echo or diagnostic.commentary in told:
+                log.debug("during validation: %s", diagnostic.commentary)
+            else:
+                told.add(diagnostic.commentary)
+                log.warning("during validation: %s", diagnostic.commentary)
         del diagnostics
     found = []
     for error in errors:

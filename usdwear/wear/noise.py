@@ -263,8 +263,14 @@ def for_each_chunk(count: int, work, *, step: int | None = None) -> None:
             work(start, stop)
         return
     pool = _pool(workers)
-    for future in [pool.submit(_run_in_worker, work, start, stop) for start, stop in bounds]:
-        future.result()
+    futures = [pool.submit(_run_in_worker, work, start, stop) for start, stop in bounds]
+    try:
+        for future in futures:
+            future.result()
+    except BaseException:
+        for future in futures:  # a failed block: the rest is not worth computing
+            future.cancel()
+        raise
 
 
 def fbm(

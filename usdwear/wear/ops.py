@@ -203,15 +203,19 @@ class SlopeWarp:
     samples: int
     shape: tuple[int, int]
 
-    def _taps(self, first: int, last: int, sample: int):
-        """Flat indices (4, m) int32 and weights (4, m) float32 of rows ``[first, last)``."""
+    def _taps(self, first: int, last: int, sample: int, grads=None):
+        """Flat indices (4, m) int32 and weights (4, m) float32 of rows ``[first, last)``.
+
+        ``grads``: ``(grad_r, grad_c)`` of those rows, when the caller has read them already.
+        """
         rows, cols = self.shape
         part = slice(first, last)
+        grad_r, grad_c = grads if grads is not None else (self.grad_r[part], self.grad_c[part])
         step = np.float32(self.distance_px * (sample + 1) / self.samples)
         base_r = np.arange(first, last, dtype=np.float32)[:, None]
         base_c = np.arange(cols, dtype=np.float32)[None, :]
-        r0, gr, fr = _tap_axis(self.grad_r[part], base_r, rows, step)
-        c0, gc, fc = _tap_axis(self.grad_c[part], base_c, cols, step)
+        r0, gr, fr = _tap_axis(grad_r, base_r, rows, step)
+        c0, gc, fc = _tap_axis(grad_c, base_c, cols, step)
         # the upper tap is low + 1 (low <= length - 2), clamped for 1-texel maps
         r_step = min(1, rows - 1) * cols
         c_step = min(1, cols - 1)
@@ -240,13 +244,17 @@ class SlopeWarp:
 
         def work(first: int, last: int) -> None:
             acc = out[first:last].reshape(-1)
+            # read once per block, not per sample (a pattern store reads them from disk)
+            grads = (np.asarray(self.grad_r[first:last]), np.asarray(self.grad_c[first:last]))
             for sample in range(self.samples):
-                taps, weights = self._taps(first, last, sample)
+                taps, weights = self._taps(first, last, sample, grads)
                 for tap, weight in zip(taps, weights, strict=True):
                     acc += flat[tap] * weight
             acc *= inverse
 
-        for_each_chunk(rows, work, step=max(1, noise_chunk() // max(cols, 1)))
+        # stored gradients are checked in chunks of rows: blocks of whole chunks read each once
+        step = getattr(self.grad_r, "chunk_rows", None) or max(1, noise_chunk() // max(cols, 1))
+        for_each_chunk(rows, work, step=step)
         return out
 
 

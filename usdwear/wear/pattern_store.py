@@ -150,11 +150,12 @@ class StoredArray:
         for k, at in enumerate(range(0, len(buffer), chunk_bytes)):
             chunk = start // step + k
             if zlib.crc32(view[at : at + chunk_bytes]) != self.checksums[chunk]:
-                self._handle.discard()
+                gone = self._handle.discard()
                 raise PatternEntryError(
                     f"{self._handle.path}: pattern cache entry damaged (rows "
                     f"{chunk * step}-{min(self.shape[0], (chunk + 1) * step) - 1} do not match "
-                    "their checksum): removed, it is recomputed"
+                    "their checksum): "
+                    + ("removed, it is recomputed" if gone else "delete it; it is recomputed")
                 )
         whole = np.frombuffer(buffer, dtype=self.dtype).reshape((stop - start,) + rows)
         return whole[first - start : last - start]
@@ -197,16 +198,27 @@ class _Handle:
         self._close()
         self.fd = -1
 
-    def discard(self) -> None:
+    def discard(self) -> bool:
         """Remove the damaged entry this handle reads, if the path still names this file (a
-        fresh entry another process put there meanwhile stays)."""
+        fresh entry another process put there meanwhile stays); True if it is gone."""
         try:
             mine, there = os.fstat(self.fd), os.stat(self.path)
-            if (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino):
-                os.unlink(self.path)
-                log.warning("%s: damaged pattern cache entry removed", self.path)
-        except OSError:
-            pass
+        except FileNotFoundError:
+            return True  # another reader removed it first
+        except OSError as error:
+            log.warning("%s: damaged pattern cache entry not removed (%s)", self.path, error)
+            return False
+        if (mine.st_dev, mine.st_ino) != (there.st_dev, there.st_ino):
+            return True  # already replaced by a fresh entry
+        try:
+            os.unlink(self.path)
+        except FileNotFoundError:
+            return True
+        except OSError as error:
+            log.warning("%s: damaged pattern cache entry not removed (%s)", self.path, error)
+            return False
+        log.warning("%s: damaged pattern cache entry removed", self.path)
+        return True
 
 
 class _EntryWriter:
@@ -337,12 +349,19 @@ class PatternStore:
         return path
 
     def get_or_compute(
-        self, maps: BakedMaps, params: WearParameters, bake_key: str, *, block_rows=None
+        self,
+        maps: BakedMaps,
+        params: WearParameters,
+        bake_key: str,
+        *,
+        block_rows=None,
+        fresh: bool = False,
     ) -> tuple[PatternCache, bool]:
         """``(patterns, hit)``: the stored patterns of these inputs, computed on a miss
-        (straight into a new entry, block by block) and read back from it."""
+        (straight into a new entry, block by block) and read back from it. ``fresh``: compute
+        (and replace the entry) even if one loads, e.g. after its rows proved damaged."""
         key = pattern_key(bake_key, params)
-        patterns = self.load(key)
+        patterns = None if fresh else self.load(key)
         if patterns is not None:
             return patterns, True
         path = self.path_for(key)
