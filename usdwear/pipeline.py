@@ -1198,6 +1198,8 @@ def process(
             if not (unchanged and all((folder / p).is_file() for p in rel.values())):
                 if maps is None:
                     maps, patterns, cached = prepare(task, occluders, settings, key)
+                    if aborted.is_set():  # aborted while this mesh was baked
+                        break
                 try:
                     write_channels(
                         channel_arrays(task, story, maps, patterns), folder, rel, options

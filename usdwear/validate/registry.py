@@ -197,8 +197,13 @@ _ECHOED_BY_FINDINGS = {"_EnqueueDependency"}
 
 
 def _run_pass(
-    context: UsdValidation.ValidationContext, facts: StageFacts, names: Sequence[str]
+    context: UsdValidation.ValidationContext,
+    facts: StageFacts,
+    names: Sequence[str],
+    told: set | None = None,
 ) -> list[Finding]:
+    """Findings of one validation pass; ``told``: warnings already shown in this run."""
+    told = set() if told is None else told
     _ActiveFacts.facts = facts
     # validators (e.g. the built-in missing-reference one) also print TF_WARNINGs for what they
     # report as findings: collect them instead of printing each twice beside the report
@@ -210,7 +215,6 @@ def _run_pass(
         return [wear_rules.rule_failure(", ".join(names) or "UsdValidation", error)]
     finally:
         _ActiveFacts.facts = None
-        told = set()
         for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
             # what a validator also reports as a finding stays out of the way (debug); any
             # other warning may be the only sign of a problem: shown once
@@ -328,14 +332,15 @@ def validate_stage(
     facts = StageFacts(stage)
     collector = _Collector()
     prefix = f"{label} " if label else ""
-    for finding in _run_pass(context, facts, names):
+    told: set = set()  # a warning is shown once per run, not once per variant pass
+    for finding in _run_pass(context, facts, names, told):
         collector.add(finding, label)
     if variants:
         for choices in _variant_passes(facts):
             previous = _select(stage, choices)
             try:
                 facts.recompose()
-                for finding in _run_pass(context, facts, names):
+                for finding in _run_pass(context, facts, names, told):
                     collector.add(finding, prefix + _context_label(choices))
             finally:
                 _restore(stage, previous)
