@@ -437,6 +437,28 @@ def expected_inputs_hash(
     ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass it when checking many meshes of
     one stage so the occluders are read once, not once per mesh.
     """
+    return record_digest(current_inputs(mesh_prim, story, options=options, scene=scene).record)
+
+
+class CurrentInputs(NamedTuple):
+    """What ``process`` would hash now for one (mesh, story) (:func:`current_inputs`)."""
+
+    task: MeshTask
+    bake_key: str
+    #: the bake key of the mesh alone (no occluders): tells its own geometry from neighbours'
+    mesh_bake_key: str
+    record: dict
+
+
+def current_inputs(
+    mesh_prim: Usd.Prim,
+    story: str,
+    *,
+    options: ProcessOptions | None = None,
+    scene: list | None = None,
+) -> CurrentInputs:
+    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (see
+    :func:`expected_inputs_hash` for ``options`` and ``scene``)."""
     from usdwear.bake.cache import bake_key
     from usdwear.usd.geometry import extract_mesh, scene_meshes
 
@@ -454,8 +476,11 @@ def expected_inputs_hash(
     task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
     if scene is None:
         scene = scene_meshes(stage, xform_cache=cache)
-    key = bake_key(task.geometry, occluders_for(task, scene), bake_settings_for(task, options))
-    return inputs_hash(task, story, key, options)
+    settings = bake_settings_for(task, options)
+    key = bake_key(task.geometry, occluders_for(task, scene), settings)
+    return CurrentInputs(
+        task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
+    )
 
 
 # --- derive --------------------------------------------------------------------------------
@@ -552,6 +577,12 @@ def channel_arrays(task: MeshTask, story: str, maps, patterns):
 # --- write ---------------------------------------------------------------------------------
 
 
+def material_uv_set(task: MeshTask) -> str:
+    """The UV primvar a mesh's wear material reads: the set extraction used (a fallback may
+    have applied), else the mesh's ``wear:uvSet``."""
+    return (task.geometry.extras.get("uv_set") if task.geometry else None) or task.settings.uv_set
+
+
 def texture_paths(root: RootTask, task: MeshTask, story: str, digest: str, options) -> dict:
     """channel -> path relative to the overlay folder, content-addressed by ``digest``."""
     ext = "exr" if options.texture_format == "exr" else "png"
@@ -589,22 +620,20 @@ def write_channels(channels, folder: Path, relative: dict, options) -> None:
 # --- author --------------------------------------------------------------------------------
 
 
-def _recorded_keep_instances(overlay: Path) -> bool:
-    """Whether the existing overlay was written with ``keep_instances`` (False if none)."""
-    if not overlay.is_file():
-        return False
-    layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+def _overlay_on_disk(overlay: Path) -> Sdf.Layer | None:
+    """The existing overlay, read afresh (``FindOrOpen`` could return a layer cached by an
+    earlier run in this process); None if there is none."""
+    return Sdf.Layer.OpenAsAnonymous(str(overlay)) if overlay.is_file() else None
+
+
+def _recorded_keep_instances(layer: Sdf.Layer | None) -> bool:
+    """Whether an existing overlay layer was written with ``keep_instances`` (False if none)."""
     data = dict(layer.customLayerData).get(PROVENANCE_KEY, {}) if layer else {}
     return bool(dict(data).get("keepInstances", False))
 
 
-def _previous_records(overlay: Path) -> dict[tuple[str, str], PriorRecord]:
-    """(mesh path, story) -> PriorRecord of every material an existing overlay holds."""
-    if not overlay.is_file():
-        return {}
-    # OpenAsAnonymous reads the file afresh: FindOrOpen could return a layer cached by an
-    # earlier run in this process
-    layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+def _previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorRecord]:
+    """(mesh path, story) -> PriorRecord of every material an existing overlay layer holds."""
     if layer is None:
         return {}
     records = {}
@@ -756,9 +785,7 @@ def author_overlay(
                     material = _author_material(
                         stage,
                         f"{scope}/{task.mesh_id}",
-                        result.uv_set
-                        or (task.geometry.extras.get("uv_set") if task.geometry else None)
-                        or task.settings.uv_set,
+                        result.uv_set or material_uv_set(task),
                         textures,
                         meta,
                         exr,
@@ -990,7 +1017,6 @@ class _ActiveRun:
     def close_when_done(self, pool: ThreadPoolExecutor) -> None:
         """Release only after ``pool``'s running meshes stopped writing (an aborted run: Ctrl-C
         returns at once, the lock stays held until the threads end or the process exits)."""
-        import threading
 
         def wait_then_close():
             pool.shutdown(wait=True)
@@ -1072,7 +1098,7 @@ def _write_overlay(stage, source: Path, overlay: Path, roots, records: dict, opt
     the overlay on disk referenced and the new one does not are deleted here (files of killed
     runs are :func:`sweep_orphans`' business, under the activity lock).
     """
-    current = _previous_records(overlay)
+    current = _previous_records(_overlay_on_disk(overlay))  # again: under the lock now
     merged = dict(records)
     everything = roots
     if options.only or options.stories or current.keys() - records.keys():
@@ -1137,8 +1163,9 @@ def process(
     started = time.monotonic()
     source = Path(stage_path)
     overlay = Path(options.output) if options.output else default_overlay_path(source)
+    on_disk = _overlay_on_disk(overlay)
     if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
-        options = dataclasses.replace(options, keep_instances=_recorded_keep_instances(overlay))
+        options = dataclasses.replace(options, keep_instances=_recorded_keep_instances(on_disk))
     stage = open_stage(source)
     _refuse_overwriting_inputs(stage, overlay)
     result = ProcessResult(source=str(source), overlay=str(overlay))
@@ -1149,12 +1176,14 @@ def process(
             f"{source}: no prim carries WearAPI; apply it first: usdwear apply PRIM {source}"
         )
     scene, geometry_errors = extract_geometry(stage, roots)
-    previous = _previous_records(overlay)  # --force re-derives, but keeps what it does not touch
+    previous = _previous_records(on_disk)  # --force re-derives, but keeps what it does not touch
+    del on_disk
     folder_name = texture_folder_name(overlay)
     folder = overlay.parent / folder_name
-    cache = BakeCache(cache_directory(options, overlay))
-    pattern_store = PatternStore(cache_directory(options, overlay))
-    stale = remove_stale_temp_files(cache_directory(options, overlay))
+    cache_folder = cache_directory(options, overlay)
+    cache = BakeCache(cache_folder)
+    pattern_store = PatternStore(cache_folder)
+    stale = remove_stale_temp_files(cache_folder)
     if stale:
         log.info("removed %d temp file(s) killed cache writers left", stale)
 
@@ -1182,7 +1211,7 @@ def process(
         settings = bake_settings_for(task, options)
         occluders = occluders_for(task, scene)
         key = bake_key(task.geometry, occluders, settings)
-        mesh_key = bake_key(task.geometry, [], settings)
+        mesh_key = None  # hashed only for a story whose record is not on disk already
         out = []
         maps = patterns = cached = None
         for story in root.stories:
@@ -1190,11 +1219,17 @@ def process(
                 break
             record = inputs_record(task, story, key, options)
             digest = record_digest(record)
-            record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
             rel = texture_paths(root, task, story, digest, options)
             textures = {c: f"{folder_name}/{p}" for c, p in rel.items()}
             prior = previous.get((task.mesh_path, story))
             unchanged = prior and prior[0] == digest and not options.force
+            if prior and prior.inputs_hash == digest and prior.record:
+                record_text = prior.record  # same inputs: the same record (a warm run)
+            else:
+                mesh_key = mesh_key or bake_key(task.geometry, [], settings)
+                record_text = json.dumps(
+                    dict(record, mesh_bake=mesh_key), sort_keys=True, default=str
+                )
             if not (unchanged and all((folder / p).is_file() for p in rel.values())):
                 if maps is None:
                     maps, patterns, cached = prepare(task, occluders, settings, key)
@@ -1220,9 +1255,7 @@ def process(
                     digest,
                     textures,
                     not unchanged,
-                    # what the material reads: the extracted set (a fallback may have applied)
-                    uv_set=(task.geometry.extras.get("uv_set") if task.geometry else None)
-                    or task.settings.uv_set,
+                    uv_set=material_uv_set(task),
                     options=recorded_options_of(options),
                     record=record_text,
                 )

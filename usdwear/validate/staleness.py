@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from pxr import Usd, UsdGeom, UsdShade
+from pxr import Usd, UsdShade
 
 from usdwear.schema import settings as wear_settings
 
@@ -69,40 +69,23 @@ class _Inputs:
 
 
 def inputs_record(mesh: Usd.Prim, story: str, options, scene: list) -> _Inputs:
-    """The record ``usdwear.pipeline.inputs_hash`` hashes (``pipeline.inputs_record``), for
+    """The record ``usdwear.pipeline.inputs_hash`` hashes (``pipeline.current_inputs``), for
     the current stage.
 
     Plus ``mesh_bake``: the bake key of the mesh alone (no occluders), which is not hashed but
     tells the mesh's own geometry from its neighbours' (``process`` records it too).
     """
     from usdwear import pipeline
-    from usdwear.bake.cache import bake_key
-    from usdwear.usd.geometry import extract_mesh
 
-    root = wear_settings.wear_root_of(mesh)
-    task = pipeline.MeshTask(
-        root_path=str(root.GetPath()),
-        mesh_path=str(mesh.GetPath()),
-        mesh_id=pipeline.path_id(mesh.GetPath().MakeRelativePath(root.GetPath())),
-        settings=wear_settings.effective_settings(mesh),
-        stories={story: wear_settings.story_settings(mesh, story)},
-    )
-    task.geometry = extract_mesh(
-        mesh, uv_set=task.settings.uv_set, xform_cache=UsdGeom.XformCache()
-    )
-    bake_settings = pipeline.bake_settings_for(task, options)
-    key = bake_key(task.geometry, pipeline.occluders_for(task, scene), bake_settings)
-    chosen = task.stories[story]
-    record = pipeline.inputs_record(task, story, key, options)
-    digest = pipeline.record_digest(record)
-    record["mesh_bake"] = bake_key(task.geometry, [], bake_settings)
+    current = pipeline.current_inputs(mesh, story, options=options, scene=scene)
+    chosen = current.task.stories[story]
     return _Inputs(
-        record,
-        digest,
+        dict(current.record, mesh_bake=current.mesh_bake_key),
+        pipeline.record_digest(current.record),
         _usage_attribute(mesh, story),
         chosen.usage_map_authored,
         chosen.usage_map,
-        key,
+        current.bake_key,
     )
 
 
@@ -243,14 +226,13 @@ def stale_cause(
     matches ``expected_inputs_hash(mesh, story, options=options)``). Never raises for content
     problems; ``unknown`` when nothing can be told."""
     import usdwear
-    from usdwear.pipeline import expected_inputs_hash
 
     recorded_hash = data.get("inputsHash")
     try:
         current = inputs_record(mesh, story, options, scene)
-        usable = current.digest == expected_inputs_hash(mesh, story, options=options, scene=scene)
     except Exception:  # the input rules report unreadable inputs; name no cause from them
-        current, usable = None, False
+        current = None
+    usable = current is not None
     if usable:
         text = data.get(RECORD_KEY)
         try:

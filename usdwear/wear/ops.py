@@ -203,14 +203,11 @@ class SlopeWarp:
     samples: int
     shape: tuple[int, int]
 
-    def _taps(self, first: int, last: int, sample: int, grads=None):
-        """Flat indices (4, m) int32 and weights (4, m) float32 of rows ``[first, last)``.
-
-        ``grads``: ``(grad_r, grad_c)`` of those rows, when the caller has read them already.
-        """
+    def _taps(self, first: int, last: int, sample: int, grads):
+        """Flat indices (4, m) int32 and weights (4, m) float32 of rows ``[first, last)``;
+        ``grads``: ``(grad_r, grad_c)`` of those rows."""
         rows, cols = self.shape
-        part = slice(first, last)
-        grad_r, grad_c = grads if grads is not None else (self.grad_r[part], self.grad_c[part])
+        grad_r, grad_c = grads
         step = np.float32(self.distance_px * (sample + 1) / self.samples)
         base_r = np.arange(first, last, dtype=np.float32)[:, None]
         base_c = np.arange(cols, dtype=np.float32)[None, :]
