@@ -331,22 +331,37 @@ class PatternStore:
             log.warning("pattern cache entry %s is unusable (%s): computing again", path, error)
             return None
 
-    def store(self, key: str, patterns: PatternCache) -> Path:
-        """Write computed ``patterns`` (in memory or another entry's) under ``key``."""
-        path = self.path_for(key)
-        with replacing(path) as temporary:
+    def _write(self, key: str, make) -> _Handle:
+        """Write a new entry of ``key`` atomically; return the descriptor that wrote it.
+
+        ``make(allocate)`` returns the PatternCache, every array made with ``allocate(name,
+        shape, dtype)`` (so it lies in the entry); a failure closes the temp file at once.
+        """
+        with replacing(self.path_for(key)) as temporary:
             writer = _EntryWriter(temporary)
             try:
-                values: dict = {}
-                structure = {"key": key, "patterns": _flatten(patterns, "p", values)}
-                stored = {}
-                for name, value in values.items():
-                    stored[name] = writer.allocate(name, value.shape, value.dtype)
-                    stored[name][:] = np.asarray(value)
-                writer.finish(structure, stored)
-            finally:
+                arrays: dict = {}
+                structure = {"key": key, "patterns": _flatten(make(writer.allocate), "p", arrays)}
+                writer.finish(structure, arrays)
+            except BaseException:
                 writer.handle.close()
-        return path
+                raise
+        return writer.handle
+
+    def store(self, key: str, patterns: PatternCache) -> Path:
+        """Write computed ``patterns`` (in memory or another entry's) under ``key``."""
+
+        def copy(allocate):
+            values: dict = {}
+            description = _flatten(patterns, "p", values)
+            stored = {}
+            for name, value in values.items():
+                stored[name] = allocate(name, value.shape, value.dtype)
+                stored[name][:] = np.asarray(value)
+            return _rebuild(description, stored, _known_types())
+
+        self._write(key, copy).close()
+        return self.path_for(key)
 
     def get_or_compute(
         self,
@@ -364,26 +379,20 @@ class PatternStore:
         patterns = None if fresh else self.load(key)
         if patterns is not None:
             return patterns, True
-        path = self.path_for(key)
-        with replacing(path) as temporary:
-            writer = _EntryWriter(temporary)
-            try:
-                patterns = precompute_patterns(
-                    maps, params, block_rows=block_rows, allocate=writer.allocate
-                )
-                arrays: dict = {}
-                structure = {"key": key, "patterns": _flatten(patterns, "p", arrays)}
-                writer.finish(structure, arrays)
-                del patterns, arrays
-            except BaseException:
-                writer.handle.close()
-                raise
+        handle = self._write(
+            key,
+            lambda allocate: precompute_patterns(
+                maps, params, block_rows=block_rows, allocate=allocate
+            ),
+        )
         # read back through the descriptor that wrote it: the entry stays ours even if another
         # process replaces or a clean-up removes the path meanwhile
         try:
-            return _read_entry(writer.handle, key, verify=False), False
+            return _read_entry(handle, key, verify=False), False
         except Exception as error:
-            raise OSError(f"{path}: the pattern entry just written cannot be read back") from error
+            raise OSError(
+                f"{self.path_for(key)}: the pattern entry just written cannot be read back"
+            ) from error
 
 
 def _read_entry(handle: _Handle, key: str, *, verify: bool = True) -> PatternCache:
