@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_wear.py [--resolution 1024] [--repeat 3]``. Uses analytic stair
 maps (tests/wear_maps.py), so it needs no baker. Prints seconds per phase (patterns with 1 and with
-:data:`usdwear.wear.noise.WORKERS` noise threads, wall and CPU); the story phases
+:data:`usdwear.kernels.noise.WORKERS` noise threads, wall and CPU); the story phases
 (usage remap, masks, layer) are the < 1 s target, the pattern phase runs once per mesh and seed.
 """
 
@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from wear_maps import stair_maps  # noqa: E402
 
+from usdwear.kernels import noise  # noqa: E402
 from usdwear.layer import layer  # noqa: E402
-from usdwear.wear import noise  # noqa: E402
 from usdwear.wear.masks import WearParameters, compute_masks, precompute_patterns  # noqa: E402
 from usdwear.wear.usage import remap_usage  # noqa: E402
 

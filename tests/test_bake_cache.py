@@ -8,8 +8,9 @@ import meshes
 import numpy as np
 import pytest
 
-from usdwear.bake import BakeCache, BakeSettings, bake_key, bake_mesh
-from usdwear.bake import cache as cache_module
+from usdwear.bake import BakeSettings, bake_mesh
+from usdwear.cache import BakeCache, bake_key
+from usdwear.cache import bake as cache_module
 
 SETTINGS = BakeSettings(resolution=16, ao_rays=8, ao_distance=0.3, curvature_radius=0.2)
 
@@ -98,7 +99,7 @@ def test_corrupt_entry_is_rebuilt_with_a_warning(tmp_path, caplog, damage):
         # flip one byte in the middle of the array data (zip CRC or our checksum catches it)
         middle = len(data) // 2
         path.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1 :])
-    with caplog.at_level(logging.WARNING, logger="usdwear.bake.cache"):
+    with caplog.at_level(logging.WARNING, logger="usdwear.cache.bake"):
         rebuilt, hit = cache.get_or_bake(_floor(), [], SETTINGS)
     assert not hit
     assert any("corrupt" in record.getMessage() for record in caplog.records)

@@ -139,7 +139,7 @@ def test_settings_out_of_range_are_named(field, value):
 def test_bake_and_key_report_missing_uvs_by_code():
     import dataclasses
 
-    from usdwear.bake import bake_key
+    from usdwear.cache import bake_key
     from usdwear.errors import GeometryError
 
     geometry = dataclasses.replace(meshes.plane(), uvs=None)

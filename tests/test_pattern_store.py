@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from wear_maps import stair_maps
 
+from usdwear.cache.patterns import PatternStore, _flatten, pattern_key
 from usdwear.wear.masks import WearParameters, precompute_patterns
-from usdwear.wear.pattern_store import PatternStore, _flatten, pattern_key
 
 N = 32
 
@@ -44,7 +44,7 @@ def test_round_trip_is_bit_identical(stored):
 
 
 def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path, monkeypatch):
-    from usdwear.wear import noise
+    from usdwear.kernels import noise
 
     maps, params = stair_maps(N), WearParameters(under_material="wood", stairs=True, seed=5)
     # the top rows sample no triangle (one shared position): whole blocks skip their noise
@@ -149,7 +149,7 @@ def test_a_damaged_entry_layout_is_recomputed_on_load(stored, damage, caplog):
 
 @pytest.mark.parametrize("damage", ["flipped bytes", "zero-filled data", "dtype changed"])
 def test_damaged_rows_are_never_used_and_the_entry_goes(stored, damage):
-    from usdwear.wear.pattern_store import PatternEntryError
+    from usdwear.cache.patterns import PatternEntryError
 
     store, maps, params, patterns = stored
     expected = _contents(patterns)
@@ -174,7 +174,7 @@ def test_rows_are_checked_in_whole_chunks_whatever_slice_is_asked(stored):
 def test_a_failed_compute_closes_its_temp_file(tmp_path, monkeypatch):
     import os
 
-    from usdwear.wear import pattern_store
+    from usdwear.cache import patterns as pattern_store
 
     def broken(*args, allocate, **kwargs):
         allocate("x", (N, N), np.float32)

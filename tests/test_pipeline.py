@@ -662,7 +662,7 @@ def test_bake_images_of_a_processed_stage_come_from_its_cache(shot, tmp_path, mo
     def no_rays(*args, **kwargs):
         raise AssertionError("baked again although process cached this mesh")
 
-    import usdwear.bake.cache as bake_cache
+    import usdwear.cache.bake as bake_cache
 
     monkeypatch.setattr(bake, "bake_mesh", no_rays)
     monkeypatch.setattr(bake_cache, "bake_resolved", no_rays)
@@ -671,7 +671,7 @@ def test_bake_images_of_a_processed_stage_come_from_its_cache(shot, tmp_path, mo
 
 
 def test_bake_images_do_not_fail_when_the_cache_cannot_be_written(shot, tmp_path, monkeypatch):
-    import usdwear.bake.cache as bake_cache
+    import usdwear.cache.bake as bake_cache
 
     def full_disk(*args, **kwargs):
         raise OSError(28, "No space left on device")

@@ -10,9 +10,9 @@ import pytest
 from wear_maps import flat_maps, stair_maps, step_usage
 
 from usdwear.errors import UsdwearError
+from usdwear.kernels import noise
 from usdwear.materials import UNDER_MATERIALS
 from usdwear.wear import masks as masks_module
-from usdwear.wear import noise
 from usdwear.wear.masks import (
     WearMasks,
     WearParameters,

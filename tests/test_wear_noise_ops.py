@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from wear_maps import cylinder_maps, stair_maps
 
+from usdwear.kernels import noise, ops
 from usdwear.materials import cement, wood
-from usdwear.wear import noise, ops
 from usdwear.wear.masks import WearParameters, precompute_patterns
 
 RNG = np.random.default_rng(7)

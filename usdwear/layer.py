@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from usdwear.bake.maps import BakedMaps
+from usdwear.kernels import noise, ops
 from usdwear.materials.dirt import DIRT_LEVELS
-from usdwear.wear import noise, ops
 from usdwear.wear.masks import (
     PatternCache,
     WearMasks,

@@ -459,7 +459,7 @@ def current_inputs(
 ) -> CurrentInputs:
     """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (see
     :func:`expected_inputs_hash` for ``options`` and ``scene``)."""
-    from usdwear.bake.cache import bake_key
+    from usdwear.cache.bake import bake_key
     from usdwear.usd.geometry import extract_mesh, scene_meshes
 
     options = options or ProcessOptions()
@@ -848,8 +848,8 @@ def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path):
     """The mesh's bake maps, from the cache ``process`` uses when there is one (``--cache-dir``,
     ``$USDWEAR_CACHE`` or an existing ``shot_wear/.cache``): looking at maps of a processed
     stage costs no ray work, and a fresh bake is kept for the next ``process``."""
-    from usdwear.bake import BakeCache, bake_mesh
-    from usdwear.bake.cache import bake_key
+    from usdwear.bake import bake_mesh
+    from usdwear.cache.bake import BakeCache, bake_key
 
     settings = bake_settings_for(task, options)
     occluders = occluders_for(task, scene)
@@ -1155,8 +1155,8 @@ def process(
     progress: Progress | None = None,
 ) -> ProcessResult:
     """Run every phase on one stage; see the module docstring for the guarantees."""
-    from usdwear.bake.cache import BakeCache, bake_key
-    from usdwear.wear.pattern_store import PatternEntryError, PatternStore
+    from usdwear.cache.bake import BakeCache, bake_key
+    from usdwear.cache.patterns import PatternEntryError, PatternStore
 
     options = options or ProcessOptions()
     progress = progress or Progress()

@@ -1,8 +1,8 @@
 """Bake the geometry maps of a mesh (pure arrays: ``MeshGeometry`` in, ``BakedMaps`` out).
 
-``bake_mesh`` runs every kernel; ``BakeCache`` stores results on disk keyed by a content hash
-(``bake_key``) of everything a bake reads. The kernels are public for callers that need one
-map alone: ``texel_lookup`` (UV -> surface), ``ambient_occlusion``, ``surface_curvature``.
+``bake_mesh`` runs every kernel (``usdwear.cache.BakeCache`` keeps the results on disk).
+The kernels are public for callers that need one map alone: ``texel_lookup``
+(UV -> surface), ``ambient_occlusion``, ``surface_curvature``.
 """
 
 from usdwear.bake.ao import ambient_occlusion
@@ -13,20 +13,16 @@ from usdwear.bake.baker import (
     occluder_triangles,
     resolve_settings,
 )
-from usdwear.bake.cache import BAKE_VERSION, BakeCache, bake_key
 from usdwear.bake.curvature import surface_curvature
 from usdwear.bake.lookup import TexelLookup, texel_lookup, validate_uvs
 from usdwear.bake.maps import BakedMaps
 
 __all__ = [
-    "BAKE_VERSION",
-    "BakeCache",
     "BakeSettings",
     "BakedMaps",
     "ResolvedBake",
     "TexelLookup",
     "ambient_occlusion",
-    "bake_key",
     "bake_mesh",
     "occluder_triangles",
     "resolve_settings",

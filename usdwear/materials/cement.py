@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdwear.kernels import noise, ops
 from usdwear.materials.sample import MaterialSample, check_position, resolved, tint
-from usdwear.wear import noise, ops
 
 #: mean linear albedo of grey cement
 CEMENT_COLOR = (0.34, 0.33, 0.31)

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usdwear.kernels import noise
 from usdwear.materials.sample import MaterialSample, check_position, tint
-from usdwear.wear import noise
 
 #: dirt levels from heavy use to low use
 DIRT_LEVELS = ("stain", "film", "deposit")
@@ -38,7 +38,7 @@ CLUMP_SIZE = 0.05
 
 
 def clump_options(kind: str, *, pattern_scale: float, seed: int) -> dict:
-    """Keyword options of :func:`usdwear.wear.noise.fbm` for the clump noise of ``kind`` (a
+    """Keyword options of :func:`usdwear.kernels.noise.fbm` for the clump noise of ``kind`` (a
     dirt level or ``'dust'``): the one noise a :class:`ClumpLayer` is made from."""
     if kind == DUST:
         return {"scale": pattern_scale * CLUMP_SIZE, "seed": seed + 41, "octaves": 2}

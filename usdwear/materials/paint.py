@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdwear.kernels import noise
 from usdwear.materials.sample import ALBEDO_RANGE, MaterialSample, check_position, tint
-from usdwear.wear import noise
 
 #: fraction of the under-material's relief that shows through the coat
 RELIEF_KEPT = 0.75

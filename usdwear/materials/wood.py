@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdwear.kernels import noise, ops
 from usdwear.materials.sample import MaterialSample, check_position, resolved
-from usdwear.wear import noise, ops
 
 #: light earlywood and dark latewood, linear albedo
 EARLYWOOD_COLOR = (0.42, 0.27, 0.15)
@@ -36,7 +36,7 @@ GRAIN_AXIS = 0
 
 
 def grain_stretch(grain_axis: int) -> tuple[float, float, float]:
-    """Per-axis stretch for :func:`usdwear.wear.noise.fbm` that elongates along the grain."""
+    """Per-axis stretch for :func:`usdwear.kernels.noise.fbm` that elongates along the grain."""
     if grain_axis not in (0, 1, 2):
         raise ValueError(f"grain_axis must be 0 (X), 1 (Y) or 2 (Z), got {grain_axis!r}")
     stretch = [1.0, 1.0, 1.0]

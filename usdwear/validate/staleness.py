@@ -202,7 +202,7 @@ def _bake_cached(stage: Usd.Stage, key: str) -> bool | None:
     folder = cache_directory(ProcessOptions(), Path(overlay))
     if not folder.is_dir():
         return None
-    from usdwear.bake.cache import BakeCache
+    from usdwear.cache.bake import BakeCache
 
     entry = BakeCache(folder).path_for(key)  # the folder exists: nothing is created
     if entry.is_file():

@@ -36,10 +36,10 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from usdwear.bake.maps import BakedMaps
+from usdwear.kernels import noise, ops
 from usdwear.materials import UNDER_MATERIALS, MaterialSample, paint
 from usdwear.materials.dirt import DIRT_LEVELS, DUST, ClumpLayer, clump_options
 from usdwear.materials.sample import ALBEDO_RANGE
-from usdwear.wear import noise, ops
 from usdwear.wear.usage import UsageInputError
 
 log = logging.getLogger(__name__)
@@ -254,7 +254,7 @@ class PatternCache:
     format_version: str = field(default="")
 
     def __setstate__(self, state):
-        # a pickled cache (usdwear.wear.pattern_store) of older filters must not be trusted
+        # a pickled cache (usdwear.cache.patterns) of older filters must not be trusted
         if state.get("format_version") != PATTERNS_FORMAT:
             raise ValueError(
                 f"pattern cache format {state.get('format_version')!r}, expected "
@@ -462,7 +462,7 @@ def precompute_patterns(
     """Everything of the wear filters that does not depend on the story (see module doc).
 
     Costs a handful of 3D noise evaluations over the texels; reuse the result for every story
-    of the mesh (:mod:`usdwear.wear.pattern_store` keeps it on disk). Per-texel work (noise,
+    of the mesh (:mod:`usdwear.cache.patterns` keeps it on disk). Per-texel work (noise,
     materials, their combinations) runs in row blocks of ``block_rows`` rows (default about
     :data:`BLOCK_TEXELS` texels) on the noise threads, each block written straight into its
     rows of the results; only the filters that need whole maps (the edge-spread blur, the

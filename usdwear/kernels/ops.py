@@ -13,8 +13,8 @@ import numpy as np
 from scipy import fft as sp_fft
 from scipy import ndimage
 
-from usdwear.wear.noise import chunk_size as noise_chunk
-from usdwear.wear.noise import for_each_chunk
+from usdwear.kernels.noise import chunk_size as noise_chunk
+from usdwear.kernels.noise import for_each_chunk
 
 _EPS = np.float32(1e-6)
 

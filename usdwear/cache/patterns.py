@@ -264,9 +264,9 @@ def pattern_key(bake_key: str, params: WearParameters) -> str:
 
 
 def _known_types() -> dict[str, type]:
+    from usdwear.kernels.ops import SlopeWarp
     from usdwear.materials import MaterialSample
     from usdwear.materials.dirt import ClumpLayer
-    from usdwear.wear.ops import SlopeWarp
 
     # the only classes an entry may describe: nothing else is ever constructed on load
     return {cls.__name__: cls for cls in (PatternCache, MaterialSample, ClumpLayer, SlopeWarp)}
