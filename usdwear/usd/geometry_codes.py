@@ -1,0 +1,148 @@
+"""The stable issue codes of geometry extraction, and how extraction reports them.
+
+Errors raise :class:`usdwear.errors.GeometryError` (built by :func:`geometry_error`, whose
+message ends with the code's documented fix); warnings go through an :class:`IssueLog`, which
+logs them, keeps them for ``extras["warnings"]`` and raises them instead in strict mode. The
+codes are shared with ``usdwear validate``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from usdwear.errors import GeometryError
+
+#: the logger of every geometry module: ``usdwear validate`` silences it while it turns the
+#: same warnings into findings, so all of them must log here, whichever module they come from
+GEOMETRY_LOGGER = "usdwear.usd.geometry"
+
+#: UVs may stray this far outside [0, 1] (float round-off in DCC exports) before it is an error
+UV_RANGE_TOLERANCE = 1e-4
+
+ERROR = "error"
+WARNING = "warning"
+
+logger = logging.getLogger(GEOMETRY_LOGGER)
+
+
+@dataclass(frozen=True)
+class GeometryCode:
+    """One stable issue code: whether it stops a bake, what it means and how to fix it."""
+
+    code: str
+    severity: str
+    description: str
+    fix: str
+
+
+_CODES = (
+    GeometryCode(
+        "WearNotAMesh", ERROR, "the prim is not a defined UsdGeom.Mesh", "point wear at a mesh"
+    ),
+    GeometryCode(
+        "WearUnloadedPayload",
+        ERROR,
+        "the prim sits in (or is) a payload that is not loaded, so its geometry is unknown",
+        "load the payload (Usd.Stage.Open(..., Usd.Stage.LoadAll) or stage.Load(path))",
+    ),
+    GeometryCode(
+        "WearBadTopology",
+        ERROR,
+        "faceVertexCounts / faceVertexIndices / holeIndices do not fit together or the points",
+        "re-export the mesh; UsdGeom.Mesh.ValidateTopology names the first inconsistency",
+    ),
+    GeometryCode(
+        "WearNonFinitePoints",
+        ERROR,
+        "points (or the world transform) hold NaN or infinity",
+        "fix or re-export the points; check the transforms above the mesh",
+    ),
+    GeometryCode(
+        "WearDegenerateMesh",
+        ERROR,
+        "no triangle with a non-zero area is left after triangulation and hole removal",
+        "give the mesh real faces, or exclude it from wear",
+    ),
+    GeometryCode(
+        "WearMissingUVs",
+        ERROR,
+        "no UV set found: neither the requested primvar, the material's reader nor the "
+        "usual names (st, st0, UVMap, map1)",
+        "author a float2 primvar (faceVarying texCoord2f[] primvars:st) or set wear:uvSet",
+    ),
+    GeometryCode(
+        "WearBadPrimvar",
+        ERROR,
+        "a primvar (UVs or wear:usage) has an unknown interpolation, element size, or a number "
+        "of values that does not match its interpolation",
+        "re-author the primvar with as many values as its interpolation needs",
+    ),
+    GeometryCode(
+        "WearUVOutOfRange",
+        ERROR,
+        f"UVs lie outside [0, 1] by more than {UV_RANGE_TOLERANCE:g} (or are not finite); "
+        "wear textures are single-tile",
+        "lay the UV set out inside the 0-1 square (no UDIM tiles, no wrapping)",
+    ),
+    GeometryCode(
+        "WearZeroUVArea",
+        ERROR,
+        "all triangles have zero area in UV space, so no texel maps onto the surface",
+        "unwrap the mesh (every face collapsed to a point or a line in UV space)",
+    ),
+    GeometryCode(
+        "WearTimeSampledPoints",
+        WARNING,
+        "points vary over time; the bake uses one instant (extras['time'])",
+        "author a default (rest) value for points: process bakes that, else the earliest sample",
+    ),
+    GeometryCode(
+        "WearDegenerateTriangles",
+        WARNING,
+        "some faces have fewer than three vertices or triangles have zero area; they are dropped",
+        "clean the mesh (merge by distance, delete degenerate faces)",
+    ),
+    GeometryCode(
+        "WearUVSetFallback",
+        WARNING,
+        "the requested UV set is missing; another one was used (extras['uv_set'])",
+        "set wear:uvSet to the UV set the asset really uses",
+    ),
+    GeometryCode(
+        "WearBadNormals",
+        WARNING,
+        "authored normals are unusable (wrong count, zero or not finite); computed ones are used",
+        "re-author normals or remove them",
+    ),
+    GeometryCode(
+        "WearOccluderSkipped",
+        WARNING,
+        "a mesh of the stage could not be read as an occluder and does not shadow others",
+        "fix the mesh (see the code of the underlying error)",
+    ),
+)
+
+#: every code extraction can report, keyed by code; stable identifiers shared with validation
+GEOMETRY_CODES: dict[str, GeometryCode] = {entry.code: entry for entry in _CODES}
+
+
+class IssueLog:
+    """Collects the warnings of one extraction; raises them at once in strict mode."""
+
+    def __init__(self, prim_path: str, strict: bool):
+        self.prim_path = prim_path
+        self.strict = strict
+        self.items: list[tuple[str, str]] = []
+
+    def warn(self, code: str, message: str) -> None:
+        if self.strict:
+            raise geometry_error(self.prim_path, code, message)
+        logger.warning("<%s> %s: %s", self.prim_path, code, message)
+        self.items.append((code, message))
+
+
+def geometry_error(prim_path: str, code: str, message: str) -> GeometryError:
+    """A GeometryError whose message ends with the documented fix for ``code``."""
+    entry = GEOMETRY_CODES[code]
+    return GeometryError(prim_path, code, f"{message}; fix: {entry.fix}")
