@@ -148,7 +148,8 @@ def ambient_occlusion(
     normals : (k, 3) float
         Unit shading normals; rays are spread over the hemisphere around them.
     scene : RayScene
-        Everything that can occlude (the mesh itself and its neighbours).
+        Everything that can occlude (the mesh itself and its neighbours); its ``workers`` are
+        the ray-tracing threads.
     rays : int
         Rays per point (>= 1). Perfect squares get a jittered grid.
     max_distance : float

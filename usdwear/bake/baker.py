@@ -193,7 +193,9 @@ def occluder_triangles(
     return np.concatenate(kept)
 
 
-def _scene(geometry: MeshGeometry, occluder_corners: np.ndarray) -> RayScene:
+def _scene(
+    geometry: MeshGeometry, occluder_corners: np.ndarray, workers: int | None = None
+) -> RayScene:
     meshes = [(geometry.points, geometry.triangles)]
     if len(occluder_corners):
         meshes.append(
@@ -202,7 +204,7 @@ def _scene(geometry: MeshGeometry, occluder_corners: np.ndarray) -> RayScene:
                 np.arange(len(occluder_corners) * 3, dtype=np.int32).reshape(-1, 3),
             )
         )
-    return RayScene(meshes)
+    return RayScene(meshes, workers=workers)
 
 
 def bake_resolved(
@@ -210,9 +212,12 @@ def bake_resolved(
     occluder_corners: np.ndarray,
     resolved: ResolvedBake,
     *,
+    workers: int | None = None,
     timings: dict | None = None,
 ) -> BakedMaps:
     """Bake with fixed settings and pre-selected occluder triangles (see :func:`bake_mesh`).
+
+    ``workers`` are the ray-tracing threads (see :func:`bake_mesh`).
 
     ``timings``, if given, receives the wall seconds of each phase (``lookup``, ``points``
     (sample points, normals, ray scene), ``ao``, ``curvature``, ``surface``), the process CPU
@@ -228,7 +233,9 @@ def bake_resolved(
         timings[name], timings[f"{name}_cpu"] = now - clock, cpu_now - cpu_clock
         clock, cpu_clock = now, cpu_now
 
-    lookup = texel_lookup(geometry, resolved.resolution, dilation=resolved.dilation)
+    lookup = texel_lookup(
+        geometry, resolved.resolution, dilation=resolved.dilation, workers=workers
+    )
     lap("lookup")
     # every per-sample array is float32 and is spread onto its map and dropped as soon as it
     # is done: a 4096^2 bake holds ~10 M samples
@@ -242,7 +249,7 @@ def bake_resolved(
     positions = interpolate_corners(corners, tri, bary)
     normals = shading_normals(geometry.normals, tri, bary)
     ao_seed, curvature_seed = np.random.SeedSequence(resolved.seed).spawn(2)
-    scene = _scene(geometry, occluder_corners)
+    scene = _scene(geometry, occluder_corners, workers)
     lap("points")
     ao = ambient_occlusion(
         positions,
@@ -305,6 +312,7 @@ def bake_mesh(
     *,
     occluders: Sequence[MeshGeometry] = (),
     settings: BakeSettings,
+    workers: int | None = None,
 ) -> BakedMaps:
     """Bake every geometry map of ``geometry``.
 
@@ -316,6 +324,9 @@ def bake_mesh(
         Other meshes of the stage that may shade it (the whole stage is fine: only triangles
         within the AO reach of the mesh's bounds are used; ``geometry`` itself is skipped).
     settings : BakeSettings
+    workers : int or None
+        Ray-tracing threads (UV lookup and AO); ``None`` = every core this process may run on.
+        The maps are the same bytes for any count, so it is not part of a bake's key.
 
     Returns
     -------
@@ -332,4 +343,4 @@ def bake_mesh(
     resolved = resolve_settings(geometry, settings)
     chosen = () if resolved.bake_alone else occluders
     corners = occluder_triangles(geometry, chosen, resolved.ao_distance + resolved.offset)
-    return bake_resolved(geometry, corners, resolved)
+    return bake_resolved(geometry, corners, resolved, workers=workers)

@@ -152,12 +152,12 @@ def texel_centres(resolution: int, rows: slice | None = None) -> tuple[np.ndarra
     return u, t
 
 
-def _covered_texels(uvs: np.ndarray, resolution: int):
+def _covered_texels(uvs: np.ndarray, resolution: int, workers: int | None):
     """Ray-cast texel centres onto the flat UV mesh: (N, N) triangle int32 and (N, N, 2) bary."""
     m = len(uvs)
     flat = np.zeros((m * 3, 3), dtype=np.float32)
     flat[:, :2] = uvs.reshape(-1, 2)
-    scene = RayScene([(flat, np.arange(m * 3, dtype=np.int32).reshape(m, 3))])
+    scene = RayScene([(flat, np.arange(m * 3, dtype=np.int32).reshape(m, 3))], workers=workers)
     n = resolution
     triangle = np.full((n, n), -1, dtype=np.int32)
     barycentric = np.zeros((n, n, 2), dtype=np.float32)
@@ -279,7 +279,11 @@ def _border_texels(uvs, usable, covered, resolution):
 
 
 def texel_lookup(
-    geometry: MeshGeometry, resolution: int, *, dilation: int | None = 8
+    geometry: MeshGeometry,
+    resolution: int,
+    *,
+    dilation: int | None = 8,
+    workers: int | None = None,
 ) -> TexelLookup:
     """Find the surface point every texel of an ``resolution`` x ``resolution`` map samples.
 
@@ -292,6 +296,9 @@ def texel_lookup(
     dilation : int or None
         Texels farther than this (in texels) from every sampled texel get no source (-1);
         ``None`` fills the whole map.
+    workers : int or None
+        Ray-tracing threads (see :class:`usdwear.raytrace.RayScene`); the result is the same
+        for any count.
 
     Raises
     ------
@@ -305,7 +312,7 @@ def texel_lookup(
     areas = validate_uvs(geometry)
     uvs = np.asarray(geometry.uvs, dtype=np.float64)
     usable = areas >= MIN_UV_TRIANGLE_AREA
-    triangle, barycentric = _covered_texels(geometry.uvs, n)
+    triangle, barycentric = _covered_texels(geometry.uvs, n, workers)
     covered = triangle >= 0
     border_flat, border_triangle, border_bary = _border_texels(uvs, usable, covered, n)
     triangle.ravel()[border_flat] = border_triangle

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from usdwear.errors import UsdwearError
+from usdwear.threads import ray_threads_from_environment
 
 log = logging.getLogger(__name__)
 
@@ -144,6 +145,7 @@ def run(args) -> int:
     from usdwear.usd.stage_io import open_stage
 
     output = _check_output(Path(args.output))
+    workers = ray_threads_from_environment()
     width, height = args.size
     started = time.monotonic()
     stage = open_stage(args.stage)
@@ -151,7 +153,7 @@ def run(args) -> int:
     rendered = render_stories(
         stage, stories, camera_path=args.camera, width=width, height=height,
         samples=args.samples, seed=args.seed, environment_shadows=args.ambient_shadows,
-        progress=_terminal_progress(),
+        progress=_terminal_progress(), workers=workers,
     )  # fmt: skip
     tiles = [(story, np.clip(image, 0.0, 1.0)) for story, image in rendered]
     picture = tiles[0][1] if len(tiles) == 1 else labelled_grid(tiles)

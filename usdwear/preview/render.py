@@ -428,6 +428,7 @@ def render_image(
     images=None,
     progress: Callable[[int, int], None] | None = None,
     ray_scene: RayScene | None = None,
+    workers: int | None = None,
 ) -> np.ndarray:
     """Ray-trace one image.
 
@@ -452,6 +453,9 @@ def render_image(
         Called after each block of rows.
     ray_scene : RayScene, optional
         Prebuilt scene of ``meshes`` (same order), e.g. shared between stories.
+    workers : int or None
+        Ray-tracing threads of the scene built here (not of ``ray_scene``); ``None`` = every
+        core this process may run on. The image is the same for any count.
 
     Returns
     -------
@@ -464,7 +468,9 @@ def render_image(
     lighting = lighting or Lighting.studio(np.array([0.0, 1.0, 0.0]), camera)
     images = images or {}
     arrays = _SceneArrays(meshes)
-    scene = ray_scene or RayScene([(m.geometry.points, m.geometry.triangles) for m in meshes])
+    scene = ray_scene or RayScene(
+        [(m.geometry.points, m.geometry.triangles) for m in meshes], workers=workers
+    )
     table = irradiance_table(lighting)
     image = np.zeros((height, width, 3), np.float32)
     rows_per_block = max(1, BLOCK_RAYS // (width * samples))
@@ -490,11 +496,19 @@ def render_image(
 
 
 def coverage_mask(
-    meshes: Sequence[RenderMesh], camera: ViewCamera, *, width: int, height: int
+    meshes: Sequence[RenderMesh],
+    camera: ViewCamera,
+    *,
+    width: int,
+    height: int,
+    workers: int | None = None,
 ) -> np.ndarray:
-    """(height, width) bool: which pixel centres see a mesh (for framing checks)."""
+    """(height, width) bool: which pixel centres see a mesh (for framing checks).
+
+    ``workers``: ray-tracing threads (``None`` = every core this process may run on).
+    """
     camera = camera.fitted(width / height)
-    scene = RayScene([(m.geometry.points, m.geometry.triangles) for m in meshes])
+    scene = RayScene([(m.geometry.points, m.geometry.triangles) for m in meshes], workers=workers)
     offsets = pixel_offsets(1, width * height, np.random.default_rng(0))
     origins, directions = primary_rays(camera, width, height, range(height), offsets)
     return (scene.intersect(origins, directions).triangle >= 0).reshape(height, width)

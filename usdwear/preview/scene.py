@@ -193,12 +193,14 @@ def render_stories(
     seed: int = 0,
     environment_shadows: bool = False,
     progress=None,
+    workers: int | None = None,
 ) -> list[tuple[str, np.ndarray]]:
     """Render ``stories`` of ``stage`` from one camera: ``[(story, (height, width, 3) linear)]``.
 
     Each story is selected in the session layer (:func:`select_story`); the camera is framed
     once (on the first story) so tiles line up. ``progress`` is a
     :class:`usdwear.progress.Progress`; it gets one phase per story, one step per row block.
+    ``workers`` are the ray-tracing threads (``None`` = every core this process may run on).
     """
     scene = PreviewScene(stage)
     results = []
@@ -218,7 +220,7 @@ def render_stories(
             callback = _RowProgress(progress)
         image = render_image(
             meshes, camera, width=width, height=height, samples=samples, seed=seed,
-            lighting=lighting, images=scene.images, progress=callback,
+            lighting=lighting, images=scene.images, progress=callback, workers=workers,
         )  # fmt: skip
         if progress is not None:
             progress.finish()

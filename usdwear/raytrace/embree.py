@@ -1,12 +1,13 @@
 """``RayScene``: batched occlusion and intersection queries on embree (via embreex).
 
 embreex runs one batch single-threaded but releases the GIL, so a batch is split into chunks
-run on a thread pool: on two cores this is about 1.7x one thread.
+run on a thread pool: on two cores this is about 1.7x one thread. The pool size is the
+scene's ``workers`` argument (the commands get it from :mod:`usdwear.threads`); results
+never depend on it.
 """
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -14,19 +15,25 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
+from usdwear.threads import available_cores
+
 #: rays per embree call; large enough to amortise the call, small enough to balance threads
 CHUNK_RAYS = 1 << 16
 
 
-def default_workers() -> int:
-    """Threads used for ray batches: ``$USDWEAR_RAY_THREADS``, else the machine's cores."""
-    env = os.environ.get("USDWEAR_RAY_THREADS")
-    if env:
-        return max(1, int(env))
-    # the cores this process may run on (a farm slot or taskset), not the machine's count
-    if hasattr(os, "sched_getaffinity"):
-        return max(1, len(os.sched_getaffinity(0)))
-    return max(1, os.cpu_count() or 1)
+def checked_workers(workers: int | None) -> int:
+    """``workers`` as a thread count >= 1; ``None`` = every core this process may run on.
+
+    Raises
+    ------
+    ValueError
+        ``workers`` is neither None nor a whole number >= 1 (the message names ``workers``).
+    """
+    if workers is None:
+        return available_cores()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ValueError(f"workers = {workers!r}: must be a whole number >= 1 (threads) or None")
+    return int(workers)
 
 
 @dataclass(frozen=True)
@@ -59,11 +66,13 @@ class RayScene:
     ----------
     meshes : sequence of (vertices, triangles)
         ``vertices`` (n, 3) float, ``triangles`` (m, 3) int. Converted to float32 / int32.
-    workers : int, optional
-        Threads for ray batches (default :func:`default_workers`).
+    workers : int or None
+        Threads for ray batches; ``None`` = every core this process may run on. Results are
+        the same for any count.
     """
 
     def __init__(self, meshes, *, workers: int | None = None):
+        self.workers = checked_workers(workers)
         self._scene = rtcore_scene.EmbreeScene()
         self._keep = []  # embree reads the buffers in place: keep them alive with the scene
         self.triangle_counts = []
@@ -83,7 +92,6 @@ class RayScene:
         self._geom_to_mesh = np.array(
             [i for i, k in enumerate(self._keep) if k is not None] or [-1], dtype=np.int32
         )
-        self.workers = workers or default_workers()
         self._empty = all(k is None for k in self._keep)
 
     def _chunks(self, count: int):
