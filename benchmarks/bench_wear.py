@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_wear.py [--resolution 1024] [--repeat 3]``. Uses analytic stair
 maps (tests/wear_maps.py), so it needs no baker. Prints seconds per phase (patterns with 1 and with
-:data:`usdwear.kernels.noise.WORKERS` noise threads, wall and CPU); the story phases
+``--workers`` noise threads, default :data:`usdwear.kernels.noise.DEFAULT_WORKERS`, wall and
+CPU); the story phases
 (usage remap, masks, layer) are the < 1 s target, the pattern phase runs once per mesh and seed.
 """
 
@@ -21,7 +22,9 @@ from wear_maps import stair_maps  # noqa: E402
 
 from usdwear.kernels import noise  # noqa: E402
 from usdwear.layer import layer  # noqa: E402
-from usdwear.wear.masks import WearParameters, compute_masks, precompute_patterns  # noqa: E402
+from usdwear.wear.masks import compute_masks  # noqa: E402
+from usdwear.wear.parameters import WearParameters  # noqa: E402
+from usdwear.wear.patterns import precompute_patterns  # noqa: E402
 from usdwear.wear.usage import remap_usage  # noqa: E402
 
 
@@ -48,6 +51,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=1024)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=noise.DEFAULT_WORKERS)
     args = parser.parse_args(argv)
     n = args.resolution
     maps = stair_maps(n)
@@ -56,15 +60,17 @@ def main(argv=None) -> int:
 
     t_noise, _ = timed(lambda: noise.fbm(maps.position, scale=0.25, seed=0, octaves=4), args.repeat)
     pattern_times = {}
-    for workers in sorted({1, noise.WORKERS}):
-        noise.WORKERS = workers
-        pattern_times[workers] = timed_cpu(lambda: precompute_patterns(maps, params), args.repeat)
-    patterns = precompute_patterns(maps, params)
+    for workers in sorted({1, args.workers}):
+        pattern_times[workers] = timed_cpu(
+            lambda w=workers: precompute_patterns(maps, params, workers=w), args.repeat
+        )
+    patterns = precompute_patterns(maps, params, workers=args.workers)
     t_usage, usage = timed(
         lambda: remap_usage(painted, min_usage=0.1, max_usage=0.9, usage_scale=0.8), args.repeat
     )
     t_masks, masks = timed(
-        lambda: compute_masks(maps, usage, params, patterns=patterns), args.repeat
+        lambda: compute_masks(maps, usage, params, patterns=patterns, workers=args.workers),
+        args.repeat,
     )
     t_layer, _ = timed(lambda: layer(maps, masks, params, patterns=patterns), args.repeat)
     story = t_usage + t_masks + t_layer

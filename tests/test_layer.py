@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from wear_maps import flat_maps, stair_maps, step_usage
 
-from usdwear.layer import derive, layer, normal_from_height
+from usdwear.layer import derive, layer, normal_from_height, story_channels
 from usdwear.materials import ALBEDO_RANGE, cement, dirt, dust, paint, wood
 from usdwear.materials.dirt import DIRT_LEVELS
-from usdwear.wear.masks import WearParameters, compute_masks, precompute_patterns
+from usdwear.wear.masks import compute_masks
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import precompute_patterns
 
 N = 64
 
@@ -154,12 +156,9 @@ def test_relief_amplitude_is_sub_millimetre(material, deepest):
     assert 0.0001 < np.ptp(sample.height) < deepest
 
 
-@pytest.mark.parametrize("block_rows", [1, 7, N])
-def test_story_channels_in_row_blocks_match_layer_of_whole_masks(monkeypatch, block_rows):
+@pytest.mark.parametrize("block_rows, workers", [(1, 1), (7, 3), (N, 2)])
+def test_story_channels_in_row_blocks_match_layer_of_whole_masks(block_rows, workers):
     # the pipeline's low-memory path must be the very bytes of masks + layer on whole maps
-    from usdwear.layer import story_channels
-    from usdwear.wear import masks as wear_masks
-
     maps = stair_maps(N)
     usage = np.tile(np.linspace(0, 1, N, dtype=np.float32)[None, :], (N, 1))
     params = WearParameters(under_material="wood", stairs=True)
@@ -167,8 +166,9 @@ def test_story_channels_in_row_blocks_match_layer_of_whole_masks(monkeypatch, bl
     whole = layer(
         maps, compute_masks(maps, usage, params, patterns=patterns), params, patterns=patterns
     )
-    monkeypatch.setattr(wear_masks, "BLOCK_TEXELS", block_rows * N)
-    blocks = story_channels(maps, usage, params, patterns=patterns)
+    blocks = story_channels(
+        maps, usage, params, patterns=patterns, block_rows=block_rows, workers=workers
+    )
     assert sorted(blocks) == ["base_color", "height", "occlusion", "roughness"]
     for name, value in blocks.items():
         assert value.tobytes() == getattr(whole, name).tobytes(), name

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
 import pickle
+import struct
 
 import numpy as np
 import pytest
 from wear_maps import stair_maps
 
-from usdwear.cache.patterns import PatternStore, _flatten, pattern_key
-from usdwear.wear.masks import WearParameters, precompute_patterns
+from usdwear.cache import patterns as pattern_store
+from usdwear.cache.patterns import PatternEntryError, PatternStore, _flatten, pattern_key
+from usdwear.look import DEFAULT_LOOK
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import precompute_patterns
 
 N = 32
 
@@ -43,9 +49,7 @@ def test_round_trip_is_bit_identical(stored):
     assert _contents(precompute_patterns(maps, params)) == _contents(loaded)
 
 
-def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path, monkeypatch):
-    from usdwear.kernels import noise
-
+def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path):
     maps, params = stair_maps(N), WearParameters(under_material="wood", stairs=True, seed=5)
     # the top rows sample no triangle (one shared position): whole blocks skip their noise
     unused = np.zeros((N, N), bool)
@@ -56,10 +60,9 @@ def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path, monkeypatch):
         position=np.where(unused[..., None], maps.position[0, 0], maps.position),
     )
     reference = _contents(precompute_patterns(maps, params, block_rows=N))
-    monkeypatch.setattr(noise, "WORKERS", 1)
-    assert _contents(precompute_patterns(maps, params, block_rows=3)) == reference
-    monkeypatch.setattr(noise, "WORKERS", 2)
-    stored, _ = PatternStore(tmp_path).get_or_compute(maps, params, "k", block_rows=7)
+    assert _contents(precompute_patterns(maps, params, block_rows=3, workers=1)) == reference
+    store = PatternStore(tmp_path)
+    stored, _ = store.get_or_compute(maps, params, "k", block_rows=7, workers=2)
     assert _contents(stored) == reference
 
 
@@ -84,28 +87,25 @@ def test_a_pickle_in_the_store_is_never_executed(stored, tmp_path):
     assert not hit and patterns.resolution == N
 
 
-def test_entries_of_older_filters_are_recomputed(stored):
+def test_an_entry_keeps_its_look_and_another_look_is_another_entry(stored):
     store, maps, params, patterns = stored
-    key = pattern_key("bake-key", params)
-    store.store(key, dataclasses.replace(patterns, format_version="old"))
-    assert store.load(key) is None
-    assert np.array_equal(store.get_or_compute(maps, params, "bake-key")[0].dust_base,
-                          patterns.dust_base)  # fmt: skip
+    loaded = store.load(pattern_key("bake-key", params))
+    assert loaded.look == params.look and loaded.key == patterns.key
+    assert loaded.dirt["deposit"].look == params.look.materials.grime.deposit
+    dusty = dataclasses.replace(params, look=DEFAULT_LOOK.replace(dust={"amount": 0.9}))
+    other, hit = store.get_or_compute(maps, dusty, "bake-key")
+    assert not hit and other.look == dusty.look
+    assert not np.array_equal(np.asarray(other.dust_base), np.asarray(patterns.dust_base))
+    assert len(list(store.directory.iterdir())) == 2  # the first entry stays for its look
 
 
 def _footer(path):
-    import json
-    import struct
-
     data = path.read_bytes()
     (length,) = struct.unpack("<Q", data[-16:-8])
     return data, json.loads(data[-16 - length : -16]), len(data) - 16 - length
 
 
 def _with_footer(path, data, header, start):
-    import json
-    import struct
-
     footer = json.dumps(header).encode()
     path.write_bytes(data[:start] + footer + struct.pack("<Q", len(footer)) + data[-8:])
 
@@ -149,8 +149,6 @@ def test_a_damaged_entry_layout_is_recomputed_on_load(stored, damage, caplog):
 
 @pytest.mark.parametrize("damage", ["flipped bytes", "zero-filled data", "dtype changed"])
 def test_damaged_rows_are_never_used_and_the_entry_goes(stored, damage):
-    from usdwear.cache.patterns import PatternEntryError
-
     store, maps, params, patterns = stored
     expected = _contents(patterns)
     path = store.path_for(pattern_key("bake-key", params))
@@ -172,10 +170,6 @@ def test_rows_are_checked_in_whole_chunks_whatever_slice_is_asked(stored):
 
 
 def test_a_failed_compute_closes_its_temp_file(tmp_path, monkeypatch):
-    import os
-
-    from usdwear.cache import patterns as pattern_store
-
     def broken(*args, allocate, **kwargs):
         allocate("x", (N, N), np.float32)
         raise RuntimeError("filter bug")

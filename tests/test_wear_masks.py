@@ -11,15 +11,12 @@ from wear_maps import flat_maps, stair_maps, step_usage
 
 from usdwear.errors import UsdwearError
 from usdwear.kernels import noise
+from usdwear.look import DEFAULT_LOOK
 from usdwear.materials import UNDER_MATERIALS
-from usdwear.wear import masks as masks_module
-from usdwear.wear.masks import (
-    WearMasks,
-    WearParameters,
-    compute_masks,
-    debug_layers,
-    precompute_patterns,
-)
+from usdwear.wear import texels
+from usdwear.wear.masks import WearMasks, compute_masks, debug_layers
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import PatternMismatchError, precompute_patterns
 
 N = 96
 MASK_NAMES = (
@@ -194,11 +191,11 @@ def test_skipping_the_noise_on_unused_texels_changes_no_byte(monkeypatch):
         triangle=np.where(unused, -1, full.triangle).astype(np.int32),
         position=np.where(unused[..., None], np.float32(0.0), full.position),
     )
-    assert masks_module._NoiseTexels(maps.position, maps.triangle).used is not None
+    assert texels.unused_texels(maps.position, maps.triangle)[0] is not None
     for under in ("cement", "wood"):
         params = WearParameters(under_material=under, seed=5)
         skipped = pickle.dumps(precompute_patterns(maps, params))
-        monkeypatch.setattr(masks_module, "NOISE_SKIP_MIN_FRACTION", 2.0)  # never skip
+        monkeypatch.setattr(texels, "NOISE_SKIP_MIN_FRACTION", 2.0)  # never skip
         everything = pickle.dumps(precompute_patterns(maps, params))
         monkeypatch.undo()
         assert skipped == everything
@@ -209,7 +206,7 @@ def test_materials_evaluated_chunk_by_chunk_are_the_whole_map_bytes(monkeypatch,
     monkeypatch.setattr(noise, "CHUNK", 1500)  # chunks straddle rows
     position = stair_maps(64).position
     whole = UNDER_MATERIALS[under](position, pattern_scale=0.25, seed=4)
-    chunked = masks_module._material_in_chunks(
+    chunked = texels.material_in_chunks(
         UNDER_MATERIALS[under], position, pattern_scale=0.25, seed=4
     )
     for name in ("base_color", "roughness", "height"):
@@ -249,9 +246,10 @@ def test_stain_covers_open_heavily_used_floor_not_only_corners():
     assert (masks.dirt_stain > 0).mean() > 0.5
 
 
-def test_stale_pickled_patterns_refuse_to_load(stairs):
-    patterns = precompute_patterns(stairs, WearParameters(seed=3))
-    assert pickle.loads(pickle.dumps(patterns)).format_version == masks_module.PATTERNS_FORMAT
-    stale = dataclasses.replace(patterns, format_version="old")
-    with pytest.raises(ValueError):
-        pickle.loads(pickle.dumps(stale))
+def test_patterns_made_with_another_look_are_refused(stairs):
+    params = WearParameters(seed=3)
+    patterns = precompute_patterns(stairs, params)
+    assert patterns.look == params.look == DEFAULT_LOOK
+    other = dataclasses.replace(params, look=DEFAULT_LOOK.replace(dirt={"stain": {"cover": 0.5}}))
+    with pytest.raises(PatternMismatchError, match="look"):
+        compute_masks(stairs, ramp(), other, patterns=patterns)

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import pickle
+import threading
 
 import numpy as np
 import pytest
 from wear_maps import cylinder_maps, stair_maps
 
+from usdwear.errors import UsageInputError
 from usdwear.kernels import noise, ops
 from usdwear.materials import cement, wood
-from usdwear.wear.masks import WearParameters, precompute_patterns
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import precompute_patterns
 
 RNG = np.random.default_rng(7)
 POINTS = (RNG.random((20000, 3)) * 3.0 - 1.5).astype(np.float32)
@@ -140,22 +143,52 @@ def test_slope_blur_keeps_constants_and_flat_slope_is_identity():
     assert not np.allclose(moved, x)
 
 
-def test_patterns_are_the_same_bytes_with_one_or_two_noise_threads(monkeypatch):
+def test_patterns_are_the_same_bytes_for_any_number_of_noise_threads(monkeypatch):
     # chunks have fixed bounds and each is written into its own slice: threads change nothing
     maps = stair_maps(96)
     params = WearParameters(under_material="wood", stairs=True, seed=3)
     monkeypatch.setattr(noise, "CHUNK", 1000)  # many chunks even at this small size
     results = []
-    for workers in (1, 2):
-        monkeypatch.setattr(noise, "WORKERS", workers)
+    for workers in (1, 2, 5):
         # every array of the cache: masks, materials, slope-warp taps
-        results.append(pickle.dumps(precompute_patterns(maps, params)))
-    assert results[0] == results[1]
+        results.append(pickle.dumps(precompute_patterns(maps, params, workers=workers)))
+    assert results[0] == results[1] == results[2]
 
 
-def test_noise_threads_come_from_the_environment(monkeypatch):
-    monkeypatch.setenv(noise.WORKERS_ENV, "3")
-    assert noise._workers_from_environment() == 3
-    monkeypatch.setenv(noise.WORKERS_ENV, "0")
-    with pytest.raises(ValueError, match=noise.WORKERS_ENV):
-        noise._workers_from_environment()
+@pytest.mark.parametrize("fn", [noise.fbm, noise.worley, noise.gradient_noise])
+def test_noise_is_the_same_bytes_for_any_number_of_threads(monkeypatch, fn):
+    monkeypatch.setattr(noise, "CHUNK", 999)
+    one = fn(POINTS, scale=SCALE, seed=3, workers=1)
+    for workers in (2, 7):
+        assert fn(POINTS, scale=SCALE, seed=3, workers=workers).tobytes() == one.tobytes()
+
+
+def test_nested_chunked_calls_run_serially_in_their_worker():
+    outer_threads = set()
+
+    def outer(start, stop):
+        inner_threads = []
+        # inside a chunk: serial, in this very thread, whatever workers it asks for
+        noise.for_each_chunk(
+            4, lambda a, b: inner_threads.append(threading.get_ident()), step=1, workers=4
+        )
+        assert inner_threads == [threading.get_ident()] * 4
+        outer_threads.add(threading.get_ident())
+
+    noise.for_each_chunk(6, outer, step=1, workers=1)
+    assert outer_threads == {threading.get_ident()}  # one worker: the caller's thread
+    outer_threads.clear()
+    noise.for_each_chunk(6, outer, step=1, workers=3)
+    assert threading.get_ident() not in outer_threads  # the pool's threads
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, "2", True, None])
+def test_invalid_workers_are_named_errors(workers):
+    for call in (
+        lambda: noise.for_each_chunk(4, lambda start, stop: None, workers=workers),
+        lambda: noise.fbm(POINTS[:10], scale=SCALE, seed=1, workers=workers),
+        lambda: precompute_patterns(stair_maps(8), WearParameters(), workers=workers),
+    ):
+        with pytest.raises(UsageInputError) as error:
+            call()
+        assert error.value.argument == "workers" and error.value.value is workers

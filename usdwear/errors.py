@@ -56,6 +56,21 @@ class GeometryError(UsdwearError):
         super().__init__(f"<{self.prim_path}> {code}: {message}")
 
 
+class UsageInputError(UsdwearError):
+    """An array or parameter handed to a kernel (noise, ops, wear, materials, look) is not
+    usable.
+
+    The pipeline validates settings first (with the prim path); this error names the kernel
+    argument (or look field), the value received and what is required.
+    """
+
+    def __init__(self, argument: str, value, requirement: str):
+        self.argument = argument
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{argument} = {value!r}: {requirement}")
+
+
 class UsageMapError(UsdwearError):
     """A usage map is missing, unreadable or of an unsupported kind."""
 

@@ -3,6 +3,8 @@
 Order, bottom to top: under-material ▸ paint ▸ dirt stain, film, deposit ▸ exposed
 under-surface where the paint wore through ▸ dust. Pure arrays in, arrays out.
 
+The look's numbers of the layering (``look.layer``) come with the patterns (``patterns.look``).
+
 Normal maps are tangent space, OpenGL convention: +X towards increasing ``u`` (increasing
 column), +Y towards increasing ``t`` (decreasing row, row 0 is the top), +Z towards the viewer.
 They come from the gradient of the combined height (metres) in texture space, divided by
@@ -17,19 +19,13 @@ import numpy as np
 
 from usdwear.bake.maps import BakedMaps
 from usdwear.kernels import noise, ops
-from usdwear.materials.dirt import DIRT_LEVELS
-from usdwear.wear.masks import (
-    PatternCache,
-    WearMasks,
-    WearParameters,
-    _check_usage,
-    _pattern_key,
-    compute_masks,
-    precompute_patterns,
-)
+from usdwear.kernels.noise import DEFAULT_WORKERS
+from usdwear.look import DIRT_LEVELS
+from usdwear.wear.masks import WearMasks, check_usage, compute_masks, story_masks
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import PatternCache, check_patterns, precompute_patterns
+from usdwear.wear.texels import rows_per_block
 
-#: how much the micro relief's cavities darken the baked AO (0 = baked AO only)
-MICRO_OCCLUSION = 0.25
 #: smallest texel size used for the normal map, metres (guards empty texels)
 MIN_TEXEL_SIZE = 1e-6
 
@@ -142,6 +138,7 @@ def layer(
     params: WearParameters,
     *,
     patterns: PatternCache | None = None,
+    workers: int = DEFAULT_WORKERS,
 ) -> PBRChannels:
     """Composite under-material, paint, dirt, exposed under-surface and dust (box D).
 
@@ -152,10 +149,13 @@ def layer(
         From :func:`usdwear.wear.masks.compute_masks` for the same maps and parameters.
     params : WearParameters
     patterns : PatternCache, optional
-        The one the masks were computed with (its materials are reused); built if omitted.
+        The one the masks were computed with (its materials are reused); built if omitted
+        (on ``workers`` noise threads).
     """
     if patterns is None:
-        patterns = precompute_patterns(maps, params)
+        patterns = precompute_patterns(maps, params, workers=workers)
+    else:
+        check_patterns(patterns, maps, params)
     surface = _allocate_surface(maps.resolution)
     _layer_rows(maps, masks, patterns, slice(None), surface)
     height = surface.pop("height")
@@ -217,29 +217,34 @@ def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows:
     _blend(relief, under.relief(), wear)
     cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
     occlusion = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
-    occlusion *= np.float32(1.0) - np.float32(MICRO_OCCLUSION) * cavity
+    occlusion *= np.float32(1.0) - np.float32(patterns.look.layer.micro_occlusion) * cavity
     np.clip(occlusion, 0.0, 1.0, out=out["occlusion"][rows])
 
 
 def story_channels(
-    maps: BakedMaps, usage: np.ndarray, params: WearParameters, *, patterns: PatternCache
+    maps: BakedMaps,
+    usage: np.ndarray,
+    params: WearParameters,
+    *,
+    patterns: PatternCache,
+    block_rows: int | None = None,
+    workers: int = DEFAULT_WORKERS,
 ) -> dict[str, np.ndarray]:
     """Base colour, roughness, occlusion and height of one story, masks never held whole.
 
     The same bytes as ``layer(maps, compute_masks(maps, usage, ...), ...)`` but the masks and
-    the layering run in row blocks of about :data:`usdwear.wear.masks.BLOCK_TEXELS` texels on
-    the noise threads, so only the four result maps are full-size (a 4096^2 story needs
-    ~0.4 GB for them instead of ~3 GB of masks and temporaries). Derive the normal map with
-    :func:`normal_from_height` from ``height`` (it needs the neighbours).
+    the layering run in row blocks of ``block_rows`` rows (default about
+    :data:`usdwear.wear.texels.BLOCK_TEXELS` texels) on ``workers`` threads, so only the four
+    result maps are full-size (a 4096^2 story needs ~0.4 GB for them instead of ~3 GB of masks
+    and temporaries). Derive the normal map with :func:`normal_from_height` from ``height``
+    (it needs the neighbours). No byte depends on ``block_rows`` or ``workers``.
 
     Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32.
     """
-    from usdwear.wear.masks import BLOCK_TEXELS, story_masks
-
-    if patterns.key != _pattern_key(maps, params):
-        compute_masks(maps, usage, params, patterns=patterns)  # raises PatternMismatchError
+    check_patterns(patterns, maps, params)
     n = maps.resolution
-    used = patterns.usage_warp.apply(_check_usage(usage, n))
+    step = rows_per_block(n, block_rows)
+    used = patterns.usage_warp.apply(check_usage(usage, n), workers=workers)
     surface = _allocate_surface(n)
 
     def work(first: int, last: int) -> None:
@@ -247,7 +252,7 @@ def story_channels(
         masks = story_masks(used[rows], patterns, stairs=params.stairs, rows=rows, extras=False)
         _layer_rows(maps, masks, patterns, rows, surface)
 
-    noise.for_each_chunk(n, work, step=max(1, BLOCK_TEXELS // max(n, 1)))
+    noise.for_each_chunk(n, work, step=step, workers=workers)
     return surface
 
 
@@ -257,13 +262,15 @@ def derive(
     params: WearParameters,
     *,
     patterns: PatternCache | None = None,
+    workers: int = DEFAULT_WORKERS,
 ) -> tuple[WearMasks, PBRChannels]:
     """Masks and PBR channels of one mesh in one story (the pipeline's facade).
 
-    Pass the same ``patterns`` (from :func:`precompute_patterns`) for every story of a mesh so
-    the noise and materials are evaluated once.
+    Pass the same ``patterns`` (from :func:`usdwear.wear.patterns.precompute_patterns`) for
+    every story of a mesh so the noise and materials are evaluated once. ``workers``: noise
+    threads (no byte depends on it).
     """
     if patterns is None:
-        patterns = precompute_patterns(maps, params)
-    masks = compute_masks(maps, usage, params, patterns=patterns)
+        patterns = precompute_patterns(maps, params, workers=workers)
+    masks = compute_masks(maps, usage, params, patterns=patterns, workers=workers)
     return masks, layer(maps, masks, params, patterns=patterns)

@@ -1,8 +1,9 @@
 """On-disk store of story-independent wear patterns (``PatternCache``), beside the bake cache.
 
 Patterns (3D noise, materials, filtered geometry masks) depend only on the baked maps and the
-wear parameters, never on usage: computing them is most of the cost of a mesh's first story,
-so a story change must load them instead (DESIGN: a story change in about a second per mesh).
+wear parameters with their look, never on usage: computing them is most of the cost of a mesh's
+first story, so a story change must load them instead (DESIGN: a story change in about a second
+per mesh). An entry also records the look it was made with (in its footer).
 
 An entry is one file: the raw arrays, then a JSON footer describing the PatternCache tree and
 where each array lies, then a 16-byte trailer (footer length, magic). Nothing is unpickled, so
@@ -37,19 +38,21 @@ import numpy as np
 
 from usdwear.atomic import replacing
 from usdwear.bake.maps import BakedMaps
+from usdwear.code_version import PATTERN_CODE, code_digest
 from usdwear.errors import UsdwearError
-from usdwear.wear.masks import (
-    PATTERNS_FORMAT,
-    PatternCache,
-    WearParameters,
-    precompute_patterns,
-)
+from usdwear.kernels.noise import DEFAULT_WORKERS
+from usdwear.kernels.ops import SlopeWarp
+from usdwear.look import part_types
+from usdwear.materials import MaterialSample
+from usdwear.materials.dirt import ClumpLayer
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.patterns import PatternCache, precompute_patterns
+from usdwear.wear.texels import rows_per_block
 
 log = logging.getLogger(__name__)
 
-#: bump when precompute_patterns changes what it returns
-PATTERN_VERSION = "7"
 _SUFFIX = ".patterns.bin"
+#: the entry file layout's version (trailer magic); what the arrays hold is in the key
 _MAGIC = b"USDWPAT1"
 _TRAILER = 16
 _ALIGN = 64
@@ -66,10 +69,7 @@ class PatternEntryError(UsdwearError):
 def _chunk_rows(shape: tuple) -> int:
     """Rows per checksummed chunk: the story step's row block (``BLOCK_TEXELS`` texels), so
     the reads it makes are whole chunks."""
-    from usdwear.wear.masks import BLOCK_TEXELS
-
-    width = shape[1] if len(shape) > 1 else 1
-    return max(1, BLOCK_TEXELS // max(int(width), 1))
+    return rows_per_block(shape[1] if len(shape) > 1 else 1)
 
 
 class StoredArray:
@@ -258,18 +258,29 @@ class _EntryWriter:
 
 
 def pattern_key(bake_key: str, params: WearParameters) -> str:
-    """sha256 hex of what :func:`precompute_patterns` reads: the bake and the parameters."""
-    text = repr((PATTERN_VERSION, bake_key, sorted(asdict(params).items())))
+    """sha256 hex of what :func:`precompute_patterns` reads: the bake, every parameter and
+    every field of the look (canonical JSON, keys sorted), the entry layout (``_MAGIC``) and
+    the digest of the code that computes patterns (``usdwear.code_version.PATTERN_CODE``).
+
+    The key is made of values, not of version numbers: a changed look value is a new entry,
+    and so is an edited filter.
+    """
+    inputs = {
+        "layout": _MAGIC.decode(),
+        "code": code_digest(PATTERN_CODE),
+        "bake": bake_key,
+        "parameters": asdict(params),
+    }
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _known_types() -> dict[str, type]:
-    from usdwear.kernels.ops import SlopeWarp
-    from usdwear.materials import MaterialSample
-    from usdwear.materials.dirt import ClumpLayer
-
-    # the only classes an entry may describe: nothing else is ever constructed on load
-    return {cls.__name__: cls for cls in (PatternCache, MaterialSample, ClumpLayer, SlopeWarp)}
+#: the only classes an entry may describe (the patterns and the look they were made with):
+#: nothing else is ever constructed on load
+_KNOWN_TYPES = {
+    cls.__name__: cls
+    for cls in (PatternCache, MaterialSample, ClumpLayer, SlopeWarp, *part_types())
+}
 
 
 def _flatten(value, name: str, arrays: dict) -> object:
@@ -358,7 +369,7 @@ class PatternStore:
             for name, value in values.items():
                 stored[name] = allocate(name, value.shape, value.dtype)
                 stored[name][:] = np.asarray(value)
-            return _rebuild(description, stored, _known_types())
+            return _rebuild(description, stored, _KNOWN_TYPES)
 
         self._write(key, copy).close()
         return self.path_for(key)
@@ -371,10 +382,12 @@ class PatternStore:
         *,
         block_rows=None,
         fresh: bool = False,
+        workers: int = DEFAULT_WORKERS,
     ) -> tuple[PatternCache, bool]:
         """``(patterns, hit)``: the stored patterns of these inputs, computed on a miss
-        (straight into a new entry, block by block) and read back from it. ``fresh``: compute
-        (and replace the entry) even if one loads, e.g. after its rows proved damaged."""
+        (straight into a new entry, block by block, on ``workers`` noise threads) and read back
+        from it. ``fresh``: compute (and replace the entry) even if one loads, e.g. after its
+        rows proved damaged."""
         key = pattern_key(bake_key, params)
         patterns = None if fresh else self.load(key)
         if patterns is not None:
@@ -382,7 +395,7 @@ class PatternStore:
         handle = self._write(
             key,
             lambda allocate: precompute_patterns(
-                maps, params, block_rows=block_rows, allocate=allocate
+                maps, params, block_rows=block_rows, allocate=allocate, workers=workers
             ),
         )
         # read back through the descriptor that wrote it: the entry stays ours even if another
@@ -431,9 +444,7 @@ def _read_entry(handle: _Handle, key: str, *, verify: bool = True) -> PatternCac
         # through ``handle`` needs none
         array.checksums = [int(c) for c in checksums] if verify else None
         arrays[name] = array
-    patterns = _rebuild(header["patterns"], arrays, _known_types())
+    patterns = _rebuild(header["patterns"], arrays, _KNOWN_TYPES)
     if not isinstance(patterns, PatternCache):
         raise ValueError("entry does not hold a PatternCache")
-    if patterns.format_version != PATTERNS_FORMAT:
-        raise ValueError(f"made by filters {patterns.format_version!r}, now {PATTERNS_FORMAT!r}")
     return patterns

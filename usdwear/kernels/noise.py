@@ -8,24 +8,27 @@ octave is rotated and offset differently so lattice axes never line up.
 
 Inputs are ``(..., 3)`` float32 points; outputs are float32 arrays of shape ``(...)``. Work runs
 in chunks of :data:`CHUNK` points (temporaries stay in cache), each chunk written into its own
-slice of the result by one of :data:`WORKERS` threads (``USDWEAR_NOISE_THREADS``): every value
-is a function of its point only, so the bytes never depend on the thread count.
+slice of the result by one of ``workers`` threads (an argument, default
+:data:`DEFAULT_WORKERS`; this module reads no environment): every value is a function of its
+point only, so the bytes never depend on the thread count.
 """
 
 from __future__ import annotations
 
 import functools
+import numbers
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from usdwear.errors import UsageInputError
+
 #: number of points evaluated per chunk (keeps temporaries cache-resident); fixed, so chunk
 #: boundaries never depend on the number of threads
 CHUNK = 1 << 16
-#: environment variable that sets :data:`WORKERS`, and its default (capped at the CPU count)
-WORKERS_ENV = "USDWEAR_NOISE_THREADS"
+#: worker threads of a chunked evaluation unless the caller passes ``workers``
 DEFAULT_WORKERS = 2
 
 # Large odd constants of a spatial hash (Teschner-style primes) and a murmur-like finaliser.
@@ -198,24 +201,6 @@ def _as_points(points: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
     return flat, points.shape[:-1]
 
 
-def _workers_from_environment() -> int:
-    text = os.environ.get(WORKERS_ENV, "").strip()
-    if not text:
-        return max(1, min(DEFAULT_WORKERS, os.cpu_count() or 1))
-    try:
-        workers = int(text)
-    except ValueError:
-        workers = 0
-    if workers < 1:
-        raise ValueError(f"{WORKERS_ENV} = {text!r}: must be a whole number >= 1 (threads)")
-    return workers
-
-
-#: worker threads of the noise evaluation (``USDWEAR_NOISE_THREADS``; tests may set it). Chunk
-#: boundaries never depend on it and every chunk is written into its own slice, so the result
-#: is the same bytes for any worker count.
-WORKERS = _workers_from_environment()
-
 _pools: dict[tuple[int, int], ThreadPoolExecutor] = {}
 _pools_lock = threading.Lock()
 
@@ -233,12 +218,22 @@ def _pool(workers: int) -> ThreadPoolExecutor:
 _in_worker = threading.local()
 
 
-def _run_in_worker(work, start: int, stop: int) -> None:
+def _run_marked(work, start: int, stop: int) -> None:
+    """``work(start, stop)`` marked as running inside a chunk, so chunked calls it makes run
+    serially in this thread (restored after: a serial nested call must not unmark its caller)."""
+    outer = getattr(_in_worker, "active", False)
     _in_worker.active = True
     try:
         work(start, stop)
     finally:
-        _in_worker.active = False
+        _in_worker.active = outer
+
+
+def check_workers(workers) -> int:
+    """``workers`` as an int; :class:`UsageInputError` unless it is an integer >= 1."""
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or int(workers) < 1:
+        raise UsageInputError("workers", workers, "must be an integer >= 1")
+    return int(workers)
 
 
 def chunk_size() -> int:
@@ -246,24 +241,27 @@ def chunk_size() -> int:
     return int(CHUNK)
 
 
-def for_each_chunk(count: int, work, *, step: int | None = None) -> None:
+def for_each_chunk(
+    count: int, work, *, step: int | None = None, workers: int = DEFAULT_WORKERS
+) -> None:
     """Call ``work(start, stop)`` for every ``step`` (default :data:`CHUNK`) of ``range(count)``,
-    in threads.
+    on ``workers`` threads.
 
     ``work`` must write its result only into ``[start, stop)`` slices of preallocated arrays,
-    so the result does not depend on :data:`WORKERS`. numpy releases the GIL inside its loops,
+    so the result does not depend on ``workers``. numpy releases the GIL inside its loops,
     so the threads run in parallel. Called from inside a ``work`` (a material evaluated per
-    chunk calls the noise), it runs serially in that thread.
+    chunk calls the noise), it runs serially in that thread whatever its ``workers``.
     """
+    workers = check_workers(workers)
     step = int(CHUNK if step is None else step)
     bounds = [(start, min(start + step, count)) for start in range(0, count, step)]
-    workers = min(int(WORKERS), len(bounds))
+    workers = min(workers, len(bounds))
     if workers <= 1 or getattr(_in_worker, "active", False):
         for start, stop in bounds:
-            work(start, stop)
+            _run_marked(work, start, stop)
         return
     pool = _pool(workers)
-    futures = [pool.submit(_run_in_worker, work, start, stop) for start, stop in bounds]
+    futures = [pool.submit(_run_marked, work, start, stop) for start, stop in bounds]
     try:
         for future in futures:
             future.result()
@@ -282,6 +280,7 @@ def fbm(
     lacunarity: float = 2.03,
     gain: float = 0.5,
     stretch: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    workers: int = DEFAULT_WORKERS,
 ) -> np.ndarray:
     """Fractal sum of gradient noise, mapped to [0, 1] (0.5 on average).
 
@@ -298,6 +297,8 @@ def fbm(
     stretch : (3,) float
         Per-axis divisor of the frequency before the octave rotations: ``(20, 1, 1)`` makes
         features 20x longer along object-space X (wood grain).
+    workers : int
+        Threads of the chunked evaluation (>= 1); the result does not depend on it.
 
     Returns
     -------
@@ -330,13 +331,15 @@ def fbm(
             acc += value
         np.clip(acc, 0.0, 1.0, out=out[start:stop])
 
-    for_each_chunk(flat.shape[0], work)
+    for_each_chunk(flat.shape[0], work, workers=workers)
     return out.reshape(shape)
 
 
-def gradient_noise(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
+def gradient_noise(
+    points: np.ndarray, *, scale: float, seed: int, workers: int = DEFAULT_WORKERS
+) -> np.ndarray:
     """One octave of gradient noise in [0, 1]; ``scale`` is the feature size in metres."""
-    return fbm(points, scale=scale, seed=seed, octaves=1)
+    return fbm(points, scale=scale, seed=seed, octaves=1, workers=workers)
 
 
 def _worley_axis(
@@ -363,12 +366,14 @@ def _worley_axis(
     return (h_own, h_side), (base_own, base_side)
 
 
-def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
+def worley(
+    points: np.ndarray, *, scale: float, seed: int, workers: int = DEFAULT_WORKERS
+) -> np.ndarray:
     """Cellular (Worley F1) noise: distance to the nearest feature point, mapped to [0, 1].
 
     One jittered feature point per lattice cell of size ``scale`` metres; 0 at a feature point,
     growing towards cell borders. ``1 - worley`` gives round spots (pores, aggregate), thresholds
-    of it give chips. The lattice is rotated and offset per seed.
+    of it give chips. The lattice is rotated and offset per seed. ``workers`` as in :func:`fbm`.
 
     Returns
     -------
@@ -414,5 +419,5 @@ def worley(points: np.ndarray, *, scale: float, seed: int) -> np.ndarray:
         best *= np.float32(1.0) / _WORLEY_MAX_DISTANCE
         np.clip(best, 0.0, 1.0, out=out[start:stop])
 
-    for_each_chunk(flat.shape[0], work)
+    for_each_chunk(flat.shape[0], work, workers=workers)
     return out.reshape(shape)

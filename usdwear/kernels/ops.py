@@ -13,8 +13,8 @@ import numpy as np
 from scipy import fft as sp_fft
 from scipy import ndimage
 
+from usdwear.kernels.noise import DEFAULT_WORKERS, for_each_chunk
 from usdwear.kernels.noise import chunk_size as noise_chunk
-from usdwear.kernels.noise import for_each_chunk
 
 _EPS = np.float32(1e-6)
 
@@ -229,8 +229,10 @@ class SlopeWarp:
         np.multiply(fr, fc, out=w[3])
         return idx.reshape(4, -1), w.reshape(4, -1)
 
-    def apply(self, image: np.ndarray) -> np.ndarray:
-        """Average of ``image`` sampled along the slope; (N, N) float32, same shape."""
+    def apply(self, image: np.ndarray, *, workers: int = DEFAULT_WORKERS) -> np.ndarray:
+        """Average of ``image`` sampled along the slope; (N, N) float32, same shape.
+
+        Row blocks run on ``workers`` threads; the result does not depend on it."""
         image = _f32(image)
         if image.shape != self.shape:
             raise ValueError(f"slope warp built for {self.shape}, got an image {image.shape}")
@@ -251,7 +253,7 @@ class SlopeWarp:
 
         # stored gradients are checked in chunks of rows: blocks of whole chunks read each once
         step = getattr(self.grad_r, "chunk_rows", None) or max(1, noise_chunk() // max(cols, 1))
-        for_each_chunk(rows, work, step=step)
+        for_each_chunk(rows, work, step=step, workers=workers)
         return out
 
 
@@ -294,7 +296,13 @@ def slope_warp(slope: np.ndarray, *, distance_px: float, samples: int = 4) -> Sl
 
 
 def slope_blur(
-    image: np.ndarray, slope: np.ndarray, *, distance_px: float, samples: int = 4
+    image: np.ndarray,
+    slope: np.ndarray,
+    *,
+    distance_px: float,
+    samples: int = 4,
+    workers: int = DEFAULT_WORKERS,
 ) -> np.ndarray:
     """One-shot slope blur of ``image`` by the gradient of ``slope`` (both (N, N) float32)."""
-    return slope_warp(slope, distance_px=distance_px, samples=samples).apply(image)
+    warp = slope_warp(slope, distance_px=distance_px, samples=samples)
+    return warp.apply(image, workers=workers)

@@ -9,7 +9,9 @@ from usdwear.materials.paint import paint
 from usdwear.materials.sample import ALBEDO_RANGE, MaterialSample
 from usdwear.materials.wood import wood
 
-#: under-material token (``wear:underMaterial``) -> function(position, *, pattern_scale, seed)
+#: under-material token (``wear:underMaterial``) -> function(position, *, pattern_scale, seed,
+#: texel_size, look, workers); its look is ``Look.materials.under(token)`` (wood also takes
+#: ``grain_axis``)
 UNDER_MATERIALS = {"cement": cement, "wood": wood}
 
 __all__ = [

@@ -3,7 +3,8 @@
 From the reference: near heavy use the paint is *stained* (never seen clean); further out a
 faint *film* barely visible sits on the paint; where almost nobody goes a dark, thick *deposit*.
 Dust is the light grey layer of places nobody touches. Masks come from
-:mod:`usdwear.wear.masks`; these functions only say what each layer looks like.
+:mod:`usdwear.wear.masks`; these functions only say what each layer looks like, from its
+:class:`usdwear.look.GrimeLayerLook` (colour, swing, roughness, thickness, clump size).
 """
 
 from __future__ import annotations
@@ -13,48 +14,32 @@ from dataclasses import dataclass
 import numpy as np
 
 from usdwear.kernels import noise
+from usdwear.kernels.noise import DEFAULT_WORKERS
+from usdwear.look import DEFAULT_LOOK, DIRT_LEVELS, DUST, GrimeLayerLook, GrimeLook
 from usdwear.materials.sample import MaterialSample, check_position, tint
 
-#: dirt levels from heavy use to low use
-DIRT_LEVELS = ("stain", "film", "deposit")
-#: linear albedo of each level (dark browns) and of dust (light grey)
-DIRT_COLORS = {
-    "stain": (0.16, 0.13, 0.095),
-    "film": (0.15, 0.13, 0.10),
-    "deposit": (0.055, 0.045, 0.032),
-}
-#: light grey-beige
-DUST_COLOR = (0.52, 0.48, 0.42)
-#: relative colour swing of each layer
-DIRT_VARIATION = 0.12
-DUST_VARIATION = 0.06
-DIRT_ROUGHNESS = {"stain": 0.7, "film": 0.75, "deposit": 0.8}
-DUST_ROUGHNESS = 0.92
-#: layer thickness in metres (a stain is in the paint, a deposit sits on top)
-DIRT_THICKNESS = {"stain": 0.0, "film": 0.00002, "deposit": 0.0004}
-DUST_THICKNESS = 0.00008
-#: clump size as a fraction of pattern_scale
-CLUMP_SIZE = 0.05
+__all__ = ["DIRT_LEVELS", "DUST", "ClumpLayer", "clump_options", "dirt", "dust"]
+
+#: smallest relief depth of a layer, metres (a stain has no thickness; relief() divides by it)
+MIN_RELIEF_DEPTH = 1e-5
 
 
-def clump_options(kind: str, *, pattern_scale: float, seed: int) -> dict:
+def clump_options(
+    kind: str, *, pattern_scale: float, seed: int, look: GrimeLook = DEFAULT_LOOK.materials.grime
+) -> dict:
     """Keyword options of :func:`usdwear.kernels.noise.fbm` for the clump noise of ``kind`` (a
     dirt level or ``'dust'``): the one noise a :class:`ClumpLayer` is made from."""
-    if kind == DUST:
-        return {"scale": pattern_scale * CLUMP_SIZE, "seed": seed + 41, "octaves": 2}
-    if kind not in DIRT_LEVELS:
+    if kind != DUST and kind not in DIRT_LEVELS:
         raise ValueError(f"dirt level must be one of {DIRT_LEVELS}, got {kind!r}")
-    index = DIRT_LEVELS.index(kind)
-    return {"scale": pattern_scale * CLUMP_SIZE, "seed": seed + 31 + index, "octaves": 3}
-
-
-#: the kind of a :class:`ClumpLayer` that is dust
-DUST = "dust"
+    scale = pattern_scale * look.layer(kind).clump_size
+    if kind == DUST:
+        return {"scale": scale, "seed": seed + 41, "octaves": 2}
+    return {"scale": scale, "seed": seed + 31 + DIRT_LEVELS.index(kind), "octaves": 3}
 
 
 @dataclass(frozen=True, eq=False)
 class ClumpLayer:
-    """A dirt level or dust as kept between stories: only its clump noise.
+    """A dirt level or dust as kept between stories: its clump noise and its look.
 
     Colour, roughness and height are per-texel functions of the clumps, recomputed row block by
     row block (:meth:`rows`) with the same float32 arithmetic, so they are the same bytes as a
@@ -66,10 +51,13 @@ class ClumpLayer:
         The fBm of :func:`clump_options` on object-space position.
     kind : str
         ``'stain'``, ``'film'``, ``'deposit'`` or ``'dust'``.
+    look : GrimeLayerLook
+        What the layer looks like (``GrimeLook.layer(kind)``).
     """
 
     clumps: np.ndarray
     kind: str
+    look: GrimeLayerLook
 
     def __post_init__(self):
         if self.kind != DUST and self.kind not in DIRT_LEVELS:
@@ -77,26 +65,15 @@ class ClumpLayer:
 
     @property
     def relief_depth(self) -> float:
-        if self.kind == DUST:
-            return DUST_THICKNESS
-        return max(DIRT_THICKNESS[self.kind], 1e-5)
+        return max(self.look.thickness, MIN_RELIEF_DEPTH)
 
     def rows(self, rows: slice = slice(None)) -> MaterialSample:
         """The layer's MaterialSample on rows ``rows`` ((R, N[, 3]) float32)."""
         clumps = np.asarray(self.clumps[rows], dtype=np.float32)
-        if self.kind == DUST:
-            color, variation, rough, thickness = (
-                DUST_COLOR,
-                DUST_VARIATION,
-                DUST_ROUGHNESS,
-                DUST_THICKNESS,
-            )
-        else:
-            color, variation = DIRT_COLORS[self.kind], DIRT_VARIATION
-            rough, thickness = DIRT_ROUGHNESS[self.kind], DIRT_THICKNESS[self.kind]
-        base = tint(clumps, color, variation)
-        height = np.float32(thickness) * (np.float32(0.5) + clumps)
-        roughness = np.full(clumps.shape, rough, dtype=np.float32)
+        look = self.look
+        base = tint(clumps, look.color, look.variation)
+        height = np.float32(look.thickness) * (np.float32(0.5) + clumps)
+        roughness = np.full(clumps.shape, look.roughness, dtype=np.float32)
         return MaterialSample(base, roughness, height.astype(np.float32), self.relief_depth)
 
     @property
@@ -115,18 +92,36 @@ class ClumpLayer:
         return self.rows().relief()
 
 
-def dirt(position: np.ndarray, *, level: str, pattern_scale: float, seed: int) -> MaterialSample:
+def dirt(
+    position: np.ndarray,
+    *,
+    level: str,
+    pattern_scale: float,
+    seed: int,
+    look: GrimeLook = DEFAULT_LOOK.materials.grime,
+    workers: int = DEFAULT_WORKERS,
+) -> MaterialSample:
     """One dirt level (``'stain'``, ``'film'`` or ``'deposit'``) on (N, N, 3) metres positions.
 
-    Height is the layer's own thickness (metres, >= 0), clumpy for the deposit.
+    Height is the layer's own thickness (metres, >= 0), clumpy for the deposit. ``workers``:
+    noise threads (the result does not depend on it).
     """
-    options = clump_options(level, pattern_scale=pattern_scale, seed=seed)
+    options = clump_options(level, pattern_scale=pattern_scale, seed=seed, look=look)
     position = check_position(position)
-    return ClumpLayer(noise.fbm(position, **options), level).rows()
+    clumps = noise.fbm(position, **options, workers=workers)
+    return ClumpLayer(clumps, level, look.layer(level)).rows()
 
 
-def dust(position: np.ndarray, *, pattern_scale: float, seed: int) -> MaterialSample:
+def dust(
+    position: np.ndarray,
+    *,
+    pattern_scale: float,
+    seed: int,
+    look: GrimeLook = DEFAULT_LOOK.materials.grime,
+    workers: int = DEFAULT_WORKERS,
+) -> MaterialSample:
     """Dust layer on (N, N, 3) metres positions: light grey, very rough, a fraction of a mm."""
     position = check_position(position)
-    options = clump_options(DUST, pattern_scale=pattern_scale, seed=seed)
-    return ClumpLayer(noise.fbm(position, **options), DUST).rows()
+    options = clump_options(DUST, pattern_scale=pattern_scale, seed=seed, look=look)
+    clumps = noise.fbm(position, **options, workers=workers)
+    return ClumpLayer(clumps, DUST, look.layer(DUST)).rows()

@@ -1,1 +1,3 @@
-"""Wear kernels: usage remap, 3D noise, image ops and the imperfection masks (pure arrays)."""
+"""Wear kernels on arrays: usage remap (:mod:`.usage`), the artist's parameters
+(:mod:`.parameters`), where the noise runs (:mod:`.texels`), the story-independent patterns
+(:mod:`.patterns`, phase 1) and the imperfection masks of a story (:mod:`.masks`, phase 2)."""

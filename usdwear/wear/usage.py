@@ -11,21 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from usdwear.bake.maps import BakedMaps
-from usdwear.errors import UsdwearError
-
-
-class UsageInputError(UsdwearError):
-    """A usage array or usage parameter handed to a wear kernel is not usable.
-
-    The pipeline validates settings first (with the prim path); this error names the kernel
-    argument, the value received and what is required.
-    """
-
-    def __init__(self, argument: str, value, requirement: str):
-        self.argument = argument
-        self.value = value
-        self.requirement = requirement
-        super().__init__(f"{argument} = {value!r}: {requirement}")
+from usdwear.errors import UsageInputError  # re-exported: its home before usdwear.errors
 
 
 def remap_usage(
