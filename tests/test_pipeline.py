@@ -11,7 +11,10 @@ from stages import write_floor_and_block, write_usage_map
 
 from usdwear import pipeline
 from usdwear.cli import main
+from usdwear.errors import UsageError, UsdwearError
+from usdwear.output import folder as output_folder
 from usdwear.pipeline import ProcessOptions, process
+from usdwear.pipeline import run as pipeline_run
 
 FAST = dict(ao_rays=4)
 
@@ -69,14 +72,14 @@ def test_the_sweep_checks_for_sibling_overlays_only_once_it_is_alone(shot, monke
     process(shot, ProcessOptions(**FAST))
     orphan = shot.parent / "shot_wear" / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
     orphan.write_bytes(b"a sibling overlay's texture")
-    real_alone = pipeline._ActiveRun.alone
+    real_alone = output_folder.ActiveRun.alone
 
     def sibling_lands_meanwhile(self):
         # the sibling run (shot.wear.usdc, same folder) authors and ends while we wait
         shot.with_name("shot.wear.usdc").write_bytes(b"")
         return real_alone(self)
 
-    monkeypatch.setattr(pipeline._ActiveRun, "alone", sibling_lands_meanwhile)
+    monkeypatch.setattr(output_folder.ActiveRun, "alone", sibling_lands_meanwhile)
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
 
@@ -192,7 +195,7 @@ def _wait_for_writers(folder, seconds: float = 20.0) -> None:
     """Until no aborted run still holds the folder's activity lock (its threads ended)."""
     import time
 
-    probe = pipeline._ActiveRun(folder)
+    probe = output_folder.ActiveRun(folder)
     try:
         deadline = time.monotonic() + seconds
         while not probe.alone() and time.monotonic() < deadline:
@@ -208,7 +211,7 @@ def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
     previous_files = _digest_tree(shot.parent / "shot_wear")
     write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.8, 0.3))
 
-    import usdwear.textures as textures
+    import usdwear.pipeline.write as textures  # the write phase's own name for it
 
     real_write = textures.write_texture
     calls = []
@@ -234,7 +237,7 @@ def test_interrupted_run_keeps_previous_output(shot, monkeypatch):
 
 
 def _kill_after_writes(monkeypatch, count: int) -> None:
-    import usdwear.textures as textures
+    import usdwear.pipeline.write as textures  # the write phase's own name for it
 
     real_write = textures.write_texture
     calls = []
@@ -282,7 +285,7 @@ def test_no_sweep_while_another_run_is_active_or_overlays_share_the_folder(shot,
     folder = shot.parent / "shot_wear"
     orphan = folder / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
     orphan.write_bytes(b"from a killed run")
-    other = pipeline._ActiveRun(folder)  # a concurrent run (of any overlay), still writing
+    other = output_folder.ActiveRun(folder)  # a concurrent run (of any overlay), still writing
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
     other.close()
@@ -312,7 +315,7 @@ def test_an_aborted_run_keeps_its_activity_lock_until_its_threads_end(shot, monk
     import threading
 
     release = threading.Event()
-    real = pipeline.write_channels
+    real = pipeline_run.write_channels
 
     def write(channels, folder, relative, options):
         if "Floor" in next(iter(relative.values())):
@@ -320,10 +323,10 @@ def test_an_aborted_run_keeps_its_activity_lock_until_its_threads_end(shot, monk
         release.wait(20)  # ... while the second mesh is still writing
         return real(channels, folder, relative, options)
 
-    monkeypatch.setattr(pipeline, "write_channels", write)
+    monkeypatch.setattr(pipeline_run, "write_channels", write)
     with pytest.raises(KeyboardInterrupt):
         process(shot, ProcessOptions(jobs=2, **FAST))
-    probe = pipeline._ActiveRun(shot.parent / "shot_wear")
+    probe = output_folder.ActiveRun(shot.parent / "shot_wear")
     assert not probe.alone()  # the aborted run's writer still holds it: no sweep now
     release.set()
     for _ in range(200):
@@ -354,7 +357,7 @@ def test_story_filter_and_json_summary(shot, capsys):
 
 
 def test_output_never_overwrites_the_source(shot):
-    with pytest.raises(pipeline.UsdwearError):
+    with pytest.raises(UsdwearError):
         process(shot, ProcessOptions(output=shot, **FAST))
 
 
@@ -558,7 +561,7 @@ def test_output_may_not_overwrite_a_sublayer(tmp_path, shot):
     layer.subLayerPaths.append(str(shot))
     layer.Save()
     before = shot.read_bytes()
-    with pytest.raises(pipeline.UsageError):
+    with pytest.raises(UsageError):
         process(wrapper, ProcessOptions(output=shot, **FAST))
     assert shot.read_bytes() == before
 
@@ -568,20 +571,20 @@ def test_concurrent_partial_runs_merge_under_the_lock(shot, monkeypatch):
     write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.7, 0.2))
     overlay = shot.with_name("shot.wear.usda")
     captured = {}
-    real_write = pipeline._write_overlay
+    real_write = pipeline_run.author_output
 
     def pause(*args):
         captured["a"] = args
         return set()
 
     # run A is still running (holds its activity lock) while B starts and finishes
-    run_a = pipeline._ActiveRun(shot.parent / "shot_wear")
-    monkeypatch.setattr(pipeline, "_write_overlay", pause)
+    run_a = output_folder.ActiveRun(shot.parent / "shot_wear")
+    monkeypatch.setattr(pipeline_run, "author_output", pause)
     process(shot, ProcessOptions(only=["/Asset/Floor"], **FAST))  # run A, paused before writing
-    monkeypatch.setattr(pipeline, "_write_overlay", real_write)
+    monkeypatch.setattr(pipeline_run, "author_output", real_write)
     b = process(shot, ProcessOptions(only=["/Asset/Block"], **FAST))  # run B finishes first
     assert b.files_removed == 0  # A's new textures are not B's to sweep while A runs
-    with pipeline._overlay_lock(overlay):
+    with output_folder.overlay_lock(overlay):
         real_write(*captured["a"])  # then A writes
     run_a.close()
     fresh = process(shot, ProcessOptions(**FAST))  # nothing left to do: both runs landed

@@ -11,7 +11,7 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom
 
 import usdwear
-from usdwear.errors import SchemaRegistrationError, SettingError, StoryNameError
+from usdwear.errors import SettingError, StoryNameError
 from usdwear.schema import PLUGIN_DIR, settings
 from usdwear.schema.generate import SCHEMA_SOURCE, generate
 
@@ -56,19 +56,6 @@ def test_every_attribute_doc_states_unit_or_range():
             assert any(
                 w in doc for w in ("in [", "metres", "Boolean", "token", "One of", "Integer")
             ), f"{cls}.{prop.name}: doc must state unit and range"
-
-
-def test_import_after_registry_initialised_raises(tmp_path):
-    code = (
-        "from pxr import Usd\n"
-        "Usd.Stage.CreateInMemory().DefinePrim('/A', 'Xform')\n"  # initialises the registry
-        "import usdwear\n"
-    )
-    env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    assert result.returncode != 0
-    assert SchemaRegistrationError.__name__ in result.stderr
-    assert "PXR_PLUGINPATH_NAME" in result.stderr
 
 
 def test_plugin_path_env_var_registers_before_import():

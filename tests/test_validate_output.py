@@ -279,7 +279,8 @@ def test_real_process_output_is_clean_then_stale_after_an_input_change(tmp_path)
 
 @pytest.mark.parametrize("suffix", [".usd", ".usdc"])
 def test_a_usd_or_usdc_source_finds_the_overlay_process_wrote(tmp_path, suffix):
-    from usdwear.pipeline import default_overlay_path, process
+    from usdwear.output.contract import default_overlay_path
+    from usdwear.pipeline import process
 
     source = tmp_path / f"cube{suffix}"
     layer = Sdf.Layer.CreateAnonymous(".usda")
@@ -338,7 +339,7 @@ def test_output_made_with_overriding_options_is_a_warning(tmp_path):
 
 def _stale_causes(overlay: Path) -> dict[str, str]:
     """story -> the cause code validate names for /Asset/Mesh's stale material in that story."""
-    from usdwear.pipeline import recorded_options
+    from usdwear.pipeline.provenance import recorded_options
     from usdwear.usd.geometry import scene_meshes
     from usdwear.validate.staleness import stale_cause
 
@@ -396,7 +397,7 @@ def test_stale_output_names_the_geometry_when_no_cached_bake_matches(tmp_path):
 def test_the_recorded_inputs_record_names_the_exact_change(tmp_path):
     import json
 
-    from usdwear.pipeline import record_digest
+    from usdwear.pipeline.provenance import record_digest
 
     overlay = _processed(tmp_path)
     layer = Sdf.Layer.FindOrOpen(str(overlay))
@@ -417,9 +418,107 @@ def test_the_recorded_inputs_record_names_the_exact_change(tmp_path):
     assert messages and all("wear:resolution 16 -> 32" in m for m in messages)
 
 
-def test_validate_reads_the_names_process_writes():
-    from usdwear import pipeline
-    from usdwear.validate import rules, staleness
+def _tamper_records(overlay: Path, change) -> None:
+    """Rewrite each material's recorded inputs record with ``change(record)`` and make its
+    hash differ from the current inputs (as if an earlier usdwear had made it)."""
+    import json
 
-    assert rules.MATERIAL_PURPOSES == pipeline.MATERIAL_PURPOSES
-    assert staleness.RECORD_KEY == pipeline.INPUTS_RECORD_KEY
+    layer = Sdf.Layer.FindOrOpen(str(overlay))
+    for story in STORIES:
+        spec = layer.GetPrimAtPath(f"/Asset{{wearStory={story}}}WearMaterials/{story}/Mesh")
+        data = dict(spec.customData["usdwear"])
+        record = json.loads(data["inputsRecord"])
+        change(record)
+        data["inputsRecord"] = json.dumps(record)
+        data["inputsHash"] = "f" * 64
+        spec.SetInfo("customData", {"usdwear": data})
+    layer.Save()
+
+
+def test_a_changed_look_digest_names_the_look(tmp_path):
+    overlay = _processed(tmp_path)
+    _tamper_records(overlay, lambda record: record.update(look="0" * 64))
+    assert _stale_causes(overlay) == {story: "look" for story in STORIES}
+    messages = {f.message for f in validate_file(overlay, builtins=False).findings}
+    assert messages and all("the look's numbers changed" in m for m in messages)
+
+
+def test_a_changed_code_digest_names_usdwears_derivation(tmp_path):
+    overlay = _processed(tmp_path)
+    _tamper_records(overlay, lambda record: record.update(code="0" * 64))
+    assert _stale_causes(overlay) == {story: "pipeline" for story in STORIES}
+    messages = {f.message for f in validate_file(overlay, builtins=False).findings}
+    assert messages and all("derivation code changed" in m for m in messages)
+
+
+def test_a_record_with_a_hand_bumped_pipeline_version_names_the_derivation(tmp_path):
+    def older(record):
+        record.pop("code")
+        record.pop("look")
+        record["pipeline"] = 7
+
+    overlay = _processed(tmp_path)
+    _tamper_records(overlay, older)
+    assert _stale_causes(overlay) == {story: "pipeline" for story in STORIES}
+    messages = {f.message for f in validate_file(overlay, builtins=False).findings}
+    assert messages and all("pipeline version 7 -> code digest" in m for m in messages)
+
+
+#: two wear meshes whose paths give the same id (``A/B`` and ``A__B``): the contract tells
+#: them apart with a suffix, so validate must take ids from it, not re-derive them per mesh
+COLLIDING_SOURCE = SOURCE.replace(
+    """    def Mesh "Mesh" (""",
+    """    def Xform "A"
+    {
+        def Mesh "B"
+        {
+            int[] faceVertexCounts = [4]
+            int[] faceVertexIndices = [0, 1, 2, 3]
+            point3f[] points = [(0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+            texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1)] (
+                interpolation = "faceVarying"
+            )
+        }
+    }
+
+    def Mesh "A__B"
+    {
+        int[] faceVertexCounts = [4]
+        int[] faceVertexIndices = [0, 1, 2, 3]
+        point3f[] points = [(0, 0, 2), (1, 0, 2), (1, 1, 2), (0, 1, 2)]
+        texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1)] (
+            interpolation = "faceVarying"
+        )
+    }
+
+    def Mesh "Mesh" (""",
+)
+assert COLLIDING_SOURCE != SOURCE
+
+
+def test_validate_finds_process_output_where_the_contract_names_it(tmp_path):
+    from usdwear.output import contract
+    from usdwear.schema import settings as wear_settings
+    from usdwear.validate.facts import StageFacts
+    from usdwear.validate.output_rules import generated_materials
+
+    overlay = _processed(tmp_path, COLLIDING_SOURCE)
+    assert overlay == contract.default_overlay_path(tmp_path / "shot.usda")
+    stage = Usd.Stage.Open(str(overlay))
+    root = stage.GetPrimAtPath("/Asset")
+    meshes = wear_settings.wear_meshes(root)
+    ids = contract.mesh_ids(root.GetPath(), [m.GetPath() for m in meshes])
+    assert sorted(ids.values()) == ["A__B", "A__B_", "Mesh"]
+    facts = StageFacts(stage)
+    variants = root.GetVariantSet(wear_settings.VARIANT_SET)
+    for story in STORIES:
+        variants.SetVariantSelection(story)
+        facts.recompose()
+        found = {
+            str(mesh.GetPath()): str(material.GetPath())
+            for _root, _story, mesh, material in generated_materials(facts)
+        }
+        assert found == {
+            mesh: contract.material_path("/Asset", story, mesh_id) for mesh, mesh_id in ids.items()
+        }
+    assert validate_file(tmp_path / "shot.usda", strict=True).findings == ()

@@ -117,36 +117,24 @@ def _add_apply(sub):
 
 
 def _run_apply(args) -> int:
-    from usdwear.errors import SettingError, StageError, StoryNameError
-    from usdwear.schema import settings
+    from usdwear.errors import SettingError, StoryNameError
+    from usdwear.schema.apply import apply_wear
     from usdwear.usd.stage_io import open_stage, save_layer_atomically
 
     if (args.story_usage_map or args.story_usage_scale is not None) and not args.story:
         raise _UsageError("--usage-map and --usage-scale belong to a story: add --story NAME")
     stage = open_stage(args.stage)
-    prim = stage.GetPrimAtPath(args.prim_path)
-    if not prim:
-        import difflib
-
-        paths = [str(p.GetPath()) for p in stage.Traverse()]
-        close = difflib.get_close_matches(args.prim_path, paths, n=3, cutoff=0.75)
-        hint = f"; did you mean {', '.join(close)}?" if close else ""
-        raise StageError(f"<{args.prim_path}> no such prim in {args.stage}{hint}")
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
-    if "paint_color" in values:
-        values["paint_color"] = tuple(values["paint_color"])
     stage.SetEditTarget(stage.GetRootLayer())
     try:
-        settings.apply_wear(prim, **values)
-        if args.story:
-            settings.apply_story(
-                prim,
-                args.story,
-                usage_map=args.story_usage_map,
-                usage_scale=args.story_usage_scale,
-            )
-        # re-read to range-check the combination (e.g. min < max) before anything is saved
-        settings.effective_settings(prim)
+        prim = apply_wear(
+            stage,
+            args.prim_path,
+            story=args.story,
+            story_usage_map=args.story_usage_map,
+            story_usage_scale=args.story_usage_scale,
+            **values,
+        )
     except (SettingError, StoryNameError) as error:
         # the values came from this command line: a usage error, and nothing is saved
         raise _UsageError(str(error)) from error
@@ -406,7 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
         "pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process may use), "
         "USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
     )
-    from usdwear import __version__
+    from usdwear.version import __version__
 
     parser.add_argument("--version", action="version", version=f"usdwear {__version__}")
     _add_log_flags(parser, False)

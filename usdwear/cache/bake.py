@@ -1,8 +1,9 @@
 """On-disk bake cache keyed by a content hash of everything a bake reads.
 
-The key (:func:`bake_key`, sha256 hex) covers :data:`BAKE_VERSION`, the resolved settings, the
-mesh arrays the bake reads and the occluder triangles within AO reach, so moving a neighbour
-misses while editing a far-away mesh does not. Entries are uncompressed ``.npz`` files (fast to
+The key (:func:`bake_key`, sha256 hex) covers the digest of the bake code
+(``usdwear.code_version.BAKE_CODE``), the resolved settings, the mesh arrays the bake reads
+and the occluder triangles within AO reach, so moving a neighbour misses while editing a
+far-away mesh does not. Entries are uncompressed ``.npz`` files (fast to
 load: a story change re-reads them) written to a temporary file and renamed into place, so a
 reader never sees a half-written entry. Each entry stores its key and a sha256 of its arrays;
 an entry that fails to load or verify is logged and rebuilt.
@@ -21,12 +22,11 @@ import numpy as np
 from usdwear.atomic import replacing
 from usdwear.bake.baker import BakeSettings, bake_resolved, occluder_triangles, resolve_settings
 from usdwear.bake.maps import BakedMaps
+from usdwear.code_version import BAKE_CODE, code_digest
 from usdwear.geometry import MeshGeometry
 
 log = logging.getLogger(__name__)
 
-#: bump whenever a kernel changes what it computes: every cached bake becomes stale
-BAKE_VERSION = "2"
 _ENTRY_SUFFIX = ".npz"
 
 
@@ -41,7 +41,8 @@ def _key_and_inputs(geometry, occluders, settings):
     chosen = () if resolved.bake_alone else occluders
     corners = occluder_triangles(geometry, chosen, resolved.ao_distance + resolved.offset)
     digest = hashlib.sha256()
-    digest.update(f"usdwear-bake:{BAKE_VERSION};{astuple(resolved)!r};".encode())
+    # the code's digest, not a version bumped by hand: any change to a bake kernel misses
+    digest.update(f"usdwear-bake:{code_digest(BAKE_CODE)};{astuple(resolved)!r};".encode())
     for name in ("points", "triangles", "uvs", "normals", "object_points", "up_axis"):
         _hash_array(digest, name, getattr(geometry, name))
     digest.update(f"meters_per_unit:{float(geometry.meters_per_unit)!r};".encode())
@@ -128,9 +129,13 @@ class BakeCache:
         geometry: MeshGeometry,
         occluders: Sequence[MeshGeometry] = (),
         settings: BakeSettings = None,
+        *,
+        workers: int | None = None,
     ) -> tuple[BakedMaps, bool]:
         """Cached maps of these inputs, baking (and storing) them on a miss.
 
+        ``workers`` are the ray-tracing threads of a bake (see :func:`usdwear.bake.bake_mesh`);
+        they change no byte of the maps, so they are not part of the key.
         Returns ``(maps, hit)``; ``hit`` is True when nothing was baked.
         """
         settings = BakeSettings() if settings is None else settings
@@ -139,6 +144,6 @@ class BakeCache:
         if cached is not None:
             log.debug("%s: bake cache hit %s", geometry.prim_path, key[:12])
             return cached, True
-        maps = bake_resolved(geometry, corners, resolved)
+        maps = bake_resolved(geometry, corners, resolved, workers=workers)
         self.store(key, maps)
         return maps, False

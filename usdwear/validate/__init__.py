@@ -6,9 +6,14 @@ Public API::
     report = validate_file("shot.usda", strict=True)      # source (+ shot.wear.usda if present)
     findings = validate_stage(stage, codes=["WearMissingUVs"])
 
-Rules live in :mod:`~usdwear.validate.rules`, their registration in USD's
-``UsdValidation.ValidationRegistry`` (keyword ``usdwear``) and the variant-by-variant runner
-in :mod:`~usdwear.validate.registry`, reports in :mod:`~usdwear.validate.report`.
+Rules live in :mod:`~usdwear.validate.rules` (gathered from ``settings_rules``,
+``usage_rules``, ``geometry_rules``, ``output_rules`` and ``texture_rules``, named after what
+they check; :mod:`~usdwear.validate.findings` and :mod:`~usdwear.validate.facts` are what they
+share), their registration in USD's ``UsdValidation.ValidationRegistry`` (keyword ``usdwear``)
+and the variant-by-variant runner in :mod:`~usdwear.validate.registry`, reports in
+:mod:`~usdwear.validate.report`. What ``process`` writes is checked by
+:mod:`usdwear.output.contract` and :mod:`usdwear.pipeline.provenance`, never by names of
+validate's own.
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from usdwear.output import contract
+from usdwear.usd.stage_io import open_stage
+from usdwear.validate.findings import Finding, Rule
 from usdwear.validate.registry import (
     KEYWORD,
     builtin_validator_names,
@@ -25,7 +33,7 @@ from usdwear.validate.registry import (
     validator_name,
 )
 from usdwear.validate.report import Report
-from usdwear.validate.rules import RULES, USDWEAR_KEY, Finding, Rule
+from usdwear.validate.rules import RULES
 
 __all__ = [
     "KEYWORD",
@@ -45,14 +53,12 @@ __all__ = [
 def overlay_beside(path: str | os.PathLike) -> Path | None:
     """The overlay ``usdwear process`` writes for a source stage, if it exists.
 
-    That is ``usdwear.pipeline.default_overlay_path``: the same suffix as the source
+    That is :func:`usdwear.output.contract.default_overlay_path`: the same suffix as the source
     (``cube.usd`` -> ``cube.wear.usd``, ``shot.usdc`` -> ``shot.wear.usdc``). None when there is
     no such file, or when it is ``path`` itself.
     """
-    from usdwear.pipeline import default_overlay_path
-
     path = Path(path)
-    candidate = default_overlay_path(path)
+    candidate = contract.default_overlay_path(path)
     if not candidate.is_file() or os.path.realpath(candidate) == os.path.realpath(path):
         return None
     return candidate
@@ -80,13 +86,11 @@ def validate_file(
     KeyError
         ``codes`` names an unknown rule.
     """
-    from usdwear.usd.stage_io import open_stage
-
     path = Path(path)
     stage = open_stage(path)
     targets = [(path, stage)]
     overlay = overlay_beside(path)
-    if overlay is not None and USDWEAR_KEY not in stage.GetRootLayer().customLayerData:
+    if overlay is not None and contract.PROVENANCE_KEY not in stage.GetRootLayer().customLayerData:
         targets.append((overlay, open_stage(overlay)))
     label_files = len(targets) > 1
     merged: dict[tuple, Finding] = {}

@@ -12,6 +12,11 @@ import textwrap
 from pathlib import Path
 
 from usdwear.atomic import replacing
+from usdwear.errors import StageError
+from usdwear.validate import validate_file
+from usdwear.validate.registry import builtin_validator_names, register_validators
+from usdwear.validate.report import FORMATTERS
+from usdwear.validate.rules import RULES
 
 EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
 
@@ -55,8 +60,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _list_rules() -> str:
-    from usdwear.validate import RULES, builtin_validator_names
-
     lines = []
     for rule in RULES.values():
         lines.append(f"{rule.code} ({rule.severity})")
@@ -104,10 +107,6 @@ def _usage(message: str) -> int:
 
 def run(args) -> int:
     """Run ``usdwear validate`` for parsed ``args``; the exit code."""
-    from usdwear.errors import StageError
-    from usdwear.validate import RULES, builtin_validator_names, register_validators
-    from usdwear.validate.report import FORMATTERS
-
     register_validators()
     if args.output:
         problem = _output_problem(args.output)
@@ -125,8 +124,6 @@ def run(args) -> int:
             return _usage(
                 f"unknown rule {unknown[0]!r}; 'usdwear validate --list-rules' lists them"
             )
-    from usdwear.validate import validate_file
-
     try:
         report = validate_file(
             args.stage,
@@ -151,9 +148,10 @@ def run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m usdwear.validate.command``) until cli.py registers it."""
-    import usdwear  # noqa: F401  (registers the schema before any stage opens)
+    """Stand-alone entry (``python -m usdwear.validate.command``) until cli.py registers it.
 
+    Importing this module imported ``usdwear`` first, which registered the schema before any
+    stage opens."""
     parser = argparse.ArgumentParser(prog="usdwear")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)

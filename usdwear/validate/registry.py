@@ -30,8 +30,9 @@ from dataclasses import dataclass, field
 from pxr import Sdf, Tf, Usd, UsdUtils, UsdValidation
 
 from usdwear.schema import settings as wear_settings
-from usdwear.validate import rules as wear_rules
-from usdwear.validate.rules import ERROR, INFO, WARNING, Finding, Rule, StageFacts
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
+from usdwear.validate.rules import RULES
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +87,7 @@ def _stage_validator(rule: Rule):
         try:
             findings = rule.run(_facts_for(stage))
         except Exception as error:  # rule.run already catches; this guards the facts
-            findings = [wear_rules.rule_failure(rule.code, error)]
+            findings = [rule_failure(rule.code, error)]
         return [_to_error(stage, finding) for finding in findings]
 
     return validate
@@ -113,7 +114,7 @@ def register_rule(rule: Rule, registry: UsdValidation.ValidationRegistry | None 
 def register_validators(rules: Iterable[Rule] | None = None) -> list[str]:
     """Register every usdwear rule with USD (idempotent); the names of all usdwear validators."""
     registry = UsdValidation.ValidationRegistry()
-    chosen = list(rules) if rules is not None else list(wear_rules.RULES.values())
+    chosen = list(rules) if rules is not None else list(RULES.values())
     for rule in chosen:
         register_rule(rule, registry)
     return [validator_name(rule.code) for rule in chosen]
@@ -139,7 +140,7 @@ def _site_path(site: UsdValidation.ValidationErrorSite) -> str:
     if site.IsPrim():
         return str(site.GetPrim().GetPath())
     layer = site.GetLayer()
-    return layer.identifier if layer else wear_rules.STAGE_SITE
+    return layer.identifier if layer else STAGE_SITE
 
 
 def _severity(error: UsdValidation.ValidationError) -> str:
@@ -157,7 +158,7 @@ def _from_error(error: UsdValidation.ValidationError) -> list[Finding]:
     ours = name.startswith(NAME_PREFIX)
     code = str(error.GetName()) if ours else str(error.GetIdentifier())
     rule = name[len(NAME_PREFIX) :] if ours else name
-    sites = [_site_path(site) for site in error.GetSites()] or [wear_rules.STAGE_SITE]
+    sites = [_site_path(site) for site in error.GetSites()] or [STAGE_SITE]
     return [Finding(path, code, str(error.GetMessage()), _severity(error), rule) for path in sites]
 
 
@@ -212,7 +213,7 @@ def _run_pass(
         errors = context.Validate(facts.stage)
     except (Tf.ErrorException, RuntimeError, Exception) as error:
         # a foreign Python validator that does not catch its own exceptions
-        return [wear_rules.rule_failure(", ".join(names) or "UsdValidation", error)]
+        return [rule_failure(", ".join(names) or "UsdValidation", error)]
     finally:
         _ActiveFacts.facts = None
         for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
@@ -351,12 +352,12 @@ def validate_stage(
 def _validator_names(codes: Sequence[str] | None, *, builtins: bool) -> list[str]:
     register_validators()
     if codes is None:
-        names = [validator_name(code) for code in wear_rules.RULES]
+        names = [validator_name(code) for code in RULES]
         return names + (builtin_validator_names() if builtins else [])
     known_builtins = set(builtin_validator_names())
     names = []
     for code in codes:
-        if code in wear_rules.RULES:
+        if code in RULES:
             names.append(validator_name(code))
         elif code in known_builtins:
             names.append(code)

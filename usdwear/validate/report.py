@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from usdwear.validate.rules import ERROR, INFO, STAGE_SITE, WARNING, Finding
+from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding
 
 #: name of the JUnit ``testsuites`` element
 JUNIT_SUITE = "usdwear.validate"

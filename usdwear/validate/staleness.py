@@ -1,13 +1,17 @@
 """Why a generated material is stale: what changed since ``usdwear process`` made it.
 
-A material records only the sha256 ``inputsHash`` of its inputs (``usdwear.pipeline.inputs_hash``:
-pipeline version, bake key, wear settings, usage scale, usage map bytes, ``primvars:wear:usage``,
-texture format, resolution) and the options it was made with, so the cause of a mismatch is
-named from what can be checked now, in this order:
+A material records the sha256 ``inputsHash`` of its inputs
+(:func:`usdwear.pipeline.provenance.inputs_record`: the digest of usdwear's derivation code,
+the digest of the look's numbers, bake key, wear settings, usage scale, usage map bytes,
+``primvars:wear:usage``, texture format, resolution) and the options it was made with, so the
+cause of a mismatch is named from what can be checked now, in this order:
 
-1. the recorded ``inputsRecord`` (the JSON of the record the hash was taken of,
-   ``usdwear.pipeline.inputs_record``; overlays written before it was recorded lack it):
-   compared entry by entry, so the changed setting is named with its old and new value;
+1. the recorded inputs record (``contract.INPUTS_RECORD_KEY``: the JSON of the record the hash
+   was taken of; overlays written before it was recorded lack it): compared entry by entry, so
+   the changed setting is named with its old and new value, a changed ``look`` digest as the
+   look's numbers (:data:`LOOK`) and a changed ``code`` digest as usdwear's derivation code
+   (:data:`PIPELINE`; a record from before the code was digested holds a hand-bumped
+   ``pipeline`` version instead);
 2. the usage map the story reads: modified after the textures were written (file times), or
    authored since (the recorded hash is that of the current inputs without a usage map);
 3. the bake: when the overlay's bake cache holds an entry for the current bake key, the
@@ -29,21 +33,23 @@ from pathlib import Path
 
 from pxr import Usd, UsdShade
 
+from usdwear.cache.bake import BakeCache
+from usdwear.output import contract
+from usdwear.pipeline import provenance
+from usdwear.pipeline.tasks import ProcessOptions, cache_directory
 from usdwear.schema import settings as wear_settings
+from usdwear.version import __version__
 
 #: cause codes, in the order they are looked for
-USAGE_MAP, USAGE_PRIMVAR, SETTINGS, GEOMETRY, PIPELINE, UNKNOWN = (
+USAGE_MAP, USAGE_PRIMVAR, SETTINGS, GEOMETRY, LOOK, PIPELINE, UNKNOWN = (
     "usage_map",
     "usage_primvar",
     "settings",
     "geometry",
+    "look",
     "pipeline",
     "unknown",
 )
-#: key of the (optional) recorded inputs record in the material's ``customData.usdwear``
-RECORD_KEY = "inputsRecord"  # = usdwear.pipeline.INPUTS_RECORD_KEY
-#: texture shaders whose files tell when the material's textures were written
-_TEXTURE_SHADERS = ("BaseColor", "Roughness", "Normal", "Occlusion")
 #: settings that change the bake (the rest change only the derivation from it)
 _BAKE_FIELDS = ("resolution", "ao_distance", "seed", "bake_alone")
 
@@ -68,31 +74,21 @@ class _Inputs:
     bake_key: str
 
 
-def inputs_record(mesh: Usd.Prim, story: str, options, scene: list) -> _Inputs:
-    """The record ``usdwear.pipeline.inputs_hash`` hashes (``pipeline.current_inputs``), for
-    the current stage.
+def _inputs(mesh: Usd.Prim, story: str, current: provenance.CurrentInputs) -> _Inputs:
+    """The record ``process`` hashes (:func:`provenance.current_inputs`) for the stage now.
 
     Plus ``mesh_bake``: the bake key of the mesh alone (no occluders), which is not hashed but
     tells the mesh's own geometry from its neighbours' (``process`` records it too).
     """
-    from usdwear import pipeline
-
-    current = pipeline.current_inputs(mesh, story, options=options, scene=scene)
     chosen = current.task.stories[story]
     return _Inputs(
         dict(current.record, mesh_bake=current.mesh_bake_key),
-        pipeline.record_digest(current.record),
+        provenance.record_digest(current.record),
         _usage_attribute(mesh, story),
         chosen.usage_map_authored,
         chosen.usage_map,
         current.bake_key,
     )
-
-
-def _digest(record: dict) -> str:
-    from usdwear.pipeline import record_digest
-
-    return record_digest(record)
 
 
 def _usage_attribute(prim: Usd.Prim, story: str) -> str:
@@ -108,8 +104,8 @@ def _usage_attribute(prim: Usd.Prim, story: str) -> str:
 def _written_ns(material: UsdShade.Material) -> int | None:
     """When the material's textures were written (the oldest file), in ns; None if unknown."""
     times = []
-    for name in _TEXTURE_SHADERS:
-        shader = UsdShade.Shader(material.GetPrim().GetChild(name))
+    for wiring in contract.WIRING.values():
+        shader = UsdShade.Shader(material.GetPrim().GetChild(wiring.shader))
         value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
         if value is None or not value.resolvedPath:
             continue
@@ -171,17 +167,38 @@ def _from_record(recorded: dict, current: dict, story: str) -> StaleCause | None
         else:
             found.append((GEOMETRY, "the mesh's geometry (points, topology, UVs, normals or "
                                     "transform) changed"))  # fmt: skip
-    if recorded.get("pipeline") != current["pipeline"]:
+    if "look" in recorded and recorded["look"] != current["look"]:
+        found.append(
+            (
+                LOOK,
+                f"the look's numbers changed (look digest {_short(recorded['look'])} -> "
+                f"{_short(current['look'])})",
+            )
+        )
+    if "code" not in recorded:
+        # a record of a usdwear that versioned its derivation by hand
         found.append(
             (
                 PIPELINE,
                 f"usdwear's derivation changed (pipeline version {recorded.get('pipeline')} -> "
-                f"{current['pipeline']})",
+                f"code digest {_short(current['code'])})",
+            )
+        )
+    elif recorded["code"] != current["code"]:
+        found.append(
+            (
+                PIPELINE,
+                f"usdwear's derivation code changed (code digest {_short(recorded['code'])} -> "
+                f"{_short(current['code'])})",
             )
         )
     if not found:
         return None
     return StaleCause(found[0][0], "; ".join(detail for _, detail in found))
+
+
+def _short(digest) -> str:
+    return str(digest)[: contract.HASH_CHARS]
 
 
 def _value(value) -> str:
@@ -194,16 +211,12 @@ def _value(value) -> str:
 
 def _bake_cached(stage: Usd.Stage, key: str) -> bool | None:
     """Whether the overlay's bake cache has an entry for ``key``; None: no cache to ask."""
-    from usdwear.pipeline import ProcessOptions, cache_directory
-
     overlay = stage.GetRootLayer().realPath
     if not overlay:
         return None
     folder = cache_directory(ProcessOptions(), Path(overlay))
     if not folder.is_dir():
         return None
-    from usdwear.cache.bake import BakeCache
-
     entry = BakeCache(folder).path_for(key)  # the folder exists: nothing is created
     if entry.is_file():
         return True
@@ -219,52 +232,56 @@ def stale_cause(
     story: str,
     material: UsdShade.Material,
     data: dict,
-    options,
+    options: ProcessOptions,
     scene: list,
+    *,
+    current: provenance.CurrentInputs | None = None,
 ) -> StaleCause:
     """What changed since ``process`` made ``material`` (whose recorded hash no longer
-    matches ``expected_inputs_hash(mesh, story, options=options)``). Never raises for content
-    problems; ``unknown`` when nothing can be told."""
-    import usdwear
-
+    matches ``expected_inputs_hash(mesh, story, options=options)``). ``current``: the
+    :func:`provenance.current_inputs` of ``mesh`` in ``story`` with ``options`` when the
+    caller has them (else computed here). Never raises for content problems; ``unknown`` when
+    nothing can be told."""
     recorded_hash = data.get("inputsHash")
     try:
-        current = inputs_record(mesh, story, options, scene)
+        if current is None:
+            current = provenance.current_inputs(mesh, story, options=options, scene=scene)
+        inputs = _inputs(mesh, story, current)
     except Exception:  # the input rules report unreadable inputs; name no cause from them
-        current = None
-    usable = current is not None
+        inputs = None
+    usable = inputs is not None
     if usable:
-        text = data.get(RECORD_KEY)
+        text = data.get(contract.INPUTS_RECORD_KEY)
         try:
             recorded = json.loads(text) if isinstance(text, str) else None
         except ValueError:
             recorded = None
         if isinstance(recorded, dict):
-            found = _from_record(recorded, current.record, story)
+            found = _from_record(recorded, inputs.record, story)
             if found is not None:
                 return found
     written = _written_ns(material)
-    usage = current.usage_path if current else None
+    usage = inputs.usage_path if inputs else None
     if usage and written is not None and os.path.isfile(usage):
         modified = os.stat(usage).st_mtime_ns
         if modified > written:
             return StaleCause(
                 USAGE_MAP,
-                f"the usage map {current.usage_attribute} = @{current.usage_authored}@ was "
+                f"the usage map {inputs.usage_attribute} = @{inputs.usage_authored}@ was "
                 f"modified ({_show_time(modified)}) after process wrote the textures "
                 f"({_show_time(written)})",
             )
     if usable and usage:
-        without = dict(current.record, usage_map="none")
+        without = dict(inputs.record, usage_map="none")
         without.pop("mesh_bake", None)
-        if _digest(without) == recorded_hash:
+        if provenance.record_digest(without) == recorded_hash:
             return StaleCause(
                 USAGE_MAP,
-                f"{current.usage_attribute} = @{current.usage_authored}@ was authored after "
+                f"{inputs.usage_attribute} = @{inputs.usage_authored}@ was authored after "
                 "process ran (the story read no usage map then)",
             )
     if usable:
-        cached = _bake_cached(mesh.GetStage(), current.bake_key)
+        cached = _bake_cached(mesh.GetStage(), inputs.bake_key)
         if cached is True:
             return StaleCause(
                 SETTINGS,
@@ -281,10 +298,10 @@ def stale_cause(
                 "aoDistance, seed, bakeAlone) changed",
             )
     version = data.get("version")
-    if version and version != usdwear.__version__:
+    if version and version != __version__:
         return StaleCause(
             PIPELINE,
-            f"the material was written by usdwear {version}, this is {usdwear.__version__} "
+            f"the material was written by usdwear {version}, this is {__version__} "
             "(its derivation may differ)",
         )
     return StaleCause(

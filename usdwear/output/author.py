@@ -1,0 +1,214 @@
+"""Authoring the overlay layer, and reading back what an overlay on disk recorded.
+
+The overlay sublayers the source and holds only usdwear's opinions: on every wear root a
+``wearStory`` variant set, inside each story variant the materials and the collection bindings
+that make them win over the source's own bindings (see USD_NOTES: local opinions beat variant
+opinions, a ``strongerThanDescendants`` collection binding inside the variant does not lose).
+Authored through a stage on the bare layer (no source composed in): only overs are written.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import NamedTuple
+
+from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+
+from usdwear.output import contract
+from usdwear.schema import settings as wear_settings
+from usdwear.version import __version__
+
+log = logging.getLogger(__name__)
+
+
+class PriorRecord(NamedTuple):
+    """What an existing overlay's material says about one (mesh, story)."""
+
+    inputs_hash: str
+    textures: dict
+    uv_set: str
+    options: dict
+    record: str = ""
+
+
+def overlay_on_disk(overlay: Path) -> Sdf.Layer | None:
+    """The existing overlay, read afresh (``FindOrOpen`` could return a layer cached by an
+    earlier run in this process); None if there is none."""
+    return Sdf.Layer.OpenAsAnonymous(str(overlay)) if Path(overlay).is_file() else None
+
+
+def recorded_keep_instances(layer: Sdf.Layer | None) -> bool:
+    """Whether an existing overlay layer was written with ``keep_instances`` (False if none)."""
+    data = dict(layer.customLayerData).get(contract.PROVENANCE_KEY, {}) if layer else {}
+    return bool(dict(data).get("keepInstances", False))
+
+
+def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorRecord]:
+    """(mesh path, story) -> PriorRecord of every material an existing overlay layer holds."""
+    if layer is None:
+        return {}
+    records = {}
+
+    def visit(path):
+        spec = layer.GetObjectAtPath(path)
+        if isinstance(spec, Sdf.PrimSpec) and spec.typeName == "Material":
+            data = dict(spec.customData).get(contract.PROVENANCE_KEY)
+            if data and "inputsHash" in data and "textures" in data:
+                reader = layer.GetPrimAtPath(path.AppendChild(contract.TEXCOORD_READER))
+                varname = reader.attributes.get("inputs:varname") if reader else None
+                records[(data["mesh"], data["story"])] = PriorRecord(
+                    data["inputsHash"],
+                    dict(data["textures"]),
+                    str(varname.default) if varname is not None else "",
+                    dict(data.get("options", {})),
+                    str(data.get(contract.INPUTS_RECORD_KEY, "")),
+                )
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return records
+
+
+def author_material(
+    stage: Usd.Stage, material_path: str, uv_set: str, textures: dict, meta: dict, exr: bool
+) -> UsdShade.Material:
+    """One wear material: a UsdPreviewSurface reading the four textures (``./`` paths)
+    through a ``UsdPrimvarReader_float2`` of ``uv_set``, wired by :data:`contract.WIRING`."""
+    material = UsdShade.Material.Define(stage, material_path)
+    material.GetPrim().SetCustomDataByKey(contract.PROVENANCE_KEY, meta)
+    surface = UsdShade.Shader.Define(stage, f"{material_path}/{contract.SURFACE_SHADER}")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    surface.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(0)
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    reader = UsdShade.Shader.Define(stage, f"{material_path}/{contract.TEXCOORD_READER}")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_set)
+    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+    for channel, wiring in contract.WIRING.items():
+        tex = UsdShade.Shader.Define(stage, f"{material_path}/{wiring.shader}")
+        tex.CreateIdAttr("UsdUVTexture")
+        tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(textures[channel]))
+        space = wiring.color_space_exr if exr else wiring.color_space_png
+        tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(space)
+        tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(contract.WRAP)
+        tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set(contract.WRAP)
+        tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+        if channel == "normal" and not exr:
+            tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_PNG_SCALE)
+            tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_PNG_BIAS)
+        out = tex.CreateOutput(wiring.output, wiring.output_type)
+        surface.CreateInput(wiring.surface_input, wiring.input_type).ConnectToSource(out)
+    return material
+
+
+def source_sublayer_path(source: Path, overlay: Path) -> str:
+    """The overlay's sublayer path to ``source``: relative, lexical (as USD anchors it:
+    resolving symlinks would point it elsewhere once applied to the overlay's own folder)."""
+    relative = os.path.relpath(os.path.abspath(source), os.path.dirname(os.path.abspath(overlay)))
+    relative = Path(relative).as_posix()
+    return relative if relative.startswith("../") else "./" + relative
+
+
+def author_overlay(
+    source_layer: Sdf.Layer,
+    source: Path | None,
+    overlay: Path,
+    roots: list,
+    records: dict,
+    *,
+    keep_instances: bool = False,
+) -> Sdf.Layer:
+    """Build the overlay layer in memory (the caller writes it, atomically).
+
+    ``source_layer``: the source stage's root layer (its metadata is copied); ``source``: its
+    file, sublayered by a relative path (None for an anonymous root layer: the overlay then
+    sublayers nothing and the caller inserts it into its own layer stack).
+    ``roots``: ``usdwear.pipeline.RootTask`` values. ``records``: (mesh path, story) ->
+    ``usdwear.pipeline.StoryResult`` with texture paths relative to the overlay and the
+    process options it was made with; a (mesh, story) without one keeps its authored look.
+    """
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    UsdUtils.CopyLayerMetadata(source_layer, layer)
+    layer.subLayerPaths.clear()
+    rel_source = source_sublayer_path(source, overlay) if source is not None else None
+    provenance = {"version": __version__, "source": rel_source or ""}
+    if keep_instances:
+        provenance["keepInstances"] = True  # partial runs later keep what this one chose
+    layer.customLayerData = {contract.PROVENANCE_KEY: provenance}
+    # authored without the source composed in: only overs are written, and an anonymous layer
+    # would resolve the relative sublayer against the working directory
+    stage = Usd.Stage.Open(layer)
+    for root in roots:
+        _author_root(stage, root, records)
+    # close the stage before adding the sublayer: an open stage would recompose and try to
+    # resolve the relative path against the anonymous layer
+    del stage
+    if rel_source is not None:
+        layer.subLayerPaths.append(rel_source)
+    return layer
+
+
+def _author_root(stage: Usd.Stage, root, records: dict) -> None:
+    prim = stage.OverridePrim(root.path)
+    for path in root.instances:
+        # a local opinion, outside the variant set: a variant is weaker than the source's
+        # own instanceable = true on the same prim and could not turn it off
+        stage.OverridePrim(path).SetInstanceable(False)
+        log.info("<%s>: de-instanced so its meshes can take their wear materials", path)
+    vset = prim.GetVariantSets().AddVariantSet(wear_settings.VARIANT_SET)
+    for name in [wear_settings.NONE_STORY, *root.stories]:
+        vset.AddVariant(name)
+    for story in root.stories:
+        vset.SetVariantSelection(story)
+        with vset.GetVariantEditContext():
+            UsdGeom.Scope.Define(stage, contract.materials_scope(root.path))
+            UsdGeom.Scope.Define(stage, f"{contract.materials_scope(root.path)}/{story}")
+            binding_api = UsdShade.MaterialBindingAPI.Apply(prim)
+            for task in root.meshes:
+                result = records.get((task.mesh_path, story))
+                if result is not None:
+                    _author_binding(stage, prim, binding_api, root, task, story, result)
+    vset.SetVariantSelection(
+        root.default_story
+        if root.default_story in root.stories
+        else (root.stories[0] if root.stories else wear_settings.NONE_STORY)
+    )
+
+
+def _author_binding(stage, prim, binding_api, root, task, story: str, result) -> None:
+    meta = {
+        "inputsHash": result.inputs_hash,
+        **({contract.INPUTS_RECORD_KEY: result.record} if result.record else {}),
+        "story": story,
+        "mesh": task.mesh_path,
+        "version": __version__,
+        "textures": result.textures,
+        "options": result.options,
+    }
+    textures = {c: "./" + p for c, p in result.textures.items()}
+    exr = any(p.endswith(".exr") for p in textures.values())
+    material = author_material(
+        stage,
+        contract.material_path(root.path, story, task.mesh_id),
+        result.uv_set,
+        textures,
+        meta,
+        exr,
+    )
+    name = contract.collection_name(task.mesh_id)
+    collection = Usd.CollectionAPI.Apply(prim, name)
+    collection.CreateIncludesRel().SetTargets([Sdf.Path(task.mesh_path)])
+    collection.CreateExpansionRuleAttr(Usd.Tokens.expandPrims)
+    # every purpose: a renderer asking for "preview" (Storm) or "full" falls back to
+    # allPurpose only where no binding of its own purpose exists, so a source's direct
+    # preview/full binding would beat an allPurpose one
+    for purpose in contract.MATERIAL_PURPOSES:
+        binding_api.Bind(
+            collection,
+            material,
+            bindingName=name,
+            bindingStrength=UsdShade.Tokens.strongerThanDescendants,
+            materialPurpose=purpose,
+        )

@@ -1,0 +1,167 @@
+"""The output contract of ``usdwear process``, defined once: names, keys and wiring.
+
+Everything a reader of the output needs to know about its shape lives here — where the
+overlay and its textures go, how materials, collections and texture files are named, which
+``customData`` keys hold the provenance, and how the four texture channels are wired into a
+UsdPreviewSurface. :mod:`usdwear.output.author` writes by it, :mod:`usdwear.validate` checks
+by it; neither spells a name of its own. See ``docs/output_contract.md``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from pathlib import Path, PurePosixPath
+from typing import NamedTuple
+
+from pxr import Sdf, UsdShade
+
+# --- provenance keys -------------------------------------------------------------------------
+#: key of usdwear's dictionary in ``customLayerData`` (overlay) and ``customData`` (materials)
+PROVENANCE_KEY = "usdwear"
+#: key of the inputs record (JSON) in a material's ``customData.usdwear``
+INPUTS_RECORD_KEY = "inputsRecord"
+
+# --- prims -------------------------------------------------------------------------------------
+#: scope under each wear root holding one scope of materials per story
+MATERIALS_SCOPE = "WearMaterials"
+#: prefix of the collection (and binding) names on a wear root, one per wear mesh
+COLLECTION_PREFIX = "wear_"
+#: name of the primvar reader inside each wear material
+TEXCOORD_READER = "TexCoordReader"
+SURFACE_SHADER = "PreviewSurface"
+#: material purposes the wear binding is authored for (UsdShade's standard three)
+MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
+
+# --- texture files -----------------------------------------------------------------------------
+#: channel name -> (texture kind for usdwear.textures, PNG bit depth)
+TEXTURE_CHANNELS = {
+    "baseColor": ("color", 8),
+    "roughness": ("data", 8),
+    "normal": ("normal", 16),
+    "occlusion": ("data", 8),
+}
+#: hex digits of the inputs hash in a texture's name
+HASH_CHARS = 12
+#: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
+TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr)$")
+#: in a texture folder: the shared ``flock`` of every run writing into it
+ACTIVE_LOCK = ".active.lock"
+#: the bake and pattern caches' folder inside a texture folder (default location)
+CACHE_FOLDER = ".cache"
+#: suffixes of the layers an overlay (or a sibling overlay) may have
+LAYER_SUFFIXES = (".usda", ".usdc", ".usd")
+
+
+class Wiring(NamedTuple):
+    """How one texture channel reaches the UsdPreviewSurface."""
+
+    shader: str  # UsdUVTexture prim name inside the material
+    surface_input: str
+    input_type: Sdf.ValueTypeName
+    output: str  # UsdUVTexture output
+    output_type: Sdf.ValueTypeName
+    #: ``sourceColorSpace`` for PNG (sRGB-encoded colour) and for EXR (linear)
+    color_space_png: str
+    color_space_exr: str
+
+
+_T = Sdf.ValueTypeNames
+#: channel -> its wiring into the surface
+WIRING = {
+    "baseColor": Wiring("BaseColor", "diffuseColor", _T.Color3f, "rgb", _T.Float3, "sRGB", "raw"),
+    "roughness": Wiring("Roughness", "roughness", _T.Float, "r", _T.Float, "raw", "raw"),
+    "normal": Wiring("Normal", "normal", _T.Normal3f, "rgb", _T.Float3, "raw", "raw"),
+    "occlusion": Wiring("Occlusion", "occlusion", _T.Float, "r", _T.Float, "raw", "raw"),
+}
+#: 8/16-bit PNG normal maps store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
+NORMAL_PNG_SCALE = (2.0, 2.0, 2.0, 1.0)
+NORMAL_PNG_BIAS = (-1.0, -1.0, -1.0, 0.0)
+#: wrap mode of every wear texture (authored explicitly: the defaults differ between readers)
+WRAP = "clamp"
+
+# --- names -------------------------------------------------------------------------------------
+_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
+
+
+def path_id(path) -> str:
+    """An identifier- and file-name-safe id of a prim path: ``/A/B`` -> ``A__B``."""
+    return _UNSAFE.sub("_", str(path).strip("/").replace("/", "__")) or "root"
+
+
+def mesh_ids(root_path, mesh_paths: Iterable) -> dict[str, str]:
+    """mesh path -> its id under ``root_path``, for every wear mesh of one root, in order.
+
+    Ids are given over *every* mesh of the root (so ``--only`` cannot change them); paths that
+    differ only in unsafe characters get ``_`` appended until unique.
+    """
+    root = Sdf.Path(str(root_path))
+    taken: set[str] = set()
+    ids = {}
+    for path in mesh_paths:
+        mesh_id = path_id(Sdf.Path(str(path)).MakeRelativePath(root))
+        while mesh_id in taken:
+            mesh_id += "_"
+        taken.add(mesh_id)
+        ids[str(path)] = mesh_id
+    return ids
+
+
+def default_overlay_path(source: Path) -> Path:
+    """``shot.usda`` -> ``shot.wear.usda`` beside it."""
+    source = Path(source)
+    return source.with_name(source.stem + ".wear" + source.suffix)
+
+
+def texture_folder_name(overlay: Path) -> str:
+    """``shot.wear.usda`` -> ``shot_wear`` (the folder beside the overlay)."""
+    stem = Path(overlay).stem
+    stem = stem[: -len(".wear")] if stem.endswith(".wear") else stem
+    return stem + "_wear"
+
+
+def texture_folder(overlay: Path) -> Path:
+    """The folder beside ``overlay`` its textures go into."""
+    overlay = Path(overlay)
+    return overlay.parent / texture_folder_name(overlay)
+
+
+def texture_extension(texture_format: str) -> str:
+    return "exr" if texture_format == "exr" else "png"
+
+
+def texture_paths(
+    root_id: str, story: str, mesh_id: str, digest: str, texture_format: str
+) -> dict[str, str]:
+    """channel -> path relative to the texture folder, content-addressed by ``digest``."""
+    ext = texture_extension(texture_format)
+    short = digest[:HASH_CHARS]
+    return {
+        channel: f"{root_id}/{story}/{mesh_id}.{short}.{channel}.{ext}"
+        for channel in TEXTURE_CHANNELS
+    }
+
+
+def is_texture_path(path: str) -> bool:
+    """True for a path usdwear itself names (``.../<mesh_id>.<hash12>.<channel>.<ext>``),
+    relative and without ``..``. A matching name is not proof usdwear wrote the file."""
+    parts = PurePosixPath(path).parts
+    return (
+        ".." not in parts
+        and not PurePosixPath(path).is_absolute()
+        and bool(TEXTURE_NAME.match(parts[-1] if parts else ""))
+    )
+
+
+def materials_scope(root_path: str) -> str:
+    return f"{root_path}/{MATERIALS_SCOPE}"
+
+
+def material_path(root_path: str, story: str, mesh_id: str) -> str:
+    """Path of the wear material of one mesh in one story."""
+    return f"{materials_scope(root_path)}/{story}/{mesh_id}"
+
+
+def collection_name(mesh_id: str) -> str:
+    """Name of the collection (and of its binding) on the wear root for one mesh."""
+    return COLLECTION_PREFIX + mesh_id

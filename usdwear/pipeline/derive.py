@@ -1,0 +1,124 @@
+"""Phase 3, derive: a (mesh, story)'s usage and its PBR channels, from arrays only.
+
+The usage map arrives as pixels (``usdwear.textures`` reads it, in the run phase); the bake
+maps and the story-independent patterns come from the caches. Nothing here touches a file.
+A kernel error names the kernel's parameter; here it becomes the schema attribute the artist
+set (``pattern_scale`` -> ``wear:patternScale``) on the mesh it came from.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+
+import numpy as np
+
+from usdwear.errors import SettingError
+from usdwear.layer import derive as layer_derive
+from usdwear.layer import normal_from_height, story_channels
+from usdwear.pipeline.tasks import MeshTask
+from usdwear.schema import settings as wear_settings
+from usdwear.wear.masks import WearParameters
+from usdwear.wear.usage import UsageInputError, remap_usage, usage_from_corners
+
+log = logging.getLogger(__name__)
+
+#: kernel parameter -> the schema attribute it comes from
+KERNEL_ATTRIBUTES = {
+    "under_material": "wear:underMaterial",
+    "paint_color": "wear:paintColor",
+    "stairs": "wear:stairs",
+    "pattern_scale": "wear:patternScale",
+    "seed": "wear:seed",
+    "min_usage": "wear:minUsage",
+    "max_usage": "wear:maxUsage",
+    "usage": "wear:usageMap",
+    "painted": "wear:usageMap",
+}
+
+
+def as_setting_error(task: MeshTask, error: UsageInputError) -> SettingError:
+    """A kernel's error restated for the artist: prim, attribute, value, requirement."""
+    attribute = KERNEL_ATTRIBUTES.get(error.argument, error.argument)
+    return SettingError(task.mesh_path, attribute, error.value, error.requirement)
+
+
+def wear_parameters(task: MeshTask) -> WearParameters:
+    """The wear kernels' parameters of one mesh, from its effective settings."""
+    s = task.settings
+    try:
+        return WearParameters(
+            under_material=s.under_material,
+            paint_color=s.paint_color,
+            stairs=s.stairs,
+            pattern_scale=s.pattern_scale,
+            seed=s.seed,
+            look=task.look,
+        )
+    except UsageInputError as error:
+        raise as_setting_error(task, error) from error
+
+
+def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) -> np.ndarray:
+    """Usage in [0, 1] per texel for one story.
+
+    ``painted``: the story's usage map as read (N, N) float32, or None. Without one the
+    mesh's ``primvars:wear:usage`` is rasterised; without that, the mesh is untouched (0).
+    """
+    if painted is None and task.geometry.corner_usage is not None:
+        painted = usage_from_corners(task.geometry.corner_usage, maps)
+    elif painted is None:
+        log.warning(
+            "<%s> has no usage map and no %s primvar in story %s: treated as untouched (usage 0)",
+            task.mesh_path,
+            wear_settings.USAGE_PRIMVAR,
+            story,
+        )
+        painted = np.zeros((maps.resolution, maps.resolution), np.float32)
+    try:
+        return remap_usage(
+            painted,
+            min_usage=task.settings.min_usage,
+            max_usage=task.settings.max_usage,
+            usage_scale=task.stories[story].usage_scale,
+        )
+    except UsageInputError as error:
+        raise as_setting_error(task, error) from error
+
+
+def channel_arrays(
+    task: MeshTask, story: str, maps, painted, patterns, *, workers: int
+) -> Iterator[tuple[str, np.ndarray]]:
+    """``(channel, array)`` of one (mesh, story), one at a time, for the write phase.
+
+    Base colour, roughness and occlusion come from ``usdwear.layer.story_channels`` (masks in
+    row blocks); the normal map is derived only after they were handed out, so a caller that
+    drops each array after writing it never holds more than the surface maps and one normal.
+    """
+    usage = story_usage(task, story, maps, painted)
+    try:
+        surface = story_channels(
+            maps, usage, wear_parameters(task), patterns=patterns, workers=workers
+        )
+    except UsageInputError as error:
+        raise as_setting_error(task, error) from error
+    del usage
+    for channel, name in (
+        ("baseColor", "base_color"),
+        ("roughness", "roughness"),
+        ("occlusion", "occlusion"),
+    ):
+        yield channel, surface.pop(name)
+    height = surface.pop("height")
+    normal = normal_from_height(height, maps.texel_size, maps.position)
+    del height
+    yield "normal", normal
+
+
+def derive_whole(task: MeshTask, story: str, maps, painted, patterns=None, *, workers: int = 1):
+    """``(WearMasks, PBRChannels)`` of one (mesh, story), masks whole (for looking at them)."""
+    usage = story_usage(task, story, maps, painted)
+    try:
+        return layer_derive(maps, usage, wear_parameters(task), patterns=patterns, workers=workers)
+    except UsageInputError as error:
+        raise as_setting_error(task, error) from error

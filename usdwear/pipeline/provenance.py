@@ -1,0 +1,163 @@
+"""Provenance: the inputs record of one (mesh, story) and its hash.
+
+The record lists everything the (mesh, story)'s textures are derived from — the bake key
+(geometry, occluders in reach, bake settings), the usage map's bytes, the wear and story
+settings, the look, the texture options and the digest of the derivation code — as JSON-able
+values. Its sha256 is the material's ``inputsHash``: re-runs skip what is unchanged, texture
+names carry it, and ``validate`` recomputes it (:func:`current_inputs`) to report stale output
+and, from the record stored beside it, name what changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from pxr import Usd, UsdGeom
+
+from usdwear.cache.bake import bake_key
+from usdwear.code_version import STORY_CODE, code_digest
+from usdwear.output import contract
+from usdwear.pipeline.derive import wear_parameters
+from usdwear.pipeline.tasks import (
+    MeshTask,
+    ProcessOptions,
+    bake_settings_for,
+    mesh_task,
+    occluders_for,
+)
+from usdwear.schema import settings as wear_settings
+from usdwear.usd.geometry import extract_mesh, scene_meshes
+
+
+def file_digest(path: str | None) -> str:
+    """sha256 hex of a file's bytes; ``none`` without a path, ``unreadable:PATH`` on an error."""
+    if not path:
+        return "none"
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return f"unreadable:{path}"
+
+
+def array_digest(values) -> str:
+    if values is None:
+        return "none"
+    values = np.ascontiguousarray(values)
+    return hashlib.sha256(values.tobytes() + str(values.shape).encode()).hexdigest()
+
+
+def record_digest(record: dict) -> str:
+    """sha256 hex of an :func:`inputs_record` (its canonical JSON)."""
+    text = json.dumps(record, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
+    """Everything the (mesh, story) textures are derived from, as JSON-able values.
+
+    Its digest is the material's ``inputsHash``; the record itself is kept beside it
+    (``customData.usdwear.inputsRecord``) so ``validate`` can name what changed.
+    """
+    story_settings = task.stories[story]
+    return {
+        "code": code_digest(STORY_CODE),
+        "look": wear_parameters(task).look.digest(),
+        "bake": bake_key,
+        # the usage map enters by content below; the default story changes no texture
+        "settings": {
+            k: v
+            for k, v in task.settings.as_dict().items()
+            if "usage_map" not in k and k != "default_story"
+        },
+        "usage_scale": story_settings.usage_scale,
+        "usage_map": file_digest(story_settings.usage_map),
+        # a mesh painted through primvars:wear:usage: its values are an input too
+        "corner_usage": array_digest(task.geometry.corner_usage if task.geometry else None),
+        "texture_format": options.texture_format,
+        "resolution": options.resolution or task.settings.resolution,
+    }
+
+
+def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:
+    """Hash of everything the (mesh, story) textures are derived from (:func:`inputs_record`)."""
+    return record_digest(inputs_record(task, story, bake_key, options))
+
+
+def recorded_options_of(options: ProcessOptions) -> dict:
+    """The options a material records (what changes its output besides its inputs)."""
+    return {
+        "resolution": int(options.resolution or 0),
+        "aoRays": int(options.ao_rays),
+        "textureFormat": options.texture_format,
+    }
+
+
+def recorded_options(record: dict | None) -> ProcessOptions:
+    """The ProcessOptions a material's ``customData.usdwear`` says it was made with.
+
+    ``process`` flags such as ``--resolution`` and ``--rays`` change the output, so staleness
+    must be judged against the options actually used, not the defaults.
+    """
+    used = (record or {}).get("options") or {}
+    return ProcessOptions(
+        resolution=used.get("resolution") or None,
+        ao_rays=int(used.get("aoRays", ProcessOptions.ao_rays)),
+        texture_format=str(used.get("textureFormat", ProcessOptions.texture_format)),
+    )
+
+
+class CurrentInputs(NamedTuple):
+    """What ``process`` would hash now for one (mesh, story) (:func:`current_inputs`)."""
+
+    task: MeshTask
+    bake_key: str
+    #: the bake key of the mesh alone (no occluders): tells its own geometry from neighbours'
+    mesh_bake_key: str
+    record: dict
+
+
+def current_inputs(
+    mesh_prim: Usd.Prim,
+    story: str,
+    *,
+    options: ProcessOptions | None = None,
+    scene: list | None = None,
+) -> CurrentInputs:
+    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
+
+    Pass the options the output was made with (:func:`recorded_options` of the material's
+    ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
+    the bake's inputs, not its result. ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass
+    it when checking many meshes of one stage so the occluders are read once.
+    """
+    options = options or ProcessOptions()
+    root = wear_settings.wear_root_of(mesh_prim)
+    # the id names files only; the record does not hold it (no need for the root's other
+    # meshes to tell colliding ids apart)
+    mesh_id = contract.path_id(mesh_prim.GetPath().MakeRelativePath(root.GetPath()))
+    task = mesh_task(mesh_prim, root, mesh_id, [story], options.look)
+    cache = UsdGeom.XformCache()
+    task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+    if scene is None:
+        scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
+    settings = bake_settings_for(task, options)
+    key = bake_key(task.geometry, occluders_for(task, scene), settings)
+    return CurrentInputs(
+        task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
+    )
+
+
+def expected_inputs_hash(
+    mesh_prim: Usd.Prim,
+    story: str,
+    *,
+    options: ProcessOptions | None = None,
+    scene: list | None = None,
+) -> str:
+    """The inputs hash ``process`` would record now for ``mesh_prim`` in ``story``
+    (see :func:`current_inputs`)."""
+    return record_digest(current_inputs(mesh_prim, story, options=options, scene=scene).record)

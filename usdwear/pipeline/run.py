@@ -1,0 +1,527 @@
+"""``process`` = collect → bake → derive → write → author → sweep, each a function here.
+
+Incremental by construction: each (mesh, story) gets an *inputs hash*
+(:mod:`usdwear.pipeline.provenance`). Texture files carry a short form of it in their names, so
+
+- a re-run whose hashes match the overlay's recorded ones writes nothing;
+- new textures never overwrite the files the previous overlay points at: until the new
+  overlay is renamed into place (atomically) the previous output stays complete and usable;
+- files no longer referenced are removed only after the new overlay is in place, and what a
+  killed run wrote without authoring it is swept once no other run is active.
+
+A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` does)::
+
+    run = open_run("shot.usda", ProcessOptions())
+    roots, errors = collect_meshes(run)
+    for root in roots:
+        for task in root.meshes:
+            key = mesh_bake_key(run, task)
+            baked = bake_mesh_maps(run, task, key)
+            for story in root.stories:
+                plan = plan_story(run, root, task, story, key)
+                write_story(run, plan, derive_story(run, task, story, baked))
+                records[task.mesh_path, story] = plan.result
+    author_output(run, roots, records)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from pxr import Usd
+
+from usdwear.atomic import remove_stale_temp_files
+from usdwear.bake.maps import BakedMaps
+from usdwear.cache.bake import BakeCache, bake_key
+from usdwear.cache.patterns import PatternEntryError, PatternStore
+from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
+from usdwear.output import author, contract, folder
+from usdwear.pipeline import derive, provenance
+from usdwear.pipeline.tasks import (
+    MeshTask,
+    ProcessOptions,
+    RootTask,
+    bake_settings_for,
+    cache_directory,
+    collect,
+    extract_geometry,
+    material_uv_set,
+    occluders_for,
+)
+from usdwear.pipeline.write import write_channels
+from usdwear.progress import Progress
+from usdwear.schema import require_registered
+from usdwear.schema import settings as wear_settings
+from usdwear.textures import read_usage_map
+from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
+from usdwear.usd.stage_io import open_stage, save_layer_atomically
+
+log = logging.getLogger(__name__)
+
+
+# --- results -----------------------------------------------------------------------------------
+
+
+@dataclass
+class StoryResult:
+    """What was produced for one (mesh, story)."""
+
+    mesh_path: str
+    story: str
+    inputs_hash: str
+    textures: dict[str, str]  # channel -> path relative to the overlay's folder
+    written: bool
+    #: UV primvar the material reads and the process options it was made with
+    uv_set: str = ""
+    options: dict | None = None
+    #: the inputs record hashed into inputs_hash, plus ``mesh_bake`` (the bake key of the
+    #: mesh alone, to tell its own geometry from its neighbours'), JSON; "" if unknown
+    record: str = ""
+
+
+def _count(n: int, one: str, many: str | None = None) -> str:
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
+@dataclass
+class ProcessResult:
+    """Summary of one :func:`process` run (``--json`` prints :meth:`as_dict`)."""
+
+    source: str
+    overlay: str
+    roots: int = 0
+    meshes: int = 0
+    stories: int = 0
+    textures_written: int = 0
+    textures_skipped: int = 0
+    bakes_cached: int = 0
+    bakes_computed: int = 0
+    seconds: float = 0.0
+    overlay_written: bool = False
+    #: texture / temp files no overlay referenced (left by killed or superseded runs), removed
+    files_removed: int = 0
+    errors: list[str] = field(default_factory=list)
+    results: list[StoryResult] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        data = {k: v for k, v in self.__dict__.items() if k != "results"}
+        data["materials"] = [r.__dict__ for r in self.results]
+        return data
+
+    def summary(self) -> str:
+        return (
+            f"{_count(self.meshes, 'mesh', 'meshes')} x {_count(self.stories, 'story', 'stories')}"
+            f" in {_count(self.roots, 'wear root')}: "
+            f"{_count(self.textures_written, 'texture')} written, {self.textures_skipped} skipped, "
+            f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
+            f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
+            + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
+            + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
+        )
+
+
+# --- the run's context ---------------------------------------------------------------------------
+
+
+@dataclass
+class Run:
+    """What every phase of one run reads: the stage, where the output goes, the caches."""
+
+    stage: Usd.Stage
+    #: the source's root layer file (None: anonymous, the overlay sublayers nothing)
+    source: Path | None
+    overlay: Path
+    options: ProcessOptions
+    #: (mesh path, story) -> what the overlay on disk recorded when the run started
+    previous: dict
+    bake_cache: BakeCache
+    pattern_store: PatternStore
+    ray_threads: int
+    noise_threads: int
+    scene: list = field(default_factory=list)
+    #: set on Ctrl-C or a failure elsewhere: meshes stop before their next story
+    aborted: threading.Event = field(default_factory=threading.Event)
+    #: mesh path -> bake key of the mesh alone, hashed once per run when a record needs it
+    mesh_keys: dict = field(default_factory=dict)
+
+    @property
+    def folder(self) -> Path:
+        """The texture folder beside the overlay."""
+        return contract.texture_folder(self.overlay)
+
+
+def _refuse_overwriting_inputs(stage: Usd.Stage, overlay: Path) -> None:
+    """UsageError if ``overlay`` is any layer the stage is built from (root or sublayer)."""
+    target = os.path.realpath(overlay)
+    for layer in stage.GetUsedLayers():
+        if layer.realPath and os.path.realpath(layer.realPath) == target:
+            raise UsageError(
+                f"{overlay}: is a layer of the source stage ({layer.identifier}); the output "
+                "would overwrite it: pick another -o"
+            )
+
+
+def _source_of(stage: Usd.Stage, options: ProcessOptions) -> Path | None:
+    """The file of a live stage's root layer; None (and an output required) if anonymous."""
+    root = stage.GetRootLayer()
+    if root.anonymous:
+        if not options.output:
+            raise UsageError(
+                f"the stage's root layer {root.identifier} is anonymous (never saved): pass "
+                "ProcessOptions(output=PATH) for the overlay, then insert it into the stage's "
+                "layer stack (it cannot sublayer an anonymous layer)"
+            )
+        return None
+    if root.dirty:
+        log.warning(
+            "%s has unsaved changes: the textures follow the stage in memory, but the overlay "
+            "sublayers the file on disk; save the layer before rendering the overlay",
+            root.identifier,
+        )
+    return Path(root.realPath or root.identifier)
+
+
+def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | None = None) -> Run:
+    """Open (or take) the stage, read the overlay on disk and set up the caches."""
+    require_registered()
+    options = options or ProcessOptions()
+    if isinstance(stage, Usd.Stage):
+        source = _source_of(stage, options)
+    else:
+        source = Path(stage)
+        stage = open_stage(source)
+    overlay = Path(options.output) if options.output else contract.default_overlay_path(source)
+    on_disk = author.overlay_on_disk(overlay)
+    if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
+        options = dataclasses.replace(
+            options, keep_instances=author.recorded_keep_instances(on_disk)
+        )
+    _refuse_overwriting_inputs(stage, overlay)
+    cache_folder = cache_directory(options, overlay)
+    stale = remove_stale_temp_files(cache_folder)
+    if stale:
+        log.info("removed %d temp file(s) killed cache writers left", stale)
+    return Run(
+        stage=stage,
+        source=source,
+        overlay=overlay,
+        options=options,
+        # --force re-derives, but keeps what it does not touch
+        previous=author.previous_records(on_disk),
+        bake_cache=BakeCache(cache_folder),
+        pattern_store=PatternStore(cache_folder),
+        ray_threads=options.ray_threads or ray_threads_from_environment(),
+        noise_threads=options.noise_threads or noise_threads_from_environment(),
+    )
+
+
+# --- phases --------------------------------------------------------------------------------------
+
+
+def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
+    """Phase 1: wear roots, meshes and their geometry; ``(roots, errors)`` (a mesh whose
+    geometry cannot be baked is left out with its error)."""
+    roots = collect(run.stage, run.options)
+    if not roots:
+        where = run.source or run.stage.GetRootLayer().identifier
+        raise UsdwearError(
+            f"{where}: no prim carries WearAPI; apply it first: usdwear apply PRIM {where}"
+        )
+    run.scene, errors = extract_geometry(run.stage, roots)
+    return roots, errors
+
+
+def mesh_bake_key(run: Run, task: MeshTask) -> str:
+    """The bake key of one mesh (a hash of what its bake reads; no ray is cast)."""
+    return bake_key(
+        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options)
+    )
+
+
+class MeshBake(NamedTuple):
+    """Phase 2's result for one mesh: its maps, its patterns, and whether the bake was cached."""
+
+    maps: BakedMaps
+    patterns: object  # usdwear.wear PatternCache (arrays read back by rows from the store)
+    cached: bool
+
+
+def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -> MeshBake:
+    """Phase 2: the mesh's bake maps and story-independent patterns, from the caches when they
+    hold them (``fresh``: patterns computed again whatever the store holds)."""
+    maps, cached = run.bake_cache.get_or_bake(
+        task.geometry,
+        occluders_for(task, run.scene),
+        bake_settings_for(task, run.options),
+        workers=run.ray_threads,
+    )
+    patterns, _ = run.pattern_store.get_or_compute(
+        maps, derive.wear_parameters(task), key, fresh=fresh, workers=run.noise_threads
+    )
+    # the stories read only usage lookup, AO, texel size and position: drop the rest of the
+    # bake (335 MB at 4096^2) while they run
+    maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
+    return MeshBake(maps, patterns, cached)
+
+
+class StoryPlan(NamedTuple):
+    """What one (mesh, story) will be: its result record, and whether textures must be
+    written (False: the overlay on disk already has these very inputs, files present)."""
+
+    result: StoryResult
+    #: channel -> path under the texture folder
+    relative: dict
+    needs_write: bool
+
+
+def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -> StoryPlan:
+    """The inputs hash of one (mesh, story), its texture names and whether to write them."""
+    record = provenance.inputs_record(task, story, key, run.options)
+    digest = provenance.record_digest(record)
+    relative = contract.texture_paths(
+        root.root_id, story, task.mesh_id, digest, run.options.texture_format
+    )
+    folder_name = run.folder.name
+    prior = run.previous.get((task.mesh_path, story))
+    if prior and prior.inputs_hash == digest and prior.record:
+        record_text = prior.record  # same inputs: the same record (a warm run)
+    else:
+        mesh_key = run.mesh_keys.get(task.mesh_path)
+        if mesh_key is None:
+            mesh_key = bake_key(task.geometry, [], bake_settings_for(task, run.options))
+            run.mesh_keys[task.mesh_path] = mesh_key
+        record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
+    unchanged = (
+        prior is not None
+        and prior.inputs_hash == digest
+        and not run.options.force
+        and all((run.folder / p).is_file() for p in relative.values())
+    )
+    result = StoryResult(
+        task.mesh_path,
+        story,
+        digest,
+        {c: f"{folder_name}/{p}" for c, p in relative.items()},
+        not unchanged,
+        uv_set=material_uv_set(task),
+        options=provenance.recorded_options_of(run.options),
+        record=record_text,
+    )
+    return StoryPlan(result, relative, not unchanged)
+
+
+def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None:
+    """The story's painted usage map (N, N) float32, read by ``usdwear.textures``; None when
+    the story has no map (derive then falls back to the primvar)."""
+    s = task.stories[story]
+    if not s.usage_map:
+        return None
+    attribute = (
+        wear_settings.story_attribute(story, "usageMap")
+        if s.usage_map_authored != task.settings.usage_map_authored
+        else "wear:usageMap"
+    )
+    if not Path(s.usage_map).is_file():
+        raise UsageMapError(
+            f"<{task.mesh_path}> {attribute} = @{s.usage_map_authored}@: file not found "
+            f"(looked for {s.usage_map}); paint the map or fix the path"
+        )
+    return read_usage_map(
+        s.usage_map, resolution=resolution, prim_path=task.mesh_path, attribute=attribute
+    )
+
+
+def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
+    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
+    painted = read_usage(task, story, baked.maps.resolution)
+    return derive.channel_arrays(
+        task, story, baked.maps, painted, baked.patterns, workers=run.noise_threads
+    )
+
+
+def write_story(run: Run, plan: StoryPlan, channels) -> None:
+    """Phase 4: write the story's textures (atomic, each dropped once on disk)."""
+    write_channels(channels, run.folder, plan.relative, run.options.texture_format)
+
+
+def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
+    """Phases 2-4 for every story of one mesh; baked only if some story must be written.
+
+    Returns ``(story results, bake cached: True/False, None when nothing was baked)``.
+    """
+    key = mesh_bake_key(run, task)
+    baked = None
+    results = []
+    for story in root.stories:
+        if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+            break
+        plan = plan_story(run, root, task, story, key)
+        if plan.needs_write:
+            if baked is None:
+                baked = bake_mesh_maps(run, task, key)
+                if run.aborted.is_set():  # aborted while this mesh was baked
+                    break
+            try:
+                write_story(run, plan, derive_story(run, task, story, baked))
+            except PatternEntryError as error:
+                # a damaged pattern entry (now removed): compute the patterns again and derive
+                # the story once more (its textures are rewritten whole)
+                log.warning("<%s>: %s", task.mesh_path, error)
+                baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
+                write_story(run, plan, derive_story(run, task, story, baked))
+        results.append(plan.result)
+    return results, (baked.cached if baked is not None else None)
+
+
+def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
+    """This run's records plus, for every (mesh, story) it did not produce (``--only``,
+    ``--story``, or another run that finished meanwhile), what the overlay on disk records,
+    if its files are all there. Returns ``(every root, merged records)``."""
+    merged = dict(records)
+    everything = roots
+    options = run.options
+    if options.only or options.stories or current.keys() - records.keys():
+        everything = collect(
+            run.stage, ProcessOptions(keep_instances=options.keep_instances, look=options.look)
+        )
+    for root in everything:
+        for task in root.meshes:
+            for story in root.stories:
+                prior = current.get((task.mesh_path, story))
+                if (task.mesh_path, story) in merged or prior is None:
+                    continue
+                if all((run.overlay.parent / p).is_file() for p in prior.textures.values()):
+                    merged[(task.mesh_path, story)] = StoryResult(
+                        task.mesh_path,
+                        story,
+                        prior.inputs_hash,
+                        prior.textures,
+                        False,
+                        uv_set=prior.uv_set,
+                        options=prior.options,
+                        record=prior.record,
+                    )
+    return everything, merged
+
+
+def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
+    """Phase 5 (call under :func:`usdwear.output.folder.overlay_lock`): merge with the overlay
+    on disk, author and save it, and delete the textures it no longer references.
+
+    Returns the texture paths (relative to the overlay's folder) the new overlay references.
+    Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
+    """
+    current = author.previous_records(author.overlay_on_disk(run.overlay))  # again, locked
+    everything, merged = merged_records(run, roots, records, current)
+    layer = author.author_overlay(
+        run.stage.GetRootLayer(),
+        run.source,
+        run.overlay,
+        everything,
+        merged,
+        keep_instances=bool(run.options.keep_instances),
+    )
+    if run.overlay.suffix == ".usda" and run.overlay.is_file():
+        unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
+    else:
+        unchanged = False
+    if not unchanged:
+        save_layer_atomically(layer, run.overlay)
+    kept = {p for r in merged.values() for p in r.textures.values()}
+    folder.remove_replaced(
+        run.overlay, (p for prior in current.values() for p in prior.textures.values()), kept
+    )
+    return kept
+
+
+def sweep_folder(run: Run, kept: set[str], active: folder.ActiveRun) -> int:
+    """Phase 6: remove what killed runs left, only if no other run may be writing here.
+
+    Exclusive first: a sibling overlay's run cannot start (or be between writing and
+    authoring) once we hold it, so the sibling check that follows is current.
+    """
+    if active.alone() and not folder.folder_shared(run.overlay, run.stage):
+        return len(folder.sweep_orphans(run.overlay, kept))
+    return 0
+
+
+# --- process -------------------------------------------------------------------------------------
+
+
+def process(
+    stage: Usd.Stage | str | os.PathLike,
+    options: ProcessOptions | None = None,
+    progress: Progress | None = None,
+) -> ProcessResult:
+    """Run every phase on one stage (a path, or a live ``Usd.Stage``); see the module doc."""
+    started = time.monotonic()
+    progress = progress or Progress()
+    run = open_run(stage, options)
+    where = str(run.source) if run.source else run.stage.GetRootLayer().identifier
+    result = ProcessResult(source=where, overlay=str(run.overlay))
+    roots, errors = collect_meshes(run)
+    result.errors.extend(errors)
+    tasks = [(root, task) for root in roots for task in root.meshes]
+    result.roots = len(roots)
+    result.meshes = len(tasks)
+    result.stories = len({s for r in roots for s in r.stories})
+    records: dict = {}
+
+    progress.start("process", len(tasks))
+    active = folder.ActiveRun(run.folder)  # before the first texture write, held to the end
+    pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
+    try:
+        futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
+        for future in futures:
+            try:
+                story_results, cached = future.result()
+            except (GeometryError, UsageMapError, UsdwearError) as error:
+                result.errors.append(str(error))
+                # told once, at the end of the run (result.errors); -v shows it as it happens
+                log.info("failed: %s", error)
+                progress.advance()
+                continue
+            if cached is True:
+                result.bakes_cached += 1
+            elif cached is False:
+                result.bakes_computed += 1
+            for r in story_results:
+                records[(r.mesh_path, r.story)] = r
+                result.results.append(r)
+                if r.written:
+                    result.textures_written += len(r.textures)
+                else:
+                    result.textures_skipped += len(r.textures)
+            progress.advance()
+    except BaseException:
+        # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
+        # their next story (a worker may already have picked up the next mesh)
+        run.aborted.set()
+        pool.shutdown(wait=False, cancel_futures=True)
+        active.close_when_done(pool)
+        raise
+    pool.shutdown()
+    progress.finish()
+
+    try:
+        if not result.errors:
+            # with errors the previous overlay stays: writing one without the failed meshes
+            # would drop their materials from every shot that uses it (summary: NOT updated)
+            with folder.overlay_lock(run.overlay):
+                kept = author_output(run, roots, records)
+                result.files_removed = sweep_folder(run, kept, active)
+            result.overlay_written = True
+    finally:
+        active.close()
+    result.seconds = time.monotonic() - started
+    return result

@@ -1,0 +1,246 @@
+"""Phase 1, collect: options, what there is to do (roots, meshes, stories) and the geometry.
+
+``collect`` reads the stage's wear roots, meshes and settings into plain task values;
+``extract_geometry`` turns each mesh into a ``MeshGeometry`` (pure arrays) and gathers the
+stage's occluders once for every stage-aware bake. Nothing here bakes or writes.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pxr import Usd, UsdGeom
+
+from usdwear.bake import BakeSettings
+from usdwear.errors import GeometryError, UsageError
+from usdwear.geometry import MeshGeometry
+from usdwear.look import DEFAULT_LOOK, Look
+from usdwear.output import contract
+from usdwear.schema import settings as wear_settings
+from usdwear.usd.geometry import extract_mesh, scene_meshes
+
+
+@dataclass
+class ProcessOptions:
+    """Options of :func:`usdwear.process` (the CLI flags of ``usdwear process``).
+
+    Attributes
+    ----------
+    output : path of the overlay; default ``shot.wear.usda`` beside ``shot.usda`` (required
+        for a live stage whose root layer is anonymous).
+    stories, only : process only these stories / the wear meshes at or under these prims.
+    resolution : override every mesh's ``wear:resolution`` (texels per side).
+    jobs : meshes processed at once (threads; output is byte-identical for any value).
+    force : re-derive every texture even where the inputs hash matches.
+    cache_dir : bake and pattern caches; default ``$USDWEAR_CACHE``, else ``shot_wear/.cache``.
+    texture_format : ``png`` or ``exr``.
+    ao_rays : AO rays per texel.
+    keep_instances : leave instanceable prims at or below wear roots instanced (Hydra then
+        shows each prototype's own materials on them: only for renderers that resolve bindings
+        per instance proxy); None: as the existing overlay records it (default False).
+        Instances *above* a wear root are de-instanced regardless.
+    look : the look's numbers (``usdwear.look.Look``); None: ``DEFAULT_LOOK``. Every field
+        enters the pattern and inputs hashes, so a changed number re-derives what it changes.
+    ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
+        None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
+        They never change a byte of the output.
+    """
+
+    output: Path | None = None
+    stories: list[str] | None = None
+    only: list[str] | None = None
+    resolution: int | None = None
+    jobs: int = 1
+    force: bool = False
+    cache_dir: Path | None = None
+    texture_format: str = "png"
+    ao_rays: int = 64
+    keep_instances: bool | None = None
+    look: Look | None = None
+    ray_threads: int | None = None
+    noise_threads: int | None = None
+
+
+@dataclass
+class MeshTask:
+    """One wear mesh to process: where it is, its settings and its geometry."""
+
+    root_path: str
+    mesh_path: str
+    mesh_id: str
+    settings: wear_settings.WearSettings
+    stories: dict[str, wear_settings.StorySettings]
+    geometry: MeshGeometry | None = None
+    look: Look = DEFAULT_LOOK
+
+
+@dataclass
+class RootTask:
+    """One wear root: its meshes, its stories and the default selection."""
+
+    path: str
+    root_id: str
+    stories: list[str]
+    default_story: str
+    meshes: list[MeshTask] = field(default_factory=list)
+    #: instance prims above its meshes (between, at or above the root) the overlay turns into
+    #: ordinary prims: Hydra does not honour a binding from outside an instance's prototype,
+    #: and every instance gets wear textures of its own anyway
+    instances: list[str] = field(default_factory=list)
+
+
+def _under(path: str, prefixes) -> bool:
+    return any(path == p or path.startswith(p.rstrip("/") + "/") for p in prefixes)
+
+
+def _instances_above(mesh: Usd.Prim, root: Usd.Prim, keep_instances: bool) -> set[str]:
+    """Every instance above an instance-proxy mesh, also above the wear root (a set
+    referenced as an instance): its prototype would keep the source's materials."""
+    found = set()
+    above = mesh.GetParent()
+    while above and not above.IsPseudoRoot():
+        kept = keep_instances and above.GetPath().HasPrefix(root.GetPath())
+        if above.IsInstance() and not kept:
+            found.add(str(above.GetPath()))
+        above = above.GetParent()
+    return found
+
+
+def mesh_task(
+    mesh: Usd.Prim, root: Usd.Prim, mesh_id: str, stories, look: Look | None = None
+) -> MeshTask:
+    """The task of one wear mesh with its effective settings for ``stories``."""
+    return MeshTask(
+        root_path=str(root.GetPath()),
+        mesh_path=str(mesh.GetPath()),
+        mesh_id=mesh_id,
+        settings=wear_settings.effective_settings(mesh),
+        stories={s: wear_settings.story_settings(mesh, s) for s in stories},
+        look=look or DEFAULT_LOOK,
+    )
+
+
+def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
+    """Find wear roots, their meshes and stories, with settings validated.
+
+    Raises a UsdwearError naming the prim and attribute for any invalid setting.
+    """
+    roots = []
+    for root in wear_settings.find_wear_roots(stage):
+        names = wear_settings.stories(root)
+        for name in names:
+            if name != wear_settings.IMPLICIT_STORY:
+                wear_settings.check_story_name(name)
+        selected = [s for s in names if not options.stories or s in options.stories]
+        task = RootTask(
+            path=str(root.GetPath()),
+            root_id=contract.path_id(root.GetPath()),
+            stories=selected,
+            default_story=wear_settings.default_story(root),
+        )
+        meshes = list(wear_settings.wear_meshes(root))
+        # ids over every mesh of the root, so --only cannot change them
+        ids = contract.mesh_ids(root.GetPath(), [m.GetPath() for m in meshes])
+        instances: set[str] = set()
+        for mesh in meshes:
+            if mesh.IsInstanceProxy():
+                instances |= _instances_above(mesh, root, bool(options.keep_instances))
+            if options.only and not _under(str(mesh.GetPath()), options.only):
+                continue
+            mesh_id = ids[str(mesh.GetPath())]
+            task.meshes.append(mesh_task(mesh, root, mesh_id, selected, options.look))
+        task.instances = sorted(instances)
+        roots.append(task)
+    _check_selection(stage, roots, options)
+    return roots
+
+
+def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOptions) -> None:
+    """UsageError for an ``--only`` prim or ``--story`` that selects nothing."""
+    if options.only:
+        found = [t.mesh_path for r in roots for t in r.meshes]
+        for wanted in options.only:
+            if not any(_under(m, [wanted]) for m in found):
+                raise UsageError(
+                    f"--only {wanted}: no wear mesh at or under this prim; wear meshes: "
+                    + ", ".join(
+                        str(m.GetPath())
+                        for r in wear_settings.find_wear_roots(stage)
+                        for m in wear_settings.wear_meshes(r)
+                    )
+                )
+    if options.stories:
+        known = {s for r in roots for s in r.stories}
+        missing = sorted(set(options.stories) - known)
+        if missing:
+            every = {
+                s for r in wear_settings.find_wear_roots(stage) for s in wear_settings.stories(r)
+            }
+            why = (
+                "the variant of the asset as authored, nothing to process"
+                if missing[0] == wear_settings.NONE_STORY
+                else "no wear root has this story"
+            )
+            raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
+
+
+def extract_geometry(stage: Usd.Stage, roots: list[RootTask]) -> tuple[list, list[str]]:
+    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
+
+    A mesh that cannot be baked is dropped from its root with its error returned, so one bad
+    mesh does not stop the others. Returns ``(occluders, errors)``.
+    """
+    cache = UsdGeom.XformCache()
+    errors = []
+    for root in roots:
+        kept = []
+        for task in root.meshes:
+            try:
+                task.geometry = extract_mesh(
+                    stage.GetPrimAtPath(task.mesh_path),
+                    uv_set=task.settings.uv_set,
+                    xform_cache=cache,
+                )
+            except GeometryError as error:
+                errors.append(str(error))
+                continue
+            kept.append(task)
+        root.meshes = kept
+    return scene_meshes(stage, xform_cache=cache), errors
+
+
+def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
+    """The BakeSettings of one mesh, in its stage's units."""
+    mpu = task.geometry.meters_per_unit
+    return BakeSettings(
+        resolution=options.resolution or task.settings.resolution,
+        ao_rays=options.ao_rays,
+        ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
+        seed=task.settings.seed,
+        bake_alone=task.settings.bake_alone,
+    )
+
+
+def occluders_for(task: MeshTask, scene: list) -> list:
+    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone)."""
+    if task.settings.bake_alone:
+        return []
+    return [g for g in scene if g.prim_path != task.mesh_path]
+
+
+def cache_directory(options: ProcessOptions, overlay: Path) -> Path:
+    """Where the bake and pattern caches live (``--cache-dir``, ``$USDWEAR_CACHE``, else
+    ``shot_wear/.cache``)."""
+    if options.cache_dir:
+        return Path(options.cache_dir)
+    if os.environ.get("USDWEAR_CACHE"):
+        return Path(os.environ["USDWEAR_CACHE"])
+    return contract.texture_folder(overlay) / contract.CACHE_FOLDER
+
+
+def material_uv_set(task: MeshTask) -> str:
+    """The UV primvar a mesh's wear material reads: the set extraction used (a fallback may
+    have applied), else the mesh's ``wear:uvSet``."""
+    return (task.geometry.extras.get("uv_set") if task.geometry else None) or task.settings.uv_set

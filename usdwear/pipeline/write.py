@@ -1,0 +1,29 @@
+"""Phase 4, write: the texture files of one (mesh, story), each atomic, each dropped from
+memory as soon as it is on disk (``usdwear.textures`` encodes and writes them)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from usdwear.output import contract
+from usdwear.textures import write_texture
+
+
+def write_channels(
+    channels: Iterable[tuple[str, np.ndarray]], folder: Path, relative: dict, texture_format: str
+) -> None:
+    """Write the four texture files of one (mesh, story) atomically.
+
+    ``channels``: ``(channel, array)`` pairs (``usdwear.pipeline.derive.channel_arrays``);
+    ``relative``: channel -> path under ``folder`` (``contract.texture_paths``).
+    """
+    for channel, array in channels:
+        kind, depth = contract.TEXTURE_CHANNELS[channel]
+        bit_depth = "half" if texture_format == "exr" else depth
+        path = folder / relative[channel]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_texture(path, array, kind=kind, bit_depth=bit_depth)
+        del array

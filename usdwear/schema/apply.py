@@ -1,0 +1,56 @@
+"""``usdwear.apply_wear``: the Python twin of ``usdwear apply``.
+
+Authors WearAPI (and a story) on a prim of a live stage at its current edit target; the caller
+saves. Values are range-checked first, so a bad one authors nothing.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+from pxr import Usd
+
+from usdwear.errors import StageError
+from usdwear.schema import require_registered, settings
+
+
+def apply_wear(
+    stage: Usd.Stage,
+    prim_path: str,
+    *,
+    story: str | None = None,
+    story_usage_map: str | None = None,
+    story_usage_scale: float | None = None,
+    **values,
+) -> Usd.Prim:
+    """Apply WearAPI to ``prim_path`` and author ``values`` (fields of
+    ``usdwear.schema.settings.WearSettings``: ``under_material``, ``paint_color``,
+    ``usage_map``, ``min_usage``, ``max_usage``, ``stairs``, ``pattern_scale``, ``seed``,
+    ``resolution``, ``uv_set``, ``default_story``, ``ao_distance``, ``bake_alone``).
+
+    With ``story``, also apply ``WearStoryAPI:<story>`` and author its usage map and scale.
+    Returns the prim. Raises ``StageError`` for a missing prim (with close matches),
+    ``SettingError`` / ``StoryNameError`` for a bad value (nothing authored), and
+    ``SchemaRegistrationError`` when USD does not know the schema.
+    """
+    require_registered()
+    prim = stage.GetPrimAtPath(prim_path)
+    if not prim:
+        paths = [str(p.GetPath()) for p in stage.Traverse()]
+        close = difflib.get_close_matches(str(prim_path), paths, n=3, cutoff=0.75)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        where = stage.GetRootLayer().identifier
+        raise StageError(f"<{prim_path}> no such prim in {where}{hint}")
+    if (story_usage_map is not None or story_usage_scale is not None) and not story:
+        raise StageError(
+            f"<{prim_path}> story_usage_map / story_usage_scale belong to a story: pass story="
+        )
+    if "paint_color" in values and values["paint_color"] is not None:
+        values["paint_color"] = tuple(values["paint_color"])
+    values = {k: v for k, v in values.items() if v is not None}
+    settings.apply_wear(prim, **values)
+    if story:
+        settings.apply_story(prim, story, usage_map=story_usage_map, usage_scale=story_usage_scale)
+    # re-read to range-check the combination (e.g. min < max)
+    settings.effective_settings(prim)
+    return prim

@@ -1,0 +1,165 @@
+"""Facts about one stage that several rules need, computed on first use.
+
+Rules share one :class:`StageFacts` per stage (wear roots, their meshes and mesh ids,
+settings, extracted geometry, image headers), so a stage is walked once, not once per rule.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from pxr import Sdf, Usd, UsdGeom
+
+# usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
+# reach this module's globals, and a function or class of textures held there keeps
+# OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
+from usdwear import textures
+from usdwear.errors import GeometryError, SettingError, TextureError
+from usdwear.output import contract
+from usdwear.schema import settings as wear_settings
+from usdwear.usd.geometry import extract_mesh
+from usdwear.validate import uv_raster
+from usdwear.validate.topology import Topology, mesh_topology
+
+
+@contextlib.contextmanager
+def _quiet_geometry_logs() -> Iterator[None]:
+    """Geometry warnings become findings; do not also log them while validating."""
+    geometry_log = logging.getLogger("usdwear.usd.geometry")
+    previous = geometry_log.level
+    geometry_log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        geometry_log.setLevel(previous)
+
+
+@dataclass
+class MeshFacts:
+    """What extraction said about one wear mesh (cached across variant passes)."""
+
+    error: GeometryError | None
+    warnings: list[tuple[str, str]]
+    overlap: float | None
+    topology: Topology | None = None
+
+
+class StageFacts:
+    """Facts about one stage that several rules need, computed on first use.
+
+    Composition-dependent facts (wear roots, their meshes and ids, settings, variant
+    selections) are dropped by :meth:`recompose` after the command switches a variant; mesh
+    extraction and image headers are kept, keyed by what they depend on (the mesh's prim stack
+    and world transform; the file's size and modification time).
+    """
+
+    def __init__(self, stage: Usd.Stage):
+        self.stage = stage
+        self._mesh_cache: dict[tuple, MeshFacts] = {}
+        self._image_cache: dict[tuple, object] = {}
+        self.recompose()
+
+    def recompose(self) -> None:
+        self._roots: list[Usd.Prim] | None = None
+        self._meshes: dict[Sdf.Path, list[Usd.Prim]] = {}
+        self._mesh_ids: dict[Sdf.Path, dict[str, str]] = {}
+        self._stories: dict[Sdf.Path, list[str]] = {}
+        self._xform_cache = UsdGeom.XformCache()
+        self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
+
+    # -- wear roots -----------------------------------------------------------------------
+
+    def wear_roots(self) -> list[Usd.Prim]:
+        if self._roots is None:
+            self._roots = wear_settings.find_wear_roots(self.stage)
+        return self._roots
+
+    def meshes(self, root: Usd.Prim) -> list[Usd.Prim]:
+        path = root.GetPath()
+        if path not in self._meshes:
+            self._meshes[path] = wear_settings.wear_meshes(root)
+        return self._meshes[path]
+
+    def mesh_id(self, root: Usd.Prim, mesh: Usd.Prim) -> str:
+        """The id ``process`` names ``mesh``'s material and textures by
+        (:func:`usdwear.output.contract.mesh_ids` over every wear mesh of ``root``)."""
+        path = root.GetPath()
+        ids = self._mesh_ids.get(path)
+        if ids is None:
+            ids = contract.mesh_ids(path, [m.GetPath() for m in self.meshes(root)])
+            self._mesh_ids[path] = ids
+        return ids[str(mesh.GetPath())]
+
+    def stories(self, root: Usd.Prim) -> list[str]:
+        path = root.GetPath()
+        if path not in self._stories:
+            self._stories[path] = wear_settings.stories(root)
+        return self._stories[path]
+
+    def wear_prims(self) -> Iterator[Usd.Prim]:
+        """Every prim at or under a wear root (instance proxies included)."""
+        for root in self.wear_roots():
+            yield from Usd.PrimRange(root, Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate))
+
+    # -- overlay --------------------------------------------------------------------------
+
+    def is_overlay(self) -> bool:
+        """True when the root layer was written by ``usdwear process``."""
+        return contract.PROVENANCE_KEY in self.stage.GetRootLayer().customLayerData
+
+    # -- meshes ---------------------------------------------------------------------------
+
+    def mesh(self, prim: Usd.Prim) -> MeshFacts:
+        # the geometry rules ask for every mesh in turn: one lookup per mesh and pass
+        known = self._mesh_by_path.get(prim.GetPath())
+        if known is not None:
+            return known
+        matrix = self._xform_cache.GetLocalToWorldTransform(prim)
+        stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
+        key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
+        cached = self._mesh_cache.get(key)
+        if cached is not None:
+            self._mesh_by_path[prim.GetPath()] = cached
+            return cached
+        try:
+            uv_set = wear_settings.effective_settings(prim).uv_set
+        except SettingError:
+            uv_set = "st"  # the setting itself is reported by WearParameterOutOfRange
+        try:
+            with _quiet_geometry_logs():
+                geometry = extract_mesh(
+                    prim, uv_set=uv_set, xform_cache=self._xform_cache, smooth_normals=False
+                )
+        except GeometryError as error:
+            facts = MeshFacts(error, [], None)
+        else:
+            overlap = uv_raster.overlap_fraction(geometry.uvs)
+            facts = MeshFacts(
+                None,
+                list(geometry.extras.get("warnings", [])),
+                overlap,
+                mesh_topology(geometry.points, geometry.triangles),
+            )
+        self._mesh_cache[key] = facts
+        self._mesh_by_path[prim.GetPath()] = facts
+        return facts
+
+    # -- images ---------------------------------------------------------------------------
+
+    def image(self, path: str) -> textures.ImageInfo | TextureError:
+        """``textures.ImageInfo`` of a file, or the TextureError reading its header gave."""
+        try:
+            stat = os.stat(path)
+        except OSError as error:
+            return TextureError(f"{path}: {error.strerror}")
+        key = (path, stat.st_size, stat.st_mtime_ns)
+        if key not in self._image_cache:
+            try:
+                self._image_cache[key] = textures.image_info(path)
+            except TextureError as error:
+                self._image_cache[key] = error
+        return self._image_cache[key]

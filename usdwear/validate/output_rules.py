@@ -1,0 +1,342 @@
+"""Rules on what ``usdwear process`` wrote (docs/output_contract.md): it is all there, its
+material networks and bindings are as the contract says, it still matches its inputs, and it
+was not made with options that override the stage.
+
+Every name and key comes from :mod:`usdwear.output.contract` and the expected inputs hash from
+:mod:`usdwear.pipeline.provenance`, the definitions ``process`` writes by: validate spells
+none of its own. The walk of an overlay's generated materials (:func:`generated_materials`)
+is shared with :mod:`usdwear.validate.texture_rules`.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterator
+
+from pxr import Sdf, Usd, UsdShade
+
+from usdwear.errors import GeometryError, SettingError, TextureError
+from usdwear.output import contract
+from usdwear.pipeline import provenance
+from usdwear.pipeline.tasks import ProcessOptions
+from usdwear.schema import settings as wear_settings
+from usdwear.usd.geometry import scene_meshes
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, WARNING, Rule
+from usdwear.validate.staleness import stale_cause
+
+log = logging.getLogger(__name__)
+
+_KEY = contract.PROVENANCE_KEY
+#: PreviewSurface input -> (texture shader, its output), as process wires them
+_SURFACE_CONNECTIONS = {
+    wiring.surface_input: (wiring.shader, wiring.output) for wiring in contract.WIRING.values()
+}
+
+
+# --------------------------------------------------------------------------------------------
+# the overlay's prims
+
+
+def material_path(facts: StageFacts, root: Usd.Prim, story: str, mesh: Usd.Prim) -> Sdf.Path:
+    """Where ``process`` puts the wear material of ``mesh`` in ``story``."""
+    return Sdf.Path(contract.material_path(str(root.GetPath()), story, facts.mesh_id(root, mesh)))
+
+
+def _selection(root: Usd.Prim) -> tuple[list[str], str] | None:
+    """(variant names, current selection) of the wearStory set, or None without one."""
+    sets = root.GetVariantSets()
+    if not sets.HasVariantSet(wear_settings.VARIANT_SET):
+        return None
+    variant_set = sets.GetVariantSet(wear_settings.VARIANT_SET)
+    return list(variant_set.GetVariantNames()), variant_set.GetVariantSelection()
+
+
+def _output_roots(facts: StageFacts) -> Iterator[tuple[Usd.Prim, list[str], str]]:
+    """Wear roots that carry output (a wearStory set), with variant names and selection."""
+    for root in facts.wear_roots():
+        found = _selection(root)
+        if found is not None:
+            yield root, *found
+
+
+def generated_materials(facts: StageFacts):
+    """(root, story, mesh, material) for every wear mesh in the selected story variant."""
+    for root, _names, selected in _output_roots(facts):
+        if selected not in facts.stories(root):
+            continue
+        for mesh in facts.meshes(root):
+            prim = facts.stage.GetPrimAtPath(material_path(facts, root, selected, mesh))
+            if prim and prim.IsA(UsdShade.Material):
+                yield root, selected, mesh, UsdShade.Material(prim)
+
+
+def _provenance(material: UsdShade.Material) -> dict | None:
+    """The material's ``customData.usdwear``, or None."""
+    data = material.GetPrim().GetCustomDataByKey(_KEY)
+    return data if isinstance(data, dict) else None
+
+
+# --------------------------------------------------------------------------------------------
+# WearOutputMissing
+
+
+def _check_output_missing(facts: StageFacts):
+    overlay = facts.is_overlay()
+    for root in facts.wear_roots():
+        found = _selection(root)
+        if found is None:
+            if overlay:
+                yield (
+                    root.GetPath(),
+                    f"no {wear_settings.VARIANT_SET} variant set on this wear root; run "
+                    "usdwear process on the source stage again",
+                )
+            continue
+        names, selected = found
+        for story in facts.stories(root):
+            if story not in names:
+                yield (
+                    root.GetPath(),
+                    f"story {story!r} has no {wear_settings.VARIANT_SET} variant; run "
+                    "usdwear process again",
+                )
+        if selected not in facts.stories(root):
+            continue
+        for mesh in facts.meshes(root):
+            path = material_path(facts, root, selected, mesh)
+            prim = facts.stage.GetPrimAtPath(path)
+            if not prim or not prim.IsA(UsdShade.Material):
+                yield (
+                    mesh.GetPath(),
+                    f"{wear_settings.VARIANT_SET}={selected}: no material <{path}>; run "
+                    "usdwear process again",
+                )
+                continue
+            for wiring in contract.WIRING.values():
+                shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(wiring.shader)))
+                value = shader.GetInput("file").Get() if shader else None
+                if value is None:
+                    continue  # an incomplete network, reported as WearOutputIncomplete
+                if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
+                    yield (
+                        shader.GetPath(),
+                        f"inputs:file = @{value.path}@ does not resolve to a file; run "
+                        "usdwear process again (or move the texture folder with the overlay)",
+                    )
+
+
+# --------------------------------------------------------------------------------------------
+# WearOutputIncomplete
+
+
+def _connected_source(shader_input: UsdShade.Input) -> tuple[str, str] | None:
+    """(source prim name, output name) an input is connected to, or None."""
+    if not shader_input or not shader_input.HasConnectedSource():
+        return None
+    sources, _ = shader_input.GetConnectedSources()
+    if not sources:
+        return None
+    return sources[0].source.GetPrim().GetName(), str(sources[0].sourceName)
+
+
+def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
+    """(site, problem) of a generated material whose network breaks the output contract."""
+    path = material.GetPath()
+    stage = material.GetPrim().GetStage()
+    data = _provenance(material)
+    if not data or not data.get("inputsHash"):
+        yield str(path), f"customData {_KEY}.inputsHash is missing"
+    surface_name, reader_name = contract.SURFACE_SHADER, contract.TEXCOORD_READER
+    surface = material.GetSurfaceOutput()
+    connected = _connected_source(surface) if surface else None
+    if connected != (surface_name, "surface"):
+        yield str(path), f"outputs:surface is not connected to {surface_name}.outputs:surface"
+    preview = UsdShade.Shader(stage.GetPrimAtPath(path.AppendChild(surface_name)))
+    if not preview or preview.GetIdAttr().Get() != "UsdPreviewSurface":
+        yield str(path), f"no UsdPreviewSurface shader named {surface_name}"
+    else:
+        for name, expected in _SURFACE_CONNECTIONS.items():
+            if _connected_source(preview.GetInput(name)) != expected:
+                yield (
+                    str(preview.GetPath()),
+                    f"inputs:{name} is not connected to {expected[0]}.outputs:{expected[1]}",
+                )
+    reader = UsdShade.Shader(stage.GetPrimAtPath(path.AppendChild(reader_name)))
+    if not reader or reader.GetIdAttr().Get() != "UsdPrimvarReader_float2":
+        yield str(path), f"no UsdPrimvarReader_float2 shader named {reader_name}"
+    else:
+        varname = reader.GetInput("varname")
+        if not varname or varname.GetTypeName() != Sdf.ValueTypeNames.String:
+            yield str(reader.GetPath()), "inputs:varname must be a string holding the UV set"
+    for wiring in contract.WIRING.values():
+        name = wiring.shader
+        texture = UsdShade.Shader(stage.GetPrimAtPath(path.AppendChild(name)))
+        if not texture or texture.GetIdAttr().Get() != "UsdUVTexture":
+            yield str(path), f"no UsdUVTexture shader named {name}"
+            continue
+        if texture.GetInput("file").Get() is None:
+            yield str(texture.GetPath()), "inputs:file is not authored"
+        for wrap in ("wrapS", "wrapT"):
+            value = texture.GetInput(wrap).Get() if texture.GetInput(wrap) else None
+            if value != contract.WRAP:
+                yield (
+                    str(texture.GetPath()),
+                    f"inputs:{wrap} = {value!r}: must be {contract.WRAP!r}",
+                )
+        if _connected_source(texture.GetInput("st")) != (reader_name, "result"):
+            yield str(texture.GetPath()), f"inputs:st is not connected to {reader_name}.result"
+
+
+def _purpose_name(purpose: str) -> str:
+    return repr(str(purpose)) if purpose else "allPurpose"
+
+
+def _check_output_incomplete(facts: StageFacts):
+    for root, names, selected in _output_roots(facts):
+        if wear_settings.NONE_STORY not in names:
+            yield (
+                root.GetPath(),
+                f"{wear_settings.VARIANT_SET} has no '{wear_settings.NONE_STORY}' variant (the "
+                "asset as authored); run usdwear process again",
+            )
+        if not selected:
+            yield root.GetPath(), f"{wear_settings.VARIANT_SET} has no default selection"
+    for _root, story, mesh, material in generated_materials(facts):
+        for site, problem in _network_problems(material):
+            yield site, f"{problem}; run usdwear process again"
+        binding = UsdShade.MaterialBindingAPI(mesh)
+        # the wear material must win in every purpose a renderer may resolve (a direct preview-
+        # or full-purpose binding in the source beats an allPurpose collection binding)
+        for purpose in contract.MATERIAL_PURPOSES:
+            bound, _ = binding.ComputeBoundMaterial(materialPurpose=purpose)
+            if bound and bound.GetPath() == material.GetPath():
+                continue
+            shown = f"<{bound.GetPath()}>" if bound else "nothing"
+            yield (
+                mesh.GetPath(),
+                f"{wear_settings.VARIANT_SET}={story}, material purpose {_purpose_name(purpose)}: "
+                f"the mesh is bound to {shown}, not to <{material.GetPath()}>; the wear root's "
+                "collection binding must exist for this purpose and be strongerThanDescendants "
+                "(run usdwear process again)",
+            )
+
+
+# --------------------------------------------------------------------------------------------
+# WearOutputStale
+
+
+def _check_output_stale(facts: StageFacts):
+    for root, names, _selected in _output_roots(facts):
+        stories = facts.stories(root)
+        for name in names:
+            if name != wear_settings.NONE_STORY and name not in stories:
+                yield (
+                    root.GetPath(),
+                    f"{wear_settings.VARIANT_SET} variant {name!r} belongs to no story of the "
+                    "wear root any more; run usdwear process again",
+                )
+    scene = None  # the stage's occluders, read once for every material's bake key
+    for _root, story, mesh, material in generated_materials(facts):
+        data = _provenance(material)
+        recorded = data.get("inputsHash") if data else None
+        if not recorded:
+            continue  # WearOutputIncomplete
+        try:
+            options = provenance.recorded_options(data)
+            if scene is None:
+                scene = scene_meshes(facts.stage)
+            current = provenance.current_inputs(mesh, story, options=options, scene=scene)
+        except (SettingError, GeometryError, TextureError, OSError) as error:
+            log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
+            continue  # the input rules report why
+        if provenance.record_digest(current.record) != recorded:
+            cause = stale_cause(mesh, story, material, data, options, scene, current=current)
+            yield (
+                material.GetPath(),
+                f"<{mesh.GetPath()}> in story {story!r} no longer has the inputs its textures "
+                f"were made from (customData {_KEY}.inputsHash {recorded[:12]}...): "
+                f"{cause.detail}; run usdwear process again",
+            )
+
+
+# --------------------------------------------------------------------------------------------
+# WearOutputOverridden
+
+
+def _check_output_overridden(facts: StageFacts):
+    default_rays = ProcessOptions.ao_rays
+    for _root, _story, mesh, material in generated_materials(facts):
+        data = _provenance(material)
+        if not data or not isinstance(data.get("options"), dict):
+            continue  # made before options were recorded: nothing to compare
+        used = provenance.recorded_options(data)
+        try:
+            wanted = wear_settings.effective_settings(mesh).resolution
+        except SettingError:
+            wanted = None  # reported by WearParameterOutOfRange
+        resolution = int(used.resolution or 0)
+        if resolution and wanted is not None and resolution != wanted:
+            yield (
+                material.GetPath(),
+                f"customData {_KEY}.options.resolution = {resolution} but <{mesh.GetPath()}> "
+                f"says wear:resolution = {wanted}: made with a one-off process --resolution "
+                f"{resolution}; run usdwear process again without it (or author "
+                f"wear:resolution = {resolution})",
+            )
+        if used.ao_rays < default_rays:
+            yield (
+                material.GetPath(),
+                f"customData {_KEY}.options.aoRays = {used.ao_rays}: fewer AO rays than "
+                f"process's default {default_rays} (a quick --rays run, noisy occlusion); run "
+                "usdwear process again without --rays",
+            )
+
+
+#: in report order
+RULES = [
+    Rule(
+        "WearOutputMissing",
+        ERROR,
+        "Output of usdwear process is missing: an overlay without a wearStory variant set "
+        "on a wear root, a story without its variant, a wear mesh without its material in "
+        "the selected story, or a texture file that does not resolve.",
+        _check_output_missing,
+    ),
+    Rule(
+        "WearOutputIncomplete",
+        ERROR,
+        "Generated output breaks docs/output_contract.md: no 'none' variant or default "
+        "selection, a material network missing a shader, connection, clamp wrap mode or "
+        "string varname, missing provenance customData, or a wear mesh not bound to its "
+        "story material in the allPurpose, 'preview' or 'full' material purpose (a direct "
+        "binding in the source wins, e.g. a preview-purpose one over an allPurpose "
+        "collection binding).",
+        _check_output_incomplete,
+    ),
+    Rule(
+        "WearOutputStale",
+        ERROR,
+        "Generated output no longer matches its inputs: a material's customData "
+        "usdwear.inputsHash differs from usdwear.pipeline.expected_inputs_hash of its mesh "
+        "and story (computed with the options it records), or a variant exists for a story "
+        "that was removed. The message names what changed where it can tell: the usage map "
+        "(modified after the textures, or newly authored), a wear setting (the bake still "
+        "matches a cached one), the geometry or a bake setting (no cached bake matches), "
+        "the look's numbers, or usdwear's derivation code or version. Re-run usdwear process.",
+        _check_output_stale,
+    ),
+    Rule(
+        "WearOutputOverridden",
+        WARNING,
+        "Generated output was made with process options that override the stage: a "
+        "material's customData usdwear.options records a --resolution different from its "
+        "mesh's effective wear:resolution, or fewer AO rays (--rays) than the default. Such "
+        "output is not stale (it matches the options it was made with) but is not what the "
+        "stage asks for, typically a quick one-off run left behind; re-run usdwear process "
+        "without the overrides, or author the setting on the stage. A warning, so CI with "
+        "--strict catches it.",
+        _check_output_overridden,
+    ),
+]

@@ -1,0 +1,181 @@
+"""Rules on the wear schema and its settings as authored: the schema is registered, applied
+schema names are usdwear's, every ``wear:*`` value is in range and settings agree, the
+default story exists and story names are usable."""
+
+from __future__ import annotations
+
+from pxr import Usd
+
+from usdwear.errors import SettingError, StoryNameError
+from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered
+from usdwear.schema import settings as wear_settings
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, Rule
+
+
+def _check_schema_registered(facts: StageFacts):
+    if schema_is_registered():
+        return
+    for root in facts.wear_roots():
+        yield (
+            root.GetPath(),
+            f"{WEAR_API} is applied but USD does not know the schema: import usdwear before "
+            "opening stages, or set PXR_PLUGINPATH_NAME to the folder 'usdwear plugin-path' "
+            "prints",
+        )
+
+
+def _known_wear_schema(name: str) -> bool:
+    if name == WEAR_API:
+        return True
+    head, _, instance = name.partition(":")
+    return head == WEAR_STORY_API and bool(instance)
+
+
+def _check_unknown_api(facts: StageFacts):
+    registry = Usd.SchemaRegistry()
+    it = iter(Usd.PrimRange.Stage(facts.stage, Usd.TraverseInstanceProxies()))
+    for prim in it:
+        for name in wear_settings.applied_schemas(prim):
+            if not name.startswith("Wear") or _known_wear_schema(name):
+                continue
+            base = name.partition(":")[0]
+            if registry.FindAppliedAPIPrimDefinition(base) is not None:
+                continue
+            yield (
+                prim.GetPath(),
+                f"apiSchemas holds {name!r}, which is no usdwear schema; use {WEAR_API} or "
+                f"{WEAR_STORY_API}:<story> (e.g. {WEAR_STORY_API}:busy)",
+            )
+
+
+def _authored(prim: Usd.Prim, name: str):
+    """The authored value of attribute ``name`` on ``prim``, or None."""
+    attr = prim.GetAttribute(name)
+    if attr and attr.HasAuthoredValue():
+        return attr.Get()
+    return None
+
+
+def _out_of_range(spec, value) -> str | None:
+    """Why ``value`` does not fit ``spec`` (a settings._Spec), or None."""
+    if spec.choices is not None:
+        return None if str(value) in spec.choices else f"must be one of {list(spec.choices)}"
+    if spec.low is None:
+        return None
+    values = tuple(value) if hasattr(value, "__len__") else (value,)
+    for component in values:
+        if not (spec.low <= float(component) <= spec.high):  # also rejects NaN
+            return f"must be in [{spec.low:g}, {spec.high:g}]"
+    return None
+
+
+def _check_parameters(facts: StageFacts):
+    low, high = wear_settings.USAGE_SCALE_RANGE
+    for prim in facts.wear_prims():
+        for attribute, spec in wear_settings.SPECS_BY_ATTRIBUTE.items():
+            value = _authored(prim, attribute)
+            if value is None:
+                continue
+            problem = _out_of_range(spec, value)
+            if problem:
+                yield prim.GetPath(), f"{attribute} = {_show(value)}: {problem}"
+        for story in wear_settings.story_instances(prim):
+            attribute = wear_settings.story_attribute(story, "usageScale")
+            value = _authored(prim, attribute)
+            if value is not None and not (low <= float(value) <= high):
+                yield (
+                    prim.GetPath(),
+                    f"{attribute} = {_show(value)}: must be in [{low:g}, {high:g}]",
+                )
+    # combinations (min below max, uv set name) resolve per mesh
+    seen = set()
+    for root in facts.wear_roots():
+        for prim in [root, *facts.meshes(root)]:
+            try:
+                wear_settings.effective_settings(prim)
+            except SettingError as error:
+                if error.requirement.startswith("must be in") or "one of" in error.requirement:
+                    continue  # already reported where it is authored
+                # a mesh inheriting the root's contradiction is not a second problem
+                if (error.attribute, error.requirement) not in seen:
+                    seen.add((error.attribute, error.requirement))
+                    yield (
+                        error.prim_path,
+                        f"{error.attribute} = {_show(error.value)}: " + (error.requirement),
+                    )
+
+
+def _show(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if hasattr(value, "__len__") and not isinstance(value, str):
+        return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
+    return repr(value)
+
+
+def _check_default_story(facts: StageFacts):
+    for root in facts.wear_roots():
+        chosen = _authored(root, "wear:defaultStory")
+        names = facts.stories(root)
+        if chosen and str(chosen) not in names:
+            yield (
+                root.GetPath(),
+                f"wear:defaultStory = {str(chosen)!r}: no such story on this wear root; "
+                f"use one of {names} or leave it empty",
+            )
+
+
+def _check_story_names(facts: StageFacts):
+    for prim in facts.wear_prims():
+        for story in wear_settings.story_instances(prim):
+            try:
+                wear_settings.check_story_name(story)
+            except StoryNameError as error:
+                yield prim.GetPath(), f"{WEAR_STORY_API}:{story}: {error}"
+
+
+#: in report order
+RULES = [
+    Rule(
+        "WearSchemaNotRegistered",
+        ERROR,
+        "WearAPI is applied in the stage but USD's schema registry does not know it, so "
+        "HasAPI says no and every wear setting falls back to nothing. It happens when a "
+        "stage was opened before usdwear was imported; set PXR_PLUGINPATH_NAME to the "
+        "folder 'usdwear plugin-path' prints.",
+        _check_schema_registered,
+    ),
+    Rule(
+        "WearUnknownAPISchema",
+        ERROR,
+        "A prim's apiSchemas names a Wear* schema usdwear does not define (a typo such as "
+        "WearApi, or WearStoryAPI without a story instance). The prim is silently not "
+        "worn; apply WearAPI or WearStoryAPI:<story>.",
+        _check_unknown_api,
+    ),
+    Rule(
+        "WearParameterOutOfRange",
+        ERROR,
+        "An authored wear:* setting lies outside the range the schema documents (e.g. "
+        "wear:minUsage above 1, a token not in its allowed list, a usageScale above 4), "
+        "or two settings contradict each other (wear:minUsage not below wear:maxUsage, a "
+        "wear:uvSet with the primvars: prefix). process would stop on it.",
+        _check_parameters,
+    ),
+    Rule(
+        "WearDefaultStoryUnknown",
+        ERROR,
+        "wear:defaultStory names a story that no WearStoryAPI instance at or under the "
+        "wear root declares, so the wearStory variant set cannot select it by default.",
+        _check_default_story,
+    ),
+    Rule(
+        "WearInvalidStoryName",
+        ERROR,
+        "A WearStoryAPI instance name cannot be a story: it must be an identifier (no "
+        "'/', '..' or spaces: it becomes a variant name and part of texture paths), not "
+        "'none', not a WearStoryAPI property name (usageMap, usageScale), not a keyword.",
+        _check_story_names,
+    ),
+]

@@ -1,0 +1,107 @@
+"""Rules on how each generated ``UsdUVTexture`` decodes its file: the colour space and, for
+normal maps, the scale/bias that the file's stored pixel type needs
+(:func:`usdwear.textures.reader_settings`, read from the file's header, not from its name)."""
+
+from __future__ import annotations
+
+from pxr import UsdShade
+
+# usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
+# reach this module's globals, and a function or class of textures held there keeps
+# OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
+from usdwear import textures
+from usdwear.errors import TextureError
+from usdwear.output import contract
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, Rule
+from usdwear.validate.output_rules import generated_materials
+
+#: OIIO pixel type -> bit depth accepted by textures.reader_settings
+_BIT_DEPTHS = {"uint8": 8, "uint16": 16, "half": "half", "float": "float"}
+#: texture shader of a generated material -> its texture kind (for textures.reader_settings)
+_TEXTURE_KINDS = {
+    contract.WIRING[channel].shader: kind
+    for channel, (kind, _bits) in contract.TEXTURE_CHANNELS.items()
+}
+
+
+def _texture_expectations(
+    facts: StageFacts, shader: UsdShade.Shader, kind: str
+) -> textures.ReaderSettings | None:
+    """textures.ReaderSettings the file of ``shader`` needs, or None if unknown."""
+    value = shader.GetInput("file").Get() if shader.GetInput("file") else None
+    if value is None or not value.resolvedPath:
+        return None
+    info = facts.image(value.resolvedPath)
+    if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
+        return None
+    return textures.reader_settings(kind, _BIT_DEPTHS[info.format])
+
+
+def _texture_shaders(facts: StageFacts):
+    for _root, _story, _mesh, material in generated_materials(facts):
+        for name, kind in _TEXTURE_KINDS.items():
+            shader = UsdShade.Shader(
+                facts.stage.GetPrimAtPath(material.GetPath().AppendChild(name))
+            )
+            if shader:
+                yield shader, kind
+
+
+def _check_color_space(facts: StageFacts):
+    for shader, kind in _texture_shaders(facts):
+        expected = _texture_expectations(facts, shader, kind)
+        if expected is None:
+            continue
+        attr = shader.GetInput("sourceColorSpace")
+        value = attr.Get() if attr else None
+        if value != expected.source_color_space:
+            yield (
+                shader.GetPath(),
+                f"inputs:sourceColorSpace = {value!r}: a {kind} texture stored like this file "
+                f"must say {expected.source_color_space!r} (an unset value means 'auto', read "
+                "differently by each renderer)",
+            )
+
+
+def _vector(shader: UsdShade.Shader, name: str, default):
+    attr = shader.GetInput(name)
+    value = attr.Get() if attr else None
+    return tuple(round(float(v), 6) for v in value) if value is not None else default
+
+
+def _check_normal_encoding(facts: StageFacts):
+    for shader, kind in _texture_shaders(facts):
+        if kind != "normal":
+            continue
+        expected = _texture_expectations(facts, shader, kind)
+        if expected is None:
+            continue
+        for name, wanted in (("scale", expected.scale), ("bias", expected.bias)):
+            value = _vector(shader, name, (1.0, 1.0, 1.0, 1.0) if name == "scale" else (0.0,) * 4)
+            if value != tuple(wanted):
+                yield (
+                    shader.GetPath(),
+                    f"inputs:{name} = {value}: this normal map's file needs {tuple(wanted)} to "
+                    "decode tangent-space normals to [-1, 1]",
+                )
+
+
+#: in report order
+RULES = [
+    Rule(
+        "WearMaterialColorSpace",
+        ERROR,
+        "A generated UsdUVTexture's sourceColorSpace does not match its file: 8/16-bit "
+        "base colour must be 'sRGB', data maps, normals and EXR colour 'raw'. Unset means "
+        "'auto', which Storm and Blender read differently.",
+        _check_color_space,
+    ),
+    Rule(
+        "WearNormalMapEncoding",
+        ERROR,
+        "A generated normal map's scale/bias does not decode its file: 8/16-bit PNG "
+        "normals need scale (2, 2, 2, 1) and bias (-1, -1, -1, 0), float EXR none.",
+        _check_normal_encoding,
+    ),
+]

@@ -1,0 +1,141 @@
+"""Rules on the usage maps a bake would read: each resolves to a file, its header reads, its
+channels reduce to one usage value, and it is square (it is stretched over the UV square)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+from pxr import Usd
+
+from usdwear.errors import SettingError, TextureError
+from usdwear.schema import settings as wear_settings
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, WARNING, Rule
+
+
+def _usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
+    """(mesh, attribute, authored path, resolved path) of every usage map a bake would read."""
+    seen = set()
+    for root in facts.wear_roots():
+        for story in facts.stories(root):
+            for mesh in facts.meshes(root):
+                try:
+                    chosen = wear_settings.story_settings(mesh, story)
+                except SettingError:
+                    continue  # reported by WearParameterOutOfRange
+                if chosen.usage_map_authored is None:
+                    continue
+                attribute = _usage_attribute(mesh, story)
+                key = (str(mesh.GetPath()), attribute, chosen.usage_map)
+                if key in seen:
+                    continue
+                seen.add(key)
+                yield mesh, attribute, chosen.usage_map_authored, chosen.usage_map
+
+
+def _usage_attribute(prim: Usd.Prim, story: str) -> str:
+    name = wear_settings.story_attribute(story, "usageMap")
+    while prim and not prim.IsPseudoRoot():
+        attr = prim.GetAttribute(name)
+        if attr and attr.HasAuthoredValue():
+            return f"<{prim.GetPath()}>.{name}"
+        prim = prim.GetParent()
+    return "wear:usageMap"
+
+
+def _check_usage_missing(facts: StageFacts):
+    for mesh, attribute, authored, resolved in _usage_sites(facts):
+        if not os.path.isfile(resolved):
+            yield (
+                mesh.GetPath(),
+                f"{attribute} = @{authored}@ does not resolve to a file; paint the map there "
+                "or fix the asset path (relative paths resolve against the authoring layer)",
+            )
+
+
+def _check_usage_unreadable(facts: StageFacts):
+    for mesh, attribute, authored, resolved in _usage_sites(facts):
+        if not os.path.isfile(resolved):
+            continue
+        info = facts.image(resolved)
+        if isinstance(info, TextureError):
+            yield (
+                mesh.GetPath(),
+                f"{attribute} = @{authored}@ is not a readable image ({info}); re-export it "
+                "as an 8/16-bit PNG or an EXR",
+            )
+
+
+def _usage_channels_supported(info) -> bool:
+    """The channel layouts textures.read_usage_map reads: grey, grey+alpha, RGB(A)."""
+    colour = info.channels - (1 if info.alpha_channel >= 0 else 0)
+    if info.channels == 2 and info.alpha_channel < 0:
+        colour = 1
+    return colour == 1 or colour >= 3
+
+
+def _check_usage_type(facts: StageFacts):
+    for mesh, attribute, authored, resolved in _usage_sites(facts):
+        if not os.path.isfile(resolved):
+            continue
+        info = facts.image(resolved)
+        if isinstance(info, TextureError):
+            continue
+        if info.width < 1 or info.height < 1:
+            yield mesh.GetPath(), f"{attribute} = @{authored}@ is an empty image; repaint it"
+        elif not _usage_channels_supported(info):
+            yield (
+                mesh.GetPath(),
+                f"{attribute} = @{authored}@ has {info.channels} channels (alpha channel "
+                f"{info.alpha_channel}): not grey, grey+alpha, RGB or RGBA; re-export it",
+            )
+
+
+def _check_usage_aspect(facts: StageFacts):
+    for mesh, attribute, authored, resolved in _usage_sites(facts):
+        if not os.path.isfile(resolved):
+            continue
+        info = facts.image(resolved)
+        if isinstance(info, TextureError) or info.width == info.height:
+            continue
+        yield (
+            mesh.GetPath(),
+            f"{attribute} = @{authored}@ is {info.width}x{info.height}: not square, so it is "
+            "stretched to the square UV space; paint it square",
+        )
+
+
+#: in report order
+RULES = [
+    Rule(
+        "WearUsageMapMissing",
+        ERROR,
+        "A usage map (wear:usageMap or wear:story:<story>:usageMap) that a bake would "
+        "read does not resolve to a file. Relative asset paths resolve against the layer "
+        "that authors them.",
+        _check_usage_missing,
+    ),
+    Rule(
+        "WearUsageMapUnreadable",
+        ERROR,
+        "A usage map file exists but its header cannot be read as an image (corrupt, "
+        "truncated or of a format OpenImageIO does not know).",
+        _check_usage_unreadable,
+    ),
+    Rule(
+        "WearUsageMapType",
+        ERROR,
+        "A usage map has a channel layout usdwear cannot reduce to one usage value (not "
+        "grey, grey+alpha, RGB or RGBA) or is empty. Any size and 8/16-bit or float pixels "
+        "are fine (resampled; alpha ignored).",
+        _check_usage_type,
+    ),
+    Rule(
+        "WearUsageMapNotSquare",
+        WARNING,
+        "A usage map is not square. It is stretched to the square UV space, so painted "
+        "strokes come out distorted; paint usage maps square.",
+        _check_usage_aspect,
+    ),
+]
