@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from pxr import Sdf, Usd, UsdShade
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 from stages import write_floor_and_block
 
 import usdwear
@@ -161,3 +161,22 @@ def test_the_public_names():
     assert usdwear.ProcessOptions is pipeline.ProcessOptions
     with pytest.raises(AttributeError):
         usdwear.no_such_name  # noqa: B018
+
+
+def test_a_kernel_error_names_the_prim_and_the_attribute(tmp_path):
+    shot = write_floor_and_block(tmp_path / "shot")
+    stage = Usd.Stage.Open(str(shot))
+    block = stage.GetPrimAtPath("/Asset/Block")
+    block.CreateAttribute("wear:usageMap", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(""))
+    points = len(block.GetAttribute("points").Get())
+    usage = [0.5] * points
+    usage[0] = float("nan")
+    primvar = UsdGeom.PrimvarsAPI(block).CreatePrimvar(
+        "wear:usage", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex
+    )
+    primvar.Set(usage)
+    stage.Save()
+    result = usdwear.process(shot, usdwear.ProcessOptions(**FAST))
+    assert not result.overlay_written
+    (error,) = result.errors
+    assert error.startswith("</Asset/Block> primvars:wear:usage = 'non-finite values'")

@@ -32,14 +32,33 @@ KERNEL_ATTRIBUTES = {
     "seed": "wear:seed",
     "min_usage": "wear:minUsage",
     "max_usage": "wear:maxUsage",
-    "usage": "wear:usageMap",
-    "painted": "wear:usageMap",
+    "min_usage, max_usage": "wear:minUsage, wear:maxUsage",
+    "corner_usage": wear_settings.USAGE_PRIMVAR,
 }
 
 
-def as_setting_error(task: MeshTask, error: UsageInputError) -> SettingError:
+def _story_attributes(task: MeshTask, story: str) -> dict[str, str]:
+    """The kernel parameters whose attribute depends on the story and where usage came from."""
+    s = task.stories[story]
+    own_map = s.usage_map and s.usage_map_authored != task.settings.usage_map_authored
+    painted = (
+        (wear_settings.story_attribute(story, "usageMap") if own_map else "wear:usageMap")
+        if s.usage_map
+        else wear_settings.USAGE_PRIMVAR
+    )
+    return {
+        "painted": painted,
+        "usage": painted,
+        "usage_scale": wear_settings.story_attribute(story, "usageScale"),
+    }
+
+
+def as_setting_error(
+    task: MeshTask, error: UsageInputError, story: str | None = None
+) -> SettingError:
     """A kernel's error restated for the artist: prim, attribute, value, requirement."""
-    attribute = KERNEL_ATTRIBUTES.get(error.argument, error.argument)
+    names = dict(KERNEL_ATTRIBUTES, **(_story_attributes(task, story) if story else {}))
+    attribute = names.get(error.argument, error.argument)
     return SettingError(task.mesh_path, attribute, error.value, error.requirement)
 
 
@@ -65,17 +84,18 @@ def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) ->
     ``painted``: the story's usage map as read (N, N) float32, or None. Without one the
     mesh's ``primvars:wear:usage`` is rasterised; without that, the mesh is untouched (0).
     """
-    if painted is None and task.geometry.corner_usage is not None:
-        painted = usage_from_corners(task.geometry.corner_usage, maps)
-    elif painted is None:
-        log.warning(
-            "<%s> has no usage map and no %s primvar in story %s: treated as untouched (usage 0)",
-            task.mesh_path,
-            wear_settings.USAGE_PRIMVAR,
-            story,
-        )
-        painted = np.zeros((maps.resolution, maps.resolution), np.float32)
     try:
+        if painted is None and task.geometry.corner_usage is not None:
+            painted = usage_from_corners(task.geometry.corner_usage, maps)
+        elif painted is None:
+            log.warning(
+                "<%s> has no usage map and no %s primvar in story %s: treated as untouched "
+                "(usage 0)",
+                task.mesh_path,
+                wear_settings.USAGE_PRIMVAR,
+                story,
+            )
+            painted = np.zeros((maps.resolution, maps.resolution), np.float32)
         return remap_usage(
             painted,
             min_usage=task.settings.min_usage,
@@ -83,7 +103,7 @@ def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) ->
             usage_scale=task.stories[story].usage_scale,
         )
     except UsageInputError as error:
-        raise as_setting_error(task, error) from error
+        raise as_setting_error(task, error, story) from error
 
 
 def channel_arrays(
@@ -101,7 +121,7 @@ def channel_arrays(
             maps, usage, wear_parameters(task), patterns=patterns, workers=workers
         )
     except UsageInputError as error:
-        raise as_setting_error(task, error) from error
+        raise as_setting_error(task, error, story) from error
     del usage
     for channel, name in (
         ("baseColor", "base_color"),
