@@ -83,3 +83,29 @@ class UsageError(UsdwearError):
     """The command was asked for something that cannot be done as asked (exit code 2)."""
 
     exit_code = 2
+
+
+class OutputError(UsdwearError):
+    """The output cannot be written safely where it goes: a symbolic link or a file inside the
+    texture folder, a folder where the overlay goes, a cache folder that is a file (exit 2)."""
+
+    exit_code = 2
+
+
+class InputsChangedError(UsdwearError):
+    """The stage's files changed while a run was processing them: its output would be stale,
+    so nothing was authored (exit 1; run again)."""
+
+
+class UnresolvedDependencyError(StageError):
+    """Layers or prims the stage names (sublayers, references, payloads) do not resolve, so the
+    composed stage silently lacks them (exit 1, as ``usdwear validate`` fails on them).
+
+    ``dependencies`` lists them (:class:`usdwear.usd.stage_io.UnresolvedDependency`).
+    """
+
+    exit_code = 1
+
+    def __init__(self, message: str, dependencies=()):
+        super().__init__(message)
+        self.dependencies = tuple(dependencies)

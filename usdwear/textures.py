@@ -23,9 +23,12 @@ bytes) and atomic (a temp file in the target folder, then ``os.replace``).
 from __future__ import annotations
 
 import functools
+import hashlib
 import logging
 import os
+import stat
 import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,6 +79,19 @@ TEXTURE_KINDS = ("color", "data", "normal")
 
 #: marker in temporary file names (``.<stem>.tmp-<pid>-<thread><suffix>``)
 TEMP_MARKER = ".tmp-"
+
+#: largest usage map side (px), checked on the header: 16384^2 is 1 GiB as float32 (the one
+#: full-size buffer a read costs); the bake resamples to wear:resolution (<= 8192) anyway
+MAX_USAGE_MAP_SIZE = 16384
+#: largest image file read or hashed (bytes): a 16384^2 RGBA float EXR, stored uncompressed
+MAX_IMAGE_FILE_BYTES = 4 << 30
+#: texels decoded per band (a few MB of float temporaries)
+READ_BLOCK_TEXELS = 1 << 20
+
+#: what a path that is not a regular file is, by the type letter of ``stat.filemode``
+_FILE_KINDS = dict(
+    d="a directory", p="a FIFO", c="a character device", b="a block device", s="a socket"
+)
 
 
 @dataclass(frozen=True)
@@ -218,57 +234,90 @@ def _one_line(message: str) -> str:
     return "; ".join(dict.fromkeys(parts))
 
 
-def _open(path: Path) -> oiio.ImageInput | None:
-    return oiio.ImageInput.open(str(path), _read_config())
+def _kind_problem(info: os.stat_result) -> str | None:
+    if not stat.S_ISREG(info.st_mode):
+        return f"not a regular file ({_FILE_KINDS.get(stat.filemode(info.st_mode)[0], 'unknown')})"
+    if info.st_size > MAX_IMAGE_FILE_BYTES:
+        return f"{info.st_size} bytes, more than the {MAX_IMAGE_FILE_BYTES} read at most"
+    return None if info.st_size else "file is empty"
+
+
+def file_problem(path: str | os.PathLike) -> str | None:
+    """Why ``path`` cannot be read as an image (``"file not found"``, ``"not a regular file (a
+    FIFO)"``, ...), or None: it must be a non-empty regular file (a final symlink is followed)
+    of at most :data:`MAX_IMAGE_FILE_BYTES`. Checked with ``os.stat`` before anything opens it:
+    opening a FIFO blocks until a writer comes, and ``/dev/zero`` never ends."""
+    try:
+        return _kind_problem(os.stat(path))
+    except FileNotFoundError:
+        return "file not found"
+    except OSError as error:
+        return f"cannot look at the file ({error.strerror or error})"
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """sha256 hex of an image file's bytes, hashed in chunks (memory stays flat); TextureError
+    if :func:`file_problem` refuses the path (checked before it is opened) or reading fails."""
+    problem = file_problem(path)
+    if problem:
+        raise TextureError(f"{path}: {problem}")
+    try:
+        with open(path, "rb") as stream:
+            return hashlib.file_digest(stream, "sha256").hexdigest()
+    except OSError as error:
+        raise TextureError(f"{path}: cannot read the file ({error.strerror or error})") from None
+
+
+def _open_image(path: Path) -> tuple[oiio.ImageInput, oiio.ImageSpec]:
+    """Subimage 0 opened after :func:`file_problem`; TextureError(problem) if not."""
+    problem = file_problem(path)
+    if problem:
+        raise TextureError(problem)
+    image_input = oiio.ImageInput.open(str(path), _read_config())
+    if image_input is None:
+        raise TextureError(f"unreadable image ({_one_line(oiio.geterror()) or 'not an image'})")
+    spec = image_input.spec()
+    if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
+        image_input.close()
+        raise TextureError("file is empty")
+    return image_input, spec
 
 
 def image_info(path: str | os.PathLike) -> ImageInfo:
-    """Read only the header of an image (fast: no pixels are decoded).
-
-    Raises
-    ------
-    TextureError
-        If the file is missing or not an image OIIO can open.
-    """
-    path = Path(path)
-    image_input = _open(path)
-    if image_input is None:
-        why = _one_line(oiio.geterror()) or "not an image OIIO can read"
-        raise TextureError(f"{path}: cannot open image ({why})")
+    """Read only the header of an image (fast: no pixels are decoded); TextureError if the
+    file is missing, not a regular file (:func:`file_problem`), empty or not an image."""
     try:
-        spec = image_input.spec()
-        return ImageInfo(
-            width=spec.width,
-            height=spec.height,
-            channels=spec.nchannels,
-            format=str(spec.format),
-            color_space=spec.get_string_attribute("oiio:ColorSpace", ""),
-            alpha_channel=spec.alpha_channel,
-        )
-    finally:
-        image_input.close()
+        image_input, spec = _open_image(Path(path))
+    except TextureError as error:
+        raise TextureError(f"{path}: {error}") from None
+    image_input.close()
+    colour_space = spec.get_string_attribute("oiio:ColorSpace", "")
+    return ImageInfo(
+        spec.width, spec.height, spec.nchannels, str(spec.format), colour_space, spec.alpha_channel
+    )
 
 
-def _read_pixels(path: Path) -> tuple[np.ndarray | None, oiio.ImageSpec | None, str]:
-    """Decode subimage 0 / mip 0 as (H, W, C) float32; ``(None, spec, why)`` on failure."""
-    if path.stat().st_size == 0:
-        return None, None, "empty image"
-    image_input = _open(path)
-    if image_input is None:
-        return None, None, _one_line(oiio.geterror()) or "not an image OIIO can read"
-    try:
-        spec = image_input.spec()
-        if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
-            return None, spec, "empty image"
-        pixels = image_input.read_image(0, 0, 0, spec.nchannels, "float")
+def _pixel_bands(image_input, spec: oiio.ImageSpec) -> Iterator[tuple[int, np.ndarray]]:
+    """Subimage 0 / mip 0 as (first row, (rows, W, C) float32) bands of ~:data:`READ_BLOCK_TEXELS`
+    texels (whole rows of tiles if tiled), top to bottom; TextureError if decoding fails."""
+    if spec.depth > 1:
+        raise TextureError(f"a volume image ({spec.depth} deep), not a 2D one")
+    rows = max(1, READ_BLOCK_TEXELS // spec.width)
+    if spec.tile_width > 0:
+        rows = max(1, rows // spec.tile_height) * spec.tile_height
+    for first in range(0, spec.height, rows):
+        count = min(rows, spec.height - first)
+        y0, y1, channels = spec.y + first, spec.y + first + count, spec.nchannels
+        if spec.tile_width > 0:
+            x0, x1, z = spec.x, spec.x + spec.width, spec.z
+            band = image_input.read_tiles(0, 0, x0, x1, y0, y1, z, z + 1, 0, channels, "float")
+        else:
+            band = image_input.read_scanlines(0, 0, y0, y1, spec.z, 0, channels, "float")
         error = image_input.geterror()
-    finally:
-        image_input.close()
-    if pixels is None or error:
-        return None, spec, _one_line(error) or "pixel data could not be decoded"
-    pixels = np.asarray(pixels, dtype=np.float32)
-    pixels = pixels.reshape(spec.height, spec.width, spec.nchannels)
-    return pixels, spec, ""
+        if band is None or error:
+            why = _one_line(error) or "pixel data could not be decoded"
+            raise TextureError(f"unreadable image ({why})")
+        yield first, np.asarray(band, dtype=np.float32).reshape(count, spec.width, channels)
 
 
 def read_image(path: str | os.PathLike) -> np.ndarray:
@@ -283,46 +332,34 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
     Raises
     ------
     TextureError
-        If the file is missing, unreadable or empty.
+        If the file is missing, not a regular file, unreadable or empty.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise TextureError(f"{path}: file not found")
-    pixels, _spec, why = _read_pixels(path)
-    if pixels is None:
-        raise TextureError(f"{path}: cannot read image ({why})")
+    try:
+        image_input, spec = _open_image(Path(path))
+        try:
+            pixels = np.empty((spec.height, spec.width, spec.nchannels), np.float32)
+            for first, band in _pixel_bands(image_input, spec):
+                pixels[first : first + len(band)] = band
+        finally:
+            image_input.close()
+    except TextureError as error:
+        raise TextureError(f"{path}: {error}") from None
     return pixels
 
 
-def _usage_error(
-    path: Path, prim_path: str | None, attribute: str | None, problem: str, fix: str
-) -> UsageMapError:
-    where = f"<{prim_path}> " if prim_path else ""
-    name = f"{attribute} = " if attribute else "usage map "
-    return UsageMapError(f"{where}{name}@{path}@: {problem}; {fix}")
-
-
-def _usage_from_channels(pixels: np.ndarray, alpha_channel: int) -> np.ndarray | None:
-    """(H, W, C) stored values -> (H, W) usage, ignoring alpha; None if the layout is unknown."""
-    channels = pixels.shape[2]
-    colour = [c for c in range(channels) if c != alpha_channel]
-    if channels == 2 and alpha_channel < 0:
+def _usage_channels(spec: oiio.ImageSpec) -> list[int] | None:
+    """Channels whose stored values make usage (alpha ignored); None if the layout is unknown."""
+    colour = [c for c in range(spec.nchannels) if c != spec.alpha_channel]
+    if spec.nchannels == 2 and spec.alpha_channel < 0:
         # grey + alpha files whose alpha is not flagged (e.g. channel names Y, A2)
         colour = [0]
-    if len(colour) == 1:
-        return pixels[:, :, colour[0]]
-    if len(colour) >= 3:
-        return np.tensordot(pixels[:, :, colour[:3]], REC709_LUMA, axes=([2], [0]))
-    return None
+    return colour if len(colour) == 1 else colour[:3] if len(colour) >= 3 else None
 
 
-def _resize(values: np.ndarray, resolution: int) -> np.ndarray:
-    """(H, W) float32 -> (resolution, resolution) float32 with :data:`USAGE_RESIZE_FILTER`."""
-    height, width = values.shape
-    source = oiio.ImageBuf(oiio.ImageSpec(width, height, 1, "float"))
-    source.set_pixels(oiio.ROI(), np.ascontiguousarray(values[:, :, None]))
+def _resize(source: oiio.ImageBuf, resolution: int) -> np.ndarray:
+    """One-channel float ImageBuf -> (N, N) float32 with :data:`USAGE_RESIZE_FILTER`."""
     roi = oiio.ROI(0, resolution, 0, resolution, 0, 1, 0, 1)
-    if height <= resolution and width <= resolution:
+    if source.spec().height <= resolution and source.spec().width <= resolution:
         # pure enlargement: the tent filter is bilinear interpolation, which resample does
         # identically (within 2e-7) and ~10x faster (1024^2 -> 2048^2: 0.04 s vs 0.36 s)
         resized = ImageBufAlgo.resample(source, True, roi=roi)
@@ -343,17 +380,21 @@ def read_usage_map(
     """Read a painted usage map (white = heavily used) as an N x N array.
 
     Usage is **data**: values are used exactly as stored, whatever colour space the file is
-    tagged with (no sRGB decoding; an artist painting 50 % grey means usage 0.5). Any size,
-    PNG/EXR/TIFF/JPEG, 8/16-bit/half/float, grey, grey+alpha, RGB or RGBA is accepted: RGB is
-    reduced to Rec.709 luminance of the stored values, alpha is ignored (and read unassociated,
-    so colour under alpha 0 is not lost). Other sizes are resampled with a tent filter
-    (:data:`USAGE_RESIZE_FILTER`: area-averaging when shrinking, bilinear when enlarging, never
-    outside the input's range); non-square maps are stretched to the square UV space.
+    tagged with (no sRGB decoding; an artist painting 50 % grey means usage 0.5). Any size up
+    to :data:`MAX_USAGE_MAP_SIZE` a side, PNG/EXR/TIFF/JPEG, 8/16-bit/half/float, grey,
+    grey+alpha, RGB or RGBA is accepted: RGB is reduced to Rec.709 luminance of the stored
+    values, alpha is ignored (and read unassociated, so colour under alpha 0 is not lost).
+    Other sizes are resampled with a tent filter (:data:`USAGE_RESIZE_FILTER`: area-averaging
+    when shrinking, bilinear when enlarging, never outside the input's range); non-square maps
+    are stretched to the square UV space.
+
+    File type and header are checked before any pixel is decoded; bands of pixels are then
+    reduced into one full-size float32 usage buffer (H x W x 4 bytes, whatever the channels).
 
     Parameters
     ----------
     path : path-like
-        Image file.
+        Image file (a regular file, or a symlink to one).
     resolution : int
         ``N``, width and height of the result.
     prim_path, attribute : str, optional
@@ -369,8 +410,9 @@ def read_usage_map(
     SettingError
         ``resolution`` is not a positive integer.
     UsageMapError
-        The file is missing, unreadable, empty, has an unsupported channel layout or holds
-        NaN / infinite values. Float values outside [0, 1] are clamped with a logged warning.
+        The file is missing, not a regular file (FIFO, device, directory), unreadable, empty,
+        over :data:`MAX_USAGE_MAP_SIZE` a side, of an unsupported channel layout or holds NaN /
+        infinite values. Float values outside [0, 1] are clamped with a logged warning.
     """
     if (
         isinstance(resolution, bool)
@@ -380,54 +422,76 @@ def read_usage_map(
         raise SettingError(
             prim_path or "", "wear:resolution", resolution, "must be an integer >= 1"
         )
-    resolution = int(resolution)
     path = Path(path)
-    if not path.is_file():
-        raise _usage_error(
-            path,
-            prim_path,
-            attribute,
-            "file not found",
-            "paint the map there or fix the asset path (relative paths resolve against the layer)",
-        )
-    pixels, spec, why = _read_pixels(path)
-    if pixels is None:
-        problem = "file is empty" if why == "empty image" else f"unreadable image ({why})"
-        raise _usage_error(
-            path, prim_path, attribute, problem, "re-export it as an 8/16-bit PNG or an EXR"
-        )
-    finite = np.isfinite(pixels)
-    if not finite.all():
-        raise _usage_error(
-            path,
-            prim_path,
-            attribute,
-            f"{int((~finite).sum())} NaN or infinite values",
-            "re-export the map with finite values in [0, 1]",
-        )
-    usage = _usage_from_channels(pixels, spec.alpha_channel)
-    if usage is None:
-        raise _usage_error(
-            path,
-            prim_path,
-            attribute,
-            f"unsupported channel layout {tuple(spec.channelnames)}",
-            "use a grey, grey+alpha, RGB or RGBA image",
-        )
-    low, high = float(usage.min()), float(usage.max())
+
+    where = f"<{prim_path}> " if prim_path else ""
+    where += f"{attribute} = " if attribute else "usage map "
+
+    def error(problem: str, fix: str = "re-export it as an 8/16-bit PNG or an EXR"):
+        return UsageMapError(f"{where}@{path}@: {problem}; {fix}")
+
+    try:
+        image_input, spec = _open_image(path)
+    except TextureError as failure:
+        problem = str(failure)
+        if problem == "file not found":
+            raise error(problem, "paint the map there or fix the asset path (relative paths "
+                        "resolve against the layer)") from None  # fmt: skip
+        if problem.startswith("not a regular file"):
+            raise error(problem, "point the asset path at an image file (PNG or EXR)") from None
+        raise error(problem) from None
+    try:
+        if max(spec.width, spec.height) > MAX_USAGE_MAP_SIZE:
+            size, most = f"{spec.width}x{spec.height} px", MAX_USAGE_MAP_SIZE
+            raise error(f"{size} is larger than {most} px a side", f"downsize it to {most}^2 "
+                        "at most (the bake resamples it to wear:resolution anyway)")  # fmt: skip
+        channels = _usage_channels(spec)
+        if channels is None:
+            layout = f"unsupported channel layout {tuple(spec.channelnames)}"
+            raise error(layout, "use a grey, grey+alpha, RGB or RGBA image")
+        usage, bad, low, high = _read_usage(image_input, spec, channels, int(resolution))
+    except TextureError as failure:
+        raise error(str(failure)) from None
+    finally:
+        image_input.close()
+    if bad:
+        raise error(f"{bad} NaN or infinite values", "re-export it with finite values in [0, 1]")
     if low < 0.0 or high > 1.0:
-        _LOG.warning(
-            "%s%s: usage values in [%g, %g] clamped to [0, 1]",
-            f"<{prim_path}> {attribute or 'usage map'} " if prim_path else "usage map ",
-            path,
-            low,
-            high,
-        )
-        usage = np.clip(usage, 0.0, 1.0)
-    if usage.shape != (resolution, resolution):
-        usage = _resize(np.ascontiguousarray(usage, dtype=np.float32), resolution)
+        _LOG.warning("%s@%s@: usage values in [%g, %g] clamped to [0, 1]", where, path, low, high)
+    return usage
+
+
+def _read_usage(
+    image_input: oiio.ImageInput, spec: oiio.ImageSpec, channels: list[int], resolution: int
+) -> tuple[np.ndarray | None, int, float, float]:
+    """(usage (N, N) float32 in [0, 1], None if a value is not finite; NaN/inf count; min; max).
+    Bands go to one full-size float32 buffer: the result if the map is N x N, else the source."""
+    same_size = (spec.height, spec.width) == (resolution, resolution)
+    if same_size:
+        target = np.empty((resolution, resolution), np.float32)
+    else:
+        source = oiio.ImageBuf(oiio.ImageSpec(spec.width, spec.height, 1, "float"))
+    bad, low, high = 0, np.inf, -np.inf
+    for first, band in _pixel_bands(image_input, spec):
+        rows = len(band)
+        bad += int(band.size - np.count_nonzero(np.isfinite(band)))
+        if not bad:
+            if len(channels) == 1:
+                usage = band[:, :, channels[0]]
+            else:  # Rec.709 luminance of the stored values
+                usage = np.tensordot(band[:, :, channels], REC709_LUMA, axes=([2], [0]))
+            low, high = min(low, float(usage.min())), max(high, float(usage.max()))
+            if same_size:
+                np.clip(usage, 0.0, 1.0, out=target[first : first + rows])
+            else:
+                roi = oiio.ROI(0, spec.width, first, first + rows, 0, 1, 0, 1)
+                source.set_pixels(roi, np.clip(usage, 0.0, 1.0)[:, :, None])
+    if bad:
+        return None, bad, low, high
+    if same_size:
+        return target, 0, low, high
     # the tent filter is a convex combination; clip only float rounding at the ends
-    return np.ascontiguousarray(np.clip(usage, 0.0, 1.0), dtype=np.float32)
+    return np.clip(_resize(source, resolution), 0.0, 1.0), 0, low, high
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,9 +29,11 @@ def apply_wear(
     ``resolution``, ``uv_set``, ``default_story``, ``ao_distance``, ``bake_alone``).
 
     With ``story``, also apply ``WearStoryAPI:<story>`` and author its usage map and scale.
-    Returns the prim. Raises ``StageError`` for a missing prim (with close matches),
-    ``SettingError`` / ``StoryNameError`` for a bad value (nothing authored), and
-    ``SchemaRegistrationError`` when USD does not know the schema.
+    Values must have the schema's kind (``stairs=True``, not ``"off"``; ``resolution=1024``,
+    not ``32.7``), and ``uv_set`` must be a USD property name. Returns the prim. Raises
+    ``StageError`` for a missing prim (with close matches), ``SettingError`` /
+    ``StoryNameError`` for a bad value (nothing authored), and ``SchemaRegistrationError``
+    when USD does not know the schema.
     """
     require_registered()
     prim = stage.GetPrimAtPath(prim_path)
@@ -45,12 +47,21 @@ def apply_wear(
         raise StageError(
             f"<{prim_path}> story_usage_map / story_usage_scale belong to a story: pass story="
         )
-    if "paint_color" in values and values["paint_color"] is not None:
-        values["paint_color"] = tuple(values["paint_color"])
+    color = values.get("paint_color")
+    if color is not None and hasattr(color, "__len__") and not isinstance(color, str):
+        values["paint_color"] = tuple(color)  # a list or a Gf.Vec3f
     values = {k: v for k, v in values.items() if v is not None}
+    if story:
+        # before anything is authored
+        settings.check_story_values(
+            prim, story, usage_map=story_usage_map, usage_scale=story_usage_scale
+        )
     settings.apply_wear(prim, **values)
     if story:
         settings.apply_story(prim, story, usage_map=story_usage_map, usage_scale=story_usage_scale)
-    # re-read to range-check the combination (e.g. min < max)
+    # re-read to range-check the combination (e.g. min < max) and what the stage already
+    # holds there (a value of the wrong type in a weaker layer, ...)
     settings.effective_settings(prim)
+    if story:
+        settings.story_settings(prim, story)
     return prim

@@ -10,7 +10,11 @@ is missing (USD_NOTES: ``HasAPI`` then silently says no).
 
 from __future__ import annotations
 
+import functools
+import json
 import keyword
+import numbers
+import os
 import re
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -19,6 +23,7 @@ from pxr import Sdf, Usd, UsdGeom
 
 from usdwear.errors import SettingError, StoryNameError
 from usdwear.schema import WEAR_API, WEAR_STORY_API
+from usdwear.schema.asset_paths import asset_file
 
 #: variant of the wearStory set that shows the asset exactly as authored
 NONE_STORY = "none"
@@ -35,6 +40,27 @@ _STORY_PROPERTY_NAMES = ("usageMap", "usageScale")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: keep story names usable as file and variant names on every file system
 MAX_STORY_NAME = 64
+#: WearStoryAPI's property namespace (``wear:story:<story>:<name>``)
+_STORY_NAMESPACE = "wear:story"
+
+#: codes of :class:`SettingAuthoringError`, shared with ``usdwear validate``'s rules
+WRONG_TYPE = "WearParameterWrongType"
+TIME_SAMPLES_ONLY = "WearParameterTimeSamplesOnly"
+#: base names of settings whose time samples usdwear reads (none yet: every setting is read
+#: at its default value, so samples alone would be ignored)
+TIME_SAMPLED_SETTINGS: frozenset[str] = frozenset()
+
+
+class SettingAuthoringError(SettingError):
+    """A ``wear:*`` attribute is authored in a way usdwear cannot read: not of the schema's
+    type, or only as time samples. ``code`` is :data:`WRONG_TYPE` or
+    :data:`TIME_SAMPLES_ONLY`; ``detail`` is the message without the prim."""
+
+    def __init__(self, prim_path, attribute: str, value, requirement: str, *, code: str):
+        super().__init__(prim_path, attribute, value, requirement)
+        self.code = code
+        self.detail = f"{attribute}{requirement}"
+        self.args = (f"<{self.prim_path}> {self.detail}",)
 
 
 @dataclass(frozen=True)
@@ -72,8 +98,9 @@ USAGE_SCALE_RANGE = (0.0, 4.0)
 class WearSettings:
     """Effective WearAPI settings of one prim (see the schema docs for units and ranges).
 
-    ``usage_map`` is the resolved file path (or the authored path if it does not resolve, or
-    ``None`` if nothing is authored); ``usage_map_authored`` keeps the authored asset path.
+    ``usage_map`` is the file to read (:func:`~usdwear.schema.asset_paths.asset_file`: beside
+    the authoring layer; where it was looked for if it does not resolve, never the current
+    directory; ``None`` if nothing is authored); ``usage_map_authored`` keeps the asset path.
     """
 
     under_material: str
@@ -250,11 +277,111 @@ def _fallback(name: str, api: str = WEAR_API):
     return definition.GetAttributeFallbackValue(name)
 
 
-def _asset(value) -> tuple[str | None, str | None]:
-    """(resolved-or-authored path, authored path) of an Sdf.AssetPath value."""
-    if value is None or not value.path:
-        return None, None
-    return (value.resolvedPath or value.path), value.path
+def _story_base_name(attribute: str) -> str | None:
+    """``usageScale`` for ``wear:story:<story>:usageScale``, else None."""
+    head, _, rest = attribute.rpartition(":")
+    story_namespace, _, story = head.rpartition(":")
+    if story_namespace == _STORY_NAMESPACE and story:
+        return rest
+    return None
+
+
+@functools.cache
+def schema_type(attribute: str) -> Sdf.ValueTypeName | None:
+    """The type WearAPI / WearStoryAPI give ``attribute`` (``wear:stairs`` -> bool,
+    ``wear:story:busy:usageScale`` -> float), or None for no wear setting (or without the
+    plugin)."""
+    base = _story_base_name(attribute)
+    if base is not None:
+        api = WEAR_STORY_API
+        name = Usd.SchemaRegistry.MakeMultipleApplyNameTemplate(_STORY_NAMESPACE, base)
+    else:
+        api, name = WEAR_API, attribute
+    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(api)
+    if definition is None:
+        return None
+    spec = definition.GetSchemaAttributeSpec(name)
+    return spec.typeName if spec else None
+
+
+def _show_authored(value) -> str:
+    """An authored value on one line, as a .usda file spells it (long arrays cut)."""
+    if isinstance(value, str):
+        shown = json.dumps(value)  # quotes, and escapes a newline
+    elif isinstance(value, Sdf.AssetPath):
+        shown = f"@{value.path}@"
+    elif isinstance(value, bool):
+        shown = "true" if value else "false"
+    elif isinstance(value, float):
+        shown = f"{value:g}"
+    elif hasattr(value, "__len__"):
+        # Vt arrays print as [..], Gf vectors as (..)
+        opening, closing = "[]" if type(value).__name__.endswith("Array") else "()"
+        shown = opening + ", ".join(_show_authored(v) for v in list(value)[:4])
+        shown += (", ..." if len(value) > 4 else "") + closing
+    else:
+        shown = str(value)
+    return shown if len(shown) <= 60 else shown[:57] + "..."
+
+
+def authored_value_problem(attr: Usd.Attribute) -> SettingAuthoringError | None:
+    """Why usdwear cannot read the value authored on the wear setting ``attr``, or None.
+
+    usdwear reads the default value (not time samples) of the strongest opinion that has
+    one, and that opinion must have the schema's type: USD hands back whatever was authored
+    (a ``string wear:stairs = "off"`` reads as the truthy string "off"). The one check
+    ``process`` (through :func:`effective_settings`) and ``validate`` share.
+    """
+    name = attr.GetName()
+    source = next(
+        (spec for spec in attr.GetPropertyStack(Usd.TimeCode.Default()) if spec.HasDefaultValue()),
+        None,
+    )
+    where = attr.GetPrim().GetPath()
+    if source is None:
+        samples = attr.GetNumTimeSamples()
+        base = _story_base_name(name) or name.rpartition(":")[2]
+        if not samples or base in TIME_SAMPLED_SETTINGS:
+            return None
+        return SettingAuthoringError(
+            where,
+            name,
+            None,
+            f" has only time samples ({samples}); usdwear reads the default value: author "
+            "one with a plain value",
+            code=TIME_SAMPLES_ONLY,
+        )
+    if isinstance(source.default, Sdf.ValueBlock):
+        return None  # blocked: the fallback is read, whatever the block's type
+    expected = schema_type(name)
+    if expected is None or source.typeName == expected:
+        return None
+    return SettingAuthoringError(
+        where,
+        name,
+        source.default,
+        f": authored as {source.typeName} {_show_authored(source.default)}, the schema says "
+        f"{expected}: re-author it as {expected}",
+        code=WRONG_TYPE,
+    )
+
+
+def _read(prim: Usd.Prim, name: str, api: str = WEAR_API):
+    """(attribute it comes from or None, value) of setting ``name`` of ``prim``: nearest
+    ancestor-or-self wins, else the schema fallback. SettingAuthoringError if the value
+    authored there cannot be read (wrong type, only time samples)."""
+    attr = _nearest_authored(prim, name)
+    if attr is None:
+        return None, _fallback(name, api)
+    problem = authored_value_problem(attr)
+    if problem is not None:
+        raise problem
+    return attr, attr.Get()
+
+
+def _asset(value, attr: Usd.Attribute | None) -> tuple[str | None, str | None]:
+    """(file to read, authored path) of an Sdf.AssetPath value of ``attr``."""
+    return asset_file(attr, value)
 
 
 def _check(prim_path, spec: _Spec, value):
@@ -283,14 +410,34 @@ def _convert(spec: _Spec, value):
     return round(float(value), 6)
 
 
+def _check_uv_set(prim_path, uv_set: str) -> None:
+    if uv_set.startswith("primvars:") or not uv_set:
+        raise SettingError(
+            prim_path,
+            "wear:uvSet",
+            uv_set,
+            "name the primvar without the 'primvars:' prefix, e.g. st",
+        )
+    if not Sdf.Path.IsValidNamespacedIdentifier(uv_set):
+        # it becomes the property name primvars:<uvSet> and a shader's varname
+        raise SettingError(
+            prim_path,
+            "wear:uvSet",
+            uv_set,
+            "not a USD property name (letters, digits and '_', not starting with a digit; "
+            "':' between namespaces), e.g. st or UVMap",
+        )
+
+
 def effective_settings(prim: Usd.Prim) -> WearSettings:
-    """Effective WearAPI settings of ``prim``, validated (raises SettingError)."""
+    """Effective WearAPI settings of ``prim``, validated (raises SettingError; a
+    SettingAuthoringError for a value authored with the wrong type or only as time
+    samples)."""
     values = {}
     for spec in _SPECS:
-        attr = _nearest_authored(prim, spec.attribute)
-        raw = attr.Get() if attr else _fallback(spec.attribute)
+        attr, raw = _read(prim, spec.attribute)
         if spec.field == "usage_map":
-            values["usage_map"], values["usage_map_authored"] = _asset(raw)
+            values["usage_map"], values["usage_map_authored"] = _asset(raw, attr)
             continue
         where = attr.GetPrim().GetPath() if attr else prim.GetPath()
         value = _convert(spec, raw)
@@ -303,13 +450,7 @@ def effective_settings(prim: Usd.Prim) -> WearSettings:
             values["min_usage"],
             f"must be below wear:maxUsage = {values['max_usage']:g}",
         )
-    if values["uv_set"].startswith("primvars:") or not values["uv_set"]:
-        raise SettingError(
-            prim.GetPath(),
-            "wear:uvSet",
-            values["uv_set"],
-            "name the primvar without the 'primvars:' prefix, e.g. st",
-        )
+    _check_uv_set(prim.GetPath(), values["uv_set"])
     return WearSettings(**values)
 
 
@@ -323,14 +464,14 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
 
     The usage map falls back to the effective ``wear:usageMap``; the scale to 1.
     """
-    map_attr = _nearest_authored(prim, story_attribute(story, "usageMap"))
+    map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API)
     if map_attr:
-        usage_map, authored = _asset(map_attr.Get())
+        usage_map, authored = _asset(map_value, map_attr)
     else:
         base = effective_settings(prim)
         usage_map, authored = base.usage_map, base.usage_map_authored
-    scale_attr = _nearest_authored(prim, story_attribute(story, "usageScale"))
-    scale = round(float(scale_attr.Get()), 6) if scale_attr else 1.0
+    scale_attr, scale_value = _read(prim, story_attribute(story, "usageScale"), WEAR_STORY_API)
+    scale = round(float(scale_value), 6) if scale_attr else 1.0
     low, high = USAGE_SCALE_RANGE
     if not (low <= scale <= high):
         raise SettingError(
@@ -345,10 +486,94 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
 # --- authoring -----------------------------------------------------------------------------
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _kind_problem(value, expected: Sdf.ValueTypeName | None) -> str | None:
+    """Why a Python ``value`` cannot be authored as ``expected`` without a silent coercion
+    (``bool("off")`` is True, ``int(32.7)`` is 32), or None."""
+    kind = str(expected) if expected is not None else None
+    if kind == "bool":
+        ok, what = isinstance(value, bool), "True or False"
+    elif kind == "int":
+        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+        what = "a whole number"
+    elif kind == "float":
+        ok, what = _is_number(value), "a number"
+    elif kind == "color3f":
+        ok = (
+            not isinstance(value, str)
+            and hasattr(value, "__len__")
+            and len(value) == 3
+            and all(_is_number(c) for c in value)
+        )
+        what = "three numbers (linear R, G, B)"
+    elif kind == "token":
+        ok, what = isinstance(value, str), "a string"
+    elif kind == "asset":
+        ok, what = isinstance(value, (str, os.PathLike, Sdf.AssetPath)), "a path"
+    else:
+        return None
+    return None if ok else f"must be {what} ({kind} in the schema), not {type(value).__name__}"
+
+
+def _check_kind(prim_path, attribute: str, value) -> None:
+    problem = _kind_problem(value, schema_type(attribute))
+    if problem:
+        raise SettingError(prim_path, attribute, value, problem)
+
+
+def _asset_value(value) -> Sdf.AssetPath:
+    return value if isinstance(value, Sdf.AssetPath) else Sdf.AssetPath(os.fspath(value))
+
+
+def _edit_target_spec(prim: Usd.Prim, attribute: str):
+    target = prim.GetStage().GetEditTarget()
+    return target.GetPropertySpecForScenePath(prim.GetPath().AppendProperty(attribute))
+
+
+def _check_retypable(prim: Usd.Prim, attribute: str) -> None:
+    """SettingAuthoringError if the edit target holds ``attribute`` with another type than
+    the schema's in a way :func:`_retype` cannot repair without losing something."""
+    spec = _edit_target_spec(prim, attribute)
+    expected = schema_type(attribute)
+    if spec is None or expected is None:
+        return
+    layer = prim.GetStage().GetEditTarget().GetLayer().identifier
+    if not isinstance(spec, Sdf.AttributeSpec):
+        why = "is authored as a relationship"
+    elif spec.typeName != expected and spec.HasInfo("timeSamples"):
+        why = f"is authored as {spec.typeName} with time samples"
+    else:
+        return
+    raise SettingAuthoringError(
+        prim.GetPath(),
+        attribute,
+        None,
+        f" {why} in {layer}, the schema says {expected}: remove it there, then apply again",
+        code=WRONG_TYPE,
+    )
+
+
+def _retype(prim: Usd.Prim, attribute: str) -> None:
+    """Give the edit target's spec of ``attribute`` the schema's type before a value is set:
+    USD would write the new value under the old type (``string wear:stairs = 0``), which
+    does not even parse back. Its metadata (doc, custom data) is kept."""
+    spec = _edit_target_spec(prim, attribute)
+    expected = schema_type(attribute)
+    if spec is None or expected is None or spec.typeName == expected:
+        return
+    spec.ClearDefaultValue()
+    spec.SetInfo("typeName", str(expected))
+
+
 def apply_wear(prim: Usd.Prim, **values) -> None:
     """Apply WearAPI to ``prim`` and author the given settings (field names of WearSettings).
 
-    Values are range-checked before anything is authored; ``usage_map`` takes a path string.
+    Values are type- and range-checked before anything is authored (``stairs="off"`` is
+    refused, not read as True); ``usage_map`` takes a path string. An attribute authored
+    with another type than the schema's at the edit target is re-typed.
     """
     unknown = sorted(set(values) - set(SPECS_BY_FIELD))
     if unknown:
@@ -361,18 +586,49 @@ def apply_wear(prim: Usd.Prim, **values) -> None:
     converted = {}
     for name, value in values.items():
         spec = SPECS_BY_FIELD[name]
+        _check_kind(prim.GetPath(), spec.attribute, value)
+        _check_retypable(prim, spec.attribute)
         if name == "usage_map":
-            converted[name] = Sdf.AssetPath(str(value))
+            converted[name] = _asset_value(value)
             continue
         value = _convert(spec, value)
         _check(prim.GetPath(), spec, value)
+        if name == "uv_set":
+            _check_uv_set(prim.GetPath(), value)
         converted[name] = value
     if "default_story" in converted and converted["default_story"]:
         check_story_name(converted["default_story"])
     prim.ApplyAPI(WEAR_API)
     for name, value in converted.items():
         spec = SPECS_BY_FIELD[name]
+        _retype(prim, spec.attribute)
         prim.GetAttribute(spec.attribute).Set(value)
+
+
+def check_story_values(
+    prim: Usd.Prim,
+    story: str,
+    *,
+    usage_map: str | Path | None = None,
+    usage_scale: float | None = None,
+) -> None:
+    """Raise what :func:`apply_story` would refuse (StoryNameError, SettingError), authoring
+    nothing, so a caller can check a story before it authors anything else."""
+    check_story_name(story)
+    given = {"usageMap": usage_map, "usageScale": usage_scale}
+    for name, value in given.items():
+        if value is not None:
+            _check_kind(prim.GetPath(), story_attribute(story, name), value)
+            _check_retypable(prim, story_attribute(story, name))
+    if usage_scale is not None:
+        low, high = USAGE_SCALE_RANGE
+        if not (low <= float(usage_scale) <= high):
+            raise SettingError(
+                prim.GetPath(),
+                story_attribute(story, "usageScale"),
+                usage_scale,
+                f"must be in [{low:g}, {high:g}]",
+            )
 
 
 def apply_story(
@@ -383,19 +639,13 @@ def apply_story(
     usage_scale: float | None = None,
 ) -> None:
     """Apply ``WearStoryAPI:<story>`` to ``prim`` and author its usage map and/or scale."""
-    check_story_name(story)
-    if usage_scale is not None:
-        low, high = USAGE_SCALE_RANGE
-        if not (low <= float(usage_scale) <= high):
-            raise SettingError(
-                prim.GetPath(),
-                story_attribute(story, "usageScale"),
-                usage_scale,
-                f"must be in [{low:g}, {high:g}]",
-            )
+    check_story_values(prim, story, usage_map=usage_map, usage_scale=usage_scale)
     if not prim.ApplyAPI(WEAR_STORY_API, story):
         raise StoryNameError(f"<{prim.GetPath()}> cannot apply {WEAR_STORY_API}:{story}")
+    for name, value in (("usageMap", usage_map), ("usageScale", usage_scale)):
+        if value is not None:
+            _retype(prim, story_attribute(story, name))
     if usage_map is not None:
-        prim.GetAttribute(story_attribute(story, "usageMap")).Set(Sdf.AssetPath(str(usage_map)))
+        prim.GetAttribute(story_attribute(story, "usageMap")).Set(_asset_value(usage_map))
     if usage_scale is not None:
         prim.GetAttribute(story_attribute(story, "usageScale")).Set(float(usage_scale))

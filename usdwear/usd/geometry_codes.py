@@ -19,6 +19,12 @@ GEOMETRY_LOGGER = "usdwear.usd.geometry"
 
 #: UVs may stray this far outside [0, 1] (float round-off in DCC exports) before it is an error
 UV_RANGE_TOLERANCE = 1e-4
+#: largest |world-space coordinate| baked, in stage units and in metres (the smaller bound
+#: wins). The bake works in float32 (largest value 3.4e38) and squares distances: within
+#: +-1e15 a squared distance is at most 1.2e31, so sums of millions of them and a metres
+#: conversion (metersPerUnit up to 1000) stay finite; runs overflowed from ~1e20 on. No real
+#: asset comes near: the Earth's diameter is 1.3e10 mm, and float32 spacing at 1e15 is 6.7e7.
+MAX_WORLD_COORDINATE = 1e15
 
 ERROR = "error"
 WARNING = "warning"
@@ -57,6 +63,14 @@ _CODES = (
         ERROR,
         "points (or the world transform) hold NaN or infinity",
         "fix or re-export the points; check the transforms above the mesh",
+    ),
+    GeometryCode(
+        "WearPointsOutOfRange",
+        ERROR,
+        "world-space points lie farther from the origin than usdwear can bake "
+        f"({MAX_WORLD_COORDINATE:g} stage units, or metres when metersPerUnit > 1): squared "
+        "distances would overflow float32",
+        "fix the points or the scale of the transforms above the mesh (and metersPerUnit)",
     ),
     GeometryCode(
         "WearDegenerateMesh",

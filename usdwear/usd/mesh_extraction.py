@@ -13,7 +13,7 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from usdwear.geometry import MeshGeometry
-from usdwear.usd.geometry_codes import IssueLog, geometry_error
+from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE, IssueLog, geometry_error
 from usdwear.usd.normals import (
     WELD_RELATIVE_TOLERANCE,
     face_corner_normals,
@@ -29,6 +29,8 @@ from usdwear.usd.uv_sets import DEFAULT_UV_SET, read_uvs
 USAGE_PRIMVAR = "wear:usage"
 #: a triangle is degenerate when twice its area is below this times the squared bounds diagonal
 DEGENERATE_RELATIVE_AREA = 1e-14
+#: a transform is degenerate when |det| is below this times its largest entry cubed
+DEGENERATE_RELATIVE_DETERMINANT = 1e-12
 
 
 def _resolve_time(points_attr: Usd.Attribute, time: Usd.TimeCode, issues: IssueLog):
@@ -170,12 +172,8 @@ def read_mesh(
         xform_cache = UsdGeom.XformCache(time)
     matrix = np.array(xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
     linear, translation = matrix[:3, :3], matrix[3, :3]
-    if not np.isfinite(matrix).all():
-        raise geometry_error(
-            path, "WearNonFinitePoints", "the local-to-world transform is not finite"
-        )
-    points = object_points @ linear + translation
-    determinant = float(np.linalg.det(linear))
+    determinant = _check_transform(path, matrix)
+    points = _world_points(path, object_points, linear, translation, meters_per_unit)
     mirrored = determinant < 0.0
     if (orientation == UsdGeom.Tokens.leftHanded) != mirrored:
         corner_ids = corner_ids[:, [0, 2, 1]]
@@ -259,6 +257,54 @@ def read_mesh(
         corner_usage=corner_usage,
         extras=extras,
     )
+
+
+def _check_transform(path: str, matrix: np.ndarray) -> float:
+    """The determinant of the local-to-world transform's linear part, after checking the
+    transform is finite and not degenerate (GeometryError otherwise)."""
+    if not np.isfinite(matrix).all():
+        raise geometry_error(
+            path, "WearNonFinitePoints", "the local-to-world transform is not finite"
+        )
+    linear = matrix[:3, :3]
+    with np.errstate(over="ignore", invalid="ignore"):
+        determinant = float(np.linalg.det(linear))
+    if not np.isfinite(determinant):
+        raise geometry_error(
+            path,
+            "WearPointsOutOfRange",
+            f"the local-to-world transform scales by more than float64 can hold (largest "
+            f"entry {float(np.abs(linear).max()):g}, determinant overflows)",
+        )
+    # relative to the transform's own size: a scale of 1e-20 is as flat as a scale of 0
+    if abs(determinant) <= DEGENERATE_RELATIVE_DETERMINANT * float(np.abs(linear).max()) ** 3:
+        raise geometry_error(
+            path,
+            "WearDegenerateMesh",
+            f"the local-to-world transform is degenerate (determinant {determinant:g}: a zero "
+            "scale flattens the mesh)",
+        )
+    return determinant
+
+
+def _world_points(path, object_points, linear, translation, meters_per_unit) -> np.ndarray:
+    """(n, 3) float64 world-space points, or GeometryError ``WearPointsOutOfRange`` if some
+    |coordinate| exceeds MAX_WORLD_COORDINATE stage units (or metres, when a unit is longer)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked right below
+        points = object_points @ linear + translation
+    largest = float(np.abs(points).max(initial=0.0)) if np.isfinite(points).all() else np.inf
+    limit = MAX_WORLD_COORDINATE / max(1.0, meters_per_unit)
+    if largest > limit:
+        row = int(np.argmax(~np.isfinite(points).all(axis=1) | (np.abs(points) > limit).any(1)))
+        shown = [", ".join(f"{v:g}" for v in p) for p in (object_points[row], points[row])]
+        raise geometry_error(
+            path,
+            "WearPointsOutOfRange",
+            f"points[{row}] = ({shown[0]}) is at ({shown[1]}) in world space: largest "
+            f"|coordinate| {largest:g} > limit {limit:g} stage units (metersPerUnit "
+            f"{meters_per_unit:g})",
+        )
+    return points
 
 
 def _inverse_transpose(linear: np.ndarray, path: str) -> np.ndarray:

@@ -50,11 +50,32 @@ def _check_unknown_api(facts: StageFacts):
 
 
 def _authored(prim: Usd.Prim, name: str):
-    """The authored value of attribute ``name`` on ``prim``, or None."""
+    """The authored value of attribute ``name`` on ``prim``, or None (also when it cannot
+    be read: WearParameterWrongType / WearParameterTimeSamplesOnly report it)."""
     attr = prim.GetAttribute(name)
-    if attr and attr.HasAuthoredValue():
+    if attr and attr.HasAuthoredValue() and not wear_settings.authored_value_problem(attr):
         return attr.Get()
     return None
+
+
+def _authoring_problems(facts: StageFacts, code: str):
+    """What :func:`usdwear.schema.settings.authored_value_problem` (the check ``process``
+    stops on) says of every ``wear:*`` attribute authored at or under a wear root."""
+    for prim in facts.wear_prims():
+        for attr in prim.GetAuthoredAttributes():
+            if not attr.GetName().startswith("wear:"):
+                continue
+            problem = wear_settings.authored_value_problem(attr)
+            if problem is not None and problem.code == code:
+                yield problem.prim_path, problem.detail
+
+
+def _check_types(facts: StageFacts):
+    yield from _authoring_problems(facts, wear_settings.WRONG_TYPE)
+
+
+def _check_time_samples(facts: StageFacts):
+    yield from _authoring_problems(facts, wear_settings.TIME_SAMPLES_ONLY)
 
 
 def _out_of_range(spec, value) -> str | None:
@@ -94,6 +115,8 @@ def _check_parameters(facts: StageFacts):
         for prim in [root, *facts.meshes(root)]:
             try:
                 wear_settings.effective_settings(prim)
+            except wear_settings.SettingAuthoringError:
+                continue  # reported by WearParameterWrongType / WearParameterTimeSamplesOnly
             except SettingError as error:
                 if error.requirement.startswith("must be in") or "one of" in error.requirement:
                     continue  # already reported where it is authored
@@ -162,6 +185,23 @@ RULES = [
         "or two settings contradict each other (wear:minUsage not below wear:maxUsage, a "
         "wear:uvSet with the primvars: prefix). process would stop on it.",
         _check_parameters,
+    ),
+    Rule(
+        wear_settings.WRONG_TYPE,
+        ERROR,
+        "A wear:* attribute is authored with another type than the schema's (a string "
+        'wear:stairs = "off", a float wear:resolution, a float3 wear:paintColor). USD '
+        "hands back what was authored, so the value would be misread; process stops on it. "
+        "Re-author it with the schema's type.",
+        _check_types,
+    ),
+    Rule(
+        wear_settings.TIME_SAMPLES_ONLY,
+        ERROR,
+        "A wear:* attribute has time samples but no default value. usdwear reads settings "
+        "at their default value, so the samples would be ignored; process stops on it. "
+        "Author a plain value.",
+        _check_time_samples,
     ),
     Rule(
         "WearDefaultStoryUnknown",

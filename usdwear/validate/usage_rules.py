@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 from pxr import Usd
 
+from usdwear import textures
 from usdwear.errors import SettingError, TextureError
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
@@ -45,19 +46,22 @@ def _usage_attribute(prim: Usd.Prim, story: str) -> str:
 
 
 def _check_usage_missing(facts: StageFacts):
+    # as process: the path is the file beside the authoring layer (or where it was looked
+    # for), never one in the current directory (schema.asset_paths)
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.isfile(resolved):
+        if not os.path.exists(resolved):
             yield (
                 mesh.GetPath(),
-                f"{attribute} = @{authored}@ does not resolve to a file; paint the map there "
-                "or fix the asset path (relative paths resolve against the authoring layer)",
+                f"{attribute} = @{authored}@ does not resolve to a file (looked for "
+                f"{resolved}); paint the map there or fix the asset path (relative paths "
+                "resolve against the authoring layer)",
             )
 
 
 def _check_usage_unreadable(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.isfile(resolved):
-            continue
+        if not os.path.exists(resolved):
+            continue  # a FIFO or a device is unreadable: image_info says what it is
         info = facts.image(resolved)
         if isinstance(info, TextureError):
             yield (
@@ -84,6 +88,13 @@ def _check_usage_type(facts: StageFacts):
             continue
         if info.width < 1 or info.height < 1:
             yield mesh.GetPath(), f"{attribute} = @{authored}@ is an empty image; repaint it"
+        elif max(info.width, info.height) > textures.MAX_USAGE_MAP_SIZE:
+            yield (
+                mesh.GetPath(),
+                f"{attribute} = @{authored}@ is {info.width}x{info.height} px: larger than "
+                f"{textures.MAX_USAGE_MAP_SIZE} px a side; downsize it (it is resampled to "
+                "wear:resolution anyway)",
+            )
         elif not _usage_channels_supported(info):
             yield (
                 mesh.GetPath(),
@@ -120,15 +131,17 @@ RULES = [
         "WearUsageMapUnreadable",
         ERROR,
         "A usage map file exists but its header cannot be read as an image (corrupt, "
-        "truncated or of a format OpenImageIO does not know).",
+        "truncated or of a format OpenImageIO does not know), or it is not a regular file "
+        "(a FIFO, a device, a folder).",
         _check_usage_unreadable,
     ),
     Rule(
         "WearUsageMapType",
         ERROR,
         "A usage map has a channel layout usdwear cannot reduce to one usage value (not "
-        "grey, grey+alpha, RGB or RGBA) or is empty. Any size and 8/16-bit or float pixels "
-        "are fine (resampled; alpha ignored).",
+        "grey, grey+alpha, RGB or RGBA), is empty or is larger than "
+        f"{textures.MAX_USAGE_MAP_SIZE} px a side. Any smaller size and 8/16-bit or float "
+        "pixels are fine (resampled; alpha ignored).",
         _check_usage_type,
     ),
     Rule(
