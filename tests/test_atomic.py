@@ -35,20 +35,25 @@ def test_only_old_temp_files_of_replacing_are_removed(tmp_path):
     from usdwear.atomic import STALE_TEMP_SECONDS, remove_stale_temp_files
 
     old = time.time() - STALE_TEMP_SECONDS - 60
+    from usdwear.cache import CACHE_ENTRY_NAME
+
+    key = "ab" * 32
     names = {
-        ".key.patterns.bin.k3j2h1.tmp": old,  # a killed writer's, hours ago: removed
-        ".key.npz.a8b7c6.tmp": time.time(),  # a writer still at work: kept
-        "key.patterns.bin": old,  # an entry: kept
+        f".{key}.patterns.bin.k3j2h1x9.tmp": old,  # a killed writer's, hours ago: removed
+        f".{key}.npz.a8b7c6d5.tmp": time.time(),  # a writer still at work: kept
+        f"{key}.patterns.bin": old,  # an entry: kept
         ".notes.txt": old,  # not a temp file: kept
+        ".draft.k3j2h1x9.tmp": old,  # a user's own hidden temp file: not ours, kept
+        f".{key}.npz.k3j2h1x9.tmp.bak": old,  # not the shape: kept
     }
     for name, mtime in names.items():
         (tmp_path / name).write_bytes(b"x")
         os.utime(tmp_path / name, (mtime, mtime))
-    assert remove_stale_temp_files(tmp_path) == 1
+    assert remove_stale_temp_files(tmp_path, entries=CACHE_ENTRY_NAME) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        set(names) - {".key.patterns.bin.k3j2h1.tmp"}
+        set(names) - {f".{key}.patterns.bin.k3j2h1x9.tmp"}
     )
-    assert remove_stale_temp_files(tmp_path / "missing") == 0
+    assert remove_stale_temp_files(tmp_path / "missing", entries=CACHE_ENTRY_NAME) == 0
 
 
 def test_new_files_honour_the_umask_and_replaced_files_keep_their_mode(tmp_path):

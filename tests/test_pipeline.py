@@ -260,9 +260,16 @@ def test_next_complete_run_sweeps_what_killed_runs_left(shot, monkeypatch):
         with pytest.raises(KeyboardInterrupt):
             process(shot, ProcessOptions(**FAST))
     story = folder / "Asset" / "busy"
-    temp = story / ".Floor.0123456789ab.baseColor.tmp-4242-17.png"  # a SIGKILL'ed write
+    (journal,) = folder.glob(".run-*.journal")  # the killed run's list of what it wrote
+    written = [w for w in journal.read_text().split() if (folder / w).is_file()]
+    assert len(written) == 4  # it named the next set too before it was killed writing it
+    stem, _, ext = written[-1].rpartition("/")[2].rpartition(".")
+    temp = story / f".{stem}.tmp-4242-17.{ext}"  # a SIGKILL'ed write of a journaled file
     temp.write_bytes(b"half a png")
+    unproven = story / "Floor.0123456789ab.baseColor.png"  # usdwear's name, in no journal
+    unproven.write_bytes(b"not proven ours")
     artist = [story / "reference.png", story / "notes.txt", folder / "Asset" / "mine" / "a.png"]
+    artist.append(unproven)
     for path in artist:
         path.parent.mkdir(exist_ok=True)
         path.write_bytes(b"the artist's")
@@ -270,7 +277,9 @@ def test_next_complete_run_sweeps_what_killed_runs_left(shot, monkeypatch):
 
     result = process(shot, ProcessOptions(**FAST))
     assert not result.errors and result.textures_written == 8
-    assert result.files_removed == 5  # the killed run's four textures and its temp file
+    # the killed run's four journaled textures (no overlay took them) and the temp file of one
+    assert result.files_removed == 5
+    assert not temp.exists() and not list(folder.glob(".run-*.journal"))
     referenced = {p for r in result.results for p in r.textures.values()}
     on_disk = {
         str(p.relative_to(shot.parent))
@@ -285,13 +294,18 @@ def test_no_sweep_while_another_run_is_active_or_overlays_share_the_folder(shot,
     folder = shot.parent / "shot_wear"
     orphan = folder / "Asset" / "busy" / "Floor.0123456789ab.baseColor.png"
     orphan.write_bytes(b"from a killed run")
+    # the killed run's journal names it: the proof that usdwear wrote it
+    (folder / ".run-farm-4242-1.journal").write_text(
+        "Asset/busy/Floor.0123456789ab.baseColor.png\n"
+    )
     other = output_folder.ActiveRun(folder)  # a concurrent run (of any overlay), still writing
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
     other.close()
-    # a second overlay writing into the same folder: shot.wear.usdc -> shot_wear as well
+    # a second overlay writing into the same folder (shot.wear.usdc -> shot_wear as well)
+    # that cannot be read: what it references is unknown, so nothing is deleted
     sibling = shot.with_name("shot.wear.usdc")
-    sibling.write_bytes(b"")
+    sibling.write_bytes(b"not a layer")
     assert process(shot, ProcessOptions(force=True, **FAST)).files_removed == 0
     assert orphan.is_file()
     sibling.unlink()

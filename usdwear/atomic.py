@@ -10,8 +10,10 @@ intact. (``usdwear.textures`` names its temp files itself, so OpenImageIO sees t
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -62,28 +64,40 @@ def _mode_for(path: Path) -> int:
 STALE_TEMP_SECONDS = 6 * 3600
 
 
-def remove_stale_temp_files(folder: str | os.PathLike, *, max_age: float = STALE_TEMP_SECONDS):
-    """Delete temp files :func:`replacing` left in ``folder`` (``.<name>.<random><suffix>``,
-    suffix ``.tmp``) that are older than ``max_age`` seconds; return how many.
+def remove_stale_temp_files(
+    folder: str | os.PathLike, *, entries: re.Pattern, max_age: float = STALE_TEMP_SECONDS
+) -> int:
+    """Delete temp files :func:`replacing` left in ``folder`` for targets whose name matches
+    ``entries`` (``.<target>.<random>.tmp``) and that are older than ``max_age`` seconds;
+    return how many.
 
     A shared cache on a farm has no single owner to clean up after a killed job: the age keeps
-    every writer still at work safe.
+    every writer still at work safe. Only regular files of exactly that shape are touched (a
+    user's own hidden ``*.tmp`` files in a folder named as the cache stay), never through a
+    symbolic link, and ``folder`` itself is not followed if it is a link.
     """
-    import time
-
     now = time.time()
     removed = 0
     try:
-        candidates = [p for p in Path(folder).iterdir() if p.name.startswith(".")]
+        if os.path.islink(folder):
+            return 0
+        names = os.listdir(folder)
     except OSError:
         return 0
-    for path in candidates:
-        if not path.name.endswith(".tmp") or path.is_symlink():
+    for name in names:
+        shape = _TEMP_NAME.fullmatch(name)
+        if not shape or not entries.fullmatch(shape.group("target")):
             continue
+        path = Path(folder) / name
         try:
-            if path.is_file() and now - path.stat().st_mtime > max_age:
+            info = os.lstat(path)
+            if stat.S_ISREG(info.st_mode) and now - info.st_mtime > max_age:
                 path.unlink()
                 removed += 1
         except OSError:
             pass  # another process removed it first, or it is not ours to remove
     return removed
+
+
+#: a temp name of :func:`replacing` with its default suffix (``tempfile`` draws 8 characters)
+_TEMP_NAME = re.compile(r"\.(?P<target>.+)\.[a-z0-9_]{8}\.tmp")

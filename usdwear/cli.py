@@ -14,11 +14,15 @@ import json
 import logging
 import os
 import sys
+from pathlib import Path
 
-from pxr import Tf
+from pxr import Ar, Sdf, Tf, Usd, UsdUtils
 
+from usdwear.errors import SettingError, StoryNameError, UsdwearError
 from usdwear.errors import UsageError as _UsageError
-from usdwear.errors import UsdwearError
+from usdwear.schema import settings as wear_settings
+from usdwear.schema.apply import apply_wear
+from usdwear.usd.stage_io import open_stage, reanchor_relative_paths, save_layer_atomically
 
 log = logging.getLogger("usdwear")
 
@@ -116,14 +120,24 @@ def _add_apply(sub):
     p.set_defaults(run=_run_apply)
 
 
-def _run_apply(args) -> int:
-    from usdwear.errors import SettingError, StoryNameError
-    from usdwear.schema.apply import apply_wear
-    from usdwear.usd.stage_io import open_stage, save_layer_atomically
+#: file names apply -o may write (it writes a layer; a usdz package cannot be written)
+_LAYER_EXTENSIONS = (".usda", ".usdc", ".usd")
 
+
+def _run_apply(args) -> int:
     if (args.story_usage_map or args.story_usage_scale is not None) and not args.story:
         raise _UsageError("--usage-map and --usage-scale belong to a story: add --story NAME")
     stage = open_stage(args.stage)
+    package = stage.GetRootLayer().GetFileFormat().IsPackage()
+    if package and not args.output:
+        raise _UsageError(
+            f"{args.stage}: a usdz package is read-only: apply on the layer it was packaged "
+            "from, or write a new layer over the package with -o FILE.usda"
+        )
+    if args.output:
+        _check_apply_output(stage, args.stage, args.output)
+    if package:
+        stage = _stage_over_package(stage, args.stage)
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
     stage.SetEditTarget(stage.GetRootLayer())
     try:
@@ -137,33 +151,127 @@ def _run_apply(args) -> int:
         )
     except (SettingError, StoryNameError) as error:
         # the values came from this command line: a usage error, and nothing is saved
-        raise _UsageError(str(error)) from error
+        raise _UsageError(_name_the_flag(error, args)) from error
     _warn_about_apply(stage, prim, args)
     layer = stage.GetRootLayer()
     if args.output:
-        from pathlib import Path
-
-        from usdwear.usd.stage_io import reanchor_relative_paths
-
         moved = reanchor_relative_paths(layer, Path(args.stage).parent, Path(args.output).parent)
         if moved:
             log.info("re-anchored %d relative asset path(s) for %s", moved, args.output)
+        if package:
+            # on a copy: the open stage would recompose (and warn) against the anonymous
+            # layer's folder
+            written = Sdf.Layer.CreateAnonymous(".usda")
+            written.TransferContent(layer)
+            written.subLayerPaths[0] = _relative_asset_path(args.stage, Path(args.output).parent)
+            layer = written
     out = save_layer_atomically(layer, args.output or args.stage)
     print(
         f"applied WearAPI to <{args.prim_path}>"
         + (f", story {args.story}" if args.story else "")
-        + f" -> {out}"
+        + (f" -> {out} (over {args.stage})" if package else f" -> {out}")
     )
     return EXIT_OK
+
+
+def _name_the_flag(error, args) -> str:
+    """The refused setting's message led by the flag that sets it; for a value already in
+    the stage (apply re-reads the result), the flag that would re-author it."""
+    if not isinstance(error, SettingError):
+        return str(error)
+    flags = {
+        wear_settings.SPECS_BY_FIELD[f].attribute: (flag, f) for flag, f, _, _ in _APPLY_OPTIONS
+    }
+    if args.story:
+        story_map = wear_settings.story_attribute(args.story, "usageMap")
+        flags[story_map] = ("--usage-map", "story_usage_map")
+        flags[wear_settings.story_attribute(args.story, "usageScale")] = (
+            "--usage-scale",
+            "story_usage_scale",
+        )
+    flag, field = flags.get(error.attribute, (None, None))
+    if flag is None:
+        return str(error)
+    if getattr(args, field) is not None:
+        return f"{flag}: {error}"
+    return f"{error} (in the stage already; {flag} re-authors it)"
+
+
+def _check_apply_output(stage, stage_path: str, output: str) -> None:
+    """UsageError unless ``output`` may receive the edited layer: a USD layer file name that
+    the stage does not read. apply writes layer text, so -o onto a sublayer, a referenced
+    layer or a texture of the stage would destroy it (a sublayer would even sublayer
+    itself). ``-o STAGE`` is the in-place edit."""
+    if Path(output).suffix.lower() not in _LAYER_EXTENSIONS:
+        raise _UsageError(
+            f"-o {output}: not a USD layer file name: apply writes a layer; use a .usda, .usdc "
+            "or .usd file name (a usdz package cannot be written)"
+        )
+    target = os.path.realpath(output)
+    if target == os.path.realpath(stage_path):
+        return
+    read = _files_the_stage_reads(stage, stage_path)
+    if target in read:
+        raise _UsageError(
+            f"-o {output}: {stage_path} reads this file ({read[target]}); apply -o writes a "
+            "file the stage does not read: pick a new file name"
+        )
+
+
+def _files_the_stage_reads(stage, stage_path: str) -> dict[str, str]:
+    """realpath -> what it is, of every file ``stage`` reads or would read: its layers,
+    used or not loaded yet, the assets they name, and the paths that do not resolve yet
+    (anchored to every layer's folder, as USD would try them)."""
+    read: dict[str, str] = {}
+
+    def outer(path: str) -> str:
+        if Ar.IsPackageRelativePath(path):
+            path = Ar.SplitPackageRelativePathOuter(path)[0]
+        return os.path.realpath(path)
+
+    # its warnings repeat what opening the stage told (a sublayer that does not resolve)
+    diagnostics = UsdUtils.CoalescingDiagnosticDelegate()
+    try:
+        layers, assets, unresolved = UsdUtils.ComputeAllDependencies(stage_path)
+    except Tf.ErrorException:
+        layers, assets, unresolved = [], [], []
+    finally:
+        for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
+            log.debug("while listing the stage's files: %s", diagnostic.commentary)
+        del diagnostics
+    layers = [*layers, *stage.GetUsedLayers()]
+    folders = set()
+    for layer in layers:
+        if layer and not layer.anonymous and layer.realPath:
+            read.setdefault(outer(layer.realPath), "a layer it composes")
+            folders.add(os.path.dirname(outer(layer.realPath)))
+    for asset in assets:
+        read.setdefault(outer(asset), "an asset it reads")
+    for path in unresolved:
+        candidates = [path] if os.path.isabs(path) else [os.path.join(f, path) for f in folders]
+        for candidate in candidates:
+            read.setdefault(outer(candidate), "a path it names that does not exist yet")
+    return read
+
+
+def _stage_over_package(package_stage, package_path: str):
+    """A stage whose root is a new anonymous layer over the usdz package (sublayered), with
+    the package's stage metadata: apply authors there and -o writes it, the package stays
+    as it is."""
+    over = Sdf.Layer.CreateAnonymous(".usda")
+    UsdUtils.CopyLayerMetadata(package_stage.GetRootLayer(), over, True)  # skip sublayers
+    over.subLayerPaths.append(os.path.abspath(package_path))
+    return Usd.Stage.Open(over)
+
+
+def _relative_asset_path(path: str, folder: Path) -> str:
+    relative = os.path.relpath(os.path.abspath(path), os.path.abspath(folder))
+    return relative if relative.startswith("../") else "./" + relative
 
 
 def _warn_about_apply(stage, prim, args) -> None:
     """Warnings for settings that are valid but probably not what was meant (nothing is
     refused: the map may be painted later, the story declared next)."""
-    from pathlib import Path
-
-    from usdwear.schema import settings
-
     # paths are authored for the source layer's folder (-o re-anchors them to the new one)
     destination = Path(args.stage).parent
     for flag, given in (
@@ -178,8 +286,8 @@ def _warn_about_apply(stage, prim, args) -> None:
                 destination,
             )
     if args.default_story:
-        root = settings.wear_root_of(prim) or prim
-        known = settings.stories(root)
+        root = wear_settings.wear_root_of(prim) or prim
+        known = wear_settings.stories(root)
         if args.default_story not in known:
             log.warning(
                 "--default-story %s: <%s> declares no such story yet (stories: %s); declare it "
@@ -441,7 +549,12 @@ def main(argv: list[str] | None = None) -> int:
         # one line like every other error (--debug shows the traceback)
         if args.debug:
             raise
-        reason = " ".join(str(error).split()) or type(error).__name__
+        if isinstance(error, Tf.ErrorException):
+            from usdwear.usd.stage_io import tf_error_reason  # its text may not even decode
+
+            reason = tf_error_reason(error)
+        else:
+            reason = " ".join(str(error).split()) or type(error).__name__
         hint = ""
         if isinstance(error, PermissionError):
             hint = "; check the folder's permissions" + (

@@ -8,7 +8,20 @@
 Both keys are digests of values, so changing a number can never serve a stale entry.
 """
 
+import re
+
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore, pattern_key
 
-__all__ = ["BakeCache", "PatternEntryError", "PatternStore", "bake_key", "pattern_key"]
+#: the name of every cache entry (a sha256 key and the cache's suffix): the only targets whose
+#: temp files a cache clean-up may delete (``usdwear.atomic.remove_stale_temp_files``)
+CACHE_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.(npz|patterns\.bin)")
+
+__all__ = [
+    "CACHE_ENTRY_NAME",
+    "BakeCache",
+    "PatternEntryError",
+    "PatternStore",
+    "bake_key",
+    "pattern_key",
+]

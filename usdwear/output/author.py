@@ -14,10 +14,11 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
-from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
+from usdwear.usd.stage_io import tf_error_reason
 from usdwear.version import __version__
 
 log = logging.getLogger(__name__)
@@ -33,10 +34,19 @@ class PriorRecord(NamedTuple):
     record: str = ""
 
 
-def overlay_on_disk(overlay: Path) -> Sdf.Layer | None:
-    """The existing overlay, read afresh (``FindOrOpen`` could return a layer cached by an
-    earlier run in this process); None if there is none."""
-    return Sdf.Layer.OpenAsAnonymous(str(overlay)) if Path(overlay).is_file() else None
+def overlay_on_disk(overlay: Path) -> tuple[Sdf.Layer | None, str | None]:
+    """``(layer, problem)``: the existing overlay read afresh (``FindOrOpen`` could return a
+    layer cached by an earlier run in this process), or None and why it cannot be read
+    (``problem`` None when there is simply no overlay)."""
+    if not Path(overlay).is_file():
+        return None, None
+    try:
+        layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+    except Tf.ErrorException as error:
+        return None, tf_error_reason(error)
+    except UnicodeDecodeError:
+        return None, "bytes USD cannot parse as a layer"
+    return (layer, None) if layer is not None else (None, "USD cannot read it")
 
 
 def recorded_keep_instances(layer: Sdf.Layer | None) -> bool:

@@ -9,6 +9,7 @@ by it; neither spells a name of its own. See ``docs/output_contract.md``.
 
 from __future__ import annotations
 
+import hashlib
 import re
 from collections.abc import Iterable
 from pathlib import Path, PurePosixPath
@@ -130,14 +131,29 @@ def texture_extension(texture_format: str) -> str:
     return "exr" if texture_format == "exr" else "png"
 
 
+#: longest id usdwear puts into a file or folder name: with the hash, the channel, the
+#: extension and a writer's temp marker, a name stays well under the 255 bytes file systems allow
+MAX_FILE_ID = 120
+
+
+def file_id(name: str) -> str:
+    """``name`` as it may stand in a file name: unchanged up to :data:`MAX_FILE_ID`
+    characters, else its start and a hash of the whole (deep mesh paths stay unique)."""
+    if len(name) <= MAX_FILE_ID:
+        return name
+    tail = hashlib.sha256(name.encode()).hexdigest()[:10]
+    return f"{name[: MAX_FILE_ID - len(tail) - 1]}_{tail}"
+
+
 def texture_paths(
     root_id: str, story: str, mesh_id: str, digest: str, texture_format: str
 ) -> dict[str, str]:
     """channel -> path relative to the texture folder, content-addressed by ``digest``."""
     ext = texture_extension(texture_format)
     short = digest[:HASH_CHARS]
+    folder = f"{file_id(root_id)}/{file_id(story)}"
     return {
-        channel: f"{root_id}/{story}/{mesh_id}.{short}.{channel}.{ext}"
+        channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}.{ext}"
         for channel in TEXTURE_CHANNELS
     }
 

@@ -1,47 +1,97 @@
-"""The texture folder beside an overlay: locks between concurrent runs, and the clean-up.
+"""The texture folder beside an overlay: safe writes, locks, journals and the clean-up.
 
-Two locks, both ``flock`` on files in the texture folder (they stay: deleting a locked file
-lets a waiting run lock a different inode):
+What usdwear may delete, and where (docs/output_contract.md says the same for users):
+
+- only **regular files** it can **prove it wrote**: the textures its own previous overlay
+  references, or the files a **journal** names. A journal is a run's list of the textures it
+  is about to write (:class:`Journal`). It is kept in the texture folder and written before the
+  textures, so the leftovers of a killed run are known. A name matching usdwear's pattern is
+  not proof;
+- only **inside the texture folder**. ``shot_wear`` itself may be a symbolic link (farm
+  storage): usdwear then writes into the folder it resolves to. A link *inside* it is never
+  followed to write or delete, and lock and journal files are opened with ``O_NOFOLLOW``;
+- never a file another overlay that writes into the same folder (``shot.wear.usda`` beside
+  ``shot.wear.usdc``) references.
+
+Two locks, both ``flock`` on files in the texture folder. The files stay, because deleting a
+locked file lets a waiting run lock a different inode:
 
 - the *overlay lock* (``.<overlay name>.lock``), exclusive: one run at a time re-reads the
   overlay on disk, merges into it and renames the new one into place;
 - the *activity lock* (:data:`contract.ACTIVE_LOCK`), shared by every run writing into the
-  folder from before its first texture write to its end: a run that can turn it exclusive
-  knows nobody else is writing there, so unreferenced files can only be left by killed runs.
+  folder from before its journal exists to its end. A run that can turn it exclusive knows that
+  nobody else is writing there, so every journal it finds is a finished or killed run's.
 """
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import logging
 import os
+import socket
+import stat
 import threading
+import time
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 from pxr import Usd
 
-from usdwear.output import contract
-from usdwear.textures import remove_temp_files
+from usdwear.errors import OutputError
+from usdwear.output import author, contract
+from usdwear.textures import TEMP_MARKER
 
 log = logging.getLogger(__name__)
+
+#: journal files in the texture folder: ``.run-<host>-<pid>-<ns>.journal``
+JOURNAL_PREFIX = ".run-"
+JOURNAL_SUFFIX = ".journal"
+_OPEN_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC
+
+
+def real_folder(overlay: Path) -> Path:
+    """The texture folder of ``overlay`` as it resolves (it may be a link to farm storage),
+    created if missing. Raises OutputError if the path exists and is not a folder."""
+    lexical = contract.texture_folder(overlay)
+    try:
+        lexical.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(
+            f"{lexical}: exists and is not a folder; usdwear writes the textures of "
+            f"{Path(overlay).name} there: move it away or write the overlay elsewhere with -o"
+        ) from None
+    return Path(os.path.realpath(lexical))
+
+
+def _open_no_follow(path: Path, what: str) -> int:
+    try:
+        return os.open(path, _OPEN_FLAGS, 0o666)
+    except OSError as error:
+        if error.errno in (errno.ELOOP, errno.EMLINK):
+            raise OutputError(
+                f"{path}: the {what} is a symbolic link; usdwear never follows links inside "
+                "its texture folder: delete the link"
+            ) from None
+        raise
+
+
+# --- locks ---------------------------------------------------------------------------------
 
 
 @contextmanager
 def overlay_lock(overlay: Path) -> Iterator[None]:
     """Exclusive lock of one overlay between concurrent ``process`` runs (farm scale-out with
     ``--only``): each re-reads the overlay under the lock and merges into it."""
-    # the lock file lives in the run's own output folder, not beside the artist's stage
-    folder = contract.texture_folder(overlay)
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / f".{Path(overlay).name}.lock", "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+    folder = real_folder(overlay)
+    fd = _open_no_follow(folder / f".{Path(overlay).name}.lock", "overlay lock")
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 class ActiveRun:
@@ -49,9 +99,8 @@ class ActiveRun:
 
     def __init__(self, folder: Path):
         folder.mkdir(parents=True, exist_ok=True)
-        # "a": a warm run leaves the file untouched
-        self._handle = open(folder / contract.ACTIVE_LOCK, "a")
-        fcntl.flock(self._handle, fcntl.LOCK_SH)
+        self._fd = _open_no_follow(folder / contract.ACTIVE_LOCK, "activity lock")
+        fcntl.flock(self._fd, fcntl.LOCK_SH)
 
     def alone(self) -> bool:
         """Try (without waiting) to hold the lock exclusively: True if no other run is active.
@@ -59,13 +108,15 @@ class ActiveRun:
         Converting may drop the shared lock first; call it only when this run writes no more.
         """
         try:
-            fcntl.flock(self._handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             return False
         return True
 
     def close(self) -> None:
-        self._handle.close()  # releases the lock
+        if self._fd >= 0:
+            os.close(self._fd)  # releases the lock
+            self._fd = -1
 
     def close_when_done(self, pool: ThreadPoolExecutor) -> None:
         """Release only after ``pool``'s running meshes stopped writing (an aborted run: Ctrl-C
@@ -78,70 +129,257 @@ class ActiveRun:
         threading.Thread(target=wait_then_close, name="usdwear-release", daemon=True).start()
 
 
-def folder_shared(overlay: Path, stage: Usd.Stage) -> bool:
-    """True if another overlay may write into this overlay's texture folder.
+# --- paths inside the folder -----------------------------------------------------------------
+
+
+def _parts(relative: str) -> tuple[str, ...] | None:
+    """The components of a texture path relative to the texture folder, if it has usdwear's
+    own shape (``root/story/<mesh_id>.<hash12>.<channel>.<ext>``), else None."""
+    if not contract.is_texture_path(relative):
+        return None
+    parts = PurePosixPath(relative).parts
+    if len(parts) != 3 or any(p in ("", ".", "..") for p in parts):
+        return None
+    channel = parts[-1].split(".")[-2]
+    return parts if channel in contract.TEXTURE_CHANNELS else None
+
+
+def prepare_write(folder: Path, relative: str) -> Path:
+    """The path to write texture ``relative`` at, its folders created: every folder below the
+    texture folder ``folder`` (real path) must be a real folder, not a link.
+
+    Raises OutputError for a link on the way or a path not of usdwear's shape.
+    """
+    parts = _parts(relative)
+    if parts is None:
+        raise OutputError(f"{relative}: not a texture path usdwear writes (internal error)")
+    here = folder
+    for name in parts[:-1]:
+        here = here / name
+        try:
+            os.mkdir(here)
+        except FileExistsError:
+            pass
+        if not stat.S_ISDIR(os.lstat(here).st_mode):
+            raise OutputError(
+                f"{here}: is a symbolic link or a file inside the texture folder; usdwear "
+                "neither writes nor deletes through links there: remove it and run again"
+            )
+    target = here / parts[-1]
+    if os.path.islink(target):
+        raise OutputError(
+            f"{target}: is a symbolic link inside the texture folder; remove it and run again"
+        )
+    return target
+
+
+def _owned_file(folder: Path, relative: str) -> Path | None:
+    """The regular file ``relative`` names below ``folder`` without crossing a link, if it
+    has usdwear's shape; else None."""
+    parts = _parts(relative)
+    if parts is None:
+        return None
+    here = folder
+    for name in parts[:-1]:
+        here = here / name
+        try:
+            if not stat.S_ISDIR(os.lstat(here).st_mode):
+                return None
+        except OSError:
+            return None
+    target = here / parts[-1]
+    try:
+        return target if stat.S_ISREG(os.lstat(target).st_mode) else None
+    except OSError:
+        return None
+
+
+def in_folder(overlay: Path, overlay_relative: str) -> str | None:
+    """A texture path as an overlay records it (relative to the overlay's folder:
+    ``shot_wear/Root/story/x...png``) as a path relative to the texture folder; None if it
+    does not lie in this overlay's texture folder."""
+    parts = PurePosixPath(overlay_relative).parts
+    if len(parts) < 2 or parts[0] != contract.texture_folder_name(overlay):
+        return None
+    return PurePosixPath(*parts[1:]).as_posix()
+
+
+def _remove(folder: Path, relative: str, *, temps: bool = False) -> list[Path]:
+    """Delete the texture ``relative`` if it is an owned regular file (and, ``temps``, the
+    temp files a killed writer of that very name left beside it); return what went."""
+    removed = []
+    target = _owned_file(folder, relative)
+    if target is not None:
+        target.unlink(missing_ok=True)
+        removed.append(target)
+    if temps:
+        parent = folder / PurePosixPath(relative).parent
+        stem, suffix = os.path.splitext(PurePosixPath(relative).name)
+        prefix = f".{stem}{TEMP_MARKER}"
+        try:
+            names = os.listdir(parent) if not os.path.islink(parent) else []
+        except OSError:
+            names = []
+        for name in names:
+            counters = name[len(prefix) : -len(suffix)].split("-") if suffix else []
+            mine = name.startswith(prefix) and name.endswith(suffix) and len(counters) == 2
+            if mine and all(c.isdigit() for c in counters):
+                path = parent / name
+                if stat.S_ISREG(os.lstat(path).st_mode):
+                    path.unlink(missing_ok=True)
+                    removed.append(path)
+    return removed
+
+
+def _prune(folder: Path, relatives: Iterable[str]) -> None:
+    """Remove the story and root folders of ``relatives`` that are left empty."""
+    for relative in sorted(set(relatives), reverse=True):
+        here = folder / PurePosixPath(relative).parent
+        for _ in range(2):
+            if here == folder or os.path.islink(here):
+                break
+            try:
+                here.rmdir()  # only succeeds when empty
+            except OSError:
+                break
+            here = here.parent
+
+
+# --- journals --------------------------------------------------------------------------------
+
+
+class Journal:
+    """One run's list of the texture files it is about to write (paths relative to the
+    texture folder), one per line, written before each file is, so a killed run's files are
+    known to the next run. Made while holding the activity lock; the file is created with the
+    first entry (a run that writes nothing leaves nothing)."""
+
+    def __init__(self, folder: Path):
+        name = f"{JOURNAL_PREFIX}{socket.gethostname()}-{os.getpid()}-{time.time_ns()}"
+        self.path = folder / (name.replace("/", "_") + JOURNAL_SUFFIX)
+        self._fd = -1
+        self._lock = threading.Lock()
+
+    def add(self, relatives: Iterable[str]) -> None:
+        text = "".join(f"{r}\n" for r in relatives)
+        with self._lock:  # one write per story: O_APPEND keeps whole lines together
+            if self._fd < 0:
+                self._fd = _open_no_follow(self.path, "journal")
+            os.write(self._fd, text.encode())
+
+    def close(self) -> None:
+        with self._lock:
+            if self._fd >= 0:
+                os.close(self._fd)
+                self._fd = -1
+
+
+def _journals(folder: Path) -> list[Path]:
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return []
+    found = []
+    for name in sorted(names):
+        if name.startswith(JOURNAL_PREFIX) and name.endswith(JOURNAL_SUFFIX):
+            path = folder / name
+            if stat.S_ISREG(os.lstat(path).st_mode):
+                found.append(path)
+    return found
+
+
+def _journal_entries(path: Path) -> list[str]:
+    try:
+        text = path.read_bytes().decode("utf-8", errors="replace")
+    except OSError:
+        return []
+    return [line for line in text.splitlines() if line]
+
+
+def sibling_overlays(overlay: Path, stage: Usd.Stage) -> list[Path]:
+    """Other overlays that write into this overlay's texture folder.
 
     ``x.wear.usda``, ``x.wear.usdc``, ``x.usda`` ... beside each other all use ``x_wear``; any
     of them that exists and is not a layer of the source stage (``x.usda`` usually *is* the
-    source) is taken for another overlay, whose textures are not this run's to sweep.
+    source) is taken for another overlay, whose textures are not this run's to delete.
     """
     overlay = Path(overlay)
     stem = contract.texture_folder_name(overlay)[: -len("_wear")]
     source_layers = {
         os.path.realpath(layer.realPath) for layer in stage.GetUsedLayers() if layer.realPath
     }
+    found = []
     for base in (stem, stem + ".wear"):
         for suffix in contract.LAYER_SUFFIXES:
             sibling = overlay.parent / (base + suffix)
-            if sibling.name == overlay.name or not sibling.exists():
+            if sibling.name == overlay.name or not sibling.is_file():
                 continue
             if os.path.realpath(sibling) not in source_layers:
-                return True
-    return False
+                found.append(sibling)
+    return found
 
 
-def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str]) -> None:
+def referenced_elsewhere(overlay: Path, stage: Usd.Stage) -> set[str] | None:
+    """The texture paths (relative to the texture folder) sibling overlays reference; None if
+    a sibling cannot be read (what it references is unknown: delete nothing then)."""
+    kept = set()
+    for sibling in sibling_overlays(overlay, stage):
+        layer, problem = author.overlay_on_disk(sibling)
+        if problem:
+            log.warning(
+                "%s shares the texture folder but cannot be read (%s): nothing is deleted "
+                "there until it can",
+                sibling,
+                problem,
+            )
+            return None
+        for prior in author.previous_records(layer).values():
+            for path in prior.textures.values():
+                relative = in_folder(overlay, path)
+                if relative is not None:
+                    kept.add(relative)
+    return kept
+
+
+def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stage) -> int:
     """Delete the textures the previous overlay referenced (``previous``, paths relative to the
-    overlay's folder) that the new one (``kept``) no longer does."""
-    for path in previous:
-        if path not in kept and contract.is_texture_path(path):
-            (Path(overlay).parent / path).unlink(missing_ok=True)
+    overlay's folder) that the new one (``kept``, likewise) and no sibling overlay references.
+    Only files inside the texture folder, of usdwear's shape, never through a link."""
+    folder = real_folder(overlay)
+    elsewhere = referenced_elsewhere(overlay, stage)
+    if elsewhere is None:
+        return 0
+    keep = {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
+    gone = []
+    for path in set(previous) - set(kept):
+        relative = in_folder(overlay, path)
+        if relative is None:
+            log.warning("%s: a texture path outside %s: not deleted", path, folder)
+            continue
+        if relative not in keep and _remove(folder, relative):
+            gone.append(relative)
+    _prune(folder, gone)
+    return len(gone)
 
 
-def sweep_orphans(overlay: Path, kept: set[str]) -> list[Path]:
-    """Delete what killed or superseded runs left in the overlay's texture folder.
-
-    Only usdwear's own names are touched: textures ``<mesh_id>.<hash12>.<channel>.<ext>`` that
-    ``kept`` (paths relative to the overlay's folder, as authored) does not list, and temp files
-    of interrupted writes; then story / root folders left empty. The bake cache, the lock files
-    and anything an artist put there stay. Call it only while no other run is active.
-    """
-    overlay = Path(overlay)
-    folder = contract.texture_folder(overlay)
-    if not folder.is_dir():
+def sweep_journals(overlay: Path, kept: set[str], stage: Usd.Stage) -> list[Path]:
+    """Delete what the journals in the texture folder name and no overlay references, then the
+    journals. ``kept``: texture paths (relative to the overlay's folder) the overlay on disk
+    references. Call it only while holding the activity lock exclusively."""
+    folder = real_folder(overlay)
+    elsewhere = referenced_elsewhere(overlay, stage)
+    if elsewhere is None:
         return []
-    keep = {os.path.normpath(overlay.parent / p) for p in kept}
+    keep = {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
     removed: list[Path] = []
-    top = [p for p in folder.iterdir() if p.name != contract.CACHE_FOLDER and not p.is_symlink()]
-    for root_dir in sorted(p for p in top if p.is_dir()):
-        emptied: set[Path] = set()  # folders this sweep took something out of
-        # never into a linked folder (another show's output linked in stays untouched)
-        for directory, _subdirs, files in os.walk(root_dir, topdown=False, followlinks=False):
-            here = Path(directory)
-            before = len(removed)
-            removed.extend(remove_temp_files(here))
-            for name in sorted(files):
-                path = here / name
-                stray = contract.TEXTURE_NAME.match(name) and os.path.normpath(path) not in keep
-                if stray and not path.is_symlink():
-                    path.unlink(missing_ok=True)
-                    removed.append(path)
-            if len(removed) > before or here in emptied:
-                try:
-                    here.rmdir()  # only succeeds when empty
-                    emptied.add(here.parent)
-                except OSError:
-                    pass
+    touched = []
+    for journal in _journals(folder):
+        for relative in _journal_entries(journal):
+            if relative not in keep:
+                removed.extend(_remove(folder, relative, temps=True))
+                touched.append(relative)
+        journal.unlink(missing_ok=True)
+    _prune(folder, touched)
     if removed:
-        log.info("removed %d texture file(s) no overlay references in %s", len(removed), folder)
+        log.info("removed %d file(s) no overlay references in %s", len(removed), folder)
     return removed

@@ -13,13 +13,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from usdwear.errors import SettingError
+from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
 from usdwear.layer import normal_from_height, story_channels
 from usdwear.pipeline.tasks import MeshTask
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
-from usdwear.wear.usage import UsageInputError, remap_usage, usage_from_corners
+from usdwear.wear.usage import remap_usage, usage_from_corners
 
 log = logging.getLogger(__name__)
 

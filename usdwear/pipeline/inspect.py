@@ -16,7 +16,7 @@ from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.errors import UsageError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import derive
-from usdwear.pipeline.run import read_usage
+from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
@@ -27,6 +27,7 @@ from usdwear.pipeline.tasks import (
     occluders_for,
 )
 from usdwear.progress import Progress
+from usdwear.schema import require_registered
 from usdwear.textures import write_texture
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage
@@ -54,6 +55,7 @@ def _normalise_position(position: np.ndarray) -> np.ndarray:
 
 
 def _prepare(stage_path, options: ProcessOptions):
+    require_registered()
     stage = open_stage(stage_path)
     roots = collect(stage, options)
     scene, errors = extract_geometry(stage, roots)

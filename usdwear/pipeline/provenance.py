@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 from pxr import Usd, UsdGeom
 
+from usdwear import textures
 from usdwear.cache.bake import bake_key
-from usdwear.code_version import STORY_CODE, code_digest
+from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
+from usdwear.errors import TextureError
+from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline.derive import wear_parameters
 from usdwear.pipeline.tasks import (
@@ -37,9 +39,9 @@ def file_digest(path: str | None) -> str:
     """sha256 hex of a file's bytes; ``none`` without a path, ``unreadable:PATH`` on an error."""
     if not path:
         return "none"
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
+    try:  # a regular file only, read in chunks (a FIFO or /dev/zero must not hang the run)
+        return textures.file_digest(path)
+    except (OSError, TextureError):
         return f"unreadable:{path}"
 
 
@@ -65,7 +67,11 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
     story_settings = task.stories[story]
     return {
         "code": code_digest(STORY_CODE),
+        # in the bake key too, but kept apart so validate can tell it from a geometry change
+        "bake_code": code_digest(BAKE_CODE),
         "look": wear_parameters(task).look.digest(),
+        # what each texture is encoded as (kind, PNG bit depth): values, not code
+        "channels": {c: list(v) for c, v in contract.TEXTURE_CHANNELS.items()},
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture
         "settings": {
@@ -88,12 +94,16 @@ def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptio
 
 
 def recorded_options_of(options: ProcessOptions) -> dict:
-    """The options a material records (what changes its output besides its inputs)."""
-    return {
+    """The options a material records (what changes its output besides its inputs); a look
+    other than the default is recorded whole, so validate and later partial runs use it."""
+    recorded = {
         "resolution": int(options.resolution or 0),
         "aoRays": int(options.ao_rays),
         "textureFormat": options.texture_format,
     }
+    if options.look is not None and options.look != DEFAULT_LOOK:
+        recorded["look"] = json.dumps(options.look.as_dict(), sort_keys=True)
+    return recorded
 
 
 def recorded_options(record: dict | None) -> ProcessOptions:
@@ -103,10 +113,12 @@ def recorded_options(record: dict | None) -> ProcessOptions:
     must be judged against the options actually used, not the defaults.
     """
     used = (record or {}).get("options") or {}
+    look = Look.from_dict(json.loads(used["look"])) if used.get("look") else None
     return ProcessOptions(
         resolution=used.get("resolution") or None,
         ao_rays=int(used.get("aoRays", ProcessOptions.ao_rays)),
         texture_format=str(used.get("textureFormat", ProcessOptions.texture_format)),
+        look=look,
     )
 
 

@@ -13,6 +13,8 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
 
     run = open_run("shot.usda", ProcessOptions())
     roots, errors = collect_meshes(run)
+    active = folder.ActiveRun(run.real_folder)      # the activity lock, then the journal
+    run.journal = folder.Journal(run.real_folder)
     for root in roots:
         for task in root.meshes:
             key = mesh_bake_key(run, task)
@@ -21,7 +23,11 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
                 plan = plan_story(run, root, task, story, key)
                 write_story(run, plan, derive_story(run, task, story, baked))
                 records[task.mesh_path, story] = plan.result
-    author_output(run, roots, records)
+    with folder.overlay_lock(run.overlay):
+        author_output(run, roots, records)
+    run.journal.close()
+    sweep_folder(run, active)
+    active.close()
 """
 
 from __future__ import annotations
@@ -37,16 +43,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-import numpy as np
-from pxr import Usd
+from pxr import Sdf, Usd
 
 from usdwear.atomic import remove_stale_temp_files
 from usdwear.bake.maps import BakedMaps
+from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
-from usdwear.errors import GeometryError, UsageError, UsageMapError, UsdwearError
+from usdwear.errors import (
+    GeometryError,
+    InputsChangedError,
+    OutputError,
+    UsageError,
+    UsageMapError,
+    UsdwearError,
+)
+from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.pipeline import derive, provenance
+from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
@@ -61,12 +76,13 @@ from usdwear.pipeline.tasks import (
 from usdwear.pipeline.write import write_channels
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
-from usdwear.schema import settings as wear_settings
-from usdwear.textures import read_usage_map
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
-from usdwear.usd.stage_io import open_stage, save_layer_atomically
+from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
 
 log = logging.getLogger(__name__)
+
+#: a corrupt overlay's bytes are kept beside it under this suffix when it is written anew
+CORRUPT_SUFFIX = ".corrupt"
 
 
 # --- results -----------------------------------------------------------------------------------
@@ -153,17 +169,32 @@ class Run:
     aborted: threading.Event = field(default_factory=threading.Event)
     #: mesh path -> bake key of the mesh alone, hashed once per run when a record needs it
     mesh_keys: dict = field(default_factory=dict)
+    #: file -> (mtime ns, size, inode) of every layer and usage map the run reads, taken when
+    #: it read them: compared again before authoring (:func:`changed_inputs`)
+    fingerprint: dict = field(default_factory=dict)
+    #: the journal of the textures this run writes (set by :func:`process`; None: not kept)
+    journal: folder.Journal | None = None
+    #: a live stage's own copy of the overlay (a DCC put it into its layer stack), muted
+    #: while the run reads the stage: unmuted and reloaded by :func:`release_live_overlay`
+    muted_overlay: str | None = None
 
     @property
     def folder(self) -> Path:
-        """The texture folder beside the overlay."""
+        """The texture folder beside the overlay (as the overlay's paths name it)."""
         return contract.texture_folder(self.overlay)
+
+    @property
+    def real_folder(self) -> Path:
+        """The texture folder as it resolves (it may be a link to farm storage), created."""
+        return folder.real_folder(self.overlay)
 
 
 def _refuse_overwriting_inputs(stage: Usd.Stage, overlay: Path) -> None:
     """UsageError if ``overlay`` is any layer the stage is built from (root or sublayer)."""
     target = os.path.realpath(overlay)
     for layer in stage.GetUsedLayers():
+        if stage.IsLayerMuted(layer.identifier):
+            continue  # a live stage's own view of the overlay, muted for the run
         if layer.realPath and os.path.realpath(layer.realPath) == target:
             raise UsageError(
                 f"{overlay}: is a layer of the source stage ({layer.identifier}); the output "
@@ -195,23 +226,62 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
     """Open (or take) the stage, read the overlay on disk and set up the caches."""
     require_registered()
     options = options or ProcessOptions()
+    stage_arg = stage
     if isinstance(stage, Usd.Stage):
         source = _source_of(stage, options)
     else:
         source = Path(stage)
         stage = open_stage(source)
+    require_resolved_dependencies(stage)  # a missing sublayer/reference: exit 1, as validate
     overlay = Path(options.output) if options.output else contract.default_overlay_path(source)
-    on_disk = author.overlay_on_disk(overlay)
+    if overlay.is_dir():
+        raise OutputError(
+            f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
+        )
+    on_disk, problem = author.overlay_on_disk(overlay)
+    if problem:
+        log.warning(
+            "%s cannot be read (%s): it will be written anew and its old bytes kept as %s",
+            overlay,
+            problem,
+            overlay.name + CORRUPT_SUFFIX,
+        )
+    _check_options(options)
     if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
         options = dataclasses.replace(
             options, keep_instances=author.recorded_keep_instances(on_disk)
         )
+    if options.look is None:  # the look the overlay on disk was made with, if not the default
+        options = dataclasses.replace(options, look=_recorded_look(on_disk))
+    muted = _mute_live_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
     _refuse_overwriting_inputs(stage, overlay)
+    textures = contract.texture_folder(overlay)
+    if os.path.lexists(textures) and not textures.is_dir():
+        raise OutputError(
+            f"{textures}: exists and is not a folder; usdwear writes the textures of "
+            f"{overlay.name} there: move it away or write the overlay elsewhere with -o"
+        )
     cache_folder = cache_directory(options, overlay)
-    stale = remove_stale_temp_files(cache_folder)
+    if cache_folder.exists() and not cache_folder.is_dir():
+        raise OutputError(
+            f"{cache_folder}: the cache folder (--cache-dir, $USDWEAR_CACHE or "
+            f"{contract.texture_folder_name(overlay)}/{contract.CACHE_FOLDER}) is a file: "
+            "point it at a folder"
+        )
+    if (
+        os.path.islink(cache_folder)
+        and not options.cache_dir
+        and not os.environ.get("USDWEAR_CACHE")
+    ):
+        raise OutputError(
+            f"{cache_folder}: the default cache folder is a symbolic link inside the texture "
+            "folder; usdwear does not follow it: remove it, or name a cache with --cache-dir"
+        )
+    stale = remove_stale_temp_files(cache_folder, entries=CACHE_ENTRY_NAME)
     if stale:
         log.info("removed %d temp file(s) killed cache writers left", stale)
-    return Run(
+    run = Run(
+        muted_overlay=muted,
         stage=stage,
         source=source,
         overlay=overlay,
@@ -223,6 +293,77 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         ray_threads=options.ray_threads or ray_threads_from_environment(),
         noise_threads=options.noise_threads or noise_threads_from_environment(),
     )
+    if source is not None and not isinstance(stage_arg, Usd.Stage):
+        # a live stage is its own truth (a DCC edits it in memory); files are only read here
+        layers = [layer.realPath for layer in stage.GetUsedLayers() if layer.realPath]
+        run.fingerprint.update(_fingerprint(layers))
+    return run
+
+
+def _mute_live_overlay(stage: Usd.Stage, overlay: Path) -> str | None:
+    """Mute the overlay in a live stage's layer stack, if a DCC put it there to look at the
+    wear: the run must read the asset as authored, not its own last output."""
+    target = os.path.realpath(overlay)
+    for layer in stage.GetLayerStack(includeSessionLayers=True):
+        if layer.realPath and os.path.realpath(layer.realPath) == target:
+            if layer == stage.GetRootLayer():
+                return None  # the overlay is the stage itself: refused just below
+            identifier = layer.identifier  # muting releases the layer: read it first
+            stage.MuteLayer(identifier)
+            return identifier
+    return None
+
+
+def release_live_overlay(run: Run) -> None:
+    """Unmute a live stage's overlay again, reloaded from what the run wrote."""
+    if run.muted_overlay is None:
+        return
+    layer = Sdf.Layer.Find(run.muted_overlay)
+    if layer is not None:
+        layer.Reload()
+    run.stage.UnmuteLayer(run.muted_overlay)
+    run.muted_overlay = None
+
+
+def _check_options(options: ProcessOptions) -> None:
+    """UsageError for options no run could use (the CLI checks its flags the same way)."""
+    for name in ("ray_threads", "noise_threads"):
+        value = getattr(options, name)
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int) or value < 1
+        ):
+            raise UsageError(f"ProcessOptions.{name} = {value!r}: must be a whole number >= 1")
+    if options.look is not None and not isinstance(options.look, Look):
+        raise UsageError(
+            f"ProcessOptions.look = {type(options.look).__name__}: must be a usdwear.look.Look "
+            "(Look.from_dict(mapping) makes one from a mapping)"
+        )
+
+
+def _recorded_look(layer) -> Look | None:
+    """The look an overlay's materials record (None: the default, or no overlay)."""
+    for prior in author.previous_records(layer).values():
+        if prior.options.get("look"):
+            return provenance.recorded_options({"options": prior.options}).look
+    return None
+
+
+def _fingerprint(paths) -> dict[str, tuple | None]:
+    """path -> (mtime ns, size, inode), None if it cannot be stat'ed."""
+    found = {}
+    for path in sorted(set(paths)):
+        try:
+            st = os.stat(path)
+            found[path] = (st.st_mtime_ns, st.st_size, st.st_ino)
+        except OSError:
+            found[path] = None
+    return found
+
+
+def changed_inputs(run: Run) -> list[str]:
+    """The files the run read (layers, usage maps) that changed on disk since it read them."""
+    now = _fingerprint(run.fingerprint)
+    return [path for path, seen in run.fingerprint.items() if now[path] != seen]
 
 
 # --- phases --------------------------------------------------------------------------------------
@@ -237,8 +378,16 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
         raise UsdwearError(
             f"{where}: no prim carries WearAPI; apply it first: usdwear apply PRIM {where}"
         )
-    run.scene, errors = extract_geometry(run.stage, roots)
-    return roots, errors
+    errors = [
+        f"<{root.path}> carries WearAPI but has no wear mesh (meshes whose purpose is guide "
+        "or proxy are skipped): apply WearAPI to an asset with render meshes, or remove it"
+        for root in roots
+        if not root.meshes and not run.options.only
+    ]
+    run.scene, geometry_errors = extract_geometry(run.stage, roots)
+    maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
+    run.fingerprint.update(_fingerprint(m for m in maps if m))
+    return roots, errors + geometry_errors
 
 
 def mesh_bake_key(run: Run, task: MeshTask) -> str:
@@ -320,27 +469,6 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     return StoryPlan(result, relative, not unchanged)
 
 
-def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None:
-    """The story's painted usage map (N, N) float32, read by ``usdwear.textures``; None when
-    the story has no map (derive then falls back to the primvar)."""
-    s = task.stories[story]
-    if not s.usage_map:
-        return None
-    attribute = (
-        wear_settings.story_attribute(story, "usageMap")
-        if s.usage_map_authored != task.settings.usage_map_authored
-        else "wear:usageMap"
-    )
-    if not Path(s.usage_map).is_file():
-        raise UsageMapError(
-            f"<{task.mesh_path}> {attribute} = @{s.usage_map_authored}@: file not found "
-            f"(looked for {s.usage_map}); paint the map or fix the path"
-        )
-    return read_usage_map(
-        s.usage_map, resolution=resolution, prim_path=task.mesh_path, attribute=attribute
-    )
-
-
 def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
     """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
     painted = read_usage(task, story, baked.maps.resolution)
@@ -350,8 +478,11 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
 
 
 def write_story(run: Run, plan: StoryPlan, channels) -> None:
-    """Phase 4: write the story's textures (atomic, each dropped once on disk)."""
-    write_channels(channels, run.folder, plan.relative, run.options.texture_format)
+    """Phase 4: write the story's textures (atomic, each dropped once on disk), named in the
+    run's journal before the first byte is written."""
+    if run.journal is not None:
+        run.journal.add(plan.relative.values())
+    write_channels(channels, run.real_folder, plan.relative, run.options.texture_format)
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
@@ -407,21 +538,35 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         prior.inputs_hash,
                         prior.textures,
                         False,
-                        uv_set=prior.uv_set,
-                        options=prior.options,
+                        uv_set=prior.uv_set or material_uv_set(task),
+                        options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
                     )
     return everything, merged
 
 
-def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
-    """Phase 5 (call under :func:`usdwear.output.folder.overlay_lock`): merge with the overlay
-    on disk, author and save it, and delete the textures it no longer references.
+class Authored(NamedTuple):
+    """What :func:`author_output` did: the textures the new overlay references (paths relative
+    to the overlay's folder) and how many files the previous one referenced were deleted."""
 
-    Returns the texture paths (relative to the overlay's folder) the new overlay references.
+    kept: set[str]
+    removed: int
+
+
+def author_output(run: Run, roots: list[RootTask], records: dict) -> Authored:
+    """Phase 5 (call under :func:`usdwear.output.folder.overlay_lock`): merge with the overlay
+    on disk, author and save it, and delete the textures it no longer references (and no
+    sibling overlay does). A corrupt overlay on disk is kept as ``<overlay>.corrupt``.
+
     Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
     """
-    current = author.previous_records(author.overlay_on_disk(run.overlay))  # again, locked
+    on_disk, problem = author.overlay_on_disk(run.overlay)  # again: under the lock now
+    if problem:
+        kept_as = run.overlay.with_name(run.overlay.name + CORRUPT_SUFFIX)
+        os.replace(run.overlay, kept_as)
+        log.warning("%s could not be read (%s): written anew; old bytes in %s",
+                    run.overlay, problem, kept_as.name)  # fmt: skip
+    current = author.previous_records(on_disk)
     everything, merged = merged_records(run, roots, records, current)
     layer = author.author_overlay(
         run.stage.GetRootLayer(),
@@ -438,21 +583,31 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     if not unchanged:
         save_layer_atomically(layer, run.overlay)
     kept = {p for r in merged.values() for p in r.textures.values()}
-    folder.remove_replaced(
-        run.overlay, (p for prior in current.values() for p in prior.textures.values()), kept
-    )
-    return kept
+    previous = {p for prior in current.values() for p in prior.textures.values()}
+    return Authored(kept, folder.remove_replaced(run.overlay, previous, kept, run.stage))
 
 
-def sweep_folder(run: Run, kept: set[str], active: folder.ActiveRun) -> int:
-    """Phase 6: remove what killed runs left, only if no other run may be writing here.
+def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
+    """Phase 6: delete what journals name and no overlay references (a killed run's files, or
+    this run's own after a failure), only if no other run is writing into the folder.
 
-    Exclusive first: a sibling overlay's run cannot start (or be between writing and
-    authoring) once we hold it, so the sibling check that follows is current.
+    Exclusive first: no other run (of this overlay or a sibling) can be between writing and
+    authoring once we hold it, so every journal found is finished and the overlays on disk
+    are final. Otherwise the journals stay for the next run that is alone.
     """
-    if active.alone() and not folder.folder_shared(run.overlay, run.stage):
-        return len(folder.sweep_orphans(run.overlay, kept))
-    return 0
+    if not active.alone():
+        return 0
+    on_disk, _ = author.overlay_on_disk(run.overlay)
+    kept = {p for r in author.previous_records(on_disk).values() for p in r.textures.values()}
+    return len(folder.sweep_journals(run.overlay, kept, run.stage))
+
+
+def _inputs_changed_error(run: Run, changed: list[str]) -> InputsChangedError:
+    shown = ", ".join(changed[:3]) + (f" and {len(changed) - 3} more" if len(changed) > 3 else "")
+    return InputsChangedError(
+        f"{shown} changed on disk while this run was processing: its output would be stale, "
+        f"so {run.overlay.name} was not updated; run usdwear process again"
+    )
 
 
 # --- process -------------------------------------------------------------------------------------
@@ -465,8 +620,14 @@ def process(
 ) -> ProcessResult:
     """Run every phase on one stage (a path, or a live ``Usd.Stage``); see the module doc."""
     started = time.monotonic()
-    progress = progress or Progress()
     run = open_run(stage, options)
+    try:
+        return _run_phases(run, progress or Progress(), started)
+    finally:
+        release_live_overlay(run)
+
+
+def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     where = str(run.source) if run.source else run.stage.GetRootLayer().identifier
     result = ProcessResult(source=where, overlay=str(run.overlay))
     roots, errors = collect_meshes(run)
@@ -478,13 +639,17 @@ def process(
     records: dict = {}
 
     progress.start("process", len(tasks))
-    active = folder.ActiveRun(run.folder)  # before the first texture write, held to the end
+    # the activity lock before the journal, the journal before the first texture write
+    active = folder.ActiveRun(run.real_folder)
+    run.journal = folder.Journal(run.real_folder)
     pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
         for future in futures:
             try:
                 story_results, cached = future.result()
+            except OutputError:
+                raise  # the folder itself is unsafe: no mesh can be written, stop the run
             except (GeometryError, UsageMapError, UsdwearError) as error:
                 result.errors.append(str(error))
                 # told once, at the end of the run (result.errors); -v shows it as it happens
@@ -505,7 +670,8 @@ def process(
             progress.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
-        # their next story (a worker may already have picked up the next mesh)
+        # their next story (a worker may already have picked up the next mesh); the journal
+        # stays, so the next run that is alone removes what this one wrote
         run.aborted.set()
         pool.shutdown(wait=False, cancel_futures=True)
         active.close_when_done(pool)
@@ -518,10 +684,17 @@ def process(
             # with errors the previous overlay stays: writing one without the failed meshes
             # would drop their materials from every shot that uses it (summary: NOT updated)
             with folder.overlay_lock(run.overlay):
-                kept = author_output(run, roots, records)
-                result.files_removed = sweep_folder(run, kept, active)
-            result.overlay_written = True
+                changed = changed_inputs(run)
+                if changed:  # a later run may already have authored fresher output
+                    result.errors.append(str(_inputs_changed_error(run, changed)))
+                else:
+                    author_output(run, roots, records)
+                    result.overlay_written = True
+        run.journal.close()
+        # a failed run's new textures are removed now: no partial output stays behind
+        result.files_removed = sweep_folder(run, active)
     finally:
+        run.journal.close()
         active.close()
     result.seconds = time.monotonic() - started
     return result

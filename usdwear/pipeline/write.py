@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from usdwear.output import contract
+from usdwear.output.folder import prepare_write
 from usdwear.textures import write_texture
 
 
@@ -18,12 +19,13 @@ def write_channels(
     """Write the four texture files of one (mesh, story) atomically.
 
     ``channels``: ``(channel, array)`` pairs (``usdwear.pipeline.derive.channel_arrays``);
-    ``relative``: channel -> path under ``folder`` (``contract.texture_paths``).
+    ``relative``: channel -> path under ``folder`` (``contract.texture_paths``); ``folder``:
+    the texture folder as it resolves.
     """
     for channel, array in channels:
         kind, depth = contract.TEXTURE_CHANNELS[channel]
         bit_depth = "half" if texture_format == "exr" else depth
-        path = folder / relative[channel]
-        path.parent.mkdir(parents=True, exist_ok=True)
+        # through no link inside the folder (usdwear.output.folder.prepare_write)
+        path = prepare_write(folder, relative[channel])
         write_texture(path, array, kind=kind, bit_depth=bit_depth)
         del array
