@@ -44,7 +44,7 @@ FLOORS = {
     "__main__": 9,
 }
 #: parts on one floor that may use each other in one direction only: (user, used)
-SAME_FLOOR = {("threads", "errors"), ("bake", "bake.maps")}
+SAME_FLOOR = {("threads", "errors"), ("bake", "bake.maps"), ("code_version", "version")}
 
 
 def _modules() -> dict[str, Path]:
@@ -159,17 +159,30 @@ def test_no_module_is_over_the_limit(module):
     assert lines <= MAX_MODULE_LINES, f"{MODULES[module]}: {lines} lines"
 
 
-def test_validate_imports_usdwear_at_module_level():
+#: command modules that load a subcommand's machinery only when it runs, so that
+#: ``usdwear --help`` or ``usdwear plugin-path`` do not import scipy, embree and the pipeline
+LAZY_COMMAND_MODULES = {"usdwear.cli", "usdwear.preview.command"}
+
+
+def test_usdwear_is_imported_at_module_level():
     local = [
         f"{module}:{line} imports {target}"
         for module in MODULES
-        if module.startswith("usdwear.validate")
+        if module not in LAZY_COMMAND_MODULES
         for target, line, in_function in _imports(module)
         if in_function
     ]
     assert not local, "\n".join(local)
 
 
-def test_kernels_read_no_environment():
-    for path in [*(PACKAGE / "kernels").glob("*.py"), *(PACKAGE / "raytrace").glob("*.py")]:
-        assert "os.environ" not in path.read_text(), f"{path} reads the environment"
+#: the pure array code: arguments in, arrays out
+KERNEL_PARTS = ("kernels", "raytrace", "bake", "wear", "materials", "layer.py", "look.py")
+
+
+@pytest.mark.parametrize("part", KERNEL_PARTS)
+def test_kernels_read_no_environment(part):
+    path = PACKAGE / part
+    for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+        text = file.read_text()
+        for call in ("os.environ", "os.getenv", "environ.get", "getenv("):
+            assert call not in text, f"{file} reads the environment ({call})"

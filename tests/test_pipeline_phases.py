@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
-from stages import write_floor_and_block
+from stages import write_floor_and_block, write_usage_map
 
 import usdwear
 from usdwear import pipeline
@@ -45,7 +45,8 @@ def test_the_phases_one_by_one_give_the_bytes_of_process(tmp_path):
     roots, errors = pipeline.collect_meshes(run)
     assert not errors
     records = {}
-    active = output_folder.ActiveRun(run.folder)
+    active = output_folder.ActiveRun(run.real_folder)
+    run.journal = output_folder.Journal(run.real_folder)  # what it writes, before it writes
     for root in roots:
         for task in root.meshes:
             key = pipeline.mesh_bake_key(run, task)
@@ -57,8 +58,9 @@ def test_the_phases_one_by_one_give_the_bytes_of_process(tmp_path):
                 pipeline.write_story(run, plan, channels)
                 records[task.mesh_path, story] = plan.result
     with output_folder.overlay_lock(run.overlay):
-        kept = pipeline.author_output(run, roots, records)
-        assert pipeline.sweep_folder(run, kept, active) == 0
+        pipeline.author_output(run, roots, records)
+    run.journal.close()
+    assert pipeline.sweep_folder(run, active) == 0  # removes only the finished journal
     active.close()
 
     expected = _output(whole)
@@ -116,8 +118,13 @@ def test_a_changed_look_number_changes_the_hash_and_the_textures(tmp_path):
     for key, record in after.items():
         assert record.inputs_hash != before[key].inputs_hash
         assert set(record.textures.values()).isdisjoint(before[key].textures.values())
+    # no look given: the look the overlay records (as --only runs and validate read it)
+    kept = usdwear.process(shot, usdwear.ProcessOptions(**FAST))
+    assert kept.textures_written == 0 and kept.textures_skipped == 16
+    report = usdwear.validate_file(shot, strict=True)
+    assert "WearOutputStale" not in {f.code for f in report.findings}  # the look is recorded
     # and back: the default look's hashes again, every texture re-derived from the caches
-    third = usdwear.process(shot, usdwear.ProcessOptions(**FAST))
+    third = usdwear.process(shot, usdwear.ProcessOptions(look=DEFAULT_LOOK, **FAST))
     again = {(r.mesh_path, r.story): r.inputs_hash for r in third.results}
     assert again == {k: r.inputs_hash for k, r in before.items()}
     assert third.bakes_cached == 2
@@ -180,3 +187,24 @@ def test_a_kernel_error_names_the_prim_and_the_attribute(tmp_path):
     assert not result.overlay_written
     (error,) = result.errors
     assert error.startswith("</Asset/Block> primvars:wear:usage = 'non-finite values'")
+
+
+def test_a_live_stage_that_shows_its_overlay_can_be_processed_again(tmp_path):
+    shot = write_floor_and_block(tmp_path / "shot")
+    stage = Usd.Stage.Open(str(shot))
+    first = usdwear.process(stage, usdwear.ProcessOptions(**FAST))
+    overlay = Path(first.overlay)
+    # the DCC shows the wear: the overlay goes into the session layer, over the asset
+    stage.GetSessionLayer().subLayerPaths.append(str(overlay))
+    stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory").SetVariantSelection("busy")
+    block = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath("/Asset/Block"))
+    assert block.ComputeBoundMaterial()[0].GetPath() == "/Asset/WearMaterials/busy/Block"
+    write_usage_map(shot.parent / "maps" / "busy.png", centre=(0.2, 0.8))
+    again = usdwear.process(stage, usdwear.ProcessOptions(**FAST))
+    assert again.overlay_written and not again.errors and again.textures_written == 8
+    # the stage shows the new output: unmuted, reloaded
+    assert not stage.IsLayerMuted(Sdf.Layer.FindOrOpen(str(overlay)).identifier)
+    material = block.ComputeBoundMaterial()[0]
+    file = material.GetPrim().GetChild("BaseColor").GetAttribute("inputs:file").Get().path
+    new = {r.textures["baseColor"] for r in again.results if r.mesh_path == "/Asset/Block"}
+    assert any(file.endswith(Path(p).name) for p in new)

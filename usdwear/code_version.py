@@ -13,24 +13,55 @@ import functools
 import hashlib
 from pathlib import Path
 
+from usdwear.version import __version__
+
 _PACKAGE = Path(__file__).resolve().parent
 
-#: what a bake reads: extraction's array contract, the bake kernels, the ray engine, the cache
-BAKE_CODE = ("geometry.py", "bake", "raytrace", "cache/bake.py")
-#: what the story-independent patterns are computed by
-PATTERN_CODE = ("look.py", "kernels", "materials", "wear", "cache/patterns.py")
-#: what a (mesh, story)'s texture pixels are derived by, patterns included
-STORY_CODE = (*PATTERN_CODE, "layer.py", "textures.py", "pipeline/derive.py")
+#: what computes a bake: the array contract, the bake kernels, the ray engine (the cache's
+#: file layout is not here: an entry that does not load or verify is baked again anyway)
+BAKE_CODE = ("geometry.py", "bake", "raytrace")
+#: what computes the story-independent patterns (the look's numbers enter the key as values)
+PATTERN_CODE = (
+    "kernels",
+    "materials",
+    "wear/parameters.py",
+    "wear/patterns.py",
+    "wear/texels.py",
+    "cache/patterns.py",
+)
+#: what derives and encodes a (mesh, story)'s texture pixels, patterns included (the channels'
+#: kinds and bit depths enter the inputs record as values)
+STORY_CODE = (
+    *PATTERN_CODE,
+    "wear/masks.py",
+    "wear/usage.py",
+    "layer.py",
+    "textures.py",
+    "pipeline/derive.py",
+    "pipeline/inputs.py",
+    "pipeline/write.py",
+)
 
 
 @functools.cache
 def code_digest(parts: tuple[str, ...]) -> str:
-    """sha256 hex over the ``.py`` files of ``parts`` (files or folders of the package)."""
+    """sha256 hex over the ``.py`` files of ``parts`` (files or folders of the package), line
+    endings normalised (a CRLF checkout shares a cache with an LF one).
+
+    An install without sources (``.pyc`` only) has nothing to read: the package version
+    stands in, so its keys still change with every release.
+    """
     digest = hashlib.sha256()
+    found = 0
     for part in parts:
         path = _PACKAGE / part
         files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         for file in files:
+            if not file.is_file():
+                continue
+            found += 1
             digest.update(file.relative_to(_PACKAGE).as_posix().encode() + b"\0")
-            digest.update(file.read_bytes() + b"\0")
+            digest.update(file.read_bytes().replace(b"\r\n", b"\n") + b"\0")
+    if not found:
+        digest.update(f"usdwear {__version__} (no sources)".encode())
     return digest.hexdigest()

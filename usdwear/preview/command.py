@@ -119,13 +119,10 @@ def _terminal_progress():
 
 def run_maps(args) -> int:
     """``--maps``: the bake maps and masks of one mesh and story, as a labelled grid."""
+    from usdwear.pipeline import debug_maps
     from usdwear.preview.sheet import maps_grid
     from usdwear.textures import write_texture
 
-    try:
-        from usdwear.pipeline import debug_maps
-    except ImportError as error:
-        raise PreviewUsageError(f"--maps needs usdwear.pipeline.debug_maps ({error})") from None
     output = _check_output(Path(args.output))
     story = None if args.story == "all" else args.story
     maps = debug_maps(args.stage, args.maps, story, resolution=args.resolution)

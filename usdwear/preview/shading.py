@@ -21,6 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from usdwear.errors import TextureError
+from usdwear.textures import decode_srgb, image_info, read_image
+
 log = logging.getLogger(__name__)
 
 PREVIEW_SURFACE_ID = "UsdPreviewSurface"
@@ -274,8 +277,6 @@ def decoded_image(pixels: np.ndarray, source_color_space: str, is_8bit: bool) ->
     swizzles one-channel textures), missing alpha is 1. Colour channels are sRGB-decoded for
     ``sRGB`` (and ``auto`` on 8-bit files), before filtering, as GPUs do; alpha never is.
     """
-    from usdwear.textures import decode_srgb
-
     height, width, channels = pixels.shape
     rgba = np.ones((height, width, 4), np.float32)
     if channels <= 2:
@@ -295,8 +296,6 @@ def load_images(networks, images: dict) -> dict:
 
     Unreadable files are logged and left out: their inputs use the texture's fallback.
     """
-    from usdwear.errors import TextureError
-    from usdwear.textures import image_info, read_image
 
     for network in networks:
         for texture in network.textures:

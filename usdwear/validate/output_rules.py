@@ -256,7 +256,8 @@ def _check_output_stale(facts: StageFacts):
             yield (
                 material.GetPath(),
                 f"<{mesh.GetPath()}> in story {story!r} no longer has the inputs its textures "
-                f"were made from (customData {_KEY}.inputsHash {recorded[:12]}...): "
+                f"were made from (customData {_KEY}.inputsHash "
+                f"{recorded[: contract.HASH_CHARS]}...): "
                 f"{cause.detail}; run usdwear process again",
             )
 

@@ -161,7 +161,16 @@ def _from_record(recorded: dict, current: dict, story: str) -> StaleCause | None
             )
         )
     bake_settings_changed = any(name in _BAKE_FIELDS for name in changed)
-    if recorded.get("bake") != current["bake"] and not bake_settings_changed:
+    bake_code_changed = recorded.get("bake_code") != current.get("bake_code")
+    if bake_code_changed and "code" in recorded:
+        found.append(
+            (
+                PIPELINE,
+                "usdwear's bake code changed (bake code digest "
+                f"{_short(recorded.get('bake_code'))} -> {_short(current.get('bake_code'))})",
+            )
+        )
+    if recorded.get("bake") != current["bake"] and not (bake_settings_changed or bake_code_changed):
         if recorded.get("mesh_bake") == current["mesh_bake"]:
             found.append((GEOMETRY, "a neighbouring mesh within AO reach (an occluder) changed"))
         else:
