@@ -8,10 +8,12 @@ set (``pattern_scale`` -> ``wear:patternScale``) on the mesh it came from.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from collections.abc import Iterator
 
 import numpy as np
+from pxr import Sdf
 
 from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
@@ -62,6 +64,22 @@ def as_setting_error(
     return SettingError(task.mesh_path, attribute, error.value, error.requirement)
 
 
+def pattern_seed(seed: int, mesh_path: str, root_path: str) -> int:
+    """The seed of one mesh's patterns: a stable hash of ``wear:seed`` and the mesh's path
+    under its wear root, in [0, 2**31 - 1024).
+
+    Copies of one mesh (references, de-instanced instances, duplicated props) share their
+    object space, so one seed would stamp the same chips, grunge and grain on every copy: the
+    repetition the thesis sets out to break (3.1.1, the repeated steps). The path makes each
+    copy its own; ``wear:seed`` still changes them all. Stable across runs, machines and
+    Python versions (sha256, not ``hash()``); the head room below 2**31 keeps the kernels'
+    per-pattern seed offsets in range.
+    """
+    relative = str(Sdf.Path(mesh_path).MakeRelativePath(Sdf.Path(root_path)))
+    digest = hashlib.sha256(f"usdwear-pattern-seed:{int(seed)}:{relative}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") % (2**31 - 1024)
+
+
 def wear_parameters(task: MeshTask) -> WearParameters:
     """The wear kernels' parameters of one mesh, from its effective settings."""
     s = task.settings
@@ -71,7 +89,7 @@ def wear_parameters(task: MeshTask) -> WearParameters:
             paint_color=s.paint_color,
             stairs=s.stairs,
             pattern_scale=s.pattern_scale,
-            seed=s.seed,
+            seed=pattern_seed(s.seed, task.mesh_path, task.root_path),
             look=task.look,
         )
     except UsageInputError as error:
