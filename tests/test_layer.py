@@ -73,7 +73,7 @@ def test_no_usage_floor_shows_paint_and_dust_only():
     expected = patterns.paint.base_color * (1 - dust) + patterns.dust.base_color * dust
     assert np.allclose(channels.base_color, expected, atol=1e-5)
     assert masks.dust.min() > 0  # an untouched open floor gathers dust all over
-    dusty = masks.dust > 0.3
+    dusty = masks.dust > 0.5 * masks.dust.max()  # (its normal amount: corners gather more)
     assert dusty.any()
     lighter = channels.base_color.mean(axis=-1) > patterns.paint.base_color.mean(axis=-1)
     assert lighter[dusty].all()  # dust lightens the dark red paint

@@ -78,3 +78,46 @@ def test_the_pattern_seed_is_stable_and_in_range():
     assert len(seeds) == 200 and all(0 <= s < 2**31 - 1024 for s in seeds)
     # relative to the root: the same asset referenced under two roots gets the same patterns
     assert pattern_seed(3, "/A/Chair/Mesh", "/A") == pattern_seed(3, "/B/Chair/Mesh", "/B")
+
+
+def _floor_top(base_colour: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The floor slab's top chart (stages.define_box: face 4, the atlas's middle top cell) as
+    (colour, x, y): world x, y of each texel of the 4 x 4 m top face."""
+    n = base_colour.shape[0]
+    pad = 0.03
+    u0, u1, v0, v1 = 1 / 3 + pad, 2 / 3 - pad, 0.5 + pad, 1 - pad
+    rows = np.arange(n)[:, None] + 0.5
+    cols = np.arange(n)[None, :] + 0.5
+    v, u = 1 - rows / n, cols / n
+    inside = (u > u0) & (u < u1) & (v > v0) & (v < v1)
+    x = (u - u0) / (u1 - u0) * 4 - 2
+    y = (v - v0) / (v1 - v0) * 4 - 2
+    picked = np.broadcast_to(inside, (n, n))
+    return (
+        base_colour[picked],
+        np.broadcast_to(x, (n, n))[picked],
+        np.broadcast_to(y, (n, n))[picked],
+    )
+
+
+def test_dust_gathers_in_corners_more_than_on_open_floor(tmp_path):
+    from stages import write_floor_and_block
+
+    shot = write_floor_and_block(tmp_path / "shot")
+    for name in ("default.png", "busy.png"):  # nobody walks here: usage 0 everywhere
+        write_usage_map(shot.parent / "maps" / name, centre=(5.0, 5.0))
+    stage = Usd.Stage.Open(str(shot))
+    stage.GetPrimAtPath("/Asset").GetAttribute("wear:resolution").Set(256)
+    stage.Save()
+    result = process(shot, ProcessOptions(stories=["busy"], **FAST))
+    assert not result.errors
+    (floor,) = [r for r in result.results if r.mesh_path == "/Asset/Floor"]
+    colour, x, y = _floor_top(read_image(shot.parent / floor.textures["baseColor"])[..., :3])
+    # against the block's walls (the 1 m block stands in the middle): within 8 cm of its foot
+    gap = np.maximum(np.abs(x), np.abs(y)) - 0.5
+    corner, open_floor = (gap > 0.0) & (gap < 0.08), gap > 1.0
+    luminance = colour.mean(axis=-1)  # dust is paler than the paint: it raises luminance
+    paint = np.percentile(luminance[open_floor], 5)  # nearly bare paint
+    dust_corner = float(np.mean(luminance[corner] - paint))
+    dust_open = float(np.mean(luminance[open_floor] - paint))
+    assert dust_corner > 1.5 * dust_open > 0

@@ -26,7 +26,8 @@ Where each filter comes from:
   ``look.dirt.<level>.threshold`` (box C), broken up by the overlay of the high and low wear
   results; stain near heavy use, faint film at medium, dark deposit where use is low and
   occlusion high.
-- *dust* (3.2.2): usage near zero, up-facing, accessible (AO high), noisy; "one or the other" with
+- *dust* (3.2.2): usage near zero, up-facing, a normal amount on open floor and more where
+  sheltered (low AO: against walls, in corners), noisy; "one or the other" with
   dirt (3.2.4): on every texel only the stronger of dust and dirt stays.
 
 All masks are (N, N) float32 in [0, 1], row 0 = top, like the maps.

@@ -253,16 +253,22 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
 
 
 def _dust_base(texels: NoiseTexels, block: _Block, look: Look, *, s, seed) -> np.ndarray:
-    """Dust before usage (3.2.2): up-facing, accessible (AO high), noisy. (R, N) float32."""
+    """Dust before usage (3.2.2): up-facing, more where sheltered (low AO), noisy.
+
+    (R, N) float32: the normal amount of an open surface (``dust.open_floor``) rising to the
+    full amount against walls and in corners, where nothing scrapes it off.
+    """
     dust = look.dust
+    one = np.float32(1.0)
     dust_noise = ops.levels(
         texels.fbm(scale=s * dust.noise_size, seed=seed + 106, octaves=3),
         in_low=dust.noise_range[0],
         in_high=dust.noise_range[1],
     )
-    exposure_range = look.surface.exposure_ao_range
-    accessible = ops.levels(block.ao, in_low=exposure_range[0], in_high=exposure_range[1])
-    dust_base = ops.smoothstep(block.up, *dust.up_range) * accessible * dust_noise
+    sheltered = ops.smoothstep(one - block.ao, *dust.shelter_range)
+    open_floor = np.float32(dust.open_floor)
+    gathered = open_floor + (one - open_floor) * sheltered
+    dust_base = ops.smoothstep(block.up, *dust.up_range) * gathered * dust_noise
     dust_base *= np.float32(dust.amount)
     return dust_base
 
