@@ -42,12 +42,7 @@ KERNEL_ATTRIBUTES = {
 def _story_attributes(task: MeshTask, story: str) -> dict[str, str]:
     """The kernel parameters whose attribute depends on the story and where usage came from."""
     s = task.stories[story]
-    own_map = s.usage_map and s.usage_map_authored != task.settings.usage_map_authored
-    painted = (
-        (wear_settings.story_attribute(story, "usageMap") if own_map else "wear:usageMap")
-        if s.usage_map
-        else wear_settings.USAGE_PRIMVAR
-    )
+    painted = s.usage_map_attribute if s.usage_map else wear_settings.USAGE_PRIMVAR
     return {
         "painted": painted,
         "usage": painted,

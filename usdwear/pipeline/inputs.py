@@ -12,7 +12,6 @@ import numpy as np
 
 from usdwear.errors import UsageMapError
 from usdwear.pipeline.tasks import MeshTask
-from usdwear.schema import settings as wear_settings
 from usdwear.textures import read_usage_map
 
 
@@ -22,11 +21,7 @@ def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None
     s = task.stories[story]
     if not s.usage_map:
         return None
-    attribute = (
-        wear_settings.story_attribute(story, "usageMap")
-        if s.usage_map_authored != task.settings.usage_map_authored
-        else "wear:usageMap"
-    )
+    attribute = s.usage_map_attribute
     if not Path(s.usage_map).exists():  # a FIFO or device: read_usage_map names it
         raise UsageMapError(
             f"<{task.mesh_path}> {attribute} = @{s.usage_map_authored}@: file not found "

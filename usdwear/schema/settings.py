@@ -130,6 +130,11 @@ class StorySettings:
     usage_map: str | None
     usage_scale: float
     usage_map_authored: str | None = None
+    #: the attribute the usage map comes from (``wear:story:<story>:usageMap`` where a prim
+    #: at or above authors one, else ``wear:usageMap``) and the prim that authors the story's
+    #: own (``""`` for the default map): what messages and findings name
+    usage_map_attribute: str = "wear:usageMap"
+    usage_map_owner: str = ""
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -467,9 +472,11 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
     map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API)
     if map_attr:
         usage_map, authored = _asset(map_value, map_attr)
+        attribute, owner = map_attr.GetName(), str(map_attr.GetPrim().GetPath())
     else:
         base = effective_settings(prim)
         usage_map, authored = base.usage_map, base.usage_map_authored
+        attribute, owner = "wear:usageMap", ""
     scale_attr, scale_value = _read(prim, story_attribute(story, "usageScale"), WEAR_STORY_API)
     scale = round(float(scale_value), 6) if scale_attr else 1.0
     low, high = USAGE_SCALE_RANGE
@@ -480,7 +487,7 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
             scale,
             f"must be in [{low:g}, {high:g}]",
         )
-    return StorySettings(story, usage_map, scale, authored)
+    return StorySettings(story, usage_map, scale, authored, attribute, owner)
 
 
 # --- authoring -----------------------------------------------------------------------------

@@ -84,21 +84,11 @@ def _inputs(mesh: Usd.Prim, story: str, current: provenance.CurrentInputs) -> _I
     return _Inputs(
         dict(current.record, mesh_bake=current.mesh_bake_key),
         provenance.record_digest(current.record),
-        _usage_attribute(mesh, story),
+        chosen.usage_map_attribute,
         chosen.usage_map_authored,
         chosen.usage_map,
         current.bake_key,
     )
-
-
-def _usage_attribute(prim: Usd.Prim, story: str) -> str:
-    name = wear_settings.story_attribute(story, "usageMap")
-    while prim and not prim.IsPseudoRoot():
-        attr = prim.GetAttribute(name)
-        if attr and attr.HasAuthoredValue():
-            return name
-        prim = prim.GetParent()
-    return "wear:usageMap"
 
 
 def _written_ns(material: UsdShade.Material) -> int | None:

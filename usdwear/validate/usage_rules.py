@@ -27,22 +27,16 @@ def _usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
                     continue  # reported by WearParameterOutOfRange
                 if chosen.usage_map_authored is None:
                     continue
-                attribute = _usage_attribute(mesh, story)
+                attribute = (
+                    f"<{chosen.usage_map_owner}>.{chosen.usage_map_attribute}"
+                    if chosen.usage_map_owner
+                    else chosen.usage_map_attribute
+                )
                 key = (str(mesh.GetPath()), attribute, chosen.usage_map)
                 if key in seen:
                     continue
                 seen.add(key)
                 yield mesh, attribute, chosen.usage_map_authored, chosen.usage_map
-
-
-def _usage_attribute(prim: Usd.Prim, story: str) -> str:
-    name = wear_settings.story_attribute(story, "usageMap")
-    while prim and not prim.IsPseudoRoot():
-        attr = prim.GetAttribute(name)
-        if attr and attr.HasAuthoredValue():
-            return f"<{prim.GetPath()}>.{name}"
-        prim = prim.GetParent()
-    return "wear:usageMap"
 
 
 def _check_usage_missing(facts: StageFacts):
