@@ -86,13 +86,31 @@ def test_worn_through_paint_exposes_the_under_material():
     masks = compute_masks(maps, step_usage(N, 1.0), params, patterns=patterns)
     channels = layer(maps, masks, params, patterns=patterns)
     worn = masks.edge_wear == 1
-    assert worn.any()
+    dirt = np.maximum(np.maximum(masks.dirt_stain, masks.dirt_film), masks.dirt_deposit)
+    bare = worn & (dirt == 0)
+    assert bare.any()
     assert np.allclose(
-        channels.base_color[worn],
-        patterns.under.base_color[worn] * (1 - masks.dust[worn, None])
-        + patterns.dust.base_color[worn] * masks.dust[worn, None],
+        channels.base_color[bare],
+        patterns.under.base_color[bare] * (1 - masks.dust[bare, None])
+        + patterns.dust.base_color[bare] * masks.dust[bare, None],
         atol=1e-5,
     )
+
+
+def test_dirt_lies_on_exposed_under_material_too():
+    # what wears the paint off does not clean it: a worn, stained texel is the under-material
+    # under the stain, not clean bare wood
+    maps = stair_maps(N)
+    params = WearParameters(under_material="wood")
+    patterns = precompute_patterns(maps, params)
+    masks = compute_masks(maps, step_usage(N, 1.0), params, patterns=patterns)
+    channels = layer(maps, masks, params, patterns=patterns)
+    grimy = (masks.edge_wear == 1) & (masks.dirt_stain > 0.2) & (masks.dust == 0)
+    assert grimy.any()
+    stain = patterns.dirt["stain"].base_color[grimy]
+    mask = masks.dirt_stain[grimy, None]
+    expected = patterns.under.base_color[grimy] * (1 - mask) + stain * mask
+    assert np.allclose(channels.base_color[grimy], expected, atol=1e-5)
 
 
 def test_normal_from_height_follows_opengl_convention():

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
 from scipy import ndimage
 from stages import define_box, write_usage_map
 
+from usdwear.look import DEFAULT_LOOK
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline.derive import pattern_seed
 from usdwear.schema import settings
@@ -121,3 +124,46 @@ def test_dust_gathers_in_corners_more_than_on_open_floor(tmp_path):
     dust_corner = float(np.mean(luminance[corner] - paint))
     dust_open = float(np.mean(luminance[open_floor] - paint))
     assert dust_corner > 1.5 * dust_open > 0
+
+
+def _door(folder: Path) -> Path:
+    """A painted-wood door panel (0.6 x 0.8 m, 2 cm thick) whose usage ramps 0 -> 1 along u of
+    the UV atlas: its front (+y) chart reads usage 0.70-0.97, its back (-y) 0.03-0.30."""
+    import OpenImageIO as oiio
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "door.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    root = UsdGeom.Xform.Define(stage, "/Door").GetPrim()
+    define_box(stage, "/Door/Panel", (0.6, 0.02, 0.8), (0, 0, 0.4))
+    ramp = np.broadcast_to(np.linspace(0, 1, 256, dtype=np.float32), (256, 256))
+    assert oiio.ImageBuf(np.ascontiguousarray(ramp)[..., None]).write(
+        str(folder / "usage.png"), oiio.UINT8
+    )
+    settings.apply_wear(
+        root, usage_map="./usage.png", resolution=128, bake_alone=True, under_material="wood"
+    )
+    stage.Save()
+    return path
+
+
+def test_hands_leave_grime_on_used_steep_faces(tmp_path):
+    clean_walls = DEFAULT_LOOK.replace(dirt={"wall_contact": 0.0})
+    luminance = {}
+    for name, look in (("default", DEFAULT_LOOK), ("no contact", clean_walls)):
+        path = _door(tmp_path / name.replace(" ", "_"))
+        result = process(path, ProcessOptions(look=look, **FAST))
+        assert not result.errors
+        (record,) = result.results
+        luminance[name] = read_image(path.parent / record.textures["baseColor"])[..., :3].mean(-1)
+    n = luminance["default"].shape[0]
+    u = (np.arange(n) + 0.5) / n
+    v = 1 - (np.arange(n) + 0.5) / n
+    front = ((v > 0.04) & (v < 0.46))[:, None] & ((u > 2 / 3 + 0.04) & (u < 1 - 0.04))[None, :]
+    back = ((v > 0.54) & (v < 0.96))[:, None] & ((u > 0.04) & (u < 1 / 3 - 0.04))[None, :]
+    darker = luminance["no contact"] - luminance["default"]
+    # the much-used front is soiled (before: 0 % of a door's texels held dirt where usage >
+    # 0.5, all dirt needed an up-facing surface); the barely used back stays nearly clean
+    assert darker[front].mean() > 0.03
+    assert darker[back].mean() < 0.25 * darker[front].mean()

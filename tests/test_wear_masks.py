@@ -94,13 +94,17 @@ def test_dust_only_on_up_facing_texels_and_never_with_dirt(setup):
     assert (masks_for(setup, step_usage(N, 0.0)).dust > 0).any()  # untouched floors get dust
 
 
-def test_steep_faces_collect_no_dirt(setup):
+def test_steep_faces_hold_contact_grime_only_where_used(setup):
     maps = setup[0]
     wall = maps.up_facing == 0
     for usage in (ramp(), step_usage(N, 0.15), step_usage(N, 0.6)):
         masks = masks_for(setup, usage)
-        assert (masks.dirt_deposit[wall] == 0).all()
-        assert (masks.dirt_stain[wall] == 0).all() and (masks.dirt_film[wall] == 0).all()
+        assert (masks.dirt_deposit[wall] == 0).all()  # the deposit settles: floors only
+    # unused walls stay clean; hands and shoes soil used ones (stain at heavy use)
+    quiet = masks_for(setup, step_usage(N, 0.05))
+    assert (quiet.dirt_stain[wall] == 0).all() and (quiet.dirt_film[wall] == 0).all()
+    busy = masks_for(setup, step_usage(N, 0.9))
+    assert busy.dirt_stain[wall].mean() > 0.05
 
 
 def test_dirt_levels_follow_usage_bands(setup):
@@ -142,7 +146,9 @@ def test_walls_get_less_edge_wear_than_floors():
     floor = compute_masks(flat_maps(N, up=1.0), usage, params)
     wall = compute_masks(flat_maps(N, up=0.0), usage, params)
     assert wall.edge_wear.mean() < floor.edge_wear.mean()
-    assert (wall.dirt_stain == 0).all() and (wall.dust == 0).all()
+    # dust needs a surface to rest on; contact grime on a used wall, less than on its floor
+    assert (wall.dust == 0).all()
+    assert 0 < wall.dirt_stain.mean() < floor.dirt_stain.mean()
 
 
 def test_same_seed_same_masks_other_seed_other_pattern(stairs):

@@ -1,7 +1,8 @@
 """Layer the materials through the masks into PBR channels (thesis 4.1 box D).
 
-Order, bottom to top: under-material ▸ paint ▸ dirt stain, film, deposit ▸ exposed
-under-surface where the paint wore through ▸ dust. Pure arrays in, arrays out.
+Order, bottom to top: under-material ▸ paint ▸ exposed under-surface where the paint wore
+through ▸ dirt stain, film, deposit (on paint and exposed areas alike) ▸ dust. Pure arrays in,
+arrays out.
 
 The look's numbers of the layering (``look.layer``) come with the patterns (``patterns.look``).
 
@@ -188,24 +189,25 @@ def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows:
     bytes as the whole map."""
     under, coat = patterns.under.rows(rows), patterns.paint.rows(rows)
     wear = masks.edge_wear
-    keep = np.float32(1.0) - wear
     color = out["base_color"][rows]
     roughness = out["roughness"][rows]
     height = out["height"][rows]
     color[...] = coat.base_color
     roughness[...] = coat.roughness
     height[...] = coat.height
+    # the exposed under-surface where the coat is worn through, then the dirt on paint and
+    # exposed areas alike: what wears the paint off does not clean it (a walked lane of
+    # bare cement is as grimy as the paint beside it), then dust
+    _blend(color, under.base_color, wear)
+    _blend(roughness, under.roughness, wear)
+    _blend(height, under.height, wear)
     for level in DIRT_LEVELS:
         sample = patterns.dirt[level].rows(rows)
         mask = masks.dirt(level)
         _blend(color, sample.base_color, mask)
         _blend(roughness, sample.roughness, mask)
-        height += sample.height * (mask * keep)
+        height += sample.height * mask
         del sample
-    # exposed under-surface on top of the dirt: the coat (and what sat on it) is gone there
-    _blend(color, under.base_color, wear)
-    _blend(roughness, under.roughness, wear)
-    _blend(height, under.height, wear)
     dust = patterns.dust.rows(rows)
     _blend(color, dust.base_color, masks.dust)
     _blend(roughness, dust.roughness, masks.dust)

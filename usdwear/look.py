@@ -426,6 +426,11 @@ class DirtLook(_LookPart):
     band_softness: float = _positive(0.05)
     #: up_facing below the first value holds no dirt, above the second holds it fully (box B)
     hold_up_range: tuple[float, float] = _window(0.3, 0.65, _UP)
+    #: how much of a floor's stain and film steep faces hold where they are used: hands soil
+    #: doors, stiles and handles, shoes scuff risers and kick plates (3.2.1: dirt forms from
+    #: use, not only by settling). Only the used bands bring it, so unused walls stay clean;
+    #: the deposit settles, so it stays on up-facing surfaces
+    wall_contact: float = _amount(0.5)
     #: occlusion (1 - adjusted AO) that counts as fully occluded
     occlusion_full: float = _field(0.5, _Real(0.0, 1.0, open_low=True))
     #: how strongly convex curvature removes dirt

@@ -212,7 +212,9 @@ def story_masks(
         )
         cover = np.float32(level_look.cover)
         mask = np.clip(bands[level], 0.0, 1.0) * (cover + (one - cover) * scanned)
-        mask *= p.dirt_keep
+        # the deposit settles and needs a surface to rest on; stain and film come with
+        # contact too, so steep faces people touch keep them (look.dirt.wall_contact)
+        mask *= p.dirt_settle if level == "deposit" else p.dirt_keep
         mask *= np.float32(level_look.amount)
         dirt_masks[level] = mask
 

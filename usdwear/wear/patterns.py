@@ -41,6 +41,7 @@ PATTERN_MAPS = (
     "stairs_filter",
     "dirt_base",
     "dirt_keep",
+    "dirt_settle",
     "dirt_grunge",
     "dust_base",
 )
@@ -80,6 +81,7 @@ class PatternCache:
     stairs_filter: np.ndarray
     dirt_base: np.ndarray
     dirt_keep: np.ndarray
+    dirt_settle: np.ndarray
     dirt_grunge: np.ndarray
     dust_base: np.ndarray
 
@@ -235,8 +237,11 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
     one = np.float32(1.0)
     dirt = look.dirt
     ao = block.ao
-    # dirt needs an up-facing surface to rest on (box B)
+    # settled dirt needs an up-facing surface to rest on (box B); steep faces keep the grime
+    # of contact where the usage bands put it (hands, shoes)
     dirt_hold = ops.smoothstep(block.up, *dirt.hold_up_range)
+    wall = one - ops.smoothstep(np.abs(block.up), *look.edge_wear.wall_up_range)
+    contact_hold = np.maximum(dirt_hold, np.float32(dirt.wall_contact) * wall)
     ao_dirt = ao + (one - ao) * (one - dirt_hold)
     occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=dirt.occlusion_full)
     dirt_grunge = texels.fbm(scale=s * dirt.grunge_size, seed=seed + 105, octaves=4)
@@ -248,7 +253,9 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
         "dirt_grunge": dirt_grunge,
         "dirt_base": occlusion * edge_keep * breakup,
         # what every dirt level is multiplied with (box E)
-        "dirt_keep": dirt_hold * edge_keep * breakup,
+        "dirt_keep": contact_hold * edge_keep * breakup,
+        # the deposit (thick, sitting on top) only where it can rest: up-facing
+        "dirt_settle": dirt_hold * edge_keep * breakup,
     }
 
 
