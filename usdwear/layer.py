@@ -141,7 +141,7 @@ def layer(
     patterns: PatternCache | None = None,
     workers: int = DEFAULT_WORKERS,
 ) -> PBRChannels:
-    """Composite under-material, paint, dirt, exposed under-surface and dust (box D).
+    """Composite under-material, paint, exposed under-surface, dirt and dust (box D).
 
     Parameters
     ----------
