@@ -40,6 +40,10 @@ ELEVATOR_USAGE = (1.0, 0.6, 0.35, 0.15)
 #: Walking lanes (up and down) as fractions of the flight width, and their spread.
 LANES = (0.33, 0.67)
 LANE_WIDTH = 0.13
+#: The landing's turn: the walking band's centre from the well's edge and its spread, as
+#: fractions of the flight width (people cut the inside of the corner).
+TURN_INSIDE = 0.38
+TURN_WIDTH = 0.3
 
 TREAD, RISER, SOFFIT, SIDE, LANDING_TOP, LANDING_EDGE, LANDING_BOTTOM, WALL, FLOOR = range(9)
 
@@ -117,11 +121,13 @@ def stairs_usage(samples, flight: int) -> np.ndarray:
     riser = tags == RISER
     riser_base = np.round(z / GOING) * RISE
     strength[riser] = (0.5 * lanes * np.exp(-np.maximum(y - riser_base, 0) / 5.0))[riser]
-    # The landing: a U-turn around the well from this flight to the next one.
+    # The landing: a U-turn around the well from this flight to the next one. People cut the
+    # inside of the turn: one broad walking band hugging the well, soft at both borders (not
+    # one ring per lane: two rings read as contour lines), fading where the flights join it.
     centre_x = FLIGHT_WIDTH + 0.5 * WELL_GAP
     radius = np.hypot(x - centre_x, np.maximum(z - RUN, 0.0))
-    radii = [centre_x - f * FLIGHT_WIDTH for f in LANES]
-    turn = np.maximum(*(gauss(radius, r, LANE_WIDTH * FLIGHT_WIDTH) for r in radii))
+    inside = 0.5 * WELL_GAP + TURN_INSIDE * FLIGHT_WIDTH
+    turn = gauss(radius, inside, TURN_WIDTH * FLIGHT_WIDTH)
     nose = np.where(x < FLIGHT_WIDTH, gauss(z, RUN, 7.0), 0.0)
     landing = tags == LANDING_TOP
     strength[landing] = (turn * (0.7 + 0.3 * nose))[landing]
