@@ -79,12 +79,17 @@ def test_no_usage_floor_shows_paint_and_dust_only():
     assert lighter[dusty].all()  # dust lightens the dark red paint
 
 
-def test_worn_through_paint_exposes_the_under_material():
+def _wood_stairs_in_full_use():
+    """``(patterns, masks, channels)`` of painted-wood stairs at usage 1."""
     maps = stair_maps(N)
     params = WearParameters(under_material="wood")
     patterns = precompute_patterns(maps, params)
     masks = compute_masks(maps, step_usage(N, 1.0), params, patterns=patterns)
-    channels = layer(maps, masks, params, patterns=patterns)
+    return patterns, masks, layer(maps, masks, params, patterns=patterns)
+
+
+def test_worn_through_paint_exposes_the_under_material():
+    patterns, masks, channels = _wood_stairs_in_full_use()
     worn = masks.edge_wear == 1
     dirt = np.maximum(np.maximum(masks.dirt_stain, masks.dirt_film), masks.dirt_deposit)
     bare = worn & (dirt == 0)
@@ -100,11 +105,7 @@ def test_worn_through_paint_exposes_the_under_material():
 def test_dirt_lies_on_exposed_under_material_too():
     # what wears the paint off does not clean it: a worn, stained texel is the under-material
     # under the stain, not clean bare wood
-    maps = stair_maps(N)
-    params = WearParameters(under_material="wood")
-    patterns = precompute_patterns(maps, params)
-    masks = compute_masks(maps, step_usage(N, 1.0), params, patterns=patterns)
-    channels = layer(maps, masks, params, patterns=patterns)
+    patterns, masks, channels = _wood_stairs_in_full_use()
     grimy = (masks.edge_wear == 1) & (masks.dirt_stain > 0.2) & (masks.dust == 0)
     assert grimy.any()
     stain = patterns.dirt["stain"].base_color[grimy]
