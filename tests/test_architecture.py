@@ -176,7 +176,7 @@ def test_usdwear_is_imported_at_module_level():
 
 
 #: the pure array code: arguments in, arrays out
-KERNEL_PARTS = ("kernels", "raytrace", "bake", "wear", "materials", "layer.py", "look.py")
+KERNEL_PARTS = ("kernels", "raytrace", "bake", "wear", "materials", "layer.py", "look")
 
 
 @pytest.mark.parametrize("part", KERNEL_PARTS)

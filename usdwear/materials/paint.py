@@ -45,6 +45,12 @@ def paint(
     peel = noise.fbm(
         position, scale=s * look.orange_peel_size, seed=seed + 22, octaves=2, workers=workers
     )
+    roller = noise.fbm(
+        position, scale=s * look.roller_size, seed=seed + 23, octaves=2, workers=workers
+    )
+    mix = np.float32(look.roller_mix)
+    variation = (np.float32(1.0) - mix) * variation + mix * roller
+    del roller
     base = tint(variation, color, look.color_variation)
     height = under.height * np.float32(look.relief_kept) + np.float32(look.orange_peel_depth) * (
         peel - np.float32(0.5)
@@ -58,6 +64,8 @@ def paint(
     roughness = np.float32(look.roughness) + np.float32(look.roughness_kept) * (
         under.roughness - mean_under
     )
+    # uneven coat, uneven sheen: where the roller laid more paint it dried glossier
+    roughness -= np.float32(look.roughness_variation) * (np.float32(2.0) * variation - 1)
     return MaterialSample(
         base_color=base,
         roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32),
