@@ -41,15 +41,18 @@ def test_material_albedos_in_documented_ranges():
         "wood": (wood(position, pattern_scale=0.25, seed=0), 0.04, 0.5),
         "dust": (dust(position, pattern_scale=0.25, seed=0), 0.4, 0.6),
     }
+    # stain: a mid grey-brown discolouration; film: a light grey on top; deposit: a dark crust
+    ranges = {"stain": (0.12, 0.26), "film": (0.2, 0.4), "deposit": (0.03, 0.08)}
     for level in DIRT_LEVELS:
-        checks[level] = (dirt(position, level=level, pattern_scale=0.25, seed=0), 0.03, 0.16)
+        checks[level] = (dirt(position, level=level, pattern_scale=0.25, seed=0), *ranges[level])
     for name, (sample, lo, hi) in checks.items():
         tone = sample.base_color.mean(axis=-1)
         assert tone.min() >= lo and tone.max() <= hi, name
         assert sample.base_color.min() >= ALBEDO_RANGE[0], name
         assert np.isfinite(sample.height).all() and np.isfinite(sample.roughness).all(), name
-    # dirt is darker than dust, deposit darker than stain
-    assert checks["deposit"][0].base_color.mean() < checks["stain"][0].base_color.mean()
+    # dirt is darker than dust, deposit darker than stain, stain darker than the film
+    tone = {name: checks[name][0].base_color.mean() for name in (*DIRT_LEVELS, "dust")}
+    assert tone["deposit"] < tone["stain"] < tone["film"] < tone["dust"]
 
 
 def test_paint_covers_the_under_material_and_keeps_its_relief():

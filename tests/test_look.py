@@ -92,7 +92,7 @@ def test_default_look_is_the_thesis_look():
     assert look.materials.wood.grain_stretch == 25.0 and look.materials.wood.ring_spacing == 0.035
     assert look.materials.paint.thickness == 0.0001
     grime = look.materials.grime
-    assert grime.deposit.color == (0.055, 0.045, 0.032) and grime.dust.thickness == 0.00008
+    assert grime.deposit.color == (0.055, 0.048, 0.04) and grime.dust.thickness == 0.00008
     assert {grime.layer(kind).clump_size for kind in (*DIRT_LEVELS, "dust")} == {0.05}
 
 
@@ -244,3 +244,17 @@ def test_a_part_made_directly_names_its_class_and_parameters_need_a_look():
     with pytest.raises(UsageInputError) as error:
         WearParameters(look={"dirt": {}})
     assert error.value.argument == "look"
+
+
+def test_the_three_dirt_levels_read_as_three():
+    grime = DEFAULT_LOOK.materials.grime
+    levels = [grime.layer(level) for level in DIRT_LEVELS]  # heavy to low use
+    luminance = [float(np.dot(layer.color, (0.2126, 0.7152, 0.0722))) for layer in levels]
+    stain, film, deposit = luminance
+    # film: light, barely there; stain: a mid discolouration; deposit: a dark crust
+    assert film > 1.3 * stain > 1.3 * 2 * deposit
+    for layer in levels:  # low saturation: brownish dirt over green paint reads as rust
+        color = np.asarray(layer.color)
+        assert (color.max() - color.min()) / color.max() < 0.3
+    roughness = [layer.roughness for layer in levels]
+    assert len({round(r, 2) for r in roughness}) == 3  # their sheens differ too

@@ -163,11 +163,21 @@ def _grime(color, *, roughness, thickness, variation=0.12, clump_size=0.05):
 
 @dataclass(frozen=True)
 class GrimeLook(_LookPart):
-    """The three dirt levels (dark browns) and dust (light grey-beige)."""
+    """The three dirt levels and dust, each of its own colour and sheen (thesis 3.2.4, 4.1):
 
-    stain: GrimeLayerLook = _grime((0.16, 0.13, 0.095), roughness=0.7, thickness=0.0)
-    film: GrimeLayerLook = _grime((0.15, 0.13, 0.10), roughness=0.75, thickness=0.00002)
-    deposit: GrimeLayerLook = _grime((0.055, 0.045, 0.032), roughness=0.8, thickness=0.0004)
+    - stain, heavy use: "the original clean paint is never fully seen": a neutral grey-brown
+      the paint is discoloured towards, a little glossier where shoes and hands polish it;
+    - film, medium use: "a little color and is barely visible ... sitting on top the paint":
+      a light, matte grey;
+    - deposit, low use: "much darker and thicker": a dark, matte crust;
+    - dust (light grey-beige), where nobody goes.
+
+    Low saturation throughout: brownish dirt over green paint reads as rust rings.
+    """
+
+    stain: GrimeLayerLook = _grime((0.2, 0.185, 0.16), roughness=0.62, thickness=0.0)
+    film: GrimeLayerLook = _grime((0.31, 0.3, 0.28), roughness=0.86, thickness=0.00002)
+    deposit: GrimeLayerLook = _grime((0.055, 0.048, 0.04), roughness=0.88, thickness=0.0004)
     dust: GrimeLayerLook = _grime(
         (0.52, 0.48, 0.42), roughness=0.92, thickness=0.00008, variation=0.06
     )
