@@ -220,6 +220,13 @@ class _LookPart:
         return cls(**values)
 
     def digest(self) -> str:
-        """sha256 hex of the canonical JSON of :meth:`as_dict` (keys sorted)."""
-        text = json.dumps(self.as_dict(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        """sha256 hex of the canonical JSON of :meth:`as_dict` (keys sorted); computed once per
+        distinct look (every (mesh, story) record asks for it)."""
+        return _digest(self)
+
+
+@functools.lru_cache(maxsize=64)
+def _digest(part: _LookPart) -> str:
+    """sha256 hex of a frozen, hashable look part's canonical JSON."""
+    text = json.dumps(part.as_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()

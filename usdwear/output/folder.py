@@ -341,15 +341,23 @@ def referenced_elsewhere(overlay: Path, stage: Usd.Stage) -> set[str] | None:
     return kept
 
 
+def _kept(overlay: Path, kept: Iterable[str], stage: Usd.Stage) -> set[str] | None:
+    """What must stay, relative to the texture folder: ``kept`` (relative to the overlay's
+    folder) and what sibling overlays reference; None if a sibling cannot be read."""
+    elsewhere = referenced_elsewhere(overlay, stage)
+    if elsewhere is None:
+        return None
+    return {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
+
+
 def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stage) -> int:
     """Delete the textures the previous overlay referenced (``previous``, paths relative to the
     overlay's folder) that the new one (``kept``, likewise) and no sibling overlay references.
     Only files inside the texture folder, of usdwear's shape, never through a link."""
     folder = real_folder(overlay)
-    elsewhere = referenced_elsewhere(overlay, stage)
-    if elsewhere is None:
+    keep = _kept(overlay, kept, stage)
+    if keep is None:
         return 0
-    keep = {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
     gone = []
     for path in set(previous) - set(kept):
         relative = in_folder(overlay, path)
@@ -367,10 +375,9 @@ def sweep_journals(overlay: Path, kept: set[str], stage: Usd.Stage) -> list[Path
     journals. ``kept``: texture paths (relative to the overlay's folder) the overlay on disk
     references. Call it only while holding the activity lock exclusively."""
     folder = real_folder(overlay)
-    elsewhere = referenced_elsewhere(overlay, stage)
-    if elsewhere is None:
+    keep = _kept(overlay, kept, stage)
+    if keep is None:
         return []
-    keep = {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
     removed: list[Path] = []
     touched = []
     for journal in _journals(folder):

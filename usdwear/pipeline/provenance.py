@@ -23,7 +23,6 @@ from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import TextureError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
-from usdwear.pipeline.derive import wear_parameters
 from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
@@ -69,7 +68,7 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         "code": code_digest(STORY_CODE),
         # in the bake key too, but kept apart so validate can tell it from a geometry change
         "bake_code": code_digest(BAKE_CODE),
-        "look": wear_parameters(task).look.digest(),
+        "look": task.look.digest(),
         # what each texture is encoded as (kind, PNG bit depth): values, not code
         "channels": {c: list(v) for c, v in contract.TEXTURE_CHANNELS.items()},
         "bake": bake_key,

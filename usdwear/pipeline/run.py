@@ -33,6 +33,7 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
 import os
@@ -43,7 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-from pxr import Sdf, Usd
+from pxr import Usd
 
 from usdwear.atomic import remove_stale_temp_files
 from usdwear.bake.maps import BakedMaps
@@ -60,7 +61,7 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.pipeline import derive, provenance
+from usdwear.pipeline import derive, live, provenance
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     MeshTask,
@@ -183,9 +184,10 @@ class Run:
         """The texture folder beside the overlay (as the overlay's paths name it)."""
         return contract.texture_folder(self.overlay)
 
-    @property
+    @functools.cached_property
     def real_folder(self) -> Path:
-        """The texture folder as it resolves (it may be a link to farm storage), created."""
+        """The texture folder as it resolves (it may be a link to farm storage), created once
+        per run (every story's write goes there)."""
         return folder.real_folder(self.overlay)
 
 
@@ -202,33 +204,13 @@ def _refuse_overwriting_inputs(stage: Usd.Stage, overlay: Path) -> None:
             )
 
 
-def _source_of(stage: Usd.Stage, options: ProcessOptions) -> Path | None:
-    """The file of a live stage's root layer; None (and an output required) if anonymous."""
-    root = stage.GetRootLayer()
-    if root.anonymous:
-        if not options.output:
-            raise UsageError(
-                f"the stage's root layer {root.identifier} is anonymous (never saved): pass "
-                "ProcessOptions(output=PATH) for the overlay, then insert it into the stage's "
-                "layer stack (it cannot sublayer an anonymous layer)"
-            )
-        return None
-    if root.dirty:
-        log.warning(
-            "%s has unsaved changes: the textures follow the stage in memory, but the overlay "
-            "sublayers the file on disk; save the layer before rendering the overlay",
-            root.identifier,
-        )
-    return Path(root.realPath or root.identifier)
-
-
 def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | None = None) -> Run:
     """Open (or take) the stage, read the overlay on disk and set up the caches."""
     require_registered()
     options = options or ProcessOptions()
     stage_arg = stage
     if isinstance(stage, Usd.Stage):
-        source = _source_of(stage, options)
+        source = live.source_of(stage, options)
     else:
         source = Path(stage)
         stage = open_stage(source)
@@ -253,7 +235,7 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         )
     if options.look is None:  # the look the overlay on disk was made with, if not the default
         options = dataclasses.replace(options, look=_recorded_look(on_disk))
-    muted = _mute_live_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
+    muted = live.mute_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
     _refuse_overwriting_inputs(stage, overlay)
     textures = contract.texture_folder(overlay)
     if os.path.lexists(textures) and not textures.is_dir():
@@ -300,29 +282,11 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
     return run
 
 
-def _mute_live_overlay(stage: Usd.Stage, overlay: Path) -> str | None:
-    """Mute the overlay in a live stage's layer stack, if a DCC put it there to look at the
-    wear: the run must read the asset as authored, not its own last output."""
-    target = os.path.realpath(overlay)
-    for layer in stage.GetLayerStack(includeSessionLayers=True):
-        if layer.realPath and os.path.realpath(layer.realPath) == target:
-            if layer == stage.GetRootLayer():
-                return None  # the overlay is the stage itself: refused just below
-            identifier = layer.identifier  # muting releases the layer: read it first
-            stage.MuteLayer(identifier)
-            return identifier
-    return None
-
-
 def release_live_overlay(run: Run) -> None:
     """Unmute a live stage's overlay again, reloaded from what the run wrote."""
-    if run.muted_overlay is None:
-        return
-    layer = Sdf.Layer.Find(run.muted_overlay)
-    if layer is not None:
-        layer.Reload()
-    run.stage.UnmuteLayer(run.muted_overlay)
-    run.muted_overlay = None
+    if run.muted_overlay is not None:
+        live.unmute_overlay(run.stage, run.muted_overlay)
+        run.muted_overlay = None
 
 
 def _check_options(options: ProcessOptions) -> None:
@@ -545,19 +509,12 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
     return everything, merged
 
 
-class Authored(NamedTuple):
-    """What :func:`author_output` did: the textures the new overlay references (paths relative
-    to the overlay's folder) and how many files the previous one referenced were deleted."""
-
-    kept: set[str]
-    removed: int
-
-
-def author_output(run: Run, roots: list[RootTask], records: dict) -> Authored:
+def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     """Phase 5 (call under :func:`usdwear.output.folder.overlay_lock`): merge with the overlay
     on disk, author and save it, and delete the textures it no longer references (and no
     sibling overlay does). A corrupt overlay on disk is kept as ``<overlay>.corrupt``.
 
+    Returns the texture paths (relative to the overlay's folder) the new overlay references.
     Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
     """
     on_disk, problem = author.overlay_on_disk(run.overlay)  # again: under the lock now
@@ -584,7 +541,8 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> Authored:
         save_layer_atomically(layer, run.overlay)
     kept = {p for r in merged.values() for p in r.textures.values()}
     previous = {p for prior in current.values() for p in prior.textures.values()}
-    return Authored(kept, folder.remove_replaced(run.overlay, previous, kept, run.stage))
+    folder.remove_replaced(run.overlay, previous, kept, run.stage)
+    return kept
 
 
 def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
