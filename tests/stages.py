@@ -23,6 +23,22 @@ _BOX_FACES = (
 _CHART_PADDING = 0.03
 
 
+#: names of define_box's faces, in atlas order (face k's outward normal is _BOX_FACES[k][0])
+BOX_FACE_NAMES = ("+X", "-X", "+Y", "-Y", "top", "bottom")
+
+
+def box_chart(face: int) -> tuple[float, float, float, float]:
+    """``(u0, u1, v0, v1)``: the UV rectangle of face ``face`` of :func:`define_box`'s atlas;
+    the face's own u axis (``_BOX_FACES[face][1]``) runs from u0 to u1."""
+    col, row = face % 3, face // 3
+    return (
+        col / 3 + _CHART_PADDING,
+        (col + 1) / 3 - _CHART_PADDING,
+        row / 2 + _CHART_PADDING,
+        (row + 1) / 2 - _CHART_PADDING,
+    )
+
+
 def define_box(stage, path, size, center) -> UsdGeom.Mesh:
     """A box mesh of ``size`` (x, y, z) at ``center`` with a non-overlapping UV atlas."""
     half = np.asarray(size, float) / 2
@@ -53,6 +69,23 @@ def define_box(stage, path, size, center) -> UsdGeom.Mesh:
         "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
     )
     primvar.Set([Gf.Vec2f(*t) for t in uvs])
+    mesh.CreateExtentAttr(UsdGeom.Boundable.ComputeExtentFromPlugins(mesh, Usd.TimeCode.Default()))
+    return mesh
+
+
+def define_geometry(stage, path, geometry) -> UsdGeom.Mesh:
+    """A triangle mesh holding ``geometry`` (a ``MeshGeometry`` from ``tests/meshes.py``):
+    its world-space points as the mesh's points and its face-varying UVs as ``st``, so the
+    procedural builders (stairs, spheres, ...) become USD probes. No transform is authored."""
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr([Gf.Vec3f(*map(float, p)) for p in geometry.points])
+    mesh.CreateFaceVertexCountsAttr([3] * len(geometry.triangles))
+    mesh.CreateFaceVertexIndicesAttr([int(i) for i in geometry.triangles.ravel()])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+        "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+    )
+    primvar.Set([Gf.Vec2f(*map(float, t)) for t in geometry.uvs.reshape(-1, 2)])
     mesh.CreateExtentAttr(UsdGeom.Boundable.ComputeExtentFromPlugins(mesh, Usd.TimeCode.Default()))
     return mesh
 
