@@ -14,7 +14,7 @@ from wear_maps import make_maps, stair_maps, uv_grid
 
 from usdwear.cache.patterns import pattern_key
 from usdwear.errors import UsageInputError
-from usdwear.layer import story_channels
+from usdwear.layer import relief_normal, story_channels
 from usdwear.look import (
     DEFAULT_LOOK,
     DIRT_LEVELS,
@@ -79,7 +79,7 @@ def test_default_look_is_the_thesis_look():
     assert look == Look()
     assert tuple(look.dirt.level(v).threshold for v in DIRT_LEVELS) == (0.46, 0.24, 0.08)
     assert (look.dirt.stain.scan_level, look.dirt.stain.scan_contrast) == (0.8, 0.3)
-    assert look.dirt.deposit.amount == 0.95 and look.dirt.band_softness == 0.05
+    assert look.dirt.deposit.amount == 0.95 and look.dirt.band_softness == 0.07
     assert look.surface.exposure_ao_range == (0.45, 0.95)
     assert look.edge_wear.high.level == 0.62 and look.edge_wear.high.grunge_mix == (0.65, 0.35)
     assert look.edge_wear.low.grain_stretch == 6.0 and look.edge_wear.grunge_floor == 0.3
@@ -150,7 +150,8 @@ def _exercising_maps(texel_size: float):
         curvature=curvature,
         world_normal=normal,
         up_facing=up,
-        position=stair_maps(N).position,
+        # a texel's neighbours lie one texel size away (the stairs shrink to fit fine texels)
+        position=stair_maps(N).position * np.float32(texel_size * N if texel_size else 1.0),
         texel_size=texel_size,
     )
 
@@ -161,13 +162,21 @@ def _textures(maps, look: Look, under: str) -> dict[str, bytes]:
     usage = np.clip(0.55 * u + 0.55 * t, 0, 1).astype(np.float32)
     patterns = precompute_patterns(maps, params)
     surface = story_channels(maps, usage, params, patterns=patterns)
+    surface["normal"] = relief_normal(surface["height"], maps, look)
     return {name: value.tobytes() for name, value in surface.items()}
+
+
+#: thresholds a small move does not cross on these maps, each with its own test
+SWITCHES_TESTED_ELSEWHERE = {
+    "scratches.climb_slope": "test_scratches.py::test_climb_slope_decides_what_is_a_flight",
+}
 
 
 def test_every_look_field_changes_the_textures():
     """No field of the look is dead: moving any one of them changes the surface maps (on
-    3 cm texels, where the blurs act, or on texels of unknown size, where all relief shows)."""
-    configurations = [_exercising_maps(1.0 / N), _exercising_maps(0.0)]
+    3 cm texels, where the blurs act, on texels of unknown size, where all relief shows, or on
+    0.4 mm texels, where the relief filter acts)."""
+    configurations = [_exercising_maps(1.0 / N), _exercising_maps(0.0), _exercising_maps(4e-4)]
     reference = {
         (k, under): _textures(maps, DEFAULT_LOOK, under)
         for k, maps in enumerate(configurations)
@@ -175,6 +184,8 @@ def test_every_look_field_changes_the_textures():
     }
     unchanged = []
     for path, value in LEAVES:
+        if ".".join(path) in SWITCHES_TESTED_ELSEWHERE:
+            continue
         wood_only = path[:2] == ("materials", "wood") or path[-1] == "grain_stretch"
         under = "wood" if wood_only else "cement"
         look = changed_look(path, value)

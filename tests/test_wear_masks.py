@@ -114,7 +114,8 @@ def test_dirt_levels_follow_usage_bands(setup):
     heavy = masks_for(setup, step_usage(N, 0.9))
     low = masks_for(setup, step_usage(N, 0.15))
     assert heavy.dirt_stain.mean() > 0 and (heavy.dirt_deposit == 0).all()
-    assert low.dirt_deposit[corner].mean() > 0.3 and (low.dirt_stain == 0).all()
+    # (the band spread lifts a few corner texels at 0.15 into the film above the deposit)
+    assert low.dirt_deposit[corner].mean() > 0.25 and (low.dirt_stain == 0).all()
     assert low.dirt_deposit[corner].mean() > heavy.dirt_deposit[corner].mean()
 
 

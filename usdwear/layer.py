@@ -9,7 +9,11 @@ The look's numbers of the layering (``look.layer``) come with the patterns (``pa
 Normal maps are tangent space, OpenGL convention: +X towards increasing ``u`` (increasing
 column), +Y towards increasing ``t`` (decreasing row, row 0 is the top), +Z towards the viewer.
 They come from the gradient of the combined height (metres) in texture space, divided by
-``maps.texel_size`` (metres per texel), i.e. from the UV layout itself.
+``maps.texel_size`` (metres per texel), i.e. from the UV layout itself, after the height is
+filtered with a width in world units and exaggerated by ``look.layer.normal_strength``
+(:func:`relief_normal`). The height holds the coat's step and lip where paint is worn through,
+the under-material's relief where it shows (and softened through the coat), scratch grooves and
+the thickness of dirt and dust.
 """
 
 from __future__ import annotations
@@ -21,11 +25,11 @@ import numpy as np
 from usdwear.bake.maps import BakedMaps
 from usdwear.kernels import noise, ops
 from usdwear.kernels.noise import DEFAULT_WORKERS
-from usdwear.look import DIRT_LEVELS
+from usdwear.look import DIRT_LEVELS, Look
 from usdwear.wear.masks import WearMasks, check_usage, compute_masks, story_masks
 from usdwear.wear.parameters import WearParameters
 from usdwear.wear.patterns import PatternCache, check_patterns, precompute_patterns
-from usdwear.wear.texels import rows_per_block
+from usdwear.wear.texels import rows_per_block, texels_per_metre
 
 #: smallest texel size used for the normal map, metres (guards empty texels)
 MIN_TEXEL_SIZE = 1e-6
@@ -133,6 +137,28 @@ def normal_from_height(
     return normal
 
 
+#: the relief filter's sigma is never below this many texels: what is finer than about two
+#: texels is removed instead of aliasing into texel noise
+MIN_FILTER_TEXELS = 0.75
+
+
+def relief_normal(height: np.ndarray, maps: BakedMaps, look: Look) -> np.ndarray:
+    """The normal map of a combined height (metres): filtered with a Gaussian of
+    ``look.layer.relief_filter`` metres (at least :data:`MIN_FILTER_TEXELS` texels), scaled by
+    ``look.layer.normal_strength``, then :func:`normal_from_height` (no slope across UV islands);
+    flat on texels no triangle samples.
+    """
+    layer_look = look.layer
+    per_metre = texels_per_metre(maps)
+    sigma = max(layer_look.relief_filter * per_metre, MIN_FILTER_TEXELS)
+    relief = ops.gaussian_blur(np.asarray(height, dtype=np.float32), sigma)
+    relief *= np.float32(layer_look.normal_strength)
+    normal = normal_from_height(relief, maps.texel_size, maps.position)
+    # texels no triangle samples have no size: the blur's tails there would be cliffs
+    normal[np.asarray(maps.triangle) < 0] = (0.0, 0.0, 1.0)
+    return normal
+
+
 def layer(
     maps: BakedMaps,
     masks: WearMasks,
@@ -162,7 +188,7 @@ def layer(
     height = surface.pop("height")
     return PBRChannels(
         **surface,
-        normal=normal_from_height(height, maps.texel_size, maps.position),
+        normal=relief_normal(height, maps, patterns.look),
         height=height,
     )
 
@@ -188,6 +214,7 @@ def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows:
     of the whole map); ``masks`` hold those rows only. Per texel, so blocks give the same
     bytes as the whole map."""
     under, coat = patterns.under.rows(rows), patterns.paint.rows(rows)
+    layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]
     roughness = out["roughness"][rows]
@@ -201,6 +228,11 @@ def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows:
     _blend(color, under.base_color, wear)
     _blend(roughness, under.roughness, wear)
     _blend(height, under.height, wear)
+    # a chipped coat lifts into a lip along the edge of the worn patch (a rim in close-up)
+    rim = wear * (np.float32(1.0) - wear)
+    rim *= np.float32(4.0 * layer_look.chip_rim)
+    height += rim
+    del rim
     for level in DIRT_LEVELS:
         sample = patterns.dirt[level].rows(rows)
         mask = masks.dirt(level)
@@ -208,6 +240,10 @@ def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows:
         _blend(roughness, sample.roughness, mask)
         height += sample.height * mask
         del sample
+    # walked flats polish (stains included), then scratches roughen and groove them (2.1.1)
+    roughness *= np.float32(1.0) - np.float32(layer_look.polish) * masks.polish
+    roughness += np.float32(patterns.look.scratches.roughness) * masks.scratches
+    height -= np.float32(patterns.scratch_depth) * masks.scratches
     dust = patterns.dust.rows(rows)
     _blend(color, dust.base_color, masks.dust)
     _blend(roughness, dust.roughness, masks.dust)
@@ -238,7 +274,7 @@ def story_channels(
     the layering run in row blocks of ``block_rows`` rows (default about
     :data:`usdwear.wear.texels.BLOCK_TEXELS` texels) on ``workers`` threads, so only the four
     result maps are full-size (a 4096^2 story needs ~0.4 GB for them instead of ~3 GB of masks
-    and temporaries). Derive the normal map with :func:`normal_from_height` from ``height``
+    and temporaries). Derive the normal map with :func:`relief_normal` from ``height``
     (it needs the neighbours). No byte depends on ``block_rows`` or ``workers``.
 
     Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32.

@@ -42,6 +42,9 @@ _SEED_MIX = 0x9E3779B9
 _GRADIENT_NORM = np.float32(1.0 / 1.05)
 #: gain on the RMS-normalised fBm sum before it is mapped into [0, 1]
 FBM_CONTRAST = 0.9
+#: standard deviation of :func:`fbm` around 0.5, whatever the octaves (measured: 0.1415-0.1417
+#: for 2-4 octaves over 200,000 random points)
+FBM_STD = 0.1416
 #: jitter of worley feature points inside their cell. At <= 0.6 the nearest feature always lies
 #: in the 2x2x2 cells nearest to the point (own cell feature <= 0.52 away, any other >= 0.7),
 #: so the cheap 8-cell search is exact and the result continuous.

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import fft as sp_fft
-from scipy import ndimage
+from scipy import ndimage, special
 
 from usdwear.kernels.noise import DEFAULT_WORKERS, for_each_chunk
 from usdwear.kernels.noise import chunk_size as noise_chunk
@@ -121,6 +121,15 @@ def overlay(base: np.ndarray, blend: np.ndarray) -> np.ndarray:
     low = np.float32(2.0) * base * blend
     high = np.float32(1.0) - np.float32(2.0) * (np.float32(1.0) - base) * (np.float32(1.0) - blend)
     return np.where(base < np.float32(0.5), low, high)
+
+
+def equalise(noise_values: np.ndarray, std: float) -> np.ndarray:
+    """A noise of mean 0.5 and standard deviation ``std`` (about normal, as fBm is) mapped to
+    an about uniform [-1, 1]: ``erf((x - 0.5) / (std sqrt 2))``, its CDF. Thresholds moved by
+    it spread evenly over their range, with no pile-up at clipped ends."""
+    x = _f32(noise_values) - np.float32(0.5)
+    x *= np.float32(1.0 / (std * np.sqrt(2.0)))
+    return special.erf(x).astype(np.float32, copy=False)
 
 
 def lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:

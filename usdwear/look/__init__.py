@@ -16,8 +16,9 @@ from the part ``replace`` was called on: ``Look.dirt.stain.amount``).
 Parts: :class:`SurfaceLook` (how the baked maps read), :class:`UsageLook` (slope blur of the
 usage map), :class:`EdgeWearLook` (with :class:`HighWearLook`, :class:`LowWearLook`),
 :class:`WalkLook`, :class:`StairsLook`, :class:`DirtLook` (with one :class:`DirtLevelLook` per
-level), :class:`DustLook`, :class:`LayerLook` and :class:`MaterialsLook` (:class:`CementLook`,
-:class:`WoodLook`, :class:`PaintLook`, :class:`GrimeLook` with :class:`GrimeLayerLook`).
+level), :class:`DustLook`, :class:`ScratchLook`, :class:`LayerLook` and :class:`MaterialsLook`
+(:class:`CementLook`, :class:`WoodLook`, :class:`PaintLook`, :class:`GrimeLook` with
+:class:`GrimeLayerLook`).
 
 Fractions "of pattern_scale" are multiplied by ``wear:patternScale`` (metres); "amounts" and
 histogram-scan settings are in [0, 1]; windows are ``(low, high)`` with ``low < high``.
@@ -36,6 +37,7 @@ from usdwear.look.filters import (
     HighWearLook,
     LayerLook,
     LowWearLook,
+    ScratchLook,
     StairsLook,
     SurfaceLook,
     UsageLook,
@@ -63,6 +65,7 @@ class Look(_LookPart):
     stairs: StairsLook = _part(StairsLook)
     dirt: DirtLook = _part(DirtLook)
     dust: DustLook = _part(DustLook)
+    scratches: ScratchLook = _part(ScratchLook)
     layer: LayerLook = _part(LayerLook)
     materials: MaterialsLook = _part(MaterialsLook)
 
@@ -97,6 +100,7 @@ __all__ = [
     "LowWearLook",
     "MaterialsLook",
     "PaintLook",
+    "ScratchLook",
     "StairsLook",
     "SurfaceLook",
     "UsageLook",

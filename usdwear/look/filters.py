@@ -198,7 +198,15 @@ class DirtLook(_LookPart):
         DirtLevelLook, threshold=0.08, scan_level=0.55, scan_contrast=0.45, cover=0.12, amount=0.95
     )
     #: half-width of the soft transition around each threshold (smaller than their gaps)
-    band_softness: float = _positive(0.05)
+    band_softness: float = _positive(0.07)
+    #: how far the dirt grunge moves each texel's thresholds, in usage (never more than the
+    #: texel's own usage, so unused places stay dust): a painted gradient then changes level
+    #: over about twice this much usage, broken up by the grunge, never along a contour line
+    #: (4.1 box F's histogram scan with grunge)
+    band_spread: float = _field(0.15, _Real(0.0, 0.5))
+    #: size of the noise that moves them, fraction of pattern_scale (fine: a breakup of specks
+    #: and flecks, not of blotches)
+    band_noise_size: float = _positive(0.06)
     #: up_facing below the first value holds no dirt, above the second holds it fully (box B)
     hold_up_range: tuple[float, float] = _window(0.3, 0.65, _UP)
     #: how much of a floor's stain and film steep faces hold where they are used: hands soil
@@ -262,8 +270,63 @@ class DustLook(_LookPart):
 
 
 @dataclass(frozen=True)
+class ScratchLook(_LookPart):
+    """Scratches (2.1.1): fine grooves cut by use. They raise the roughness ("increasing their
+    facet distribution value"), groove the normal map and, where deep, cut through the paint
+    to the under-material. They run along the direction of use: on the treads of a flight (a
+    mesh with the stairs switch whose up-facing texels climb), along the walking direction,
+    perpendicular to the nosings; elsewhere in a few random directions. Heavy use only."""
+
+    #: distance between neighbouring scratch lines across their direction, fraction of
+    #: pattern_scale
+    spacing: float = _positive(0.09)
+    #: how many times longer than wide a scratch is (stretch of its noise along it)
+    length: float = _positive(14.0)
+    #: width of a groove, fraction of ``spacing``; a groove narrower than two texels is widened
+    #: to two and made shallower by as much (prefiltered, never aliased)
+    width: float = _field(0.12, _Real(0.0, 1.0, open_low=True))
+    #: size of the patches scratches come in, fraction of pattern_scale, and the window of that
+    #: noise that keeps them (scratches come and go along their length)
+    patch_size: float = _positive(0.35)
+    patch_window: tuple[float, float] = _window(0.42, 0.62)
+    #: usage (slope-blurred) where scratches start and where they are full
+    use_range: tuple[float, float] = _window(0.4, 1.0, _AMOUNT)
+    #: up_facing range of the flats that get them fully (walked, wiped, things put down) ...
+    up_range: tuple[float, float] = _window(0.5, 0.8, _UP)
+    #: ... and how much steep faces get (keys, bags and shoes on doors, risers, kick plates)
+    wall_amount: float = _amount(0.35)
+    #: groove depth at full strength, metres
+    depth: float = _non_negative(0.00012)
+    #: scratch strength range over which a groove cuts through the paint (worn through)
+    cut_range: tuple[float, float] = _window(0.35, 0.75, _AMOUNT)
+    #: how much a full scratch raises the roughness
+    roughness: float = _amount(0.22)
+    #: rise over run of a mesh's up-facing texels above which they are a flight whose scratches
+    #: follow its climb; below it (floors, counters, landings) they run in random directions
+    climb_slope: float = _positive(0.2)
+    #: angle in degrees between the two scratch directions either side of the walking direction
+    climb_spread: float = _field(12.0, _Real(0.0, 90.0))
+
+
+@dataclass(frozen=True)
 class LayerLook(_LookPart):
-    """Layering into PBR channels (4.1 box D)."""
+    """Layering into PBR channels (4.1 box D) and the relief of the normal map."""
 
     #: how much the micro relief's cavities darken the baked AO (0 = baked AO only)
     micro_occlusion: float = _amount(0.25)
+    #: width (Gaussian sigma) in metres the combined height is filtered with before it becomes
+    #: the normal map; never below :data:`usdwear.layer.MIN_FILTER_TEXELS` texels, so detail finer
+    #: than two texels is removed instead of aliasing into texel noise
+    relief_filter: float = _non_negative(0.001)
+    #: how much the normal map exaggerates the filtered relief (a height intensity, as in any
+    #: texturing tool: real chips are a tenth of a millimetre, a render sees them as a rim)
+    normal_strength: float = _field(4.0, _Real(0.0, 50.0))
+    #: height of the lip a chipped paint edge lifts into, metres (the rim a worn-through patch
+    #: shows in a close-up, on top of the coat's own step)
+    chip_rim: float = _non_negative(0.00006)
+    #: how much walking polishes the flats it abrades: a fraction the roughness of the exposed
+    #: under-material and of stained paint goes down in the busiest lanes (a walked stair gets
+    #: a sheen)
+    polish: float = _amount(0.3)
+    #: usage (slope-blurred) where polish starts and where it is full
+    polish_range: tuple[float, float] = _window(0.55, 1.0, _AMOUNT)

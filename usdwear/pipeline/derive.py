@@ -17,7 +17,7 @@ from pxr import Sdf
 
 from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
-from usdwear.layer import normal_from_height, story_channels
+from usdwear.layer import relief_normal, story_channels
 from usdwear.pipeline.tasks import MeshTask
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
@@ -143,7 +143,7 @@ def channel_arrays(
     ):
         yield channel, surface.pop(name)
     height = surface.pop("height")
-    normal = normal_from_height(height, maps.texel_size, maps.position)
+    normal = relief_normal(height, maps, patterns.look)
     del height
     yield "normal", normal
 

@@ -60,6 +60,9 @@ class WearMasks:
     edge_wear : combined, histogram-scanned: where paint is worn through.
     dirt_stain, dirt_film, dirt_deposit : the three dirt levels, heavy to low use.
     dust : dust; never non-zero on a texel where any dirt level is.
+    scratches : scratch grooves (2.1.1): raise roughness, groove the relief, cut the paint
+        where strong (already in ``edge_wear`` there).
+    polish : where walking polishes the flats it abrades (lowers roughness).
     extras : further named (N, N) intermediates for the debug view.
     """
 
@@ -72,6 +75,8 @@ class WearMasks:
     dirt_film: np.ndarray
     dirt_deposit: np.ndarray
     dust: np.ndarray
+    scratches: np.ndarray
+    polish: np.ndarray
     extras: dict = field(default_factory=dict)
 
     def dirt(self, level: str) -> np.ndarray:
@@ -184,6 +189,20 @@ def story_masks(
     edge_wear = ops.histogram_scan(
         combined, position=edge.scan_position, contrast=edge.scan_contrast
     )
+    # 2.1.1: scratches come with heavy use; the deep ones cut through the coat
+    scratch_look = look.scratches
+    scratches = p.scratch_lines * ops.levels(
+        used, in_low=scratch_look.use_range[0], in_high=scratch_look.use_range[1]
+    )
+    # (a groove the map had to widen and flatten cuts as much less deep: no cuts from aliasing)
+    depth_kept = np.float32(patterns.scratch_depth / max(scratch_look.depth, 1e-12))
+    cut = ops.smoothstep(scratches * depth_kept, *scratch_look.cut_range)
+    np.maximum(edge_wear, cut, out=edge_wear)
+    del cut
+    # walking polishes the flats it abrades (the walk field without the edge boost, capped)
+    polish = np.minimum(p.walk_reach, one) * ops.levels(
+        used, in_low=look.layer.polish_range[0], in_high=look.layer.polish_range[1]
+    )
 
     # box C: usage bands for dirt, broken up by dirt grunge and the overlay of the wear results
     wear_mix = ops.overlay(edge_wear_high, edge_wear_low)
@@ -193,6 +212,12 @@ def story_masks(
         + np.float32(dirt.wear_push) * wear_mix
     )
     usage_dirt = ops.overlay(used, breakup)
+    # each texel's thresholds move by the grunge (at most by its own usage): the level changes
+    # texel by texel across a gradient instead of along one contour
+    spread = np.minimum(usage_dirt, np.float32(dirt.band_spread))
+    spread *= np.float32(2.0) * p.band_shift - one
+    usage_dirt += spread
+    del spread
     soft = dirt.band_softness
     thresholds = [dirt.level(level).threshold for level in DIRT_LEVELS]
     above = [ops.smoothstep(usage_dirt, t - soft, t + soft) for t in thresholds]
@@ -255,6 +280,8 @@ def story_masks(
         dirt_film=dirt_masks["film"],
         dirt_deposit=dirt_masks["deposit"],
         dust=dust_mask,
+        scratches=scratches,
+        polish=polish,
         extras=extras,
     )
 

@@ -19,12 +19,13 @@ import numpy as np
 from usdwear.bake.maps import BakedMaps
 from usdwear.errors import UsageInputError
 from usdwear.kernels import noise, ops
-from usdwear.kernels.noise import DEFAULT_WORKERS
+from usdwear.kernels.noise import DEFAULT_WORKERS, FBM_STD
 from usdwear.look import DIRT_LEVELS, DUST, Look
 from usdwear.materials import UNDER_MATERIALS, MaterialSample, paint
 from usdwear.materials.dirt import ClumpLayer, clump_options
 from usdwear.materials.wood import grain_stretch
 from usdwear.wear.parameters import WearParameters
+from usdwear.wear.scratches import groove_depth, scratch_frames, scratch_lines
 from usdwear.wear.texels import NoiseTexels, rows_per_block, texels_per_metre, unused_texels
 
 log = logging.getLogger(__name__)
@@ -43,7 +44,9 @@ PATTERN_MAPS = (
     "dirt_keep",
     "dirt_settle",
     "dirt_grunge",
+    "band_shift",
     "dust_base",
+    "scratch_lines",
 )
 #: storage dtype of material colour and roughness in a PatternCache: float16 keeps ~3 decimal
 #: digits in [0, 1], far finer than the 8-bit textures they end up in, for half the bytes
@@ -83,7 +86,11 @@ class PatternCache:
     dirt_keep: np.ndarray
     dirt_settle: np.ndarray
     dirt_grunge: np.ndarray
+    band_shift: np.ndarray
     dust_base: np.ndarray
+    scratch_lines: np.ndarray
+    #: depth in metres of a full-strength scratch groove on this map (prefiltered)
+    scratch_depth: float
 
     def debug_layers(self) -> dict[str, np.ndarray]:
         """Every (N, N) intermediate by name (prefixed ``pattern_``)."""
@@ -249,7 +256,13 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
     breakup = one - np.float32(dirt.grunge_amount) * (
         one - ops.levels(dirt_grunge, in_low=dirt.grunge_window[0], in_high=dirt.grunge_window[1])
     )
+    # what moves each texel's usage thresholds (masks), equalised to an even spread in [0, 1]
+    shift = texels.fbm(scale=s * dirt.band_noise_size, seed=seed + 108, octaves=3)
+    band_shift = ops.equalise(shift, FBM_STD)
+    band_shift += one
+    band_shift *= np.float32(0.5)
     return {
+        "band_shift": band_shift,
         "dirt_grunge": dirt_grunge,
         "dirt_base": occlusion * edge_keep * breakup,
         # what every dirt level is multiplied with (box E)
@@ -355,6 +368,7 @@ def precompute_patterns(
     under_roughness = np.empty((n, n), dtype=np.float32)
     slope_grunge = np.empty((n, n), dtype=np.float32)
     relief_depths = set()
+    frames = scratch_frames(maps, look, seed=seed, stairs=params.stairs)
 
     def filters(first: int, last: int) -> None:
         rows = slice(first, last)
@@ -385,6 +399,17 @@ def precompute_patterns(
         results["stairs_filter"] = _stairs_filter(texels, block, look, s=s, seed=seed)
         results.update(_dirt_filters(texels, block, look, s=s, seed=seed))
         results["dust_base"] = _dust_base(texels, block, look, s=s, seed=seed)
+        results["scratch_lines"] = scratch_lines(
+            texels,
+            block,
+            frames,
+            look,
+            position=position,
+            rows=rows,
+            pattern_scale=s,
+            texel_size=texel_size,
+            seed=seed,
+        )
         for name, value in results.items():
             out[name][rows] = value
         del results, block
@@ -465,4 +490,5 @@ def precompute_patterns(
         dust=ClumpLayer(out[f"clumps.{DUST}"], DUST, grime.layer(DUST)),
         usage_warp=usage_warp,
         **{name: out[name] for name in PATTERN_MAPS},
+        scratch_depth=groove_depth(look, s, texel_size),
     )

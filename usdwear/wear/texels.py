@@ -73,6 +73,19 @@ def material_in_chunks(
     )
 
 
+def rotate_points(points: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """``points @ frame.T`` for (..., 3) float32 points, per texel in a fixed order (a BLAS
+    product's rounding depends on the array's shape, which would make row blocks differ)."""
+    out = np.empty(points.shape, dtype=np.float32)
+    for axis in range(3):
+        row = frame[axis].astype(np.float32)
+        column = points[..., 0] * row[0]
+        column += points[..., 1] * row[1]
+        column += points[..., 2] * row[2]
+        out[..., axis] = column
+    return out
+
+
 def unused_texels(position: np.ndarray, triangle: np.ndarray):
     """``(used (N, N) bool, (1, 3) float32 position of every unused texel)`` when the noise may
     skip the unused texels (see the module doc), else ``(None, None)``.
@@ -143,6 +156,20 @@ class NoiseTexels:
             height=self.expand(sample.height),
             relief_depth=sample.relief_depth,
         )
+
+    def rotated(self, frame: np.ndarray) -> NoiseTexels:
+        """The same texels with positions in the frame ``frame`` ((3, 3) rows: the new axes in
+        object space), for noise stretched along an arbitrary direction."""
+        frame = np.asarray(frame, dtype=np.float32)
+        out = NoiseTexels.__new__(NoiseTexels)
+        out.used = self.used
+        out.workers = self.workers
+        if self.used is None:
+            out.position = rotate_points(self.position, frame)
+        else:
+            out.position = None  # only the used points are evaluated
+            out.points = rotate_points(self.points, frame)
+        return out
 
     def fbm(self, **options) -> np.ndarray:
         """:func:`usdwear.kernels.noise.fbm` of every texel, (R, N) float32."""
