@@ -67,7 +67,16 @@ _APPLY_OPTIONS = (
     ("--stairs", "stairs", None, "extra wear on up-facing step edges (on/off)"),
     ("--pattern-scale", "pattern_scale", float, "pattern size in metres, [0.01, 100]"),
     ("--seed", "seed", int, "pattern seed"),
-    ("--resolution", "resolution", int, "texture size in texels, [16, 8192]"),
+    ("--resolution", "resolution", int, "texture size in texels, [16, 8192] (wins over density)"),
+    (
+        "--texel-density",
+        "texel_density",
+        float,
+        "texels per metre, [1, 100000] (default 512): sizes meshes without wear:resolution",
+    ),
+    ("--grain-axis", "grain_axis", str, "wood grain axis: auto, x, y or z (object space)"),
+    ("--look-preset", "look_preset", str, "shipped look preset: cement, wood or new"),
+    ("--look", "look", str, "TOML look file (fields override the preset's)"),
     ("--uv-set", "uv_set", str, "UV primvar name (default st)"),
     ("--default-story", "default_story", str, "story selected by default"),
     ("--ao-distance", "ao_distance", float, "AO ray length in metres, 0 = automatic"),
@@ -277,10 +286,11 @@ def _warn_about_apply(stage, prim, args) -> None:
     for flag, given in (
         ("--default-usage-map", args.usage_map),
         ("--usage-map", args.story_usage_map),
+        ("--look", args.look),
     ):
         if given and "://" not in given and not (destination / given).is_file():
             log.warning(
-                "%s %s: no such file (relative to %s): process will fail on it until it is painted",
+                "%s %s: no such file (relative to %s): process will fail on it until it exists",
                 flag,
                 given,
                 destination,
@@ -307,7 +317,9 @@ def _add_info(sub):
         "info",
         help="list wear roots, meshes, stories and effective settings",
         description="List every wear root of STAGE with its meshes, stories and the "
-        "effective settings of each mesh (nearest ancestor-or-self wins).",
+        "effective settings of each mesh (nearest ancestor-or-self wins), and what process "
+        "makes of them: each mesh's resolution and where it comes from (--resolution, "
+        "wear:resolution or wear:texelDensity), its grain axis and its look (preset, file).",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -315,10 +327,16 @@ def _add_info(sub):
 
 
 def _run_info(args) -> int:
+    from pxr import UsdGeom
+
+    from usdwear.pipeline.tasks import effective_summary
     from usdwear.schema.info import describe_stage, format_description
     from usdwear.usd.stage_io import open_stage
 
-    description = describe_stage(open_stage(args.stage))
+    cache = UsdGeom.XformCache()
+    description = describe_stage(
+        open_stage(args.stage), lambda mesh: effective_summary(mesh, xform_cache=cache)
+    )
     if args.json:
         print(json.dumps(description, indent=2, sort_keys=True))
     else:
@@ -353,7 +371,11 @@ def _add_process(sub):
         metavar="PRIM",
         help="process only meshes at or under PRIM (repeatable)",
     )
-    p.add_argument("--resolution", type=int, help="override wear:resolution for every mesh")
+    p.add_argument(
+        "--resolution",
+        type=int,
+        help="override every mesh's resolution (authored or from wear:texelDensity)",
+    )
     p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
     p.add_argument(
         "--jobs",

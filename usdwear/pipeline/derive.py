@@ -18,7 +18,7 @@ from pxr import Sdf
 from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
 from usdwear.layer import normal_from_height, story_channels
-from usdwear.pipeline.tasks import MeshTask
+from usdwear.pipeline.tasks import MeshTask, grain_axis_of
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
 from usdwear.wear.usage import remap_usage, usage_from_corners
@@ -85,6 +85,7 @@ def wear_parameters(task: MeshTask) -> WearParameters:
             stairs=s.stairs,
             pattern_scale=s.pattern_scale,
             seed=pattern_seed(s.seed, task.mesh_path, task.root_path),
+            grain_axis=grain_axis_of(task),
             look=task.look,
         )
     except UsageInputError as error:

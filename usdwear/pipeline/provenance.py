@@ -27,8 +27,10 @@ from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
     bake_settings_for,
+    grain_axis_of,
     mesh_task,
     occluders_for,
+    resolution_of,
 )
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -57,6 +59,13 @@ def record_digest(record: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: settings the record holds by their effect instead: the resolution a mesh gets (from
+#: wear:resolution or wear:texelDensity), the grain axis it resolves to, the look digest and
+#: the [parameters] its preset / file give (so moving a look file, or a density that rounds
+#: to the same power of two, re-derives nothing)
+_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look")
+
+
 def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
     """Everything the (mesh, story) textures are derived from, as JSON-able values.
 
@@ -64,6 +73,13 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
     (``customData.usdwear.inputsRecord``) so ``validate`` can name what changed.
     """
     story_settings = task.stories[story]
+    resolution = resolution_of(task, options)[0]
+    settings = {
+        k: v
+        for k, v in task.settings.as_dict().items()
+        if "usage_map" not in k and k not in _BY_EFFECT
+    }
+    settings.update(resolution=resolution, grain_axis=grain_axis_of(task))
     return {
         "code": code_digest(STORY_CODE),
         # in the bake key too, but kept apart so validate can tell it from a geometry change
@@ -73,17 +89,13 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         "channels": {c: list(v) for c, v in contract.TEXTURE_CHANNELS.items()},
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture
-        "settings": {
-            k: v
-            for k, v in task.settings.as_dict().items()
-            if "usage_map" not in k and k != "default_story"
-        },
+        "settings": settings,
         "usage_scale": story_settings.usage_scale,
         "usage_map": file_digest(story_settings.usage_map),
         # a mesh painted through primvars:wear:usage: its values are an input too
         "corner_usage": array_digest(task.geometry.corner_usage if task.geometry else None),
         "texture_format": options.texture_format,
-        "resolution": options.resolution or task.settings.resolution,
+        "resolution": resolution,
     }
 
 

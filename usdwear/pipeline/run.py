@@ -350,7 +350,8 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
     ]
     run.scene, geometry_errors = extract_geometry(run.stage, roots)
     maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
-    run.fingerprint.update(_fingerprint(m for m in maps if m))
+    looks = [t.look_file for r in roots for t in r.meshes]  # wear:look files too
+    run.fingerprint.update(_fingerprint(m for m in maps + looks if m))
     return roots, errors + geometry_errors
 
 

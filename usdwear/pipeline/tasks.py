@@ -19,7 +19,9 @@ from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
+from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
+from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
 
 @dataclass
@@ -31,7 +33,8 @@ class ProcessOptions:
     output : path of the overlay; default ``shot.wear.usda`` beside ``shot.usda`` (required
         for a live stage whose root layer is anonymous).
     stories, only : process only these stories / the wear meshes at or under these prims.
-    resolution : override every mesh's ``wear:resolution`` (texels per side).
+    resolution : override every mesh's resolution (texels per side): wins over an authored
+        ``wear:resolution`` and over the one ``wear:texelDensity`` derives.
     jobs : meshes processed at once (threads; output is byte-identical for any value).
     force : re-derive every texture even where the inputs hash matches.
     cache_dir : bake and pattern caches; default ``$USDWEAR_CACHE``, else ``shot_wear/.cache``.
@@ -41,8 +44,10 @@ class ProcessOptions:
         shows each prototype's own materials on them: only for renderers that resolve bindings
         per instance proxy); None: as the existing overlay records it (default False).
         Instances *above* a wear root are de-instanced regardless.
-    look : the look's numbers (``usdwear.look.Look``); None: ``DEFAULT_LOOK``. Every field
-        enters the pattern and inputs hashes, so a changed number re-derives what it changes.
+    look : the run's look (``usdwear.look.Look``); None: ``DEFAULT_LOOK``. It is the base a
+        mesh's ``wear:lookPreset`` and ``wear:look`` override (:mod:`usdwear.schema.look_files`).
+        Every field enters the pattern and inputs hashes, so a changed number re-derives what
+        it changes.
     ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
         None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
         They never change a byte of the output.
@@ -65,7 +70,11 @@ class ProcessOptions:
 
 @dataclass
 class MeshTask:
-    """One wear mesh to process: where it is, its settings and its geometry."""
+    """One wear mesh to process: where it is, its settings and its geometry.
+
+    ``settings`` include the ``[parameters]`` of its look preset / file; ``look`` is its own
+    look (the run's, overridden by them); ``look_file`` the look file read, if any.
+    """
 
     root_path: str
     mesh_path: str
@@ -74,6 +83,7 @@ class MeshTask:
     stories: dict[str, wear_settings.StorySettings]
     geometry: MeshGeometry | None = None
     look: Look = DEFAULT_LOOK
+    look_file: str | None = None
 
 
 @dataclass
@@ -111,14 +121,17 @@ def _instances_above(mesh: Usd.Prim, root: Usd.Prim, keep_instances: bool) -> se
 def mesh_task(
     mesh: Usd.Prim, root: Usd.Prim, mesh_id: str, stories, look: Look | None = None
 ) -> MeshTask:
-    """The task of one wear mesh with its effective settings for ``stories``."""
+    """The task of one wear mesh with its effective settings for ``stories``; ``look`` is
+    the run's, which the mesh's look preset and file override."""
+    own = mesh_look(mesh, base=look)
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
-        settings=wear_settings.effective_settings(mesh),
+        settings=own.settings,
         stories={s: wear_settings.story_settings(mesh, s) for s in stories},
-        look=look or DEFAULT_LOOK,
+        look=own.look,
+        look_file=own.file[0] if own.file else None,
     )
 
 
@@ -211,11 +224,34 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask]) -> tuple[list, lis
     return scene_meshes(stage, xform_cache=cache), errors
 
 
+#: where a mesh's resolution comes from (:func:`resolution_of`)
+FROM_OPTION, FROM_ATTRIBUTE, FROM_DENSITY = "--resolution", "wear:resolution", "wear:texelDensity"
+
+
+def resolution_of(task: MeshTask, options: ProcessOptions) -> tuple[int, str]:
+    """``(texels a side, where from)`` of one mesh: ``process --resolution``, else an authored
+    ``wear:resolution`` (nearest ancestor-or-self), else what ``wear:texelDensity`` asks for on
+    its world-space surface (:func:`~usdwear.wear.mesh_measures.density_resolution`)."""
+    if options.resolution:
+        return int(options.resolution), FROM_OPTION
+    if task.settings.resolution is not None:
+        return task.settings.resolution, FROM_ATTRIBUTE
+    if task.geometry is None:
+        raise GeometryError(task.mesh_path, "WearNotAMesh", "no geometry to size the maps by")
+    return density_resolution(task.geometry, task.settings.texel_density), FROM_DENSITY
+
+
+def grain_axis_of(task: MeshTask) -> int:
+    """The wood grain's object axis of one mesh (0 x, 1 y, 2 z): ``wear:grainAxis``, its
+    long principal axis for ``auto``."""
+    return grain_axis_index(task.settings.grain_axis, task.geometry)
+
+
 def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
     """The BakeSettings of one mesh, in its stage's units."""
     mpu = task.geometry.meters_per_unit
     return BakeSettings(
-        resolution=options.resolution or task.settings.resolution,
+        resolution=resolution_of(task, options)[0],
         ao_rays=options.ao_rays,
         ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
         seed=task.settings.seed,
@@ -244,3 +280,41 @@ def material_uv_set(task: MeshTask) -> str:
     """The UV primvar a mesh's wear material reads: the set extraction used (a fallback may
     have applied), else the mesh's ``wear:uvSet``."""
     return (task.geometry.extras.get("uv_set") if task.geometry else None) or task.settings.uv_set
+
+
+def _owner(prim: Usd.Prim, attribute: str) -> str:
+    """`` on </Prim>`` for the prim authoring ``attribute`` (nearest ancestor-or-self), else
+    `` (schema default)``."""
+    attr = wear_settings.nearest_authored(prim, attribute)
+    return f" on <{attr.GetPrim().GetPath()}>" if attr else " (schema default)"
+
+
+def effective_summary(
+    mesh: Usd.Prim,
+    options: ProcessOptions | None = None,
+    *,
+    xform_cache: UsdGeom.XformCache | None = None,
+) -> dict:
+    """What ``usdwear info`` shows of one wear mesh beyond its settings: the resolution it
+    gets and where from, the grain axis ``auto`` resolves to, its look's digest and sources,
+    and the settings its look preset / file give. Extracts the geometry (no bake). Raises
+    UsdwearError (a setting, a look file, the geometry)."""
+    options = options or ProcessOptions()
+    root = wear_settings.wear_root_of(mesh)
+    task = mesh_task(mesh, root, "", [], options.look)
+    task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+    resolution, source = resolution_of(task, options)
+    if source == FROM_ATTRIBUTE:
+        source += _owner(mesh, "wear:resolution")
+    elif source == FROM_DENSITY:
+        source += f" = {task.settings.texel_density:g}" + _owner(mesh, "wear:texelDensity")
+    own = mesh_look(mesh, base=options.look)
+    return {
+        "resolution": resolution,
+        "resolution_from": source,
+        "grain_axis": "xyz"[grain_axis_of(task)],
+        "look_digest": task.look.digest(),
+        "look_preset": own.preset or None,
+        "look_file": own.file[0] if own.file else None,
+        "parameters_from_look": dict(own.parameters_from),
+    }

@@ -26,7 +26,9 @@ def apply_wear(
     """Apply WearAPI to ``prim_path`` and author ``values`` (fields of
     ``usdwear.schema.settings.WearSettings``: ``under_material``, ``paint_color``,
     ``usage_map``, ``min_usage``, ``max_usage``, ``stairs``, ``pattern_scale``, ``seed``,
-    ``resolution``, ``uv_set``, ``default_story``, ``ao_distance``, ``bake_alone``).
+    ``resolution``, ``texel_density``, ``grain_axis``, ``look_preset``, ``look``, ``uv_set``,
+    ``default_story``, ``ao_distance``, ``bake_alone``). ``look`` takes a path (a relative one
+    anchors to the layer it is authored in); the file is read when the mesh is processed.
 
     With ``story``, also apply ``WearStoryAPI:<story>`` and author its usage map and scale.
     Values must have the schema's kind (``stairs=True``, not ``"off"``; ``resolution=1024``,

@@ -15,12 +15,12 @@ import re
 from pxr import Ar, Sdf, Usd
 
 #: ``scheme:`` of a URI or resolver-specific path (two letters at least: not a drive letter)
-_URI = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
+URI_PATTERN = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 #: the default resolver's global search path (read once by USD at start-up, like here)
 SEARCH_PATH_VARIABLE = "PXR_AR_DEFAULT_SEARCH_PATH"
 
 
-def _authoring_layer(attr: Usd.Attribute | None) -> Sdf.Layer | None:
+def authoring_layer(attr: Usd.Attribute | None) -> Sdf.Layer | None:
     """The layer whose default value of ``attr`` wins (the strongest spec holding one)."""
     if attr is None:
         return None
@@ -61,9 +61,9 @@ def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | Non
         return None, None
     authored, resolved = value.path, value.resolvedPath
     path = value.evaluatedPath or authored  # after `${VAR}` expression variables
-    if os.path.isabs(path) or _URI.match(path):
+    if os.path.isabs(path) or URI_PATTERN.match(path):
         return resolved or path, authored
-    layer = _authoring_layer(attr)
+    layer = authoring_layer(attr)
     if layer is None or not layer.realPath:
         return resolved or os.path.abspath(path), authored
     anchored = os.path.normpath(os.path.join(os.path.dirname(layer.realPath), path))

@@ -8,11 +8,13 @@ from usdwear.errors import UsdwearError
 from usdwear.schema import settings
 
 
-def describe_stage(stage: Usd.Stage) -> dict:
+def describe_stage(stage: Usd.Stage, effective=None) -> dict:
     """A JSON-ready description of every wear root of ``stage``.
 
     Settings problems are reported per mesh under ``"error"`` rather than raised, so one bad
-    value does not hide the rest of the stage.
+    value does not hide the rest of the stage. ``effective``: a function of a mesh prim giving
+    what the pipeline makes of it (``usdwear.pipeline.tasks.effective_summary``: resolution
+    and where from, grain axis, look), kept under ``"effective"``.
     """
     from pxr import UsdGeom
 
@@ -35,6 +37,11 @@ def describe_stage(stage: Usd.Stage) -> dict:
                 }
             except UsdwearError as error:
                 entry["error"] = str(error)
+            if effective is not None and "error" not in entry:
+                try:  # a look file or the geometry may fail where the settings did not
+                    entry["effective"] = effective(mesh)
+                except UsdwearError as error:
+                    entry["effective_error"] = str(error)
             meshes.append(entry)
         roots.append(
             {
@@ -68,6 +75,22 @@ def _missing(path) -> str:
     return " (missing)" if path and not os.path.isfile(str(path)) else ""
 
 
+def _format_effective(effective: dict) -> str:
+    words = [
+        f"resolution {effective['resolution']} (from {effective['resolution_from']})",
+        f"grain axis {effective['grain_axis']}",
+        f"look {effective['look_digest'][:12]}",
+    ]
+    if effective.get("look_preset"):
+        words.append(f"preset {effective['look_preset']}")
+    if effective.get("look_file"):
+        words.append(f"file {effective['look_file']}")
+    given = effective.get("parameters_from_look") or {}
+    if given:
+        words.append("from the look: " + ", ".join(sorted(given)))
+    return "effective: " + "  ".join(words)
+
+
 def format_description(description: dict) -> str:
     """Human-readable text of :func:`describe_stage`'s result."""
     lines = [
@@ -95,6 +118,10 @@ def format_description(description: dict) -> str:
             words = [w + _missing(shown.get("usage_map")) if w.startswith("usage_map=") else w
                      for w in words]  # fmt: skip
             lines.append("    " + "  ".join(words))
+            if "effective" in mesh:
+                lines.append("    " + _format_effective(mesh["effective"]))
+            if "effective_error" in mesh:
+                lines.append(f"    error: {mesh['effective_error']}")
             for name, story in mesh["stories"].items():
                 lines.append(
                     f"    story {name}: usage_map={story['usage_map_authored']}"

@@ -35,6 +35,10 @@ VARIANT_SET = "wearStory"
 USAGE_PRIMVAR = "primvars:wear:usage"
 
 UNDER_MATERIALS = ("cement", "wood")
+GRAIN_AXES = ("auto", "x", "y", "z")
+#: look presets shipped in usdwear/presets/<name>.toml ("" = none)
+PRESET_DIR = Path(__file__).resolve().parents[1] / "presets"
+LOOK_PRESETS = ("", *sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 #: story instance names that collide with WearStoryAPI property base names (USD_NOTES)
 _STORY_PROPERTY_NAMES = ("usageMap", "usageScale")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -84,6 +88,10 @@ _SPECS = (
     _Spec("pattern_scale", "wear:patternScale", 0.01, 100.0),
     _Spec("seed", "wear:seed", 0, 2**31 - 1),
     _Spec("resolution", "wear:resolution", 16, 8192),
+    _Spec("texel_density", "wear:texelDensity", 1.0, 100000.0),
+    _Spec("grain_axis", "wear:grainAxis", choices=GRAIN_AXES),
+    _Spec("look_preset", "wear:lookPreset", choices=LOOK_PRESETS),
+    _Spec("look", "wear:look"),
     _Spec("uv_set", "wear:uvSet"),
     _Spec("default_story", "wear:defaultStory"),
     _Spec("ao_distance", "wear:aoDistance", 0.0, 1000.0),
@@ -101,6 +109,9 @@ class WearSettings:
     ``usage_map`` is the file to read (:func:`~usdwear.schema.asset_paths.asset_file`: beside
     the authoring layer; where it was looked for if it does not resolve, never the current
     directory; ``None`` if nothing is authored); ``usage_map_authored`` keeps the asset path.
+    ``resolution`` is None where no ``wear:resolution`` is authored: the pipeline derives it
+    per mesh from ``texel_density``. ``look`` is the authored ``wear:look`` path (read by
+    :mod:`usdwear.schema.look_files`, through Ar, anchored to its layer), or None.
     """
 
     under_material: str
@@ -111,7 +122,11 @@ class WearSettings:
     stairs: bool
     pattern_scale: float
     seed: int
-    resolution: int
+    resolution: int | None
+    texel_density: float
+    grain_axis: str
+    look_preset: str
+    look: str | None
     uv_set: str
     default_story: str
     ao_distance: float
@@ -262,7 +277,7 @@ def check_story_name(name: str) -> str:
 # --- resolution: nearest ancestor-or-self wins ---------------------------------------------
 
 
-def _nearest_authored(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
+def nearest_authored(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
     """The attribute ``name`` authored on ``prim`` or its nearest ancestor, up to and
     including the wear root (opinions above the wear root are not wear settings)."""
     while prim and not prim.IsPseudoRoot():
@@ -375,7 +390,7 @@ def _read(prim: Usd.Prim, name: str, api: str = WEAR_API):
     """(attribute it comes from or None, value) of setting ``name`` of ``prim``: nearest
     ancestor-or-self wins, else the schema fallback. SettingAuthoringError if the value
     authored there cannot be read (wrong type, only time samples)."""
-    attr = _nearest_authored(prim, name)
+    attr = nearest_authored(prim, name)
     if attr is None:
         return None, _fallback(name, api)
     problem = authored_value_problem(attr)
@@ -410,7 +425,7 @@ def _convert(spec: _Spec, value):
         return bool(value)
     if spec.field in ("seed", "resolution"):
         return int(value)
-    if spec.field in ("under_material", "uv_set", "default_story"):
+    if spec.field in ("under_material", "uv_set", "default_story", "grain_axis", "look_preset"):
         return str(value)
     return round(float(value), 6)
 
@@ -443,6 +458,12 @@ def effective_settings(prim: Usd.Prim) -> WearSettings:
         attr, raw = _read(prim, spec.attribute)
         if spec.field == "usage_map":
             values["usage_map"], values["usage_map_authored"] = _asset(raw, attr)
+            continue
+        if spec.field == "look":  # read through Ar by look_files, anchored to its layer
+            values["look"] = raw.path if raw and raw.path else None
+            continue
+        if raw is None:  # no wear:resolution authored: derived per mesh from the density
+            values[spec.field] = None
             continue
         where = attr.GetPrim().GetPath() if attr else prim.GetPath()
         value = _convert(spec, raw)
@@ -595,7 +616,7 @@ def apply_wear(prim: Usd.Prim, **values) -> None:
         spec = SPECS_BY_FIELD[name]
         _check_kind(prim.GetPath(), spec.attribute, value)
         _check_retypable(prim, spec.attribute)
-        if name == "usage_map":
+        if name in ("usage_map", "look"):
             converted[name] = _asset_value(value)
             continue
         value = _convert(spec, value)

@@ -16,10 +16,10 @@ from collections.abc import Iterator
 
 from pxr import Sdf, Usd, UsdShade
 
-from usdwear.errors import GeometryError, SettingError, TextureError
+from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions
+from usdwear.pipeline.tasks import ProcessOptions, effective_summary
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
 from usdwear.validate.facts import StageFacts
@@ -273,16 +273,19 @@ def _check_output_overridden(facts: StageFacts):
         if not data or not isinstance(data.get("options"), dict):
             continue  # made before options were recorded: nothing to compare
         used = provenance.recorded_options(data)
-        try:
-            wanted = wear_settings.effective_settings(mesh).resolution
-        except SettingError:
-            wanted = None  # reported by WearParameterOutOfRange
         resolution = int(used.resolution or 0)
+        wanted = None
+        if resolution:
+            try:  # what the mesh gets without --resolution: authored, or from the density
+                natural = effective_summary(mesh, ProcessOptions(look=used.look))
+                wanted, source = natural["resolution"], natural["resolution_from"]
+            except UsdwearError:
+                pass  # reported by WearParameterOutOfRange, the geometry or look rules
         if resolution and wanted is not None and resolution != wanted:
             yield (
                 material.GetPath(),
                 f"customData {_KEY}.options.resolution = {resolution} but <{mesh.GetPath()}> "
-                f"says wear:resolution = {wanted}: made with a one-off process --resolution "
+                f"gets {wanted} from {source}: made with a one-off process --resolution "
                 f"{resolution}; run usdwear process again without it (or author "
                 f"wear:resolution = {resolution})",
             )

@@ -9,6 +9,7 @@ from pxr import Usd
 from usdwear.errors import SettingError, StoryNameError
 from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered
 from usdwear.schema import settings as wear_settings
+from usdwear.schema.look_files import mesh_look
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, Rule
 
@@ -137,6 +138,26 @@ def _show(value) -> str:
     return repr(value)
 
 
+def _check_look_files(facts: StageFacts):
+    """What process would stop on in a mesh's look preset or look file (the file does not
+    resolve, is no TOML, has an unknown key or a value out of range), once per problem."""
+    seen = set()
+    for root in facts.wear_roots():
+        for prim in [root, *facts.meshes(root)]:
+            try:
+                wear = wear_settings.effective_settings(prim)
+            except SettingError:
+                continue  # WearParameterOutOfRange / WearParameterWrongType report it
+            if not (wear.look or wear.look_preset):
+                continue
+            try:
+                mesh_look(prim, wear)
+            except SettingError as error:
+                if str(error) not in seen:
+                    seen.add(str(error))
+                    yield error.prim_path, str(error).split("> ", 1)[-1]
+
+
 def _check_default_story(facts: StageFacts):
     for root in facts.wear_roots():
         chosen = _authored(root, "wear:defaultStory")
@@ -202,6 +223,15 @@ RULES = [
         "at their default value, so the samples would be ignored; process stops on it. "
         "Author a plain value.",
         _check_time_samples,
+    ),
+    Rule(
+        "WearLookFileInvalid",
+        ERROR,
+        "A wear:look file (or a wear:lookPreset's file) cannot be used: it does not "
+        "resolve through the asset resolver, is not TOML, names a key that is no Look field "
+        "or [parameters] entry, or gives a value out of that field's range. The message "
+        "names the file, the key, the value and the range; process would stop on it.",
+        _check_look_files,
     ),
     Rule(
         "WearDefaultStoryUnknown",
