@@ -324,9 +324,12 @@ def test_texel_density_is_uniform_within_each_mesh(scene):
 
 
 # -- usage maps ------------------------------------------------------------------------------
-def test_every_usage_map_exists_and_is_a_grey_map_of_the_wear_resolution(scene):
+def test_every_usage_map_exists_and_is_a_grey_map_of_one_size(scene):
     _, stage = scene
-    resolution = wear_roots(stage)[0].GetAttribute("wear:resolution").Get()
+    # the samples size their textures by wear:texelDensity; the maps are painted at one size
+    # and resampled to each mesh's resolution
+    assert not any(p.GetAttribute("wear:resolution").HasAuthoredValue() for p in stage.Traverse())
+    resolution = 512
     attributes = list(usage_map_attributes(stage))
     assert attributes
     for attribute in attributes:

@@ -18,7 +18,9 @@ from .meshbuild import MeshBuilder
 from .paint import brush, gauss, paint_mesh_maps
 
 NAME = "kitchen"
-RESOLUTION = 512
+#: size of the painted usage maps (resampled to each mesh's resolution, which
+#: wear:texelDensity derives: the stage authors no wear:resolution)
+MAP_RESOLUTION = 512
 SEED = 11
 CABINETS = 4
 CABINET_WIDTH = 0.6  # m
@@ -226,7 +228,6 @@ def generate(out_dir: Path) -> None:
             "stairs": False,
             "patternScale": 0.15,
             "seed": SEED,
-            "resolution": RESOLUTION,
             "defaultStory": "dailyUse",
         },
         {story: {} for story in stories},
@@ -242,7 +243,7 @@ def generate(out_dir: Path) -> None:
         )
         paint_mesh_maps(
             mesh,
-            RESOLUTION,
+            MAP_RESOLUTION,
             {maps / f"{base}_{s}.png": (lambda smp, s=s: usage(smp, s), 8) for s in stories},
         )
 

@@ -21,7 +21,9 @@ from .meshbuild import MeshBuilder
 from .paint import brush, gauss, paint_mesh_maps
 
 NAME = "stairwell"
-RESOLUTION = 512
+#: size of the painted usage maps (resampled to each mesh's resolution, which
+#: wear:texelDensity derives: the stage authors no wear:resolution)
+MAP_RESOLUTION = 512
 SEED = 7
 METERS_PER_UNIT = 0.01
 FLIGHTS = 4
@@ -192,7 +194,6 @@ def generate(out_dir: Path) -> None:
             "stairs": True,
             "patternScale": 0.3,
             "seed": SEED,
-            "resolution": RESOLUTION,
             "defaultStory": "busy",
         },
         {"busy": {"usageScale": 1.0}, "elevator": {"usageScale": 1.0}},
@@ -205,7 +206,7 @@ def generate(out_dir: Path) -> None:
         authoring.set_wear(prim, "wear:usageMap", authoring.map_asset(map_name))
 
     add_mesh("/Stairwell/Floor", floor, "floor", concrete)
-    paint_mesh_maps(floor, RESOLUTION, {maps / "floor.png": (floor_usage, 8)})
+    paint_mesh_maps(floor, MAP_RESOLUTION, {maps / "floor.png": (floor_usage, 8)})
     for index in range(FLIGHTS):
         turned = index % 2 == 1
         walls = walls_by_turn[turned]
@@ -220,12 +221,12 @@ def generate(out_dir: Path) -> None:
         add_mesh(f"{flight.GetPath()}/Walls", walls, f"walls_{index + 1}", paint)
         paint_mesh_maps(
             stairs,
-            RESOLUTION,
+            MAP_RESOLUTION,
             {maps / f"stairs_{index + 1}.png": (lambda s, i=index: stairs_usage(s, i), 8)},
         )
         paint_mesh_maps(
             walls,
-            RESOLUTION,
+            MAP_RESOLUTION,
             {maps / f"walls_{index + 1}.png": (lambda s, i=index: walls_usage(s, i), 8)},
         )
     authoring.save(stage, folder / f"{NAME}.usda")

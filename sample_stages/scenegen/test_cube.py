@@ -15,7 +15,9 @@ from .meshbuild import MeshBuilder
 from .paint import brush, paint_mesh_maps
 
 NAME = "test_cube"
-RESOLUTION = 512
+#: size of the painted usage maps (resampled to each mesh's resolution, which
+#: wear:texelDensity derives: the stage authors no wear:resolution)
+MAP_RESOLUTION = 512
 SEED = 31
 RISERS = 4
 RISE = 0.2  # m
@@ -98,7 +100,7 @@ def generate(out_dir: Path) -> None:
     folder = out_dir / NAME
     mesh = build_mesh()
     (folder / "maps").mkdir(parents=True, exist_ok=True)
-    paint_mesh_maps(mesh, RESOLUTION, {folder / "maps/test_cube_used.png": (typical_usage, 8)})
+    paint_mesh_maps(mesh, MAP_RESOLUTION, {folder / "maps/test_cube_used.png": (typical_usage, 8)})
 
     stage = authoring.new_stage("Z", 1.0, "TestCube")
     root = stage.GetDefaultPrim()
@@ -116,7 +118,6 @@ def generate(out_dir: Path) -> None:
             "stairs": True,
             "patternScale": 0.2,
             "seed": SEED,
-            "resolution": RESOLUTION,
             "defaultStory": "used",
         },
         {"used": {"usageScale": 1.0}},

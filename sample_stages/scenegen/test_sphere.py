@@ -20,7 +20,9 @@ from .meshbuild import EXPECTED_FILL, MAX_CHART_SIDE, MeshBuilder
 from .paint import brush, gauss, paint_mesh_maps
 
 NAME = "test_sphere"
-RESOLUTION = 512
+#: size of the painted usage maps (resampled to each mesh's resolution, which
+#: wear:texelDensity derives: the stage authors no wear:resolution)
+MAP_RESOLUTION = 512
 SEED = 23
 RADIUS = 0.5  # m
 SEGMENTS = 40  # around the axis
@@ -130,7 +132,8 @@ def generate(out_dir: Path) -> None:
     folder = out_dir / NAME
     (folder / "maps").mkdir(parents=True, exist_ok=True)
     mesh = build_mesh()
-    paint_mesh_maps(mesh, RESOLUTION, {folder / "maps/test_sphere_random.png": (random_usage, 16)})
+    maps = {folder / "maps/test_sphere_random.png": (random_usage, 16)}
+    paint_mesh_maps(mesh, MAP_RESOLUTION, maps)
     stage = authoring.new_stage("Y", 1.0, "TestSphere")
     root = stage.GetDefaultPrim()
     prim = authoring.define_mesh(stage, "/TestSphere/Sphere", mesh, indexed_st=True)
@@ -146,7 +149,6 @@ def generate(out_dir: Path) -> None:
             "stairs": False,
             "patternScale": 0.1,
             "seed": SEED,
-            "resolution": RESOLUTION,
             "defaultStory": "random",
         },
         {"random": {"usageMap": authoring.map_asset("test_sphere_random")}},
