@@ -57,13 +57,14 @@ class _TableProblem(Exception):
         return shown + self.requirement
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LookTable:
     """One preset or look file, parsed and checked.
 
     ``path`` is the file read (a package path such as ``set.usdz[look.toml]`` for a file in
     a usdz); ``look`` the nested look changes; ``parameters`` checked WearSettings values;
-    ``digest`` the sha256 of the file's bytes.
+    ``digest`` the sha256 of the file's bytes. Compared by identity: one object per distinct
+    (path, bytes) (:func:`parse_table` caches), so a look applied once per table is reused.
     """
 
     path: str
@@ -126,8 +127,10 @@ def _toml_key(argument: str) -> str:
     return argument.split(".", 1)[1] if argument.startswith("Look.") else argument
 
 
+@functools.lru_cache(maxsize=256)
 def parse_table(data: bytes, path: str) -> LookTable:
-    """Parse and check the TOML ``data`` of ``path`` (raises _TableProblem)."""
+    """Parse and check the TOML ``data`` of ``path`` (raises _TableProblem). Cached by the
+    bytes: a thousand meshes under one wear:look parse it once, an edited file anew."""
     try:
         table = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
@@ -191,10 +194,15 @@ def read_look_file(attr: Usd.Attribute) -> LookTable:
         ) from None
 
 
+@functools.lru_cache(maxsize=256)
+def _replaced(look: Look, table: LookTable) -> Look:
+    return look.replace(**table.look)
+
+
 def _apply(look: Look, table: LookTable, prim_path, attribute: str, value) -> Look:
     """``look`` with ``table``'s changes (a base other than the default may refuse them)."""
     try:
-        return look.replace(**table.look)
+        return _replaced(look, table)
     except UsageInputError as error:
         problem = _TableProblem(_toml_key(error.argument), error.value, error.requirement)
         raise SettingError(
