@@ -42,7 +42,7 @@ CODE = 1.0 / 255.0
 CHANGE_CODES = 4
 #: ... or where its normal turned by more than this (a highlight visibly moves)
 CHANGE_DEGREES = 1.0
-RAMP_RESOLUTION = 256
+RAMP_RESOLUTION = 512
 VERTICAL = ("+X", "-X", "+Y", "-Y")
 
 
@@ -317,7 +317,7 @@ MAX_BIN_JUMP = 0.2
 #: texels this close to a face's border lie on the box's convex edges, which wear and polish
 #: sooner for their shape (edge wear spreads 2 cm, the curvature bake's radius adds to it):
 #: a step there is geometry, not a usage contour. 6 cm = 5 texels of the 1 m faces at 256.
-EDGE_ZONE_TEXELS = 5
+EDGE_ZONE_TEXELS = 10
 
 
 def test_no_jump_between_neighbouring_usage_bins(ramp_box):

@@ -214,6 +214,9 @@ class DirtLook(_LookPart):
     #: use, not only by settling). Only the used bands bring it, so unused walls stay clean;
     #: the deposit settles, so it stays on up-facing surfaces
     wall_contact: float = _amount(0.5)
+    #: the same for faces that look down (the underside of a counter lip, a table top, a
+    #: handle): fingers grip them, so used undersides soil a little too
+    underside_contact: float = _amount(0.3)
     #: occlusion (1 - adjusted AO) that counts as fully occluded
     occlusion_full: float = _field(0.5, _Real(0.0, 1.0, open_low=True))
     #: how strongly convex curvature removes dirt

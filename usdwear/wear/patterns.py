@@ -238,7 +238,11 @@ def _stairs_filter(texels: NoiseTexels, block: _Block, look: Look, *, s, seed) -
     )
 
 
-def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
+#: the noise that moves the dirt thresholds has features of at least this many texels
+SHIFT_MIN_TEXELS = 4.0
+
+
+def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, texel_size):
     """Dirt base (3.2.1, 4.1 box B): AO brightened on faces that cannot hold dirt, occlusion,
     minus curvature, times a grunge. ``{name: (R, N)}``."""
     one = np.float32(1.0)
@@ -249,6 +253,8 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
     dirt_hold = ops.smoothstep(block.up, *dirt.hold_up_range)
     wall = one - ops.smoothstep(np.abs(block.up), *look.edge_wear.wall_up_range)
     contact_hold = np.maximum(dirt_hold, np.float32(dirt.wall_contact) * wall)
+    underside = ops.smoothstep(-block.up, *look.edge_wear.wall_up_range)
+    np.maximum(contact_hold, np.float32(dirt.underside_contact) * underside, out=contact_hold)
     ao_dirt = ao + (one - ao) * (one - dirt_hold)
     occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=dirt.occlusion_full)
     dirt_grunge = texels.fbm(scale=s * dirt.grunge_size, seed=seed + 105, octaves=4)
@@ -257,7 +263,9 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed):
         one - ops.levels(dirt_grunge, in_low=dirt.grunge_window[0], in_high=dirt.grunge_window[1])
     )
     # what moves each texel's usage thresholds (masks), equalised to an even spread in [0, 1]
-    shift = texels.fbm(scale=s * dirt.band_noise_size, seed=seed + 108, octaves=3)
+    # (never finer than SHIFT_MIN_TEXELS texels: finer, it aliases into stripes of texels)
+    shift_size = max(s * dirt.band_noise_size, SHIFT_MIN_TEXELS * texel_size)
+    shift = texels.fbm(scale=shift_size, seed=seed + 108, octaves=2)
     band_shift = ops.equalise(shift, FBM_STD)
     band_shift += one
     band_shift *= np.float32(0.5)
@@ -397,7 +405,7 @@ def precompute_patterns(
         )
         results = _edge_filters(texels, block, look, s=s, seed=seed, low_stretch=low_stretch)
         results["stairs_filter"] = _stairs_filter(texels, block, look, s=s, seed=seed)
-        results.update(_dirt_filters(texels, block, look, s=s, seed=seed))
+        results.update(_dirt_filters(texels, block, look, s=s, seed=seed, texel_size=texel_size))
         results["dust_base"] = _dust_base(texels, block, look, s=s, seed=seed)
         results["scratch_lines"] = scratch_lines(
             texels,
