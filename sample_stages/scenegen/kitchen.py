@@ -4,7 +4,8 @@ Z-up, metres. x runs along the row, the fronts face -y, z is up. Each ``Cabinet_
 holds its shaker ``Door`` (frame, recessed panel) and bar ``Handle``; the ``Carcass`` (box and
 recessed plinth) and the ``Counter`` span the row. The doors that get used most "say a lot
 about what is inside" (thesis 3.1.1): stories ``dailyUse`` (two doors and their handles used
-a lot) and ``rarelyUsed``, each with its own painted map per mesh.
+a lot) and ``rarelyUsed``, each with its own painted map per mesh. The maps are hand and hip
+zones: where hands, knees, hips and toes meet the row.
 """
 
 from __future__ import annotations
@@ -142,62 +143,109 @@ def _cabinet_centres() -> np.ndarray:
     return (np.arange(CABINETS) + 0.5) * CABINET_WIDTH
 
 
+#: Heights above the floor where a body meets the row (m): knee and thigh on the door fronts,
+#: the hips lean on the counter's front lip; toes reach the bottom rail and the plinth.
+KNEE_Z = 0.48
+KNEE_SPREAD = 0.13
+TOE_SPREAD = 0.06
+#: The working zone on the counter top: its centre from the front edge and its spread (m).
+WORK_DEPTH = 0.17
+WORK_SPREAD = 0.13
+
+
+def _standing_x(story: str) -> float:
+    """Where someone stands along the row: in front of the doors they use, by use."""
+    uses = np.array(DOOR_USE[story])
+    return float(np.sum(uses * _cabinet_centres()) / np.sum(uses))
+
+
+def _row_zone(x: np.ndarray, story: str, spread: float) -> np.ndarray:
+    """How much of the row's use reaches x: the doors' uses, softly spread along the row."""
+    uses = np.array(DOOR_USE[story])
+    return np.max(uses[None, :] * gauss(x[:, None], _cabinet_centres()[None, :], spread), axis=1)
+
+
 def door_usage(samples, index: int, story: str) -> np.ndarray:
-    """Hands around the handle and along the opening edge, knees and feet low down."""
+    """Hand and hip zones: hands round the handle and on the opening edge beside it, knees and
+    thighs nudging the door shut near the opening side, toes on the bottom rail. All soft
+    falloffs in 3D (no cut at a height, so no contour where a term ends)."""
     use = DOOR_USE[story][index]
     p, tags = samples.points, samples.tags
     x, z = p[:, 0], p[:, 2]
+    opening, handle = opening_x(index), handle_x(index)
+    inward = 1.0 if index % 2 else -1.0  # from the opening edge towards the hinge
     along = np.clip(z, *HANDLE_Z)
-    to_handle = np.hypot(x - handle_x(index), z - along)
-    grip = gauss(to_handle, 0.0, 0.09)
-    edge = gauss(x, opening_x(index), 0.035) * (z > 0.5 * (DOOR_Z[0] + DOOR_Z[1]))
-    kick = 0.35 * np.exp(-(z - DOOR_Z[0]) / 0.08) * gauss(x, 0.5 * CABINET_WIDTH, 0.2)
+    handle_mid = 0.5 * (HANDLE_Z[0] + HANDLE_Z[1])
+    # Fingers reach round the bar onto the door, most on the side towards the opening edge.
+    to_handle = np.hypot((x - handle) * np.where((x - handle) * inward < 0, 0.8, 1.3), z - along)
+    grip = gauss(to_handle, 0.0, 0.075)
+    # The opening edge is pulled and pushed beside the handle, fading above and below it.
+    edge = 0.8 * gauss(x, opening, 0.04) * gauss(z, handle_mid, 0.2)
+    # Knee / thigh: a broad soft zone low on the front, towards the opening side.
+    knee = 0.45 * gauss(z, KNEE_Z, KNEE_SPREAD) * gauss(x, opening + inward * 0.17, 0.2)
+    # Toes: scuffs on the bottom rail, centred where someone stands in front of the door.
+    toe = 0.5 * np.exp(-np.maximum(z - DOOR_Z[0], 0.0) / TOE_SPREAD)
+    toe = toe * gauss(x, 0.5 * CABINET_WIDTH, 0.2)
     front = np.isin(tags, (DOOR_FRONT, DOOR_PANEL, DOOR_RECESS))
-    strength = np.where(front, use * np.maximum(np.maximum(grip, 0.7 * edge), kick), 0.0)
-    opening_side = (tags == DOOR_EDGE) & (np.abs(x - opening_x(index)) < 1e-6)
-    strength[opening_side] = (0.9 * use * gauss(z, along, 0.15))[opening_side]
-    back = tags == DOOR_BACK
-    strength[back] = (0.2 * use * gauss(x, opening_x(index), 0.08))[back]
-    breakup = 0.55 if story == "dailyUse" else 0.3
+    strength = np.where(front, use * np.maximum.reduce([grip, edge, knee, toe]), 0.0)
+    edges = tags == DOOR_EDGE
+    opening_side = edges & (np.abs(x - opening) < 1e-6)
+    strength[opening_side] = (0.9 * use * gauss(z, handle_mid, 0.18))[opening_side]
+    bottom_side = edges & (np.abs(z - DOOR_Z[0]) < 1e-6)
+    strength[bottom_side] = (use * toe)[bottom_side]
+    back = tags == DOOR_BACK  # fingertips curl round the opening edge
+    strength[back] = (0.3 * use * gauss(x, opening, 0.05) * gauss(z, handle_mid, 0.2))[back]
+    breakup = 0.5 if story == "dailyUse" else 0.3
     seed = SEED + 10 * index + (0 if story == "dailyUse" else 5)
     return brush(strength, p, seed=seed, stroke_size=0.05, breakup=breakup,
-                 stretch=np.array([1.0, 1.0, 0.4]))  # fmt: skip
+                 stretch=np.array([1.0, 1.0, 0.6]))  # fmt: skip
 
 
 def handle_usage(samples, index: int, story: str) -> np.ndarray:
-    """The bar is gripped in the middle and on its outer side; posts and caps less."""
+    """The bar is gripped round its middle: palm on the outer side, fingers on the door side,
+    its flanks less; the posts and caps are brushed by the hand's edge."""
     use = DOOR_USE[story][index]
     p, n, tags = samples.points, samples.normals, samples.tags
     middle = 0.5 * (HANDLE_Z[0] + HANDLE_Z[1])
-    outer = 0.65 + 0.35 * np.clip(-n[:, 1], 0.0, 1.0)
-    strength = np.where(tags == BAR, use * outer * (0.5 + 0.5 * gauss(p[:, 2], middle, 0.05)), 0.0)
-    strength = np.where(tags == CAP, 0.5 * use, strength)
-    strength = np.where(tags == POST_SIDE, 0.3 * use, strength)
+    wrap = 0.7 + 0.3 * np.abs(n[:, 1])
+    strength = np.where(tags == BAR, use * wrap * (0.45 + 0.55 * gauss(p[:, 2], middle, 0.06)), 0.0)
+    ends = gauss(p[:, 2], middle, 0.09)
+    strength = np.where(tags == CAP, 0.35 * use, strength)
+    strength = np.where(tags == POST_SIDE, use * (0.2 + 0.2 * ends), strength)
     seed = SEED + 50 + 10 * index + (0 if story == "dailyUse" else 5)
     return brush(strength, p, seed=seed, stroke_size=0.02, breakup=0.3)
 
 
 def counter_usage(samples, story: str) -> np.ndarray:
-    """Work zone at the front of the top in front of the used doors; the front lip worn most."""
-    uses = np.array(DOOR_USE[story])
+    """Hands and hips on the counter: the front lip and edge where one leans and grabs, and
+    the working zone a hand's reach in front of where one stands; the back, by the wall,
+    is barely touched. The lip underside where fingers reach under it."""
     p = samples.points
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    zone = np.max(uses[None, :] * gauss(x[:, None], _cabinet_centres()[None, :], 0.35), axis=1)
+    zone = _row_zone(x, story, 0.4)
+    stand = np.max(DOOR_USE[story]) * gauss(x, _standing_x(story), 0.45)
     from_front = np.maximum(y - COUNTER[0][1], 0.0)
     on_top = z > COUNTER[1][2] - 1e-6
     underside = z < COUNTER[0][2] + 1e-6
-    depth_falloff = np.where(on_top, np.exp(-from_front / 0.22), np.exp(-from_front / 0.02))
-    strength = zone * depth_falloff * np.where(underside, 0.3, 1.0)
+    lip = np.abs(y - COUNTER[0][1]) < 1e-6
+    edge_band = 0.85 * zone * gauss(from_front, 0.0, 0.05)
+    work = 0.65 * np.maximum(zone, stand) * gauss(from_front, WORK_DEPTH, WORK_SPREAD)
+    reach = 0.15 * stand * np.exp(-from_front / 0.3)  # the odd reach further back
+    top = np.maximum.reduce([edge_band, work, reach])
+    strength = np.where(on_top, top, 0.0)
+    strength = np.where(lip, 0.9 * zone, strength)
+    strength = np.where(underside, 0.35 * zone * np.exp(-from_front / 0.03), strength)
     return brush(strength, p, seed=SEED + 90 + (0 if story == "dailyUse" else 5),
-                 stroke_size=0.07, breakup=0.5)  # fmt: skip
+                 stroke_size=0.07, breakup=0.45)  # fmt: skip
 
 
 def carcass_usage(samples, story: str) -> np.ndarray:
-    """Toe kicks on the plinth in front of the used doors; the box itself barely touched."""
-    uses = np.array(DOOR_USE[story])
+    """Toe kicks on the plinth in front of the used doors, strongest at toe height; the box
+    itself barely touched."""
     p, tags = samples.points, samples.tags
-    zone = np.max(uses[None, :] * gauss(p[:, 0:1], _cabinet_centres()[None, :], 0.22), axis=1)
-    kick = np.where(tags == PLINTH, 0.8 * zone * (1.0 - 0.5 * p[:, 2] / PLINTH_HEIGHT), 0.0)
+    zone = _row_zone(p[:, 0], story, 0.22)
+    toe_height = gauss(p[:, 2], 0.04, 0.05)
+    kick = np.where(tags == PLINTH, 0.8 * zone * (0.35 + 0.65 * toe_height), 0.0)
     visible_front = (tags == CARCASS) & (p[:, 1] < 1e-6)
     strength = np.where(visible_front, 0.15 * zone, kick)
     return brush(strength, p, seed=SEED + 95 + (0 if story == "dailyUse" else 5),
