@@ -192,3 +192,13 @@ def test_invalid_workers_are_named_errors(workers):
         with pytest.raises(UsageInputError) as error:
             call()
         assert error.value.argument == "workers" and error.value.value is workers
+
+
+def test_equalise_spreads_fbm_evenly_over_minus_one_to_one():
+    points = np.random.default_rng(4).uniform(0, 40, (200_000, 3)).astype(np.float32)
+    values = noise.fbm(points, scale=1.0, seed=9, octaves=3)
+    even = ops.equalise(values, noise.FBM_STD)
+    assert even.dtype == np.float32 and even.min() >= -1.0 and even.max() <= 1.0
+    counts, _ = np.histogram(even, bins=10, range=(-1.0, 1.0))
+    # an even spread: every tenth of the range holds 10 % of the texels, give or take 1.5 %
+    assert np.abs(counts / len(even) - 0.1).max() < 0.015, counts / len(even)
