@@ -168,8 +168,15 @@ def test_relief_finer_than_the_texel_fades_instead_of_aliasing(material):
     fine = material(position, pattern_scale=0.3, seed=0, texel_size=0.0001)
     coarse = material(position, pattern_scale=0.3, seed=0, texel_size=0.05)
     assert np.ptp(coarse.height) < 0.05 * np.ptp(fine.height)
-    # the colour does not depend on the map's texel size
-    assert np.array_equal(fine.base_color, coarse.base_color)
+    if material is wood:
+        # ring bands and fibres the map cannot hold fade to their mean colour (no stripes);
+        # the board keeps its mean and its figure
+        assert np.abs(fine.base_color.mean((0, 1)) - coarse.base_color.mean((0, 1))).max() < 0.03
+        texel_to_texel = lambda c: np.abs(np.diff(c.mean(-1), axis=0)).mean()  # noqa: E731
+        assert texel_to_texel(coarse.base_color) < 0.5 * texel_to_texel(fine.base_color)
+    else:
+        # cement's colour has no feature the map could alias: it does not depend on texel size
+        assert np.array_equal(fine.base_color, coarse.base_color)
 
 
 @pytest.mark.parametrize("material, deepest", [(cement, 0.0012), (wood, 0.0005)])

@@ -89,6 +89,9 @@ class WoodLook(_LookPart):
     #: colour mix weights of the latewood bands and of the fibres
     latewood_tone: float = _non_negative(0.8)
     fibre_tone: float = _non_negative(0.4)
+    #: colour mix weight of the figure: long streaks along the grain at warp_size (what a board
+    #: still shows where its rings and fibres are finer than the map and fade to their mean)
+    figure_tone: float = _non_negative(0.6)
     #: depth of the latewood grooves and of the fibres, metres
     ring_depth: float = _non_negative(0.00025)
     fibre_depth: float = _non_negative(0.0001)

@@ -30,6 +30,15 @@ def grain_stretch(grain_axis: int, stretch: float) -> tuple[float, float, float]
     return tuple(axes)
 
 
+def _mean_latewood(look: WoodLook) -> np.float32:
+    """Mean of the latewood profile over one ring (what a texel wider than the rings sees)."""
+    phase = (np.arange(1024, dtype=np.float32) + np.float32(0.5)) / np.float32(1024)
+    profile = ops.smoothstep(phase, *look.latewood_rise) * (
+        1.0 - ops.smoothstep(phase, *look.latewood_fall)
+    )
+    return np.float32(profile.mean())
+
+
 def wood(
     position: np.ndarray,
     *,
@@ -94,9 +103,15 @@ def wood(
         stretch=stretch,
         workers=workers,
     )
+    # prefiltered colour: bands and fibres the map cannot hold fade to their mean (they would
+    # alias into stripes), as their relief does below
+    ring_visible = np.float32(resolved(s * look.ring_spacing / 3.0, texel_size))
+    fibre_visible = np.float32(resolved(s * look.fibre_size, texel_size))
+    shown = ring_visible * latewood + (np.float32(1.0) - ring_visible) * _mean_latewood(look)
     mix = np.clip(
-        np.float32(look.latewood_tone) * latewood
-        + np.float32(look.fibre_tone) * (fibres - np.float32(0.5)),
+        np.float32(look.latewood_tone) * shown
+        + np.float32(look.fibre_tone) * fibre_visible * (fibres - np.float32(0.5))
+        + np.float32(look.figure_tone) * (warp - np.float32(0.5)),
         0,
         1,
     )
