@@ -27,7 +27,7 @@ from scipy import ndimage
 from stages import BOX_FACE_NAMES, box_chart, define_box, define_geometry
 
 from usdwear.look import DEFAULT_LOOK, DIRT_LEVELS
-from usdwear.output.contract import NORMAL_PNG_BIAS, NORMAL_PNG_SCALE
+from usdwear.output.contract import NORMAL_BIAS, NORMAL_SCALE
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.schema import settings
 from usdwear.textures import decode_srgb, read_image
@@ -199,7 +199,7 @@ def linear_albedo(textures) -> np.ndarray:
 
 def unit_normals(textures) -> np.ndarray:
     """(N, N, 3) tangent-space normals as a renderer decodes the PNG (scale 2, bias -1)."""
-    scale, bias = np.asarray(NORMAL_PNG_SCALE[:3]), np.asarray(NORMAL_PNG_BIAS[:3])
+    scale, bias = np.asarray(NORMAL_SCALE[:3]), np.asarray(NORMAL_BIAS[:3])
     return textures["normal"][..., :3] * scale + bias
 
 

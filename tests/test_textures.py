@@ -302,11 +302,21 @@ def test_normal_png_round_trips_through_reader_scale_and_bias(tmp_path, bit_dept
     assert (settings.scale, settings.bias) == ((2, 2, 2, 1), (-1, -1, -1, 0))
 
 
-def test_normal_exr_stores_raw_vectors(tmp_path):
+@pytest.mark.parametrize("bit_depth, tolerance", [("float", 1e-7), ("half", 2.0**-11)])
+def test_normal_exr_stores_the_same_encoding_as_png(tmp_path, bit_depth, tolerance):
+    # Blender 4.5's importer ignores UsdUVTexture scale/bias: EXR normals store n * 0.5 + 0.5
+    # like PNG and are decoded by the same scale 2 / bias -1
     normals = unit_normals((4, 4))
-    path = write_texture(tmp_path / "n.exr", normals, kind="normal", bit_depth="float")
-    np.testing.assert_array_equal(read_image(path), normals)
-    assert reader_settings("normal", "float").scale == (1, 1, 1, 1)
+    before = normals.copy()
+    path = write_texture(tmp_path / "n.exr", normals, kind="normal", bit_depth=bit_depth)
+    np.testing.assert_array_equal(normals, before)  # the caller's array is not encoded in place
+    stored = read_image(path)
+    assert stored.min() >= 0.0 and stored.max() <= 1.0
+    np.testing.assert_allclose(stored, normals * 0.5 + 0.5, atol=tolerance / 2)
+    settings = reader_settings("normal", bit_depth)
+    assert settings == reader_settings("normal", 16)
+    assert (settings.scale, settings.bias) == ((2, 2, 2, 1), (-1, -1, -1, 0))
+    np.testing.assert_allclose(stored * 2.0 - 1.0, normals, atol=tolerance)
 
 
 # ------------------------------------------------------------------------------ contract

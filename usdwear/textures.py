@@ -148,7 +148,7 @@ class ReaderSettings:
         ``"sRGB"`` for 8/16-bit colour, ``"raw"`` for data, normals and (linear) EXR colour.
     scale, bias : tuple of 4 floats
         ``inputs:scale`` / ``inputs:bias``: ``(2, 2, 2, 1)`` / ``(-1, -1, -1, 0)`` for
-        PNG normals (stored as ``n * 0.5 + 0.5``), identity otherwise.
+        normals, PNG and EXR alike (stored as ``n * 0.5 + 0.5``), identity otherwise.
     """
 
     source_color_space: str
@@ -212,7 +212,7 @@ def reader_settings(kind: str, bit_depth: int | str) -> ReaderSettings:
     integer = encoding.max_code > 0
     if kind == "color":
         return ReaderSettings("sRGB" if integer else "raw")
-    if kind == "normal" and integer:
+    if kind == "normal":  # every format stores n * 0.5 + 0.5 (see write_texture)
         return ReaderSettings("raw", (2.0, 2.0, 2.0, 1.0), (-1.0, -1.0, -1.0, 0.0))
     return ReaderSettings("raw")
 
@@ -528,6 +528,8 @@ def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> n
     step = max(1, ENCODE_BLOCK_TEXELS // max(width, 1))
     if integer:
         out = np.empty(pixels.shape, np.uint8 if encoding.max_code == 255 else np.uint16)
+    elif kind == "normal":  # encoded below: never into the caller's array
+        out = np.empty(pixels.shape, np.float32)
     else:
         out = np.ascontiguousarray(pixels, dtype=np.float32)
     bad = 0
@@ -539,6 +541,8 @@ def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> n
             bad += int((~finite).sum())
             continue
         if not integer:
+            if kind == "normal":
+                out[first : first + step] = block * np.float32(0.5) + np.float32(0.5)
             peak = max(peak, float(np.abs(block).max(initial=0.0)))
             continue
         if kind == "color":
@@ -646,9 +650,10 @@ def write_texture(
           (author ``sourceColorSpace = "sRGB"``). EXR: stored linear, tagged
           ``lin_rec709_scene`` (author ``"raw"``).
         * ``kind="data"``: stored as given, tagged ``Raw``.
-        * ``kind="normal"``: (H, W, 3) unit vectors in [-1, 1] (tangent space, +Y). PNG stores
-          ``n * 0.5 + 0.5`` (read back with scale 2, bias -1, :func:`reader_settings`); EXR
-          stores the vectors as they are.
+        * ``kind="normal"``: (H, W, 3) unit vectors in [-1, 1] (tangent space, +Y). PNG and
+          EXR both store ``n * 0.5 + 0.5`` (read back with scale 2, bias -1,
+          :func:`reader_settings`): Blender 4.5's USD importer ignores ``scale``/``bias`` and
+          decodes normal maps from 0..1 itself, and MaterialX ``normalmap`` takes 0..1 too.
 
         Integer formats clamp to [0, 1] and round to the nearest code. Alpha is never encoded.
     kind : {"color", "data", "normal"}

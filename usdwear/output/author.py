@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
@@ -83,34 +83,93 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
 def author_material(
     stage: Usd.Stage, material_path: str, uv_set: str, textures: dict, meta: dict, exr: bool
 ) -> UsdShade.Material:
-    """One wear material: a UsdPreviewSurface reading the four textures (``./`` paths)
-    through a ``UsdPrimvarReader_float2`` of ``uv_set``, wired by :data:`contract.WIRING`."""
+    """One wear material with two contexts reading the same four (three) texture files
+    (``./`` paths) through ``uv_set``: a UsdPreviewSurface (``outputs:surface``, wired by
+    :data:`contract.WIRING`) and a MaterialX OpenPBR network (``outputs:mtlx:surface``, wired
+    by :data:`contract.MTLX_WIRING`)."""
     material = UsdShade.Material.Define(stage, material_path)
     material.GetPrim().SetCustomDataByKey(contract.PROVENANCE_KEY, meta)
-    surface = UsdShade.Shader.Define(stage, f"{material_path}/{contract.SURFACE_SHADER}")
+    _author_preview_network(stage, material, uv_set, textures, exr)
+    _author_mtlx_network(stage, material, uv_set, textures, exr)
+    return material
+
+
+def _author_preview_network(
+    stage: Usd.Stage, material: UsdShade.Material, uv_set: str, textures: dict, exr: bool
+) -> None:
+    material_path = material.GetPath()
+    surface = UsdShade.Shader.Define(stage, material_path.AppendChild(contract.SURFACE_SHADER))
     surface.CreateIdAttr("UsdPreviewSurface")
     surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     surface.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(0)
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    reader = UsdShade.Shader.Define(stage, f"{material_path}/{contract.TEXCOORD_READER}")
+    reader = UsdShade.Shader.Define(stage, material_path.AppendChild(contract.TEXCOORD_READER))
     reader.CreateIdAttr("UsdPrimvarReader_float2")
     reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_set)
     reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
     for channel, wiring in contract.WIRING.items():
-        tex = UsdShade.Shader.Define(stage, f"{material_path}/{wiring.shader}")
+        tex = UsdShade.Shader.Define(stage, material_path.AppendChild(wiring.shader))
         tex.CreateIdAttr("UsdUVTexture")
         tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(textures[channel]))
         space = wiring.color_space_exr if exr else wiring.color_space_png
         tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(space)
         tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(contract.WRAP)
         tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set(contract.WRAP)
+        tex.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*wiring.fallback))
         tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
-        if channel == "normal" and not exr:
-            tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_PNG_SCALE)
-            tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_PNG_BIAS)
+        if channel == "normal":  # PNG and EXR alike store n * 0.5 + 0.5
+            tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_SCALE)
+            tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(contract.NORMAL_BIAS)
         out = tex.CreateOutput(wiring.output, wiring.output_type)
         surface.CreateInput(wiring.surface_input, wiring.input_type).ConnectToSource(out)
-    return material
+
+
+def _author_mtlx_network(
+    stage: Usd.Stage, material: UsdShade.Material, uv_set: str, textures: dict, exr: bool
+) -> None:
+    """The MaterialX context as UsdMtlx would read it from a document: one USD shader per
+    node, ``info:id`` = its nodedef, inputs named and typed as the nodedef declares them."""
+    material_path = material.GetPath()
+    output = contract.MTLX_OUTPUT
+    surface = _mtlx_shader(stage, material_path, contract.MTLX_SURFACE)
+    for name, (value_type, value) in contract.MTLX_SURFACE_CONSTANTS.items():
+        surface.CreateInput(name, value_type).Set(value)
+    surface_out = surface.CreateOutput(output, Sdf.ValueTypeNames.Token)
+    material.CreateSurfaceOutput(contract.MTLX_CONTEXT).ConnectToSource(surface_out)
+    reader = _mtlx_shader(stage, material_path, contract.MTLX_TEXCOORD_READER)
+    reader.CreateInput(contract.MTLX_TEXCOORD_INPUT, Sdf.ValueTypeNames.String).Set(uv_set)
+    reader_out = reader.CreateOutput(output, Sdf.ValueTypeNames.Float2)
+    for channel, wiring in contract.MTLX_WIRING.items():
+        image = UsdShade.Shader.Define(stage, material_path.AppendChild(wiring.shader))
+        image.CreateIdAttr(wiring.node_id)
+        file_input = image.CreateInput("file", Sdf.ValueTypeNames.Asset)
+        file_input.Set(Sdf.AssetPath(textures[channel]))
+        space = wiring.color_space_exr if exr else wiring.color_space_png
+        if space:
+            file_input.GetAttr().SetColorSpace(space)
+        default = contract.mtlx_default(channel)
+        image.CreateInput(contract.MTLX_IMAGE_DEFAULT, wiring.value_type).Set(
+            default if isinstance(default, float) else Gf.Vec3f(*default)
+        )
+        for address in contract.MTLX_ADDRESS_INPUTS:
+            image.CreateInput(address, Sdf.ValueTypeNames.String).Set(contract.MTLX_ADDRESS_MODE)
+        image.CreateInput(contract.MTLX_IMAGE_TEXCOORD, Sdf.ValueTypeNames.Float2).ConnectToSource(
+            reader_out
+        )
+        image_out = image.CreateOutput(output, wiring.value_type)
+        if channel == "normal":
+            normal_map = _mtlx_shader(stage, material_path, contract.MTLX_NORMAL_MAP)
+            normal_map.CreateInput(
+                contract.MTLX_NORMAL_MAP_INPUT, wiring.value_type
+            ).ConnectToSource(image_out)
+            image_out = normal_map.CreateOutput(output, wiring.value_type)
+        surface.CreateInput(wiring.surface_input, wiring.value_type).ConnectToSource(image_out)
+
+
+def _mtlx_shader(stage: Usd.Stage, material_path: Sdf.Path, node: contract.MtlxNode):
+    shader = UsdShade.Shader.Define(stage, material_path.AppendChild(node.shader))
+    shader.CreateIdAttr(node.node_id)
+    return shader
 
 
 def source_sublayer_path(source: Path, overlay: Path) -> str:

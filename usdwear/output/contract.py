@@ -2,9 +2,11 @@
 
 Everything a reader of the output needs to know about its shape lives here — where the
 overlay and its textures go, how materials, collections and texture files are named, which
-``customData`` keys hold the provenance, and how the four texture channels are wired into a
-UsdPreviewSurface. :mod:`usdwear.output.author` writes by it, :mod:`usdwear.validate` checks
-by it; neither spells a name of its own. See ``docs/output_contract.md``.
+``customData`` keys hold the provenance, how the four texture channels are wired into a
+UsdPreviewSurface (the universal ``outputs:surface``) and how the same files are wired into a
+MaterialX OpenPBR network (``outputs:mtlx:surface``). :mod:`usdwear.output.author` writes by
+it, :mod:`usdwear.validate` checks by it; neither spells a name of its own.
+See ``docs/output_contract.md``.
 """
 
 from __future__ import annotations
@@ -42,6 +44,12 @@ TEXTURE_CHANNELS = {
     "normal": ("normal", 16),
     "occlusion": ("data", 8),
 }
+#: channel -> EXR pixel type (``--format exr``): half, but float for normals, whose 16-bit PNG
+#: precision half's 11 bits in [0.5, 1) would not keep (they store n * 0.5 + 0.5, as PNG does)
+EXR_BIT_DEPTHS = {
+    channel: "float" if kind == "normal" else "half"
+    for channel, (kind, _bits) in TEXTURE_CHANNELS.items()
+}
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
 #: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
@@ -65,21 +73,112 @@ class Wiring(NamedTuple):
     #: ``sourceColorSpace`` for PNG (sRGB-encoded colour) and for EXR (linear)
     color_space_png: str
     color_space_exr: str
+    #: ``inputs:fallback``: what the channel means where its file is missing, as a texel of the
+    #: file reads before scale/bias (so the normal's is the encoded flat normal)
+    fallback: tuple[float, float, float, float]
 
 
 _T = Sdf.ValueTypeNames
+#: linear albedo the base colour falls back to (UsdPreviewSurface's own diffuseColor default)
+FALLBACK_ALBEDO = 0.18
 #: channel -> its wiring into the surface
 WIRING = {
-    "baseColor": Wiring("BaseColor", "diffuseColor", _T.Color3f, "rgb", _T.Float3, "sRGB", "raw"),
-    "roughness": Wiring("Roughness", "roughness", _T.Float, "r", _T.Float, "raw", "raw"),
-    "normal": Wiring("Normal", "normal", _T.Normal3f, "rgb", _T.Float3, "raw", "raw"),
-    "occlusion": Wiring("Occlusion", "occlusion", _T.Float, "r", _T.Float, "raw", "raw"),
-}
-#: 8/16-bit PNG normal maps store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
-NORMAL_PNG_SCALE = (2.0, 2.0, 2.0, 1.0)
-NORMAL_PNG_BIAS = (-1.0, -1.0, -1.0, 0.0)
+    "baseColor": Wiring(
+        "BaseColor", "diffuseColor", _T.Color3f, "rgb", _T.Float3, "sRGB", "raw",
+        (FALLBACK_ALBEDO, FALLBACK_ALBEDO, FALLBACK_ALBEDO, 1.0),
+    ),
+    "roughness": Wiring(
+        "Roughness", "roughness", _T.Float, "r", _T.Float, "raw", "raw", (0.5, 0.5, 0.5, 1.0)
+    ),
+    "normal": Wiring(
+        "Normal", "normal", _T.Normal3f, "rgb", _T.Float3, "raw", "raw", (0.5, 0.5, 1.0, 1.0)
+    ),
+    "occlusion": Wiring(
+        "Occlusion", "occlusion", _T.Float, "r", _T.Float, "raw", "raw", (1.0, 1.0, 1.0, 1.0)
+    ),
+}  # fmt: skip
+#: normal maps, PNG and EXR alike, store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
+#: (Blender 4.5's importer ignores scale/bias and decodes 0..1 itself, so EXR is stored so too)
+NORMAL_SCALE = (2.0, 2.0, 2.0, 1.0)
+NORMAL_BIAS = (-1.0, -1.0, -1.0, 0.0)
 #: wrap mode of every wear texture (authored explicitly: the defaults differ between readers)
 WRAP = "clamp"
+
+# --- the MaterialX context ---------------------------------------------------------------------
+#: render context of the MaterialX network: the material's ``outputs:mtlx:surface``
+MTLX_CONTEXT = "mtlx"
+
+
+class MtlxNode(NamedTuple):
+    """A MaterialX node authored as a USD shader (UsdMtlx's convention: ``info:id`` = nodedef)."""
+
+    shader: str  # prim name inside the material
+    node_id: str  # MaterialX 1.39 nodedef name
+
+
+#: every MaterialX node's (single) output, as UsdMtlx names it
+MTLX_OUTPUT = "out"
+#: the surface: ``outputs:mtlx:surface`` <- OpenPbrSurface.outputs:out (a token, surfaceshader)
+MTLX_SURFACE = MtlxNode("OpenPbrSurface", "ND_open_pbr_surface_surfaceshader")
+#: the UV reader: ``string inputs:geomprop`` = the same UV set as the preview's TexCoordReader
+MTLX_TEXCOORD_READER = MtlxNode("MtlxTexCoord", "ND_geompropvalue_vector2")
+MTLX_TEXCOORD_INPUT = "geomprop"
+#: tangent-space normal: ``inputs:in`` takes the stored 0..1 value (it decodes ``in * 2 - 1``)
+MTLX_NORMAL_MAP = MtlxNode("MtlxNormalMap", "ND_normalmap_float")
+MTLX_NORMAL_MAP_INPUT = "in"
+#: every image node's ``texcoord`` input and its address modes (clamp, as the preview's wrap)
+MTLX_IMAGE_TEXCOORD = "texcoord"
+MTLX_ADDRESS_INPUTS = ("uaddressmode", "vaddressmode")
+MTLX_ADDRESS_MODE = "clamp"
+#: the image node input MaterialX reads where the file is missing (the channel's fallback)
+MTLX_IMAGE_DEFAULT = "default"
+
+
+class MtlxWiring(NamedTuple):
+    """How one texture channel reaches the OpenPBR surface: the *same file* as the preview's
+    :data:`WIRING` shader of that channel, through an ``ND_image_*`` node."""
+
+    shader: str  # ND_image_* prim name inside the material
+    node_id: str
+    value_type: Sdf.ValueTypeName  # the image node's output (and ``default``) type
+    surface_input: str  # OpenPBR input (the normal's goes through MTLX_NORMAL_MAP)
+    #: ``colorSpace`` metadata on ``inputs:file`` (PNG, EXR); "" = data, never colour-managed
+    color_space_png: str
+    color_space_exr: str
+
+
+#: channel -> its wiring into OpenPBR. Occlusion has no OpenPBR input (a path tracer traces
+#: its own; multiplying it into base_color would darken crevices twice): preview only
+MTLX_WIRING = {
+    "baseColor": MtlxWiring(
+        "MtlxBaseColor", "ND_image_color3", _T.Color3f, "base_color", "srgb_texture", "lin_rec709"
+    ),
+    "roughness": MtlxWiring(
+        "MtlxRoughness", "ND_image_float", _T.Float, "specular_roughness", "", ""
+    ),
+    "normal": MtlxWiring("MtlxNormal", "ND_image_vector3", _T.Float3, "geometry_normal", "", ""),
+}
+#: OpenPBR inputs authored as constants (UsdPreviewSurface says metallic = 0 likewise)
+MTLX_SURFACE_CONSTANTS = {"base_metalness": (_T.Float, 0.0)}
+#: every nodedef a wear material's MaterialX context uses
+MTLX_NODE_IDS = frozenset(
+    {
+        MTLX_SURFACE.node_id,
+        MTLX_TEXCOORD_READER.node_id,
+        MTLX_NORMAL_MAP.node_id,
+        *(wiring.node_id for wiring in MTLX_WIRING.values()),
+    }
+)
+
+
+def mtlx_default(channel: str):
+    """The ``inputs:default`` of a channel's image node: its :data:`WIRING` fallback in the
+    node's own type (a float, or the first three components)."""
+    fallback = WIRING[channel].fallback
+    if MTLX_WIRING[channel].value_type == _T.Float:
+        return fallback[0]
+    return tuple(fallback[:3])
+
 
 # --- names -------------------------------------------------------------------------------------
 _UNSAFE = re.compile(r"[^A-Za-z0-9_]")

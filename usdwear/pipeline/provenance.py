@@ -85,8 +85,10 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         # in the bake key too, but kept apart so validate can tell it from a geometry change
         "bake_code": code_digest(BAKE_CODE),
         "look": task.look.digest(),
-        # what each texture is encoded as (kind, PNG bit depth): values, not code
-        "channels": {c: list(v) for c, v in contract.TEXTURE_CHANNELS.items()},
+        # what each texture is encoded as (kind, PNG bit depth, EXR pixel type): values, not code
+        "channels": {
+            c: [*v, contract.EXR_BIT_DEPTHS[c]] for c, v in contract.TEXTURE_CHANNELS.items()
+        },
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture
         "settings": settings,
