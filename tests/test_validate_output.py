@@ -61,13 +61,19 @@ assert PREVIEW_BOUND_SOURCE != SOURCE
 
 STORIES = ("busy", "quiet")
 CHANNELS = {
-    # shader: (file suffix, texture kind, PreviewSurface input, output, colour space)
-    "BaseColor": ("baseColor", "color", "diffuseColor", "rgb", "sRGB"),
-    "Roughness": ("roughness", "data", "roughness", "r", "raw"),
-    "Normal": ("normal", "normal", "normal", "rgb", "raw"),
-    "Occlusion": ("occlusion", "data", "occlusion", "r", "raw"),
+    # shader: (file suffix, texture kind, PreviewSurface input, output, colour space, fallback)
+    "BaseColor": ("baseColor", "color", "diffuseColor", "rgb", "sRGB", (0.18, 0.18, 0.18, 1)),
+    "Roughness": ("roughness", "data", "roughness", "r", "raw", (0.5, 0.5, 0.5, 1)),
+    "Normal": ("normal", "normal", "normal", "rgb", "raw", (0.5, 0.5, 1, 1)),
+    "Occlusion": ("occlusion", "data", "occlusion", "r", "raw", (1, 1, 1, 1)),
 }
 _TYPES = {"rgb": Sdf.ValueTypeNames.Float3, "r": Sdf.ValueTypeNames.Float}
+MTLX_IMAGES = {
+    # image node: (preview shader whose file it reads, nodedef, type, OpenPBR input, colorSpace)
+    "MtlxBaseColor": ("BaseColor", "ND_image_color3", "color3f", "base_color", "srgb_texture"),
+    "MtlxRoughness": ("Roughness", "ND_image_float", "float", "specular_roughness", ""),
+    "MtlxNormal": ("Normal", "ND_image_vector3", "float3", "geometry_normal", ""),
+}
 
 
 def _write_textures(folder: Path, story: str) -> dict[str, str]:
@@ -102,7 +108,7 @@ def _author_material(stage, path: str, files: dict[str, str], defect: str, story
     )
     reader.CreateInput("varname", varname_type).Set("st")
     result = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-    for name, (_suffix, kind, target, output, space) in CHANNELS.items():
+    for name, (_suffix, kind, target, output, space, fallback) in CHANNELS.items():
         texture = UsdShade.Shader.Define(stage, f"{path}/{name}")
         texture.CreateIdAttr("UsdUVTexture")
         texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(files[name]))
@@ -115,6 +121,8 @@ def _author_material(stage, path: str, files: dict[str, str], defect: str, story
         texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(wrap)
         texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("clamp")
         texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(result)
+        if not (defect == "no_fallback" and name == "Occlusion"):
+            texture.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(fallback)
         if kind == "normal" and defect != "normal_no_scale_bias":
             texture.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set((2.0, 2.0, 2.0, 1.0))
             texture.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set((-1.0, -1.0, -1.0, 0.0))
@@ -123,7 +131,43 @@ def _author_material(stage, path: str, files: dict[str, str], defect: str, story
         if target == "diffuseColor":
             input_type = Sdf.ValueTypeNames.Color3f
         surface.CreateInput(target, input_type).ConnectToSource(out)
+    if defect != "no_mtlx":
+        _author_mtlx(stage, material, files, defect)
     return material
+
+
+def _author_mtlx(stage, material, files: dict[str, str], defect: str) -> None:
+    """The MaterialX context as docs/output_contract.md spells it, by hand."""
+    path = material.GetPath()
+    types = Sdf.ValueTypeNames
+    surface = UsdShade.Shader.Define(stage, path.AppendChild("OpenPbrSurface"))
+    surface_id = "ND_standard_surface_surfaceshader" if defect == "mtlx_wrong_id" else None
+    surface.CreateIdAttr(surface_id or "ND_open_pbr_surface_surfaceshader")
+    surface.CreateInput("base_metalness", types.Float).Set(0.0)
+    material.CreateSurfaceOutput("mtlx").ConnectToSource(surface.CreateOutput("out", types.Token))
+    reader = UsdShade.Shader.Define(stage, path.AppendChild("MtlxTexCoord"))
+    reader.CreateIdAttr("ND_geompropvalue_vector2")
+    reader.CreateInput("geomprop", types.String).Set("uv" if defect == "mtlx_other_uv" else "st")
+    reader_out = reader.CreateOutput("out", types.Float2)
+    for name, (preview, node_id, type_name, target, space) in MTLX_IMAGES.items():
+        value_type = Sdf.ValueTypeNames.Find(type_name)
+        image = UsdShade.Shader.Define(stage, path.AppendChild(name))
+        image.CreateIdAttr(node_id)
+        read = "Occlusion" if defect == "mtlx_other_file" and preview == "Roughness" else preview
+        file_input = image.CreateInput("file", types.Asset)
+        file_input.Set(Sdf.AssetPath(files[read]))
+        if space:
+            file_input.GetAttr().SetColorSpace(space)
+        image.CreateInput("uaddressmode", types.String).Set("clamp")
+        image.CreateInput("vaddressmode", types.String).Set("clamp")
+        image.CreateInput("texcoord", types.Float2).ConnectToSource(reader_out)
+        out = image.CreateOutput("out", value_type)
+        if name == "MtlxNormal":
+            normal_map = UsdShade.Shader.Define(stage, path.AppendChild("MtlxNormalMap"))
+            normal_map.CreateIdAttr("ND_normalmap_float")
+            normal_map.CreateInput("in", value_type).ConnectToSource(out)
+            out = normal_map.CreateOutput("out", value_type)
+        surface.CreateInput(target, value_type).ConnectToSource(out)
 
 
 def write_overlay(folder: Path, *, defect: str = "") -> Path:
@@ -225,6 +269,11 @@ def test_hand_authored_overlay_passes_every_validator(tmp_path):
         ("base_color_raw", "WearMaterialColorSpace"),
         ("normal_srgb", "WearMaterialColorSpace"),
         ("normal_no_scale_bias", "WearNormalMapEncoding"),
+        ("no_fallback", "WearOutputIncomplete"),
+        ("mtlx_wrong_id", "WearOutputIncomplete"),
+        ("mtlx_other_uv", "WearOutputIncomplete"),
+        ("no_mtlx", "WearOutputContextsDiffer"),
+        ("mtlx_other_file", "WearOutputContextsDiffer"),
     ],
 )
 def test_each_output_defect_reports_its_code(tmp_path, defect, code):

@@ -114,9 +114,14 @@ def _check_output_missing(facts: StageFacts):
                     "usdwear process again",
                 )
                 continue
-            for wiring in contract.WIRING.values():
-                shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(wiring.shader)))
-                value = shader.GetInput("file").Get() if shader else None
+            shaders = [
+                w.shader for w in (*contract.WIRING.values(), *contract.MTLX_WIRING.values())
+            ]
+            for name in shaders:
+                shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
+                value = (
+                    shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
+                )
                 if value is None:
                     continue  # an incomplete network, reported as WearOutputIncomplete
                 if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
@@ -187,6 +192,99 @@ def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
                 )
         if _connected_source(texture.GetInput("st")) != (reader_name, "result"):
             yield str(texture.GetPath()), f"inputs:st is not connected to {reader_name}.result"
+        fallback = texture.GetInput("fallback")
+        value = _rounded(fallback.Get()) if fallback else None
+        if value != _rounded(wiring.fallback):
+            yield (
+                str(texture.GetPath()),
+                f"inputs:fallback = {value}: must be {wiring.fallback} (what the channel means "
+                "where its file is missing)",
+            )
+    if _connected_source(material.GetSurfaceOutput(contract.MTLX_CONTEXT)) is not None:
+        varname = (
+            reader.GetInput("varname").Get() if reader and reader.GetInput("varname") else None
+        )
+        yield from _mtlx_network_problems(material, varname)
+
+
+def _rounded(value) -> tuple | None:
+    return tuple(round(float(v), 6) for v in value) if value is not None else None
+
+
+def _mtlx_shader(material: UsdShade.Material, node: contract.MtlxNode):
+    """(the shader of ``node`` in ``material``, or None; problem if it is missing or wrong)."""
+    shader = UsdShade.Shader(material.GetPrim().GetStage().GetPrimAtPath(
+        material.GetPath().AppendChild(node.shader)
+    ))  # fmt: skip
+    if not shader or shader.GetIdAttr().Get() != node.node_id:
+        return None, (str(material.GetPath()), f"no {node.node_id} shader named {node.shader}")
+    return shader, None
+
+
+def _mtlx_network_problems(material: UsdShade.Material, varname) -> Iterator[tuple[str, str]]:
+    """(site, problem) of a MaterialX context that breaks the output contract (its files are
+    compared with the preview's by WearOutputContextsDiffer)."""
+    out = contract.MTLX_OUTPUT
+    surface, problem = _mtlx_shader(material, contract.MTLX_SURFACE)
+    if problem:
+        yield problem
+    elif _connected_source(material.GetSurfaceOutput(contract.MTLX_CONTEXT)) != (
+        contract.MTLX_SURFACE.shader,
+        out,
+    ):
+        yield (
+            str(material.GetPath()),
+            f"outputs:{contract.MTLX_CONTEXT}:surface is not connected to "
+            f"{contract.MTLX_SURFACE.shader}.outputs:{out}",
+        )
+    reader, problem = _mtlx_shader(material, contract.MTLX_TEXCOORD_READER)
+    if problem:
+        yield problem
+    else:
+        geomprop = reader.GetInput(contract.MTLX_TEXCOORD_INPUT)
+        value = geomprop.Get() if geomprop else None
+        if value != varname:
+            yield (
+                str(reader.GetPath()),
+                f"inputs:{contract.MTLX_TEXCOORD_INPUT} = {value!r}: must name the UV set the "
+                f"UsdPreviewSurface context reads ({varname!r})",
+            )
+    for channel, wiring in contract.MTLX_WIRING.items():
+        image, problem = _mtlx_shader(material, contract.MtlxNode(wiring.shader, wiring.node_id))
+        if problem:
+            yield problem
+            continue
+        source = (wiring.shader, out)
+        if channel == "normal":
+            normal_map, problem = _mtlx_shader(material, contract.MTLX_NORMAL_MAP)
+            if problem:
+                yield problem
+            elif _connected_source(normal_map.GetInput(contract.MTLX_NORMAL_MAP_INPUT)) != source:
+                yield (
+                    str(normal_map.GetPath()),
+                    f"inputs:{contract.MTLX_NORMAL_MAP_INPUT} is not connected to "
+                    f"{wiring.shader}.outputs:{out}",
+                )
+            source = (contract.MTLX_NORMAL_MAP.shader, out)
+        if surface and _connected_source(surface.GetInput(wiring.surface_input)) != source:
+            yield (
+                str(surface.GetPath()),
+                f"inputs:{wiring.surface_input} is not connected to {source[0]}.outputs:{out}",
+            )
+        texcoord = image.GetInput(contract.MTLX_IMAGE_TEXCOORD)
+        if _connected_source(texcoord) != (contract.MTLX_TEXCOORD_READER.shader, out):
+            yield (
+                str(image.GetPath()),
+                f"inputs:{contract.MTLX_IMAGE_TEXCOORD} is not connected to "
+                f"{contract.MTLX_TEXCOORD_READER.shader}.outputs:{out}",
+            )
+        for address in contract.MTLX_ADDRESS_INPUTS:
+            value = image.GetInput(address).Get() if image.GetInput(address) else None
+            if value != contract.MTLX_ADDRESS_MODE:
+                yield (
+                    str(image.GetPath()),
+                    f"inputs:{address} = {value!r}: must be {contract.MTLX_ADDRESS_MODE!r}",
+                )
 
 
 def _purpose_name(purpose: str) -> str:
@@ -221,6 +319,106 @@ def _check_output_incomplete(facts: StageFacts):
                 "collection binding must exist for this purpose and be strongerThanDescendants "
                 "(run usdwear process again)",
             )
+
+
+# --------------------------------------------------------------------------------------------
+# WearOutputContextsDiffer
+
+#: how far upstream of a surface input a file is looked for (image <- normal map <- ...)
+_MAX_UPSTREAM = 4
+
+
+def _context_surface(material: UsdShade.Material, context: str) -> UsdShade.Shader | None:
+    """The shader the material's ``outputs[:<context>]:surface`` is connected to, or None."""
+    output = material.GetSurfaceOutput(context)
+    if not output or not output.HasConnectedSource():
+        return None
+    sources, _ = output.GetConnectedSources()
+    return UsdShade.Shader(sources[0].source.GetPrim()) if sources else None
+
+
+def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | None:
+    """(shader path, ``inputs:file`` value) of the first shader upstream of an input that reads
+    a file, following connections as a renderer does (through a normal map node), or None."""
+    current = shader_input
+    for _ in range(_MAX_UPSTREAM):
+        sources, _ = current.GetConnectedSources() if current else ([], [])
+        if not sources:
+            return None
+        shader = UsdShade.Shader(sources[0].source.GetPrim())
+        file_input = shader.GetInput("file")
+        if file_input and file_input.Get() is not None:
+            return str(shader.GetPath()), file_input.Get()
+        upstream = [i for i in shader.GetInputs() if i.HasConnectedSource()]
+        if len(upstream) != 1:
+            return None
+        current = upstream[0]
+    return None
+
+
+def _file_key(value: Sdf.AssetPath) -> str:
+    """What two contexts must agree on: the resolved file (the authored path if unresolved)."""
+    return os.path.normpath(value.resolvedPath) if value.resolvedPath else f"@{value.path}@"
+
+
+def _context_files(surface: UsdShade.Shader) -> dict[str, tuple[str, Sdf.AssetPath]]:
+    """surface input name -> (shader path, file) for every input of ``surface`` fed by a file."""
+    files = {}
+    for shader_input in surface.GetInputs():
+        found = _file_feeding(shader_input)
+        if found is not None:
+            files[shader_input.GetBaseName()] = found
+    return files
+
+
+def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
+    mtlx_output = f"outputs:{contract.MTLX_CONTEXT}:surface"
+    preview = _context_surface(material, "")
+    mtlx = _context_surface(material, contract.MTLX_CONTEXT)
+    for surface, output, other in ((preview, "outputs:surface", mtlx_output),
+                                   (mtlx, mtlx_output, "outputs:surface")):  # fmt: skip
+        if surface is None:
+            yield (
+                str(material.GetPath()),
+                f"{output} is not connected to a surface shader: renderers that read it do not "
+                f"see the wear textures {other} reads; run usdwear process again",
+            )
+    if preview is None or mtlx is None:
+        return
+    preview_files, mtlx_files = _context_files(preview), _context_files(mtlx)
+    wired = set()
+    for channel, wiring in contract.MTLX_WIRING.items():
+        want = preview_files.get(contract.WIRING[channel].surface_input)
+        have = mtlx_files.get(wiring.surface_input)
+        wired.add(wiring.surface_input)
+        if want is None:
+            continue  # an incomplete preview network, reported as WearOutputIncomplete
+        if have is None:
+            yield (
+                str(mtlx.GetPath()),
+                f"{channel}: inputs:{wiring.surface_input} reads no file, the UsdPreviewSurface "
+                f"context reads @{want[1].path}@ ({want[0]}); run usdwear process again",
+            )
+        elif _file_key(have[1]) != _file_key(want[1]):
+            yield (
+                have[0],
+                f"{channel}: the MaterialX context reads @{have[1].path}@ but the "
+                f"UsdPreviewSurface context reads @{want[1].path}@ ({want[0]}): renderers "
+                "would show different wear; run usdwear process again",
+            )
+    read_by_preview = {_file_key(value) for _site, value in preview_files.values()}
+    for name, (site, value) in sorted(mtlx_files.items()):
+        if name not in wired and _file_key(value) not in read_by_preview:
+            yield (
+                site,
+                f"inputs:{name} of the MaterialX surface reads @{value.path}@, a file the "
+                "UsdPreviewSurface context does not read; run usdwear process again",
+            )
+
+
+def _check_contexts_differ(facts: StageFacts):
+    for _root, _story, _mesh, material in generated_materials(facts):
+        yield from _contexts_problems(material)
 
 
 # --------------------------------------------------------------------------------------------
@@ -305,19 +503,33 @@ RULES = [
         ERROR,
         "Output of usdwear process is missing: an overlay without a wearStory variant set "
         "on a wear root, a story without its variant, a wear mesh without its material in "
-        "the selected story, or a texture file that does not resolve.",
+        "the selected story, or a texture file (of either render context) that does not "
+        "resolve.",
         _check_output_missing,
     ),
     Rule(
         "WearOutputIncomplete",
         ERROR,
         "Generated output breaks docs/output_contract.md: no 'none' variant or default "
-        "selection, a material network missing a shader, connection, clamp wrap mode or "
-        "string varname, missing provenance customData, or a wear mesh not bound to its "
+        "selection, a material network (UsdPreviewSurface or MaterialX) missing a shader, "
+        "node id, connection, clamp wrap mode, fallback or UV set name, missing provenance "
+        "customData, or a wear mesh not bound to its "
         "story material in the allPurpose, 'preview' or 'full' material purpose (a direct "
         "binding in the source wins, e.g. a preview-purpose one over an allPurpose "
         "collection binding).",
         _check_output_incomplete,
+    ),
+    Rule(
+        "WearOutputContextsDiffer",
+        ERROR,
+        "A generated material's two render contexts do not read the same textures: "
+        "outputs:surface (UsdPreviewSurface, what Storm and Blender's importer read) and "
+        "outputs:mtlx:surface (MaterialX OpenPBR, what MaterialX renderers read) must both be "
+        "connected, and base colour, roughness and normal must come from the same resolved "
+        "file in each (following connections, through the normal map node). Occlusion is read "
+        "by the UsdPreviewSurface context only. Otherwise a preview and a final render show "
+        "different wear.",
+        _check_contexts_differ,
     ),
     Rule(
         "WearOutputStale",

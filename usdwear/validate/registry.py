@@ -23,12 +23,14 @@ largest variant set, not the sum over roots.
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from pxr import Sdf, Tf, Usd, UsdUtils, UsdValidation
+from pxr import Sdf, Sdr, Tf, Usd, UsdShade, UsdUtils, UsdValidation
 
+from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
@@ -230,7 +232,34 @@ def _run_pass(
     for error in errors:
         if not error.HasNoError():
             found.extend(_from_error(error))
-    return found
+    return [f for f in found if not _unknowable_mtlx_id(facts.stage, f)]
+
+
+#: the built-in finding of a shader id Sdr does not know
+_MISSING_SHADER_ID = "usdShadeValidators:ShaderSdrCompliance.MissingShaderIdInRegistry"
+
+
+@functools.cache
+def _sdr_knows_materialx() -> bool:
+    """Whether this USD build's Sdr registry holds MaterialX nodes (usd-core ships no UsdMtlx
+    plugin, so its Sdr knows UsdPreviewSurface but no ``ND_*`` nodedef)."""
+    return "mtlx" in Sdr.Registry().GetAllShaderNodeSourceTypes()
+
+
+def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:
+    """True for ShaderSdrCompliance's "not found in sdrRegistry" on a MaterialX node of the
+    output contract, in a USD build without MaterialX: the id is not wrong, this USD cannot
+    know it (WearOutputIncomplete checks those ids against the contract instead)."""
+    if finding.code != _MISSING_SHADER_ID or _sdr_knows_materialx():
+        return False
+    path = Sdf.Path(finding.prim_path) if Sdf.Path.IsValidPathString(finding.prim_path) else None
+    prim = stage.GetPrimAtPath(path.GetPrimPath()) if path is not None else None
+    if not prim or not prim.IsA(UsdShade.Shader):
+        return False
+    if UsdShade.Shader(prim).GetIdAttr().Get() not in contract.MTLX_NODE_IDS:
+        return False
+    log.debug("%s: %s (no MaterialX in this USD's Sdr)", finding.prim_path, finding.code)
+    return True
 
 
 def _variant_passes(facts: StageFacts) -> list[list[tuple[Usd.Prim, str]]]:

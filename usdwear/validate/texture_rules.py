@@ -49,6 +49,7 @@ def _texture_shaders(facts: StageFacts):
 
 
 def _check_color_space(facts: StageFacts):
+    yield from _check_mtlx_color_space(facts)
     for shader, kind in _texture_shaders(facts):
         expected = _texture_expectations(facts, shader, kind)
         if expected is None:
@@ -61,6 +62,34 @@ def _check_color_space(facts: StageFacts):
                 f"inputs:sourceColorSpace = {value!r}: a {kind} texture stored like this file "
                 f"must say {expected.source_color_space!r} (an unset value means 'auto', read "
                 "differently by each renderer)",
+            )
+
+
+def _mtlx_images(facts: StageFacts):
+    """(image shader, wiring, stored pixel type) of each MaterialX image node with a file."""
+    for _root, _story, _mesh, material in generated_materials(facts):
+        for wiring in contract.MTLX_WIRING.values():
+            prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
+            shader = UsdShade.Shader(prim)
+            value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
+            if value is None or not value.resolvedPath:
+                continue
+            info = facts.image(value.resolvedPath)
+            if not isinstance(info, TextureError) and info.format in _BIT_DEPTHS:
+                yield shader, wiring, info.format
+
+
+def _check_mtlx_color_space(facts: StageFacts):
+    for shader, wiring, pixel_type in _mtlx_images(facts):
+        integer = pixel_type in ("uint8", "uint16")
+        expected = wiring.color_space_png if integer else wiring.color_space_exr
+        attr = shader.GetInput("file").GetAttr()
+        value = attr.GetColorSpace() if attr.HasColorSpace() else ""
+        if value != expected:
+            yield (
+                attr.GetPath(),
+                f"colorSpace = {value!r}: the MaterialX image node of a file stored like this "
+                f"must say {expected!r}" + ("" if expected else " (nothing: data)"),
             )
 
 
@@ -94,14 +123,16 @@ RULES = [
         ERROR,
         "A generated UsdUVTexture's sourceColorSpace does not match its file: 8/16-bit "
         "base colour must be 'sRGB', data maps, normals and EXR colour 'raw'. Unset means "
-        "'auto', which Storm and Blender read differently.",
+        "'auto', which Storm and Blender read differently. Likewise the colorSpace of a "
+        "MaterialX image node's file: 'srgb_texture' for 8/16-bit base colour, 'lin_rec709' "
+        "for EXR, none for data.",
         _check_color_space,
     ),
     Rule(
         "WearNormalMapEncoding",
         ERROR,
-        "A generated normal map's scale/bias does not decode its file: 8/16-bit PNG "
-        "normals need scale (2, 2, 2, 1) and bias (-1, -1, -1, 0), float EXR none.",
+        "A generated normal map's scale/bias does not decode its file: PNG and EXR normals "
+        "alike store n * 0.5 + 0.5 and need scale (2, 2, 2, 1) and bias (-1, -1, -1, 0).",
         _check_normal_encoding,
     ),
 ]
