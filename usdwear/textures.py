@@ -526,12 +526,8 @@ def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> n
     integer = encoding.max_code > 0
     height, width, channels = pixels.shape
     step = max(1, ENCODE_BLOCK_TEXELS // max(width, 1))
-    if integer:
-        out = np.empty(pixels.shape, np.uint8 if encoding.max_code == 255 else np.uint16)
-    elif kind == "normal":  # encoded below: never into the caller's array
-        out = np.empty(pixels.shape, np.float32)
-    else:
-        out = np.ascontiguousarray(pixels, dtype=np.float32)
+    # a buffer of its own: normals are encoded (the caller's array never is)
+    out = np.empty(pixels.shape, {255: np.uint8, 65535: np.uint16}.get(encoding.max_code, "f4"))
     bad = 0
     peak = 0.0
     for first in range(0, height, step):
@@ -540,17 +536,16 @@ def _encode(pixels: np.ndarray, kind: str, encoding: _Encoding, path: Path) -> n
         if not finite.all():
             bad += int((~finite).sum())
             continue
+        if kind == "normal":  # PNG and EXR alike
+            block = block * np.float32(0.5) + np.float32(0.5)
         if not integer:
-            if kind == "normal":
-                out[first : first + step] = block * np.float32(0.5) + np.float32(0.5)
             peak = max(peak, float(np.abs(block).max(initial=0.0)))
+            out[first : first + step] = block
             continue
         if kind == "color":
             colour_channels = 3 if channels >= 3 else 1
             stored = block.copy()
             stored[:, :, :colour_channels] = encode_srgb(block[:, :, :colour_channels])
-        elif kind == "normal":
-            stored = block * np.float32(0.5) + np.float32(0.5)
         else:
             stored = block.copy()
         np.clip(stored, 0.0, 1.0, out=stored)
@@ -651,9 +646,8 @@ def write_texture(
           ``lin_rec709_scene`` (author ``"raw"``).
         * ``kind="data"``: stored as given, tagged ``Raw``.
         * ``kind="normal"``: (H, W, 3) unit vectors in [-1, 1] (tangent space, +Y). PNG and
-          EXR both store ``n * 0.5 + 0.5`` (read back with scale 2, bias -1,
-          :func:`reader_settings`): Blender 4.5's USD importer ignores ``scale``/``bias`` and
-          decodes normal maps from 0..1 itself, and MaterialX ``normalmap`` takes 0..1 too.
+          EXR store ``n * 0.5 + 0.5`` (scale 2, bias -1, :func:`reader_settings`), as Blender
+          4.5's importer (which ignores scale/bias) and MaterialX ``normalmap`` read them.
 
         Integer formats clamp to [0, 1] and round to the nearest code. Alpha is never encoded.
     kind : {"color", "data", "normal"}
