@@ -15,6 +15,7 @@ from usdwear.errors import UsageError, UsdwearError
 from usdwear.output import folder as output_folder
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline import run as pipeline_run
+from usdwear.validate.registry import unknowable_mtlx_error
 
 FAST = dict(ao_rays=4)
 
@@ -39,6 +40,12 @@ def _builtin_validators():
         for v in registry.GetOrLoadAllValidators()
         if not v.GetMetadata().name.startswith("usdwear")
     ]
+
+
+def _builtin_errors(context, stage) -> list:
+    """Errors of the built-in validators, but for the MaterialX node ids of the output that a
+    USD without UsdMtlx (usd-core) cannot know (docs/output_contract.md)."""
+    return [e for e in context.Validate(stage) if not unknowable_mtlx_error(stage, e)]
 
 
 @pytest.fixture
@@ -125,7 +132,7 @@ def test_overlay_copies_metadata_and_passes_builtin_validators(tmp_path):
     variants = stage.GetPrimAtPath("/Asset").GetVariantSet("wearStory")
     for story in variants.GetVariantNames():
         variants.SetVariantSelection(story)
-        errors = context.Validate(stage)
+        errors = _builtin_errors(context, stage)
         assert not errors, (story, [e.GetMessage() for e in errors])
 
 
@@ -517,7 +524,7 @@ def test_sample_stage_end_to_end(name, tmp_path):
                 for shader in ("BaseColor", "Roughness", "Normal", "Occlusion"):
                     file_value = material.GetPrim().GetChild(shader).GetAttribute("inputs:file")
                     assert file_value.Get().resolvedPath
-            errors = context.Validate(stage)
+            errors = _builtin_errors(context, stage)
             assert not errors, (story, [e.GetMessage() for e in errors])
     report = validate_file(source, strict=True)
     # the one thing to report: this quick test run overrode the stage's resolution and rays

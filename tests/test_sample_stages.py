@@ -16,6 +16,7 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
 
 import usdwear  # noqa: F401  (registers the wear schemas)
+from usdwear.validate.registry import unknowable_mtlx_error
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_stages"
 #: scene -> (upAxis, metersPerUnit, stories)
@@ -401,6 +402,8 @@ def validation_context():
 def test_builtin_validators_find_nothing(scene, validation_context):
     _, stage = scene
     issues = validation_context.Validate(stage)
+    # but for the output's MaterialX node ids, which usd-core (no UsdMtlx) cannot know
+    issues = [e for e in issues if not unknowable_mtlx_error(stage, e)]
     assert [(e.GetName(), e.GetMessage()) for e in issues] == []
 
 

@@ -246,6 +246,14 @@ def _sdr_knows_materialx() -> bool:
     return "mtlx" in Sdr.Registry().GetAllShaderNodeSourceTypes()
 
 
+def unknowable_mtlx_error(stage: Usd.Stage, error: UsdValidation.ValidationError) -> bool:
+    """True for a built-in validator's error that only says this USD build cannot know a
+    MaterialX node id of usdwear's output (see :func:`_unknowable_mtlx_id`), for callers that
+    run ``UsdValidation`` themselves on process output."""
+    findings = _from_error(error)
+    return bool(findings) and all(_unknowable_mtlx_id(stage, f) for f in findings)
+
+
 def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:
     """True for ShaderSdrCompliance's "not found in sdrRegistry" on a MaterialX node of the
     output contract, in a USD build without MaterialX: the id is not wrong, this USD cannot
