@@ -23,6 +23,8 @@ FLOORS = {
     "threads": 0,
     "code_version": 0,
     "look": 1,
+    #: reading resolved assets through Ar (usage maps, look files)
+    "assets": 1,
     "kernels": 1,
     "geometry": 1,
     "raytrace": 1,

@@ -75,6 +75,10 @@ class UsageMapError(UsdwearError):
     """A usage map is missing, unreadable or of an unsupported kind."""
 
 
+class AssetError(UsdwearError):
+    """An asset (a file, a file inside a package, a resolver's asset) cannot be read."""
+
+
 class TextureError(UsdwearError):
     """An image could not be read or written."""
 

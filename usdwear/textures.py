@@ -26,7 +26,6 @@ import functools
 import hashlib
 import logging
 import os
-import stat
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -37,6 +36,7 @@ import OpenImageIO as oiio
 import PyOpenColorIO as OCIO
 from OpenImageIO import ImageBufAlgo
 
+from usdwear.assets import asset_problem
 from usdwear.errors import SettingError, TextureError, UsageMapError
 
 _LOG = logging.getLogger(__name__)
@@ -87,12 +87,6 @@ MAX_USAGE_MAP_SIZE = 16384
 MAX_IMAGE_FILE_BYTES = 4 << 30
 #: texels decoded per band (a few MB of float temporaries)
 READ_BLOCK_TEXELS = 1 << 20
-
-#: what a path that is not a regular file is, by the type letter of ``stat.filemode``
-_FILE_KINDS = dict(
-    d="a directory", p="a FIFO", c="a character device", b="a block device", s="a socket"
-)
-
 
 @dataclass(frozen=True)
 class _Encoding:
@@ -234,25 +228,12 @@ def _one_line(message: str) -> str:
     return "; ".join(dict.fromkeys(parts))
 
 
-def _kind_problem(info: os.stat_result) -> str | None:
-    if not stat.S_ISREG(info.st_mode):
-        return f"not a regular file ({_FILE_KINDS.get(stat.filemode(info.st_mode)[0], 'unknown')})"
-    if info.st_size > MAX_IMAGE_FILE_BYTES:
-        return f"{info.st_size} bytes, more than the {MAX_IMAGE_FILE_BYTES} read at most"
-    return None if info.st_size else "file is empty"
-
-
 def file_problem(path: str | os.PathLike) -> str | None:
     """Why ``path`` cannot be read as an image (``"file not found"``, ``"not a regular file (a
     FIFO)"``, ...), or None: it must be a non-empty regular file (a final symlink is followed)
-    of at most :data:`MAX_IMAGE_FILE_BYTES`. Checked with ``os.stat`` before anything opens it:
-    opening a FIFO blocks until a writer comes, and ``/dev/zero`` never ends."""
-    try:
-        return _kind_problem(os.stat(path))
-    except FileNotFoundError:
-        return "file not found"
-    except OSError as error:
-        return f"cannot look at the file ({error.strerror or error})"
+    of at most :data:`MAX_IMAGE_FILE_BYTES` (:func:`usdwear.assets.asset_problem`, which checks
+    with ``os.stat`` before anything opens it: a FIFO blocks, ``/dev/zero`` never ends)."""
+    return asset_problem(os.path.abspath(path), max_bytes=MAX_IMAGE_FILE_BYTES)
 
 
 def file_digest(path: str | os.PathLike) -> str:
@@ -283,13 +264,14 @@ def _open_image(path: Path) -> tuple[oiio.ImageInput, oiio.ImageSpec]:
     return image_input, spec
 
 
-def image_info(path: str | os.PathLike) -> ImageInfo:
+def image_info(path: str | os.PathLike, *, shown: str | None = None) -> ImageInfo:
     """Read only the header of an image (fast: no pixels are decoded); TextureError if the
-    file is missing, not a regular file (:func:`file_problem`), empty or not an image."""
+    file is missing, not a regular file (:func:`file_problem`), empty or not an image.
+    ``shown``: the name messages give the file (an asset path; ``path`` a local copy)."""
     try:
         image_input, spec = _open_image(Path(path))
     except TextureError as error:
-        raise TextureError(f"{path}: {error}") from None
+        raise TextureError(f"{shown or path}: {error}") from None
     image_input.close()
     colour_space = spec.get_string_attribute("oiio:ColorSpace", "")
     return ImageInfo(
@@ -376,6 +358,7 @@ def read_usage_map(
     resolution: int,
     prim_path: str | None = None,
     attribute: str | None = None,
+    shown: str | None = None,
 ) -> np.ndarray:
     """Read a painted usage map (white = heavily used) as an N x N array.
 
@@ -397,8 +380,9 @@ def read_usage_map(
         Image file (a regular file, or a symlink to one).
     resolution : int
         ``N``, width and height of the result.
-    prim_path, attribute : str, optional
-        Where the map was authored, for error messages (``</Garage/Stairs> wear:usageMap``).
+    prim_path, attribute, shown : str, optional
+        Where the map was authored and the asset path it resolved to (``path`` may be a
+        local copy of an asset read through Ar), for messages.
 
     Returns
     -------
@@ -423,12 +407,12 @@ def read_usage_map(
             prim_path or "", "wear:resolution", resolution, "must be an integer >= 1"
         )
     path = Path(path)
-
+    shown = shown or path
     where = f"<{prim_path}> " if prim_path else ""
     where += f"{attribute} = " if attribute else "usage map "
 
     def error(problem: str, fix: str = "re-export it as an 8/16-bit PNG or an EXR"):
-        return UsageMapError(f"{where}@{path}@: {problem}; {fix}")
+        return UsageMapError(f"{where}@{shown}@: {problem}; {fix}")
 
     try:
         image_input, spec = _open_image(path)
@@ -457,7 +441,7 @@ def read_usage_map(
     if bad:
         raise error(f"{bad} NaN or infinite values", "re-export it with finite values in [0, 1]")
     if low < 0.0 or high > 1.0:
-        _LOG.warning("%s@%s@: usage values in [%g, %g] clamped to [0, 1]", where, path, low, high)
+        _LOG.warning("%s@%s@: usage values in [%g, %g] clamped to [0, 1]", where, shown, low, high)
     return usage
 
 

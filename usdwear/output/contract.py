@@ -109,9 +109,11 @@ def mesh_ids(root_path, mesh_paths: Iterable) -> dict[str, str]:
 
 
 def default_overlay_path(source: Path) -> Path:
-    """``shot.usda`` -> ``shot.wear.usda`` beside it."""
+    """``shot.usda`` -> ``shot.wear.usda`` beside it; a package ``shot.usdz`` (which USD
+    cannot write) -> ``shot.wear.usda``, sublayering the package."""
     source = Path(source)
-    return source.with_name(source.stem + ".wear" + source.suffix)
+    suffix = source.suffix if source.suffix.lower() in LAYER_SUFFIXES else ".usda"
+    return source.with_name(source.stem + ".wear" + suffix)
 
 
 def texture_folder_name(overlay: Path) -> str:

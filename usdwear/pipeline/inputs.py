@@ -2,17 +2,30 @@
 
 Kept apart from :mod:`.derive` (which touches no file) and from :mod:`.run` (orchestration):
 this is derivation input, so its code enters the inputs record's code digest.
+
+The map is read through Ar (:func:`usdwear.assets.read_asset`: a file, a file inside a
+``.usdz``, a custom resolver's asset) and decoded from those bytes, the same bytes its digest
+in the inputs record is of.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+from pathlib import PurePosixPath
 
 import numpy as np
 
-from usdwear.errors import UsageMapError
+from usdwear.assets import is_missing, local_file, read_asset
+from usdwear.errors import AssetError, UsageMapError
 from usdwear.pipeline.tasks import MeshTask
-from usdwear.textures import read_usage_map
+from usdwear.textures import MAX_IMAGE_FILE_BYTES, read_usage_map
+
+
+def _fix(problem: str) -> str:
+    if is_missing(problem):
+        return "paint the map or fix the path (relative paths resolve against the layer)"
+    if problem.startswith("not a regular file"):
+        return "point the asset path at an image file (PNG or EXR)"
+    return "re-export it as an 8/16-bit PNG or an EXR"
 
 
 def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None:
@@ -22,11 +35,22 @@ def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None
     if not s.usage_map:
         return None
     attribute = s.usage_map_attribute
-    if not Path(s.usage_map).exists():  # a FIFO or device: read_usage_map names it
-        raise UsageMapError(
-            f"<{task.mesh_path}> {attribute} = @{s.usage_map_authored}@: file not found "
-            f"(looked for {s.usage_map}); paint the map or fix the path"
+    try:
+        asset = read_asset(s.usage_map, max_bytes=MAX_IMAGE_FILE_BYTES)
+    except AssetError as error:
+        problem = str(error)
+        if is_missing(problem):  # the path as authored, and where it was looked for
+            shown = f"@{s.usage_map_authored}@: {problem} (looked for {s.usage_map})"
+        else:  # the asset it resolved to, as textures.read_usage_map names it
+            shown = f"@{s.usage_map}@: {problem}"
+        raise UsageMapError(f"<{task.mesh_path}> {attribute} = {shown}; {_fix(problem)}") from None
+    suffix = PurePosixPath(s.usage_map.rstrip("]")).suffix
+    with local_file(asset.data, suffix) as path:
+        del asset  # the copy is all the decoder needs
+        return read_usage_map(
+            path,
+            resolution=resolution,
+            prim_path=task.mesh_path,
+            attribute=attribute,
+            shown=s.usage_map,
         )
-    return read_usage_map(
-        s.usage_map, resolution=resolution, prim_path=task.mesh_path, attribute=attribute
-    )

@@ -18,9 +18,10 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from usdwear import textures
+from usdwear.assets import asset_digest
 from usdwear.cache.bake import bake_key
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
-from usdwear.errors import TextureError
+from usdwear.errors import AssetError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline.tasks import (
@@ -37,12 +38,14 @@ from usdwear.usd.geometry import extract_mesh, scene_meshes
 
 
 def file_digest(path: str | None) -> str:
-    """sha256 hex of a file's bytes; ``none`` without a path, ``unreadable:PATH`` on an error."""
+    """sha256 hex of the bytes Ar reads for a resolved asset path (a file, a file inside a
+    usdz, a resolver's asset: :func:`usdwear.assets.asset_digest`); ``none`` without a path,
+    ``unreadable:PATH`` on an error."""
     if not path:
         return "none"
-    try:  # a regular file only, read in chunks (a FIFO or /dev/zero must not hang the run)
-        return textures.file_digest(path)
-    except (OSError, TextureError):
+    try:  # a regular file only (a FIFO or /dev/zero must not hang the run)
+        return asset_digest(path, max_bytes=textures.MAX_IMAGE_FILE_BYTES)
+    except (OSError, AssetError):
         return f"unreadable:{path}"
 
 

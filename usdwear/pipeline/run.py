@@ -46,6 +46,7 @@ from typing import NamedTuple
 
 from pxr import Usd
 
+from usdwear.assets import fingerprint
 from usdwear.atomic import remove_stale_temp_files
 from usdwear.bake.maps import BakedMaps
 from usdwear.cache import CACHE_ENTRY_NAME
@@ -216,6 +217,11 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         stage = open_stage(source)
     require_resolved_dependencies(stage)  # a missing sublayer/reference: exit 1, as validate
     overlay = Path(options.output) if options.output else contract.default_overlay_path(source)
+    if overlay.suffix.lower() not in contract.LAYER_SUFFIXES:
+        raise UsageError(
+            f"{overlay}: the overlay is a USD layer: name it .usda, .usdc or .usd (a usdz "
+            "package cannot be written in place; usdwear package makes one for delivery)"
+        )
     if overlay.is_dir():
         raise OutputError(
             f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
@@ -313,15 +319,9 @@ def _recorded_look(layer) -> Look | None:
 
 
 def _fingerprint(paths) -> dict[str, tuple | None]:
-    """path -> (mtime ns, size, inode), None if it cannot be stat'ed."""
-    found = {}
-    for path in sorted(set(paths)):
-        try:
-            st = os.stat(path)
-            found[path] = (st.st_mtime_ns, st.st_size, st.st_ino)
-        except OSError:
-            found[path] = None
-    return found
+    """path -> (mtime ns, size, inode) of the file holding it (the package of a packaged
+    asset: :func:`usdwear.assets.fingerprint`), None if it cannot be stat'ed."""
+    return {path: fingerprint(path) for path in sorted(set(paths))}
 
 
 def changed_inputs(run: Run) -> list[str]:

@@ -1,10 +1,17 @@
-"""Which file an authored asset path (a usage map) names: the one beside the layer that
-authors it, never one in the current directory.
+"""Which asset an authored asset path (a usage map, a look file) names, resolved through Ar:
+the one beside the layer that authors it (inside its package, for a layer in a ``.usdz``),
+on the stage's search paths, or what a custom resolver makes of it; never one in the current
+directory.
 
 USD's default resolver tries a search-style path (``maps/x.png``) against the process's
 current directory before its search paths, and an unresolved ``./x.png`` comes back as the
 bare authored string, which ``open`` also reads against the current directory: run from
-another folder, a missing map was silently replaced by an unrelated file.
+another folder, a missing map was silently replaced by an unrelated file. Here a relative
+path is anchored with ``Sdf.Layer.ComputeAbsolutePath`` (Ar's ``CreateIdentifier`` with the
+layer as anchor, package-aware) and resolved with ``Ar.GetResolver().Resolve`` in the stage's
+resolver context; a search-style path that Ar found only in the current directory counts as
+unresolved. A relative path in an in-memory (anonymous) layer has no folder to anchor to:
+only the search paths may resolve it.
 """
 
 from __future__ import annotations
@@ -30,13 +37,14 @@ def authoring_layer(attr: Usd.Attribute | None) -> Sdf.Layer | None:
     return None
 
 
-def _search_folders(stage: Usd.Stage) -> list[str]:
+def _search_folders(stage: Usd.Stage | None) -> list[str]:
     """Folders the stage's default resolver context searches (the root layer's folder for a
     stage opened from a file), then :data:`SEARCH_PATH_VARIABLE`'s."""
     folders = []
-    for context in stage.GetPathResolverContext().Get():
-        if isinstance(context, Ar.DefaultResolverContext):
-            folders += context.GetSearchPath()
+    if stage is not None:
+        for context in stage.GetPathResolverContext().Get():
+            if isinstance(context, Ar.DefaultResolverContext):
+                folders += context.GetSearchPath()
     return folders + [f for f in os.environ.get(SEARCH_PATH_VARIABLE, "").split(os.pathsep) if f]
 
 
@@ -46,31 +54,72 @@ def _same_file(first: str, second: str) -> bool:
     )
 
 
-def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | None]:
-    """(file to read, authored path) of the ``Sdf.AssetPath`` ``value`` of ``attr``.
+def is_absolute(path: str) -> bool:
+    """An absolute file path, a package path with an absolute package, or a URI: a path that
+    means the same from any layer and any current directory."""
+    if Ar.IsPackageRelativePath(path):
+        path = Ar.SplitPackageRelativePathOuter(path)[0]
+    return os.path.isabs(path) or bool(URI_PATTERN.match(path))
 
-    ``(None, None)`` when nothing is authored. A relative path names the file beside the
-    layer authoring the value (USD's anchoring) or, for a search-style path (``maps/x.png``,
-    not ``./``), one found on the stage's search paths. When neither exists, the file to read
-    is the absolute path beside the layer: it does not exist, so readers report it as not
-    found instead of reading whatever the current directory holds. An in-memory (anonymous)
-    layer has no folder: as in USD, its relative paths anchor to the current directory.
-    Absolute paths and URIs (``scheme:...``) are left to the resolver.
+
+def _resolve(stage: Usd.Stage | None, identifier: str) -> str:
+    resolver = Ar.GetResolver()
+    if stage is None:
+        return str(resolver.Resolve(identifier))
+    with Ar.ResolverContextBinder(stage.GetPathResolverContext()):
+        return str(resolver.Resolve(identifier))
+
+
+def resolve_asset(layer: Sdf.Layer | None, stage: Usd.Stage | None, path: str) -> tuple[str, str]:
+    """(resolved path or ``""``, where it was looked for) of ``path`` authored in ``layer``.
+
+    ``where`` is the anchored identifier (``/show/maps/x.png``, ``/show/set.usdz[maps/x.png]``),
+    for messages; for a relative path in an anonymous layer, the path itself."""
+    if is_absolute(path):
+        return _resolve(stage, path), path
+    anchored = layer is not None and not layer.anonymous
+    identifier = layer.ComputeAbsolutePath(path) if anchored else path
+    resolved = _resolve(stage, identifier)
+    if resolved and not is_absolute(identifier):
+        # a search-style path Ar did not find beside the layer: it looks in the current
+        # directory first, which is no search path unless the context names it
+        searched = [os.path.join(folder, identifier) for folder in _search_folders(stage)]
+        if not any(_same_file(resolved, candidate) for candidate in searched):
+            resolved = ""
+    if not resolved and anchored and not is_absolute(identifier):
+        identifier = layer.ComputeAbsolutePath("./" + path)  # beside the layer, for messages
+    return resolved, identifier
+
+
+def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | None]:
+    """(asset to read, authored path) of the ``Sdf.AssetPath`` ``value`` of ``attr``.
+
+    ``(None, None)`` when nothing is authored. The asset to read is the resolved path
+    (:func:`resolve_asset`: a file, a packaged file ``pkg.usdz[maps/x.png]``, a resolver's
+    path); when it does not resolve, where it was looked for (beside the layer: it does not
+    exist, so readers report it as not found instead of reading whatever the current
+    directory holds).
     """
     if value is None or not value.path:
         return None, None
-    authored, resolved = value.path, value.resolvedPath
+    authored = value.path
     path = value.evaluatedPath or authored  # after `${VAR}` expression variables
-    if os.path.isabs(path) or URI_PATTERN.match(path):
-        return resolved or path, authored
-    layer = authoring_layer(attr)
-    if layer is None or not layer.realPath:
-        return resolved or os.path.abspath(path), authored
-    anchored = os.path.normpath(os.path.join(os.path.dirname(layer.realPath), path))
-    if resolved and _same_file(resolved, anchored):
-        return resolved, authored
-    if resolved and not path.startswith(("./", "../")):
-        searched = [os.path.join(folder, path) for folder in _search_folders(attr.GetStage())]
-        if any(_same_file(resolved, candidate) for candidate in searched):
-            return resolved, authored
-    return anchored, authored
+    stage = attr.GetStage() if attr is not None else None
+    resolved, looked_for = resolve_asset(authoring_layer(attr), stage, path)
+    return resolved or looked_for, authored
+
+
+def anchored_to_layer(path: str, layer: Sdf.Layer, *, base: str | None = None) -> str:
+    """``path`` as given on a command line (relative to ``base``, the current directory by
+    default) re-written relative to ``layer``'s folder, for authoring in ``layer``: ``./x.png``
+    or ``../maps/x.png``. Absolute paths, package paths, URIs, expression paths (``` `...` ```)
+    and an anonymous layer's values are kept as given."""
+    text = str(path)
+    if not text or is_absolute(text) or text.startswith("`") or layer.anonymous:
+        return text
+    if not layer.realPath or Ar.IsPackageRelativePath(layer.identifier):
+        return text
+    absolute = os.path.abspath(os.path.join(base or os.getcwd(), text))
+    relative = os.path.relpath(absolute, os.path.dirname(layer.realPath))
+    relative = relative.replace(os.sep, "/")
+    return relative if relative.startswith("../") else "./" + relative

@@ -27,17 +27,17 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from pxr import Ar, Usd
+from pxr import Usd
 
-from usdwear.errors import SettingError, UsageInputError
+from usdwear.assets import read_asset
+from usdwear.errors import AssetError, SettingError, UsageInputError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.schema import settings
-from usdwear.schema.asset_paths import URI_PATTERN, authoring_layer
+from usdwear.schema.asset_paths import authoring_layer, resolve_asset
 
 #: the table of wear-setting values in a preset or look file
 PARAMETERS = "parameters"
@@ -157,40 +157,38 @@ def preset_table(name: str) -> LookTable:
     return parse_table(path.read_bytes(), str(path))
 
 
-def _anchored(attr: Usd.Attribute, authored: str) -> str:
-    """``authored`` anchored to the layer that authors ``attr`` (absolute paths and URIs as
-    they are; a relative path in an anonymous layer stays relative, as in USD)."""
-    if os.path.isabs(authored) or URI_PATTERN.match(authored):
-        return authored
-    layer = authoring_layer(attr)
-    return layer.ComputeAbsolutePath(authored) if layer is not None else authored
+#: largest look file read (bytes): a TOML table of numbers is a few kB
+MAX_LOOK_FILE_BYTES = 1 << 20
 
 
 def read_look_file(attr: Usd.Attribute) -> LookTable:
-    """Read and check the TOML file ``attr`` (a ``wear:look``) names, through Ar.
+    """Read and check the TOML file ``attr`` (a ``wear:look``) names, through Ar
+    (:func:`~usdwear.schema.asset_paths.resolve_asset`, then
+    :func:`usdwear.assets.read_asset`), as usage maps are read.
 
     Raises SettingError naming the prim, the attribute, the file and what is wrong."""
-    authored = attr.Get().path
+    value = attr.Get()
+    authored = value.path
     prim_path = attr.GetPrim().GetPath()
-    anchored = _anchored(attr, authored)
-    resolver = Ar.GetResolver()
-    resolved = resolver.Resolve(anchored)
+    resolved, looked_for = resolve_asset(
+        authoring_layer(attr), attr.GetStage(), value.evaluatedPath or authored
+    )
     if not resolved:
         raise SettingError(
             prim_path,
             attr.GetName(),
             authored,
-            f"does not resolve (looked for {anchored}); point it at a TOML look file",
+            f"does not resolve (looked for {looked_for}); point it at a TOML look file",
         )
-    asset = resolver.OpenAsset(resolved)
-    if asset is None:
-        raise SettingError(prim_path, attr.GetName(), authored, f"{resolved}: cannot be read")
-    path = str(resolved)
     try:
-        return parse_table(bytes(asset.GetBuffer()), path)
+        asset = read_asset(resolved, max_bytes=MAX_LOOK_FILE_BYTES)
+    except AssetError as error:
+        raise SettingError(prim_path, attr.GetName(), authored, f"{resolved}: {error}") from None
+    try:
+        return parse_table(asset.data, resolved)
     except _TableProblem as problem:
         raise SettingError(
-            prim_path, attr.GetName(), authored, f"{path}: {problem.describe()}"
+            prim_path, attr.GetName(), authored, f"{resolved}: {problem.describe()}"
         ) from None
 
 

@@ -17,8 +17,8 @@ from pxr import Sdf, Usd, UsdGeom
 # usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear import textures
-from usdwear.errors import GeometryError, SettingError, TextureError
+from usdwear import assets, textures
+from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import extract_mesh
@@ -160,6 +160,23 @@ class StageFacts:
         if key not in self._image_cache:
             try:
                 self._image_cache[key] = textures.image_info(path)
+            except TextureError as error:
+                self._image_cache[key] = error
+        return self._image_cache[key]
+
+    def asset_image(self, resolved: str) -> textures.ImageInfo | TextureError:
+        """The header of an image asset read through Ar as ``process`` reads it (a file, a
+        file inside a usdz, a resolver's asset), or the TextureError it gave."""
+        key = ("asset", resolved, assets.fingerprint(resolved))
+        if key not in self._image_cache:
+            try:
+                asset = assets.read_asset(resolved, max_bytes=textures.MAX_IMAGE_FILE_BYTES)
+                suffix = os.path.splitext(resolved.rstrip("]"))[1]
+                with assets.local_file(asset.data, suffix) as path:
+                    del asset
+                    self._image_cache[key] = textures.image_info(path, shown=resolved)
+            except AssetError as error:
+                self._image_cache[key] = TextureError(f"{resolved}: {error}")
             except TextureError as error:
                 self._image_cache[key] = error
         return self._image_cache[key]

@@ -33,6 +33,7 @@ from pathlib import Path
 
 from pxr import Usd, UsdShade
 
+from usdwear import assets
 from usdwear.cache.bake import BakeCache
 from usdwear.output import contract
 from usdwear.pipeline import provenance
@@ -261,8 +262,9 @@ def stale_cause(
                 return found
     written = _written_ns(material)
     usage = inputs.usage_path if inputs else None
-    if usage and written is not None and os.path.isfile(usage):
-        modified = os.stat(usage).st_mtime_ns
+    seen = assets.fingerprint(usage) if usage else None  # the package of a packaged map
+    if seen is not None and written is not None:
+        modified = seen[0]
         if modified > written:
             return StaleCause(
                 USAGE_MAP,

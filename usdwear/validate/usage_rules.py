@@ -3,12 +3,11 @@ channels reduce to one usage value, and it is square (it is stretched over the U
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 
 from pxr import Usd
 
-from usdwear import textures
+from usdwear import assets, textures
 from usdwear.errors import SettingError, TextureError
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
@@ -40,10 +39,11 @@ def _usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
 
 
 def _check_usage_missing(facts: StageFacts):
-    # as process: the path is the file beside the authoring layer (or where it was looked
-    # for), never one in the current directory (schema.asset_paths)
+    # as process: the asset Ar resolves beside the authoring layer (inside its usdz, on the
+    # search paths), or where it was looked for, never one in the current directory
+    # (schema.asset_paths)
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.exists(resolved):
+        if _missing(resolved):
             yield (
                 mesh.GetPath(),
                 f"{attribute} = @{authored}@ does not resolve to a file (looked for "
@@ -52,11 +52,16 @@ def _check_usage_missing(facts: StageFacts):
             )
 
 
+def _missing(resolved: str) -> bool:
+    """No asset there (a FIFO or a device is there, and unreadable: not missing)."""
+    return assets.is_missing(assets.asset_problem(resolved))
+
+
 def _check_usage_unreadable(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.exists(resolved):
-            continue  # a FIFO or a device is unreadable: image_info says what it is
-        info = facts.image(resolved)
+        if _missing(resolved):
+            continue
+        info = facts.asset_image(resolved)
         if isinstance(info, TextureError):
             yield (
                 mesh.GetPath(),
@@ -75,9 +80,9 @@ def _usage_channels_supported(info) -> bool:
 
 def _check_usage_type(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.isfile(resolved):
+        if assets.asset_problem(resolved):
             continue
-        info = facts.image(resolved)
+        info = facts.asset_image(resolved)
         if isinstance(info, TextureError):
             continue
         if info.width < 1 or info.height < 1:
@@ -99,9 +104,9 @@ def _check_usage_type(facts: StageFacts):
 
 def _check_usage_aspect(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if not os.path.isfile(resolved):
+        if assets.asset_problem(resolved):
             continue
-        info = facts.image(resolved)
+        info = facts.asset_image(resolved)
         if isinstance(info, TextureError) or info.width == info.height:
             continue
         yield (
