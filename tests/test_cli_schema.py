@@ -84,9 +84,10 @@ def test_info_text_lists_roots_meshes_stories(tmp_path, capsys):
     assert "wear root </Asset>" in out and "mesh </Asset/Mesh>" in out and "quiet" in out
 
 
-def test_default_usage_map_and_story_map_are_separate(tmp_path, capsys):
-    # the README tour's first command
+def test_default_usage_map_and_story_map_are_separate(tmp_path, capsys, monkeypatch):
+    # the README tour's first command, run beside the stage
     path = _write_stage(tmp_path / "asset.usda")
+    monkeypatch.chdir(tmp_path)
     assert main(["apply", "/Asset", str(path), "--default-usage-map", "./maps/usage.png"]) == 0
     assert main(["apply", "/Asset", str(path), "--story", "busy",
                  "--usage-map", "./maps/busy.png"]) == 0  # fmt: skip
@@ -121,8 +122,11 @@ def test_a_syntax_error_names_file_line_and_column(tmp_path, capsys):
     assert f"{bad}:3:3:" in err and "Traceback" not in err
 
 
-def test_apply_to_another_folder_keeps_relative_paths_pointing_at_the_same_files(tmp_path):
+def test_apply_to_another_folder_keeps_relative_paths_pointing_at_the_same_files(
+    tmp_path, monkeypatch
+):
     path = _write_stage(tmp_path / "asset.usda")
+    monkeypatch.chdir(tmp_path)
     (tmp_path / "maps").mkdir()
     (tmp_path / "maps" / "used.png").write_bytes(b"")
     main(["apply", "/Asset", str(path), "--default-usage-map", "./maps/used.png"])
@@ -144,13 +148,16 @@ def test_apply_warns_about_a_missing_map_and_an_undeclared_default_story(tmp_pat
     assert "--default-story busy" in caplog.text
 
 
-def test_apply_to_another_folder_re_anchors_search_paths_and_keeps_symlinked_folders(tmp_path):
+def test_apply_to_another_folder_re_anchors_search_paths_and_keeps_symlinked_folders(
+    tmp_path, monkeypatch
+):
     src = tmp_path / "src"
     src.mkdir()
+    monkeypatch.chdir(src)
     path = _write_stage(src / "asset.usda")
     (src / "maps").mkdir()
     (src / "maps" / "used.png").write_bytes(b"")
-    main(["apply", "/Asset", str(path), "--default-usage-map", "maps/used.png"])  # search path
+    main(["apply", "/Asset", str(path), "--default-usage-map", "maps/used.png"])  # from the cwd
     real = tmp_path / "real" / "deep" / "out"
     real.mkdir(parents=True)
     (tmp_path / "link").symlink_to(real, target_is_directory=True)

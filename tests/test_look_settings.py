@@ -378,8 +378,11 @@ def test_editing_the_look_file_makes_the_output_stale_and_re_derives(tmp_path):
 # --- command line ---------------------------------------------------------------------------
 
 
-def test_apply_flags_author_the_new_settings_and_info_shows_the_effect(tmp_path, capsys):
+def test_apply_flags_author_the_new_settings_and_info_shows_the_effect(
+    tmp_path, capsys, monkeypatch
+):
     path = _box_stage(tmp_path)
+    monkeypatch.chdir(tmp_path)
     (tmp_path / "worn.toml").write_text("[dust]\namount = 0.1\n")
     code = main(
         ["apply", "/Asset", str(path), "--texel-density", "64", "--grain-axis", "z",

@@ -22,6 +22,7 @@ from usdwear.errors import SettingError, StoryNameError, UsdwearError
 from usdwear.errors import UsageError as _UsageError
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.apply import apply_wear
+from usdwear.schema.asset_paths import URI_PATTERN, relative_to_folder
 from usdwear.usd.stage_io import open_stage, reanchor_relative_paths, save_layer_atomically
 
 log = logging.getLogger("usdwear")
@@ -61,7 +62,13 @@ _APPLY_OPTIONS = (
         float,
         "linear RGB of the paint, three numbers in [0.02, 0.9]",
     ),
-    ("--default-usage-map", "usage_map", str, "usage map for every story without its own"),
+    (
+        "--default-usage-map",
+        "usage_map",
+        str,
+        "usage map for every story without its own (a path from the current folder, stored "
+        "relative to the edited layer)",
+    ),
     ("--min-usage", "min_usage", float, "lower end of the usage remap, [0, 1]"),
     ("--max-usage", "max_usage", float, "upper end of the usage remap, [0, 1]"),
     ("--stairs", "stairs", None, "extra wear on up-facing step edges (on/off)"),
@@ -76,7 +83,13 @@ _APPLY_OPTIONS = (
     ),
     ("--grain-axis", "grain_axis", str, "wood grain axis: auto, x, y or z (object space)"),
     ("--look-preset", "look_preset", str, "shipped look preset: cement, wood or new"),
-    ("--look", "look", str, "TOML look file (fields override the preset's)"),
+    (
+        "--look",
+        "look",
+        str,
+        "TOML look file (fields override the preset's; a path from the current folder, stored "
+        "relative to the edited layer)",
+    ),
     ("--uv-set", "uv_set", str, "UV primvar name (default st)"),
     ("--default-story", "default_story", str, "story selected by default"),
     ("--ao-distance", "ao_distance", float, "AO ray length in metres, 0 = automatic"),
@@ -109,7 +122,8 @@ def _add_apply(sub):
         "--usage-map",
         dest="story_usage_map",
         metavar="FILE",
-        help="usage map of --story (path, stored as given)",
+        help="usage map of --story: a path from the current folder, stored relative to the "
+        "edited layer (absolute and resolver paths are stored as given)",
     )
     p.add_argument(
         "--usage-scale",
@@ -148,13 +162,21 @@ def _run_apply(args) -> int:
     if package:
         stage = _stage_over_package(stage, args.stage)
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
+    # paths on the command line are the shell's (relative to the current directory): stored
+    # relative to the layer they are authored in (-o re-anchors them below), so the layer
+    # finds the same files from wherever it is opened
+    folder = os.path.dirname(os.path.abspath(args.stage))
+    for field in ("usage_map", "look"):
+        if values.get(field):
+            values[field] = relative_to_folder(values[field], folder)
+    story_map = args.story_usage_map and relative_to_folder(args.story_usage_map, folder)
     stage.SetEditTarget(stage.GetRootLayer())
     try:
         prim = apply_wear(
             stage,
             args.prim_path,
             story=args.story,
-            story_usage_map=args.story_usage_map,
+            story_usage_map=story_map,
             story_usage_scale=args.story_usage_scale,
             **values,
         )
@@ -281,19 +303,19 @@ def _relative_asset_path(path: str, folder: Path) -> str:
 def _warn_about_apply(stage, prim, args) -> None:
     """Warnings for settings that are valid but probably not what was meant (nothing is
     refused: the map may be painted later, the story declared next)."""
-    # paths are authored for the source layer's folder (-o re-anchors them to the new one)
-    destination = Path(args.stage).parent
+    # paths given are the shell's: relative to the current directory
     for flag, given in (
         ("--default-usage-map", args.usage_map),
         ("--usage-map", args.story_usage_map),
         ("--look", args.look),
     ):
-        if given and "://" not in given and not (destination / given).is_file():
+        if given and not URI_PATTERN.match(given) and not os.path.isfile(given):
             log.warning(
-                "%s %s: no such file (relative to %s): process will fail on it until it exists",
+                "%s %s: no such file (relative to the current folder %s): process will fail "
+                "on it until it exists",
                 flag,
                 given,
-                destination,
+                os.getcwd(),
             )
     if args.default_story:
         root = wear_settings.wear_root_of(prim) or prim
@@ -485,6 +507,35 @@ def _run_bake(args) -> int:
     return EXIT_CONTENT if errors else EXIT_OK
 
 
+# --- package ---------------------------------------------------------------------------------
+
+
+def _add_package(sub):
+    p = sub.add_parser(
+        "package",
+        help="pack an overlay, its textures and its source into one .usdz for delivery",
+        description="Write OUTPUT.usdz holding OVERLAY (a STAGE.wear.usda process wrote), its "
+        "PNG textures and every layer and asset it composes (the source and what the source "
+        "references), with paths re-written to point inside the package (UsdUtils). The "
+        "package is written under a temporary name and renamed when complete. Refuses an -o "
+        "that is any of its inputs; exit 1 if something the overlay names does not resolve.",
+    )
+    p.add_argument("overlay", metavar="OVERLAY")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT.usdz", help="package to write")
+    p.set_defaults(run=_run_package)
+
+
+def _run_package(args) -> int:
+    from usdwear.output.delivery import package_overlay
+
+    delivery = package_overlay(args.overlay, args.output)
+    print(
+        f"packaged {args.overlay} -> {delivery.path} ({delivery.layers} layer(s), "
+        f"{delivery.assets} asset(s))"
+    )
+    return EXIT_OK
+
+
 # --- commands that live with their own package ---------------------------------------------
 
 
@@ -509,6 +560,7 @@ _COMMANDS = (
     _add_validate,
     _add_apply,
     _add_info,
+    _add_package,
     _add_preview,
     _add_plugin_path,
 )

@@ -109,17 +109,14 @@ def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | Non
     return resolved or looked_for, authored
 
 
-def anchored_to_layer(path: str, layer: Sdf.Layer, *, base: str | None = None) -> str:
+def relative_to_folder(path: str, folder: str, *, base: str | None = None) -> str:
     """``path`` as given on a command line (relative to ``base``, the current directory by
-    default) re-written relative to ``layer``'s folder, for authoring in ``layer``: ``./x.png``
-    or ``../maps/x.png``. Absolute paths, package paths, URIs, expression paths (``` `...` ```)
-    and an anonymous layer's values are kept as given."""
+    default) re-written relative to ``folder``, the folder of the layer it is authored in:
+    ``./x.png`` or ``../maps/x.png``, so the layer finds the same file from anywhere.
+    Absolute paths, package paths, URIs and expression paths (``` `...` ```) are kept as given."""
     text = str(path)
-    if not text or is_absolute(text) or text.startswith("`") or layer.anonymous:
-        return text
-    if not layer.realPath or Ar.IsPackageRelativePath(layer.identifier):
+    if not text or is_absolute(text) or text.startswith("`"):
         return text
     absolute = os.path.abspath(os.path.join(base or os.getcwd(), text))
-    relative = os.path.relpath(absolute, os.path.dirname(layer.realPath))
-    relative = relative.replace(os.sep, "/")
+    relative = os.path.relpath(absolute, os.path.abspath(folder)).replace(os.sep, "/")
     return relative if relative.startswith("../") else "./" + relative
