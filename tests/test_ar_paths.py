@@ -65,7 +65,9 @@ def test_a_usdz_holding_a_stage_and_its_usage_map_processes_and_validates(
     records = _records(overlay)
     assert set(records) >= {"/Asset/WearMaterials/busy/Block", "/Asset/WearMaterials/busy/Floor"}
     # the digest is of the bytes read from inside the package
-    assert records["/Asset/WearMaterials/busy/Block"]["usage_map"] == hashlib.sha256(busy).hexdigest()
+    assert (
+        records["/Asset/WearMaterials/busy/Block"]["usage_map"] == hashlib.sha256(busy).hexdigest()
+    )
 
     capsys.readouterr()
     report = validate_file(package, builtins=False)
@@ -152,7 +154,9 @@ def test_package_delivers_overlay_textures_and_source_in_one_usdz(tmp_path, monk
     assert root.GetVariantSet("wearStory").GetVariantSelection() in ("busy", "quiet")
     material = UsdShade.Material(stage.GetPrimAtPath("/Asset/WearMaterials/busy/Block"))
     assert material
-    bound, _ = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath("/Asset/Block")).ComputeBoundMaterial()
+    bound, _ = UsdShade.MaterialBindingAPI(
+        stage.GetPrimAtPath("/Asset/Block")
+    ).ComputeBoundMaterial()
     assert bound.GetPath() == material.GetPath()
     files = []
     for wiring in contract.WIRING.values():

@@ -25,6 +25,8 @@ FLOORS = {
     "look": 1,
     #: reading resolved assets through Ar (usage maps, look files)
     "assets": 1,
+    #: pinning the dates make_texture stamps into a .tx
+    "tiff_dates": 1,
     "kernels": 1,
     "geometry": 1,
     "raytrace": 1,

@@ -409,10 +409,12 @@ def _add_process(sub):
     )
     p.add_argument(
         "--format",
-        choices=("png", "exr"),
+        choices=("png", "exr", "tx"),
         default="png",
         dest="texture_format",
-        help="texture format: png (8-bit sRGB colour, raw data) or exr (half)",
+        help="texture format: png (8-bit sRGB colour, raw data), exr (half, linear) or tx "
+        "(png's values as tiled, mipmapped .tx files for render farms; Storm needs a plugin "
+        "to read them)",
     )
     p.add_argument(
         "--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or STAGE_wear/.cache)"

@@ -38,6 +38,7 @@ from OpenImageIO import ImageBufAlgo
 
 from usdwear.assets import asset_problem
 from usdwear.errors import SettingError, TextureError, UsageMapError
+from usdwear.tiff_dates import pin_dates
 
 _LOG = logging.getLogger(__name__)
 
@@ -65,6 +66,8 @@ PNG_COMPRESSION_LEVEL = 3
 PNG_ROW_FILTER = 0x20
 #: EXR compression: zip is lossless, deterministic and read by every EXR reader
 EXR_COMPRESSION = "zip"
+#: mipmapped tiled TIFF for render farms (any bit depth); wrap as output.contract.WRAP authors
+TX_EXTENSION, TX_WRAP = ".tx", "clamp"
 
 #: resampling filter for usage maps: a tent (width 2 output texels) is non-negative, so the
 #: result stays inside the range of the input (no ringing: untouched 0 stays >= 0, no overshoot
@@ -88,6 +91,7 @@ MAX_IMAGE_FILE_BYTES = 4 << 30
 #: texels decoded per band (a few MB of float temporaries)
 READ_BLOCK_TEXELS = 1 << 20
 
+
 @dataclass(frozen=True)
 class _Encoding:
     """How one ``bit_depth`` is stored: OIIO pixel type, file extension, integer code range."""
@@ -103,7 +107,6 @@ _ENCODINGS = {
     "half": _Encoding("half", ".exr", 0),
     "float": _Encoding("float", ".exr", 0),
 }
-
 _CHANNEL_NAMES = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
 
 
@@ -230,9 +233,8 @@ def _one_line(message: str) -> str:
 
 def file_problem(path: str | os.PathLike) -> str | None:
     """Why ``path`` cannot be read as an image (``"file not found"``, ``"not a regular file (a
-    FIFO)"``, ...), or None: it must be a non-empty regular file (a final symlink is followed)
-    of at most :data:`MAX_IMAGE_FILE_BYTES` (:func:`usdwear.assets.asset_problem`, which checks
-    with ``os.stat`` before anything opens it: a FIFO blocks, ``/dev/zero`` never ends)."""
+    FIFO)"``, ...), or None: a non-empty regular file (a final symlink is followed) of at most
+    :data:`MAX_IMAGE_FILE_BYTES`, checked before anything opens it (``assets.asset_problem``)."""
     return asset_problem(os.path.abspath(path), max_bytes=MAX_IMAGE_FILE_BYTES)
 
 
@@ -583,6 +585,18 @@ def _write_file(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
         raise TextureError(f"{path}: write failed ({_one_line(image_output.geterror())})")
 
 
+def _write_tx(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
+    """``stored`` as a tiled, mipmapped TIFF (``make_texture``, wrap clamp), dates pinned."""
+    source = oiio.ImageBuf(spec)
+    source.set_pixels(oiio.ROI(0, spec.width, 0, spec.height, 0, 1, 0, spec.nchannels), stored)
+    config = oiio.ImageSpec()
+    config.attribute("wrapmodes", f"{TX_WRAP},{TX_WRAP}")
+    config.attribute("compression", "zip")
+    if not ImageBufAlgo.make_texture(oiio.MakeTxTexture, source, str(path), config):
+        raise TextureError(f"{path}: make_texture failed ({_one_line(oiio.geterror())})")
+    pin_dates(path)
+
+
 def _temp_path(path: Path) -> Path:
     # same folder (os.replace must not cross file systems) and same suffix (OIIO picks the
     # format from it); pid + thread keep concurrent writers of one name apart
@@ -599,7 +613,7 @@ def remove_temp_files(folder: str | os.PathLike) -> list[Path]:
     removed = []
     for candidate in sorted(Path(folder).glob(f".*{TEMP_MARKER}*")):
         counters = candidate.stem.rpartition(TEMP_MARKER)[2].split("-")
-        known_suffix = candidate.suffix in {e.extension for e in _ENCODINGS.values()}
+        known_suffix = candidate.suffix in (".png", ".exr", TX_EXTENSION)
         if known_suffix and len(counters) == 2 and all(c.isdigit() for c in counters):
             candidate.unlink(missing_ok=True)
             removed.append(candidate)
@@ -620,7 +634,8 @@ def write_texture(
     Parameters
     ----------
     path : path-like
-        Target file: ``.png`` for ``bit_depth`` 8 or 16, ``.exr`` for ``"half"`` / ``"float"``.
+        Target file: ``.png`` for ``bit_depth`` 8 or 16, ``.exr`` for ``"half"`` / ``"float"``;
+        or ``.tx`` for any: a tiled, mipmapped TIFF of the same values (:func:`_write_tx`).
         The folder must exist.
     pixels : (H, W) or (H, W, C) float, C in 1..4
         Row 0 = top. 2 and 4 channels carry (unassociated) alpha in the last channel.
@@ -653,7 +668,7 @@ def write_texture(
     path = Path(path)
     encoding = _encoding(bit_depth)
     _check_kind(kind)
-    if path.suffix.lower() != encoding.extension:
+    if path.suffix.lower() not in (encoding.extension, TX_EXTENSION):
         raise TextureError(
             f"{path}: bit_depth {bit_depth!r} is written as {encoding.extension}, "
             f"not {path.suffix or 'no extension'}; rename the file"
@@ -672,7 +687,7 @@ def write_texture(
 
     temp = _temp_path(path)
     try:
-        _write_file(temp, stored, spec)
+        (_write_tx if path.suffix.lower() == TX_EXTENSION else _write_file)(temp, stored, spec)
         os.replace(temp, path)
     except BaseException as error:
         temp.unlink(missing_ok=True)

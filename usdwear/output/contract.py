@@ -45,7 +45,7 @@ TEXTURE_CHANNELS = {
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
 #: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
-TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr)$")
+TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr|tx)$")
 #: in a texture folder: the shared ``flock`` of every run writing into it
 ACTIVE_LOCK = ".active.lock"
 #: the bake and pattern caches' folder inside a texture folder (default location)
@@ -130,7 +130,7 @@ def texture_folder(overlay: Path) -> Path:
 
 
 def texture_extension(texture_format: str) -> str:
-    return "exr" if texture_format == "exr" else "png"
+    return texture_format if texture_format in ("exr", "tx") else "png"
 
 
 #: longest id usdwear puts into a file or folder name: with the hash, the channel, the

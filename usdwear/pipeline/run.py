@@ -65,6 +65,7 @@ from usdwear.output import author, contract, folder
 from usdwear.pipeline import derive, live, provenance
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
+    TEXTURE_FORMATS,
     MeshTask,
     ProcessOptions,
     RootTask,
@@ -297,6 +298,11 @@ def release_live_overlay(run: Run) -> None:
 
 def _check_options(options: ProcessOptions) -> None:
     """UsageError for options no run could use (the CLI checks its flags the same way)."""
+    if options.texture_format not in TEXTURE_FORMATS:
+        raise UsageError(
+            f"ProcessOptions.texture_format = {options.texture_format!r}: must be one of "
+            f"{', '.join(TEXTURE_FORMATS)}"
+        )
     for name in ("ray_threads", "noise_threads"):
         value = getattr(options, name)
         if value is not None and (

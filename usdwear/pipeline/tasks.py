@@ -23,6 +23,9 @@ from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
+#: texture formats ``process`` writes (``--format``)
+TEXTURE_FORMATS = ("png", "exr", "tx")
+
 
 @dataclass
 class ProcessOptions:
@@ -38,7 +41,9 @@ class ProcessOptions:
     jobs : meshes processed at once (threads; output is byte-identical for any value).
     force : re-derive every texture even where the inputs hash matches.
     cache_dir : bake and pattern caches; default ``$USDWEAR_CACHE``, else ``shot_wear/.cache``.
-    texture_format : ``png`` or ``exr``.
+    texture_format : one of :data:`TEXTURE_FORMATS`: ``png`` (8-bit sRGB colour, 8/16-bit
+        data), ``exr`` (half, linear) or ``tx`` (PNG's values as tiled, mipmapped TIFF
+        ``.tx`` files made by OpenImageIO's ``make_texture``, for render farm folders).
     ao_rays : AO rays per texel.
     keep_instances : leave instanceable prims at or below wear roots instanced (Hydra then
         shows each prototype's own materials on them: only for renderers that resolve bindings

@@ -24,7 +24,7 @@ def write_channels(
     """
     for channel, array in channels:
         kind, depth = contract.TEXTURE_CHANNELS[channel]
-        bit_depth = "half" if texture_format == "exr" else depth
+        bit_depth = "half" if texture_format == "exr" else depth  # tx: PNG's values, tiled
         # through no link inside the folder (usdwear.output.folder.prepare_write)
         path = prepare_write(folder, relative[channel])
         write_texture(path, array, kind=kind, bit_depth=bit_depth)
