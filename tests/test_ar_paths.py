@@ -7,13 +7,17 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import OpenImageIO as oiio
+import PyOpenColorIO
 import pytest
 from pxr import Sdf, Usd, UsdShade, UsdUtils
 from stages import write_floor_and_block, write_usage_map
 
+from usdwear import textures
 from usdwear.cli import main
 from usdwear.output import contract
 from usdwear.schema import look_files, settings
@@ -227,3 +231,22 @@ def test_a_map_missing_from_the_package_is_reported_alike_by_process_and_validat
     missing = [f for f in validate_file(over, builtins=False).findings
                if f.code == "WearUsageMapMissing"]  # fmt: skip
     assert missing
+
+
+# --- portability (issue 14, part 6) -----------------------------------------------------------
+
+
+def test_import_names_the_supported_platforms_elsewhere():
+    code = "import sys; sys.platform = 'win32'; import usdwear"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: usdwear runs on Linux and macOS, not on win32")
+
+
+def test_the_declared_opencolorio_floor_has_the_colour_spaces_textures_use():
+    text = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    assert '"opencolorio>=2.4"' in text  # 2.3's ocio://default lacks lin_rec709_scene
+    config = PyOpenColorIO.Config.CreateFromFile(textures.OCIO_CONFIG_URI)
+    for name in (textures.LINEAR_REC709, textures.SRGB_REC709):
+        assert config.getColorSpace(name) is not None, name

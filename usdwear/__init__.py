@@ -18,9 +18,20 @@ They load on first use, so ``import usdwear`` stays cheap.
 from __future__ import annotations
 
 import importlib
+import sys
 
-from usdwear import schema as _schema
-from usdwear.version import __version__
+#: where usdwear runs: its output folders are locked with ``flock`` (shared and exclusive,
+#: upgraded without waiting), opened with ``O_NOFOLLOW`` and its caches read with ``os.pread``
+SUPPORTED_PLATFORMS = ("linux", "darwin")
+if not sys.platform.startswith(SUPPORTED_PLATFORMS):
+    raise ImportError(
+        f"usdwear runs on Linux and macOS, not on {sys.platform}: it locks its texture folders "
+        "with flock, opens them with O_NOFOLLOW and reads its caches with os.pread, which this "
+        "platform lacks (on Windows, run it under WSL2)"
+    )
+
+from usdwear import schema as _schema  # noqa: E402 - after the platform check
+from usdwear.version import __version__  # noqa: E402
 
 _schema.register()
 
