@@ -62,6 +62,9 @@ def test_a_usdz_holding_a_stage_and_its_usage_map_processes_and_validates(
     chosen = settings.story_settings(opened.GetPrimAtPath("/Asset/Block"), "busy")
     assert chosen.usage_map == f"{package}[maps/busy.png]"
 
+    capsys.readouterr()
+    assert main(["info", str(package)]) == 0
+    assert "(missing)" not in capsys.readouterr().out
     assert main(["process", str(package), "--rays", "4"]) == 0
     overlay = package.with_name("shot.wear.usda")
     assert overlay.is_file() and not package.with_name("shot.wear.usdz").exists()
@@ -144,7 +147,9 @@ def test_apply_stores_a_path_relative_to_the_edited_layer_from_another_folder(
     assert Path(chosen.usage_map).samefile(work / "paint" / "busy.png")
 
 
-def test_package_delivers_overlay_textures_and_source_in_one_usdz(tmp_path, monkeypatch, capsys):
+def test_package_delivers_overlay_textures_and_source_in_one_usdz(
+    tmp_path, monkeypatch, capsys, caplog
+):
     shot = write_floor_and_block(tmp_path / "shot")
     assert main(["process", str(shot), "--rays", "4"]) == 0
     overlay = shot.with_name("shot.wear.usda")
@@ -168,6 +173,12 @@ def test_package_delivers_overlay_textures_and_source_in_one_usdz(tmp_path, monk
         value = shader.GetInput("file").Get()
         assert value.resolvedPath.startswith(f"{delivery}[") and value.path.endswith(".png")
         files.append(value.resolvedPath)
+    # the CPU preview reads the packaged textures through Ar too (no fallback colours)
+    image = tmp_path / "delivery.png"
+    with caplog.at_level("WARNING"):
+        assert main(["preview", str(delivery), "--story", "busy", "-o", str(image),
+                     "--size", "24", "24", "--samples", "1"]) == 0  # fmt: skip
+    assert image.is_file() and "fallback is used" not in caplog.text
     names = Sdf.ZipFile.Open(str(delivery)).GetFileNames()
     assert names[0] == "shot.wear.usda" and "shot.usda" in names  # the overlay first, the source
     assert any(n.endswith("busy.png") for n in names) and len(set(files)) == 4
@@ -187,6 +198,15 @@ def test_package_refuses_an_output_that_is_one_of_its_inputs(tmp_path, capsys):
     assert {p: p.read_bytes() for p in before} == before
     assert main(["package", str(overlay), "-o", str(tmp_path / "x.zip")]) == 2
     assert not list(tmp_path.rglob("*.tmp-*"))
+
+
+def test_package_refuses_textures_a_usdz_does_not_hold(tmp_path, capsys):
+    shot = write_floor_and_block(tmp_path / "shot")
+    assert main(["process", str(shot), "--rays", "4", "--format", "exr"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "delivery.usdz"
+    assert main(["package", str(shot.with_name("shot.wear.usda")), "-o", str(out)]) == 2
+    assert "--format png" in capsys.readouterr().err and not out.exists()
 
 
 def test_format_tx_writes_mipmapped_tiled_textures_that_validate(tmp_path):

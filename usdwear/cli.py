@@ -376,10 +376,18 @@ def _add_process(sub):
         description="For every wear root, mesh and story of STAGE: bake the geometry maps "
         "(from the cache when unchanged), derive the wear masks, layer the materials, write "
         "textures and author the overlay STAGE.wear.usda with one wearStory variant per story "
-        "plus 'none'. The source layers are never modified; re-runs skip what is unchanged.",
+        "plus 'none'. The source layers are never modified; re-runs skip what is unchanged. "
+        "Usage maps and look files are resolved and read through USD's asset resolver: "
+        "relative to the layer that authors them (inside a usdz too) or on the stage's search "
+        "paths, never in the current folder.",
     )
     p.add_argument("stage", metavar="STAGE")
-    p.add_argument("-o", "--output", help="overlay path (default: STAGE.wear.usda beside STAGE)")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="overlay layer path (default: STAGE.wear.usda beside STAGE, also for a STAGE.usdz "
+        "package, which it sublayers; usdwear package makes a usdz for delivery)",
+    )
     p.add_argument(
         "--story",
         action="append",

@@ -16,13 +16,15 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from usdwear.errors import TextureError
-from usdwear.textures import decode_srgb, image_info, read_image
+from usdwear.assets import local_file, outer_file, read_asset
+from usdwear.errors import AssetError, TextureError
+from usdwear.textures import MAX_IMAGE_FILE_BYTES, decode_srgb, image_info, read_image
 
 log = logging.getLogger(__name__)
 
@@ -291,6 +293,20 @@ def decoded_image(pixels: np.ndarray, source_color_space: str, is_8bit: bool) ->
     return rgba
 
 
+def _read_texture(resolved: str) -> tuple[np.ndarray, bool]:
+    """(pixels, 8-bit?) of a resolved texture: a file as it is, anything else (a file inside a
+    usdz, a resolver's asset) through Ar from a local copy of its bytes."""
+    if outer_file(resolved) == resolved:
+        return read_image(resolved), image_info(resolved).format == "uint8"
+    asset = read_asset(resolved, max_bytes=MAX_IMAGE_FILE_BYTES)
+    with local_file(asset.data, os.path.splitext(resolved.rstrip("]"))[1]) as path:
+        del asset
+        try:
+            return read_image(path), image_info(path).format == "uint8"
+        except TextureError as error:
+            raise TextureError(str(error).replace(path, resolved)) from None
+
+
 def load_images(networks, images: dict) -> dict:
     """Read every texture of ``networks`` not yet in ``images`` (keyed by ``image_key``).
 
@@ -303,9 +319,8 @@ def load_images(networks, images: dict) -> dict:
             if key in images or not texture.path:
                 continue
             try:
-                pixels = read_image(texture.path)
-                is_8bit = image_info(texture.path).format == "uint8"
-            except TextureError as error:
+                pixels, is_8bit = _read_texture(texture.path)
+            except (AssetError, TextureError) as error:
                 log.warning("<%s> %s: its fallback is used", texture.shader_path, error)
                 images[key] = None
                 continue

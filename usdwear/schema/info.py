@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pxr import Usd
 
+from usdwear import assets
 from usdwear.errors import UsdwearError
 from usdwear.schema import settings
 
@@ -69,10 +70,8 @@ def _format_value(value) -> str:
 
 
 def _missing(path) -> str:
-    """`` (missing)`` for a usage map path that names no file."""
-    import os
-
-    return " (missing)" if path and not os.path.isfile(str(path)) else ""
+    """`` (missing)`` for a usage map path that names no asset (a file inside a usdz is one)."""
+    return " (missing)" if path and assets.is_missing(assets.asset_problem(str(path))) else ""
 
 
 def _format_effective(effective: dict) -> str:
