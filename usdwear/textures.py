@@ -26,7 +26,6 @@ import functools
 import hashlib
 import logging
 import os
-import stat
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -37,7 +36,9 @@ import OpenImageIO as oiio
 import PyOpenColorIO as OCIO
 from OpenImageIO import ImageBufAlgo
 
+from usdwear.assets import asset_problem
 from usdwear.errors import SettingError, TextureError, UsageMapError
+from usdwear.tiff_dates import pin_dates
 
 _LOG = logging.getLogger(__name__)
 
@@ -65,6 +66,8 @@ PNG_COMPRESSION_LEVEL = 3
 PNG_ROW_FILTER = 0x20
 #: EXR compression: zip is lossless, deterministic and read by every EXR reader
 EXR_COMPRESSION = "zip"
+#: mipmapped tiled TIFF for render farms (any bit depth); wrap as output.contract.WRAP authors
+TX_EXTENSION, TX_WRAP = ".tx", "clamp"
 
 #: resampling filter for usage maps: a tent (width 2 output texels) is non-negative, so the
 #: result stays inside the range of the input (no ringing: untouched 0 stays >= 0, no overshoot
@@ -88,11 +91,6 @@ MAX_IMAGE_FILE_BYTES = 4 << 30
 #: texels decoded per band (a few MB of float temporaries)
 READ_BLOCK_TEXELS = 1 << 20
 
-#: what a path that is not a regular file is, by the type letter of ``stat.filemode``
-_FILE_KINDS = dict(
-    d="a directory", p="a FIFO", c="a character device", b="a block device", s="a socket"
-)
-
 
 @dataclass(frozen=True)
 class _Encoding:
@@ -109,7 +107,6 @@ _ENCODINGS = {
     "half": _Encoding("half", ".exr", 0),
     "float": _Encoding("float", ".exr", 0),
 }
-
 _CHANNEL_NAMES = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
 
 
@@ -234,25 +231,11 @@ def _one_line(message: str) -> str:
     return "; ".join(dict.fromkeys(parts))
 
 
-def _kind_problem(info: os.stat_result) -> str | None:
-    if not stat.S_ISREG(info.st_mode):
-        return f"not a regular file ({_FILE_KINDS.get(stat.filemode(info.st_mode)[0], 'unknown')})"
-    if info.st_size > MAX_IMAGE_FILE_BYTES:
-        return f"{info.st_size} bytes, more than the {MAX_IMAGE_FILE_BYTES} read at most"
-    return None if info.st_size else "file is empty"
-
-
 def file_problem(path: str | os.PathLike) -> str | None:
     """Why ``path`` cannot be read as an image (``"file not found"``, ``"not a regular file (a
-    FIFO)"``, ...), or None: it must be a non-empty regular file (a final symlink is followed)
-    of at most :data:`MAX_IMAGE_FILE_BYTES`. Checked with ``os.stat`` before anything opens it:
-    opening a FIFO blocks until a writer comes, and ``/dev/zero`` never ends."""
-    try:
-        return _kind_problem(os.stat(path))
-    except FileNotFoundError:
-        return "file not found"
-    except OSError as error:
-        return f"cannot look at the file ({error.strerror or error})"
+    FIFO)"``, ...), or None: a non-empty regular file (a final symlink is followed) of at most
+    :data:`MAX_IMAGE_FILE_BYTES`, checked before anything opens it (``assets.asset_problem``)."""
+    return asset_problem(os.path.abspath(path), max_bytes=MAX_IMAGE_FILE_BYTES)
 
 
 def file_digest(path: str | os.PathLike) -> str:
@@ -283,13 +266,14 @@ def _open_image(path: Path) -> tuple[oiio.ImageInput, oiio.ImageSpec]:
     return image_input, spec
 
 
-def image_info(path: str | os.PathLike) -> ImageInfo:
+def image_info(path: str | os.PathLike, *, shown: str | None = None) -> ImageInfo:
     """Read only the header of an image (fast: no pixels are decoded); TextureError if the
-    file is missing, not a regular file (:func:`file_problem`), empty or not an image."""
+    file is missing, not a regular file (:func:`file_problem`), empty or not an image.
+    ``shown``: the name messages give the file (an asset path; ``path`` a local copy)."""
     try:
         image_input, spec = _open_image(Path(path))
     except TextureError as error:
-        raise TextureError(f"{path}: {error}") from None
+        raise TextureError(f"{shown or path}: {error}") from None
     image_input.close()
     colour_space = spec.get_string_attribute("oiio:ColorSpace", "")
     return ImageInfo(
@@ -376,6 +360,7 @@ def read_usage_map(
     resolution: int,
     prim_path: str | None = None,
     attribute: str | None = None,
+    shown: str | None = None,
 ) -> np.ndarray:
     """Read a painted usage map (white = heavily used) as an N x N array.
 
@@ -397,8 +382,9 @@ def read_usage_map(
         Image file (a regular file, or a symlink to one).
     resolution : int
         ``N``, width and height of the result.
-    prim_path, attribute : str, optional
-        Where the map was authored, for error messages (``</Garage/Stairs> wear:usageMap``).
+    prim_path, attribute, shown : str, optional
+        Where the map was authored and the asset path it resolved to (``path`` may be a
+        local copy of an asset read through Ar), for messages.
 
     Returns
     -------
@@ -423,12 +409,12 @@ def read_usage_map(
             prim_path or "", "wear:resolution", resolution, "must be an integer >= 1"
         )
     path = Path(path)
-
+    shown = shown or path
     where = f"<{prim_path}> " if prim_path else ""
     where += f"{attribute} = " if attribute else "usage map "
 
     def error(problem: str, fix: str = "re-export it as an 8/16-bit PNG or an EXR"):
-        return UsageMapError(f"{where}@{path}@: {problem}; {fix}")
+        return UsageMapError(f"{where}@{shown}@: {problem}; {fix}")
 
     try:
         image_input, spec = _open_image(path)
@@ -457,7 +443,7 @@ def read_usage_map(
     if bad:
         raise error(f"{bad} NaN or infinite values", "re-export it with finite values in [0, 1]")
     if low < 0.0 or high > 1.0:
-        _LOG.warning("%s@%s@: usage values in [%g, %g] clamped to [0, 1]", where, path, low, high)
+        _LOG.warning("%s@%s@: usage values in [%g, %g] clamped to [0, 1]", where, shown, low, high)
     return usage
 
 
@@ -598,6 +584,18 @@ def _write_file(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
         raise TextureError(f"{path}: write failed ({_one_line(image_output.geterror())})")
 
 
+def _write_tx(path: Path, stored: np.ndarray, spec: oiio.ImageSpec) -> None:
+    """``stored`` as a tiled, mipmapped TIFF (``make_texture``, wrap clamp), dates pinned."""
+    source = oiio.ImageBuf(spec)
+    source.set_pixels(oiio.ROI(0, spec.width, 0, spec.height, 0, 1, 0, spec.nchannels), stored)
+    config = oiio.ImageSpec()
+    config.attribute("wrapmodes", f"{TX_WRAP},{TX_WRAP}")
+    config.attribute("compression", "zip")
+    if not ImageBufAlgo.make_texture(oiio.MakeTxTexture, source, str(path), config):
+        raise TextureError(f"{path}: make_texture failed ({_one_line(oiio.geterror())})")
+    pin_dates(path)
+
+
 def _temp_path(path: Path) -> Path:
     # same folder (os.replace must not cross file systems) and same suffix (OIIO picks the
     # format from it); pid + thread keep concurrent writers of one name apart
@@ -614,7 +612,7 @@ def remove_temp_files(folder: str | os.PathLike) -> list[Path]:
     removed = []
     for candidate in sorted(Path(folder).glob(f".*{TEMP_MARKER}*")):
         counters = candidate.stem.rpartition(TEMP_MARKER)[2].split("-")
-        known_suffix = candidate.suffix in {e.extension for e in _ENCODINGS.values()}
+        known_suffix = candidate.suffix in (".png", ".exr", TX_EXTENSION)
         if known_suffix and len(counters) == 2 and all(c.isdigit() for c in counters):
             candidate.unlink(missing_ok=True)
             removed.append(candidate)
@@ -635,7 +633,8 @@ def write_texture(
     Parameters
     ----------
     path : path-like
-        Target file: ``.png`` for ``bit_depth`` 8 or 16, ``.exr`` for ``"half"`` / ``"float"``.
+        Target file: ``.png`` for ``bit_depth`` 8 or 16, ``.exr`` for ``"half"`` / ``"float"``;
+        or ``.tx`` for any: a tiled, mipmapped TIFF of the same values (:func:`_write_tx`).
         The folder must exist.
     pixels : (H, W) or (H, W, C) float, C in 1..4
         Row 0 = top. 2 and 4 channels carry (unassociated) alpha in the last channel.
@@ -668,7 +667,7 @@ def write_texture(
     path = Path(path)
     encoding = _encoding(bit_depth)
     _check_kind(kind)
-    if path.suffix.lower() != encoding.extension:
+    if path.suffix.lower() not in (encoding.extension, TX_EXTENSION):
         raise TextureError(
             f"{path}: bit_depth {bit_depth!r} is written as {encoding.extension}, "
             f"not {path.suffix or 'no extension'}; rename the file"
@@ -687,7 +686,7 @@ def write_texture(
 
     temp = _temp_path(path)
     try:
-        _write_file(temp, stored, spec)
+        (_write_tx if path.suffix.lower() == TX_EXTENSION else _write_file)(temp, stored, spec)
         os.replace(temp, path)
     except BaseException as error:
         temp.unlink(missing_ok=True)

@@ -53,7 +53,7 @@ EXR_BIT_DEPTHS = {
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
 #: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
-TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr)$")
+TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr|tx)$")
 #: in a texture folder: the shared ``flock`` of every run writing into it
 ACTIVE_LOCK = ".active.lock"
 #: the bake and pattern caches' folder inside a texture folder (default location)
@@ -208,9 +208,11 @@ def mesh_ids(root_path, mesh_paths: Iterable) -> dict[str, str]:
 
 
 def default_overlay_path(source: Path) -> Path:
-    """``shot.usda`` -> ``shot.wear.usda`` beside it."""
+    """``shot.usda`` -> ``shot.wear.usda`` beside it; a package ``shot.usdz`` (which USD
+    cannot write) -> ``shot.wear.usda``, sublayering the package."""
     source = Path(source)
-    return source.with_name(source.stem + ".wear" + source.suffix)
+    suffix = source.suffix if source.suffix.lower() in LAYER_SUFFIXES else ".usda"
+    return source.with_name(source.stem + ".wear" + suffix)
 
 
 def texture_folder_name(overlay: Path) -> str:
@@ -227,7 +229,7 @@ def texture_folder(overlay: Path) -> Path:
 
 
 def texture_extension(texture_format: str) -> str:
-    return "exr" if texture_format == "exr" else "png"
+    return texture_format if texture_format in ("exr", "tx") else "png"
 
 
 #: longest id usdwear puts into a file or folder name: with the hash, the channel, the
