@@ -35,6 +35,8 @@ FLOORS = {
     "usd": 3,
     "wear": 3,
     "layer": 4,
+    #: the artist's bound material read into the wear UV space (usd, textures, bake.maps)
+    "source": 4,
     "cache": 5,
     "output": 5,
     "pipeline": 6,

@@ -1,0 +1,109 @@
+"""Texture files to linear, filter-ready :class:`~usdwear.source.filtering.MipTexture` s.
+
+Files are read with :func:`usdwear.textures.read_image` (stored values, integer formats
+normalised to [0, 1], alpha unassociated, row 0 = top). Colour is decoded **before** the mip
+pyramid is built, so filtering averages linear light:
+
+* ``UsdUVTexture.sourceColorSpace``: ``raw`` keeps the values; ``sRGB`` decodes the colour
+  channels with :func:`usdwear.textures.decode_srgb`; ``auto`` is sRGB for 8-bit images with
+  three or four channels and raw otherwise (what Hydra's image reader does).
+* MaterialX ``colorspace`` names (``srgb_texture``, ``lin_rec709``, ``acescg``, ``g22_ap1``,
+  ``lin_displayp3``, ...) are the aliases of OpenColorIO's built-in config
+  (:data:`usdwear.textures.OCIO_CONFIG_URI`): each is converted to
+  :data:`usdwear.textures.LINEAR_REC709`. ``none``/``raw``/``data`` keep the values.
+  Only ``color3``/``color4`` images are converted (MaterialX leaves data types alone).
+
+Alpha (channel 4, or 2 of a grey+alpha image) is never colour-converted.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import PyOpenColorIO as OCIO
+
+from usdwear.errors import TextureError
+from usdwear.source.filtering import MipTexture, build_mip_texture
+from usdwear.textures import (
+    LINEAR_REC709,
+    OCIO_CONFIG_URI,
+    decode_srgb,
+    file_digest,
+    image_info,
+    read_image,
+)
+
+#: colour-space names meaning "do not convert"
+RAW_NAMES = frozenset({"raw", "none", "data", "", "utility - raw"})
+#: integer pixel formats ``auto`` decodes as sRGB when the image has colour channels
+_AUTO_SRGB_FORMATS = frozenset({"uint8", "int8"})
+
+
+@functools.cache
+def _processor(source: str) -> OCIO.CPUProcessor:
+    # textures.py converts sRGB <-> linear only; other spaces (other primaries) start here
+    config = OCIO.Config.CreateFromFile(OCIO_CONFIG_URI)
+    return config.getProcessor(source, LINEAR_REC709).getDefaultCPUProcessor()
+
+
+def known_colour_space(name: str) -> bool:
+    if name.lower() in RAW_NAMES:
+        return True
+    return OCIO.Config.CreateFromFile(OCIO_CONFIG_URI).getColorSpace(name) is not None
+
+
+def colour_channels(channels: int) -> int:
+    """How many leading channels hold colour: 1 (grey), 1 (grey + alpha), 3 (RGB[A])."""
+    return 3 if channels >= 3 else 1
+
+
+def decode(pixels: np.ndarray, colour_space: str) -> np.ndarray:
+    """(H, W, C) stored values -> linear Rec.709 in the colour channels (alpha untouched).
+    ``colour_space`` is ``sRGB``, a raw name or an OCIO colour-space name or alias."""
+    if colour_space.lower() in RAW_NAMES:
+        return pixels
+    count = colour_channels(pixels.shape[2])
+    result = pixels.copy()
+    colour = pixels[:, :, :count]
+    if colour_space in ("sRGB", "srgb_texture", "srgb_rec709_scene"):
+        result[:, :, :count] = decode_srgb(colour)
+        return result
+    if count == 1:
+        colour = np.repeat(colour, 3, axis=2)
+    flat = np.ascontiguousarray(colour, dtype=np.float32).reshape(-1)
+    _processor(colour_space).applyRGB(flat)
+    converted = flat.reshape(colour.shape)
+    result[:, :, :count] = converted[:, :, :count] if count == 3 else converted[:, :, 1:2]
+    return result
+
+
+class TextureCache:
+    """Textures of one read, each file decoded once per colour space; records every file
+    read and its sha256 (for :func:`usdwear.source.source_inputs_digest`)."""
+
+    def __init__(self):
+        self._textures: dict[tuple[str, str], MipTexture] = {}
+        self.digests: dict[str, str] = {}
+
+    def auto_space(self, path: str) -> str:
+        info = image_info(path)
+        colour = info.channels >= 3
+        return "sRGB" if colour and info.format in _AUTO_SRGB_FORMATS else "raw"
+
+    def get(self, path: str, colour_space: str) -> MipTexture:
+        """The texture at ``path`` decoded from ``colour_space`` (``auto`` allowed);
+        TextureError if the file cannot be read."""
+        if colour_space == "auto":
+            colour_space = self.auto_space(path)
+        key = (path, colour_space)
+        if key not in self._textures:
+            if path not in self.digests:
+                self.digests[path] = file_digest(path)
+            pixels = read_image(path)
+            try:
+                linear = decode(pixels, colour_space)
+            except OCIO.Exception as error:
+                raise TextureError(f"{path}: colour space {colour_space!r}: {error}") from None
+            self._textures[key] = build_mip_texture(linear)
+        return self._textures[key]
