@@ -71,7 +71,11 @@ class Coords:
 
     def affine(self, linear: np.ndarray, offset: np.ndarray) -> Coords:
         """``st @ linear.T + offset``; derivatives by ``linear`` only."""
-        return Coords(self.st @ linear.T + offset, self.dx @ linear.T, self.dy @ linear.T)
+
+        def apply(values):  # (k, 2) x (2, 2): spelled out, numpy's matmul is slow for 2 x 2
+            return values[:, :1] * linear[:, 0] + values[:, 1:] * linear[:, 1]
+
+        return Coords(apply(self.st) + offset, apply(self.dx), apply(self.dy))
 
 
 def _width(node_id: str) -> int:
@@ -317,8 +321,15 @@ class Evaluator:
         return sample(texture, coords.st, coords.dx, coords.dy, wrap=wrap).astype(np.float64)
 
     def _usd_texture(self, node: Node, output: str):
-        if output not in ("r", "g", "b", "a", "rgb", "rgba"):
+        channels = {"r": [0], "g": [1], "b": [2], "a": [3], "rgb": [0, 1, 2], "rgba": [0, 1, 2, 3]}
+        if output not in channels:
             raise NodeFailure(f"{node.label} output {output!r} is not a UsdUVTexture output")
+        key = (id(node), None)  # one lookup serves every output of the texture
+        if key not in self._memo:
+            self._memo[key] = self._usd_texture_rgba(node)
+        return self._memo[key][:, channels[output]]
+
+    def _usd_texture_rgba(self, node: Node) -> np.ndarray:
         coords = self._coords_input(node, "st")
         wraps = []
         for axis, name in enumerate(("wrapS", "wrapT")):
@@ -346,8 +357,7 @@ class Evaluator:
         else:
             rgba = _rgba(stored)
             rgba = rgba * self.constant(node, "scale", 4) + self.constant(node, "bias", 4)
-        channels = {"r": [0], "g": [1], "b": [2], "a": [3], "rgb": [0, 1, 2], "rgba": [0, 1, 2, 3]}
-        return rgba[:, channels[output]]
+        return rgba
 
     def _mtlx_image(self, node: Node) -> np.ndarray:
         width = _width(node.node_id)

@@ -100,28 +100,46 @@ def _wrap_index(index: np.ndarray, size: int, mode: str) -> tuple[np.ndarray, np
 
 
 def _bilinear(level: np.ndarray, s: np.ndarray, t: np.ndarray, wrap: tuple[str, str]):
-    """(k, C) bilinear lookup of one level at (k,) ``s``, ``t`` (USD st convention)."""
-    height, width = level.shape[:2]
+    """(k, C) float32 bilinear lookup of one level at (k,) ``s``, ``t`` (USD st convention)."""
+    height, width, channels = level.shape
     x = s * width - 0.5
     y = (1.0 - t) * height - 0.5
     x0 = np.floor(x)
     y0 = np.floor(y)
-    fx = (x - x0).astype(np.float32)[:, None]
-    fy = (y - y0).astype(np.float32)[:, None]
+    fx = (x - x0).astype(np.float32)
+    fy = (y - y0).astype(np.float32)
     x0 = x0.astype(np.int64)
     y0 = y0.astype(np.int64)
     columns = [_wrap_index(x0 + step, width, wrap[0]) for step in (0, 1)]
     rows = [_wrap_index(y0 + step, height, wrap[1]) for step in (0, 1)]
-    result = np.zeros((s.shape[0], level.shape[2]), dtype=np.float32)
+    flat = level.reshape(-1, channels)
+    result = np.zeros((s.shape[0], channels), dtype=np.float32)
     for row_step, (row, row_in) in enumerate(rows):
         weight_y = fy if row_step else 1.0 - fy
+        row_start = row * width
         for column_step, (column, column_in) in enumerate(columns):
             weight = weight_y * (fx if column_step else 1.0 - fx)
-            value = level[row, column]
             for inside in (row_in, column_in):
                 if inside is not None:
-                    value = value * inside[:, None]
-            result += weight * value
+                    weight = weight * inside
+            result += weight[:, None] * flat[row_start + column]
+    return result
+
+
+def _trilinear(texture: MipTexture, st, lower, blend, wrap) -> np.ndarray:
+    """(k, C) lookups at (k, 2) ``st`` between levels ``lower`` and ``lower + 1``."""
+    last = len(texture.levels) - 1
+    result = np.empty((st.shape[0], texture.channels), dtype=np.float32)
+    levels = np.unique(lower)
+    for level_index in levels:
+        rows = slice(None) if len(levels) == 1 else np.nonzero(lower == level_index)[0]
+        s, t = st[rows, 0], st[rows, 1]
+        value = _bilinear(texture.levels[level_index], s, t, wrap)
+        weight = blend[rows]
+        if level_index < last and np.any(weight > 0.0):
+            upper = _bilinear(texture.levels[level_index + 1], s, t, wrap)
+            value += weight[:, None] * (upper - value)
+        result[rows] = value
     return result
 
 
@@ -162,26 +180,21 @@ def sample(
     x_is_major = length_x >= length_y
     major = np.where(x_is_major, length_x, length_y)
     minor = np.where(x_is_major, length_y, length_x)
-    major_axis = np.where(x_is_major[:, None], axis_x, axis_y) / texel_scale
     taps = np.clip(np.ceil(major / np.maximum(minor, 1e-12)), 1, MAX_ANISOTROPY).astype(np.int64)
     # the filter width is the minor axis, widened when the taps cannot cover the major axis
     width_texels = np.maximum(minor, major / taps)
     last = len(texture.levels) - 1
     lod = np.clip(np.log2(np.maximum(width_texels, 1e-12)), 0.0, float(last))
     lower = np.floor(lod).astype(np.int64)
-    blend = (lod - lower).astype(np.float32)[:, None]
-
+    blend = (lod - lower).astype(np.float32)
+    most = int(taps.max(initial=1))
+    if most == 1:
+        return _trilinear(texture, st, lower, blend, wrap)
+    major_axis = np.where(x_is_major[:, None], axis_x, axis_y) / texel_scale
     result = np.zeros((st.shape[0], texture.channels), dtype=np.float32)
-    for tap in range(int(taps.max(initial=1))):
-        active = tap < taps
-        offset = ((tap + 0.5) / taps - 0.5)[:, None] * major_axis
-        position = st + offset
-        tap_value = np.zeros_like(result)
-        for level_index in np.unique(lower[active]):
-            rows = np.nonzero(active & (lower == level_index))[0]
-            low = _bilinear(texture.levels[level_index], *position[rows].T, wrap)
-            high_index = min(int(level_index) + 1, last)
-            high = _bilinear(texture.levels[high_index], *position[rows].T, wrap)
-            tap_value[rows] = low + blend[rows] * (high - low)
-        result += np.where(active[:, None], tap_value / taps[:, None], 0.0).astype(np.float32)
+    for tap in range(most):
+        rows = np.nonzero(tap < taps)[0]
+        offset = ((tap + 0.5) / taps[rows] - 0.5)[:, None] * major_axis[rows]
+        value = _trilinear(texture, st[rows] + offset, lower[rows], blend[rows], wrap)
+        result[rows] += value / taps[rows, None].astype(np.float32)
     return result

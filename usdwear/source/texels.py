@@ -165,9 +165,7 @@ class MeshSamples:
     def interpolate(self, corners: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """(len(rows), ...) barycentric interpolation of (m, 3, ...) corner values."""
         picked = corners[self.triangle[rows]]
-        weights = self.weights[rows]
-        weights = weights.reshape(weights.shape + (1,) * (picked.ndim - 2))
-        return (picked * weights).sum(axis=1)
+        return np.einsum("kj,kj...->k...", self.weights[rows], picked)
 
     def default_uv_set(self) -> str | None:
         """The set a texture without a texcoord reads: ``st`` (or the usual other names)."""
