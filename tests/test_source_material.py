@@ -397,3 +397,52 @@ def test_inputs_digest_follows_what_the_look_reads(tmp_path):
     primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st1")
     primvar.Set([Gf.Vec2f(0.5, 0.5)] * len(primvar.Get()))
     assert source_inputs_digest(prim) != changed_value
+
+
+def test_face_varying_primvar_on_a_left_handed_mesh_with_a_dropped_face(tmp_path):
+    """The triangles' face-vertex corners are rebuilt as extraction made them: winding flipped
+    for leftHanded, a zero-area face (first, so every later corner would shift) dropped."""
+    stage = Usd.Stage.CreateNew(str(tmp_path / "lh.usda"))
+    mesh = fx.define_grid(stage, "/Asset/Grid")
+    mesh.CreateOrientationAttr(UsdGeom.Tokens.leftHanded)
+    counts = list(mesh.GetFaceVertexCountsAttr().Get())
+    indices = list(mesh.GetFaceVertexIndicesAttr().Get())
+    mesh.GetFaceVertexCountsAttr().Set([3, *counts])  # points 0, 1, 2 lie on one line
+    mesh.GetFaceVertexIndicesAttr().Set([0, 1, 2, *indices])
+    st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+    st.SetIndices([0, 1, 2, *st.GetIndices()])
+    points = np.asarray(mesh.GetPointsAttr().Get())
+    corner_points = points[[0, 1, 2, *indices]]
+    colour = np.column_stack(
+        [corner_points[:, 0] / 100, -corner_points[:, 2] / 100, np.full(len(corner_points), 0.5)]
+    )
+    colour[:3] = (1.0, 0.0, 1.0)  # the dropped face's corners must never show
+    primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+        "displayColor", Sdf.ValueTypeNames.Color3fArray, "faceVarying"
+    )
+    primvar.Set([Gf.Vec3f(*c) for c in colour])
+    material = UsdShade.Material.Define(stage, "/Asset/Looks/DC")
+    surface = fx._preview_constant(stage, material, None)
+    reader = fx._shader(stage, "/Asset/Looks/DC/Read", "UsdPrimvarReader_float3")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("displayColor")
+    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+        reader.CreateOutput("result", Sdf.ValueTypeNames.Float3)
+    )
+    fx._bind(mesh.GetPrim(), material)
+    stage.Save()
+    look, prim = read(tmp_path / "lh.usda")
+    s, t = wear_st()
+    assert np.abs(look.base_color - np.stack([s, t, np.full_like(s, 0.5)], -1)).max() < 1e-4
+
+
+def test_normal_map_without_scale_and_bias_is_decoded_with_a_warning(tmp_path):
+    path = fx.make_textured(tmp_path, transform=None)
+    stage = Usd.Stage.Open(str(path))
+    normal = UsdShade.Shader.Get(stage, "/Asset/Looks/Painted/Normal")
+    for name in ("scale", "bias"):
+        normal.GetPrim().RemoveProperty(f"inputs:{name}")
+    stage.Save()
+    look, _ = read(path)
+    s, t = wear_st()
+    assert mean_abs(look.normal, fx.tangent_normal(s, t)) < 0.02
+    assert any("</Asset/Looks/Painted/Normal>" in w and "bias" in w for w in look.warnings)

@@ -41,16 +41,20 @@ _AUTO_SRGB_FORMATS = frozenset({"uint8", "int8"})
 
 
 @functools.cache
+def _config() -> OCIO.Config:
+    return OCIO.Config.CreateFromFile(OCIO_CONFIG_URI)
+
+
+@functools.cache
 def _processor(source: str) -> OCIO.CPUProcessor:
-    # textures.py converts sRGB <-> linear only; other spaces (other primaries) start here
-    config = OCIO.Config.CreateFromFile(OCIO_CONFIG_URI)
-    return config.getProcessor(source, LINEAR_REC709).getDefaultCPUProcessor()
+    # textures.py converts sRGB <-> linear only (and is at its size limit); conversions from
+    # other spaces (other primaries too) start here, from the same built-in config
+    return _config().getProcessor(source, LINEAR_REC709).getDefaultCPUProcessor()
 
 
 def known_colour_space(name: str) -> bool:
-    if name.lower() in RAW_NAMES:
-        return True
-    return OCIO.Config.CreateFromFile(OCIO_CONFIG_URI).getColorSpace(name) is not None
+    """True for the raw names and every colour space or alias of the built-in OCIO config."""
+    return name.lower() in RAW_NAMES or _config().getColorSpace(name) is not None
 
 
 def colour_channels(channels: int) -> int:

@@ -10,7 +10,9 @@ Channels read from each surface (base colour, roughness, metallic, normal, opaci
 
 Occlusion comes only from UsdPreviewSurface's ``occlusion`` (when connected or authored).
 A normal is read only when its input is connected; UsdPreviewSurface's is taken as given (a
-tangent-space vector in [-1, 1] after the texture's scale/bias), a MaterialX normal through
+tangent-space vector in [-1, 1] after the texture's scale/bias; a texture with neither scale
+nor bias whose values all lie in [0, 1] is decoded as ``2·v − 1`` with a warning), a
+MaterialX normal through
 ``ND_normalmap`` (anything else connected there is decoded as ``2·v − 1`` with a warning).
 ``useSpecularWorkflow = 1`` has no metallic: metallic is 0 and a warning says so. Any other
 surface shader gives a warning and UsdPreviewSurface's documented defaults.
@@ -102,6 +104,22 @@ def _normal(evaluator: Evaluator, surface: Node, name: str):
     if not isinstance(entry, Link):
         return None
     value = evaluator.value(surface, name, 3)
+    source = entry.node
+    encoded = (
+        source.node_id == "UsdUVTexture"
+        and source.authored("scale") is None
+        and source.authored("bias") is None
+        and value.shape[0] > 1
+        and float(value.min()) >= 0.0
+    )
+    if encoded:
+        # stored 0.5·n + 0.5 read without scale 2 / bias -1 (NormalMapTextureValidator's
+        # complaint): taken as given, every normal would lean to +x +y; decode it instead
+        evaluator.warn(
+            f"{surface.label} input {name!r}: {source.label} has no scale (2, 2, 2, 1) / bias "
+            "(-1, -1, -1, 0) and reads in [0, 1]; decoded as 2·v − 1"
+        )
+        value = 2.0 * value - 1.0
     mtlx = surface.node_id != PREVIEW_SURFACE
     if mtlx and not entry.node.node_id.startswith("ND_normalmap"):
         evaluator.warn(
