@@ -446,3 +446,13 @@ def test_normal_map_without_scale_and_bias_is_decoded_with_a_warning(tmp_path):
     s, t = wear_st()
     assert mean_abs(look.normal, fx.tangent_normal(s, t)) < 0.02
     assert any("</Asset/Looks/Painted/Normal>" in w and "bias" in w for w in look.warnings)
+
+
+def test_a_document_with_one_material_of_another_name_is_read_with_a_warning(tmp_path):
+    path = fx.make_knight(tmp_path)
+    document = tmp_path / "knight.mtlx"
+    document.write_text(document.read_text().replace("M_knight", "M_horse"))
+    look, _ = read(path, "/Asset/Knight")
+    [warning] = look.warnings
+    assert "M_knight" in warning and "M_horse" in warning and "defaults" not in warning
+    assert min_correlation(encode_srgb(look.base_color), fx.diffuse_stored(*wear_st())) > 0.95

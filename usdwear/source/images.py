@@ -49,7 +49,9 @@ def _config() -> OCIO.Config:
 def _processor(source: str) -> OCIO.CPUProcessor:
     # textures.py converts sRGB <-> linear only (and is at its size limit); conversions from
     # other spaces (other primaries too) start here, from the same built-in config
-    return _config().getProcessor(source, LINEAR_REC709).getDefaultCPUProcessor()
+    processor = _config().getProcessor(source, LINEAR_REC709)
+    # lossless, as textures.py: exact curves, the same values on every CPU
+    return processor.getOptimizedCPUProcessor(OCIO.OPTIMIZATION_LOSSLESS)
 
 
 def known_colour_space(name: str) -> bool:

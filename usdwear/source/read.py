@@ -141,7 +141,8 @@ def read_source_look(
         network = read_material_network(mesh_prim.GetStage(), Sdf.Path(path), contexts=contexts)
         networks[path] = network
         for message in network.warnings:
-            warnings.append(f"{message}; using UsdPreviewSurface defaults")
+            unread = network.surface is None
+            warnings.append(f"{message}; using UsdPreviewSurface defaults" if unread else message)
         evaluator = Evaluator(samples, rows, textures, warnings)
         channels = surface_channels(evaluator, network.surface)
         targets = samples.texels[rows]
