@@ -206,14 +206,7 @@ def test_display_color_reader_of_any_interpolation(tmp_path, interpolation):
         primvar.Set([Gf.Vec3f(*c) for c in colour])
         if interpolation == "faceVarying":
             primvar.SetIndices(mesh.GetFaceVertexIndicesAttr().Get())
-    material = UsdShade.Material.Define(stage, "/Asset/Looks/DC")
-    surface = fx._preview_constant(stage, material, None)
-    reader = fx._shader(stage, "/Asset/Looks/DC/Read", "UsdPrimvarReader_float3")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("displayColor")
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        reader.CreateOutput("result", Sdf.ValueTypeNames.Float3)
-    )
-    fx._bind(mesh.GetPrim(), material)
+    _bind_display_color_material(stage, mesh)
     stage.Save()
     look, _ = read(tmp_path / "dc.usda")
     s, t = wear_st()
@@ -421,14 +414,7 @@ def test_face_varying_primvar_on_a_left_handed_mesh_with_a_dropped_face(tmp_path
         "displayColor", Sdf.ValueTypeNames.Color3fArray, "faceVarying"
     )
     primvar.Set([Gf.Vec3f(*c) for c in colour])
-    material = UsdShade.Material.Define(stage, "/Asset/Looks/DC")
-    surface = fx._preview_constant(stage, material, None)
-    reader = fx._shader(stage, "/Asset/Looks/DC/Read", "UsdPrimvarReader_float3")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("displayColor")
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        reader.CreateOutput("result", Sdf.ValueTypeNames.Float3)
-    )
-    fx._bind(mesh.GetPrim(), material)
+    _bind_display_color_material(stage, mesh)
     stage.Save()
     look, prim = read(tmp_path / "lh.usda")
     s, t = wear_st()
@@ -456,3 +442,15 @@ def test_a_document_with_one_material_of_another_name_is_read_with_a_warning(tmp
     [warning] = look.warnings
     assert "M_knight" in warning and "M_horse" in warning and "defaults" not in warning
     assert min_correlation(encode_srgb(look.base_color), fx.diffuse_stored(*wear_st())) > 0.95
+
+
+def _bind_display_color_material(stage, mesh) -> None:
+    """Bind ``mesh`` a UsdPreviewSurface whose diffuseColor reads ``displayColor``."""
+    material = UsdShade.Material.Define(stage, "/Asset/Looks/DC")
+    surface = fx._preview_constant(stage, material, None)
+    reader = fx._shader(stage, "/Asset/Looks/DC/Read", "UsdPrimvarReader_float3")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("displayColor")
+    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+        reader.CreateOutput("result", Sdf.ValueTypeNames.Float3)
+    )
+    fx._bind(mesh.GetPrim(), material)

@@ -99,11 +99,9 @@ def is_missing(problem: str | None) -> bool:
     return bool(problem) and problem.startswith(MISSING)
 
 
-def read_asset(resolved: str, *, max_bytes: int = MAX_ASSET_BYTES) -> AssetBytes:
-    """The bytes of ``resolved`` read through ``Ar.GetResolver().OpenAsset``.
-
-    Raises AssetError with :func:`asset_problem`'s reason, or when the resolver cannot open
-    or read it, or it holds more than ``max_bytes`` or nothing."""
+def _open(resolved: str, max_bytes: int):
+    """``(ArAsset, size)`` of ``resolved`` opened through the resolver, after
+    :func:`asset_problem`'s checks; AssetError when it cannot be opened or is too big."""
     problem = asset_problem(resolved, max_bytes=max_bytes)
     if problem:
         raise AssetError(problem)
@@ -113,6 +111,15 @@ def read_asset(resolved: str, *, max_bytes: int = MAX_ASSET_BYTES) -> AssetBytes
     size = asset.GetSize()
     if size > max_bytes:
         raise AssetError(f"{size} bytes, more than the {max_bytes} read at most")
+    return asset, size
+
+
+def read_asset(resolved: str, *, max_bytes: int = MAX_ASSET_BYTES) -> AssetBytes:
+    """The bytes of ``resolved`` read through ``Ar.GetResolver().OpenAsset``.
+
+    Raises AssetError with :func:`asset_problem`'s reason, or when the resolver cannot open
+    or read it, or it holds more than ``max_bytes`` or nothing."""
+    asset, size = _open(resolved, max_bytes)
     if not size:
         raise AssetError("file is empty")
     data = bytes(asset.GetBuffer())
@@ -128,15 +135,7 @@ DIGEST_CHUNK = 8 << 20
 def asset_digest(resolved: str, *, max_bytes: int = MAX_ASSET_BYTES) -> str:
     """sha256 hex of the bytes ``OpenAsset(resolved)`` reads, in chunks (the whole asset is
     never in memory); AssetError as :func:`read_asset`."""
-    problem = asset_problem(resolved, max_bytes=max_bytes)
-    if problem:
-        raise AssetError(problem)
-    asset = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(str(resolved)))
-    if asset is None:
-        raise AssetError("the resolver cannot open it")
-    size = asset.GetSize()
-    if size > max_bytes:
-        raise AssetError(f"{size} bytes, more than the {max_bytes} read at most")
+    asset, size = _open(resolved, max_bytes)
     digest = hashlib.sha256()
     for offset in range(0, size, DIGEST_CHUNK):
         chunk = asset.Read(min(DIGEST_CHUNK, size - offset), offset)
