@@ -87,7 +87,7 @@ def test_default_look_is_the_thesis_look():
     assert look.stairs.up_range == look.walk.up_range  # one range before the split
     assert look.dust.noise_range == (-0.5, 1.2) and look.usage.slope_samples == 3
     assert look.layer.micro_occlusion == 0.25
-    assert look.materials.cement.color == (0.34, 0.33, 0.31)
+    assert look.materials.cement.color == (0.29, 0.28, 0.26)
     assert look.materials.cement.relief_depth == 0.0004 + 0.0003
     assert look.materials.wood.grain_stretch == 25.0 and look.materials.wood.ring_spacing == 0.035
     assert look.materials.paint.thickness == 0.0001

@@ -28,7 +28,7 @@ class CementLook(_LookPart):
     """Cement (3.1.2, fig. 3.6a): pores, aggregate grains, large-scale colour variation."""
 
     #: mean linear albedo of grey cement
-    color: tuple[float, float, float] = _color(0.34, 0.33, 0.31)
+    color: tuple[float, float, float] = _color(0.29, 0.28, 0.26)
     #: relative colour swing of the large-scale variation and of the aggregate grains
     color_variation: float = _amount(0.18)
     aggregate_contrast: float = _amount(0.12)
@@ -115,8 +115,9 @@ class WoodLook(_LookPart):
 class PaintLook(_LookPart):
     """Paint coat (3.1.2, fig. 3.6c): takes the surface quality of what it covers."""
 
-    #: fraction of the under-material's relief that shows through the coat
-    relief_kept: float = _amount(0.75)
+    #: fraction of the under-material's relief that shows through the coat (the coat fills
+    #: pores and levels grains: a third shows, "softened through the paint")
+    relief_kept: float = _amount(0.3)
     #: coat thickness in metres (what a worn-through edge steps down by)
     thickness: float = _non_negative(0.0001)
     #: orange-peel relief in metres and its size, fraction of pattern_scale
