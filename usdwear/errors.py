@@ -48,11 +48,15 @@ class GeometryError(UsdwearError):
     """A mesh cannot be baked as it is (missing UVs, degenerate, NaN points, ...).
 
     ``code`` is a stable identifier (e.g. ``WearMissingUVs``) shared with ``usdwear validate``.
+    ``unusable_uvs``: the mesh is fine but its UVs cannot address a single-tile wear texture
+    (none, tiling outside 0-1, no area): a helper mesh of a whole scene is skipped for it
+    (:mod:`usdwear.schema.targets`) unless it is targeted.
     """
 
-    def __init__(self, prim_path: str, code: str, message: str):
+    def __init__(self, prim_path: str, code: str, message: str, *, unusable_uvs: bool = False):
         self.prim_path = str(prim_path)
         self.code = code
+        self.unusable_uvs = unusable_uvs
         super().__init__(f"<{self.prim_path}> {code}: {message}")
 
 

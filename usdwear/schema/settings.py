@@ -203,18 +203,29 @@ def wear_root_of(prim: Usd.Prim) -> Usd.Prim | None:
     return root
 
 
-def wear_meshes(root: Usd.Prim) -> list[Usd.Prim]:
-    """Every UsdGeom.Mesh at or under a wear root (instance proxies included), in stage order.
+def not_rendered(prim: Usd.Prim) -> str | None:
+    """Why a render does not show ``prim``: ``guide`` or ``proxy`` (its computed purpose),
+    ``invisible`` (computed visibility at the default time), else None."""
+    purpose = UsdGeom.Imageable(prim).ComputePurpose()
+    if purpose in (UsdGeom.Tokens.guide, UsdGeom.Tokens.proxy):
+        return str(purpose)
+    if UsdGeom.Imageable(prim).ComputeVisibility() == UsdGeom.Tokens.invisible:
+        return "invisible"
+    return None
 
-    Meshes whose purpose is ``guide`` or ``proxy`` are skipped: they are not rendered.
-    """
+
+def wear_meshes(root: Usd.Prim, *, skipped: list | None = None) -> list[Usd.Prim]:
+    """Every rendered UsdGeom.Mesh at or under a wear root (instance proxies included), in
+    stage order. Guide, proxy and invisible meshes are skipped (:func:`not_rendered`); each
+    is appended to ``skipped`` as ``(prim, reason)`` when given."""
     meshes = []
     for prim in _traverse(root):
         if prim.IsA(UsdGeom.Mesh):
-            purpose = UsdGeom.Imageable(prim).ComputePurpose()
-            if purpose in (UsdGeom.Tokens.guide, UsdGeom.Tokens.proxy):
-                continue
-            meshes.append(prim)
+            reason = not_rendered(prim)
+            if reason is None:
+                meshes.append(prim)
+            elif skipped is not None:
+                skipped.append((prim, reason))
     return meshes
 
 

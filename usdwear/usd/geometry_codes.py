@@ -156,7 +156,10 @@ class IssueLog:
         self.items.append((code, message))
 
 
-def geometry_error(prim_path: str, code: str, message: str) -> GeometryError:
-    """A GeometryError whose message ends with the documented fix for ``code``."""
+def geometry_error(
+    prim_path: str, code: str, message: str, *, unusable_uvs: bool = False
+) -> GeometryError:
+    """A GeometryError whose message ends with the documented fix for ``code``
+    (``unusable_uvs``: see :class:`usdwear.errors.GeometryError`)."""
     entry = GEOMETRY_CODES[code]
-    return GeometryError(prim_path, code, f"{message}; fix: {entry.fix}")
+    return GeometryError(prim_path, code, f"{message}; fix: {entry.fix}", unusable_uvs=unusable_uvs)

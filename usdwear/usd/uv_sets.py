@@ -78,7 +78,7 @@ def resolve_uv_primvar(
             return name, primvar
     tried = ", ".join(dict.fromkeys([uv_set, *candidates]))
     message = f"primvars:{uv_set} = None: no UV set found (tried {tried})"
-    raise geometry_error(issues.prim_path, "WearMissingUVs", message)
+    raise geometry_error(issues.prim_path, "WearMissingUVs", message, unusable_uvs=True)
 
 
 def read_uvs(prim, primvars, uv_set, time, layout, issues) -> tuple[str, np.ndarray]:
@@ -99,10 +99,27 @@ def read_uvs(prim, primvars, uv_set, time, layout, issues) -> tuple[str, np.ndar
             "WearUVOutOfRange",
             f"primvars:{name} spans {span}: {int(bad.sum())} triangles outside [0, 1] "
             f"(first from face {face})",
+            unusable_uvs=_tiling(uvs),
         )
     if uv_triangle_areas(uvs).sum() <= ZERO_UV_AREA:
-        raise geometry_error(path, "WearZeroUVArea", f"primvars:{name}: total UV area is zero")
+        raise geometry_error(
+            path, "WearZeroUVArea", f"primvars:{name}: total UV area is zero", unusable_uvs=True
+        )
     return name, uvs.astype(np.float32)
+
+
+def _tiling(uvs: np.ndarray) -> bool:
+    """True for finite UVs that repeat a texture (negative, or triangles across integer tile
+    borders: a ground grid in [-1, 1]); False for non-finite UVs (broken data) and for a UDIM
+    layout (u in [0, 10), v >= 0, every triangle inside one tile): that is an asset laid out
+    for texturing, whose error must not be skipped."""
+    if not np.isfinite(uvs).all():
+        return False
+    tol = UV_RANGE_TOLERANCE
+    if uvs.min() < -tol or uvs[..., 0].max() > 10 + tol:
+        return True
+    tile = np.floor(uvs.mean(axis=1, keepdims=True))
+    return bool(np.any((uvs < tile - tol) | (uvs > tile + 1 + tol)))
 
 
 def uv_triangle_areas(uvs: np.ndarray) -> np.ndarray:

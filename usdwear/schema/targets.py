@@ -1,0 +1,72 @@
+"""Which meshes of a wear root are wear targets: the rule ``process``, ``validate`` and
+``info`` share for whole scenes as wear roots.
+
+A wear root at the top of a scene holds meshes that are not meant to carry wear: a ground
+grid whose UVs tile a texture over [-1, 1], light backplanes with no UVs at all. A wear
+texture is one 0-1 tile addressed by the mesh's UVs, so such a mesh cannot carry one. It is a
+*helper mesh*, skipped with a named warning (``WearMeshSkipped``) instead of failing the run,
+when all of these hold:
+
+- extraction refused it for its UVs alone (``GeometryError.unusable_uvs``): no UV set
+  (``WearMissingUVs``), UVs that cover no area (``WearZeroUVArea``), or finite UVs that tile
+  (``WearUVOutOfRange`` with negative values or triangles across tile borders; a UDIM layout
+  and non-finite UVs stay errors: they are assets laid out for texturing, and broken data);
+- nobody targeted it: it is not the wear root itself, carries no WearAPI of its own and is
+  not named by ``process --only``;
+- the root keeps some other mesh: when every mesh of a root would be skipped, they are the
+  target after all, and each one's error stands.
+
+Guide, proxy and invisible meshes are never wear meshes at all
+(:func:`usdwear.schema.settings.wear_meshes`).
+"""
+
+from __future__ import annotations
+
+from pxr import Usd
+
+from usdwear.schema import settings
+
+#: the code of the warning a skipped helper mesh gets (validate reports it by this name)
+SKIPPED_CODE = "WearMeshSkipped"
+
+_REASONS = {
+    "WearMissingUVs": "it has no UV set, so it cannot carry a wear texture",
+    "WearZeroUVArea": "its UVs cover no area, so no texel maps onto it",
+    "WearUVOutOfRange": "its UVs tile outside the 0-1 square (a repeating texture's layout, "
+    "not a texture atlas)",
+}
+
+
+def targeted(prim: Usd.Prim, root: Usd.Prim, only=None) -> bool:
+    """True when the user pointed wear at this very mesh: it is the wear root, carries
+    WearAPI itself, or ``only`` (``process --only``) names it."""
+    path = str(prim.GetPath())
+    named = {str(p).rstrip("/") for p in only or ()}
+    return prim.GetPath() == root.GetPath() or settings.has_wear_api(prim) or path in named
+
+
+def helper_meshes(root: Usd.Prim, mesh_paths, failures: dict, only=None) -> dict[str, str]:
+    """mesh path -> why it is skipped, for the helper meshes among ``mesh_paths`` (a root's
+    selected wear meshes); ``failures``: mesh path -> the error extracting it raised."""
+    stage = root.GetStage()
+    mesh_paths = list(mesh_paths)
+    helpers = {}
+    for path in mesh_paths:
+        error = failures.get(path)
+        if error is None or not getattr(error, "unusable_uvs", False):
+            continue
+        if targeted(stage.GetPrimAtPath(path), root, only):
+            continue
+        helpers[path] = _REASONS.get(error.code, "its UVs cannot address a wear texture")
+    if len(helpers) == len(mesh_paths):
+        return {}  # nothing would be left: these meshes are what wear was applied to
+    return helpers
+
+
+def skipped_message(path: str, reason: str) -> str:
+    """The one-line warning of a skipped helper mesh."""
+    return (
+        f"<{path}> {SKIPPED_CODE}: {reason}: skipped as a helper mesh of the scene (to wear "
+        "it, lay its UVs out in the 0-1 square; WearAPI on the mesh or --only naming it "
+        "makes this an error)"
+    )
