@@ -341,7 +341,9 @@ def _add_info(sub):
         description="List every wear root of STAGE with its meshes, stories and the "
         "effective settings of each mesh (nearest ancestor-or-self wins), and what process "
         "makes of them: each mesh's resolution and where it comes from (--resolution, "
-        "wear:resolution or wear:texelDensity), its grain axis and its look (preset, file).",
+        "wear:resolution or wear:texelDensity), its grain axis and its look (preset, file), "
+        "and every mesh process skips with the reason: guide, proxy, invisible, or a helper "
+        "mesh whose UVs cannot carry a wear texture.",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -379,7 +381,11 @@ def _add_process(sub):
         "plus 'none'. The source layers are never modified; re-runs skip what is unchanged. "
         "Usage maps and look files are resolved and read through USD's asset resolver: "
         "relative to the layer that authors them (inside a usdz too) or on the stage's search "
-        "paths, never in the current folder.",
+        "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
+        "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
+        "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
+        "targeted (the wear root itself, WearAPI of its own, --only naming it), each with a "
+        "WearMeshSkipped warning; usdwear info lists them.",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument(

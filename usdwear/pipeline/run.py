@@ -79,6 +79,7 @@ from usdwear.pipeline.tasks import (
 from usdwear.pipeline.write import write_channels
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
+from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
 
@@ -130,6 +131,8 @@ class ProcessResult:
     #: texture / temp files no overlay referenced (left by killed or superseded runs), removed
     files_removed: int = 0
     errors: list[str] = field(default_factory=list)
+    #: "<mesh> WearMeshSkipped: why" of every helper mesh left out (not an error)
+    warnings: list[str] = field(default_factory=list)
     results: list[StoryResult] = field(default_factory=list)
 
     def as_dict(self) -> dict:
@@ -145,6 +148,10 @@ class ProcessResult:
             f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
             f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
             + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
+            + (" (--keep-going: without the failed meshes)" if self.errors and
+               self.overlay_written else "")  # fmt: skip
+            + (f", {_count(len(self.warnings), 'helper mesh', 'helper meshes')} skipped"
+               if self.warnings else "")  # fmt: skip
             + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
         )
 
@@ -180,6 +187,8 @@ class Run:
     #: a live stage's own copy of the overlay (a DCC put it into its layer stack), muted
     #: while the run reads the stage: unmuted and reloaded by :func:`release_live_overlay`
     muted_overlay: str | None = None
+    #: mesh path -> why it was skipped (helper meshes: usdwear.schema.targets)
+    skipped: dict = field(default_factory=dict)
 
     @property
     def folder(self) -> Path:
@@ -349,12 +358,13 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
             f"{where}: no prim carries WearAPI; apply it first: usdwear apply PRIM {where}"
         )
     errors = [
-        f"<{root.path}> carries WearAPI but has no wear mesh (meshes whose purpose is guide "
-        "or proxy are skipped): apply WearAPI to an asset with render meshes, or remove it"
+        f"<{root.path}> carries WearAPI but has no wear mesh (guide, proxy and invisible "
+        "meshes are skipped): apply WearAPI to an asset with render meshes, or remove it"
         for root in roots
         if not root.meshes and not run.options.only
     ]
-    run.scene, geometry_errors = extract_geometry(run.stage, roots)
+    run.scene, geometry_errors = extract_geometry(run.stage, roots, run.options.only)
+    run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
     maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
     looks = [t.look_file for r in roots for t in r.meshes]  # wear:look files too
     run.fingerprint.update(_fingerprint(m for m in maps + looks if m))
@@ -502,6 +512,8 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                 prior = current.get((task.mesh_path, story))
                 if (task.mesh_path, story) in merged or prior is None:
                     continue
+                if task.mesh_path in run.skipped:  # a helper mesh now: no material
+                    continue
                 if all((run.overlay.parent / p).is_file() for p in prior.textures.values()):
                     merged[(task.mesh_path, story)] = StoryResult(
                         task.mesh_path,
@@ -597,6 +609,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     result = ProcessResult(source=where, overlay=str(run.overlay))
     roots, errors = collect_meshes(run)
     result.errors.extend(errors)
+    result.warnings = [skipped_message(p, why) for p, why in run.skipped.items()]
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)
     result.meshes = len(tasks)

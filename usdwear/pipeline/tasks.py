@@ -7,6 +7,7 @@ stage's occluders once for every stage-aware bake. Nothing here bakes or writes.
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,9 +20,12 @@ from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
+from usdwear.schema import targets
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
+
+log = logging.getLogger(__name__)
 
 #: texture formats ``process`` writes (``--format``)
 TEXTURE_FORMATS = ("png", "exr", "tx")
@@ -104,6 +108,9 @@ class RootTask:
     #: ordinary prims: Hydra does not honour a binding from outside an instance's prototype,
     #: and every instance gets wear textures of its own anyway
     instances: list[str] = field(default_factory=list)
+    #: mesh path -> why it is not processed: helper meshes (:mod:`usdwear.schema.targets`),
+    #: set by :func:`extract_geometry`
+    skipped: dict[str, str] = field(default_factory=dict)
 
 
 def _under(path: str, prefixes) -> bool:
@@ -204,16 +211,20 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
             raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
 
 
-def extract_geometry(stage: Usd.Stage, roots: list[RootTask]) -> tuple[list, list[str]]:
+def extract_geometry(
+    stage: Usd.Stage, roots: list[RootTask], only=None
+) -> tuple[list, list[str]]:
     """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
-    mesh does not stop the others. Returns ``(occluders, errors)``.
+    mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
+    ``--only``, which targets the meshes it names) is dropped with a warning instead, into
+    ``root.skipped``. Returns ``(occluders, errors)``.
     """
     cache = UsdGeom.XformCache()
     errors = []
     for root in roots:
-        kept = []
+        failures = {}
         for task in root.meshes:
             try:
                 task.geometry = extract_mesh(
@@ -222,10 +233,17 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask]) -> tuple[list, lis
                     xform_cache=cache,
                 )
             except GeometryError as error:
+                failures[task.mesh_path] = error
+        helpers = targets.helper_meshes(
+            stage.GetPrimAtPath(root.path), [t.mesh_path for t in root.meshes], failures, only
+        )
+        for path, error in failures.items():
+            if path in helpers:
+                root.skipped[path] = helpers[path]
+                log.warning("%s", targets.skipped_message(path, helpers[path]))
+            else:
                 errors.append(str(error))
-                continue
-            kept.append(task)
-        root.meshes = kept
+        root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
     return scene_meshes(stage, xform_cache=cache), errors
 
 

@@ -6,7 +6,15 @@ from pxr import Usd
 
 from usdwear import assets
 from usdwear.errors import UsdwearError
-from usdwear.schema import settings
+from usdwear.schema import settings, targets
+
+
+#: settings.not_rendered's reasons, as info words them
+_NOT_RENDERED = {
+    "guide": "purpose guide: not rendered",
+    "proxy": "purpose proxy: not rendered (its render-purpose sibling is)",
+    "invisible": "invisible (computed visibility): not rendered",
+}
 
 
 def describe_stage(stage: Usd.Stage, effective=None) -> dict:
@@ -15,7 +23,10 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
     Settings problems are reported per mesh under ``"error"`` rather than raised, so one bad
     value does not hide the rest of the stage. ``effective``: a function of a mesh prim giving
     what the pipeline makes of it (``usdwear.pipeline.tasks.effective_summary``: resolution
-    and where from, grain axis, look), kept under ``"effective"``.
+    and where from, grain axis, look), kept under ``"effective"``. Each root's ``"skipped"``
+    lists the meshes ``process`` leaves out, with a ``reason``: ``guide``, ``proxy``,
+    ``invisible`` (not rendered) or ``helper`` (UVs that cannot carry a wear texture on a mesh
+    nobody targeted, :mod:`usdwear.schema.targets`; only known with ``effective``).
     """
     from pxr import UsdGeom
 
@@ -28,8 +39,8 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
             default, root_error = None, str(error)
         else:
             root_error = None
-        meshes = []
-        for mesh in settings.wear_meshes(root):
+        meshes, not_rendered, failures = [], [], {}
+        for mesh in settings.wear_meshes(root, skipped=not_rendered):
             entry = {"path": str(mesh.GetPath())}
             try:
                 entry["settings"] = settings.effective_settings(mesh).as_dict()
@@ -43,7 +54,16 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
                     entry["effective"] = effective(mesh)
                 except UsdwearError as error:
                     entry["effective_error"] = str(error)
+                    failures[entry["path"]] = error
             meshes.append(entry)
+        # what process leaves out, and why: not rendered, or a helper mesh of the scene
+        skipped = [
+            {"path": str(m.GetPath()), "reason": why, "detail": _NOT_RENDERED[why]}
+            for m, why in not_rendered
+        ]
+        helpers = targets.helper_meshes(root, [m["path"] for m in meshes], failures)
+        skipped += [{"path": m, "reason": "helper", "detail": why} for m, why in helpers.items()]
+        meshes = [m for m in meshes if m["path"] not in helpers]
         roots.append(
             {
                 "path": str(root.GetPath()),
@@ -51,6 +71,7 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
                 "default_story": default,
                 "error": root_error,
                 "meshes": meshes,
+                "skipped": skipped,
             }
         )
     return {
@@ -126,4 +147,6 @@ def format_description(description: dict) -> str:
                     f"    story {name}: usage_map={story['usage_map_authored']}"
                     f"{_missing(story.get('usage_map'))} usage_scale={story['usage_scale']:g}"
                 )
+        for mesh in root.get("skipped", []):
+            lines.append(f"  skipped <{mesh['path']}>: {mesh['detail']}")
     return "\n".join(lines)

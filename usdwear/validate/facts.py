@@ -21,6 +21,7 @@ from usdwear import assets, textures
 from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
+from usdwear.schema import targets
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate import uv_raster
 from usdwear.validate.topology import Topology, mesh_topology
@@ -79,10 +80,27 @@ class StageFacts:
         return self._roots
 
     def meshes(self, root: Usd.Prim) -> list[Usd.Prim]:
+        """The wear meshes of ``root`` process makes materials for: rendered meshes but
+        the helper meshes it skips (:mod:`usdwear.schema.targets`, see :meth:`skipped`)."""
         path = root.GetPath()
         if path not in self._meshes:
-            self._meshes[path] = wear_settings.wear_meshes(root)
+            rendered = self._rendered(root)
+            skipped = self.skipped(root)
+            self._meshes[path] = [m for m in rendered if str(m.GetPath()) not in skipped]
         return self._meshes[path]
+
+    def _rendered(self, root: Usd.Prim) -> list[Usd.Prim]:
+        key = ("rendered", root.GetPath())
+        if key not in self._meshes:
+            self._meshes[key] = wear_settings.wear_meshes(root)
+        return self._meshes[key]
+
+    def skipped(self, root: Usd.Prim) -> dict[str, str]:
+        """mesh path -> why process skips it as a helper mesh of ``root``."""
+        rendered = self._rendered(root)
+        failures = {str(m.GetPath()): self.mesh(m).error for m in rendered}
+        failures = {p: e for p, e in failures.items() if e is not None}
+        return targets.helper_meshes(root, [str(m.GetPath()) for m in rendered], failures)
 
     def mesh_id(self, root: Usd.Prim, mesh: Usd.Prim) -> str:
         """The id ``process`` names ``mesh``'s material and textures by
@@ -90,7 +108,7 @@ class StageFacts:
         path = root.GetPath()
         ids = self._mesh_ids.get(path)
         if ids is None:
-            ids = contract.mesh_ids(path, [m.GetPath() for m in self.meshes(root)])
+            ids = contract.mesh_ids(path, [m.GetPath() for m in self._rendered(root)])
             self._mesh_ids[path] = ids
         return ids[str(mesh.GetPath())]
 

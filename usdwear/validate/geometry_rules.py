@@ -4,6 +4,7 @@ triangles and edge topology curvature cannot rely on."""
 
 from __future__ import annotations
 
+from usdwear.schema import targets
 from usdwear.usd.geometry import CREASE_ANGLE_DEGREES, FALLBACK_UV_SETS, GEOMETRY_CODES
 from usdwear.validate import uv_raster
 from usdwear.validate.facts import StageFacts
@@ -107,8 +108,25 @@ def _geometry_description(entry) -> str:
     return what if " Fix: " in what else f"{what} Fix: {entry.fix}."
 
 
+def _check_skipped(facts: StageFacts):
+    for root in facts.wear_roots():
+        for path, reason in facts.skipped(root).items():
+            yield path, targets.skipped_message(path, reason).split(": ", 1)[1]
+
+
 #: UV layout and edge topology, in report order (before the extraction codes)
 MESH_RULES = [
+    Rule(
+        targets.SKIPPED_CODE,
+        WARNING,
+        "A mesh under a wear root is a helper of the scene that cannot carry a wear texture "
+        "(no UV set, UVs that cover no area, or UVs that tile outside the 0-1 square, such as "
+        "a ground grid or a light backplane), and nobody targeted it (it is not the wear root, "
+        "carries no WearAPI of its own, process --only does not name it). process skips it "
+        "with this warning and shows it as authored; when every mesh of a root is such a mesh, "
+        "each one's error stands instead. Fix: to wear it, lay its UVs out in the 0-1 square.",
+        _check_skipped,
+    ),
     Rule(
         "WearUVOverlap",
         WARNING,
