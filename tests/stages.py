@@ -170,3 +170,58 @@ def write_instanced_set(folder: Path) -> Path:
     UsdGeom.XformCommonAPI(loaded).SetTranslate((0, 3, 0))
     shot.GetRootLayer().Save()
     return path
+
+
+def _define_grid(stage, path, half: float, cells: int, uv_span: float | None) -> UsdGeom.Mesh:
+    """A flat ``cells`` x ``cells`` grid on z = 0 over [-half, half]²; UVs (``st``, per
+    vertex) = position / half * uv_span, so they tile over [-uv_span, uv_span]; None: no UVs."""
+    ticks = np.linspace(-half, half, cells + 1)
+    points = [(x, y, 0.0) for y in ticks for x in ticks]
+    counts, indices = [], []
+    for row in range(cells):
+        for col in range(cells):
+            a = row * (cells + 1) + col
+            counts.append(4)
+            indices += [a, a + 1, a + cells + 2, a + cells + 1]
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr([Gf.Vec3f(*p) for p in points])
+    mesh.CreateFaceVertexCountsAttr(counts)
+    mesh.CreateFaceVertexIndicesAttr(indices)
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    if uv_span is not None:
+        primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex
+        )
+        primvar.Set([Gf.Vec2f(x / half * uv_span, y / half * uv_span) for x, y, _ in points])
+    mesh.CreateExtentAttr(UsdGeom.Boundable.ComputeExtentFromPlugins(mesh, Usd.TimeCode.Default()))
+    return mesh
+
+
+def write_shader_ball_scene(folder: Path) -> Path:
+    """``scene.usda``: a shader-ball scene whose top prim /Scene is the wear root. /Scene/Ball
+    (good 0-1 UVs) is the one wear target; /Scene/Ground is a tiling ground grid (UVs in
+    [-1, 1]), /Scene/Lights/Backplane a light backplane without UVs, /Scene/Guide a guide
+    mesh and /Scene/Hidden/Box an invisible one (visibility authored on its parent)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "scene.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    root = UsdGeom.Xform.Define(stage, "/Scene").GetPrim()
+    stage.SetDefaultPrim(root)
+    define_box(stage, "/Scene/Ball", (1, 1, 1), (0, 0, 0.5))
+    _define_grid(stage, "/Scene/Ground", 5.0, 4, 1.0)
+    UsdGeom.Xform.Define(stage, "/Scene/Lights")
+    backplane = _define_grid(stage, "/Scene/Lights/Backplane", 2.0, 1, None)
+    backplane.AddTranslateOp().Set(Gf.Vec3d(0, 4, 2))
+    backplane.AddRotateXOp().Set(90.0)
+    guide = define_box(stage, "/Scene/Guide", (0.2, 0.2, 0.2), (2, 0, 0.1))
+    guide.CreatePurposeAttr(UsdGeom.Tokens.guide)
+    hidden = UsdGeom.Xform.Define(stage, "/Scene/Hidden")
+    hidden.CreateVisibilityAttr(UsdGeom.Tokens.invisible)
+    define_box(stage, "/Scene/Hidden/Box", (0.3, 0.3, 0.3), (-2, 0, 0.15))
+    (folder / "maps").mkdir(exist_ok=True)
+    write_usage_map(folder / "maps" / "default.png")
+    settings.apply_wear(root, usage_map="./maps/default.png", resolution=16)
+    stage.GetRootLayer().Save()
+    return path

@@ -442,6 +442,13 @@ def _add_process(sub):
         "them, since Hydra shows a prototype's own materials on its instances; instances "
         "above a wear root are always de-instanced). Unset: as the existing overlay chose",
     )
+    p.add_argument(
+        "--keep-going",
+        action="store_true",
+        help="author every mesh that succeeded even when some fail (exit 1, each failed mesh "
+        "named); a failed mesh keeps the material the previous overlay gave it, else shows "
+        "the asset as authored. Default: all or nothing, the overlay is NOT updated",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=_run_process)
 
@@ -468,6 +475,7 @@ def _run_process(args) -> int:
         texture_format=args.texture_format,
         ao_rays=args.rays,
         keep_instances=args.keep_instances,
+        keep_going=args.keep_going,
     )
     result = process(args.stage, options, progress=TerminalProgress())
     if args.json:

@@ -623,13 +623,14 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
-        for future in futures:
+        for (_, task), future in zip(tasks, futures):
             try:
                 story_results, cached = future.result()
             except OutputError:
                 raise  # the folder itself is unsafe: no mesh can be written, stop the run
             except (GeometryError, UsageMapError, UsdwearError) as error:
-                result.errors.append(str(error))
+                named = str(error) if task.mesh_path in str(error) else None
+                result.errors.append(named or f"<{task.mesh_path}> not processed: {error}")
                 # told once, at the end of the run (result.errors); -v shows it as it happens
                 log.info("failed: %s", error)
                 progress.advance()
@@ -658,9 +659,11 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     progress.finish()
 
     try:
-        if not result.errors:
+        if not result.errors or run.options.keep_going:
             # with errors the previous overlay stays: writing one without the failed meshes
-            # would drop their materials from every shot that uses it (summary: NOT updated)
+            # would drop their materials from every shot that uses it (summary: NOT updated);
+            # --keep-going authors the rest, a failed mesh keeps its material on disk
+            # (merged_records), and sweeps keep what the new overlay references
             with folder.overlay_lock(run.overlay):
                 changed = changed_inputs(run)
                 if changed:  # a later run may already have authored fresher output

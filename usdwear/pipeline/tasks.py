@@ -57,6 +57,10 @@ class ProcessOptions:
         mesh's ``wear:lookPreset`` and ``wear:look`` override (:mod:`usdwear.schema.look_files`).
         Every field enters the pattern and inputs hashes, so a changed number re-derives what
         it changes.
+    keep_going : author every mesh that succeeded even when others failed (``--keep-going``;
+        the run still reports each failure and exits 1). A failed mesh keeps the material the
+        overlay on disk gave it, if any, else it shows the asset as authored. Default: all or
+        nothing, the overlay stays as it was when any mesh fails.
     ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
         None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
         They never change a byte of the output.
@@ -73,6 +77,7 @@ class ProcessOptions:
     ao_rays: int = 64
     keep_instances: bool | None = None
     look: Look | None = None
+    keep_going: bool = False
     ray_threads: int | None = None
     noise_threads: int | None = None
 
