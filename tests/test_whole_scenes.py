@@ -109,6 +109,18 @@ def test_a_targeted_helper_mesh_is_an_error(tmp_path, capsys, caplog):
     assert not (tmp_path / "scene.wear.usda").exists()
 
 
+def test_auto_uv_off_keeps_unusable_uvs_errors(tmp_path, capsys):
+    scene = write_shader_ball_scene(tmp_path)
+    stage = Usd.Stage.Open(str(scene))
+    root = stage.GetPrimAtPath("/Scene")
+    root.CreateAttribute("wear:autoUV", Sdf.ValueTypeNames.Bool).Set(False)
+    stage.Save()
+    assert main(["process", str(scene), *FAST]) == 1
+    err = capsys.readouterr().err
+    assert "</Scene/Ground> WearUVOutOfRange" in err
+    assert "</Scene/Lights/Backplane> WearMissingUVs" in err
+
+
 def test_a_root_of_helper_meshes_only_keeps_their_errors(tmp_path, capsys):
     scene = write_shader_ball_scene(tmp_path)
     stage = Usd.Stage.Open(str(scene))

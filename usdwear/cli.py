@@ -384,7 +384,8 @@ def _add_process(sub):
         "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
         "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
         "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
-        "targeted (the wear root itself, WearAPI of its own, --only naming it), each with a "
+        "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
+        "false on it or above), each with a "
         "WearMeshSkipped warning; usdwear info lists them.",
     )
     p.add_argument("stage", metavar="STAGE")

@@ -11,8 +11,10 @@ when all of these hold:
   (``WearMissingUVs``), UVs that cover no area (``WearZeroUVArea``), or finite UVs that tile
   (``WearUVOutOfRange`` with negative values or triangles across tile borders; a UDIM layout
   and non-finite UVs stay errors: they are assets laid out for texturing, and broken data);
-- nobody targeted it: it is not the wear root itself, carries no WearAPI of its own and is
-  not named by ``process --only``;
+- nobody targeted it: it is not the wear root itself, carries no WearAPI of its own, is not
+  named by ``process --only``, and no ``wear:autoUV = false`` is authored on it or an ancestor
+  (the switch of issue 14's automatic UVs: with it off, unusable UVs are the mesh's named
+  error, as before; read here ahead of its schema entry);
 - the root keeps some other mesh: when every mesh of a root would be skipped, they are the
   target after all, and each one's error stands.
 
@@ -37,12 +39,20 @@ _REASONS = {
 }
 
 
+#: authored false on a mesh or above it: its unusable UVs stay errors (see the module doc)
+AUTO_UV_ATTRIBUTE = "wear:autoUV"
+
+
 def targeted(prim: Usd.Prim, root: Usd.Prim, only=None) -> bool:
     """True when the user pointed wear at this very mesh: it is the wear root, carries
-    WearAPI itself, or ``only`` (``process --only``) names it."""
+    WearAPI itself, or ``only`` (``process --only``) names it; or asked for UV errors with
+    ``wear:autoUV = false``."""
     path = str(prim.GetPath())
     named = {str(p).rstrip("/") for p in only or ()}
-    return prim.GetPath() == root.GetPath() or settings.has_wear_api(prim) or path in named
+    if prim.GetPath() == root.GetPath() or settings.has_wear_api(prim) or path in named:
+        return True
+    auto_uv = settings.nearest_authored(prim, AUTO_UV_ATTRIBUTE)
+    return auto_uv is not None and auto_uv.Get() is False
 
 
 def helper_meshes(root: Usd.Prim, mesh_paths, failures: dict, only=None) -> dict[str, str]:
