@@ -148,10 +148,16 @@ class ProcessResult:
             f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
             f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
             + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
-            + (" (--keep-going: without the failed meshes)" if self.errors and
-               self.overlay_written else "")  # fmt: skip
-            + (f", {_count(len(self.warnings), 'helper mesh', 'helper meshes')} skipped"
-               if self.warnings else "")  # fmt: skip
+            + (
+                " (--keep-going: without the failed meshes)"
+                if self.errors and self.overlay_written
+                else ""
+            )  # fmt: skip
+            + (
+                f", {_count(len(self.warnings), 'helper mesh', 'helper meshes')} skipped"
+                if self.warnings
+                else ""
+            )  # fmt: skip
             + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
         )
 
@@ -623,7 +629,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
-        for (_, task), future in zip(tasks, futures):
+        for (_, task), future in zip(tasks, futures, strict=True):
             try:
                 story_results, cached = future.result()
             except OutputError:

@@ -216,9 +216,7 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
             raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
 
 
-def extract_geometry(
-    stage: Usd.Stage, roots: list[RootTask], only=None
-) -> tuple[list, list[str]]:
+def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tuple[list, list[str]]:
     """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad

@@ -8,7 +8,6 @@ from usdwear import assets
 from usdwear.errors import UsdwearError
 from usdwear.schema import settings, targets
 
-
 #: settings.not_rendered's reasons, as info words them
 _NOT_RENDERED = {
     "guide": "purpose guide: not rendered",
