@@ -58,7 +58,7 @@ def _prepare(stage_path, options: ProcessOptions):
     require_registered()
     stage = open_stage(stage_path)
     roots = collect(stage, options)
-    scene, errors = extract_geometry(stage, roots)
+    scene, errors = extract_geometry(stage, roots, options.only)  # --only targets helpers
     return roots, scene, errors
 
 
