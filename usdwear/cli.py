@@ -341,7 +341,9 @@ def _add_info(sub):
         description="List every wear root of STAGE with its meshes, stories and the "
         "effective settings of each mesh (nearest ancestor-or-self wins), and what process "
         "makes of them: each mesh's resolution and where it comes from (--resolution, "
-        "wear:resolution or wear:texelDensity), its grain axis and its look (preset, file).",
+        "wear:resolution or wear:texelDensity), its grain axis and its look (preset, file), "
+        "and every mesh process skips with the reason: guide, proxy, invisible, or a helper "
+        "mesh whose UVs cannot carry a wear texture.",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -379,7 +381,12 @@ def _add_process(sub):
         "plus 'none'. The source layers are never modified; re-runs skip what is unchanged. "
         "Usage maps and look files are resolved and read through USD's asset resolver: "
         "relative to the layer that authors them (inside a usdz too) or on the stage's search "
-        "paths, never in the current folder.",
+        "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
+        "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
+        "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
+        "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
+        "false on it or above), each with a "
+        "WearMeshSkipped warning; usdwear info lists them.",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument(
@@ -436,6 +443,13 @@ def _add_process(sub):
         "them, since Hydra shows a prototype's own materials on its instances; instances "
         "above a wear root are always de-instanced). Unset: as the existing overlay chose",
     )
+    p.add_argument(
+        "--keep-going",
+        action="store_true",
+        help="author every mesh that succeeded even when some fail (exit 1, each failed mesh "
+        "named); a failed mesh keeps the material the previous overlay gave it, else shows "
+        "the asset as authored. Default: all or nothing, the overlay is NOT updated",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=_run_process)
 
@@ -462,6 +476,7 @@ def _run_process(args) -> int:
         texture_format=args.texture_format,
         ao_rays=args.rays,
         keep_instances=args.keep_instances,
+        keep_going=args.keep_going,
     )
     result = process(args.stage, options, progress=TerminalProgress())
     if args.json:
