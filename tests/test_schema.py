@@ -53,6 +53,9 @@ def test_every_attribute_doc_states_unit_or_range():
         for prop in layer.GetPrimAtPath(f"/{cls}").properties:
             doc = prop.documentation
             assert doc, f"{cls}.{prop.name} has no doc"
+            if isinstance(prop, Sdf.RelationshipSpec):  # no unit: how many targets, of what
+                assert "One target" in doc and "Material" in doc, f"{cls}.{prop.name}"
+                continue
             assert any(
                 w in doc for w in ("in [", "metres", "Boolean", "token", "One of", "Integer")
             ), f"{cls}.{prop.name}: doc must state unit and range"

@@ -55,7 +55,30 @@ def _run_plugin_path(args) -> int:
 
 _APPLY_OPTIONS = (
     # (flag, field, type, help)
-    ("--under-material", "under_material", str, "cement | wood: what the paint covers"),
+    (
+        "--finish",
+        "finish",
+        str,
+        "paint | bound: what is on top and wears (bound: the prim's own material)",
+    ),
+    (
+        "--under-material",
+        "under_material",
+        str,
+        "cement | wood | bound: what the finish covers (bound: the prim's own material)",
+    ),
+    (
+        "--finish-material",
+        "finish_material",
+        str,
+        "with --finish bound: the Material prim to use instead of the bound one",
+    ),
+    (
+        "--under-material-material",
+        "under_material_material",
+        str,
+        "with --under-material bound: the Material prim to reveal instead of the bound one",
+    ),
     (
         "--paint-color",
         "paint_color",
@@ -211,7 +234,9 @@ def _name_the_flag(error, args) -> str:
     if not isinstance(error, SettingError):
         return str(error)
     flags = {
-        wear_settings.SPECS_BY_FIELD[f].attribute: (flag, f) for flag, f, _, _ in _APPLY_OPTIONS
+        wear_settings.SPECS_BY_FIELD[f].attribute: (flag, f)
+        for flag, f, _, _ in _APPLY_OPTIONS
+        if f in wear_settings.SPECS_BY_FIELD
     }
     if args.story:
         story_map = wear_settings.story_attribute(args.story, "usageMap")

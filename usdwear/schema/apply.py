@@ -11,7 +11,7 @@ import difflib
 from pxr import Usd
 
 from usdwear.errors import StageError
-from usdwear.schema import require_registered, settings
+from usdwear.schema import finish, require_registered, settings
 
 
 def apply_wear(
@@ -21,6 +21,8 @@ def apply_wear(
     story: str | None = None,
     story_usage_map: str | None = None,
     story_usage_scale: float | None = None,
+    finish_material: str | None = None,
+    under_material_material: str | None = None,
     **values,
 ) -> Usd.Prim:
     """Apply WearAPI to ``prim_path`` and author ``values`` (fields of
@@ -29,6 +31,10 @@ def apply_wear(
     ``resolution``, ``texel_density``, ``grain_axis``, ``look_preset``, ``look``, ``uv_set``,
     ``default_story``, ``ao_distance``, ``bake_alone``). ``look`` takes a path (a relative one
     anchors to the layer it is authored in); the file is read when the mesh is processed.
+    ``finish`` (``paint`` | ``bound``) and ``under_material = "bound"`` use the prim's own
+    material; ``finish_material`` / ``under_material_material`` (absolute Material prim paths)
+    author ``wear:finish:material`` / ``wear:underMaterial:material`` to name another one.
+    Both bound and reading one material is a ``BoundTwiceError`` (nothing would be revealed).
 
     With ``story``, also apply ``WearStoryAPI:<story>`` and author its usage map and scale.
     Values must have the schema's kind (``stairs=True``, not ``"off"``; ``resolution=1024``,
@@ -59,11 +65,14 @@ def apply_wear(
             prim, story, usage_map=story_usage_map, usage_scale=story_usage_scale
         )
     settings.apply_wear(prim, **values)
+    finish.author_bound_materials(
+        prim, finish_material=finish_material, under_material=under_material_material
+    )
     if story:
         settings.apply_story(prim, story, usage_map=story_usage_map, usage_scale=story_usage_scale)
     # re-read to range-check the combination (e.g. min < max) and what the stage already
     # holds there (a value of the wrong type in a weaker layer, ...)
-    settings.effective_settings(prim)
+    finish.bound_materials(prim, settings.effective_settings(prim))
     if story:
         settings.story_settings(prim, story)
     return prim

@@ -34,7 +34,9 @@ VARIANT_SET = "wearStory"
 #: primvar a mesh without a usage map may carry (painted as vertex colour in a DCC)
 USAGE_PRIMVAR = "primvars:wear:usage"
 
-UNDER_MATERIALS = ("cement", "wood")
+UNDER_MATERIALS = ("cement", "wood", "bound")
+#: wear:finish: usdwear's paint coat, or the prim's own bound material
+FINISHES = ("paint", "bound")
 GRAIN_AXES = ("auto", "x", "y", "z")
 #: look presets shipped in usdwear/presets/<name>.toml ("" = none)
 PRESET_DIR = Path(__file__).resolve().parents[1] / "presets"
@@ -79,6 +81,7 @@ class _Spec:
 
 
 _SPECS = (
+    _Spec("finish", "wear:finish", choices=FINISHES),
     _Spec("under_material", "wear:underMaterial", choices=UNDER_MATERIALS),
     _Spec("paint_color", "wear:paintColor", 0.02, 0.9),
     _Spec("usage_map", "wear:usageMap"),
@@ -114,6 +117,7 @@ class WearSettings:
     :mod:`usdwear.schema.look_files`, through Ar, anchored to its layer), or None.
     """
 
+    finish: str
     under_material: str
     paint_color: tuple[float, float, float]
     usage_map: str | None
@@ -416,6 +420,9 @@ def _check(prim_path, spec: _Spec, value):
                 )
 
 
+_TOKEN_FIELDS = ("finish", "under_material", "uv_set", "default_story", "grain_axis", "look_preset")
+
+
 def _convert(spec: _Spec, value):
     # values come as float32 from USD: round to float32's precision so reports and hashes
     # show 0.42, not 0.41999998688697815
@@ -425,7 +432,7 @@ def _convert(spec: _Spec, value):
         return bool(value)
     if spec.field in ("seed", "resolution"):
         return int(value)
-    if spec.field in ("under_material", "uv_set", "default_story", "grain_axis", "look_preset"):
+    if spec.field in _TOKEN_FIELDS:
         return str(value)
     return round(float(value), 6)
 
