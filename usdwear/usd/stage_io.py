@@ -169,8 +169,21 @@ def unresolved_dependencies(stage: Usd.Stage) -> list[UnresolvedDependency]:
         kind = _UNRESOLVED_ERRORS.get(error.errorType)
         if kind is not None:
             dependency = _dependency(kind, _commentary(error))
-            found.setdefault(dependency, None)
+            if not _readable_mtlx(dependency):
+                found.setdefault(dependency, None)
     return list(found)
+
+
+def _readable_mtlx(dependency: UnresolvedDependency) -> bool:
+    """A ``.mtlx`` document that exists but that this USD cannot compose (usd-core ships no
+    usdMtlx file format): not missing, ``usdwear.source`` reads it with MaterialX itself."""
+    asset = dependency.asset
+    return (
+        dependency.kind in ("reference", "payload")
+        and asset.lower().endswith(".mtlx")
+        and Sdf.FileFormat.FindByExtension("mtlx") is None
+        and os.path.isfile(asset)
+    )
 
 
 def require_resolved_dependencies(stage: Usd.Stage) -> None:
