@@ -14,6 +14,14 @@ filtered with a width in world units and exaggerated by ``look.layer.normal_stre
 (:func:`relief_normal`). The height holds the coat's step and lip where paint is worn through,
 the under-material's relief where it shows (and softened through the coat), scratch grooves and
 the thickness of dirt and dust.
+
+The asset's own material (``wear:finish = bound`` / ``wear:underMaterial = bound``) enters as
+:class:`BoundLayers`: an :class:`ArtistSurface` replaces the paint coat (its colour and
+roughness; the coat's height stays the under-material's plus the paint's thickness) or the
+under-material (colour and roughness; no height of its own: its relief is its normal map).
+The artist's normal map (the finish's where the finish holds, the under-material's where it is
+worn through, flattened under dust) is combined with the wear relief by reoriented normal
+mapping (:func:`reoriented_normal`) rather than replaced.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.kernels import noise, ops
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DIRT_LEVELS, Look
+from usdwear.materials import MaterialSample
 from usdwear.wear.masks import WearMasks, check_usage, compute_masks, story_masks
 from usdwear.wear.parameters import WearParameters
 from usdwear.wear.patterns import PatternCache, check_patterns, precompute_patterns
@@ -59,6 +68,64 @@ class PBRChannels:
     occlusion: np.ndarray
     height: np.ndarray
     metallic: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class ArtistSurface:
+    """A material of the asset read at every wear texel (``usdwear.source.SourceLook``'s maps).
+
+    base_color : (N, N, 3) float32 linear Rec.709; roughness : (N, N) float32;
+    normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
+    """
+
+    base_color: np.ndarray
+    roughness: np.ndarray
+    normal: np.ndarray | None = None
+
+    def sample(self, rows: slice, height: np.ndarray, relief_depth: float) -> MaterialSample:
+        """Rows ``rows`` as a MaterialSample of the given height (metres)."""
+        return MaterialSample(
+            base_color=np.clip(np.asarray(self.base_color[rows], dtype=np.float32), 0.0, 1.0),
+            roughness=np.clip(np.asarray(self.roughness[rows], dtype=np.float32), 0.0, 1.0),
+            height=np.asarray(height, dtype=np.float32),
+            relief_depth=relief_depth,
+        )
+
+    def normal_rows(self, rows: slice) -> np.ndarray | None:
+        return None if self.normal is None else np.asarray(self.normal[rows], dtype=np.float32)
+
+
+@dataclass(frozen=True, eq=False)
+class BoundLayers:
+    """The asset's materials in the layering: ``finish`` replaces the paint coat, ``under``
+    the procedural under-material (either may be None)."""
+
+    finish: ArtistSurface | None = None
+    under: ArtistSurface | None = None
+
+    @property
+    def has_normal(self) -> bool:
+        return any(s is not None and s.normal is not None for s in (self.finish, self.under))
+
+
+def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
+    """``detail`` (..., 3) unit tangent-space normals rotated onto ``base`` (..., 3): reoriented
+    normal mapping (Barre-Brisebois and Hill, 2012).
+
+    Chosen over the UDN blend (``normalize(base.xy + detail.xy, base.z)``), which drops the
+    detail's z and so flattens a strong wear relief on a tilted artist normal; this is the
+    rotation that takes +Z to ``base`` applied to ``detail``: a flat base returns the detail, a
+    flat detail returns the base, and both slopes add on a gently curved one.
+    """
+    base = np.asarray(base, dtype=np.float32)
+    detail = np.asarray(detail, dtype=np.float32)
+    t = base.copy()
+    t[..., 2] += np.float32(1.0)
+    u = detail * np.float32([-1.0, -1.0, 1.0])
+    scale = np.einsum("...i,...i->...", t, u) / np.maximum(t[..., 2], np.float32(1e-6))
+    out = t * scale[..., None] - u
+    out /= np.maximum(np.sqrt(np.einsum("...i,...i->...", out, out)), np.float32(1e-12))[..., None]
+    return out.astype(np.float32)
 
 
 #: a neighbour texel farther than this many texel sizes in 3D lies on another UV island
@@ -166,6 +233,7 @@ def layer(
     *,
     patterns: PatternCache | None = None,
     workers: int = DEFAULT_WORKERS,
+    bound: BoundLayers | None = None,
 ) -> PBRChannels:
     """Composite under-material, paint, exposed under-surface, dirt and dust (box D).
 
@@ -183,23 +251,59 @@ def layer(
         patterns = precompute_patterns(maps, params, workers=workers)
     else:
         check_patterns(patterns, maps, params)
-    surface = _allocate_surface(maps.resolution)
-    _layer_rows(maps, masks, patterns, slice(None), surface)
+    surface = _allocate_surface(maps.resolution, bound)
+    _layer_rows(maps, masks, patterns, slice(None), surface, bound)
     height = surface.pop("height")
-    return PBRChannels(
-        **surface,
-        normal=relief_normal(height, maps, patterns.look),
-        height=height,
-    )
+    normal = relief_normal(height, maps, patterns.look)
+    artist = surface.pop("artist_normal", None)
+    if artist is not None:
+        normal = reoriented_normal(artist, normal)
+    return PBRChannels(**surface, normal=normal, height=height)
 
 
-def _allocate_surface(n: int) -> dict[str, np.ndarray]:
-    return {
+def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.ndarray]:
+    surface = {
         "base_color": np.empty((n, n, 3), dtype=np.float32),
         "roughness": np.empty((n, n), dtype=np.float32),
         "occlusion": np.empty((n, n), dtype=np.float32),
         "height": np.empty((n, n), dtype=np.float32),
     }
+    if bound is not None and bound.has_normal:
+        surface["artist_normal"] = np.empty((n, n, 3), dtype=np.float32)
+    return surface
+
+
+_FLAT = np.float32([0.0, 0.0, 1.0])
+
+
+def _bound_samples(patterns: PatternCache, rows: slice, bound: BoundLayers | None):
+    """(under, coat) MaterialSamples of rows ``rows``: the patterns', with the asset's
+    materials in place of the procedural ones where ``bound`` says so."""
+    under, coat = patterns.under.rows(rows), patterns.paint.rows(rows)
+    if bound is None:
+        return under, coat
+    procedural_height = under.height
+    if bound.under is not None:
+        # the paint's height (from the procedural stand-in) keeps the coat's step; the
+        # asset's own relief is in its normal map
+        under = bound.under.sample(rows, np.zeros_like(under.height), under.relief_depth)
+    if bound.finish is not None:
+        # the coat's height: the under-material's plus a thickness, as for paint
+        thick = coat.height - procedural_height
+        coat = bound.finish.sample(rows, under.height + thick, coat.relief_depth)
+    return under, coat
+
+
+def _artist_normal_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
+    """The asset's normal at rows ``rows``: the finish's, the under-material's where the
+    finish is worn through, flattened under dust."""
+    n = out["artist_normal"][rows]
+    top = bound.finish.normal_rows(rows) if bound.finish is not None else None
+    below = bound.under.normal_rows(rows) if bound.under is not None else None
+    n[...] = _FLAT if top is None else top
+    _blend(n, _FLAT if below is None else below, masks.edge_wear)
+    _blend(n, _FLAT, masks.dust)
+    n /= np.maximum(np.sqrt(np.einsum("...i,...i->...", n, n)), np.float32(1e-12))[..., None]
 
 
 def _blend(into: np.ndarray, top: np.ndarray, mask: np.ndarray) -> None:
@@ -209,11 +313,20 @@ def _blend(into: np.ndarray, top: np.ndarray, mask: np.ndarray) -> None:
     into += step
 
 
-def _layer_rows(maps: BakedMaps, masks: WearMasks, patterns: PatternCache, rows: slice, out):
+def _layer_rows(
+    maps: BakedMaps,
+    masks: WearMasks,
+    patterns: PatternCache,
+    rows: slice,
+    out,
+    bound: BoundLayers | None = None,
+):
     """Composite rows ``rows`` into ``out`` (base_color, roughness, occlusion, height arrays
-    of the whole map); ``masks`` hold those rows only. Per texel, so blocks give the same
-    bytes as the whole map."""
-    under, coat = patterns.under.rows(rows), patterns.paint.rows(rows)
+    of the whole map, and artist_normal with a bound normal); ``masks`` hold those rows only.
+    Per texel, so blocks give the same bytes as the whole map."""
+    under, coat = _bound_samples(patterns, rows, bound)
+    if "artist_normal" in out:
+        _artist_normal_rows(bound, rows, masks, out)
     layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]
@@ -267,6 +380,7 @@ def story_channels(
     patterns: PatternCache,
     block_rows: int | None = None,
     workers: int = DEFAULT_WORKERS,
+    bound: BoundLayers | None = None,
 ) -> dict[str, np.ndarray]:
     """Base colour, roughness, occlusion and height of one story, masks never held whole.
 
@@ -277,18 +391,20 @@ def story_channels(
     and temporaries). Derive the normal map with :func:`relief_normal` from ``height``
     (it needs the neighbours). No byte depends on ``block_rows`` or ``workers``.
 
-    Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32.
+    Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32,
+    plus ``"artist_normal"`` (N, N, 3) when ``bound`` has a normal map: combine it with the
+    relief normal by :func:`reoriented_normal`.
     """
     check_patterns(patterns, maps, params)
     n = maps.resolution
     step = rows_per_block(n, block_rows)
     used = patterns.usage_warp.apply(check_usage(usage, n), workers=workers)
-    surface = _allocate_surface(n)
+    surface = _allocate_surface(n, bound)
 
     def work(first: int, last: int) -> None:
         rows = slice(first, last)
         masks = story_masks(used[rows], patterns, stairs=params.stairs, rows=rows, extras=False)
-        _layer_rows(maps, masks, patterns, rows, surface)
+        _layer_rows(maps, masks, patterns, rows, surface, bound)
 
     noise.for_each_chunk(n, work, step=step, workers=workers)
     return surface
@@ -301,6 +417,7 @@ def derive(
     *,
     patterns: PatternCache | None = None,
     workers: int = DEFAULT_WORKERS,
+    bound: BoundLayers | None = None,
 ) -> tuple[WearMasks, PBRChannels]:
     """Masks and PBR channels of one mesh in one story (the pipeline's facade).
 
@@ -311,4 +428,4 @@ def derive(
     if patterns is None:
         patterns = precompute_patterns(maps, params, workers=workers)
     masks = compute_masks(maps, usage, params, patterns=patterns, workers=workers)
-    return masks, layer(maps, masks, params, patterns=patterns)
+    return masks, layer(maps, masks, params, patterns=patterns, bound=bound)

@@ -17,7 +17,7 @@ from pxr import Sdf
 
 from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
-from usdwear.layer import relief_normal, story_channels
+from usdwear.layer import relief_normal, reoriented_normal, story_channels
 from usdwear.pipeline.tasks import MeshTask, grain_axis_of
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
@@ -79,8 +79,12 @@ def wear_parameters(task: MeshTask) -> WearParameters:
     """The wear kernels' parameters of one mesh, from its effective settings."""
     s = task.settings
     try:
+        bound = task.bound
+        roles = () if bound is None else ("finish",) * bound.finish + ("under",) * bound.under
         return WearParameters(
-            under_material=s.under_material,
+            # a bound under-material keeps cement as the procedural stand-in of the coat's relief
+            under_material="cement" if s.under_material == "bound" else s.under_material,
+            bound=roles,
             paint_color=s.paint_color,
             stairs=s.stairs,
             pattern_scale=s.pattern_scale,
@@ -121,18 +125,20 @@ def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) ->
 
 
 def channel_arrays(
-    task: MeshTask, story: str, maps, painted, patterns, *, workers: int
+    task: MeshTask, story: str, maps, painted, patterns, *, workers: int, bound=None
 ) -> Iterator[tuple[str, np.ndarray]]:
     """``(channel, array)`` of one (mesh, story), one at a time, for the write phase.
 
     Base colour, roughness and occlusion come from ``usdwear.layer.story_channels`` (masks in
     row blocks); the normal map is derived only after they were handed out, so a caller that
     drops each array after writing it never holds more than the surface maps and one normal.
+    ``bound``: the asset's own materials (``usdwear.layer.BoundLayers``, pipeline/bound.py);
+    their normal map is combined with the relief normal.
     """
     usage = story_usage(task, story, maps, painted)
     try:
         surface = story_channels(
-            maps, usage, wear_parameters(task), patterns=patterns, workers=workers
+            maps, usage, wear_parameters(task), patterns=patterns, workers=workers, bound=bound
         )
     except UsageInputError as error:
         raise as_setting_error(task, error, story) from error
@@ -146,13 +152,20 @@ def channel_arrays(
     height = surface.pop("height")
     normal = relief_normal(height, maps, patterns.look)
     del height
+    artist = surface.pop("artist_normal", None)
+    if artist is not None:
+        normal = reoriented_normal(artist, normal)
     yield "normal", normal
 
 
-def derive_whole(task: MeshTask, story: str, maps, painted, patterns=None, *, workers: int = 1):
+def derive_whole(
+    task: MeshTask, story: str, maps, painted, patterns=None, *, workers: int = 1, bound=None
+):
     """``(WearMasks, PBRChannels)`` of one (mesh, story), masks whole (for looking at them)."""
     usage = story_usage(task, story, maps, painted)
     try:
-        return layer_derive(maps, usage, wear_parameters(task), patterns=patterns, workers=workers)
+        return layer_derive(
+            maps, usage, wear_parameters(task), patterns=patterns, workers=workers, bound=bound
+        )
     except UsageInputError as error:
         raise as_setting_error(task, error) from error

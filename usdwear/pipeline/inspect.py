@@ -16,6 +16,7 @@ from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.errors import UsageError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import derive
+from usdwear.pipeline.bound import read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     MeshTask,
@@ -59,7 +60,7 @@ def _prepare(stage_path, options: ProcessOptions):
     stage = open_stage(stage_path)
     roots = collect(stage, options)
     scene, errors = extract_geometry(stage, roots)
-    return roots, scene, errors
+    return roots, scene, errors, stage
 
 
 def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path):
@@ -95,7 +96,7 @@ def bake_to_images(
     """
     options = options or ProcessOptions()
     progress = progress or Progress()
-    roots, scene, errors = _prepare(stage_path, options)
+    roots, scene, errors, _ = _prepare(stage_path, options)
     tasks = [(root, task) for root in roots for task in root.meshes]
     written = []
     progress.start("bake", len(tasks))
@@ -127,7 +128,7 @@ def debug_maps(
     if resolution:
         options.resolution = resolution
     try:
-        roots, scene, errors = _prepare(stage_path, options)
+        roots, scene, errors, stage = _prepare(stage_path, options)
     except UsageError as error:  # name the option the user gave (preview --maps)
         raise UsageError(
             str(error).replace(f"--only {mesh_path}:", f"--maps {mesh_path}:")
@@ -146,7 +147,8 @@ def debug_maps(
     maps = _bake_task(task, scene, options, Path(stage_path))
     painted = read_usage(task, story, maps.resolution)
     workers = options.noise_threads or noise_threads_from_environment()
-    masks, channels = derive.derive_whole(task, story, maps, painted, workers=workers)
+    bound = read_bound_layers(stage, task, maps)  # the asset's own material, if it wears
+    masks, channels = derive.derive_whole(task, story, maps, painted, workers=workers, bound=bound)
     images = _map_images(maps)
     images["usage"] = derive.story_usage(task, story, maps, painted)
     images.update(debug_layers(masks))

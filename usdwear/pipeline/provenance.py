@@ -83,7 +83,7 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         if "usage_map" not in k and k not in _BY_EFFECT
     }
     settings.update(resolution=resolution, grain_axis=grain_axis_of(task))
-    return {
+    record = {
         "code": code_digest(STORY_CODE),
         # in the bake key too, but kept apart so validate can tell it from a geometry change
         "bake_code": code_digest(BAKE_CODE),
@@ -102,6 +102,11 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         "texture_format": options.texture_format,
         "resolution": resolution,
     }
+    if task.source_digest is not None:
+        # the asset's own material (wear:finish / wear:underMaterial = bound): its networks,
+        # textures and .mtlx files by content
+        record["source"] = task.source_digest
+    return record
 
 
 def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:

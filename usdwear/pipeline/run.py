@@ -63,6 +63,7 @@ from usdwear.errors import (
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.pipeline import derive, live, provenance
+from usdwear.pipeline.bound import read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     TEXTURE_FORMATS,
@@ -374,6 +375,8 @@ class MeshBake(NamedTuple):
     maps: BakedMaps
     patterns: object  # usdwear.wear PatternCache (arrays read back by rows from the store)
     cached: bool
+    #: the asset's own materials in the layering (usdwear.layer.BoundLayers), or None
+    bound: object = None
 
 
 def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -> MeshBake:
@@ -388,10 +391,11 @@ def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -
     patterns, _ = run.pattern_store.get_or_compute(
         maps, derive.wear_parameters(task), key, fresh=fresh, workers=run.noise_threads
     )
+    bound = read_bound_layers(run.stage, task, maps)  # before the bake's lookup is dropped
     # the stories read only usage lookup, AO, texel size and position: drop the rest of the
     # bake (335 MB at 4096^2) while they run
     maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
-    return MeshBake(maps, patterns, cached)
+    return MeshBake(maps, patterns, cached, bound)
 
 
 class StoryPlan(NamedTuple):
@@ -444,7 +448,13 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
     """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
     painted = read_usage(task, story, baked.maps.resolution)
     return derive.channel_arrays(
-        task, story, baked.maps, painted, baked.patterns, workers=run.noise_threads
+        task,
+        story,
+        baked.maps,
+        painted,
+        baked.patterns,
+        workers=run.noise_threads,
+        bound=baked.bound,
     )
 
 

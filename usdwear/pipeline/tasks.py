@@ -18,7 +18,9 @@ from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
+from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
@@ -89,6 +91,10 @@ class MeshTask:
     geometry: MeshGeometry | None = None
     look: Look = DEFAULT_LOOK
     look_file: str | None = None
+    #: the roles the asset's own material takes (wear:finish / wear:underMaterial = bound)
+    bound: BoundMaterials | None = None
+    #: what those materials read (pipeline/bound.py), for the inputs record; None: no role
+    source_digest: dict | None = None
 
 
 @dataclass
@@ -129,6 +135,7 @@ def mesh_task(
     """The task of one wear mesh with its effective settings for ``stories``; ``look`` is
     the run's, which the mesh's look preset and file override."""
     own = mesh_look(mesh, base=look)
+    bound = bound_materials(mesh, own.settings)
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
@@ -137,6 +144,8 @@ def mesh_task(
         stories={s: wear_settings.story_settings(mesh, s) for s in stories},
         look=own.look,
         look_file=own.file[0] if own.file else None,
+        bound=bound if bound.any else None,
+        source_digest=source_digests(mesh, bound),
     )
 
 

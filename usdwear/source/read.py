@@ -82,6 +82,14 @@ def face_materials(prim: Usd.Prim, *, purpose: str = "full") -> tuple[np.ndarray
     return face_material, paths
 
 
+def _face_materials(prim, purpose: str, material: str | None):
+    """:func:`face_materials`, or every face reading ``material`` when one is named."""
+    if material is None:
+        return face_materials(prim, purpose=purpose)
+    counts = UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get() or []
+    return np.zeros(len(counts), dtype=np.int64), [str(material)]
+
+
 def read_source_look(
     mesh_prim: Usd.Prim,
     geometry: MeshGeometry,
@@ -89,6 +97,7 @@ def read_source_look(
     *,
     purpose: str = "full",
     contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
 ) -> SourceLook:
     """The mesh's bound material(s), read into its wear UV space at the wear resolution.
 
@@ -105,6 +114,8 @@ def read_source_look(
         or ``allPurpose`` (``""``).
     contexts : tuple of str
         Render contexts read, first found wins (``"mtlx"``, then ``""``: UsdPreviewSurface).
+    material : str, optional
+        A Material prim path every face reads instead of its binding (``wear:finish:material``).
 
     Returns
     -------
@@ -112,7 +123,7 @@ def read_source_look(
     """
     size = int(maps.resolution)
     samples = MeshSamples(mesh_prim, geometry, maps)
-    face_material, paths = face_materials(mesh_prim, purpose=purpose)
+    face_material, paths = _face_materials(mesh_prim, purpose, material)
     texel_material = np.full(size * size, -1, dtype=np.int16)
     faces = samples.face
     inside = faces < face_material.size
@@ -180,6 +191,7 @@ def source_inputs_digest(
     *,
     purpose: str = "full",
     contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
 ) -> str:
     """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake.
 
@@ -187,9 +199,10 @@ def source_inputs_digest(
     input value, connections, colour spaces); the sha256 of every texture and ``.mtlx`` file
     it names (a missing file enters as missing, so adding it changes the digest); and the
     values and interpolation of every primvar a reader names (``displayColor``, UV sets).
-    Moving a file without changing its bytes changes nothing but its path.
+    Moving a file without changing its bytes changes nothing but its path. ``material``: as
+    for :func:`read_source_look`.
     """
-    face_material, paths = face_materials(mesh_prim, purpose=purpose)
+    face_material, paths = _face_materials(mesh_prim, purpose, material)
     record: dict = {
         "purpose": purpose,
         "contexts": list(contexts),

@@ -32,6 +32,12 @@ class WearParameters:
         Object-space axis (0 X, 1 Y, 2 Z) the wood grain runs along.
     look : Look
         Every tunable of the filters and materials (:mod:`usdwear.look`).
+    bound : tuple of str
+        The roles the asset's own material takes (``"finish"``, ``"under"``;
+        ``wear:finish`` / ``wear:underMaterial = bound``): the layering puts it in place of
+        the paint / the under-material (``under_material`` is then the procedural stand-in
+        whose relief the coat's height keeps). In the pattern key, so a bound finish never
+        shares a paint finish's entry.
     """
 
     under_material: str = "cement"
@@ -41,8 +47,12 @@ class WearParameters:
     seed: int = 0
     grain_axis: int = 0
     look: Look = DEFAULT_LOOK
+    bound: tuple[str, ...] = ()
 
     def __post_init__(self):
+        if not set(self.bound) <= {"finish", "under"}:
+            raise UsageInputError("bound", self.bound, "roles are 'finish' and 'under'")
+        object.__setattr__(self, "bound", tuple(sorted(set(self.bound))))
         if self.under_material not in UNDER_MATERIALS:
             raise UsageInputError(
                 "under_material", self.under_material, f"must be one of {sorted(UNDER_MATERIALS)}"

@@ -114,6 +114,7 @@ def patterns_key(maps: BakedMaps, params: WearParameters) -> tuple:
         int(params.seed),
         int(params.grain_axis),
         params.look.digest(),
+        params.bound,
     )
 
 

@@ -1,0 +1,208 @@
+"""Wear on the artist's own material (issue 13, parts 1, 3, 4 and the validate rule of 6).
+
+Real stages from tests/fixtures/make_source_looks.py, stood up as a wall (nothing faces up, so
+no dust settles), with a usage map that leaves the left of the grid untouched (usage 0) and
+wears the right (usage 1). The wear textures ``process`` writes are compared with the artist's
+material as ``usdwear.source`` reads it at the same texels (its own tests check that read
+against the analytic textures).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fixtures import make_source_looks as fx
+from pxr import Usd, UsdGeom, UsdShade
+from test_source_material import bake_lookup
+
+from usdwear.errors import SettingError
+from usdwear.output import contract
+from usdwear.pipeline import ProcessOptions, process
+from usdwear.schema.apply import apply_wear
+from usdwear.schema.finish import BoundTwiceError
+from usdwear.source import read_source_look
+from usdwear.textures import encode_srgb, read_image, write_texture
+from usdwear.usd.geometry import extract_mesh
+from usdwear.validate import validate_file
+
+N = 64
+#: wear s below which usage is 0, above which it is 1 (the usage map's step is at 0.5)
+CALM_S, WORN_S = 0.42, 0.58
+
+
+def _wall(path: Path, *, floor: bool = False, **settings) -> Path:
+    """The fixture at ``path`` turned into a wall (``floor``: left facing up, where walking
+    wears through) under WearAPI with a half-used usage map."""
+    stage = Usd.Stage.Open(str(path))
+    if not floor:
+        UsdGeom.Xformable(stage.GetPrimAtPath("/Asset")).AddRotateXOp().Set(90.0)
+    usage = np.zeros((N, N), np.float32)
+    usage[:, N // 2 :] = 1.0
+    write_texture(path.parent / "usage.png", usage, kind="data")
+    apply_wear(stage, "/Asset", resolution=N, usage_map="./usage.png", **settings)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def _processed(path: Path) -> Path:
+    result = process(path, ProcessOptions())
+    assert not result.errors, result.errors
+    return path.with_name(path.stem + ".wear.usda")
+
+
+def _texture(overlay: Path, mesh: str, channel: str) -> np.ndarray:
+    stage = Usd.Stage.Open(str(overlay))
+    scope = contract.materials_scope("/Asset")
+    (material,) = [
+        p
+        for p in stage.Traverse()
+        if p.GetTypeName() == "Material" and p.GetPath().HasPrefix(scope)
+    ]
+    relative = material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"][channel]
+    return read_image(overlay.parent / relative)
+
+
+def _artist(path: Path, mesh: str = "/Asset/Grid"):
+    stage = Usd.Stage.Open(str(path))
+    prim = stage.GetPrimAtPath(mesh)
+    geometry = extract_mesh(prim)
+    look = read_source_look(prim, geometry, bake_lookup(geometry, N))
+    return look, stage
+
+
+def _regions():
+    s = np.broadcast_to((np.arange(N) + 0.5) / N, (N, N))
+    return s < CALM_S, s > WORN_S
+
+
+def _figures(path: Path) -> dict:
+    overlay = _processed(path)
+    look, _ = _artist(path, _mesh_of(path))
+    artist = encode_srgb(np.clip(look.base_color, 0, 1))
+    wear = _texture(overlay, _mesh_of(path), "baseColor")[..., :3]
+    calm, worn = _regions()
+    diff = np.abs(wear - artist)
+    figures = {
+        "mean_abs": float(diff[calm].mean()),
+        "corr": min(
+            float(np.corrcoef(wear[calm][:, c], artist[calm][:, c])[0, 1]) for c in range(3)
+        ),
+        "worn_changed": float((diff[worn].max(axis=-1) > 0.08).mean()),
+    }
+    if look.normal is not None:
+        normal = _texture(overlay, _mesh_of(path), "normal")[..., :3] * 2.0 - 1.0
+        figures["normal_r"] = float(np.corrcoef(normal[calm][:, 0], look.normal[calm][:, 0])[0, 1])
+    return figures
+
+
+def _mesh_of(path: Path) -> str:
+    return "/Asset/Knight" if "knight" in path.name else "/Asset/Grid"
+
+
+@pytest.mark.parametrize("asset", ["textured", "knight"])
+def test_a_bound_finish_keeps_the_artists_look_where_nothing_happened(tmp_path, asset):
+    if asset == "textured":
+        path = fx.make_textured(tmp_path)
+    else:
+        path = fx.make_knight(tmp_path)
+    figures = _figures(_wall(path, finish="bound"))
+    print(asset, figures)
+    assert figures["mean_abs"] <= 0.04
+    assert figures["corr"] >= 0.9
+    assert figures["worn_changed"] >= 0.3
+    assert figures["normal_r"] >= 0.7
+
+
+def test_each_geom_subset_keeps_its_colour_and_binds_the_wear_material(tmp_path):
+    path = _wall(fx.make_subsets(tmp_path), finish="bound")
+    figures = _figures(path)
+    assert figures["mean_abs"] <= 0.04, figures
+    overlay = path.with_name(path.stem + ".wear.usda")
+    stage = Usd.Stage.Open(str(overlay))
+    mesh = stage.GetPrimAtPath("/Asset/Grid")
+    wear, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial("full")
+    assert wear.GetPath().HasPrefix(contract.materials_scope("/Asset"))
+    for subset in UsdShade.MaterialBindingAPI(mesh).GetMaterialBindSubsets():
+        for purpose in ("full", "preview", ""):
+            bound, _ = UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial(purpose)
+            assert bound.GetPath() == wear.GetPath(), (subset.GetPath(), purpose)
+
+
+def test_paint_over_the_artists_material_reveals_it_where_worn(tmp_path):
+    path = _wall(fx.make_textured(tmp_path), floor=True, under_material="bound")
+    overlay = _processed(path)
+    look, _ = _artist(path)
+    artist = encode_srgb(np.clip(look.base_color, 0, 1))
+    wear = _texture(overlay, "/Asset/Grid", "baseColor")[..., :3]
+    calm, worn = _regions()
+    # the paint covers the artist's look where nothing happened and reveals it where worn
+    calm_corr = np.corrcoef(wear[calm][:, 0], artist[calm][:, 0])[0, 1]
+    worn_corr = np.corrcoef(wear[worn][:, 0], artist[worn][:, 0])[0, 1]
+    print("revealed", calm_corr, worn_corr)
+    assert calm_corr < 0.3
+    assert worn_corr > 0.5
+
+
+def test_editing_the_artists_texture_re_derives_and_validate_reports_stale(tmp_path):
+    path = _wall(fx.make_textured(tmp_path, transform=None), finish="bound")
+    overlay = _processed(path)
+    first = _texture(overlay, "/Asset/Grid", "baseColor")
+    fx.write_image(tmp_path / "textured_diffuse.png", fx.gradient_stored)
+    codes = [f.code for f in validate_file(path).findings]
+    assert any("Stale" in c for c in codes), codes
+    overlay = _processed(path)
+    assert not np.array_equal(first, _texture(overlay, "/Asset/Grid", "baseColor"))
+
+
+def test_bound_finish_and_bound_under_material_without_a_relationship_is_named(tmp_path):
+    path = fx.make_textured(tmp_path)
+    stage = Usd.Stage.Open(str(path))
+    with pytest.raises(BoundTwiceError, match="BoundTwice"):
+        apply_wear(stage, "/Asset", finish="bound", under_material="bound")
+    # a relationship telling them apart makes it valid
+    UsdShade.Material.Define(stage, "/Library/Wood")
+    prim = apply_wear(
+        stage,
+        "/Asset",
+        finish="bound",
+        under_material="bound",
+        under_material_material="/Library/Wood",
+    )
+    assert [str(t) for t in prim.GetRelationship("wear:underMaterial:material").GetTargets()] == [
+        "/Library/Wood"
+    ]
+    with pytest.raises(SettingError, match="Material"):
+        apply_wear(stage, "/Asset", finish="bound", finish_material="/Asset/Grid")
+
+
+def test_apply_flags(tmp_path):
+    from usdwear.cli import main
+
+    path = fx.make_textured(tmp_path)
+    stage = Usd.Stage.Open(str(path))
+    library = UsdShade.Material.Define(stage, "/Library/Wood")
+    assert library
+    stage.GetRootLayer().Save()
+    code = main(
+        [
+            "apply",
+            "/Asset",
+            str(path),
+            "--finish",
+            "bound",
+            "--under-material",
+            "bound",
+            "--under-material-material",
+            "/Library/Wood",
+        ]
+    )
+    assert code == 0
+    stage = Usd.Stage.Open(str(path))
+    prim = stage.GetPrimAtPath("/Asset")
+    assert prim.GetAttribute("wear:finish").Get() == "bound"
+    assert prim.GetAttribute("wear:underMaterial").Get() == "bound"
+    targets = prim.GetRelationship("wear:underMaterial:material").GetTargets()
+    assert [str(t) for t in targets] == ["/Library/Wood"]
+    assert main(["apply", "/Asset", str(path), "--finish", "gold"]) != 0
