@@ -206,3 +206,32 @@ def test_apply_flags(tmp_path):
     targets = prim.GetRelationship("wear:underMaterial:material").GetTargets()
     assert [str(t) for t in targets] == ["/Library/Wood"]
     assert main(["apply", "/Asset", str(path), "--finish", "gold"]) != 0
+
+
+def _codes(path: Path) -> dict:
+    found = {}
+    for finding in validate_file(path).findings:
+        found.setdefault(finding.code, []).append(finding)
+    return found
+
+
+def test_validate_names_an_unreadable_bound_material_and_its_fallback(tmp_path):
+    path = _wall(fx.make_textured(tmp_path, transform=None), finish="bound")
+    assert "WearBoundMaterialUnreadable" not in _codes(path)
+    (tmp_path / "textured_diffuse.png").unlink()
+    (finding,) = _codes(path)["WearBoundMaterialUnreadable"]
+    assert finding.severity == "warning"
+    assert finding.prim_path == "/Asset/Grid"
+    assert "textured_diffuse.png" in finding.message and "wear:finish = bound" in finding.message
+    # process goes ahead on the constant diffuse the message names
+    _processed(path)
+
+
+def test_validate_reports_bound_twice_and_process_refuses_it(tmp_path):
+    path = _wall(fx.make_textured(tmp_path), finish="bound")
+    stage = Usd.Stage.Open(str(path))
+    stage.GetPrimAtPath("/Asset").GetAttribute("wear:underMaterial").Set("bound")
+    stage.GetRootLayer().Save()
+    assert "WearBoundTwice" in _codes(path)
+    with pytest.raises(BoundTwiceError):
+        process(path, ProcessOptions())

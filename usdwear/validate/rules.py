@@ -3,6 +3,8 @@
 The rules live with what they check:
 
 - :mod:`~usdwear.validate.settings_rules`: the wear schema and its ``wear:*`` settings;
+- :mod:`~usdwear.validate.source_rules`: the asset's own material where it wears
+  (``wear:finish`` / ``wear:underMaterial = bound``);
 - :mod:`~usdwear.validate.usage_rules`: the usage maps a bake would read;
 - :mod:`~usdwear.validate.geometry_rules`: UV layout, edge topology and what extraction for a
   bake says of each wear mesh (the codes of :data:`usdwear.usd.geometry.GEOMETRY_CODES`,
@@ -22,6 +24,7 @@ from usdwear.validate import (
     geometry_rules,
     output_rules,
     settings_rules,
+    source_rules,
     texture_rules,
     usage_rules,
 )
@@ -58,6 +61,7 @@ def all_rules() -> list[Rule]:
     """Every usdwear rule, in report order (inputs, geometry, output)."""
     return [
         *settings_rules.RULES,
+        *source_rules.RULES,
         *usage_rules.RULES,
         *geometry_rules.MESH_RULES,
         *geometry_rules.EXTRACTION_RULES,

@@ -1,0 +1,132 @@
+"""Rules on the asset's own material where it wears (``wear:finish`` / ``wear:underMaterial =
+bound``): the two roles can be told apart, and usdwear can read the material it would use.
+
+The read is ``usdwear.source.read_source_look`` itself, on a texel lookup of the mesh at
+:data:`CHECK_RESOLUTION` (no rays are cast: the read needs only which triangle and where each
+texel lies), so every warning ``process`` would log is reported here with the same words.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from usdwear.bake.lookup import texel_lookup
+from usdwear.bake.maps import BakedMaps
+from usdwear.errors import GeometryError, SettingError
+from usdwear.pipeline.bound import read_looks
+from usdwear.schema import settings as wear_settings
+from usdwear.schema.finish import BoundTwiceError, bound_materials
+from usdwear.usd.geometry import extract_mesh
+from usdwear.validate.facts import StageFacts
+from usdwear.validate.findings import ERROR, WARNING, Rule
+
+#: texels per side of the lookup the material is read on (what is read does not depend on it)
+CHECK_RESOLUTION = 32
+
+
+def _bound_meshes(facts: StageFacts):
+    """``(mesh prim, BoundMaterials)`` of every wear mesh with a bound role; settings that
+    cannot be read are other rules' findings."""
+    for root in facts.wear_roots():
+        for mesh in facts.meshes(root):
+            try:
+                bound = bound_materials(mesh, wear_settings.effective_settings(mesh))
+            except SettingError:
+                continue
+            if bound.any:
+                yield mesh, bound
+
+
+def _check_bound_twice(facts: StageFacts):
+    seen = set()
+    for root in facts.wear_roots():
+        for prim in [root, *facts.meshes(root)]:
+            try:
+                bound_materials(prim, wear_settings.effective_settings(prim))
+            except BoundTwiceError as error:
+                if str(error) not in seen:
+                    seen.add(str(error))
+                    yield prim.GetPath(), str(error).partition("> ")[2]
+            except SettingError:
+                continue
+
+
+def _lookup_maps(geometry, n: int) -> BakedMaps:
+    lookup = texel_lookup(geometry, n)
+    zeros = np.zeros((n, n), dtype=np.float32)
+    vectors = np.zeros((n, n, 3), dtype=np.float32)
+    return BakedMaps(
+        resolution=n,
+        coverage=lookup.coverage,
+        triangle=lookup.expand(lookup.sample_triangle, -1),
+        barycentric=lookup.expand(lookup.sample_barycentric, 0.0),
+        ao=zeros,
+        curvature=zeros,
+        world_normal=vectors,
+        up_facing=zeros,
+        position=vectors,
+        texel_size=zeros,
+        meters_per_unit=float(geometry.meters_per_unit),
+    )
+
+
+def _check_unreadable(facts: StageFacts):
+    for mesh, bound in _bound_meshes(facts):
+        uv_set = wear_settings.effective_settings(mesh).uv_set
+        try:
+            geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
+        except GeometryError:
+            continue  # the geometry rules report it
+        looks = read_looks(mesh, geometry, _lookup_maps(geometry, CHECK_RESOLUTION), bound)
+        for role, look in looks.items():
+            what = "wear:finish" if role == "finish" else "wear:underMaterial"
+            for message in look.warnings:
+                yield mesh.GetPath(), f"{what} = bound: {message}"
+
+
+def _check_named_material(facts: StageFacts):
+    for mesh, bound in _bound_meshes(facts):
+        for path in (bound.finish_material, bound.under_material):
+            if path is None:
+                continue
+            prim = mesh.GetStage().GetPrimAtPath(path)
+            if not prim or prim.GetTypeName() != "Material":
+                yield (
+                    mesh.GetPath(),
+                    (
+                        f"names {path} as its wear material, which is no Material prim on the "
+                        "stage; its faces read UsdPreviewSurface defaults. Fix: target a Material"
+                    ),
+                )
+
+
+RULES = [
+    Rule(
+        "WearBoundTwice",
+        ERROR,
+        "wear:finish = bound and wear:underMaterial = bound read the same material (no "
+        "wear:finish:material or wear:underMaterial:material tells them apart): worn finish "
+        "would reveal itself. process stops on it. Fix: name one with usdwear apply "
+        "--finish-material / --under-material-material, or set one to paint / cement / wood.",
+        _check_bound_twice,
+    ),
+    Rule(
+        "WearBoundMaterialUnreadable",
+        WARNING,
+        "usdwear cannot read part of a material it wears (wear:finish or wear:underMaterial = "
+        "bound): an unsupported shader node or surface, a texture or .mtlx file that does "
+        "not resolve or decode, a primvar the reader names that the mesh lacks, faces with "
+        "no material. process goes ahead with the fallback named in the message (the "
+        "material's constant value, else the shader's default), so the wear shows another "
+        "look there than the asset. Fix: the file or node named, or bake that input to a "
+        "texture usdwear reads.",
+        _check_unreadable,
+    ),
+    Rule(
+        "WearBoundMaterialMissing",
+        WARNING,
+        "wear:finish:material or wear:underMaterial:material targets a prim that is no "
+        "Material on the stage. process goes ahead with UsdPreviewSurface defaults for "
+        "every face. Fix: target a Material prim.",
+        _check_named_material,
+    ),
+]
