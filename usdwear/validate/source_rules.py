@@ -9,6 +9,7 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 from __future__ import annotations
 
 import numpy as np
+
 from usdwear.bake.lookup import texel_lookup
 from usdwear.bake.maps import BakedMaps
 from usdwear.errors import GeometryError, SettingError
