@@ -235,3 +235,24 @@ def test_validate_reports_bound_twice_and_process_refuses_it(tmp_path):
     assert "WearBoundTwice" in _codes(path)
     with pytest.raises(BoundTwiceError):
         process(path, ProcessOptions())
+
+
+def test_reoriented_normal_keeps_both_slopes():
+    from usdwear.layer import reoriented_normal
+
+    flat = np.float32([[0.0, 0.0, 1.0]])
+    tilted = np.float32([[0.6, 0.0, 0.8]])
+    detail = np.float32([[0.0, 0.6, 0.8]])
+    np.testing.assert_allclose(reoriented_normal(flat, detail), detail, atol=1e-6)
+    np.testing.assert_allclose(reoriented_normal(tilted, flat), tilted, atol=1e-6)
+    both = reoriented_normal(tilted, detail)[0]
+    assert both[0] > 0.4 and both[1] > 0.4 and abs(np.linalg.norm(both) - 1) < 1e-5
+
+
+def test_a_bound_finish_has_a_pattern_key_of_its_own():
+    from usdwear.cache.patterns import pattern_key
+    from usdwear.wear.parameters import WearParameters
+
+    paint = pattern_key("bake", WearParameters())
+    assert pattern_key("bake", WearParameters(bound=("finish",))) != paint
+    assert pattern_key("bake", WearParameters(bound=("under",))) != paint
