@@ -256,3 +256,37 @@ def test_a_bound_finish_has_a_pattern_key_of_its_own():
     paint = pattern_key("bake", WearParameters())
     assert pattern_key("bake", WearParameters(bound=("finish",))) != paint
     assert pattern_key("bake", WearParameters(bound=("under",))) != paint
+
+
+def test_the_artists_metallic_is_a_texture_both_contexts_read(tmp_path):
+    path = _wall(fx.make_textured(tmp_path), finish="bound")
+    overlay = _processed(path)
+    look, _ = _artist(path)
+    metallic = _texture(overlay, "/Asset/Grid", "metallic")
+    metallic = metallic[..., 0] if metallic.ndim == 3 else metallic
+    calm, _ = _regions()
+    assert np.corrcoef(metallic[calm], look.metallic[calm])[0, 1] >= 0.9
+    assert float(np.abs(metallic[calm] - look.metallic[calm]).mean()) <= 0.02
+    stage = Usd.Stage.Open(str(overlay))
+    material = UsdShade.Material(
+        stage.GetPrimAtPath(contract.material_path("/Asset", "default", "Grid"))
+    )
+    files = []
+    for context, name in (("", "metallic"), ("mtlx", "base_metalness")):
+        surface = material.ComputeSurfaceSource(context)[0]
+        (source,) = surface.GetInput(name).GetConnectedSources()[0]
+        files.append(UsdShade.Shader(source.source.GetPrim()).GetInput("file").Get().resolvedPath)
+    assert files[0] == files[1] and files[0].endswith(".metallic.png")
+    found = _codes(overlay)
+    errors = [f for fs in found.values() for f in fs if f.severity == "error"]
+    assert not errors, errors
+    assert "WearOutputContextsDiffer" not in found
+
+
+def test_a_paint_finish_has_no_metallic_texture(tmp_path):
+    overlay = _processed(_wall(fx.make_textured(tmp_path)))
+    stage = Usd.Stage.Open(str(overlay))
+    material = stage.GetPrimAtPath(contract.material_path("/Asset", "default", "Grid"))
+    assert "metallic" not in material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"]
+    surface = UsdShade.Material(material).ComputeSurfaceSource("")[0]
+    assert surface.GetInput("metallic").Get() == 0.0

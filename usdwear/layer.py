@@ -58,8 +58,9 @@ class PBRChannels:
     occlusion : (N, N) float32 in [0, 1].
     height : (N, N) float32
         Combined relief in metres (what the normal map was derived from).
-    metallic : float
-        Always 0: every layer is a dielectric.
+    metallic : float or (N, N) float32
+        0 where every layer is usdwear's own (dielectrics); a map where the asset's own
+        material wears (``BoundLayers``).
     """
 
     base_color: np.ndarray
@@ -74,13 +75,19 @@ class PBRChannels:
 class ArtistSurface:
     """A material of the asset read at every wear texel (``usdwear.source.SourceLook``'s maps).
 
-    base_color : (N, N, 3) float32 linear Rec.709; roughness : (N, N) float32;
-    normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
+    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic : (N, N) float32
+    (metallic None: 0); normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
     """
 
     base_color: np.ndarray
     roughness: np.ndarray
     normal: np.ndarray | None = None
+    metallic: np.ndarray | None = None
+
+    def metallic_rows(self, rows: slice) -> np.ndarray | float:
+        if self.metallic is None:
+            return np.float32(0.0)
+        return np.clip(np.asarray(self.metallic[rows], dtype=np.float32), 0.0, 1.0)
 
     def sample(self, rows: slice, height: np.ndarray, relief_depth: float) -> MaterialSample:
         """Rows ``rows`` as a MaterialSample of the given height (metres)."""
@@ -268,9 +275,24 @@ def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.
         "occlusion": np.empty((n, n), dtype=np.float32),
         "height": np.empty((n, n), dtype=np.float32),
     }
+    if bound is not None:
+        surface["metallic"] = np.empty((n, n), dtype=np.float32)
     if bound is not None and bound.has_normal:
         surface["artist_normal"] = np.empty((n, n, 3), dtype=np.float32)
     return surface
+
+
+def _metallic_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
+    """Metallic at rows ``rows``: the finish's (0 for paint), the under-material's where worn
+    through (0 for cement and wood), 0 under dirt and dust (dielectric grime)."""
+    m = out["metallic"][rows]
+    m[...] = bound.finish.metallic_rows(rows) if bound.finish is not None else 0.0
+    below = bound.under.metallic_rows(rows) if bound.under is not None else np.float32(0.0)
+    _blend(m, np.broadcast_to(below, m.shape), masks.edge_wear)
+    zero = np.zeros_like(m)
+    for level in DIRT_LEVELS:
+        _blend(m, zero, masks.dirt(level))
+    _blend(m, zero, masks.dust)
 
 
 _FLAT = np.float32([0.0, 0.0, 1.0])
@@ -327,6 +349,8 @@ def _layer_rows(
     under, coat = _bound_samples(patterns, rows, bound)
     if "artist_normal" in out:
         _artist_normal_rows(bound, rows, masks, out)
+    if "metallic" in out:
+        _metallic_rows(bound, rows, masks, out)
     layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]

@@ -100,14 +100,15 @@ def _author_preview_network(
     material_path = material.GetPath()
     surface = UsdShade.Shader.Define(stage, material_path.AppendChild(contract.SURFACE_SHADER))
     surface.CreateIdAttr("UsdPreviewSurface")
-    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    if "metallic" not in textures:  # no metallic texture (the asset's material does not wear)
+        surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     surface.CreateInput("useSpecularWorkflow", Sdf.ValueTypeNames.Int).Set(0)
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     reader = UsdShade.Shader.Define(stage, material_path.AppendChild(contract.TEXCOORD_READER))
     reader.CreateIdAttr("UsdPrimvarReader_float2")
     reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_set)
     reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-    for channel, wiring in contract.WIRING.items():
+    for channel, wiring in _present(contract.WIRING, contract.OPTIONAL_WIRING, textures):
         tex = UsdShade.Shader.Define(stage, material_path.AppendChild(wiring.shader))
         tex.CreateIdAttr("UsdUVTexture")
         tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(textures[channel]))
@@ -132,14 +133,16 @@ def _author_mtlx_network(
     material_path = material.GetPath()
     output = contract.MTLX_OUTPUT
     surface = _mtlx_shader(stage, material_path, contract.MTLX_SURFACE)
+    wired = _present(contract.MTLX_WIRING, contract.OPTIONAL_MTLX_WIRING, textures)
     for name, (value_type, value) in contract.MTLX_SURFACE_CONSTANTS.items():
-        surface.CreateInput(name, value_type).Set(value)
+        if not any(w.surface_input == name for _, w in wired):
+            surface.CreateInput(name, value_type).Set(value)
     surface_out = surface.CreateOutput(output, Sdf.ValueTypeNames.Token)
     material.CreateSurfaceOutput(contract.MTLX_CONTEXT).ConnectToSource(surface_out)
     reader = _mtlx_shader(stage, material_path, contract.MTLX_TEXCOORD_READER)
     reader.CreateInput(contract.MTLX_TEXCOORD_INPUT, Sdf.ValueTypeNames.String).Set(uv_set)
     reader_out = reader.CreateOutput(output, Sdf.ValueTypeNames.Float2)
-    for channel, wiring in contract.MTLX_WIRING.items():
+    for channel, wiring in wired:
         image = UsdShade.Shader.Define(stage, material_path.AppendChild(wiring.shader))
         image.CreateIdAttr(wiring.node_id)
         file_input = image.CreateInput("file", Sdf.ValueTypeNames.Asset)
@@ -164,6 +167,11 @@ def _author_mtlx_network(
             ).ConnectToSource(image_out)
             image_out = normal_map.CreateOutput(output, wiring.value_type)
         surface.CreateInput(wiring.surface_input, wiring.value_type).ConnectToSource(image_out)
+
+
+def _present(required: dict, optional: dict, textures: dict) -> list:
+    """``(channel, wiring)`` of every required channel and of the optional ones written."""
+    return [*required.items(), *((c, w) for c, w in optional.items() if c in textures)]
 
 
 def _mtlx_shader(stage: Usd.Stage, material_path: Sdf.Path, node: contract.MtlxNode):

@@ -44,11 +44,17 @@ TEXTURE_CHANNELS = {
     "normal": ("normal", 16),
     "occlusion": ("data", 8),
 }
+#: channels a material has only when it needs them: ``metallic`` where the asset's own
+#: material wears (``wear:finish`` / ``wear:underMaterial = bound``); without it
+#: UsdPreviewSurface ``metallic`` and OpenPBR ``base_metalness`` are the constant 0
+OPTIONAL_CHANNELS = {"metallic": ("data", 8)}
+#: every channel's (kind, PNG bit depth)
+CHANNEL_KINDS = {**TEXTURE_CHANNELS, **OPTIONAL_CHANNELS}
 #: channel -> EXR pixel type (``--format exr``): half, but float for normals, whose 16-bit PNG
 #: precision half's 11 bits in [0.5, 1) would not keep (they store n * 0.5 + 0.5, as PNG does)
 EXR_BIT_DEPTHS = {
     channel: "float" if kind == "normal" else "half"
-    for channel, (kind, _bits) in TEXTURE_CHANNELS.items()
+    for channel, (kind, _bits) in CHANNEL_KINDS.items()
 }
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
@@ -97,6 +103,12 @@ WIRING = {
         "Occlusion", "occlusion", _T.Float, "r", _T.Float, "raw", "raw", (1.0, 1.0, 1.0, 1.0)
     ),
 }  # fmt: skip
+#: the optional channels' wiring (:data:`OPTIONAL_CHANNELS`)
+OPTIONAL_WIRING = {
+    "metallic": Wiring(
+        "Metallic", "metallic", _T.Float, "r", _T.Float, "raw", "raw", (0.0, 0.0, 0.0, 1.0)
+    ),
+}
 #: normal maps, PNG and EXR alike, store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
 #: (Blender 4.5's importer ignores scale/bias and decodes 0..1 itself, so EXR is stored so too)
 NORMAL_SCALE = (2.0, 2.0, 2.0, 1.0)
@@ -158,6 +170,10 @@ MTLX_WIRING = {
     ),
     "normal": MtlxWiring("MtlxNormal", "ND_image_vector3", _T.Float3, "geometry_normal", "", ""),
 }
+#: the optional channels' wiring into OpenPBR (the same file as :data:`OPTIONAL_WIRING`'s)
+OPTIONAL_MTLX_WIRING = {
+    "metallic": MtlxWiring("MtlxMetallic", "ND_image_float", _T.Float, "base_metalness", "", ""),
+}
 #: OpenPBR inputs authored as constants (UsdPreviewSurface says metallic = 0 likewise)
 MTLX_SURFACE_CONSTANTS = {"base_metalness": (_T.Float, 0.0)}
 #: every nodedef a wear material's MaterialX context uses
@@ -174,8 +190,8 @@ MTLX_NODE_IDS = frozenset(
 def mtlx_default(channel: str):
     """The ``inputs:default`` of a channel's image node: its :data:`WIRING` fallback in the
     node's own type (a float, or the first three components)."""
-    fallback = WIRING[channel].fallback
-    if MTLX_WIRING[channel].value_type == _T.Float:
+    fallback = {**WIRING, **OPTIONAL_WIRING}[channel].fallback
+    if {**MTLX_WIRING, **OPTIONAL_MTLX_WIRING}[channel].value_type == _T.Float:
         return fallback[0]
     return tuple(fallback[:3])
 
@@ -247,15 +263,21 @@ def file_id(name: str) -> str:
 
 
 def texture_paths(
-    root_id: str, story: str, mesh_id: str, digest: str, texture_format: str
+    root_id: str,
+    story: str,
+    mesh_id: str,
+    digest: str,
+    texture_format: str,
+    optional: Iterable[str] = (),
 ) -> dict[str, str]:
-    """channel -> path relative to the texture folder, content-addressed by ``digest``."""
+    """channel -> path relative to the texture folder, content-addressed by ``digest``: the
+    :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`)."""
     ext = texture_extension(texture_format)
     short = digest[:HASH_CHARS]
     folder = f"{file_id(root_id)}/{file_id(story)}"
     return {
         channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}.{ext}"
-        for channel in TEXTURE_CHANNELS
+        for channel in (*TEXTURE_CHANNELS, *(c for c in OPTIONAL_CHANNELS if c in optional))
     }
 
 

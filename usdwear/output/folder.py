@@ -141,7 +141,7 @@ def _parts(relative: str) -> tuple[str, ...] | None:
     if len(parts) != 3 or any(p in ("", ".", "..") for p in parts):
         return None
     channel = parts[-1].split(".")[-2]
-    return parts if channel in contract.TEXTURE_CHANNELS else None
+    return parts if channel in contract.CHANNEL_KINDS else None
 
 
 def prepare_write(folder: Path, relative: str) -> Path:

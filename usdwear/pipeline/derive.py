@@ -147,8 +147,10 @@ def channel_arrays(
         ("baseColor", "base_color"),
         ("roughness", "roughness"),
         ("occlusion", "occlusion"),
+        ("metallic", "metallic"),
     ):
-        yield channel, surface.pop(name)
+        if name in surface:  # metallic: only where the asset's material wears
+            yield channel, surface.pop(name)
     height = surface.pop("height")
     normal = relief_normal(height, maps, patterns.look)
     del height

@@ -24,6 +24,7 @@ from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import AssetError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline.bound import optional_channels
 from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
@@ -90,7 +91,8 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         "look": task.look.digest(),
         # what each texture is encoded as (kind, PNG bit depth, EXR pixel type): values, not code
         "channels": {
-            c: [*v, contract.EXR_BIT_DEPTHS[c]] for c, v in contract.TEXTURE_CHANNELS.items()
+            c: [*contract.CHANNEL_KINDS[c], contract.EXR_BIT_DEPTHS[c]]
+            for c in (*contract.TEXTURE_CHANNELS, *optional_channels(task))
         },
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture

@@ -63,7 +63,7 @@ from usdwear.errors import (
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.pipeline import derive, live, provenance
-from usdwear.pipeline.bound import read_bound_layers
+from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.tasks import (
     TEXTURE_FORMATS,
@@ -413,7 +413,12 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     record = provenance.inputs_record(task, story, key, run.options)
     digest = provenance.record_digest(record)
     relative = contract.texture_paths(
-        root.root_id, story, task.mesh_id, digest, run.options.texture_format
+        root.root_id,
+        story,
+        task.mesh_id,
+        digest,
+        run.options.texture_format,
+        optional_channels(task),
     )
     folder_name = run.folder.name
     prior = run.previous.get((task.mesh_path, story))

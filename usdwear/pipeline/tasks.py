@@ -145,7 +145,7 @@ def mesh_task(
         look=own.look,
         look_file=own.file[0] if own.file else None,
         bound=bound if bound.any else None,
-        source_digest=source_digests(mesh, bound),
+        source_digest=source_digests(mesh, bound, str(root.GetPath())),
     )
 
 

@@ -23,7 +23,7 @@ def write_channels(
     the texture folder as it resolves.
     """
     for channel, array in channels:
-        kind, depth = contract.TEXTURE_CHANNELS[channel]
+        kind, depth = contract.CHANNEL_KINDS[channel]
         # EXR: per channel (normals float); tx: the PNG's values, tiled and mipmapped
         bit_depth = contract.EXR_BIT_DEPTHS[channel] if texture_format == "exr" else depth
         # through no link inside the folder (usdwear.output.folder.prepare_write)

@@ -30,9 +30,13 @@ from usdwear.textures import file_digest
 _PRIMVAR_INPUTS = ("varname", "geomprop")
 
 
-def _bound_path(prim: Usd.Prim, purpose: str) -> Sdf.Path | None:
+def _bound_path(prim: Usd.Prim, purpose: str, ignore: str | None = None) -> Sdf.Path | None:
+    """The material ``prim`` binds for ``purpose``; ``ignore``: a prim path whose materials
+    do not count (usdwear's own wear materials, once an overlay binds them): then only direct
+    bindings to other materials are followed."""
+    skip = Sdf.Path(ignore) if ignore else None
     material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial(purpose)
-    if material:
+    if material and not (skip and material.GetPath().HasPrefix(skip)):
         return material.GetPath()
     # a target usd-core cannot compose (a .mtlx reference): follow the direct binding's path
     current = prim
@@ -40,14 +44,17 @@ def _bound_path(prim: Usd.Prim, purpose: str) -> Sdf.Path | None:
         binding = UsdShade.MaterialBindingAPI(current)
         for which in dict.fromkeys((purpose, UsdShade.Tokens.allPurpose)):
             path = binding.GetDirectBinding(which).GetMaterialPath()
-            if not path.isEmpty:
+            if not path.isEmpty and not (skip and path.HasPrefix(skip)):
                 return path
         current = current.GetParent()
     return None
 
 
-def face_materials(prim: Usd.Prim, *, purpose: str = "full") -> tuple[np.ndarray, list[str]]:
-    """The material of every face of the mesh ``prim``.
+def face_materials(
+    prim: Usd.Prim, *, purpose: str = "full", ignore: str | None = None
+) -> tuple[np.ndarray, list[str]]:
+    """The material of every face of the mesh ``prim`` (``ignore``: as for
+    :func:`read_source_look`).
 
     Returns
     -------
@@ -76,16 +83,16 @@ def face_materials(prim: Usd.Prim, *, purpose: str = "full") -> tuple[np.ndarray
         subset_indices.append((subset, faces[~assigned[faces]]))
         assigned[faces] = True
     if (~assigned).any():
-        face_material[~assigned] = index(_bound_path(prim, purpose))
+        face_material[~assigned] = index(_bound_path(prim, purpose, ignore))
     for subset, faces in subset_indices:
-        face_material[faces] = index(_bound_path(subset.GetPrim(), purpose))
+        face_material[faces] = index(_bound_path(subset.GetPrim(), purpose, ignore))
     return face_material, paths
 
 
-def _face_materials(prim, purpose: str, material: str | None):
+def _face_materials(prim, purpose: str, material: str | None, ignore: str | None = None):
     """:func:`face_materials`, or every face reading ``material`` when one is named."""
     if material is None:
-        return face_materials(prim, purpose=purpose)
+        return face_materials(prim, purpose=purpose, ignore=ignore)
     counts = UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get() or []
     return np.zeros(len(counts), dtype=np.int64), [str(material)]
 
@@ -98,6 +105,7 @@ def read_source_look(
     purpose: str = "full",
     contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
     material: str | None = None,
+    ignore: str | None = None,
 ) -> SourceLook:
     """The mesh's bound material(s), read into its wear UV space at the wear resolution.
 
@@ -116,6 +124,9 @@ def read_source_look(
         Render contexts read, first found wins (``"mtlx"``, then ``""``: UsdPreviewSurface).
     material : str, optional
         A Material prim path every face reads instead of its binding (``wear:finish:material``).
+    ignore : str, optional
+        A prim path whose materials are not the asset's (usdwear's wear materials scope: on a
+        stage with the overlay they are bound); bindings to them are passed over.
 
     Returns
     -------
@@ -123,7 +134,7 @@ def read_source_look(
     """
     size = int(maps.resolution)
     samples = MeshSamples(mesh_prim, geometry, maps)
-    face_material, paths = _face_materials(mesh_prim, purpose, material)
+    face_material, paths = _face_materials(mesh_prim, purpose, material, ignore)
     texel_material = np.full(size * size, -1, dtype=np.int16)
     faces = samples.face
     inside = faces < face_material.size
@@ -192,6 +203,7 @@ def source_inputs_digest(
     purpose: str = "full",
     contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
     material: str | None = None,
+    ignore: str | None = None,
 ) -> str:
     """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake.
 
@@ -199,10 +211,10 @@ def source_inputs_digest(
     input value, connections, colour spaces); the sha256 of every texture and ``.mtlx`` file
     it names (a missing file enters as missing, so adding it changes the digest); and the
     values and interpolation of every primvar a reader names (``displayColor``, UV sets).
-    Moving a file without changing its bytes changes nothing but its path. ``material``: as
-    for :func:`read_source_look`.
+    Moving a file without changing its bytes changes nothing but its path. ``material`` and
+    ``ignore``: as for :func:`read_source_look`.
     """
-    face_material, paths = _face_materials(mesh_prim, purpose, material)
+    face_material, paths = _face_materials(mesh_prim, purpose, material, ignore)
     record: dict = {
         "purpose": purpose,
         "contexts": list(contexts),

@@ -29,6 +29,8 @@ from usdwear.validate.staleness import stale_cause
 log = logging.getLogger(__name__)
 
 _KEY = contract.PROVENANCE_KEY
+#: the wiring of the channels a material has only when it needs them (metallic)
+_OPTIONAL = (contract.OPTIONAL_WIRING, contract.OPTIONAL_MTLX_WIRING)
 #: PreviewSurface input -> (texture shader, its output), as process wires them
 _SURFACE_CONNECTIONS = {
     wiring.surface_input: (wiring.shader, wiring.output) for wiring in contract.WIRING.values()
@@ -114,9 +116,8 @@ def _check_output_missing(facts: StageFacts):
                     "usdwear process again",
                 )
                 continue
-            shaders = [
-                w.shader for w in (*contract.WIRING.values(), *contract.MTLX_WIRING.values())
-            ]
+            wirings = (contract.WIRING, contract.MTLX_WIRING) + _OPTIONAL
+            shaders = [w.shader for table in wirings for w in table.values()]
             for name in shaders:
                 shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
                 value = (
@@ -387,8 +388,9 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
         return
     preview_files, mtlx_files = _context_files(preview), _context_files(mtlx)
     wired = set()
-    for channel, wiring in contract.MTLX_WIRING.items():
-        want = preview_files.get(contract.WIRING[channel].surface_input)
+    preview_wiring = {**contract.WIRING, **contract.OPTIONAL_WIRING}
+    for channel, wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.items():
+        want = preview_files.get(preview_wiring[channel].surface_input)
         have = mtlx_files.get(wiring.surface_input)
         wired.add(wiring.surface_input)
         if want is None:

@@ -25,8 +25,8 @@ CHECK_RESOLUTION = 32
 
 
 def _bound_meshes(facts: StageFacts):
-    """``(mesh prim, BoundMaterials)`` of every wear mesh with a bound role; settings that
-    cannot be read are other rules' findings."""
+    """``(wear root, mesh prim, BoundMaterials)`` of every wear mesh with a bound role;
+    settings that cannot be read are other rules' findings."""
     for root in facts.wear_roots():
         for mesh in facts.meshes(root):
             try:
@@ -34,7 +34,7 @@ def _bound_meshes(facts: StageFacts):
             except SettingError:
                 continue
             if bound.any:
-                yield mesh, bound
+                yield root, mesh, bound
 
 
 def _check_bound_twice(facts: StageFacts):
@@ -71,13 +71,14 @@ def _lookup_maps(geometry, n: int) -> BakedMaps:
 
 
 def _check_unreadable(facts: StageFacts):
-    for mesh, bound in _bound_meshes(facts):
+    for root, mesh, bound in _bound_meshes(facts):
         uv_set = wear_settings.effective_settings(mesh).uv_set
         try:
             geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
         except GeometryError:
             continue  # the geometry rules report it
-        looks = read_looks(mesh, geometry, _lookup_maps(geometry, CHECK_RESOLUTION), bound)
+        maps = _lookup_maps(geometry, CHECK_RESOLUTION)
+        looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
         for role, look in looks.items():
             what = "wear:finish" if role == "finish" else "wear:underMaterial"
             for message in look.warnings:
@@ -85,7 +86,7 @@ def _check_unreadable(facts: StageFacts):
 
 
 def _check_named_material(facts: StageFacts):
-    for mesh, bound in _bound_meshes(facts):
+    for _root, mesh, bound in _bound_meshes(facts):
         for path in (bound.finish_material, bound.under_material):
             if path is None:
                 continue
