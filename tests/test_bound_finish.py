@@ -290,3 +290,26 @@ def test_a_paint_finish_has_no_metallic_texture(tmp_path):
     assert "metallic" not in material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"]
     surface = UsdShade.Material(material).ComputeSurfaceSource("")[0]
     assert surface.GetInput("metallic").Get() == 0.0
+
+
+def test_a_story_change_reads_the_artists_material_from_the_cache(tmp_path, monkeypatch):
+    from usdwear.pipeline import bound
+
+    path = _wall(fx.make_textured(tmp_path), finish="bound")
+    first = _texture_names(_processed(path))
+    stage = Usd.Stage.Open(str(path))
+    apply_wear(stage, "/Asset", min_usage=0.1)  # every story re-derives; the bake stands
+    stage.GetRootLayer().Save()
+
+    def unexpected(*args, **kwargs):
+        raise AssertionError("the material was read again")
+
+    monkeypatch.setattr(bound, "read_source_look", unexpected)
+    second = _texture_names(_processed(path))
+    assert set(first) == set(second) and first != second  # re-derived under a new hash
+
+
+def _texture_names(overlay: Path) -> dict:
+    stage = Usd.Stage.Open(str(overlay))
+    material = stage.GetPrimAtPath(contract.material_path("/Asset", "default", "Grid"))
+    return dict(material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"])

@@ -29,6 +29,8 @@ PATTERN_CODE = (
     "wear/texels.py",
     "cache/patterns.py",
 )
+#: what reads the asset's own material into the wear UV space (wear:finish = bound)
+SOURCE_CODE = ("source", "pipeline/bound.py")
 #: what derives and encodes a (mesh, story)'s texture pixels, patterns included (the channels'
 #: kinds and bit depths enter the inputs record as values)
 STORY_CODE = (
@@ -40,6 +42,7 @@ STORY_CODE = (
     "pipeline/derive.py",
     "pipeline/inputs.py",
     "pipeline/write.py",
+    *SOURCE_CODE,
 )
 
 

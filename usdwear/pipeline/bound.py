@@ -8,10 +8,16 @@ reads it into the wear UV space once per mesh, for the layering (``usdwear.layer
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
+from pathlib import Path
 
+import numpy as np
 from pxr import Usd
 
+from usdwear.atomic import replacing
+from usdwear.code_version import SOURCE_CODE, code_digest
 from usdwear.layer import ArtistSurface, BoundLayers
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials
@@ -21,6 +27,10 @@ log = logging.getLogger(__name__)
 
 #: the material purpose read: a final render's look (falls back to allPurpose)
 PURPOSE = "full"
+#: a cached read of the asset's materials in the bake cache's folder: ``<key>.source.npz``
+CACHE_SUFFIX = ".source.npz"
+_ROLES = ("finish", "under")
+_MAPS = ("base_color", "roughness", "metallic", "normal")
 
 
 def _roles(bound: BoundMaterials | None) -> list[tuple[str, str | None]]:
@@ -84,17 +94,71 @@ def as_surface(look: SourceLook) -> ArtistSurface:
     )
 
 
-def read_bound_layers(stage: Usd.Stage, task, maps) -> BoundLayers | None:
+def _cache_key(task, bake_key: str) -> str:
+    """What a read depends on: the bake (geometry, wear UV set, resolution), what the
+    materials read (:func:`source_digests`) and the reader's code."""
+    inputs = {"code": code_digest(SOURCE_CODE), "bake": bake_key, "source": task.source_digest}
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _load(path: Path) -> BoundLayers | None:
+    try:
+        with np.load(path, allow_pickle=False) as entry:
+            arrays = {name: entry[name] for name in entry.files}
+    except (OSError, ValueError, KeyError):
+        return None
+    roles = {}
+    for role in _ROLES:
+        if f"{role}.base_color" in arrays:
+            roles[role] = ArtistSurface(
+                **{m: arrays[f"{role}.{m}"] for m in _MAPS if f"{role}.{m}" in arrays}
+            )
+    return BoundLayers(**roles) if roles else None
+
+
+def _store(path: Path, layers: BoundLayers) -> None:
+    arrays = {}
+    for role in _ROLES:
+        surface = getattr(layers, role)
+        for name in _MAPS if surface is not None else ():
+            value = getattr(surface, name)
+            if value is not None:
+                arrays[f"{role}.{name}"] = np.asarray(value, dtype=np.float32)
+    try:
+        with replacing(path, suffix=".npz") as temporary:
+            np.savez(temporary, **arrays)
+    except OSError as error:  # a cache is a bonus: the read stands
+        log.warning("%s: the asset's material read is not cached (%s)", path, error)
+
+
+def read_bound_layers(
+    stage: Usd.Stage, task, maps, cache_dir=None, bake_key: str = ""
+) -> BoundLayers | None:
     """The layering's :class:`BoundLayers` of one mesh task (None without a bound role);
-    every warning of the read is logged with the mesh (``validate`` reports them too)."""
+    every warning of a fresh read is logged with the mesh (``validate`` reports them too).
+
+    With ``cache_dir`` (the bake cache's folder) and the mesh's ``bake_key``, a read is kept
+    there and served again while neither the bake nor the materials' inputs change, so a
+    story change does not read every texture again.
+    """
     if task.bound is None or not task.bound.any:
         return None
+    path = None
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"{_cache_key(task, bake_key)}{CACHE_SUFFIX}"
+        cached = _load(path) if path.is_file() else None
+        if cached is not None:
+            return cached
     mesh = stage.GetPrimAtPath(task.mesh_path)
     looks = read_looks(mesh, task.geometry, maps, task.bound, task.root_path)
     for role, look in looks.items():
         for message in look.warnings:
             log.warning("<%s> wear %s material: %s", task.mesh_path, role, message)
-    return BoundLayers(
+    layers = BoundLayers(
         finish=as_surface(looks["finish"]) if "finish" in looks else None,
         under=as_surface(looks["under"]) if "under" in looks else None,
     )
+    if path is not None:
+        _store(path, layers)
+    return layers

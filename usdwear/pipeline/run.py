@@ -391,7 +391,8 @@ def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -
     patterns, _ = run.pattern_store.get_or_compute(
         maps, derive.wear_parameters(task), key, fresh=fresh, workers=run.noise_threads
     )
-    bound = read_bound_layers(run.stage, task, maps)  # before the bake's lookup is dropped
+    # before the bake's lookup is dropped; kept beside the bakes
+    bound = read_bound_layers(run.stage, task, maps, run.bake_cache.directory, key)
     # the stories read only usage lookup, AO, texel size and position: drop the rest of the
     # bake (335 MB at 4096^2) while they run
     maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
