@@ -24,6 +24,7 @@ from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import AssetError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline.bound import optional_channels
 from usdwear.pipeline.tasks import (
     MeshTask,
     ProcessOptions,
@@ -83,14 +84,15 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         if "usage_map" not in k and k not in _BY_EFFECT
     }
     settings.update(resolution=resolution, grain_axis=grain_axis_of(task))
-    return {
+    record = {
         "code": code_digest(STORY_CODE),
         # in the bake key too, but kept apart so validate can tell it from a geometry change
         "bake_code": code_digest(BAKE_CODE),
         "look": task.look.digest(),
         # what each texture is encoded as (kind, PNG bit depth, EXR pixel type): values, not code
         "channels": {
-            c: [*v, contract.EXR_BIT_DEPTHS[c]] for c, v in contract.TEXTURE_CHANNELS.items()
+            c: [*contract.CHANNEL_KINDS[c], contract.EXR_BIT_DEPTHS[c]]
+            for c in (*contract.TEXTURE_CHANNELS, *optional_channels(task))
         },
         "bake": bake_key,
         # the usage map enters by content below; the default story changes no texture
@@ -102,6 +104,11 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         "texture_format": options.texture_format,
         "resolution": resolution,
     }
+    if task.source_digest is not None:
+        # the asset's own material (wear:finish / wear:underMaterial = bound): its networks,
+        # textures and .mtlx files by content
+        record["source"] = task.source_digest
+    return record
 
 
 def inputs_hash(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> str:
