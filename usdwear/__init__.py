@@ -39,7 +39,7 @@ _schema.register()
 _PUBLIC = {
     "process": "usdwear.pipeline.run",
     "ProcessOptions": "usdwear.pipeline.tasks",
-    "ProcessResult": "usdwear.pipeline.run",
+    "ProcessResult": "usdwear.pipeline.results",
     "apply_wear": "usdwear.schema.apply",
     "validate_stage": "usdwear.validate",
     "validate_file": "usdwear.validate",

@@ -1,0 +1,76 @@
+"""What :func:`usdwear.pipeline.run.process` returns: one :class:`StoryResult` per (mesh,
+story) and a :class:`ProcessResult` summary (what ``process --json`` prints)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class StoryResult:
+    """What was produced for one (mesh, story)."""
+
+    mesh_path: str
+    story: str
+    inputs_hash: str
+    textures: dict[str, str]  # channel -> path relative to the overlay's folder
+    written: bool
+    #: UV primvar the material reads and the process options it was made with
+    uv_set: str = ""
+    options: dict | None = None
+    #: the inputs record hashed into inputs_hash, plus ``mesh_bake`` (the bake key of the
+    #: mesh alone, to tell its own geometry from its neighbours'), JSON; "" if unknown
+    record: str = ""
+
+
+def _count(n: int, one: str, many: str | None = None) -> str:
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
+@dataclass
+class ProcessResult:
+    """Summary of one :func:`process` run (``--json`` prints :meth:`as_dict`)."""
+
+    source: str
+    overlay: str
+    roots: int = 0
+    meshes: int = 0
+    stories: int = 0
+    textures_written: int = 0
+    textures_skipped: int = 0
+    bakes_cached: int = 0
+    bakes_computed: int = 0
+    seconds: float = 0.0
+    overlay_written: bool = False
+    #: texture / temp files no overlay referenced (left by killed or superseded runs), removed
+    files_removed: int = 0
+    errors: list[str] = field(default_factory=list)
+    #: "<mesh> WearMeshSkipped: why" of every helper mesh left out (not an error)
+    warnings: list[str] = field(default_factory=list)
+    results: list[StoryResult] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        data = {k: v for k, v in self.__dict__.items() if k != "results"}
+        data["materials"] = [r.__dict__ for r in self.results]
+        return data
+
+    def summary(self) -> str:
+        return (
+            f"{_count(self.meshes, 'mesh', 'meshes')} x {_count(self.stories, 'story', 'stories')}"
+            f" in {_count(self.roots, 'wear root')}: "
+            f"{_count(self.textures_written, 'texture')} written, {self.textures_skipped} skipped, "
+            f"bakes {self.bakes_computed} computed / {self.bakes_cached} cached, "
+            f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
+            + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
+            + (
+                " (--keep-going: without the failed meshes)"
+                if self.errors and self.overlay_written
+                else ""
+            )  # fmt: skip
+            + (
+                f", {_count(len(self.warnings), 'helper mesh', 'helper meshes')} skipped"
+                if self.warnings
+                else ""
+            )  # fmt: skip
+            + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")
+        )
