@@ -116,8 +116,9 @@ class PaintLook(_LookPart):
     """Paint coat (3.1.2, fig. 3.6c): takes the surface quality of what it covers."""
 
     #: fraction of the under-material's relief that shows through the coat (the coat fills
-    #: pores and levels grains: a third shows, "softened through the paint")
-    relief_kept: float = _amount(0.3)
+    #: pores and levels grains: an eighth shows, "softened through the paint"; more reads as
+    #: hammered metal once the normal map's height intensity exaggerates it)
+    relief_kept: float = _amount(0.12)
     #: coat thickness in metres (what a worn-through edge steps down by)
     thickness: float = _non_negative(0.0001)
     #: orange-peel relief in metres and its size, fraction of pattern_scale
