@@ -333,6 +333,9 @@ def test_a_look_file_inside_a_usdz_is_read_through_ar(tmp_path):
         ("[parameters]\npaint_color = [1.0, 0.5, 0.5]\n", "parameters.paint_color",
          "[1.0, 0.5, 0.5]", "in [0.02, 0.9]"),
         ("[parameters]\nwear = 1\n", "parameters.wear", "1", "not a parameter"),
+        # the asset's own material is the stage's choice (wear:underMaterial), not a look's
+        ("[parameters]\nunder_material = 'bound'\n", "parameters.under_material", "'bound'",
+         "must be one of ['cement', 'wood']"),
     ],
 )  # fmt: skip
 def test_a_bad_look_file_names_file_key_value_and_range(tmp_path, text, key, value, requirement):

@@ -26,6 +26,7 @@ PATTERN_CODE = (
     "materials",
     "wear/parameters.py",
     "wear/patterns.py",
+    "wear/scratches.py",
     "wear/texels.py",
     "cache/patterns.py",
 )

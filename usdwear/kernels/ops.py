@@ -125,7 +125,7 @@ def overlay(base: np.ndarray, blend: np.ndarray) -> np.ndarray:
 
 def equalise(noise_values: np.ndarray, std: float) -> np.ndarray:
     """A noise of mean 0.5 and standard deviation ``std`` (about normal, as fBm is) mapped to
-    an about uniform [-1, 1]: ``erf((x - 0.5) / (std sqrt 2))``, its CDF. Thresholds moved by
+    an about uniform [-1, 1]: ``erf((x - 0.5) / (std sqrt 2))`` = 2 CDF - 1. Thresholds moved by
     it spread evenly over their range, with no pile-up at clipped ends."""
     x = _f32(noise_values) - np.float32(0.5)
     x *= np.float32(1.0 / (std * np.sqrt(2.0)))

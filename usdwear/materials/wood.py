@@ -127,7 +127,7 @@ def wood(
         fibres - np.float32(0.5)
     )
     height += np.float32(0.5 * ring_depth)
-    roughness = np.float32(look.roughness) + np.float32(look.latewood_roughness) * latewood
+    roughness = np.float32(look.roughness) + np.float32(look.latewood_roughness) * shown
     return MaterialSample(
         base_color=np.clip(base, 0.02, 0.9).astype(np.float32),
         roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32),

@@ -63,7 +63,7 @@ class ProcessResult:
             f"{_count(len(self.errors), 'error')}, {self.seconds:.1f} s -> "
             + (self.overlay if self.overlay_written else f"{self.overlay} NOT updated")
             + (
-                " (--keep-going: without the failed meshes)"
+                " (--keep-going: failed meshes keep their previous material)"
                 if self.errors and self.overlay_written
                 else ""
             )  # fmt: skip

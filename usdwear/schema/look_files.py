@@ -100,8 +100,10 @@ def _check_parameter(key: str, value):
             raise _TableProblem(shown, value, "must be true or false")
         return value
     if key == "under_material":
-        if value not in spec.choices:
-            raise _TableProblem(shown, value, f"must be one of {list(spec.choices)}")
+        # "bound" names the asset's own material: a stage choice, never a look file's
+        choices = [c for c in spec.choices if c != "bound"]
+        if value not in choices:
+            raise _TableProblem(shown, value, f"must be one of {choices}")
         return value
     span = f"[{spec.low:g}, {spec.high:g}]"
     if key == "paint_color":

@@ -212,8 +212,8 @@ def story_masks(
         + np.float32(dirt.wear_push) * wear_mix
     )
     usage_dirt = ops.overlay(used, breakup)
-    # each texel's thresholds move by the grunge (at most by its own usage): the level changes
-    # texel by texel across a gradient instead of along one contour
+    # each texel's dirt thresholds move by the band-shift noise (at most by its own usage): the
+    # level changes texel by texel across a gradient instead of along one contour
     spread = np.minimum(usage_dirt, np.float32(dirt.band_spread))
     spread *= np.float32(2.0) * p.band_shift - one
     usage_dirt += spread

@@ -112,6 +112,7 @@ def patterns_key(maps: BakedMaps, params: WearParameters) -> tuple:
         params.paint_color,
         float(params.pattern_scale),
         int(params.seed),
+        bool(params.stairs),  # the scratches of a flight follow its climb
         int(params.grain_axis),
         params.look.digest(),
         params.bound,

@@ -9,8 +9,8 @@ Directions (``look.scratches``):
 
 - **a flight** (the stairs switch on, and the mesh's up-facing texels rise with their horizontal
   position by more than ``climb_slope``): its treads take two families either side of the
-  climb direction, so scratches run across the tread's width, the way feet drag, perpendicular
-  to the nosings;
+  climb direction, so scratches run front to back over the tread, the way feet drag,
+  perpendicular to the nosings;
 - **anything else** (floors, landings, counters, doors): three families in directions drawn from
   the seed, each weighted by how much it lies in the surface (a family seen end-on would make
   dots, not lines).
