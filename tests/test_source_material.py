@@ -13,7 +13,7 @@ import pytest
 from fixtures import make_source_looks as fx
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
-from usdwear.bake.lookup import texel_lookup
+from usdwear.bake.lookup import lookup_only_maps
 from usdwear.bake.maps import BakedMaps
 from usdwear.source import face_materials, read_source_look, source_inputs_digest
 from usdwear.source.filtering import build_mip_texture, sample
@@ -25,22 +25,7 @@ RESOLUTION = 96
 
 def bake_lookup(geometry, n: int = RESOLUTION) -> BakedMaps:
     """A BakedMaps whose texel lookup is the real one (the other maps are not read here)."""
-    lookup = texel_lookup(geometry, n)
-    zeros = np.zeros((n, n), dtype=np.float32)
-    vectors = np.zeros((n, n, 3), dtype=np.float32)
-    return BakedMaps(
-        resolution=n,
-        coverage=lookup.coverage,
-        triangle=lookup.expand(lookup.sample_triangle, -1),
-        barycentric=lookup.expand(lookup.sample_barycentric, 0.0),
-        ao=zeros,
-        curvature=zeros,
-        world_normal=vectors,
-        up_facing=zeros,
-        position=vectors,
-        texel_size=zeros,
-        meters_per_unit=0.01,
-    )
+    return lookup_only_maps(geometry, n)
 
 
 #: stages opened by read(), kept alive while the test holds their prims

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from usdwear.bake.maps import BakedMaps
 from usdwear.errors import GeometryError
 from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
@@ -349,4 +350,27 @@ def texel_lookup(
         sample_triangle=triangle[sampled],
         sample_barycentric=barycentric[sampled],
         source=source.astype(np.int32, copy=False),
+    )
+
+
+def lookup_only_maps(geometry: MeshGeometry, n: int) -> BakedMaps:
+    """A :class:`~usdwear.bake.maps.BakedMaps` of ``n`` texels a side whose texel lookup
+    (coverage, triangle, barycentric) is the real one and whose other maps are zeros: for
+    readers that only map texels to the surface (the asset's own material, validate's check).
+    """
+    lookup = texel_lookup(geometry, n)
+    zeros = np.zeros((n, n), dtype=np.float32)
+    vectors = np.zeros((n, n, 3), dtype=np.float32)
+    return BakedMaps(
+        resolution=n,
+        coverage=lookup.coverage,
+        triangle=lookup.expand(lookup.sample_triangle, -1),
+        barycentric=lookup.expand(lookup.sample_barycentric, 0.0),
+        ao=zeros,
+        curvature=zeros,
+        world_normal=vectors,
+        up_facing=zeros,
+        position=vectors,
+        texel_size=zeros,
+        meters_per_unit=float(geometry.meters_per_unit),
     )

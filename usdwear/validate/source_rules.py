@@ -8,10 +8,7 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 
 from __future__ import annotations
 
-import numpy as np
-
-from usdwear.bake.lookup import texel_lookup
-from usdwear.bake.maps import BakedMaps
+from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
 from usdwear.pipeline.bound import read_looks
 from usdwear.schema import settings as wear_settings
@@ -51,25 +48,6 @@ def _check_bound_twice(facts: StageFacts):
                 continue
 
 
-def _lookup_maps(geometry, n: int) -> BakedMaps:
-    lookup = texel_lookup(geometry, n)
-    zeros = np.zeros((n, n), dtype=np.float32)
-    vectors = np.zeros((n, n, 3), dtype=np.float32)
-    return BakedMaps(
-        resolution=n,
-        coverage=lookup.coverage,
-        triangle=lookup.expand(lookup.sample_triangle, -1),
-        barycentric=lookup.expand(lookup.sample_barycentric, 0.0),
-        ao=zeros,
-        curvature=zeros,
-        world_normal=vectors,
-        up_facing=zeros,
-        position=vectors,
-        texel_size=zeros,
-        meters_per_unit=float(geometry.meters_per_unit),
-    )
-
-
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
         uv_set = wear_settings.effective_settings(mesh).uv_set
@@ -77,7 +55,7 @@ def _check_unreadable(facts: StageFacts):
             geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
         except GeometryError:
             continue  # the geometry rules report it
-        maps = _lookup_maps(geometry, CHECK_RESOLUTION)
+        maps = lookup_only_maps(geometry, CHECK_RESOLUTION)
         looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
         for role, look in looks.items():
             what = "wear:finish" if role == "finish" else "wear:underMaterial"
