@@ -146,6 +146,7 @@ class _Block:
     convex: np.ndarray  # [0, 1], convex edges (curvature ramped to surface.curvature_full)
     relief: np.ndarray  # [0, 1], the under-material's relief (0 pits, 1 peaks)
     spread: np.ndarray  # [0, edge_wear.spread_weight], wear spread out from convex edges
+    wall: np.ndarray  # [0, 1], steep faces (|up| below edge_wear.wall_up_range), box B
 
 
 def _edge_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, low_stretch):
@@ -156,7 +157,7 @@ def _edge_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, lo
     ao, up, relief = block.ao, block.up, block.relief
     out = {}
     # box B: steep faces, by |up|
-    wall = one - ops.smoothstep(np.abs(up), *edge.wall_up_range)
+    wall = block.wall
     # boxes A-C: exposure and edge shape, the under-material's relief shaping both
     ao_edge = ao * (one - np.float32(1.0 - edge.wall_ao_fade) * wall)
     exposure_range = look.surface.exposure_ao_range
@@ -253,7 +254,7 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, te
     # settled dirt needs an up-facing surface to rest on (box B); steep faces keep the grime
     # of contact where the usage bands put it (hands, shoes)
     dirt_hold = ops.smoothstep(block.up, *dirt.hold_up_range)
-    wall = one - ops.smoothstep(np.abs(block.up), *look.edge_wear.wall_up_range)
+    wall = block.wall
     contact_hold = np.maximum(dirt_hold, np.float32(dirt.wall_contact) * wall)
     underside = ops.smoothstep(-block.up, *look.edge_wear.wall_up_range)
     np.maximum(contact_hold, np.float32(dirt.underside_contact) * underside, out=contact_hold)
@@ -397,14 +398,17 @@ def precompute_patterns(
             out[f"clumps.{kind}"][rows] = texels.fbm(**options)
 
         curvature = np.clip(np.asarray(maps.curvature[rows], dtype=np.float32), -1.0, 1.0)
+        up = np.clip(np.asarray(maps.up_facing[rows], dtype=np.float32), -1.0, 1.0)
         block = _Block(
             ao=np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0),
             curvature=curvature,
-            up=np.clip(np.asarray(maps.up_facing[rows], dtype=np.float32), -1.0, 1.0),
+            up=up,
             convex=ops.levels(curvature, in_low=0.0, in_high=curvature_full),
             relief=relief,
             spread=spread_map[rows],
+            wall=np.float32(1.0) - ops.smoothstep(np.abs(up), *look.edge_wear.wall_up_range),
         )
+        del up
         results = _edge_filters(texels, block, look, s=s, seed=seed, low_stretch=low_stretch)
         results["stairs_filter"] = _stairs_filter(texels, block, look, s=s, seed=seed)
         results.update(_dirt_filters(texels, block, look, s=s, seed=seed, texel_size=texel_size))

@@ -206,8 +206,8 @@ def scratch_lines(
 ) -> np.ndarray:
     """Scratch strength before usage of a row block, (R, N) float32 in [0, 1] (module doc).
 
-    ``block`` holds the block's ``ao`` and ``up`` (R, N); ``position`` is the whole (N, N, 3)
-    position map (the surface normals need the rows either side of the block).
+    ``block`` holds the block's ``ao``, ``up`` and ``wall`` (R, N); ``position`` is the whole
+    (N, N, 3) position map (the surface normals need the rows either side of the block).
     """
     one = np.float32(1.0)
     scratches = look.scratches
@@ -236,8 +236,7 @@ def scratch_lines(
             family = _family(texels, frame, seed=seed + 120 + 2 * k, **options)
             np.maximum(treads, family, out=treads)
         lines = ops.lerp(lines, treads, flats)
-    wall = one - ops.smoothstep(np.abs(block.up), *look.edge_wear.wall_up_range)
-    reach = np.maximum(flats, np.float32(scratches.wall_amount) * wall)
+    reach = np.maximum(flats, np.float32(scratches.wall_amount) * block.wall)
     exposure_range = look.surface.exposure_ao_range
     reach *= ops.levels(block.ao, in_low=exposure_range[0] * 0.5, in_high=exposure_range[1])
     return lines * reach
