@@ -167,7 +167,12 @@ def test_no_module_is_over_the_limit(module):
 
 #: command modules that load a subcommand's machinery only when it runs, so that
 #: ``usdwear --help`` or ``usdwear plugin-path`` do not import scipy, embree and the pipeline
-LAZY_COMMAND_MODULES = {"usdwear.cli", "usdwear.preview.command"}
+LAZY_COMMAND_MODULES = {
+    "usdwear.cli",
+    "usdwear.cli.apply",
+    "usdwear.cli.process",
+    "usdwear.preview.command",
+}
 
 
 def test_usdwear_is_imported_at_module_level():

@@ -148,7 +148,7 @@ def run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m usdwear.validate.command``) until cli.py registers it.
+    """Stand-alone entry (``python -m usdwear.validate.command``) (usdwear.cli registers it too).
 
     Importing this module imported ``usdwear`` first, which registered the schema before any
     stage opens."""

@@ -1,11 +1,4 @@
-"""The ``usdwear`` command line.
-
-Thin by design: each command parses its arguments, calls the library (``usdwear.pipeline``,
-``usdwear.schema.settings``, ...), formats the result and returns an exit code:
-0 success, 1 content problems (validation failures, processing errors), 2 usage errors or
-tool failures. Errors print as one line naming prim, attribute and fix; ``--debug`` shows
-the traceback.
-"""
+"""``usdwear apply`` and ``usdwear info``: authoring and listing the wear schema."""
 
 from __future__ import annotations
 
@@ -13,44 +6,21 @@ import argparse
 import json
 import logging
 import os
-import sys
 from pathlib import Path
 
 from pxr import Ar, Sdf, Tf, Usd, UsdUtils
 
-from usdwear.errors import SettingError, StoryNameError, UsdwearError
+from usdwear.cli.codes import EXIT_OK
+from usdwear.errors import SettingError, StoryNameError
 from usdwear.errors import UsageError as _UsageError
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.apply import apply_wear
 from usdwear.schema.asset_paths import URI_PATTERN, relative_to_folder
 from usdwear.usd.stage_io import open_stage, reanchor_relative_paths, save_layer_atomically
 
-log = logging.getLogger("usdwear")
-
-EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
-
-
-# --- plugin-path ---------------------------------------------------------------------------
-
-
-def _add_plugin_path(sub):
-    p = sub.add_parser(
-        "plugin-path",
-        help="print the schema plugin folder for PXR_PLUGINPATH_NAME",
-        description="Print the folder holding usdwear's plugInfo.json. DCC launchers that "
-        "start USD before Python can import usdwear set PXR_PLUGINPATH_NAME to it.",
-    )
-    p.set_defaults(run=_run_plugin_path)
-
-
-def _run_plugin_path(args) -> int:
-    from usdwear.schema import PLUGIN_DIR
-
-    print(PLUGIN_DIR)
-    return EXIT_OK
-
-
 # --- apply ---------------------------------------------------------------------------------
+
+log = logging.getLogger("usdwear")
 
 
 _APPLY_OPTIONS = (
@@ -129,7 +99,7 @@ def _on_off(text: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
 
 
-def _add_apply(sub):
+def add_apply(sub):
     p = sub.add_parser(
         "apply",
         help="apply WearAPI (and a story) to a prim and author settings",
@@ -359,7 +329,7 @@ def _warn_about_apply(stage, prim, args) -> None:
 # --- info ----------------------------------------------------------------------------------
 
 
-def _add_info(sub):
+def add_info(sub):
     p = sub.add_parser(
         "info",
         help="list wear roots, meshes, stories and effective settings",
@@ -391,305 +361,3 @@ def _run_info(args) -> int:
     else:
         print(format_description(description))
     return EXIT_OK
-
-
-# --- process -------------------------------------------------------------------------------
-
-
-def _add_process(sub):
-    p = sub.add_parser(
-        "process",
-        help="bake, derive wear and write the wearStory variants (the main job)",
-        description="For every wear root, mesh and story of STAGE: bake the geometry maps "
-        "(from the cache when unchanged), derive the wear masks, layer the materials, write "
-        "textures and author the overlay STAGE.wear.usda with one wearStory variant per story "
-        "plus 'none'. The source layers are never modified; re-runs skip what is unchanged. "
-        "Usage maps and look files are resolved and read through USD's asset resolver: "
-        "relative to the layer that authors them (inside a usdz too) or on the stage's search "
-        "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
-        "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
-        "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
-        "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
-        "false on it or above), each with a "
-        "WearMeshSkipped warning; usdwear info lists them.",
-    )
-    p.add_argument("stage", metavar="STAGE")
-    p.add_argument(
-        "-o",
-        "--output",
-        help="overlay layer path (default: STAGE.wear.usda beside STAGE, also for a STAGE.usdz "
-        "package, which it sublayers; usdwear package makes a usdz for delivery)",
-    )
-    p.add_argument(
-        "--story",
-        action="append",
-        dest="stories",
-        metavar="NAME",
-        help="process only this story (repeatable)",
-    )
-    p.add_argument(
-        "--only",
-        action="append",
-        metavar="PRIM",
-        help="process only meshes at or under PRIM (repeatable)",
-    )
-    p.add_argument(
-        "--resolution",
-        type=int,
-        help="override every mesh's resolution (authored or from wear:texelDensity)",
-    )
-    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        help="meshes processed in parallel (default 1: rays and noise already use every "
-        "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
-        "holds one mesh: up to ~1.7 GB at 4096^2)",
-    )
-    p.add_argument(
-        "--format",
-        choices=("png", "exr", "tx"),
-        default="png",
-        dest="texture_format",
-        help="texture format: png (8-bit sRGB colour, raw data), exr (half, linear) or tx "
-        "(png's values as tiled, mipmapped .tx files for render farms; Storm needs a plugin "
-        "to read them)",
-    )
-    p.add_argument(
-        "--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or STAGE_wear/.cache)"
-    )
-    p.add_argument("--force", action="store_true", help="re-derive every texture")
-    p.add_argument(
-        "--keep-instances",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="keep instanceable prims at or below wear roots instanced (default: de-instance "
-        "them, since Hydra shows a prototype's own materials on its instances; instances "
-        "above a wear root are always de-instanced). Unset: as the existing overlay chose",
-    )
-    p.add_argument(
-        "--keep-going",
-        action="store_true",
-        help="author every mesh that succeeded even when some fail (exit 1, each failed mesh "
-        "named); a failed mesh keeps the material the previous overlay gave it, else shows "
-        "the asset as authored. Default: all or nothing, the overlay is NOT updated",
-    )
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.set_defaults(run=_run_process)
-
-
-def _run_process(args) -> int:
-    from pathlib import Path
-
-    from usdwear.pipeline import ProcessOptions, process
-    from usdwear.progress import TerminalProgress
-
-    if args.resolution is not None and not 16 <= args.resolution <= 8192:
-        raise _UsageError(f"--resolution {args.resolution}: must be in [16, 8192]")
-    for flag, value in (("--rays", args.rays), ("--jobs", args.jobs)):
-        if value < 1:
-            raise _UsageError(f"{flag} {value}: must be at least 1")
-    options = ProcessOptions(
-        output=Path(args.output) if args.output else None,
-        stories=args.stories,
-        only=args.only,
-        resolution=args.resolution,
-        jobs=args.jobs,
-        force=args.force,
-        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
-        texture_format=args.texture_format,
-        ao_rays=args.rays,
-        keep_instances=args.keep_instances,
-        keep_going=args.keep_going,
-    )
-    result = process(args.stage, options, progress=TerminalProgress())
-    if args.json:
-        print(json.dumps(result.as_dict(), indent=2, sort_keys=True))
-    else:
-        for error in result.errors:
-            print(f"usdwear process: error: {error}", file=sys.stderr)
-        print(result.summary())
-    return EXIT_CONTENT if result.errors else EXIT_OK
-
-
-# --- bake ----------------------------------------------------------------------------------
-
-
-def _add_bake(sub):
-    p = sub.add_parser(
-        "bake",
-        help="bake the geometry maps of every wear mesh and write them as images",
-        description="Bake AO, curvature, world normal, up-facing, position and coverage of "
-        "every wear mesh of STAGE and write each map as a PNG under --out, to look at them.",
-    )
-    p.add_argument("stage", metavar="STAGE")
-    p.add_argument("--out", required=True, help="folder for the map images")
-    p.add_argument("--only", action="append", metavar="PRIM", help="meshes at or under PRIM")
-    p.add_argument("--resolution", type=int, help="override wear:resolution")
-    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
-    p.add_argument(
-        "--cache-dir",
-        help="bake cache folder (default: the one process uses, when it exists: "
-        "$USDWEAR_CACHE or STAGE_wear/.cache; else always bake)",
-    )
-    p.set_defaults(run=_run_bake)
-
-
-def _run_bake(args) -> int:
-    from pathlib import Path
-
-    from usdwear.pipeline import ProcessOptions, bake_to_images
-    from usdwear.progress import TerminalProgress
-
-    options = ProcessOptions(
-        only=args.only,
-        resolution=args.resolution,
-        ao_rays=args.rays,
-        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
-    )
-    written, errors = bake_to_images(
-        args.stage, Path(args.out), options, progress=TerminalProgress()
-    )
-    for error in errors:
-        print(f"usdwear bake: error: {error}", file=sys.stderr)
-    print(f"{len(written)} map images written to {args.out}")
-    return EXIT_CONTENT if errors else EXIT_OK
-
-
-# --- package ---------------------------------------------------------------------------------
-
-
-def _add_package(sub):
-    p = sub.add_parser(
-        "package",
-        help="pack an overlay, its textures and its source into one .usdz for delivery",
-        description="Write OUTPUT.usdz holding OVERLAY (a STAGE.wear.usda process wrote), its "
-        "PNG textures and every layer and asset it composes (the source and what the source "
-        "references), with paths re-written to point inside the package (UsdUtils). The "
-        "package is written under a temporary name and renamed when complete. Refuses an -o "
-        "that is any of its inputs; exit 1 if something the overlay names does not resolve.",
-    )
-    p.add_argument("overlay", metavar="OVERLAY")
-    p.add_argument("-o", "--output", required=True, metavar="OUTPUT.usdz", help="package to write")
-    p.set_defaults(run=_run_package)
-
-
-def _run_package(args) -> int:
-    from usdwear.output.delivery import package_overlay
-
-    delivery = package_overlay(args.overlay, args.output)
-    print(
-        f"packaged {args.overlay} -> {delivery.path} ({delivery.layers} layer(s), "
-        f"{delivery.assets} asset(s))"
-    )
-    return EXIT_OK
-
-
-# --- commands that live with their own package ---------------------------------------------
-
-
-def _add_validate(sub):
-    from usdwear.validate import command
-
-    command.add_parser(sub)
-
-
-def _add_preview(sub):
-    from usdwear.preview import command
-
-    command.add_parser(sub)
-
-
-# --- main ----------------------------------------------------------------------------------
-
-
-_COMMANDS = (
-    _add_process,
-    _add_bake,
-    _add_validate,
-    _add_apply,
-    _add_info,
-    _add_package,
-    _add_preview,
-    _add_plugin_path,
-)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="usdwear",
-        description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
-        "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
-        epilog="exit codes: 0 success, 1 content problems (validation failures, processing "
-        "errors), 2 usage errors or tool failures. Environment: USDWEAR_CACHE (bake and "
-        "pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process may use), "
-        "USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
-    )
-    from usdwear.version import __version__
-
-    parser.add_argument("--version", action="version", version=f"usdwear {__version__}")
-    _add_log_flags(parser, False)
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in _COMMANDS:
-        add(sub)
-    for command in sub.choices.values():
-        # also after the command (usdwear process shot.usda --debug); SUPPRESS keeps a flag
-        # given before the command from being reset by the subcommand's default
-        _add_log_flags(command, argparse.SUPPRESS)
-    return parser
-
-
-def _add_log_flags(parser: argparse.ArgumentParser, default) -> None:
-    parser.add_argument(
-        "--debug", action="store_true", default=default, help="show tracebacks and debug logs"
-    )
-    parser.add_argument(
-        "-v", "--verbose", action="store_true", default=default, help="show info logs"
-    )
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
-    logging.basicConfig(level=level, format="usdwear: %(levelname)s: %(message)s")
-    try:
-        return args.run(args)
-    except UsdwearError as error:
-        if args.debug:
-            raise
-        print(f"usdwear {args.command}: error: {error}", file=sys.stderr)
-        return error.exit_code
-    except KeyboardInterrupt:
-        print(f"usdwear {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # the reader went away (usdwear info STAGE | head): not an error of ours
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
-        return EXIT_OK
-    except (OSError, MemoryError, Tf.ErrorException) as error:
-        # the file system, the machine or USD itself failed: a tool failure (exit 2), told in
-        # one line like every other error (--debug shows the traceback)
-        if args.debug:
-            raise
-        if isinstance(error, Tf.ErrorException):
-            from usdwear.usd.stage_io import tf_error_reason  # its text may not even decode
-
-            reason = tf_error_reason(error)
-        else:
-            reason = " ".join(str(error).split()) or type(error).__name__
-        hint = ""
-        if isinstance(error, PermissionError):
-            hint = "; check the folder's permissions" + (
-                " or write the output elsewhere with -o" if args.command == "process" else ""
-            )
-        print(
-            f"usdwear {args.command}: error: {type(error).__name__}: {reason}{hint}",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
-
-
-if __name__ == "__main__":
-    sys.exit(main())

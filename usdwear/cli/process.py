@@ -1,0 +1,201 @@
+"""``usdwear process``, ``bake`` and ``package``: the pipeline's commands (loaded lazily)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK
+from usdwear.errors import UsageError as _UsageError
+
+# --- process -------------------------------------------------------------------------------
+
+
+def add_process(sub):
+    p = sub.add_parser(
+        "process",
+        help="bake, derive wear and write the wearStory variants (the main job)",
+        description="For every wear root, mesh and story of STAGE: bake the geometry maps "
+        "(from the cache when unchanged), derive the wear masks, layer the materials, write "
+        "textures and author the overlay STAGE.wear.usda with one wearStory variant per story "
+        "plus 'none'. The source layers are never modified; re-runs skip what is unchanged. "
+        "Usage maps and look files are resolved and read through USD's asset resolver: "
+        "relative to the layer that authors them (inside a usdz too) or on the stage's search "
+        "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
+        "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
+        "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
+        "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
+        "false on it or above), each with a "
+        "WearMeshSkipped warning; usdwear info lists them.",
+    )
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="overlay layer path (default: STAGE.wear.usda beside STAGE, also for a STAGE.usdz "
+        "package, which it sublayers; usdwear package makes a usdz for delivery)",
+    )
+    p.add_argument(
+        "--story",
+        action="append",
+        dest="stories",
+        metavar="NAME",
+        help="process only this story (repeatable)",
+    )
+    p.add_argument(
+        "--only",
+        action="append",
+        metavar="PRIM",
+        help="process only meshes at or under PRIM (repeatable)",
+    )
+    p.add_argument(
+        "--resolution",
+        type=int,
+        help="override every mesh's resolution (authored or from wear:texelDensity)",
+    )
+    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="meshes processed in parallel (default 1: rays and noise already use every "
+        "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
+        "holds one mesh: up to ~1.7 GB at 4096^2)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("png", "exr", "tx"),
+        default="png",
+        dest="texture_format",
+        help="texture format: png (8-bit sRGB colour, raw data), exr (half, linear) or tx "
+        "(png's values as tiled, mipmapped .tx files for render farms; Storm needs a plugin "
+        "to read them)",
+    )
+    p.add_argument(
+        "--cache-dir", help="bake cache folder (default $USDWEAR_CACHE or STAGE_wear/.cache)"
+    )
+    p.add_argument("--force", action="store_true", help="re-derive every texture")
+    p.add_argument(
+        "--keep-instances",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="keep instanceable prims at or below wear roots instanced (default: de-instance "
+        "them, since Hydra shows a prototype's own materials on its instances; instances "
+        "above a wear root are always de-instanced). Unset: as the existing overlay chose",
+    )
+    p.add_argument(
+        "--keep-going",
+        action="store_true",
+        help="author every mesh that succeeded even when some fail (exit 1, each failed mesh "
+        "named); a failed mesh keeps the material the previous overlay gave it, else shows "
+        "the asset as authored. Default: all or nothing, the overlay is NOT updated",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(run=_run_process)
+
+
+def _run_process(args) -> int:
+
+    from usdwear.pipeline import ProcessOptions, process
+    from usdwear.progress import TerminalProgress
+
+    if args.resolution is not None and not 16 <= args.resolution <= 8192:
+        raise _UsageError(f"--resolution {args.resolution}: must be in [16, 8192]")
+    for flag, value in (("--rays", args.rays), ("--jobs", args.jobs)):
+        if value < 1:
+            raise _UsageError(f"{flag} {value}: must be at least 1")
+    options = ProcessOptions(
+        output=Path(args.output) if args.output else None,
+        stories=args.stories,
+        only=args.only,
+        resolution=args.resolution,
+        jobs=args.jobs,
+        force=args.force,
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
+        texture_format=args.texture_format,
+        ao_rays=args.rays,
+        keep_instances=args.keep_instances,
+        keep_going=args.keep_going,
+    )
+    result = process(args.stage, options, progress=TerminalProgress())
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2, sort_keys=True))
+    else:
+        for error in result.errors:
+            print(f"usdwear process: error: {error}", file=sys.stderr)
+        print(result.summary())
+    return EXIT_CONTENT if result.errors else EXIT_OK
+
+
+# --- bake ----------------------------------------------------------------------------------
+
+
+def add_bake(sub):
+    p = sub.add_parser(
+        "bake",
+        help="bake the geometry maps of every wear mesh and write them as images",
+        description="Bake AO, curvature, world normal, up-facing, position and coverage of "
+        "every wear mesh of STAGE and write each map as a PNG under --out, to look at them.",
+    )
+    p.add_argument("stage", metavar="STAGE")
+    p.add_argument("--out", required=True, help="folder for the map images")
+    p.add_argument("--only", action="append", metavar="PRIM", help="meshes at or under PRIM")
+    p.add_argument("--resolution", type=int, help="override wear:resolution")
+    p.add_argument("--rays", type=int, default=64, help="AO rays per texel (default 64)")
+    p.add_argument(
+        "--cache-dir",
+        help="bake cache folder (default: the one process uses, when it exists: "
+        "$USDWEAR_CACHE or STAGE_wear/.cache; else always bake)",
+    )
+    p.set_defaults(run=_run_bake)
+
+
+def _run_bake(args) -> int:
+
+    from usdwear.pipeline import ProcessOptions, bake_to_images
+    from usdwear.progress import TerminalProgress
+
+    options = ProcessOptions(
+        only=args.only,
+        resolution=args.resolution,
+        ao_rays=args.rays,
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
+    )
+    written, errors = bake_to_images(
+        args.stage, Path(args.out), options, progress=TerminalProgress()
+    )
+    for error in errors:
+        print(f"usdwear bake: error: {error}", file=sys.stderr)
+    print(f"{len(written)} map images written to {args.out}")
+    return EXIT_CONTENT if errors else EXIT_OK
+
+
+# --- package ---------------------------------------------------------------------------------
+
+
+def add_package(sub):
+    p = sub.add_parser(
+        "package",
+        help="pack an overlay, its textures and its source into one .usdz for delivery",
+        description="Write OUTPUT.usdz holding OVERLAY (a STAGE.wear.usda process wrote), its "
+        "PNG textures and every layer and asset it composes (the source and what the source "
+        "references), with paths re-written to point inside the package (UsdUtils). The "
+        "package is written under a temporary name and renamed when complete. Refuses an -o "
+        "that is any of its inputs; exit 1 if something the overlay names does not resolve.",
+    )
+    p.add_argument("overlay", metavar="OVERLAY")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT.usdz", help="package to write")
+    p.set_defaults(run=_run_package)
+
+
+def _run_package(args) -> int:
+    from usdwear.output.delivery import package_overlay
+
+    delivery = package_overlay(args.overlay, args.output)
+    print(
+        f"packaged {args.overlay} -> {delivery.path} ({delivery.layers} layer(s), "
+        f"{delivery.assets} asset(s))"
+    )
+    return EXIT_OK
