@@ -18,7 +18,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from scenegen import kitchen, stairwell, test_cube, test_sphere  # noqa: E402
+from scenegen import kitchen, stairwell, step_stool, test_cube, test_sphere  # noqa: E402
 
 import usdwear  # noqa: E402, F401  (registers the WearAPI schemas before any stage opens)
 
@@ -27,6 +27,7 @@ SCENES = {
     "kitchen": kitchen.generate,
     "test_cube": test_cube.generate,
     "test_sphere": test_sphere.generate,
+    "step_stool": step_stool.generate,
 }
 
 log = logging.getLogger("sample_stages")

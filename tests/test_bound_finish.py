@@ -313,3 +313,23 @@ def _texture_names(overlay: Path) -> dict:
     stage = Usd.Stage.Open(str(overlay))
     material = stage.GetPrimAtPath(contract.material_path("/Asset", "default", "Grid"))
     return dict(material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"])
+
+
+def test_a_resolving_mtlx_reference_is_a_note_and_a_missing_one_an_error(tmp_path):
+    path = _wall(fx.make_knight(tmp_path), finish="bound")
+    codes = _codes(path)
+    # usd-core cannot compose the reference: USD's own validators would call the asset broken
+    assert "usdValidation:CompositionErrorTest.CompositionError" not in codes
+    assert not [c for c in codes if "InvalidResourcePath" in c]
+    (note,) = codes["WearMtlxReadDirectly"]
+    assert note.severity == "info" and note.prim_path == "/MaterialX"
+    assert "WearMtlxUnresolved" not in codes
+    assert validate_file(path).passed
+
+    (tmp_path / "knight.mtlx").unlink()
+    codes = _codes(path)
+    (error,) = codes["WearMtlxUnresolved"]
+    assert error.severity == "error" and error.prim_path == "/MaterialX"
+    assert "knight.mtlx" in error.message
+    assert "WearMtlxReadDirectly" not in codes
+    assert not validate_file(path).passed

@@ -14,9 +14,18 @@ class SampleAuthoringError(RuntimeError):
     """A sample stage asked for an attribute the wear schema does not define."""
 
 
-def new_stage(up_axis: str, meters_per_unit: float, root_name: str) -> Usd.Stage:
-    """In-memory stage with upAxis, metersPerUnit and a defaultPrim Xform ``/root_name``."""
-    stage = Usd.Stage.CreateInMemory()
+def new_stage(
+    up_axis: str, meters_per_unit: float, root_name: str, *, path: Path | None = None
+) -> Usd.Stage:
+    """In-memory stage with upAxis, metersPerUnit and a defaultPrim Xform ``/root_name``;
+    with ``path``, anchored there (relative references then compose while authoring)."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        layer = Sdf.Layer.FindOrOpen(str(path)) or Sdf.Layer.CreateNew(str(path))
+        layer.Clear()
+        stage = Usd.Stage.Open(layer)
+    else:
+        stage = Usd.Stage.CreateInMemory()
     UsdGeom.SetStageUpAxis(stage, up_axis)
     UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
     root = UsdGeom.Xform.Define(stage, f"/{root_name}").GetPrim()

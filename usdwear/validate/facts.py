@@ -71,6 +71,13 @@ class StageFacts:
         self._stories: dict[Sdf.Path, list[str]] = {}
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
+        self._composed: dict[str, object] = {}
+
+    def per_composition(self, key: str, compute):
+        """``compute(stage)``, once per composition (a rule's stage-wide fact)."""
+        if key not in self._composed:
+            self._composed[key] = compute(self.stage)
+        return self._composed[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

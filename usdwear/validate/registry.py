@@ -34,6 +34,7 @@ from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
+from usdwear.validate.mtlx_rules import covered_by_mtlx_note
 from usdwear.validate.rules import RULES
 
 log = logging.getLogger(__name__)
@@ -232,7 +233,11 @@ def _run_pass(
     for error in errors:
         if not error.HasNoError():
             found.extend(_from_error(error))
-    return [f for f in found if not _unknowable_mtlx_id(facts.stage, f)]
+    return [
+        f
+        for f in found
+        if not _unknowable_mtlx_id(facts.stage, f) and not covered_by_mtlx_note(facts, f)
+    ]
 
 
 #: the built-in finding of a shader id Sdr does not know

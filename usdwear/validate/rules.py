@@ -5,6 +5,7 @@ The rules live with what they check:
 - :mod:`~usdwear.validate.settings_rules`: the wear schema and its ``wear:*`` settings;
 - :mod:`~usdwear.validate.source_rules`: the asset's own material where it wears
   (``wear:finish`` / ``wear:underMaterial = bound``);
+- :mod:`~usdwear.validate.mtlx_rules`: the ``.mtlx`` documents the stage references;
 - :mod:`~usdwear.validate.usage_rules`: the usage maps a bake would read;
 - :mod:`~usdwear.validate.geometry_rules`: UV layout, edge topology and what extraction for a
   bake says of each wear mesh (the codes of :data:`usdwear.usd.geometry.GEOMETRY_CODES`,
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 from usdwear.validate import (
     geometry_rules,
+    mtlx_rules,
     output_rules,
     settings_rules,
     source_rules,
@@ -62,6 +64,7 @@ def all_rules() -> list[Rule]:
     return [
         *settings_rules.RULES,
         *source_rules.RULES,
+        *mtlx_rules.RULES,
         *usage_rules.RULES,
         *geometry_rules.MESH_RULES,
         *geometry_rules.EXTRACTION_RULES,
