@@ -1,6 +1,6 @@
 """Render the fixed documentation set of Cycles pictures, and before|after comparisons.
 
-One command renders every sample (stairwell, kitchen, test cube, test sphere) of a given
+One command renders every sample (stairwell, kitchen, test cube, test sphere, step stool) of a given
 checkout, whole and close up, under fixed cameras and lights, so that a set rendered before a
 look change and one rendered after it line up picture for picture::
 
@@ -56,7 +56,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 RENDER_SCRIPT = HERE / "render_cycles.py"
-SAMPLES = ("stairwell", "kitchen", "test_cube", "test_sphere")
+SAMPLES = ("stairwell", "kitchen", "test_cube", "test_sphere", "step_stool")
 SIZE = (640, 480)
 SPP = 24
 
@@ -113,6 +113,17 @@ VIEWS = (
         "test_sphere", "lower", ("random",), (-0.26, -0.42, -0.03), 0.3, 172.0, -25.0,
         40.0, 10.0,
         note="Sphere: the used spots low on -x, the crevice and groove near the south pole",
+    ),
+    View("step_stool", "whole", (), (0.0, 0.0, 0.25), 1.3, -150.0, 25.0,
+         note="Both stools: the red one's own look is a UsdPreviewSurface, the teal one's a "
+         ".mtlx document (Blender's importer does not read it: white in none)"),
+    View(
+        "step_stool", "nosing", ("tenYears",), (-0.331, -0.004, 0.244), 0.25, -160.0, 35.0,
+        note="StoolRed: the lower tread's nosing and hazard stripe, where feet land",
+    ),
+    View(
+        "step_stool", "top", ("tenYears",), (0.497, -0.082, 0.474), 0.3, 150.0, 40.0,
+        note="StoolTeal (MaterialX look): the top tread, its edges where hands grab",
     ),
 )  # fmt: skip
 

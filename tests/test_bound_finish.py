@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fixtures import make_source_looks as fx
-from pxr import Usd, UsdGeom, UsdShade
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 from test_source_material import bake_lookup
 
 from usdwear.errors import SettingError
@@ -333,3 +333,32 @@ def test_a_resolving_mtlx_reference_is_a_note_and_a_missing_one_an_error(tmp_pat
     assert "knight.mtlx" in error.message
     assert "WearMtlxReadDirectly" not in codes
     assert not validate_file(path).passed
+
+
+def test_a_glass_subset_keeps_its_opacity_in_both_contexts(tmp_path):
+    path = fx.make_subsets(tmp_path)
+    opaque = _processed(_wall(path, finish="bound"))
+    with pytest.raises(KeyError):  # every material opaque: no opacity texture
+        _texture(opaque, "/Asset/Grid", "opacity")
+
+    stage = Usd.Stage.Open(str(path))
+    glass = UsdShade.Shader(stage.GetPrimAtPath("/Asset/Looks/BottomLeft/Surface"))
+    glass.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(0.3)
+    stage.GetRootLayer().Save()
+    overlay = _processed(path)
+    opacity = _texture(overlay, "/Asset/Grid", "opacity")[..., 0]
+    rows, cols = slice(int(N * 0.6), int(N * 0.9)), slice(int(N * 0.1), int(N * 0.35))
+    # calm glass (usage 0, a wall: no dust settles) keeps its opacity; the opaque subsets stay 1
+    assert np.abs(opacity[rows, cols] - 0.3).max() <= 1.5 / 255
+    assert opacity[int(N * 0.1) : int(N * 0.4), cols].min() >= 254 / 255
+    # both render contexts read the one opacity file
+    wear_stage = Usd.Stage.Open(str(overlay))
+    mesh = wear_stage.GetPrimAtPath("/Asset/Grid")
+    material, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial("full")
+    files = {
+        str(prim.GetAttribute("inputs:file").Get().path)
+        for name in ("Opacity", "MtlxOpacity")
+        for prim in [material.GetPrim().GetChild(name)]
+    }
+    assert len(files) == 1 and files.pop().endswith(".opacity.png")
+    assert validate_file(overlay).passed

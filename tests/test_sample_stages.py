@@ -16,6 +16,7 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
 
 import usdwear  # noqa: F401  (registers the wear schemas)
+from usdwear.validate.mtlx_rules import mtlx_references
 from usdwear.validate.registry import unknowable_mtlx_error
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_stages"
@@ -25,6 +26,7 @@ EXPECTED = {
     "kitchen": ("Z", 1.0, {"dailyUse", "rarelyUsed"}),
     "test_cube": ("Z", 1.0, {"used"}),
     "test_sphere": ("Y", 1.0, {"random"}),
+    "step_stool": ("Z", 1.0, {"oneYear", "tenYears"}),
 }
 OVERLAP_RESOLUTION = 256
 #: Strict-inside margin (barycentric) so texel centres on a shared edge belong to nobody.
@@ -183,13 +185,19 @@ def test_stage_metadata(scene):
     assert stage.GetDefaultPrim().IsValid()
 
 
-def test_one_wear_root_with_the_expected_stories(scene):
+#: scenes that place an asset several times: each placement is its own wear root (layout
+#: picks each one's story); the others have one wear root, the default prim
+PLACED_ROOTS = {"step_stool": ["/Workshop/StoolRed", "/Workshop/StoolTeal"]}
+
+
+def test_wear_roots_with_the_expected_stories(scene):
     name, stage = scene
     roots = wear_roots(stage)
-    assert [r.GetPath() for r in roots] == [stage.GetDefaultPrim().GetPath()]
-    assert stories_of(roots[0]) == EXPECTED[name][2]
-    default_story = roots[0].GetAttribute("wear:defaultStory").Get()
-    assert default_story in EXPECTED[name][2]
+    expected = PLACED_ROOTS.get(name, [str(stage.GetDefaultPrim().GetPath())])
+    assert [str(r.GetPath()) for r in roots] == expected
+    for root in roots:
+        assert stories_of(root) == EXPECTED[name][2]
+        assert root.GetAttribute("wear:defaultStory").Get() in EXPECTED[name][2]
 
 
 def test_every_wear_attribute_is_defined_by_the_applied_schemas(scene):
@@ -240,7 +248,10 @@ def test_meshes_are_plain_polygons_with_a_direct_artist_material(scene):
         )[0]
         assert mesh.GetExtentAttr().HasAuthoredValue()
         binding = UsdShade.MaterialBindingAPI(mesh.GetPrim())
-        assert binding.GetDirectBindingRel().GetTargets()
+        (target,) = binding.GetDirectBindingRel().GetTargets()
+        readable = [r.prim for r in mtlx_references(stage) if r.resolved]
+        if any(target.HasPrefix(prim) for prim in readable):
+            continue  # a material of a .mtlx document: usd-core composes nothing there
         material, _ = binding.ComputeBoundMaterial()
         assert material.GetPrim().IsValid()
 

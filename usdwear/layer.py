@@ -61,6 +61,8 @@ class PBRChannels:
     metallic : float or (N, N) float32
         0 where every layer is usdwear's own (dielectrics); a map where the asset's own
         material wears (``BoundLayers``).
+    opacity : float or (N, N) float32
+        1 where every layer is opaque; a map where the asset's own material is not.
     """
 
     base_color: np.ndarray
@@ -69,25 +71,33 @@ class PBRChannels:
     occlusion: np.ndarray
     height: np.ndarray
     metallic: float = 0.0
+    opacity: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
 class ArtistSurface:
     """A material of the asset read at every wear texel (``usdwear.source.SourceLook``'s maps).
 
-    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic : (N, N) float32
-    (metallic None: 0); normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
+    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic, opacity : (N, N)
+    float32 (metallic None: 0, opacity None: 1); normal : (N, N, 3) float32 unit tangent-space
+    (+Y up) or None (flat).
     """
 
     base_color: np.ndarray
     roughness: np.ndarray
     normal: np.ndarray | None = None
     metallic: np.ndarray | None = None
+    opacity: np.ndarray | None = None
 
     def metallic_rows(self, rows: slice) -> np.ndarray | float:
         if self.metallic is None:
             return np.float32(0.0)
         return np.clip(np.asarray(self.metallic[rows], dtype=np.float32), 0.0, 1.0)
+
+    def opacity_rows(self, rows: slice) -> np.ndarray | float:
+        if self.opacity is None:
+            return np.float32(1.0)
+        return np.clip(np.asarray(self.opacity[rows], dtype=np.float32), 0.0, 1.0)
 
     def sample(self, rows: slice, height: np.ndarray, relief_depth: float) -> MaterialSample:
         """Rows ``rows`` as a MaterialSample of the given height (metres)."""
@@ -105,10 +115,12 @@ class ArtistSurface:
 @dataclass(frozen=True, eq=False)
 class BoundLayers:
     """The asset's materials in the layering: ``finish`` replaces the paint coat, ``under``
-    the procedural under-material (either may be None)."""
+    the procedural under-material (either may be None). ``opacity``: the story has an opacity
+    channel (a material of the mesh is not opaque; paint, cement and wood are)."""
 
     finish: ArtistSurface | None = None
     under: ArtistSurface | None = None
+    opacity: bool = False
 
     @property
     def has_normal(self) -> bool:
@@ -277,6 +289,8 @@ def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.
     }
     if bound is not None:
         surface["metallic"] = np.empty((n, n), dtype=np.float32)
+    if bound is not None and bound.opacity:
+        surface["opacity"] = np.empty((n, n), dtype=np.float32)
     if bound is not None and bound.has_normal:
         surface["artist_normal"] = np.empty((n, n, 3), dtype=np.float32)
     return surface
@@ -293,6 +307,19 @@ def _metallic_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> No
     for level in DIRT_LEVELS:
         _blend(m, zero, masks.dirt(level))
     _blend(m, zero, masks.dust)
+
+
+def _opacity_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
+    """Opacity at rows ``rows``: the finish's (1 for paint), the under-material's where worn
+    through (1 for cement and wood); dirt and dust are opaque grime, so they cover glass."""
+    o = out["opacity"][rows]
+    o[...] = bound.finish.opacity_rows(rows) if bound.finish is not None else 1.0
+    below = bound.under.opacity_rows(rows) if bound.under is not None else np.float32(1.0)
+    _blend(o, np.broadcast_to(below, o.shape), masks.edge_wear)
+    one = np.ones_like(o)
+    for level in DIRT_LEVELS:
+        _blend(o, one, masks.dirt(level))
+    _blend(o, one, masks.dust)
 
 
 _FLAT = np.float32([0.0, 0.0, 1.0])
@@ -351,6 +378,8 @@ def _layer_rows(
         _artist_normal_rows(bound, rows, masks, out)
     if "metallic" in out:
         _metallic_rows(bound, rows, masks, out)
+    if "opacity" in out:
+        _opacity_rows(bound, rows, masks, out)
     layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]

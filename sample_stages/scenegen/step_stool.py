@@ -13,7 +13,8 @@ asset's own, in a ``shadingVariant``:
 The scene (``step_stool.usda``) places the asset twice on a floor, one stool in each shading
 variant. Each stool is a wear root with ``wear:finish = bound`` (the artist's enamel is what
 wears), ``wear:underMaterial = wood`` (worn enamel shows the wood) and two stories:
-``oneYear`` and ``tenYears`` (the same painted usage map, scaled 0.45 and 1.0).
+``oneYear`` and ``tenYears`` (the same painted usage map, scaled 0.45 and 1.0), at 1024
+texels per metre (a small asset seen close up).
 Usage: feet on the treads (most at the nosing, in the middle), hands on the top tread's
 edges and the side boards' front edges, scuffs at the feet and low on the front of the sides.
 """
@@ -36,6 +37,8 @@ NAME = "step_stool"
 TEXTURE_RESOLUTION = 1024
 MAP_RESOLUTION = 512
 SEED = 7
+#: texels per metre of the wear maps: a small asset seen close up (2048^2 for the stool)
+TEXEL_DENSITY = 1024.0
 
 # dimensions, metres (x: front to back, y: across, z: up)
 BOARD_T = 0.022  # side board thickness
@@ -363,6 +366,7 @@ def generate(out_dir: Path) -> None:
                 "maxUsage": 0.95,
                 "stairs": True,
                 "seed": seed,
+                "texelDensity": TEXEL_DENSITY,
                 "defaultStory": "tenYears",
             },
             {"oneYear": {"usageScale": 0.45}, "tenYears": {"usageScale": 1.0}},

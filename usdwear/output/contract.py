@@ -46,8 +46,10 @@ TEXTURE_CHANNELS = {
 }
 #: channels a material has only when it needs them: ``metallic`` where the asset's own
 #: material wears (``wear:finish`` / ``wear:underMaterial = bound``); without it
-#: UsdPreviewSurface ``metallic`` and OpenPBR ``base_metalness`` are the constant 0
-OPTIONAL_CHANNELS = {"metallic": ("data", 8)}
+#: UsdPreviewSurface ``metallic`` and OpenPBR ``base_metalness`` are the constant 0.
+#: ``opacity`` where such a material is not opaque (an opacity texture, or a constant below
+#: 1: glass, a cut-out); without it both surfaces keep their default, opaque
+OPTIONAL_CHANNELS = {"metallic": ("data", 8), "opacity": ("data", 8)}
 #: every channel's (kind, PNG bit depth)
 CHANNEL_KINDS = {**TEXTURE_CHANNELS, **OPTIONAL_CHANNELS}
 #: channel -> EXR pixel type (``--format exr``): half, but float for normals, whose 16-bit PNG
@@ -107,6 +109,9 @@ WIRING = {
 OPTIONAL_WIRING = {
     "metallic": Wiring(
         "Metallic", "metallic", _T.Float, "r", _T.Float, "raw", "raw", (0.0, 0.0, 0.0, 1.0)
+    ),
+    "opacity": Wiring(
+        "Opacity", "opacity", _T.Float, "r", _T.Float, "raw", "raw", (1.0, 1.0, 1.0, 1.0)
     ),
 }
 #: normal maps, PNG and EXR alike, store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
@@ -173,6 +178,7 @@ MTLX_WIRING = {
 #: the optional channels' wiring into OpenPBR (the same file as :data:`OPTIONAL_WIRING`'s)
 OPTIONAL_MTLX_WIRING = {
     "metallic": MtlxWiring("MtlxMetallic", "ND_image_float", _T.Float, "base_metalness", "", ""),
+    "opacity": MtlxWiring("MtlxOpacity", "ND_image_float", _T.Float, "geometry_opacity", "", ""),
 }
 #: OpenPBR inputs authored as constants (UsdPreviewSurface says metallic = 0 likewise)
 MTLX_SURFACE_CONSTANTS = {"base_metalness": (_T.Float, 0.0)}

@@ -22,7 +22,7 @@ from usdwear.code_version import SOURCE_CODE, code_digest
 from usdwear.layer import ArtistSurface, BoundLayers
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials
-from usdwear.source import SourceLook, read_source_look, source_inputs_digest
+from usdwear.source import SourceLook, read_source_look, source_inputs
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +31,7 @@ PURPOSE = "full"
 #: a cached read of the asset's materials in the bake cache's folder: ``<key>.source.npz``
 CACHE_SUFFIX = ".source.npz"
 _ROLES = ("finish", "under")
-_MAPS = ("base_color", "roughness", "metallic", "normal")
+_MAPS = ("base_color", "roughness", "metallic", "normal", "opacity")
 
 
 def _roles(bound: BoundMaterials | None) -> list[tuple[str, str | None]]:
@@ -48,8 +48,16 @@ def _roles(bound: BoundMaterials | None) -> list[tuple[str, str | None]]:
 
 def optional_channels(task) -> tuple[str, ...]:
     """The optional texture channels of a mesh task (``contract.OPTIONAL_CHANNELS``):
-    ``metallic`` where the asset's own material wears (it may be a metal, or textured)."""
-    return ("metallic",) if task.bound is not None and task.bound.any else ()
+    ``metallic`` where the asset's own material wears (it may be a metal, or textured), and
+    ``opacity`` where such a material is not opaque (:func:`source_digests`)."""
+    if task.bound is None or not task.bound.any:
+        return ()
+    return ("metallic", "opacity") if translucent(task.source_digest) else ("metallic",)
+
+
+def translucent(digests: dict | None) -> bool:
+    """Whether a bound role's material is not opaque (:func:`source_digests`' records)."""
+    return any(entry.get("opacity", False) for entry in (digests or {}).values())
 
 
 def _ignored(root_path: str) -> str:
@@ -59,20 +67,21 @@ def _ignored(root_path: str) -> str:
 
 
 def source_digests(mesh: Usd.Prim, bound: BoundMaterials | None, root_path: str) -> dict | None:
-    """``{role: {"material": named path or None, "digest": sha256}}``, None without a bound
-    role (``root_path``: the wear root's)."""
+    """``{role: {"material": named path or None, "digest": sha256}}`` (and ``"opacity":
+    True`` where that material is not opaque), None without a bound role (``root_path``: the
+    wear root's)."""
     roles = _roles(bound)
     if not roles:
         return None
-    return {
-        role: {
-            "material": path,
-            "digest": source_inputs_digest(
-                mesh, purpose=PURPOSE, material=path, ignore=_ignored(root_path)
-            ),
-        }
-        for role, path in roles
-    }
+    records = {}
+    for role, path in roles:
+        digest, not_opaque = source_inputs(
+            mesh, purpose=PURPOSE, material=path, ignore=_ignored(root_path)
+        )
+        records[role] = {"material": path, "digest": digest}
+        if not_opaque:  # only then: opaque materials keep the records (and hashes) they had
+            records[role]["opacity"] = True
+    return records
 
 
 def read_looks(
@@ -86,12 +95,14 @@ def read_looks(
     }
 
 
-def as_surface(look: SourceLook) -> ArtistSurface:
+def as_surface(look: SourceLook, *, opacity: bool = False) -> ArtistSurface:
+    """``opacity``: carry the material's opacity (the mesh has an opacity texture)."""
     return ArtistSurface(
         base_color=look.base_color,
         roughness=look.roughness,
         normal=look.normal,
         metallic=look.metallic,
+        opacity=look.opacity if opacity else None,
     )
 
 
@@ -115,7 +126,9 @@ def _load(path: Path) -> BoundLayers | None:
             roles[role] = ArtistSurface(
                 **{m: arrays[f"{role}.{m}"] for m in _MAPS if f"{role}.{m}" in arrays}
             )
-    return BoundLayers(**roles) if roles else None
+    if not roles:
+        return None
+    return BoundLayers(**roles, opacity=any(r.opacity is not None for r in roles.values()))
 
 
 def _store(path: Path, layers: BoundLayers) -> None:
@@ -156,9 +169,11 @@ def read_bound_layers(
     for role, look in looks.items():
         for message in look.warnings:
             log.warning("<%s> wear %s material: %s", task.mesh_path, role, message)
+    carry = translucent(task.source_digest)
     layers = BoundLayers(
-        finish=as_surface(looks["finish"]) if "finish" in looks else None,
-        under=as_surface(looks["under"]) if "under" in looks else None,
+        finish=as_surface(looks["finish"], opacity=carry) if "finish" in looks else None,
+        under=as_surface(looks["under"], opacity=carry) if "under" in looks else None,
+        opacity=carry,
     )
     if path is not None:
         _store(path, layers)

@@ -148,8 +148,9 @@ def channel_arrays(
         ("roughness", "roughness"),
         ("occlusion", "occlusion"),
         ("metallic", "metallic"),
+        ("opacity", "opacity"),
     ):
-        if name in surface:  # metallic: only where the asset's material wears
+        if name in surface:  # metallic, opacity: only where the asset's material needs them
             yield channel, surface.pop(name)
     height = surface.pop("height")
     normal = relief_normal(height, maps, patterns.look)

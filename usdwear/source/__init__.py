@@ -9,7 +9,7 @@ Entry points
 :func:`source_inputs_digest` ``(mesh_prim, *, purpose="full") -> str``
     sha256 of everything that read depends on besides the geometry and the bake (network
     values, texture and ``.mtlx`` file contents, primvars read): for cache keys and inputs
-    records.
+    records. :func:`source_inputs` gives it with whether a material read is not opaque.
 
 What is read
 ------------
@@ -42,6 +42,17 @@ writes nothing and keeps no state between calls.
 """
 
 from usdwear.source.look import SourceLook
-from usdwear.source.read import face_materials, read_source_look, source_inputs_digest
+from usdwear.source.read import (
+    face_materials,
+    read_source_look,
+    source_inputs,
+    source_inputs_digest,
+)
 
-__all__ = ["SourceLook", "face_materials", "read_source_look", "source_inputs_digest"]
+__all__ = [
+    "SourceLook",
+    "face_materials",
+    "read_source_look",
+    "source_inputs",
+    "source_inputs_digest",
+]

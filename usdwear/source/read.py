@@ -21,7 +21,7 @@ from usdwear.source.evaluate import Evaluator
 from usdwear.source.graph import AssetFile, Link, Network, walk
 from usdwear.source.images import TextureCache
 from usdwear.source.look import SourceLook
-from usdwear.source.surfaces import preview_defaults, surface_channels
+from usdwear.source.surfaces import not_opaque, preview_defaults, surface_channels
 from usdwear.source.texels import MeshSamples
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
 from usdwear.textures import file_digest
@@ -205,7 +205,25 @@ def source_inputs_digest(
     material: str | None = None,
     ignore: str | None = None,
 ) -> str:
-    """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake.
+    """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake
+    (:func:`source_inputs`' digest)."""
+    digest, _ = source_inputs(
+        mesh_prim, purpose=purpose, contexts=contexts, material=material, ignore=ignore
+    )
+    return digest
+
+
+def source_inputs(
+    mesh_prim: Usd.Prim,
+    *,
+    purpose: str = "full",
+    contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
+    ignore: str | None = None,
+) -> tuple[str, bool]:
+    """``(digest, translucent)``: the sha256 hex of everything :func:`read_source_look` reads
+    besides the geometry and bake, and whether a material it reads is not opaque (its
+    surface's opacity input is connected, or a constant below 1).
 
     Covers: which material each face binds; each network's nodes (identifier, every authored
     input value, connections, colour spaces); the sha256 of every texture and ``.mtlx`` file
@@ -223,6 +241,7 @@ def source_inputs_digest(
     }
     primvar_names: set[str] = set()
     stage = mesh_prim.GetStage()
+    translucent = False
     for path in paths:
         network = read_material_network(stage, Sdf.Path(path), contexts=contexts)
         entry = {
@@ -232,6 +251,7 @@ def source_inputs_digest(
             "warnings": network.warnings,
             "nodes": [],
         }
+        translucent = translucent or not_opaque(network.surface)
         for node in walk(network.surface) if network.surface else []:
             inputs = {}
             for name in sorted(node.inputs):
@@ -247,7 +267,7 @@ def source_inputs_digest(
         name: _primvar_digest(primvars, name) for name in sorted(primvar_names | {"st"})
     }
     text = json.dumps(record, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256(text.encode()).hexdigest(), translucent
 
 
 def _describe(value):

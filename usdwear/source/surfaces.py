@@ -128,3 +128,17 @@ def _normal(evaluator: Evaluator, surface: Node, name: str):
         )
         value = 2.0 * value - 1.0
     return normalise(np.broadcast_to(value, (len(evaluator.rows), 3)).copy())
+
+
+def not_opaque(surface: Node | None) -> bool:
+    """Whether ``surface``'s opacity input is connected (a texture, a node) or a constant
+    below 1 (a supported surface only; the others read as UsdPreviewSurface's opaque default)."""
+    names = SURFACE_INPUTS.get(surface.node_id) if surface is not None else None
+    if names is None:
+        return False
+    value = surface.inputs.get(names[5])
+    if isinstance(value, Link):
+        return True
+    if value is None:
+        return False
+    return bool(np.any(np.asarray(value, dtype=np.float64) < 1.0))

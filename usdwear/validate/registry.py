@@ -252,11 +252,15 @@ def _sdr_knows_materialx() -> bool:
 
 
 def unknowable_mtlx_error(stage: Usd.Stage, error: UsdValidation.ValidationError) -> bool:
-    """True for a built-in validator's error that only says this USD build cannot know a
-    MaterialX node id of usdwear's output (see :func:`_unknowable_mtlx_id`), for callers that
-    run ``UsdValidation`` themselves on process output."""
+    """True for a built-in validator's error that only says this USD build cannot know
+    MaterialX: a node id of usdwear's output (see :func:`_unknowable_mtlx_id`), or a ``.mtlx``
+    reference that resolves and a binding into it (:func:`mtlx_rules.covered_by_mtlx_note`),
+    for callers that run ``UsdValidation`` themselves."""
     findings = _from_error(error)
-    return bool(findings) and all(_unknowable_mtlx_id(stage, f) for f in findings)
+    facts = StageFacts(stage)
+    return bool(findings) and all(
+        _unknowable_mtlx_id(stage, f) or covered_by_mtlx_note(facts, f) for f in findings
+    )
 
 
 def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:
