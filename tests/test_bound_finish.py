@@ -362,3 +362,24 @@ def test_a_glass_subset_keeps_its_opacity_in_both_contexts(tmp_path):
     }
     assert len(files) == 1 and files.pop().endswith(".opacity.png")
     assert validate_file(overlay).passed
+
+
+@pytest.mark.parametrize("asset", ["textured", "knight"])
+def test_the_artists_look_inside_a_usdz_reads_as_beside_it(tmp_path, asset):
+    """Textures and .mtlx documents are read through Ar: inside a package as on disk."""
+    folder = tmp_path / "loose"
+    made = fx.make_textured(folder) if asset == "textured" else fx.make_knight(folder)
+    path = _wall(made, finish="bound")
+    loose = _texture(_processed(path), _mesh_of(path), "baseColor")
+    package = tmp_path / "packed" / f"{asset}.usdz"
+    package.parent.mkdir()
+    # the whole folder, stage first (UsdUtils' packager cannot see the files a .mtlx names)
+    writer = Sdf.ZipFileWriter.CreateNew(str(package))
+    for file in [path, *sorted(f for f in folder.rglob("*") if f.is_file() and f != path)]:
+        if ".wear" not in file.name and "_wear" not in str(file.relative_to(folder)):
+            writer.AddFile(str(file), file.relative_to(folder).as_posix())
+    writer.Save()
+    result = process(package, ProcessOptions())
+    assert not result.errors, result.errors
+    packed = _texture(package.with_name(f"{asset}.wear.usda"), _mesh_of(path), "baseColor")
+    assert np.array_equal(packed, loose)

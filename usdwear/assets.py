@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import posixpath
 import stat
 import sys
 import tempfile
@@ -52,6 +53,23 @@ def outer_file(resolved: str) -> str | None:
         while Ar.IsPackageRelativePath(path):
             path = Ar.SplitPackageRelativePathOuter(path)[0]
     return path if os.path.isabs(path) else None
+
+
+def exists(resolved: str) -> bool:
+    """Whether ``resolved`` names an asset that is there (a file, or a file in a package)."""
+    return bool(resolved) and asset_problem(resolved) is None
+
+
+def beside(resolved: str, relative: str) -> str:
+    """``relative`` (a path written in the asset ``resolved``, e.g. a texture a ``.mtlx``
+    document names) anchored to ``resolved``'s folder, inside its package if it is in one."""
+    if os.path.isabs(relative) or _is_uri(relative):
+        return relative
+    if Ar.IsPackageRelativePath(resolved):
+        outer, inner = Ar.SplitPackageRelativePathInner(resolved)
+        joined = posixpath.normpath(posixpath.join(posixpath.dirname(inner), relative))
+        return Ar.JoinPackageRelativePath(outer, joined)
+    return os.path.normpath(os.path.join(os.path.dirname(resolved), relative))
 
 
 def _is_uri(path: str) -> bool:

@@ -19,17 +19,19 @@ Alpha (channel 4, or 2 of a grey+alpha image) is never colour-converted.
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 import PyOpenColorIO as OCIO
 
+from usdwear.assets import local_file, read_asset
 from usdwear.errors import TextureError
 from usdwear.source.filtering import MipTexture, build_mip_texture
 from usdwear.textures import (
     LINEAR_REC709,
+    MAX_IMAGE_FILE_BYTES,
     OCIO_CONFIG_URI,
     decode_srgb,
-    file_digest,
     image_info,
     read_image,
 )
@@ -92,21 +94,29 @@ class TextureCache:
         self._textures: dict[tuple[str, str], MipTexture] = {}
         self.digests: dict[str, str] = {}
 
-    def auto_space(self, path: str) -> str:
-        info = image_info(path)
+    def _stored(self, path: str) -> tuple[np.ndarray, str]:
+        """(stored values, ``auto``'s colour space) of the asset ``path``, read through Ar (a
+        file, a file in a usdz, a custom resolver's asset); its sha256 is recorded."""
+        asset = read_asset(path, max_bytes=MAX_IMAGE_FILE_BYTES)
+        self.digests[path] = asset.digest
+        suffix = os.path.splitext(path.rstrip("]"))[1]
+        with local_file(asset.data, suffix) as local:
+            info = image_info(local, shown=path)
+            try:
+                pixels = read_image(local)
+            except TextureError as error:  # named by the asset, not the private copy
+                raise TextureError(f"{path}: {str(error).split(': ', 1)[-1]}") from None
         colour = info.channels >= 3
-        return "sRGB" if colour and info.format in _AUTO_SRGB_FORMATS else "raw"
+        return pixels, "sRGB" if colour and info.format in _AUTO_SRGB_FORMATS else "raw"
 
     def get(self, path: str, colour_space: str) -> MipTexture:
-        """The texture at ``path`` decoded from ``colour_space`` (``auto`` allowed);
-        TextureError if the file cannot be read."""
-        if colour_space == "auto":
-            colour_space = self.auto_space(path)
+        """The texture at ``path`` (a resolved asset path) decoded from ``colour_space``
+        (``auto`` allowed); TextureError or AssetError if it cannot be read."""
         key = (path, colour_space)
         if key not in self._textures:
-            if path not in self.digests:
-                self.digests[path] = file_digest(path)
-            pixels = read_image(path)
+            pixels, auto = self._stored(path)
+            if colour_space == "auto":
+                colour_space = auto
             try:
                 linear = decode(pixels, colour_space)
             except OCIO.Exception as error:

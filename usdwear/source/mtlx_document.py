@@ -20,6 +20,7 @@ import os
 
 import MaterialX as mx
 
+from usdwear.assets import beside, exists, read_asset
 from usdwear.source.graph import AssetFile, Link, Network, Node, as_constant, mtlx_library
 
 
@@ -34,7 +35,7 @@ def read_document(path: str, material_name: str, material_path: str) -> Network:
     label = f"<{material_path}> ({os.path.basename(path)}"
     document = mx.createDocument()
     try:
-        mx.readFromXmlFile(document, path)
+        mx.readFromXmlString(document, read_asset(path).data.decode("utf-8"))
     except Exception as error:  # noqa: BLE001 - MaterialX raises its own exception types
         network.warnings.append(f"{label}): cannot read the MaterialX document ({error})")
         return network
@@ -57,14 +58,14 @@ def read_document(path: str, material_name: str, material_path: str) -> Network:
     if shader is None:
         network.warnings.append(f"{label} {chosen.getNamePath()}): no surfaceshader connected")
         return network
-    converter = _Converter(os.path.dirname(path), label)
+    converter = _Converter(path, label)
     network.surface = converter.node(shader)
     return network
 
 
 class _Converter:
-    def __init__(self, folder: str, label: str):
-        self.folder = folder
+    def __init__(self, document: str, label: str):
+        self.document = document  # resolved path: relative file inputs are beside it
         self.label = label
         self.nodes: dict[str, Node] = {}
 
@@ -128,7 +129,7 @@ class _Converter:
         if entry.getType() == "filename":
             authored = entry.getValueString()
             resolved = entry.getResolvedValueString()
-            if resolved and not os.path.isabs(resolved):
-                resolved = os.path.normpath(os.path.join(self.folder, resolved))
-            return AssetFile(authored, resolved if resolved and os.path.exists(resolved) else "")
+            if resolved:
+                resolved = beside(self.document, resolved)
+            return AssetFile(authored, resolved if exists(resolved) else "")
         return as_constant(entry.getValue())

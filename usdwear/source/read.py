@@ -15,7 +15,9 @@ import json
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
+from usdwear.assets import asset_digest
 from usdwear.bake.maps import BakedMaps
+from usdwear.errors import UsdwearError
 from usdwear.geometry import MeshGeometry
 from usdwear.source.evaluate import Evaluator
 from usdwear.source.graph import AssetFile, Link, Network, walk
@@ -24,7 +26,6 @@ from usdwear.source.look import SourceLook
 from usdwear.source.surfaces import not_opaque, preview_defaults, surface_channels
 from usdwear.source.texels import MeshSamples
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
-from usdwear.textures import file_digest
 
 #: shader inputs that name primvars (their values enter the digest)
 _PRIMVAR_INPUTS = ("varname", "geomprop")
@@ -182,7 +183,7 @@ def read_source_look(
     files = dict(textures.digests)
     for network in networks.values():
         for document in network.documents:
-            files.setdefault(document, file_digest(document))
+            files.setdefault(document, _digest(document))
     return SourceLook(
         base_color=flat["base_color"].reshape(size, size, 3),
         roughness=flat["roughness"].reshape(size, size),
@@ -247,7 +248,7 @@ def source_inputs(
         entry = {
             "path": path,
             "context": network.context,
-            "documents": {d: file_digest(d) for d in network.documents},
+            "documents": {d: _digest(d) for d in network.documents},
             "warnings": network.warnings,
             "nodes": [],
         }
@@ -270,11 +271,20 @@ def source_inputs(
     return hashlib.sha256(text.encode()).hexdigest(), translucent
 
 
+def _digest(resolved: str) -> str:
+    """sha256 of the asset's bytes read through Ar; ``unreadable`` when it cannot be read (the
+    read names why)."""
+    try:
+        return asset_digest(resolved)
+    except UsdwearError:
+        return "unreadable"
+
+
 def _describe(value):
     if isinstance(value, Link):
         return ["link", value.node.label, value.output, _describe(value.value)]
     if isinstance(value, AssetFile):
-        digest = file_digest(value.resolved) if value.resolved else "missing"
+        digest = _digest(value.resolved) if value.resolved else "missing"
         return ["file", value.authored, digest]
     if isinstance(value, np.ndarray):
         return ["array", value.tolist()]

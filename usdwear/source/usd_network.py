@@ -21,10 +21,9 @@ Connections are followed through node graphs and material interface inputs
 
 from __future__ import annotations
 
-import os
-
 from pxr import Ar, Sdf, Usd, UsdShade
 
+from usdwear.assets import exists
 from usdwear.source.graph import Link, Network, Node, as_constant, canonical_id
 from usdwear.source.mtlx_document import read_document
 
@@ -39,7 +38,7 @@ def resolve_asset(layer: Sdf.Layer, asset: str) -> str:
         return ""
     anchored = layer.ComputeAbsolutePath(asset) if layer is not None else asset
     resolved = str(Ar.GetResolver().Resolve(anchored))
-    return resolved if resolved and os.path.exists(resolved) else ""
+    return resolved if exists(resolved) else ""
 
 
 def read_material_network(

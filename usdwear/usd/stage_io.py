@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pxr import Pcp, Sdf, Tf, Usd, UsdUtils
 
+from usdwear.assets import exists
 from usdwear.atomic import replacing
 from usdwear.errors import StageError, UnresolvedDependencyError
 
@@ -180,9 +181,9 @@ def _readable_mtlx(dependency: UnresolvedDependency) -> bool:
     asset = dependency.asset
     return (
         dependency.kind in ("reference", "payload")
-        and asset.lower().endswith(".mtlx")
+        and asset.rstrip("]").lower().endswith(".mtlx")  # in a package: `p.usdz[look.mtlx]`
         and Sdf.FileFormat.FindByExtension("mtlx") is None
-        and os.path.isfile(asset)
+        and exists(asset)  # a file, or a file in a usdz
     )
 
 
