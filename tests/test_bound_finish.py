@@ -383,3 +383,12 @@ def test_the_artists_look_inside_a_usdz_reads_as_beside_it(tmp_path, asset):
     assert not result.errors, result.errors
     packed = _texture(package.with_name(f"{asset}.wear.usda"), _mesh_of(path), "baseColor")
     assert np.array_equal(packed, loose)
+
+
+def test_validate_notes_a_texture_read_through_another_uv_set(tmp_path):
+    path = _wall(fx.make_textured(tmp_path), finish="bound")  # its packed texture reads st1
+    (note,) = _codes(path)["WearBoundTextureUVSet"]
+    assert note.severity == "info" and note.prim_path == "/Asset/Grid"
+    assert "st1" in note.message and "'st'" in note.message
+    path = _wall(fx.make_knight(tmp_path / "knight"), finish="bound")  # texcoord index 0: st
+    assert "WearBoundTextureUVSet" not in _codes(path)

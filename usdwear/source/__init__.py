@@ -47,6 +47,7 @@ from usdwear.source.read import (
     read_source_look,
     source_inputs,
     source_inputs_digest,
+    texture_uv_sets,
 )
 
 __all__ = [
@@ -55,4 +56,5 @@ __all__ = [
     "read_source_look",
     "source_inputs",
     "source_inputs_digest",
+    "texture_uv_sets",
 ]

@@ -271,6 +271,35 @@ def source_inputs(
     return hashlib.sha256(text.encode()).hexdigest(), translucent
 
 
+def texture_uv_sets(
+    mesh_prim: Usd.Prim,
+    *,
+    purpose: str = "full",
+    contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
+    ignore: str | None = None,
+) -> dict[str, list[str]]:
+    """``{material path: UV sets its networks read}``: the primvars of every
+    ``UsdPrimvarReader_float2`` (``varname``), ``ND_geompropvalue_vector2`` (``geomprop``) and
+    ``ND_texcoord_*`` (``st`` for index 0, else ``st<index>``), sorted; a set the mesh does not
+    have is still named (the read warns about it)."""
+    _, paths = _face_materials(mesh_prim, purpose, material, ignore)
+    found: dict[str, list[str]] = {}
+    for path in paths:
+        network = read_material_network(mesh_prim.GetStage(), Sdf.Path(path), contexts=contexts)
+        names = set()
+        for node in walk(network.surface) if network.surface else []:
+            if node.node_id == "UsdPrimvarReader_float2":
+                names.add(str(node.authored("varname") or ""))
+            elif node.node_id == "ND_geompropvalue_vector2":
+                names.add(str(node.authored("geomprop") or ""))
+            elif node.node_id.startswith("ND_texcoord_"):
+                index = int(float(np.asarray(node.authored("index") or 0.0).reshape(-1)[0]))
+                names.add("st" if index == 0 else f"st{index}")
+        found[path] = sorted(n for n in names if n)
+    return found
+
+
 def _digest(resolved: str) -> str:
     """sha256 of the asset's bytes read through Ar; ``unreadable`` when it cannot be read (the
     read names why)."""

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
-from usdwear.pipeline.bound import read_looks
+from usdwear.output import contract
+from usdwear.pipeline.bound import PURPOSE, read_looks
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.finish import BoundTwiceError, bound_materials
+from usdwear.source import texture_uv_sets
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate.facts import StageFacts
-from usdwear.validate.findings import ERROR, WARNING, Rule
+from usdwear.validate.findings import ERROR, INFO, WARNING, Rule
 
 #: texels per side of the lookup the material is read on (what is read does not depend on it)
 CHECK_RESOLUTION = 32
@@ -63,6 +65,28 @@ def _check_unreadable(facts: StageFacts):
                 yield mesh.GetPath(), f"{what} = bound: {message}"
 
 
+def _check_other_uv_sets(facts: StageFacts):
+    for root, mesh, bound in _bound_meshes(facts):
+        uv_set = wear_settings.effective_settings(mesh).uv_set
+        roles = [("wear:finish", bound.finish, bound.finish_material)]
+        roles.append(("wear:underMaterial", bound.under, bound.under_material))
+        for what, used, named in roles:
+            if not used:
+                continue
+            ignore = contract.materials_scope(str(root.GetPath()))
+            read = texture_uv_sets(mesh, purpose=PURPOSE, material=named, ignore=ignore)
+            for material, names in read.items():
+                others = [n for n in names if n != uv_set]
+                if others:
+                    yield (
+                        mesh.GetPath(),
+                        f"{what} = bound: {material} reads textures through UV set(s) "
+                        f"{', '.join(others)}, not wear:uvSet {uv_set!r}: they are resampled "
+                        "into the wear UV set (supported; filtered through each texel's "
+                        "footprint in that set)",
+                    )
+
+
 def _check_named_material(facts: StageFacts):
     for _root, mesh, bound in _bound_meshes(facts):
         for path in (bound.finish_material, bound.under_material):
@@ -100,6 +124,15 @@ RULES = [
         "look there than the asset. Fix: the file or node named, or bake that input to a "
         "texture usdwear reads.",
         _check_unreadable,
+    ),
+    Rule(
+        "WearBoundTextureUVSet",
+        INFO,
+        "A material usdwear wears (wear:finish or wear:underMaterial = bound) reads its "
+        "textures through another UV set than wear:uvSet (a packed texture on st1, a decal "
+        "set): process resamples them into the wear UV set, each wear texel reading its "
+        "footprint in that set. A note, not a problem.",
+        _check_other_uv_sets,
     ),
     Rule(
         "WearBoundMaterialMissing",
