@@ -247,6 +247,10 @@ def test_reoriented_normal_keeps_both_slopes():
     np.testing.assert_allclose(reoriented_normal(tilted, flat), tilted, atol=1e-6)
     both = reoriented_normal(tilted, detail)[0]
     assert both[0] > 0.4 and both[1] > 0.4 and abs(np.linalg.norm(both) - 1) < 1e-5
+    # an artist normal turned below the surface (a broken texel) still gives a unit normal
+    for base in ([0.0, 0.0, -1.0], [0.6, 0.0, -0.8], [1.0, 0.0, 0.0]):
+        out = reoriented_normal(np.float32([base]), detail)[0]
+        assert np.all(np.isfinite(out)) and abs(np.linalg.norm(out) - 1) < 1e-5, base
 
 
 def test_a_bound_finish_has_a_pattern_key_of_its_own():

@@ -127,6 +127,10 @@ class BoundLayers:
         return any(s is not None and s.normal is not None for s in (self.finish, self.under))
 
 
+#: lowest tangent-space z of an artist normal the reoriented blend takes (about 87 degrees)
+MIN_BASE_Z = np.float32(0.05)
+
+
 def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
     """``detail`` (..., 3) unit tangent-space normals rotated onto ``base`` (..., 3): reoriented
     normal mapping (Barre-Brisebois and Hill, 2012).
@@ -139,6 +143,13 @@ def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
     base = np.asarray(base, dtype=np.float32)
     detail = np.asarray(detail, dtype=np.float32)
     t = base.copy()
+    # a tangent-space normal faces out of the surface: one turned below the horizon (a broken
+    # texel, a wrongly packed map) is lifted to MIN_BASE_Z, where the rotation stays defined
+    # (at z = -1 it divides by 0)
+    low = t[..., 2] < MIN_BASE_Z
+    if low.any():
+        t[low, 2] = MIN_BASE_Z
+        t[low] /= np.sqrt(np.einsum("...i,...i->...", t[low], t[low]))[..., None]
     t[..., 2] += np.float32(1.0)
     u = detail * np.float32([-1.0, -1.0, 1.0])
     scale = np.einsum("...i,...i->...", t, u) / np.maximum(t[..., 2], np.float32(1e-6))
