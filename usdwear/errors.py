@@ -13,6 +13,19 @@ class UsdwearError(Exception):
     #: exit code the CLI returns for this kind of error
     exit_code = 1
 
+    def __reduce__(self):
+        # subclasses build their message from several arguments (GeometryError(prim, code,
+        # message)) but keep only the message in ``args``: rebuild from the message and the
+        # attributes, so an error pickled by another process (a Dask worker) unpickles
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls, args, attributes):
+    error = cls.__new__(cls)
+    Exception.__init__(error, *args)
+    error.__dict__.update(attributes)
+    return error
+
 
 class SchemaRegistrationError(UsdwearError):
     """The WearAPI schemas could not be registered with USD's plugin system."""

@@ -62,7 +62,16 @@ def add_process(sub):
         default=1,
         help="meshes processed in parallel (default 1: rays and noise already use every "
         "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
-        "holds one mesh: up to ~1.7 GB at 4096^2)",
+        "holds one mesh: up to ~1.7 GB at 4096^2); ignored with --dask",
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="bake, derive and write the meshes on the Dask distributed cluster whose scheduler "
+        'is at ADDRESS (tcp://HOST:8786; pip install "usdwear[dask]"); this process still '
+        "authors the overlay, so the bytes are a local run's. Workers open STAGE from its "
+        "path: STAGE, its maps, the cache and the texture folder must be on storage every "
+        "worker sees at the same paths. --jobs is ignored (the workers' threads decide)",
     )
     p.add_argument(
         "--format",
@@ -118,6 +127,7 @@ def _run_process(args) -> int:
         ao_rays=args.rays,
         keep_instances=args.keep_instances,
         keep_going=args.keep_going,
+        dask=args.dask,
     )
     result = process(args.stage, options, progress=TerminalProgress())
     if args.json:

@@ -213,6 +213,15 @@ def _remove(folder: Path, relative: str, *, temps: bool = False) -> list[Path]:
         target.unlink(missing_ok=True)
         removed.append(target)
     if temps:
+        removed.extend(_remove_temps(folder, relative))
+    return removed
+
+
+def _remove_temps(folder: Path, relative: str) -> list[Path]:
+    """Delete the temp files killed writers of texture ``relative`` left beside it (regular
+    files named ``.<stem>.tmp-<pid>-<thread><suffix>``, never through a link)."""
+    removed = []
+    if _parts(relative) is not None:
         parent = folder / PurePosixPath(relative).parent
         stem, suffix = os.path.splitext(PurePosixPath(relative).name)
         prefix = f".{stem}{TEMP_MARKER}"
@@ -385,6 +394,8 @@ def sweep_journals(overlay: Path, kept: set[str], stage: Usd.Stage) -> list[Path
             if relative not in keep:
                 removed.extend(_remove(folder, relative, temps=True))
                 touched.append(relative)
+            else:  # kept, but a killed writer of it (a Dask worker, say) left its temp file
+                removed.extend(_remove_temps(folder, relative))
         journal.unlink(missing_ok=True)
     _prune(folder, touched)
     if removed:

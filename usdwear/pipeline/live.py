@@ -10,6 +10,7 @@ from pathlib import Path
 from pxr import Sdf, Usd
 
 from usdwear.errors import UsageError
+from usdwear.pipeline import scaleout
 from usdwear.pipeline.tasks import ProcessOptions
 
 log = logging.getLogger(__name__)
@@ -17,6 +18,8 @@ log = logging.getLogger(__name__)
 
 def source_of(stage: Usd.Stage, options: ProcessOptions) -> Path | None:
     """The file of a live stage's root layer; None (and an output required) if anonymous."""
+    if options.dask is not None:  # workers open its files: they must hold the whole stage
+        scaleout.check_live_stage(stage)
     root = stage.GetRootLayer()
     if root.anonymous:
         if not options.output:

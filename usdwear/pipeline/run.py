@@ -39,7 +39,6 @@ import logging
 import os
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -62,7 +61,7 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.pipeline import derive, live, provenance
+from usdwear.pipeline import derive, live, provenance, scaleout
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.results import ProcessResult, StoryResult
@@ -258,6 +257,7 @@ def _check_options(options: ProcessOptions) -> None:
             f"ProcessOptions.look = {type(options.look).__name__}: must be a usdwear.look.Look "
             "(Look.from_dict(mapping) makes one from a mapping)"
         )
+    scaleout.check_options(options)  # dask: an address, and distributed installed
 
 
 def _recorded_look(layer) -> Look | None:
@@ -566,11 +566,12 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     result.stories = len({s for r in roots for s in r.stories})
     records: dict = {}
 
+    # threads of this process, or the workers of a Dask cluster (--dask): pipeline.scaleout
+    pool = scaleout.mesh_pool(run, progress, open_run, collect_meshes)
     progress.start("process", len(tasks))
     # the activity lock before the journal, the journal before the first texture write
     active = folder.ActiveRun(run.real_folder)
     run.journal = folder.Journal(run.real_folder)
-    pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
         for (_, task), future in zip(tasks, futures, strict=True):
@@ -583,7 +584,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 result.errors.append(named or f"<{task.mesh_path}> not processed: {error}")
                 # told once, at the end of the run (result.errors); -v shows it as it happens
                 log.info("failed: %s", error)
-                progress.advance()
+                pool.advance()
                 continue
             if cached is True:
                 result.bakes_cached += 1
@@ -596,7 +597,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                     result.textures_written += len(r.textures)
                 else:
                     result.textures_skipped += len(r.textures)
-            progress.advance()
+            pool.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
         # their next story (a worker may already have picked up the next mesh); the journal

@@ -66,6 +66,12 @@ class ProcessOptions:
     ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
         None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
         They never change a byte of the output.
+    dask : the address of a Dask distributed scheduler (``tcp://HOST:8786``, ``--dask``): the
+        meshes are baked, derived and written by its workers, which open the stage from its
+        path (shared storage: the stage, its maps, the cache and the texture folder at the
+        same paths on every machine); this process authors the overlay, so the bytes are a
+        local run's. ``jobs`` is ignored then. Needs ``pip install "usdwear[dask]"``; a live
+        stage must be saved (:mod:`usdwear.pipeline.scaleout`). None: this machine.
     """
 
     output: Path | None = None
@@ -82,6 +88,7 @@ class ProcessOptions:
     keep_going: bool = False
     ray_threads: int | None = None
     noise_threads: int | None = None
+    dask: str | None = None
 
 
 @dataclass
