@@ -19,7 +19,7 @@ from pxr import Sdf, Usd
 from stages import write_floor_and_block
 
 from usdwear.cli import main
-from usdwear.errors import UsageError
+from usdwear.errors import OutputError, UsageError
 from usdwear.output import folder as output_folder
 from usdwear.pipeline import ProcessOptions, process, scaleout
 from usdwear.progress import Progress
@@ -188,3 +188,65 @@ def test_dask_is_in_process_help(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "--dask ADDRESS" in out and "ignored with --dask" in out
     assert 'pip install "usdwear[dask]"' in out
+
+
+def test_an_unsafe_texture_folder_stops_the_cluster_run_as_a_local_one(cluster, tmp_path):
+    shot = write_floor_and_block(tmp_path)
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (shot.parent / "shot_wear").mkdir()
+    (shot.parent / "shot_wear" / "Asset").symlink_to(outside, target_is_directory=True)
+    # raised on a worker, raised again here: the run stops (queued meshes cancelled, running
+    # ones told through the run's distributed.Event), nothing is authored
+    with pytest.raises(OutputError, match="symbolic link"):
+        process(shot, ProcessOptions(dask=cluster.scheduler_address, **FAST))
+    assert list(outside.iterdir()) == []
+    assert not shot.with_name("shot.wear.usda").exists()
+
+
+def test_a_killed_writers_temp_file_beside_a_kept_texture_is_swept(tmp_path):
+    # what a worker killed while writing a texture that its retry then wrote leaves behind:
+    # the journal names the texture, the overlay keeps it, its temp file must still go
+    shot = write_floor_and_block(tmp_path)
+    first = process(shot, ProcessOptions(**FAST))
+    kept = first.results[0].textures["baseColor"]  # shot_wear/Asset/<story>/<name>.png
+    relative = kept.split("/", 1)[1]
+    textures = tmp_path / "shot_wear"
+    stem, suffix = relative.rsplit("/", 1)[1].rsplit(".", 1)
+    temp = textures / relative.rsplit("/", 1)[0] / f".{stem}.tmp-4242-4343.{suffix}"
+    temp.write_bytes(b"half a png")
+    (
+        textures / f"{output_folder.JOURNAL_PREFIX}worker-4242-1{output_folder.JOURNAL_SUFFIX}"
+    ).write_text(relative + "\n")
+    again = process(shot, ProcessOptions(**FAST))
+    assert again.textures_written == 0 and again.files_removed == 1
+    assert not temp.exists() and (tmp_path / kept).is_file()
+    assert _journals(shot) == []
+
+
+def test_a_worker_that_cannot_see_the_stage_names_shared_storage(cluster, tmp_path):
+    shot = write_floor_and_block(tmp_path)
+    stage = Usd.Stage.Open(str(shot))  # saved and whole: it may go to the cluster
+    moved = shot.with_name("elsewhere.usda")
+    shot.rename(moved)  # the workers open the path, which no longer holds the stage
+    result = process(stage, ProcessOptions(dask=cluster.scheduler_address, **FAST))
+    assert [e.split(" not processed: ")[0] for e in result.errors] == [
+        "</Asset/Floor>",
+        "</Asset/Block>",
+    ]
+    assert all("same paths as the submitting machine (shared storage)" in e for e in result.errors)
+    assert not result.overlay_written and not shot.with_name("shot.wear.usda").exists()
+
+
+def _aborted(name: str) -> bool:
+    return scaleout._ClusterAbort(name).is_set()
+
+
+def test_a_task_sees_its_run_aborted_through_the_schedulers_event(cluster):
+    # what process_mesh on a worker checks before each story (run.aborted)
+    name = scaleout._abort_name("test-token")
+    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
+        assert client.submit(_aborted, name, pure=False).result() is False
+        distributed.Event(name, client=client).set()
+        assert client.submit(_aborted, name, pure=False).result() is True
+        distributed.Event(name, client=client).clear()

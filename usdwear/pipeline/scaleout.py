@@ -38,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
+import socket
 import threading
 import uuid
 from collections import OrderedDict
@@ -46,7 +47,7 @@ from pathlib import Path
 
 from pxr import Usd
 
-from usdwear.errors import InputsChangedError, UsageError, UsdwearError
+from usdwear.errors import InputsChangedError, OutputError, StageError, UsageError, UsdwearError
 from usdwear.output import folder
 from usdwear.pipeline.tasks import ProcessOptions
 from usdwear.progress import Progress
@@ -223,7 +224,7 @@ class DaskMeshes:
                 self._watcher.join()
             try:
                 # the workers drop this run's stage and geometry
-                self.client.run(_forget, self.token)
+                self.client.run(_forget, self.token, on_error="ignore")
             except Exception as error:
                 log.info("--dask: workers could not drop the run (%s)", error)
             self.client.close()
@@ -303,7 +304,16 @@ def _forget(token: str) -> None:
 def _on_worker(spec, fn, root_path: str, mesh_path: str):
     """One mesh on a worker: ``fn(run, root, task)`` under the folder's shared activity lock,
     with a journal of its own (see the module doc)."""
-    run, meshes = _worker_run(spec)
+    try:
+        run, meshes = _worker_run(spec)
+    except OutputError:
+        raise  # the folder is unsafe (a link, a file): the client stops the run
+    except UsdwearError as error:  # most often: the worker does not see the client's files
+        raise StageError(
+            f"the Dask worker on {socket.gethostname()} cannot open the run ({error}); every "
+            f"worker needs {spec[1]}, what it references, its usage maps, the cache and the "
+            "texture folder at the same paths as the submitting machine (shared storage)"
+        ) from None
     found = meshes.get(mesh_path)
     if found is None or found[0].path != root_path:
         raise InputsChangedError(
