@@ -1,7 +1,7 @@
 """``usdwear process --dask`` against a local run, on a cluster started from the command line.
 
     python benchmarks/dask_check.py [--stage kitchen] [--resolution 256] [--rays 16]
-                                    [--kill-worker]
+                                    [--kill-worker] [--interrupt]
 
 What it does, in a temp folder (the repo is never touched):
 
@@ -16,7 +16,10 @@ What it does, in a temp folder (the repo is never touched):
 5. ``--kill-worker``: runs on the third copy, and as soon as one worker has started writing a
    mesh (its journal appears in the texture folder) kills it (SIGKILL); the scheduler gives
    the mesh to the other worker; the bytes are compared again, and what the killed worker
-   left (temp files, its journal) must be gone after the run.
+   left (temp files, its journal) must be gone after the run;
+6. ``--interrupt``: runs on a fourth copy and sends the client SIGINT (Ctrl-C) once a worker
+   writes; the run must exit 130 without an overlay, and the next cluster run must give the
+   local bytes with nothing of the interrupted one left (its workers' journals swept).
 
 Exit status 0 only if every comparison holds. The stage's folder, cache and texture folder
 are on this machine's disk, which every worker here shares.
@@ -176,6 +179,7 @@ def main() -> int:
     parser.add_argument("--resolution", type=int, default=256)
     parser.add_argument("--rays", type=int, default=16)
     parser.add_argument("--kill-worker", action="store_true")
+    parser.add_argument("--interrupt", action="store_true")
     args = parser.parse_args()
     print(describe())
     flags = ["--resolution", str(args.resolution), "--rays", str(args.rays)]
@@ -183,7 +187,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="usdwear-dask-") as temp:
         temp = Path(temp)
         copies = {}
-        for name in ("local", "cluster", "killed") if args.kill_worker else ("local", "cluster"):
+        names = ["local", "cluster"] + ["killed"] * args.kill_worker + ["stopped"] * args.interrupt
+        for name in names:
             copies[name] = temp / name
             shutil.copytree(SAMPLES / args.stage, copies[name])
         stage = lambda name: str(copies[name] / f"{args.stage}.usda")  # noqa: E731
@@ -220,6 +225,31 @@ def main() -> int:
                 )
                 ok &= killed is not None and status == 0
                 ok &= _compare("killed worker", reference, _output(copies["killed"], args.stage))
+
+            if args.interrupt:
+                command = _usdwear("process", stage("stopped"), *flags, "--dask", cluster.address)
+                run = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                textures = copies["stopped"] / f"{args.stage}_wear"
+                while run.poll() is None and not any(
+                    n.startswith(JOURNAL)
+                    for n in (os.listdir(textures) if textures.is_dir() else [])
+                ):
+                    time.sleep(0.005)
+                run.send_signal(signal.SIGINT)
+                run.communicate()
+                overlay = copies["stopped"] / f"{args.stage}.wear.usda"
+                print(
+                    f"--interrupt: the client got SIGINT while a worker wrote; exit "
+                    f"{run.returncode}, overlay "
+                    + ("WRITTEN" if overlay.exists() else "not written")
+                )
+                ok &= run.returncode == 130 and not overlay.exists()
+                subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+                ok &= _compare(
+                    "run after the interrupted one",
+                    reference,
+                    _output(copies["stopped"], args.stage),
+                )
         finally:
             cluster.stop()
     print("OK" if ok else "FAILED")
