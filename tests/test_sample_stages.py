@@ -405,7 +405,13 @@ def test_daily_use_doors_are_used_more_than_the_others():
 # -- validation and determinism ----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def validation_context():
-    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    # USD's own validators (usdwear's, registered once another test ran validate, have their
+    # own tests: validate_file below and tests/test_validate*.py)
+    validators = [
+        v
+        for v in UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+        if not str(v.GetMetadata().name).startswith("usdwear:")
+    ]
     assert len(validators) > 0
     return UsdValidation.ValidationContext(validators=validators)
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd
 
-from usdwear.validate import RULES, validate_file, validate_stage
+from usdwear.validate import RULES, mtlx_rules, validate_file, validate_stage
 from usdwear.validate import command as validate_command
 from usdwear.validate.registry import register_rule
 from usdwear.validate.report import format_json, format_junit, parse_json, parse_junit
@@ -106,7 +106,9 @@ def test_sample_stages_have_no_findings(stage, tmp_path):
     folder = tmp_path / stage.parent.name
     shutil.copytree(stage.parent, folder, ignore=shutil.ignore_patterns("*_wear", "*.wear.usda"))
     report = validate_file(folder / stage.name, strict=True)
-    assert [f"{f.prim_path} {f.code}" for f in report.findings] == []
+    # the step stool's MaterialX document is a note where USD has no usdMtlx (usd-core)
+    noted = "WearMtlxReadDirectly" if not mtlx_rules.usd_reads_mtlx() else None
+    assert [f"{f.prim_path} {f.code}" for f in report.findings if f.code != noted] == []
 
 
 # --- reports ------------------------------------------------------------------------------
