@@ -174,9 +174,8 @@ def test_validate_reports_a_wrong_type_below_the_wear_root(tmp_path):
 # --- 2. settings with only time samples ----------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    "attribute", ["wear:minUsage", "wear:paintColor", "wear:story:busy:usageScale"]
-)
+# wear:story:<story>:usageScale may have only time samples: the story ages (test_aging.py)
+@pytest.mark.parametrize("attribute", ["wear:minUsage", "wear:paintColor"])
 def test_a_setting_with_only_time_samples_is_a_named_setting_error(attribute):
     kind = {"wear:paintColor": "color3f"}.get(attribute, "float")
     value = "(0.5, 0.5, 0.5)" if kind == "color3f" else "0.2"

@@ -24,6 +24,14 @@ from usdwear.version import __version__
 log = logging.getLogger(__name__)
 
 
+class PriorSample(NamedTuple):
+    """What an existing overlay's material says about one time sample of an aging story."""
+
+    inputs_hash: str
+    textures: dict
+    record: str = ""
+
+
 class PriorRecord(NamedTuple):
     """What an existing overlay's material says about one (mesh, story)."""
 
@@ -32,6 +40,41 @@ class PriorRecord(NamedTuple):
     uv_set: str
     options: dict
     record: str = ""
+    #: time code -> PriorSample where the story ages (None: it does not)
+    samples: dict | None = None
+
+    def texture_files(self) -> set[str]:
+        """Every texture path the material references, each time sample's included."""
+        files = set(self.textures.values())
+        for sample in (self.samples or {}).values():
+            files.update(sample.textures.values())
+        return files
+
+    def record_for(self, digest: str) -> str | None:
+        """The recorded inputs record of the texture set hashed ``digest`` (the default
+        time's or a time sample's; ``""`` if not recorded), None if the material has none."""
+        for inputs_hash, record in (
+            (self.inputs_hash, self.record),
+            *((s.inputs_hash, s.record) for s in (self.samples or {}).values()),
+        ):
+            if inputs_hash == digest:
+                return record
+        return None
+
+
+def _prior_samples(data: dict) -> dict | None:
+    """time code -> PriorSample of a material's ``customData.usdwear.timeSamples``."""
+    recorded = data.get(contract.TIME_SAMPLES_KEY)
+    if not recorded:
+        return None
+    return {
+        contract.time_code_of(key): PriorSample(
+            str(sample.get("inputsHash", "")),
+            dict(sample.get("textures", {})),
+            str(sample.get(contract.INPUTS_RECORD_KEY, "")),
+        )
+        for key, sample in dict(recorded).items()
+    }
 
 
 def overlay_on_disk(overlay: Path) -> tuple[Sdf.Layer | None, str | None]:
@@ -74,6 +117,7 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
                     str(varname.default) if varname is not None else "",
                     dict(data.get("options", {})),
                     str(data.get(contract.INPUTS_RECORD_KEY, "")),
+                    _prior_samples(data),
                 )
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
@@ -81,17 +125,44 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
 
 
 def author_material(
-    stage: Usd.Stage, material_path: str, uv_set: str, textures: dict, meta: dict, exr: bool
+    stage: Usd.Stage,
+    material_path: str,
+    uv_set: str,
+    textures: dict,
+    meta: dict,
+    exr: bool,
+    samples: dict | None = None,
 ) -> UsdShade.Material:
     """One wear material with two contexts reading the same four (three) texture files
     (``./`` paths) through ``uv_set``: a UsdPreviewSurface (``outputs:surface``, wired by
     :data:`contract.WIRING`) and a MaterialX OpenPBR network (``outputs:mtlx:surface``, wired
-    by :data:`contract.MTLX_WIRING`)."""
+    by :data:`contract.MTLX_WIRING`). ``samples`` (time code -> channel -> ``./`` path, for
+    an aging story): every ``inputs:file`` also gets those time samples, beside its default
+    ``textures``."""
     material = UsdShade.Material.Define(stage, material_path)
     material.GetPrim().SetCustomDataByKey(contract.PROVENANCE_KEY, meta)
     _author_preview_network(stage, material, uv_set, textures, exr)
     _author_mtlx_network(stage, material, uv_set, textures, exr)
+    if samples:
+        _author_file_samples(stage, material, samples)
     return material
+
+
+def _author_file_samples(stage: Usd.Stage, material: UsdShade.Material, samples: dict) -> None:
+    """``inputs:file`` time samples on every texture shader of both contexts (the same file
+    per time code in each, as their defaults are)."""
+    wirings = {**contract.WIRING, **contract.OPTIONAL_WIRING}
+    mtlx = {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}
+    for channel in next(iter(samples.values())):
+        for table in (wirings, mtlx):
+            if channel not in table:
+                continue  # occlusion: the preview context only
+            shader = UsdShade.Shader.Get(
+                stage, material.GetPath().AppendChild(table[channel].shader)
+            )
+            file_attr = shader.GetInput("file").GetAttr()
+            for time, textures in sorted(samples.items()):
+                file_attr.Set(Sdf.AssetPath(textures[channel]), Usd.TimeCode(time))
 
 
 def _author_preview_network(
@@ -264,6 +335,15 @@ def _author_binding(stage, prim, binding_api, root, task, story: str, result) ->
         "textures": result.textures,
         "options": result.options,
     }
+    if result.samples:  # an aging story: each time code's record, hash and textures
+        meta[contract.TIME_SAMPLES_KEY] = {
+            contract.time_code_key(time): {
+                "inputsHash": sample.inputs_hash,
+                **({contract.INPUTS_RECORD_KEY: sample.record} if sample.record else {}),
+                "textures": sample.textures,
+            }
+            for time, sample in sorted(result.samples.items())
+        }
     textures = {c: "./" + p for c, p in result.textures.items()}
     exr = any(p.endswith(".exr") for p in textures.values())
     material = author_material(
@@ -273,6 +353,10 @@ def _author_binding(stage, prim, binding_api, root, task, story: str, result) ->
         textures,
         meta,
         exr,
+        {
+            time: {c: "./" + p for c, p in sample.textures.items()}
+            for time, sample in result.samples.items()
+        },
     )
     name = contract.collection_name(task.mesh_id)
     collection = Usd.CollectionAPI.Apply(prim, name)

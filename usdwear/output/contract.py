@@ -24,6 +24,24 @@ from pxr import Sdf, UsdShade
 PROVENANCE_KEY = "usdwear"
 #: key of the inputs record (JSON) in a material's ``customData.usdwear``
 INPUTS_RECORD_KEY = "inputsRecord"
+#: key of an aging story's per-time-code records in a material's ``customData.usdwear``:
+#: ``{time code key: {inputsHash, inputsRecord, textures}}`` (:func:`time_code_key`)
+TIME_SAMPLES_KEY = "timeSamples"
+#: the source root layer's time metadata the overlay (its root layer from then on) copies,
+#: so stage times and the overlay's ``inputs:file`` samples mean the same frames
+TIME_METADATA = ("timeCodesPerSecond", "framesPerSecond", "startTimeCode", "endTimeCode")
+
+
+def time_code_key(time: float) -> str:
+    """A time code as a ``customData`` key: the shortest text that reads back as the same
+    float (``1.0``, ``50.0``, ``12.5``)."""
+    return repr(float(time))
+
+
+def time_code_of(key: str) -> float:
+    """The time code a :func:`time_code_key` names."""
+    return float(key)
+
 
 # --- prims -------------------------------------------------------------------------------------
 #: scope under each wear root holding one scope of materials per story

@@ -334,7 +334,7 @@ def referenced_elsewhere(overlay: Path, stage: Usd.Stage) -> set[str] | None:
             )
             return None
         for prior in author.previous_records(layer).values():
-            for path in prior.textures.values():
+            for path in prior.texture_files():
                 relative = in_folder(overlay, path)
                 if relative is not None:
                     kept.add(relative)

@@ -3,7 +3,19 @@ story) and a :class:`ProcessResult` summary (what ``process --json`` prints)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+
+
+@dataclass
+class StorySample:
+    """One time sample of an aging story (its ``usageScale`` is time-sampled): the textures
+    made with the usage scale of that time code, content-addressed by its own inputs hash."""
+
+    inputs_hash: str
+    textures: dict[str, str]  # channel -> path relative to the overlay's folder
+    record: str = ""
+    written: bool = False
 
 
 @dataclass
@@ -21,6 +33,24 @@ class StoryResult:
     #: the inputs record hashed into inputs_hash, plus ``mesh_bake`` (the bake key of the
     #: mesh alone, to tell its own geometry from its neighbours'), JSON; "" if unknown
     record: str = ""
+    #: time code -> StorySample where the story ages (empty: not time-sampled); the fields
+    #: above are then the last sample's, what a reader of the default time gets
+    samples: dict[float, StorySample] = field(default_factory=dict)
+
+    def texture_files(self) -> set[str]:
+        """Every texture path the material references, each time sample's included."""
+        files = set(self.textures.values())
+        for sample in self.samples.values():
+            files.update(sample.textures.values())
+        return files
+
+    def texture_counts(self) -> tuple[int, int]:
+        """(textures written, textures skipped) by this run, each file counted once."""
+        if not self.samples:
+            count = len(self.textures)
+            return (count, 0) if self.written else (0, count)
+        written = {p for s in self.samples.values() if s.written for p in s.textures.values()}
+        return len(written), len(self.texture_files() - written)
 
 
 def _count(n: int, one: str, many: str | None = None) -> str:
@@ -51,7 +81,7 @@ class ProcessResult:
 
     def as_dict(self) -> dict:
         data = {k: v for k, v in self.__dict__.items() if k != "results"}
-        data["materials"] = [r.__dict__ for r in self.results]
+        data["materials"] = [dataclasses.asdict(r) for r in self.results]
         return data
 
     def summary(self) -> str:

@@ -62,7 +62,7 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.pipeline import derive, live, provenance
+from usdwear.pipeline import aging, derive, live, provenance
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.results import ProcessResult, StoryResult
@@ -367,8 +367,11 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     )
     folder_name = run.folder.name
     prior = run.previous.get((task.mesh_path, story))
-    if prior and prior.inputs_hash == digest and prior.record:
-        record_text = prior.record  # same inputs: the same record (a warm run)
+    # the record of the texture set with this hash (the default time's or, for a story that
+    # ages, a time sample's); None: the overlay on disk has no such set
+    known = prior.record_for(digest) if prior else None
+    if known:
+        record_text = known  # same inputs: the same record (a warm run)
     else:
         mesh_key = run.mesh_keys.get(task.mesh_path)
         if mesh_key is None:
@@ -376,8 +379,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
             run.mesh_keys[task.mesh_path] = mesh_key
         record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
     unchanged = (
-        prior is not None
-        and prior.inputs_hash == digest
+        known is not None
         and not run.options.force
         and all((run.folder / p).is_file() for p in relative.values())
     )
@@ -425,23 +427,29 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
     baked = None
     results = []
     for story in root.stories:
-        if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+        # one story sample, or one per distinct usage scale of a story that ages
+        samples, sampled = aging.story_samples(task, story), []
+        for sample in samples:
+            if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+                break
+            plan = plan_story(run, root, sample, story, key)
+            if plan.needs_write:
+                if baked is None:
+                    baked = bake_mesh_maps(run, task, key)
+                    if run.aborted.is_set():  # aborted while this mesh was baked
+                        break
+                try:
+                    write_story(run, plan, derive_story(run, sample, story, baked))
+                except PatternEntryError as error:
+                    # a damaged pattern entry (now removed): compute the patterns again and
+                    # derive the story once more (its textures are rewritten whole)
+                    log.warning("<%s>: %s", task.mesh_path, error)
+                    baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
+                    write_story(run, plan, derive_story(run, sample, story, baked))
+            sampled.append(plan.result)
+        if len(sampled) < len(samples):  # aborted
             break
-        plan = plan_story(run, root, task, story, key)
-        if plan.needs_write:
-            if baked is None:
-                baked = bake_mesh_maps(run, task, key)
-                if run.aborted.is_set():  # aborted while this mesh was baked
-                    break
-            try:
-                write_story(run, plan, derive_story(run, task, story, baked))
-            except PatternEntryError as error:
-                # a damaged pattern entry (now removed): compute the patterns again and derive
-                # the story once more (its textures are rewritten whole)
-                log.warning("<%s>: %s", task.mesh_path, error)
-                baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, task, story, baked))
-        results.append(plan.result)
+        results.append(aging.story_result(task, story, sampled))
     return results, (baked.cached if baked is not None else None)
 
 
@@ -464,7 +472,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                     continue
                 if task.mesh_path in run.skipped:  # a helper mesh now: no material
                     continue
-                if all((run.overlay.parent / p).is_file() for p in prior.textures.values()):
+                if all((run.overlay.parent / p).is_file() for p in prior.texture_files()):
                     merged[(task.mesh_path, story)] = StoryResult(
                         task.mesh_path,
                         story,
@@ -474,6 +482,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         uv_set=prior.uv_set or material_uv_set(task),
                         options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
+                        samples=aging.prior_samples(prior),
                     )
     return everything, merged
 
@@ -508,8 +517,8 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
         unchanged = False
     if not unchanged:
         save_layer_atomically(layer, run.overlay)
-    kept = {p for r in merged.values() for p in r.textures.values()}
-    previous = {p for prior in current.values() for p in prior.textures.values()}
+    kept = {p for r in merged.values() for p in r.texture_files()}
+    previous = {p for prior in current.values() for p in prior.texture_files()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
     return kept
 
@@ -525,7 +534,7 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     if not active.alone():
         return 0
     on_disk, _ = author.overlay_on_disk(run.overlay)
-    kept = {p for r in author.previous_records(on_disk).values() for p in r.textures.values()}
+    kept = {p for r in author.previous_records(on_disk).values() for p in r.texture_files()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 
@@ -592,10 +601,9 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
             for r in story_results:
                 records[(r.mesh_path, r.story)] = r
                 result.results.append(r)
-                if r.written:
-                    result.textures_written += len(r.textures)
-                else:
-                    result.textures_skipped += len(r.textures)
+                written, skipped = r.texture_counts()
+                result.textures_written += written
+                result.textures_skipped += skipped
             progress.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before

@@ -7,6 +7,7 @@ stage's occluders once for every stage-aware bake. Nothing here bakes or writes.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
-from usdwear.schema import targets
+from usdwear.schema import targets, time_samples
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -104,6 +105,9 @@ class MeshTask:
     bound: BoundMaterials | None = None
     #: what those materials read (pipeline/bound.py), for the inputs record; None: no role
     source_digest: dict | None = None
+    #: story -> ((time, usage scale), ...) where its usageScale is time-sampled (the story
+    #: ages: pipeline/aging.py); ``stories[story].usage_scale`` is then the last sample's
+    usage_scale_samples: dict[str, tuple] = field(default_factory=dict)
 
 
 @dataclass
@@ -148,16 +152,25 @@ def mesh_task(
     the run's, which the mesh's look preset and file override."""
     own = mesh_look(mesh, base=look)
     bound = bound_materials(mesh, own.settings)
+    story_values = {s: wear_settings.story_settings(mesh, s) for s in stories}
+    time_samples.check_constant_settings(mesh, stories)
+    aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
+    aging = {s: samples for s, samples in aging.items() if samples}
+    for story, samples in aging.items():  # a reader of the default time gets the last one
+        story_values[story] = dataclasses.replace(
+            story_values[story], usage_scale=time_samples.default_time_scale(samples)
+        )
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
         settings=own.settings,
-        stories={s: wear_settings.story_settings(mesh, s) for s in stories},
+        stories=story_values,
         look=own.look,
         look_file=own.file[0] if own.file else None,
         bound=bound if bound.any else None,
         source_digest=source_digests(mesh, bound, str(root.GetPath())),
+        usage_scale_samples=aging,
     )
 
 

@@ -52,9 +52,9 @@ _STORY_NAMESPACE = "wear:story"
 #: codes of :class:`SettingAuthoringError`, shared with ``usdwear validate``'s rules
 WRONG_TYPE = "WearParameterWrongType"
 TIME_SAMPLES_ONLY = "WearParameterTimeSamplesOnly"
-#: base names of settings whose time samples usdwear reads (none yet: every setting is read
-#: at its default value, so samples alone would be ignored)
-TIME_SAMPLED_SETTINGS: frozenset[str] = frozenset()
+#: base names of settings whose time samples usdwear reads (a story ages: the others are read
+#: at their default value, schema/time_samples.py refuses samples beside one)
+TIME_SAMPLED_SETTINGS: frozenset[str] = frozenset({"usageScale"})
 
 
 class SettingAuthoringError(SettingError):
@@ -517,7 +517,7 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
         usage_map, authored = base.usage_map, base.usage_map_authored
         attribute, owner = "wear:usageMap", ""
     scale_attr, scale_value = _read(prim, story_attribute(story, "usageScale"), WEAR_STORY_API)
-    scale = round(float(scale_value), 6) if scale_attr else 1.0
+    scale = round(float(scale_value), 6) if scale_value is not None else 1.0
     low, high = USAGE_SCALE_RANGE
     if not (low <= scale <= high):
         raise SettingError(

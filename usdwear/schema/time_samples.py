@@ -1,0 +1,109 @@
+"""Time samples on wear settings: the one setting that may age, and the ones that may not.
+
+``wear:story:<story>:usageScale`` may be time-sampled: a shot from frame 1 to 100 can show
+the asset aging (``usdwear process`` writes one texture set per distinct sample and authors
+``inputs:file`` time samples, see ``docs/output_contract.md``). Every other wear setting is
+read once per mesh (a resolution, a seed, a look), so time samples on one are a named error
+(:data:`TIME_SAMPLED`): usdwear would silently ignore them otherwise.
+
+Times are stage times (``Usd.Attribute.GetTimeSamples``: layer offsets and
+``timeCodesPerSecond`` of the layer that authors them already applied). Samples win over a
+default beside them for every time, as in USD; a reader of the default time (``usdwear info``,
+a non-time-aware importer) gets the **last** sample: the wear the story arrives at.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pxr import Usd
+
+from usdwear.errors import SettingError
+from usdwear.schema import settings as wear_settings
+
+#: code of :class:`~usdwear.schema.settings.SettingAuthoringError` for time samples on a
+#: setting that cannot vary in time (shared with ``usdwear validate``'s rule)
+TIME_SAMPLED = "WearParameterTimeSampled"
+#: the WearStoryAPI property that may be time-sampled
+AGING_PROPERTY = "usageScale"
+
+
+def _aging_attribute(name: str) -> bool:
+    head, _, base = name.rpartition(":")
+    return base == AGING_PROPERTY and head.startswith("wear:story:")
+
+
+def time_sampled_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringError | None:
+    """:data:`TIME_SAMPLED` if the wear setting ``attr`` resolves to time samples but may not
+    vary in time (anything but ``wear:story:<story>:usageScale``), else None.
+
+    An attribute with *only* time samples is ``WearParameterTimeSamplesOnly``'s
+    (:func:`usdwear.schema.settings.authored_value_problem`), reported first.
+    """
+    name = attr.GetName()
+    if _aging_attribute(name) or wear_settings.authored_value_problem(attr) is not None:
+        return None
+    samples = attr.GetNumTimeSamples()
+    if not samples:
+        return None
+    return wear_settings.SettingAuthoringError(
+        attr.GetPrim().GetPath(),
+        name,
+        None,
+        f" has {samples} time sample(s) beside its default value; only "
+        f"wear:story:<story>:{AGING_PROPERTY} may vary in time (usdwear reads {name} once "
+        "per mesh and would ignore them): remove the time samples and keep one value",
+        code=TIME_SAMPLED,
+    )
+
+
+def check_constant_settings(prim: Usd.Prim, stories) -> None:
+    """Raise :data:`TIME_SAMPLED` for the first setting ``prim`` reads (nearest ancestor-or-
+    self wins: its WearAPI settings and each story's usage map) that has time samples."""
+    names = [spec.attribute for spec in wear_settings.SPECS_BY_FIELD.values()]
+    names += [wear_settings.story_attribute(story, "usageMap") for story in stories]
+    for name in names:
+        attr = wear_settings.nearest_authored(prim, name)
+        problem = time_sampled_problem(attr) if attr is not None else None
+        if problem is not None:
+            raise problem
+
+
+def usage_scale_samples(prim: Usd.Prim, story: str) -> tuple[tuple[float, float], ...]:
+    """``((time, usage scale), ...)`` of ``prim`` in ``story``, sorted by time; ``()`` where
+    the story's ``usageScale`` (nearest ancestor-or-self) is not time-sampled.
+
+    Raises SettingAuthoringError (``WearParameterWrongType``) for samples not of the schema's
+    ``float`` and SettingError for a sample out of ``[0, 4]`` (naming its time code).
+    """
+    name = wear_settings.story_attribute(story, AGING_PROPERTY)
+    attr = wear_settings.nearest_authored(prim, name)
+    if attr is None or not attr.GetNumTimeSamples():
+        return ()
+    where = attr.GetPrim().GetPath()
+    expected = wear_settings.schema_type(name)
+    if expected is not None and attr.GetTypeName() != expected:
+        raise wear_settings.SettingAuthoringError(
+            where,
+            name,
+            None,
+            f": time samples authored as {attr.GetTypeName()}, the schema says {expected}: "
+            f"re-author them as {expected}",
+            code=wear_settings.WRONG_TYPE,
+        )
+    low, high = wear_settings.USAGE_SCALE_RANGE
+    samples = []
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        scale = round(float(value), 6) if value is not None else math.nan
+        if not (low <= scale <= high):  # also rejects NaN and a blocked sample
+            raise SettingError(
+                where, name, value, f"(time sample at {time:g}) must be in [{low:g}, {high:g}]"
+            )
+        samples.append((float(time), scale))
+    return tuple(samples)
+
+
+def default_time_scale(samples: tuple[tuple[float, float], ...]) -> float:
+    """The usage scale a reader of the default time gets: the last sample's."""
+    return samples[-1][1]
