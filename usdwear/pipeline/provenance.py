@@ -24,6 +24,7 @@ from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import AssetError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import aging
 from usdwear.pipeline.bound import optional_channels
 from usdwear.pipeline.tasks import (
     MeshTask,
@@ -161,8 +162,11 @@ def current_inputs(
     *,
     options: ProcessOptions | None = None,
     scene: list | None = None,
+    time: float | None = None,
 ) -> CurrentInputs:
-    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
+    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (at stage
+    time ``time`` for a story that ages: that time's usage scale; None: the default time's,
+    the last sample's).
 
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
@@ -181,9 +185,23 @@ def current_inputs(
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)
     key = bake_key(task.geometry, occluders_for(task, scene), settings)
-    return CurrentInputs(
+    current = CurrentInputs(
         task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
     )
+    return current if time is None else inputs_at(current, story, time, options)
+
+
+def inputs_at(
+    current: CurrentInputs, story: str, time: float, options: ProcessOptions | None = None
+) -> CurrentInputs:
+    """``current`` (of ``story``, made with ``options``) at stage time ``time``: the inputs of
+    the story sample a story that ages shows then (:func:`usdwear.pipeline.aging.sample_at`);
+    ``current`` itself for a story that does not age."""
+    if not aging.ages(current.task, story):
+        return current
+    task = aging.sample_at(current.task, story, time)
+    record = inputs_record(task, story, current.bake_key, options or ProcessOptions())
+    return current._replace(task=task, record=record)
 
 
 def expected_inputs_hash(

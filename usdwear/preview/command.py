@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import time
 from pathlib import Path
 
@@ -41,6 +42,16 @@ def _positive(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if not 1 <= value <= MAX_SIDE:
         raise argparse.ArgumentTypeError(f"{value} must be in [1, {MAX_SIDE}]")
+    return value
+
+
+def _time_code(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time code (a number), got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite time code")
     return value
 
 
@@ -89,6 +100,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="also ray-trace environment occlusion (slower)",
     )
     parser.add_argument(
+        "--times",
+        nargs="+",
+        type=_time_code,
+        metavar="T",
+        help="render each story at these stage times (frames), a strip in time per story: an "
+        "aging story (time-sampled wear:story:<s>:usageScale) shows the textures a shot shows "
+        "then, e.g. --times 1 50 100 (default: the default time only)",
+    )
+    parser.add_argument(
         "--maps",
         metavar="MESH",
         help="write the bake maps and wear masks of this mesh prim instead",
@@ -135,6 +155,9 @@ def run_maps(args) -> int:
 def run(args) -> int:
     """Run ``usdwear preview`` for parsed ``args``; returns the exit code."""
     if args.maps:
+        if args.times:
+            raise PreviewUsageError("--times renders stories in time; --maps shows one story's "
+                                    "bake maps and masks: pass one of them")  # fmt: skip
         return run_maps(args)
     from usdwear.preview.scene import render_stories, resolve_stories
     from usdwear.preview.sheet import labelled_grid
@@ -150,14 +173,17 @@ def run(args) -> int:
     rendered = render_stories(
         stage, stories, camera_path=args.camera, width=width, height=height,
         samples=args.samples, seed=args.seed, environment_shadows=args.ambient_shadows,
-        progress=_terminal_progress(), workers=workers,
+        progress=_terminal_progress(), workers=workers, times=args.times,
     )  # fmt: skip
-    tiles = [(story, np.clip(image, 0.0, 1.0)) for story, image in rendered]
-    picture = tiles[0][1] if len(tiles) == 1 else labelled_grid(tiles)
+    tiles = [(label, np.clip(image, 0.0, 1.0)) for label, image in rendered]
+    # a strip in time: one row per story, one column per time
+    columns = len(args.times) if args.times else None
+    picture = tiles[0][1] if len(tiles) == 1 else labelled_grid(tiles, columns=columns)
     write_texture(output, picture, kind="color")
     seconds = time.monotonic() - started
+    at = f" at times {', '.join(f'{t:g}' for t in args.times)}" if args.times else ""
     print(
-        f"usdwear preview: wrote {output}: {', '.join(stories)} at {width}x{height}, "
+        f"usdwear preview: wrote {output}: {', '.join(stories)}{at} at {width}x{height}, "
         f"{args.samples} samples/pixel, {seconds:.1f} s"
     )
     return EXIT_OK

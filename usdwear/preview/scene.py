@@ -140,14 +140,15 @@ class PreviewScene:
             self._geometry[key] = geometry
         return self._geometry[key]
 
-    def meshes(self) -> list[RenderMesh]:
-        """Every renderable mesh with the material bound under the current selections."""
+    def meshes(self, time: float | None = None) -> list[RenderMesh]:
+        """Every renderable mesh with the material bound under the current selections, its
+        network read at stage time ``time`` (None: the default time)."""
         result = []
         for prim in renderable_meshes(self.stage):
             material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial(
                 UsdShade.Tokens.preview
             )
-            network = read_surface_network(material)
+            network = read_surface_network(material, time)
             geometry = self._geometry_of(prim, network.uv_set or DEFAULT_UV_SET)
             if geometry is not None:
                 result.append(RenderMesh(geometry, network))
@@ -194,6 +195,7 @@ def render_stories(
     environment_shadows: bool = False,
     progress=None,
     workers: int | None = None,
+    times: list[float] | None = None,
 ) -> list[tuple[str, np.ndarray]]:
     """Render ``stories`` of ``stage`` from one camera: ``[(story, (height, width, 3) linear)]``.
 
@@ -201,22 +203,26 @@ def render_stories(
     once (on the first story) so tiles line up. ``progress`` is a
     :class:`usdwear.progress.Progress`; it gets one phase per story, one step per row block.
     ``workers`` are the ray-tracing threads (``None`` = every core this process may run on).
+    ``times``: render each story at each of these stage times instead (a strip in time: an
+    aging story's textures as a shot shows them then), labelled ``story t=time``.
     """
     scene = PreviewScene(stage)
     results = []
     camera = None
-    for story in stories:
+    shots = [(s, t) for s in stories for t in times] if times else [(s, None) for s in stories]
+    for story, time in shots:
+        label = story if time is None else f"{story} t={time:g}"
         select_story(stage, story)
-        meshes = scene.meshes()
+        meshes = scene.meshes(time)
         if camera is None:
             camera = scene.camera(camera_path, meshes, width / height)
         lighting = Lighting.studio(
             scene.up, camera.fitted(width / height), environment_shadows=environment_shadows
         )
-        log.info("preview: rendering story %s (%d meshes)", story, len(meshes))
+        log.info("preview: rendering %s (%d meshes)", label, len(meshes))
         callback = None
         if progress is not None:
-            progress.start(story, height)
+            progress.start(label, height)
             callback = _RowProgress(progress)
         image = render_image(
             meshes, camera, width=width, height=height, samples=samples, seed=seed,
@@ -224,7 +230,7 @@ def render_stories(
         )  # fmt: skip
         if progress is not None:
             progress.finish()
-        results.append((story, image))
+        results.append((label, image))
     return results
 
 

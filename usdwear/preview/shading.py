@@ -140,8 +140,9 @@ def neutral_network() -> SurfaceNetwork:
 # reading from USD
 
 
-def _source(usd_input):
-    """(shader, output base name) feeding ``usd_input``, or (None, value) for a constant."""
+def _source(usd_input, time=None):
+    """(shader, output base name) feeding ``usd_input``, or (None, value) for a constant (at
+    ``time``, a ``Usd.TimeCode`` or number; None: the default time)."""
     from pxr import UsdShade
 
     attributes = usd_input.GetValueProducingAttributes()
@@ -151,14 +152,14 @@ def _source(usd_input):
     base, kind = UsdShade.Utils.GetBaseNameAndType(attribute.GetName())
     if kind == UsdShade.AttributeType.Output:
         return UsdShade.Shader(attribute.GetPrim()), str(base)
-    return None, attribute.Get()
+    return None, (attribute.Get() if time is None else attribute.Get(time))
 
 
-def _input_value(shader, name: str, default):
+def _input_value(shader, name: str, default, time=None):
     usd_input = shader.GetInput(name)
     if not usd_input:
         return default
-    source, value = _source(usd_input)
+    source, value = _source(usd_input, time)
     if source is not None or value is None:
         return default
     return value
@@ -209,8 +210,9 @@ def _st_source(texture_shader) -> tuple[str | None, np.ndarray, np.ndarray]:
     return (str(varname) if varname else None), np.zeros(2, np.float32), transform
 
 
-def _texture_input(shader, output: str) -> TextureInput:
-    asset = _input_value(shader, "file", None)
+def _texture_input(shader, output: str, time=None) -> TextureInput:
+    # the file at ``time``: an aging story's inputs:file is time-sampled
+    asset = _input_value(shader, "file", None, time)
     resolved = (asset.resolvedPath if asset is not None else "") or ""
     if not resolved:
         log.warning(
@@ -234,8 +236,10 @@ def _texture_input(shader, output: str) -> TextureInput:
     )
 
 
-def read_surface_network(material) -> SurfaceNetwork:
-    """The preview network of a ``UsdShade.Material`` (a falsy material gives neutral grey).
+def read_surface_network(material, time=None) -> SurfaceNetwork:
+    """The preview network of a ``UsdShade.Material`` (a falsy material gives neutral grey)
+    at ``time`` (a ``Usd.TimeCode`` or number; None: the default time): constants and texture
+    files as they are then.
 
     Inputs fed by anything but a constant or a ``UsdUVTexture`` keep the spec's fallback,
     with a warning; a surface that is not a ``UsdPreviewSurface`` renders neutral grey.
@@ -253,13 +257,13 @@ def read_surface_network(material) -> SurfaceNetwork:
         usd_input = surface.GetInput(name)
         if not usd_input:
             continue
-        source, value = _source(usd_input)
+        source, value = _source(usd_input, time)
         if source is None:
             if value is not None:
                 inputs[name] = np.asarray(value, np.float32).reshape(-1)[: len(default)]
             continue
         if source.GetShaderId() == UV_TEXTURE_ID:
-            inputs[name] = _texture_input(source, value)
+            inputs[name] = _texture_input(source, value, time)
         else:
             log.warning(
                 "<%s> inputs:%s comes from %s: the fallback %s is used",

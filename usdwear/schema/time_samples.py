@@ -34,14 +34,18 @@ def _aging_attribute(name: str) -> bool:
 
 
 def time_sampled_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringError | None:
-    """:data:`TIME_SAMPLED` if the wear setting ``attr`` resolves to time samples but may not
-    vary in time (anything but ``wear:story:<story>:usageScale``), else None.
+    """Why usdwear cannot read the time samples of the wear setting ``attr``, or None:
+    :data:`TIME_SAMPLED` if it may not vary in time (anything but
+    ``wear:story:<story>:usageScale``), ``WearParameterWrongType`` for usage scale samples
+    not of the schema's type.
 
     An attribute with *only* time samples is ``WearParameterTimeSamplesOnly``'s
     (:func:`usdwear.schema.settings.authored_value_problem`), reported first.
     """
     name = attr.GetName()
-    if _aging_attribute(name) or wear_settings.authored_value_problem(attr) is not None:
+    if _aging_attribute(name):
+        return _aging_type_problem(attr)
+    if wear_settings.authored_value_problem(attr) is not None:
         return None
     samples = attr.GetNumTimeSamples()
     if not samples:
@@ -54,6 +58,21 @@ def time_sampled_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringE
         f"wear:story:<story>:{AGING_PROPERTY} may vary in time (usdwear reads {name} once "
         "per mesh and would ignore them): remove the time samples and keep one value",
         code=TIME_SAMPLED,
+    )
+
+
+def _aging_type_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringError | None:
+    """WearParameterWrongType for usage scale time samples not of the schema's type."""
+    expected = wear_settings.schema_type(attr.GetName())
+    if not attr.GetNumTimeSamples() or expected is None or attr.GetTypeName() == expected:
+        return None
+    return wear_settings.SettingAuthoringError(
+        attr.GetPrim().GetPath(),
+        attr.GetName(),
+        None,
+        f": time samples authored as {attr.GetTypeName()}, the schema says {expected}: "
+        f"re-author them as {expected}",
+        code=wear_settings.WRONG_TYPE,
     )
 
 
@@ -80,17 +99,10 @@ def usage_scale_samples(prim: Usd.Prim, story: str) -> tuple[tuple[float, float]
     attr = wear_settings.nearest_authored(prim, name)
     if attr is None or not attr.GetNumTimeSamples():
         return ()
+    problem = _aging_type_problem(attr)
+    if problem is not None:
+        raise problem
     where = attr.GetPrim().GetPath()
-    expected = wear_settings.schema_type(name)
-    if expected is not None and attr.GetTypeName() != expected:
-        raise wear_settings.SettingAuthoringError(
-            where,
-            name,
-            None,
-            f": time samples authored as {attr.GetTypeName()}, the schema says {expected}: "
-            f"re-author them as {expected}",
-            code=wear_settings.WRONG_TYPE,
-        )
     low, high = wear_settings.USAGE_SCALE_RANGE
     samples = []
     for time in attr.GetTimeSamples():

@@ -24,7 +24,7 @@ from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, WARNING, Rule
-from usdwear.validate.staleness import stale_cause
+from usdwear.validate.staleness import aging_cause, stale_cause
 
 log = logging.getLogger(__name__)
 
@@ -80,6 +80,28 @@ def _provenance(material: UsdShade.Material) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
+def file_values(file_input: UsdShade.Input) -> list[tuple[float | None, Sdf.AssetPath]]:
+    """``(time, value)`` of a texture shader's ``inputs:file``: its default (time None), then
+    each time sample (an aging story's, docs/output_contract.md), in time order."""
+    attr = file_input.GetAttr()
+    values = [] if attr.Get() is None else [(None, attr.Get())]
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        if value is not None:
+            values.append((time, value))
+    return values
+
+
+def _at(time: float | None) -> str:
+    return "" if time is None else f" (time sample at {time:g})"
+
+
+def _recorded_times(data: dict | None) -> list[float]:
+    """The time codes a material's ``customData.usdwear.timeSamples`` records, sorted."""
+    samples = (data or {}).get(contract.TIME_SAMPLES_KEY)
+    return sorted(contract.time_code_of(key) for key in samples) if samples else []
+
+
 # --------------------------------------------------------------------------------------------
 # WearOutputMissing
 
@@ -120,17 +142,17 @@ def _check_output_missing(facts: StageFacts):
             shaders = [w.shader for table in wirings for w in table.values()]
             for name in shaders:
                 shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
-                value = (
-                    shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-                )
-                if value is None:
+                if not shader or not shader.GetInput("file"):
                     continue  # an incomplete network, reported as WearOutputIncomplete
-                if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
-                    yield (
-                        shader.GetPath(),
-                        f"inputs:file = @{value.path}@ does not resolve to a file; run "
-                        "usdwear process again (or move the texture folder with the overlay)",
-                    )
+                # every time sample's file too: a shot reads them frame by frame
+                for time, value in file_values(shader.GetInput("file")):
+                    if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
+                        yield (
+                            shader.GetPath(),
+                            f"inputs:file{_at(time)} = @{value.path}@ does not resolve to a "
+                            "file; run usdwear process again (or move the texture folder "
+                            "with the overlay)",
+                        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -184,6 +206,13 @@ def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
             continue
         if texture.GetInput("file").Get() is None:
             yield str(texture.GetPath()), "inputs:file is not authored"
+        times = list(texture.GetInput("file").GetAttr().GetTimeSamples())
+        if times != _recorded_times(data):
+            yield (
+                str(texture.GetPath()),
+                f"inputs:file has time samples at {_times(times)} but customData "
+                f"{_KEY}.{contract.TIME_SAMPLES_KEY} records {_times(_recorded_times(data))}",
+            )
         for wrap in ("wrapS", "wrapT"):
             value = texture.GetInput(wrap).Get() if texture.GetInput(wrap) else None
             if value != contract.WRAP:
@@ -206,6 +235,10 @@ def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
             reader.GetInput("varname").Get() if reader and reader.GetInput("varname") else None
         )
         yield from _mtlx_network_problems(material, varname)
+
+
+def _times(times) -> str:
+    return "[" + ", ".join(f"{t:g}" for t in times) + "]" if times else "none"
 
 
 def _rounded(value) -> tuple | None:
@@ -338,9 +371,13 @@ def _context_surface(material: UsdShade.Material, context: str) -> UsdShade.Shad
     return UsdShade.Shader(sources[0].source.GetPrim()) if sources else None
 
 
-def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | None:
-    """(shader path, ``inputs:file`` value) of the first shader upstream of an input that reads
-    a file, following connections as a renderer does (through a normal map node), or None."""
+def _file_feeding(
+    shader_input: UsdShade.Input,
+    time=Usd.TimeCode.Default(),  # noqa: B008
+) -> tuple[str, Sdf.AssetPath] | None:
+    """(shader path, ``inputs:file`` value at ``time``) of the first shader upstream of an
+    input that reads a file, following connections as a renderer does (through a normal map
+    node), or None."""
     current = shader_input
     for _ in range(_MAX_UPSTREAM):
         sources, _ = current.GetConnectedSources() if current else ([], [])
@@ -348,8 +385,8 @@ def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | N
             return None
         shader = UsdShade.Shader(sources[0].source.GetPrim())
         file_input = shader.GetInput("file")
-        if file_input and file_input.Get() is not None:
-            return str(shader.GetPath()), file_input.Get()
+        if file_input and file_input.Get(time) is not None:
+            return str(shader.GetPath()), file_input.Get(time)
         upstream = [i for i in shader.GetInputs() if i.HasConnectedSource()]
         if len(upstream) != 1:
             return None
@@ -362,11 +399,15 @@ def _file_key(value: Sdf.AssetPath) -> str:
     return os.path.normpath(value.resolvedPath) if value.resolvedPath else f"@{value.path}@"
 
 
-def _context_files(surface: UsdShade.Shader) -> dict[str, tuple[str, Sdf.AssetPath]]:
-    """surface input name -> (shader path, file) for every input of ``surface`` fed by a file."""
+def _context_files(
+    surface: UsdShade.Shader,
+    time=Usd.TimeCode.Default(),  # noqa: B008
+) -> dict[str, tuple[str, Sdf.AssetPath]]:
+    """surface input name -> (shader path, file at ``time``) for every input of ``surface``
+    fed by a file."""
     files = {}
     for shader_input in surface.GetInputs():
-        found = _file_feeding(shader_input)
+        found = _file_feeding(shader_input, time)
         if found is not None:
             files[shader_input.GetBaseName()] = found
     return files
@@ -386,7 +427,15 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
             )
     if preview is None or mtlx is None:
         return
-    preview_files, mtlx_files = _context_files(preview), _context_files(mtlx)
+    # an aging story: the two contexts must read the same file at every time sample too
+    times = [Usd.TimeCode.Default(), *map(Usd.TimeCode, _recorded_times(_provenance(material)))]
+    for time in times:
+        yield from _contexts_files_differ(preview, mtlx, time)
+
+
+def _contexts_files_differ(preview: UsdShade.Shader, mtlx: UsdShade.Shader, time):
+    at = "" if time.IsDefault() else f" at time {time.GetValue():g}"
+    preview_files, mtlx_files = _context_files(preview, time), _context_files(mtlx, time)
     wired = set()
     preview_wiring = {**contract.WIRING, **contract.OPTIONAL_WIRING}
     for channel, wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.items():
@@ -398,13 +447,14 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
         if have is None:
             yield (
                 str(mtlx.GetPath()),
-                f"{channel}: inputs:{wiring.surface_input} reads no file, the UsdPreviewSurface "
-                f"context reads @{want[1].path}@ ({want[0]}); run usdwear process again",
+                f"{channel}: inputs:{wiring.surface_input} reads no file{at}, the "
+                f"UsdPreviewSurface context reads @{want[1].path}@ ({want[0]}); run usdwear "
+                "process again",
             )
         elif _file_key(have[1]) != _file_key(want[1]):
             yield (
                 have[0],
-                f"{channel}: the MaterialX context reads @{have[1].path}@ but the "
+                f"{channel}: the MaterialX context reads @{have[1].path}@{at} but the "
                 f"UsdPreviewSurface context reads @{want[1].path}@ ({want[0]}): renderers "
                 "would show different wear; run usdwear process again",
             )
@@ -413,7 +463,7 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
         if name not in wired and _file_key(value) not in read_by_preview:
             yield (
                 site,
-                f"inputs:{name} of the MaterialX surface reads @{value.path}@, a file the "
+                f"inputs:{name} of the MaterialX surface reads @{value.path}@{at}, a file the "
                 "UsdPreviewSurface context does not read; run usdwear process again",
             )
 
@@ -451,6 +501,13 @@ def _check_output_stale(facts: StageFacts):
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
+        moved = aging_cause(data, current, story)
+        if moved is not None:  # the story ages now, no more, or at other times
+            yield (
+                material.GetPath(),
+                f"<{mesh.GetPath()}> in story {story!r}: {moved.detail}; run usdwear process again",
+            )
+            continue
         if provenance.record_digest(current.record) != recorded:
             cause = stale_cause(mesh, story, material, data, options, scene, current=current)
             yield (
@@ -460,6 +517,28 @@ def _check_output_stale(facts: StageFacts):
                 f"{recorded[: contract.HASH_CHARS]}...): "
                 f"{cause.detail}; run usdwear process again",
             )
+        yield from _stale_samples(mesh, story, material, data, options, scene, current)
+
+
+def _stale_samples(mesh, story: str, material, data: dict, options, scene, current):
+    """WearOutputStale of each time sample of an aging story whose inputs moved (a sample of
+    the default time's texture set is judged with the default)."""
+    for key, sample in sorted((data.get(contract.TIME_SAMPLES_KEY) or {}).items()):
+        recorded = sample.get("inputsHash") if isinstance(sample, dict) else None
+        if not recorded or recorded == data.get("inputsHash"):
+            continue
+        time = contract.time_code_of(key)
+        at = provenance.inputs_at(current, story, time, options)
+        if provenance.record_digest(at.record) == recorded:
+            continue
+        cause = stale_cause(mesh, story, material, {**data, **sample}, options, scene, current=at)
+        yield (
+            material.GetPath(),
+            f"<{mesh.GetPath()}> in story {story!r} at time {time:g} no longer has the inputs "
+            f"that time sample's textures were made from (customData {_KEY}."
+            f"{contract.TIME_SAMPLES_KEY}[{key!r}].inputsHash {recorded[: contract.HASH_CHARS]}"
+            f"...): {cause.detail}; run usdwear process again",
+        )
 
 
 # --------------------------------------------------------------------------------------------

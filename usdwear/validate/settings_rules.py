@@ -7,7 +7,7 @@ from __future__ import annotations
 from pxr import Usd
 
 from usdwear.errors import SettingError, StoryNameError
-from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered
+from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered, time_samples
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.look_files import mesh_look
 from usdwear.validate.facts import StageFacts
@@ -67,6 +67,7 @@ def _authoring_problems(facts: StageFacts, code: str):
             if not attr.GetName().startswith("wear:"):
                 continue
             problem = wear_settings.authored_value_problem(attr)
+            problem = problem or time_samples.time_sampled_problem(attr)
             if problem is not None and problem.code == code:
                 yield problem.prim_path, problem.detail
 
@@ -77,6 +78,10 @@ def _check_types(facts: StageFacts):
 
 def _check_time_samples(facts: StageFacts):
     yield from _authoring_problems(facts, wear_settings.TIME_SAMPLES_ONLY)
+
+
+def _check_time_sampled(facts: StageFacts):
+    yield from _authoring_problems(facts, time_samples.TIME_SAMPLED)
 
 
 def _out_of_range(spec, value) -> str | None:
@@ -110,6 +115,7 @@ def _check_parameters(facts: StageFacts):
                     prim.GetPath(),
                     f"{attribute} = {_show(value)}: must be in [{low:g}, {high:g}]",
                 )
+            yield from _usage_scale_samples_out_of_range(prim, attribute)
     # combinations (min below max, uv set name) resolve per mesh
     seen = set()
     for root in facts.wear_roots():
@@ -128,6 +134,22 @@ def _check_parameters(facts: StageFacts):
                         error.prim_path,
                         f"{error.attribute} = {_show(error.value)}: " + (error.requirement),
                     )
+
+
+def _usage_scale_samples_out_of_range(prim: Usd.Prim, attribute: str):
+    """Each time sample of an aging story's usageScale authored on ``prim`` out of range."""
+    low, high = wear_settings.USAGE_SCALE_RANGE
+    attr = prim.GetAttribute(attribute)
+    if not attr or time_samples.time_sampled_problem(attr) is not None:
+        return  # not there, or its samples are of another type (WearParameterWrongType)
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        if value is None or not (low <= float(value) <= high):
+            yield (
+                prim.GetPath(),
+                f"{attribute} (time sample at {time:g}) = {_show(value)}: must be in "
+                f"[{low:g}, {high:g}]",
+            )
 
 
 def _show(value) -> str:
@@ -223,6 +245,15 @@ RULES = [
         "at their default value, so the samples would be ignored; process stops on it. "
         "Author a plain value.",
         _check_time_samples,
+    ),
+    Rule(
+        time_samples.TIME_SAMPLED,
+        ERROR,
+        "A wear:* attribute other than wear:story:<story>:usageScale has time samples beside "
+        "its default value. Only a story's usageScale may vary in time (the story ages over "
+        "a shot); every other setting is read once per mesh, so the samples would be "
+        "ignored; process stops on it. Remove the time samples and keep one value.",
+        _check_time_sampled,
     ),
     Rule(
         "WearLookFileInvalid",

@@ -209,6 +209,34 @@ def _value(value) -> str:
     return repr(value) if isinstance(value, str) else str(value)
 
 
+def _times(times) -> str:
+    return ", ".join(f"{t:g}" for t in times)
+
+
+def aging_cause(data: dict, current: provenance.CurrentInputs, story: str) -> StaleCause | None:
+    """The cause when the story's ``usageScale`` time samples are not at the time codes the
+    material records (``customData.usdwear.timeSamples``): the story ages now, no longer
+    ages, or its samples moved. None when the time codes agree (each sample's inputs are then
+    judged by its own hash)."""
+    recorded = sorted(
+        contract.time_code_of(key) for key in data.get(contract.TIME_SAMPLES_KEY) or {}
+    )
+    now = [time for time, _ in current.task.usage_scale_samples.get(story, ())]
+    if recorded == now:
+        return None
+    attribute = wear_settings.story_attribute(story, "usageScale")
+    if not recorded:
+        detail = f"{attribute} is time-sampled now (at {_times(now)}); the material was made "
+        detail += "from one value"
+    elif not now:
+        detail = f"{attribute} is no longer time-sampled; the material has texture sets for "
+        detail += f"time samples at {_times(recorded)}"
+    else:
+        detail = f"{attribute}'s time samples moved: the material has texture sets for "
+        detail += f"{_times(recorded)}, the stage samples it at {_times(now)}"
+    return StaleCause(SETTINGS, detail)
+
+
 def _bake_cached(stage: Usd.Stage, key: str) -> bool | None:
     """Whether the overlay's bake cache has an entry for ``key``; None: no cache to ask."""
     overlay = stage.GetRootLayer().realPath

@@ -14,7 +14,7 @@ from usdwear.errors import TextureError
 from usdwear.output import contract
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, Rule
-from usdwear.validate.output_rules import generated_materials
+from usdwear.validate.output_rules import file_values, generated_materials
 
 #: OIIO pixel type -> bit depth accepted by textures.reader_settings
 _BIT_DEPTHS = {"uint8": 8, "uint16": 16, "half": "half", "float": "float"}
@@ -28,14 +28,20 @@ _TEXTURE_KINDS = {
 def _texture_expectations(
     facts: StageFacts, shader: UsdShade.Shader, kind: str
 ) -> textures.ReaderSettings | None:
-    """textures.ReaderSettings the file of ``shader`` needs, or None if unknown."""
-    value = shader.GetInput("file").Get() if shader.GetInput("file") else None
-    if value is None or not value.resolvedPath:
+    """textures.ReaderSettings the files of ``shader`` need (its default's and, for an aging
+    story, every time sample's: the one that needs other settings than the default's wins),
+    or None if unknown."""
+    found = []
+    for _time, value in file_values(shader.GetInput("file")) if shader.GetInput("file") else []:
+        if not value.resolvedPath:
+            continue
+        info = facts.image(value.resolvedPath)
+        if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
+            continue
+        found.append(textures.reader_settings(kind, _BIT_DEPTHS[info.format]))
+    if not found:
         return None
-    info = facts.image(value.resolvedPath)
-    if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
-        return None
-    return textures.reader_settings(kind, _BIT_DEPTHS[info.format])
+    return next((expected for expected in found if expected != found[0]), found[0])
 
 
 def _texture_shaders(facts: StageFacts):
@@ -66,17 +72,22 @@ def _check_color_space(facts: StageFacts):
 
 
 def _mtlx_images(facts: StageFacts):
-    """(image shader, wiring, stored pixel type) of each MaterialX image node with a file."""
+    """(image shader, wiring, stored pixel type) of each MaterialX image node with a file
+    (each pixel type its files have: an aging story's time samples too)."""
     for _root, _story, _mesh, material in generated_materials(facts):
         for wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.values():
             prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
             shader = UsdShade.Shader(prim)
-            value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-            if value is None or not value.resolvedPath:
+            if not shader or not shader.GetInput("file"):
                 continue
-            info = facts.image(value.resolvedPath)
-            if not isinstance(info, TextureError) and info.format in _BIT_DEPTHS:
-                yield shader, wiring, info.format
+            pixel_types = {}
+            for _time, value in file_values(shader.GetInput("file")):
+                info = facts.image(value.resolvedPath) if value.resolvedPath else None
+                if info is not None and not isinstance(info, TextureError):
+                    if info.format in _BIT_DEPTHS:
+                        pixel_types.setdefault(info.format, None)
+            for pixel_type in pixel_types:
+                yield shader, wiring, pixel_type
 
 
 def _check_mtlx_color_space(facts: StageFacts):
