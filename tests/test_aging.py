@@ -345,3 +345,19 @@ def test_preview_times_renders_a_strip_in_time(processed, tmp_path):
     # the aging row changes from frame to frame, the untouched row does not
     assert not np.array_equal(tiles[0], tiles[1]) and not np.array_equal(tiles[1], tiles[2])
     assert np.array_equal(tiles[3], tiles[4]) and np.array_equal(tiles[4], tiles[5])
+
+
+def test_a_run_of_another_story_keeps_the_aging_material_and_its_files(tmp_path):
+    path = _write_stage(tmp_path)
+    usdwear.process(path)
+    before = _data(_overlay(path))
+    files = [tmp_path / p for s in before[contract.TIME_SAMPLES_KEY].values()
+             for p in s["textures"].values()]  # fmt: skip
+    _edit_samples(path, AGING)  # unchanged values: nothing to re-derive
+    result = usdwear.process(path, usdwear.ProcessOptions(stories=["steady"], force=True))
+    assert [r.story for r in result.results] == ["steady"]
+    after = _overlay(path)
+    assert _data(after) == before  # carried over from the overlay on disk, samples and all
+    attr = after.GetPrimAtPath(f"{MATERIAL}/BaseColor").GetAttribute("inputs:file")
+    assert attr.GetTimeSamples() == sorted(AGING)
+    assert all(f.is_file() for f in files)

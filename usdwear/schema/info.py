@@ -6,7 +6,7 @@ from pxr import Usd
 
 from usdwear import assets
 from usdwear.errors import UsdwearError
-from usdwear.schema import settings, targets
+from usdwear.schema import settings, targets, time_samples
 
 #: settings.not_rendered's reasons, as info words them
 _NOT_RENDERED = {
@@ -14,6 +14,17 @@ _NOT_RENDERED = {
     "proxy": "purpose proxy: not rendered (its render-purpose sibling is)",
     "invisible": "invisible (computed visibility): not rendered",
 }
+
+
+def _story(mesh: Usd.Prim, story: str) -> dict:
+    """A mesh's settings in one story; an aging story's ``usage_scale`` is the last sample's
+    and ``usage_scale_samples`` lists ``[time, value]`` pairs (schema/time_samples.py)."""
+    described = settings.story_settings(mesh, story).as_dict()
+    samples = time_samples.usage_scale_samples(mesh, story)
+    if samples:
+        described["usage_scale"] = time_samples.default_time_scale(samples)
+        described["usage_scale_samples"] = [list(sample) for sample in samples]
+    return described
 
 
 def describe_stage(stage: Usd.Stage, effective=None) -> dict:
@@ -43,9 +54,8 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
             entry = {"path": str(mesh.GetPath())}
             try:
                 entry["settings"] = settings.effective_settings(mesh).as_dict()
-                entry["stories"] = {
-                    name: settings.story_settings(mesh, name).as_dict() for name in names
-                }
+                entry["stories"] = {name: _story(mesh, name) for name in names}
+                time_samples.check_constant_settings(mesh, names)  # as process stops on
             except UsdwearError as error:
                 entry["error"] = str(error)
             if effective is not None and "error" not in entry:
@@ -145,7 +155,15 @@ def format_description(description: dict) -> str:
                 lines.append(
                     f"    story {name}: usage_map={story['usage_map_authored']}"
                     f"{_missing(story.get('usage_map'))} usage_scale={story['usage_scale']:g}"
+                    + _aging(story)
                 )
         for mesh in root.get("skipped", []):
             lines.append(f"  skipped <{mesh['path']}>: {mesh['detail']}")
     return "\n".join(lines)
+
+
+def _aging(story: dict) -> str:
+    samples = story.get("usage_scale_samples")
+    if not samples:
+        return ""
+    return " (ages: " + ", ".join(f"{t:g}: {v:g}" for t, v in samples) + ")"
