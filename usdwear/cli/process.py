@@ -28,7 +28,9 @@ def add_process(sub):
         "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
         "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
         "false on it or above), each with a "
-        "WearMeshSkipped warning; usdwear info lists them.",
+        "WearMeshSkipped warning; usdwear info lists them. A story whose "
+        "wear:story:<story>:usageScale is time-sampled ages over the shot: one texture set per "
+        "distinct sample, authored as inputs:file time samples (the last one as default).",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument(
