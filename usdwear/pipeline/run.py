@@ -28,6 +28,10 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
     run.journal.close()
     sweep_folder(run, active)
     active.close()
+
+A story that ages (a time-sampled usageScale) is planned, derived and written once per task of
+``aging.story_samples(task, story)`` and gathered by ``aging.story_result`` (what
+:func:`process_mesh` does).
 """
 
 from __future__ import annotations

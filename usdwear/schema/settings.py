@@ -605,10 +605,9 @@ def _check_retypable(prim: Usd.Prim, attribute: str) -> None:
 def _retype(prim: Usd.Prim, attribute: str) -> None:
     """Give the edit target's spec of ``attribute`` the schema's type before a value is set:
     USD would write the new value under the old type (``string wear:stairs = 0``), which
-    does not even parse back. Its metadata (doc, custom data) is kept; its time samples are
-    not (the value set replaces them, e.g. a story that aged no longer does)."""
+    does not even parse back. Its metadata (doc, custom data) is kept, its time samples not."""
     spec = _edit_target_spec(prim, attribute)
-    if spec is not None and spec.HasInfo("timeSamples"):
+    if spec is not None and spec.HasInfo("timeSamples"):  # the value set replaces them
         spec.ClearInfo("timeSamples")
     expected = schema_type(attribute)
     if spec is None or expected is None or spec.typeName == expected:
