@@ -9,6 +9,7 @@ One box under a wear root with a painted usage blob; story ``aging`` samples its
 from __future__ import annotations
 
 import json
+import zipfile
 
 import numpy as np
 import OpenImageIO as oiio
@@ -361,3 +362,13 @@ def test_a_run_of_another_story_keeps_the_aging_material_and_its_files(tmp_path)
     attr = after.GetPrimAtPath(f"{MATERIAL}/BaseColor").GetAttribute("inputs:file")
     assert attr.GetTimeSamples() == sorted(AGING)
     assert all(f.is_file() for f in files)
+
+
+def test_the_package_holds_every_sample_file(processed, tmp_path):
+    path, _ = processed
+    out = tmp_path / "delivery.usdz"
+    assert main(["package", str(path.with_name("shot.wear.usda")), "-o", str(out)]) == 0
+    packaged = set(zipfile.ZipFile(out).namelist())
+    recorded = _data(_overlay(path))[contract.TIME_SAMPLES_KEY]
+    wanted = {p for sample in recorded.values() for p in sample["textures"].values()}
+    assert len(wanted) == 12 and wanted <= packaged
