@@ -358,9 +358,9 @@ def _samples_only(name: str, type_name: str, value, prim: str = "/Asset"):
     return build
 
 
+# (wear:story:<story>:usageScale may have only time samples: the story ages, test_aging.py)
 for _name, _type, _value, _prim in (
     ("wear:minUsage", "Float", 0.2, "/Asset"),
-    ("wear:story:quiet:usageScale", "Float", 0.3, "/Asset"),
     ("wear:paintColor", "Color3f", Gf.Vec3f(0.5, 0.5, 0.5), BLOCK),
     ("wear:usageMap", "Asset", Sdf.AssetPath("./maps/default.png"), "/Asset"),
     ("wear:story:busy:usageMap", "Asset", Sdf.AssetPath("./maps/busy.png"), "/Asset"),
@@ -370,6 +370,26 @@ for _name, _type, _value, _prim in (
     case("time_samples", _name.replace(":", "_"), 1, f"<{_prim}>", _name, "time samples")(
         _samples_only(_name, _type, _value, _prim)
     )
+
+
+def _samples_beside_a_default(name: str, type_name: str, value, prim: str = "/Asset"):
+    def build(folder):
+        _author(folder, prim, name, type_name, default=value, samples={1: value, 24: value})
+        return _process(folder)
+
+    return build
+
+
+# time samples beside a default: only a story's usageScale may vary in time
+for _name, _type, _value, _prim in (
+    ("wear:seed", "Int", 3, "/Asset"),
+    ("wear:resolution", "Int", 16, "/Asset"),
+    ("wear:story:busy:usageMap", "Asset", Sdf.AssetPath("./maps/busy.png"), "/Asset"),
+    ("wear:minUsage", "Float", 0.2, BLOCK),
+):
+    case(
+        "time_sampled", _name.replace(":", "_"), 1, f"<{_prim}>", _name, "remove the time samples"
+    )(_samples_beside_a_default(_name, _type, _value, _prim))
 
 
 # --- 4. usage maps -----------------------------------------------------------------------------

@@ -153,7 +153,7 @@ def mesh_task(
     own = mesh_look(mesh, base=look)
     bound = bound_materials(mesh, own.settings)
     story_values = {s: wear_settings.story_settings(mesh, s) for s in stories}
-    time_samples.check_constant_settings(mesh, stories)
+    time_samples.check_constant_settings(mesh)
     aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
     aging = {s: samples for s, samples in aging.items() if samples}
     for story, samples in aging.items():  # a reader of the default time gets the last one

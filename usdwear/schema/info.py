@@ -55,7 +55,7 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
             try:
                 entry["settings"] = settings.effective_settings(mesh).as_dict()
                 entry["stories"] = {name: _story(mesh, name) for name in names}
-                time_samples.check_constant_settings(mesh, names)  # as process stops on
+                time_samples.check_constant_settings(mesh)  # as process stops on
             except UsdwearError as error:
                 entry["error"] = str(error)
             if effective is not None and "error" not in entry:

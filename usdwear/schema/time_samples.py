@@ -45,10 +45,8 @@ def time_sampled_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringE
     name = attr.GetName()
     if _aging_attribute(name):
         return _aging_type_problem(attr)
-    if wear_settings.authored_value_problem(attr) is not None:
-        return None
     samples = attr.GetNumTimeSamples()
-    if not samples:
+    if not samples or wear_settings.authored_value_problem(attr) is not None:
         return None
     return wear_settings.SettingAuthoringError(
         attr.GetPrim().GetPath(),
@@ -76,16 +74,18 @@ def _aging_type_problem(attr: Usd.Attribute) -> wear_settings.SettingAuthoringEr
     )
 
 
-def check_constant_settings(prim: Usd.Prim, stories) -> None:
-    """Raise :data:`TIME_SAMPLED` for the first setting ``prim`` reads (nearest ancestor-or-
-    self wins: its WearAPI settings and each story's usage map) that has time samples."""
-    names = [spec.attribute for spec in wear_settings.SPECS_BY_FIELD.values()]
-    names += [wear_settings.story_attribute(story, "usageMap") for story in stories]
-    for name in names:
-        attr = wear_settings.nearest_authored(prim, name)
-        problem = time_sampled_problem(attr) if attr is not None else None
-        if problem is not None:
-            raise problem
+def check_constant_settings(prim: Usd.Prim) -> None:
+    """Raise the first :func:`time_sampled_problem` of a ``wear:*`` attribute authored on
+    ``prim`` or an ancestor up to its wear root (what ``validate`` reports of each)."""
+    while prim and not prim.IsPseudoRoot():
+        for attr in prim.GetAuthoredAttributes():
+            if attr.GetName().startswith("wear:"):
+                problem = time_sampled_problem(attr)
+                if problem is not None:
+                    raise problem
+        if wear_settings.has_wear_api(prim) and wear_settings.wear_root_of(prim) == prim:
+            return
+        prim = prim.GetParent()
 
 
 def usage_scale_samples(prim: Usd.Prim, story: str) -> tuple[tuple[float, float], ...]:
