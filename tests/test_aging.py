@@ -372,3 +372,24 @@ def test_the_package_holds_every_sample_file(processed, tmp_path):
     recorded = _data(_overlay(path))[contract.TIME_SAMPLES_KEY]
     wanted = {p for sample in recorded.values() for p in sample["textures"].values()}
     assert len(wanted) == 12 and wanted <= packaged
+
+
+def test_samples_in_a_sublayer_of_another_rate_are_read_in_stage_time(tmp_path):
+    path = _write_stage(tmp_path, {})
+    shot = Sdf.Layer.FindOrOpen(str(path))
+    aging = Sdf.Layer.CreateNew(str(tmp_path / "aging.usda"))
+    aging.timeCodesPerSecond = 60.0  # twice the shot's 30: frame 100 of the shot is 200 here
+    spec = Sdf.CreatePrimInLayer(aging, ROOT)
+    name = settings.story_attribute("aging", "usageScale")
+    attribute = Sdf.AttributeSpec(spec, name, Sdf.ValueTypeNames.Float)
+    for time, value in ((2.0, 0.2), (100.0, 0.6), (200.0, 1.0)):
+        aging.SetTimeSample(attribute.path, time, value)
+    aging.Save()
+    shot.subLayerPaths.append("./aging.usda")
+    shot.Save()
+    result = usdwear.process(path, usdwear.ProcessOptions(stories=["aging"]))
+    (story,) = result.results
+    assert sorted(story.samples) == sorted(AGING)
+    stage = _overlay(path)
+    attr = stage.GetPrimAtPath(f"{MATERIAL}/BaseColor").GetAttribute("inputs:file")
+    assert attr.GetTimeSamples() == sorted(AGING)

@@ -7,9 +7,10 @@ read once per mesh (a resolution, a seed, a look), so time samples on one are a 
 (:data:`TIME_SAMPLED`): usdwear would silently ignore them otherwise.
 
 Times are stage times (``Usd.Attribute.GetTimeSamples``: layer offsets and
-``timeCodesPerSecond`` of the layer that authors them already applied). Samples win over a
-default beside them for every time, as in USD; a reader of the default time (``usdwear info``,
-a non-time-aware importer) gets the **last** sample: the wear the story arrives at.
+``timeCodesPerSecond`` of the layer that authors them already applied). A default authored
+beside the samples is not derived from (USD reads the samples at every frame too); what stands
+for the default time (``usdwear info``, the overlay's default ``inputs:file`` a non-time-aware
+importer reads) is the **last** sample: the wear the story arrives at.
 """
 
 from __future__ import annotations
