@@ -396,3 +396,15 @@ def test_validate_notes_a_texture_read_through_another_uv_set(tmp_path):
     assert "st1" in note.message and "'st'" in note.message
     path = _wall(fx.make_knight(tmp_path / "knight"), finish="bound")  # texcoord index 0: st
     assert "WearBoundTextureUVSet" not in _codes(path)
+
+
+def test_the_artists_occlusion_darkens_the_wear_occlusion_never_twice(tmp_path):
+    path = _wall(fx.make_textured(tmp_path, transform=None), finish="bound")
+    overlay = _processed(path)
+    look, _ = _artist(path)
+    assert look.occlusion is not None  # the packed texture's r: 0.6 + 0.4 t
+    wear = _texture(overlay, "/Asset/Grid", "occlusion")[..., 0]
+    calm, _ = _regions()
+    # an open wall bakes AO near 1: the artist's darker occlusion is what shows, not a product
+    np.testing.assert_allclose(wear[calm], np.clip(look.occlusion[calm], 0, 1), atol=2.5 / 255)
+    assert (wear <= look.occlusion + 1.5 / 255).all()

@@ -78,9 +78,9 @@ class PBRChannels:
 class ArtistSurface:
     """A material of the asset read at every wear texel (``usdwear.source.SourceLook``'s maps).
 
-    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic, opacity : (N, N)
-    float32 (metallic None: 0, opacity None: 1); normal : (N, N, 3) float32 unit tangent-space
-    (+Y up) or None (flat).
+    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic, opacity, occlusion :
+    (N, N) float32 (metallic None: 0, opacity None: 1, occlusion None: the wear's own);
+    normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
     """
 
     base_color: np.ndarray
@@ -88,6 +88,7 @@ class ArtistSurface:
     normal: np.ndarray | None = None
     metallic: np.ndarray | None = None
     opacity: np.ndarray | None = None
+    occlusion: np.ndarray | None = None
 
     def metallic_rows(self, rows: slice) -> np.ndarray | float:
         if self.metallic is None:
@@ -433,6 +434,11 @@ def _layer_rows(
     cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
     occlusion = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
     occlusion *= np.float32(1.0) - np.float32(patterns.look.layer.micro_occlusion) * cavity
+    for surface in (bound.finish, bound.under) if bound is not None else ():
+        if surface is not None and surface.occlusion is not None:
+            # the artist's occlusion is of the same geometry (often baked from a finer one):
+            # the darker of the two, never their product (that would darken crevices twice)
+            np.minimum(occlusion, surface.occlusion[rows], out=occlusion)
     np.clip(occlusion, 0.0, 1.0, out=out["occlusion"][rows])
 
 

@@ -31,7 +31,7 @@ PURPOSE = "full"
 #: a cached read of the asset's materials in the bake cache's folder: ``<key>.source.npz``
 CACHE_SUFFIX = ".source.npz"
 _ROLES = ("finish", "under")
-_MAPS = ("base_color", "roughness", "metallic", "normal", "opacity")
+_MAPS = ("base_color", "roughness", "metallic", "normal", "opacity", "occlusion")
 
 
 def _roles(bound: BoundMaterials | None) -> list[tuple[str, str | None]]:
@@ -103,6 +103,7 @@ def as_surface(look: SourceLook, *, opacity: bool = False) -> ArtistSurface:
         normal=look.normal,
         metallic=look.metallic,
         opacity=look.opacity if opacity else None,
+        occlusion=look.occlusion,
     )
 
 
