@@ -330,6 +330,17 @@ def test_a_resolving_mtlx_reference_is_a_note_and_a_missing_one_an_error(tmp_pat
     assert "WearMtlxUnresolved" not in codes
     assert validate_file(path).passed
 
+    # a binding to a material the document does not have is still USD's finding
+    stage = Usd.Stage.Open(str(path))
+    typo = UsdGeom.Mesh.Define(stage, "/Asset/Typo").GetPrim()
+    UsdShade.MaterialBindingAPI.Apply(typo).GetDirectBindingRel().SetTargets(
+        [Sdf.Path("/MaterialX/Materials/M_typo")]
+    )
+    stage.GetRootLayer().Save()
+    assert [c for c in _codes(path) if "InvalidResourcePath" in c]
+    stage.RemovePrim("/Asset/Typo")
+    stage.GetRootLayer().Save()
+
     (tmp_path / "knight.mtlx").unlink()
     codes = _codes(path)
     (error,) = codes["WearMtlxUnresolved"]
@@ -387,6 +398,11 @@ def test_the_artists_look_inside_a_usdz_reads_as_beside_it(tmp_path, asset):
     assert not result.errors, result.errors
     packed = _texture(package.with_name(f"{asset}.wear.usda"), _mesh_of(path), "baseColor")
     assert np.array_equal(packed, loose)
+    # no composition error on the packaged .mtlx; the usdz spec itself has no .mtlx among the
+    # file types a package may hold, which USD's own validator says (rightly)
+    allowed = {"usdUtilsValidators:FileExtensionValidator.UnsupportedFileExtensionInPackage"}
+    errors = {f.code for f in validate_file(package).findings if f.severity == "error"}
+    assert errors <= (allowed if asset == "knight" else set()), errors
 
 
 def test_validate_notes_a_texture_read_through_another_uv_set(tmp_path):
@@ -408,3 +424,18 @@ def test_the_artists_occlusion_darkens_the_wear_occlusion_never_twice(tmp_path):
     # an open wall bakes AO near 1: the artist's darker occlusion is what shows, not a product
     np.testing.assert_allclose(wear[calm], np.clip(look.occlusion[calm], 0, 1), atol=2.5 / 255)
     assert (wear <= look.occlusion + 1.5 / 255).all()
+
+
+def test_a_texcoord_of_index_0_reads_the_default_set_and_is_no_other_set(tmp_path):
+    path = fx.make_knight(tmp_path)  # its image nodes read texcoord index 0
+    stage = Usd.Stage.Open(str(path))
+    mesh = stage.GetPrimAtPath("/Asset/Knight")
+    primvars = UsdGeom.PrimvarsAPI(mesh)
+    st = primvars.GetPrimvar("st")
+    uv_map = primvars.CreatePrimvar("UVMap", st.GetTypeName(), st.GetInterpolation())
+    uv_map.Set(st.Get())
+    uv_map.SetIndices(st.GetIndices())
+    primvars.RemovePrimvar("st")
+    stage.GetRootLayer().Save()
+    path = _wall(path, finish="bound", uv_set="UVMap")
+    assert "WearBoundTextureUVSet" not in _codes(path)

@@ -65,6 +65,9 @@ def beside(resolved: str, relative: str) -> str:
     document names) anchored to ``resolved``'s folder, inside its package if it is in one."""
     if os.path.isabs(relative) or _is_uri(relative):
         return relative
+    if _is_uri(resolved):  # scheme://host/path: posix joins keep the "//"
+        head, _, tail = resolved.rpartition("/")
+        return f"{head}/{posixpath.normpath(relative)}" if head else relative
     if Ar.IsPackageRelativePath(resolved):
         outer, inner = Ar.SplitPackageRelativePathInner(resolved)
         joined = posixpath.normpath(posixpath.join(posixpath.dirname(inner), relative))

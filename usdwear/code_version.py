@@ -31,7 +31,7 @@ PATTERN_CODE = (
     "cache/patterns.py",
 )
 #: what reads the asset's own material into the wear UV space (wear:finish = bound)
-SOURCE_CODE = ("source", "pipeline/bound.py")
+SOURCE_CODE = ("source", "pipeline/bound.py", "assets.py", "textures.py")
 #: what derives and encodes a (mesh, story)'s texture pixels, patterns included (the channels'
 #: kinds and bit depths enter the inputs record as values)
 STORY_CODE = (

@@ -92,6 +92,7 @@ class TextureCache:
 
     def __init__(self):
         self._textures: dict[tuple[str, str], MipTexture] = {}
+        self._auto: dict[str, str] = {}  # path -> the colour space ``auto`` means for it
         self.digests: dict[str, str] = {}
 
     def _stored(self, path: str) -> tuple[np.ndarray, str]:
@@ -101,22 +102,27 @@ class TextureCache:
         self.digests[path] = asset.digest
         suffix = os.path.splitext(path.rstrip("]"))[1]
         with local_file(asset.data, suffix) as local:
-            info = image_info(local, shown=path)
             try:
+                info = image_info(local, shown=path)
                 pixels = read_image(local)
             except TextureError as error:  # named by the asset, not the private copy
-                raise TextureError(f"{path}: {str(error).split(': ', 1)[-1]}") from None
+                raise TextureError(str(error).replace(local, path)) from None
         colour = info.channels >= 3
         return pixels, "sRGB" if colour and info.format in _AUTO_SRGB_FORMATS else "raw"
 
     def get(self, path: str, colour_space: str) -> MipTexture:
         """The texture at ``path`` (a resolved asset path) decoded from ``colour_space``
-        (``auto`` allowed); TextureError or AssetError if it cannot be read."""
+        (``auto`` allowed); TextureError or AssetError if it cannot be read. Each file is
+        read once per colour space it is decoded from, ``auto`` and what it means alike."""
+        pixels = None
+        if colour_space == "auto":
+            if path not in self._auto:
+                pixels, self._auto[path] = self._stored(path)
+            colour_space = self._auto[path]
         key = (path, colour_space)
         if key not in self._textures:
-            pixels, auto = self._stored(path)
-            if colour_space == "auto":
-                colour_space = auto
+            if pixels is None:
+                pixels, self._auto[path] = self._stored(path)
             try:
                 linear = decode(pixels, colour_space)
             except OCIO.Exception as error:

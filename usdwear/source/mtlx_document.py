@@ -20,7 +20,7 @@ import os
 
 import MaterialX as mx
 
-from usdwear.assets import beside, exists, read_asset
+from usdwear.assets import beside, exists, outer_file, read_asset
 from usdwear.source.graph import AssetFile, Link, Network, Node, as_constant, mtlx_library
 
 
@@ -35,7 +35,10 @@ def read_document(path: str, material_name: str, material_path: str) -> Network:
     label = f"<{material_path}> ({os.path.basename(path)}"
     document = mx.createDocument()
     try:
-        mx.readFromXmlString(document, read_asset(path).data.decode("utf-8"))
+        if outer_file(path) == path:  # a plain file: includes are found beside it
+            mx.readFromXmlFile(document, path, mx.FileSearchPath(os.path.dirname(path)))
+        else:  # inside a package or behind a resolver: its bytes through Ar (no xi:include)
+            mx.readFromXmlString(document, read_asset(path).data.decode("utf-8"))
     except Exception as error:  # noqa: BLE001 - MaterialX raises its own exception types
         network.warnings.append(f"{label}): cannot read the MaterialX document ({error})")
         return network

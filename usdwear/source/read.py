@@ -24,7 +24,7 @@ from usdwear.source.graph import AssetFile, Link, Network, walk
 from usdwear.source.images import TextureCache
 from usdwear.source.look import SourceLook
 from usdwear.source.surfaces import not_opaque, preview_defaults, surface_channels
-from usdwear.source.texels import MeshSamples
+from usdwear.source.texels import FALLBACK_UV_SETS, MeshSamples
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
 
 #: shader inputs that name primvars (their values enter the digest)
@@ -278,12 +278,17 @@ def texture_uv_sets(
     contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
     material: str | None = None,
     ignore: str | None = None,
+    wear_uv_set: str = "st",
 ) -> dict[str, list[str]]:
     """``{material path: UV sets its networks read}``: the primvars of every
     ``UsdPrimvarReader_float2`` (``varname``), ``ND_geompropvalue_vector2`` (``geomprop``) and
-    ``ND_texcoord_*`` (``st`` for index 0, else ``st<index>``), sorted; a set the mesh does not
-    have is still named (the read warns about it)."""
+    ``ND_texcoord_*`` (``st<index>``; index 0 and a texture whose coordinates are not
+    connected read the mesh's default set, as the read does: the first of
+    :data:`~usdwear.source.texels.FALLBACK_UV_SETS` it has, else ``wear_uv_set``), sorted; a
+    set the mesh does not have is still named (the read warns about it)."""
     _, paths = _face_materials(mesh_prim, purpose, material, ignore)
+    primvars = UsdGeom.PrimvarsAPI(mesh_prim)
+    default = next((n for n in FALLBACK_UV_SETS if primvars.HasPrimvar(n)), wear_uv_set)
     found: dict[str, list[str]] = {}
     for path in paths:
         network = read_material_network(mesh_prim.GetStage(), Sdf.Path(path), contexts=contexts)
@@ -295,7 +300,13 @@ def texture_uv_sets(
                 names.add(str(node.authored("geomprop") or ""))
             elif node.node_id.startswith("ND_texcoord_"):
                 index = int(float(np.asarray(node.authored("index") or 0.0).reshape(-1)[0]))
-                names.add("st" if index == 0 else f"st{index}")
+                names.add(default if index == 0 else f"st{index}")
+            elif node.node_id == "UsdUVTexture" and not isinstance(node.inputs.get("st"), Link):
+                names.add(default)
+            elif node.node_id.startswith(("ND_image_", "ND_tiledimage_")) and not isinstance(
+                node.inputs.get("texcoord"), Link
+            ):
+                names.add(default)
         found[path] = sorted(n for n in names if n)
     return found
 

@@ -17,8 +17,10 @@ import re
 from collections.abc import Iterator
 from typing import NamedTuple
 
+import MaterialX as mx
 from pxr import Sdf, Usd
 
+from usdwear.assets import read_asset
 from usdwear.source.usd_network import MTLX_EXTENSION, resolve_asset
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, Finding, Rule
@@ -26,7 +28,12 @@ from usdwear.validate.findings import ERROR, INFO, Finding, Rule
 #: the built-in findings a .mtlx reference gives in a USD build that cannot read it
 _COMPOSITION_ERROR = "usdValidation:CompositionErrorTest.CompositionError"
 _INVALID_BINDING = "usdShadeValidators:MaterialBindingCollectionValidator.InvalidResourcePath"
-_ASSET_IN_MESSAGE = re.compile(r"@([^@]+\.mtlx)(?::SDF_FORMAT_ARGS:[^@]*)?@", re.IGNORECASE)
+#: the asset a composition error names: a file, or a file in a package (``p.usdz[look.mtlx]``)
+_ASSET_IN_MESSAGE = re.compile(r"@([^@]+\.mtlx\]*)(?::SDF_FORMAT_ARGS:[^@]*)?@", re.IGNORECASE)
+#: where usdMtlx puts a document's materials: ``<referenced prim>/Materials/<name>``, the
+#: document read as the layer of a ``/MaterialX`` prim
+MATERIALS_SCOPE = "Materials"
+MTLX_ROOT = Sdf.Path("/MaterialX")
 _TARGET_IN_MESSAGE = re.compile(r"invalid material <([^>]+)>")
 
 
@@ -37,6 +44,8 @@ class MtlxReference(NamedTuple):
     authored: str
     layer: str
     resolved: str  # '' when it does not resolve
+    target: Sdf.Path  # the referenced prim ('' : the default prim)
+    materials: frozenset  # names of the document's materials (empty if it cannot be read)
 
 
 @functools.cache
@@ -56,19 +65,36 @@ def mtlx_references(stage: Usd.Stage) -> list[MtlxReference]:
                 continue
             for reference in spec.GetInfo("references").ApplyOperations([]):
                 asset = reference.assetPath
-                if not asset.lower().endswith(MTLX_EXTENSION):
+                if not asset.rstrip("]").lower().endswith(MTLX_EXTENSION):
                     continue
                 key = (str(prim.GetPath()), asset, spec.layer.identifier)
                 if key not in found:
                     resolved = resolve_asset(spec.layer, asset) or ""
                     found[key] = MtlxReference(
-                        prim.GetPath(), asset, spec.layer.identifier, resolved
-                    )
+                        prim.GetPath(), asset, spec.layer.identifier, resolved, reference.primPath,
+                        document_materials(resolved) if resolved else frozenset(),
+                    )  # fmt: skip
     return list(found.values())
 
 
+def document_materials(resolved: str) -> frozenset:
+    """Names of the materials of the ``.mtlx`` document ``resolved`` (read through Ar; empty
+    when it cannot be read)."""
+    document = mx.createDocument()
+    try:
+        mx.readFromXmlString(document, read_asset(resolved).data.decode("utf-8"))
+    except Exception:  # noqa: BLE001 - MaterialX raises its own types; unreadable: no names
+        return frozenset()
+    return frozenset(m.getName() for m in document.getMaterialNodes())
+
+
 def _readable(facts: StageFacts) -> list[MtlxReference]:
-    return [r for r in _references(facts) if r.resolved]
+    """References that resolve, to the document's root as usdMtlx lays it out."""
+    return [
+        r
+        for r in _references(facts)
+        if r.resolved and (r.target.isEmpty or r.target == MTLX_ROOT) and r.materials
+    ]
 
 
 def _references(facts: StageFacts) -> list[MtlxReference]:
@@ -86,13 +112,24 @@ def covered_by_mtlx_note(facts: StageFacts, finding: Finding) -> bool:
         match = _ASSET_IN_MESSAGE.search(finding.message)
         if match is None:
             return False
-        named = os.path.realpath(match.group(1))
-        return any(os.path.realpath(r.resolved) == named for r in readable)
+        named = _same_file(match.group(1))
+        return any(
+            _same_file(r.resolved) == named and str(r.prim) == finding.prim_path for r in readable
+        )
     match = _TARGET_IN_MESSAGE.search(finding.message)
     if match is None or not Sdf.Path.IsValidPathString(match.group(1)):
         return False
+    # a binding to a material the document has, where usdMtlx would put it (a typo stays)
     target = Sdf.Path(match.group(1))
-    return any(target.HasPrefix(r.prim) for r in readable)
+    return any(
+        target.GetParentPath() == r.prim.AppendChild(MATERIALS_SCOPE) and target.name in r.materials
+        for r in readable
+    )
+
+
+def _same_file(path: str) -> str:
+    """``path`` comparable with another spelling of it (a package path is kept as written)."""
+    return path if path.endswith("]") else os.path.realpath(path)
 
 
 def _check_unresolved(facts: StageFacts) -> Iterator[tuple[str, str]]:

@@ -74,7 +74,9 @@ def _check_other_uv_sets(facts: StageFacts):
             if not used:
                 continue
             ignore = contract.materials_scope(str(root.GetPath()))
-            read = texture_uv_sets(mesh, purpose=PURPOSE, material=named, ignore=ignore)
+            read = texture_uv_sets(
+                mesh, purpose=PURPOSE, material=named, ignore=ignore, wear_uv_set=uv_set
+            )
             for material, names in read.items():
                 others = [n for n in names if n != uv_set]
                 if others:
