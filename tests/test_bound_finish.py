@@ -251,6 +251,8 @@ def test_reoriented_normal_keeps_both_slopes():
     for base in ([0.0, 0.0, -1.0], [0.6, 0.0, -0.8], [1.0, 0.0, 0.0]):
         out = reoriented_normal(np.float32([base]), detail)[0]
         assert np.all(np.isfinite(out)) and abs(np.linalg.norm(out) - 1) < 1e-5, base
+    steep = reoriented_normal(np.float32([[0.9987, 0.0, 0.05]]), np.float32([[-0.6, 0.0, 0.8]]))
+    assert steep[0, 2] > 0
 
 
 def test_a_bound_finish_has_a_pattern_key_of_its_own():

@@ -155,6 +155,10 @@ def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
     u = detail * np.float32([-1.0, -1.0, 1.0])
     scale = np.einsum("...i,...i->...", t, u) / np.maximum(t[..., 2], np.float32(1e-6))
     out = t * scale[..., None] - u
+    # a steep artist normal and a relief leaning the other way can turn below the surface:
+    # kept at the horizon's MIN_BASE_Z (tangent-space normals face out: z > 0)
+    np.maximum(out[..., 2], MIN_BASE_Z * np.sqrt(np.einsum("...i,...i->...", out, out)),
+               out=out[..., 2])  # fmt: skip
     out /= np.maximum(np.sqrt(np.einsum("...i,...i->...", out, out)), np.float32(1e-12))[..., None]
     return out.astype(np.float32)
 
