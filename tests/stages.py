@@ -225,3 +225,35 @@ def write_shader_ball_scene(folder: Path) -> Path:
     settings.apply_wear(root, usage_map="./maps/default.png", resolution=16)
     stage.GetRootLayer().Save()
     return path
+
+
+#: the faces of define_box that write_udim_block moves into UDIM tile 1002 (-Y, top, bottom)
+UDIM_1002_FACES = (3, 4, 5)
+
+
+def write_udim_block(folder: Path) -> Path:
+    """``shot.usda``: a box under wear root /Asset whose UVs are a two-tile UDIM layout: faces
+    +X, -X, +Y in tile 1001 (the 0-1 square), -Y, top and bottom moved by u + 1 into tile
+    1002. Stories busy (``./maps/busy.<UDIM>.png``: one painted map per tile) and quiet
+    (usage scale 0.3, no map)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "shot.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    root = UsdGeom.Xform.Define(stage, "/Asset").GetPrim()
+    stage.SetDefaultPrim(root)
+    mesh = define_box(stage, "/Asset/Block", (1, 1, 1), (0, 0, 0.5))
+    primvar = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+    uvs = np.array(primvar.Get(), dtype=np.float64)
+    for face in UDIM_1002_FACES:
+        uvs[4 * face : 4 * face + 4, 0] += 1.0
+    primvar.Set([Gf.Vec2f(*map(float, t)) for t in uvs])
+    (folder / "maps").mkdir(exist_ok=True)
+    write_usage_map(folder / "maps" / "busy.1001.png", centre=(0.3, 0.3))
+    write_usage_map(folder / "maps" / "busy.1002.png", centre=(0.7, 0.6))
+    settings.apply_wear(root, resolution=64)
+    settings.apply_story(root, "busy", usage_map="./maps/busy.<UDIM>.png")
+    settings.apply_story(root, "quiet", usage_scale=0.3)
+    stage.GetRootLayer().Save()
+    return path

@@ -29,6 +29,8 @@ FLOORS = {
     "tiff_dates": 1,
     "kernels": 1,
     "geometry": 1,
+    #: UDIM tiles of a UV layout and <UDIM> file names
+    "uv_tiles": 1,
     "raytrace": 1,
     #: the bake's array contract (BakedMaps), read by the wear kernels
     "bake.maps": 1,

@@ -67,6 +67,9 @@ class BakeSettings:
         Seed of the AO and curvature sampling (same seed, same maps).
     bake_alone : bool
         Ignore the stage's other meshes (AO of the mesh by itself).
+    tile : int or None
+        The UDIM tile whose texels are baked (:mod:`usdwear.uv_tiles`; the whole mesh still
+        shades and occludes); None: the 0-1 square of a single-tile layout.
     """
 
     resolution: int = 1024
@@ -76,6 +79,7 @@ class BakeSettings:
     dilation: int | None = 8
     seed: int = 0
     bake_alone: bool = False
+    tile: int | None = None
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,7 @@ class ResolvedBake:
     dilation: int | None
     seed: int
     bake_alone: bool
+    tile: int | None = None
 
 
 def _check_settings(geometry: MeshGeometry, settings: BakeSettings) -> None:
@@ -165,6 +170,7 @@ def resolve_settings(geometry: MeshGeometry, settings: BakeSettings) -> Resolved
         dilation=None if settings.dilation is None else int(settings.dilation),
         seed=int(settings.seed),
         bake_alone=bool(settings.bake_alone),
+        tile=None if settings.tile is None else int(settings.tile),
     )
 
 
@@ -234,7 +240,11 @@ def bake_resolved(
         clock, cpu_clock = now, cpu_now
 
     lookup = texel_lookup(
-        geometry, resolved.resolution, dilation=resolved.dilation, workers=workers
+        geometry,
+        resolved.resolution,
+        dilation=resolved.dilation,
+        workers=workers,
+        tile=resolved.tile,
     )
     lap("lookup")
     # every per-sample array is float32 and is spread onto its map and dropped as soon as it

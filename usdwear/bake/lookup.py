@@ -8,6 +8,11 @@ map is dilated past the islands by copying the nearest sampled texel.
 
 Texel ``(r, c)`` has its centre at ``u = (c + 0.5) / N``, ``t = 1 - (r + 0.5) / N``: row 0 is
 the top of the image (USD ``st`` convention, see :mod:`usdwear.bake.maps`).
+
+A UDIM layout (:mod:`usdwear.uv_tiles`) is looked up one tile at a time: the tile's triangles,
+moved into the 0-1 square, are the only ones rasterised, attached at borders and dilated, so
+a texel never samples an island of the neighbouring tile and dilation stops at the tile's own
+image border.
 """
 
 from __future__ import annotations
@@ -22,11 +27,15 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.errors import GeometryError
 from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
+from usdwear.uv_tiles import FIRST_TILE, LAST_TILE, layout_tiles, local_uvs, triangle_tiles
 
 log = logging.getLogger(__name__)
 
 #: UVs may stray this far outside [0, 1] (float noise of exporters) and still count as inside
 UV_RANGE_TOLERANCE = 1e-4
+#: where the triangles of other UDIM tiles are put while one tile is looked up (no texel
+#: centre, border walk or dilation reaches them there)
+_AWAY = -8.0
 #: a UV triangle with less area than this (UV units^2) is degenerate: it owns no texel
 MIN_UV_TRIANGLE_AREA = 1e-12
 #: total UV area below this means the UV set is collapsed (all islands of zero area)
@@ -96,8 +105,9 @@ def validate_uvs(geometry: MeshGeometry) -> np.ndarray:
     ------
     GeometryError
         ``WearMissingUVs`` if ``uvs`` is None, ``WearUVOutOfRange`` if a UV is not finite or
-        outside [0, 1] (by more than :data:`UV_RANGE_TOLERANCE`), ``WearZeroUVArea`` if the
-        UV triangles have no area at all.
+        a triangle lies in no single tile of 1001-1100 (by more than
+        :data:`usdwear.uv_tiles.TILE_TOLERANCE`), ``WearZeroUVArea`` if the UV triangles have
+        no area at all.
     """
     uvs = geometry.uvs
     if uvs is None:
@@ -113,18 +123,17 @@ def validate_uvs(geometry: MeshGeometry) -> np.ndarray:
             "WearUVOutOfRange",
             f"uvs have shape {uvs.shape}, expected {(geometry.triangle_count, 3, 2)}",
         )
-    finite = np.isfinite(uvs)
-    low, high = -UV_RANGE_TOLERANCE, 1.0 + UV_RANGE_TOLERANCE
-    outside = ~finite | (uvs < low) | (uvs > high)
-    if outside.any():
-        bad = np.argwhere(outside.any(axis=(1, 2)))[:, 0]
+    tiles, fits = triangle_tiles(uvs)
+    if not fits.all():
+        bad = np.flatnonzero(~fits)
         worst = uvs[bad[0]]
         raise GeometryError(
             geometry.prim_path,
             "WearUVOutOfRange",
-            f"{len(bad)} triangles have UVs outside [0, 1] (e.g. triangle {int(bad[0])}: "
-            f"{worst.round(4).tolist()}): usdwear bakes one 0-1 tile; re-pack the UVs "
-            "(UDIMs and tiling UVs are not supported)",
+            f"{len(bad)} triangles have UVs outside [0, 1] and outside any single UDIM tile "
+            f"{FIRST_TILE}-{LAST_TILE} (e.g. triangle {int(bad[0])}: "
+            f"{worst.round(4).tolist()}): lay every triangle out inside one tile (tiling or "
+            "wrapping UVs cannot address one texel per surface point)",
         )
     area = _uv_areas(uvs)
     if area.sum() < MIN_TOTAL_UV_AREA:
@@ -285,6 +294,7 @@ def texel_lookup(
     *,
     dilation: int | None = 8,
     workers: int | None = None,
+    tile: int | None = None,
 ) -> TexelLookup:
     """Find the surface point every texel of an ``resolution`` x ``resolution`` map samples.
 
@@ -300,12 +310,16 @@ def texel_lookup(
     workers : int or None
         Ray-tracing threads (see :class:`usdwear.raytrace.RayScene`); the result is the same
         for any count.
+    tile : int or None
+        The UDIM tile to look up (its triangles only, moved into the 0-1 square); None: the
+        0-1 square, which must then hold every triangle.
 
     Raises
     ------
     GeometryError
-        See :func:`validate_uvs`; also ``WearZeroUVArea`` when no texel centre of this
-        resolution lands on (or next to) any UV triangle.
+        See :func:`validate_uvs`; ``WearUVOutOfRange`` for a UDIM layout without ``tile``;
+        ``WearZeroUVArea`` when no texel centre of this resolution lands on (or next to) any
+        UV triangle (of the tile).
     """
     if int(resolution) < 1:
         raise ValueError(f"resolution = {resolution!r}: must be a positive integer")
@@ -313,7 +327,20 @@ def texel_lookup(
     areas = validate_uvs(geometry)
     uvs = np.asarray(geometry.uvs, dtype=np.float64)
     usable = areas >= MIN_UV_TRIANGLE_AREA
-    triangle, barycentric = _covered_texels(geometry.uvs, n, workers)
+    if tile is None and layout_tiles(uvs) is not None:
+        raise GeometryError(
+            geometry.prim_path,
+            "WearUVOutOfRange",
+            f"the UVs are a UDIM layout (tiles {', '.join(map(str, layout_tiles(uvs)))}): "
+            "look it up one tile at a time (tile=...)",
+        )
+    flat_uvs = geometry.uvs
+    if tile is not None:
+        in_tile = triangle_tiles(uvs)[0] == int(tile)
+        uvs = np.where(in_tile[:, None, None], local_uvs(uvs, tile), _AWAY)
+        usable &= in_tile
+        flat_uvs = uvs.astype(np.float32)
+    triangle, barycentric = _covered_texels(flat_uvs, n, workers)
     covered = triangle >= 0
     border_flat, border_triangle, border_bary = _border_texels(uvs, usable, covered, n)
     triangle.ravel()[border_flat] = border_triangle
@@ -323,8 +350,9 @@ def texel_lookup(
         raise GeometryError(
             geometry.prim_path,
             "WearZeroUVArea",
-            f"no texel of a {n} x {n} map lands on the UV islands: raise wear:resolution "
-            "or scale the UV islands up",
+            f"no texel of a {n} x {n} map lands on the UV islands"
+            + (f" of tile {int(tile)}" if tile is not None else "")
+            + ": raise wear:resolution or scale the UV islands up",
         )
     sample_of_texel = np.full((n, n), -1, dtype=np.int32)
     sample_of_texel[sampled] = np.arange(int(sampled.sum()), dtype=np.int32)
@@ -353,12 +381,13 @@ def texel_lookup(
     )
 
 
-def lookup_only_maps(geometry: MeshGeometry, n: int) -> BakedMaps:
+def lookup_only_maps(geometry: MeshGeometry, n: int, tile: int | None = None) -> BakedMaps:
     """A :class:`~usdwear.bake.maps.BakedMaps` of ``n`` texels a side whose texel lookup
     (coverage, triangle, barycentric) is the real one and whose other maps are zeros: for
     readers that only map texels to the surface (the asset's own material, validate's check).
+    ``tile``: one UDIM tile's (see :func:`texel_lookup`).
     """
-    lookup = texel_lookup(geometry, n)
+    lookup = texel_lookup(geometry, n, tile=tile)
     zeros = np.zeros((n, n), dtype=np.float32)
     vectors = np.zeros((n, n, 3), dtype=np.float32)
     return BakedMaps(

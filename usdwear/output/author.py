@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils, Vt
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
@@ -32,6 +32,12 @@ class PriorRecord(NamedTuple):
     uv_set: str
     options: dict
     record: str = ""
+    #: UDIM tiles of a tiled material (its textures hold <UDIM>), else ()
+    tiles: tuple = ()
+
+    def files(self) -> list[str]:
+        """Every texture file the material names (one per tile for a tiled one)."""
+        return contract.texture_files(self.textures, self.tiles)
 
 
 def overlay_on_disk(overlay: Path) -> tuple[Sdf.Layer | None, str | None]:
@@ -74,6 +80,7 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
                     str(varname.default) if varname is not None else "",
                     dict(data.get("options", {})),
                     str(data.get(contract.INPUTS_RECORD_KEY, "")),
+                    tuple(int(t) for t in data.get(contract.TILES_KEY, ())),
                 )
 
     layer.Traverse(Sdf.Path.absoluteRootPath, visit)
@@ -263,6 +270,7 @@ def _author_binding(stage, prim, binding_api, root, task, story: str, result) ->
         "version": __version__,
         "textures": result.textures,
         "options": result.options,
+        **({contract.TILES_KEY: Vt.IntArray(list(result.tiles))} if result.tiles else {}),
     }
     textures = {c: "./" + p for c, p in result.textures.items()}
     exr = any(p.endswith(".exr") for p in textures.values())

@@ -19,11 +19,16 @@ from typing import NamedTuple
 
 from pxr import Sdf, UsdShade
 
+from usdwear.uv_tiles import TILE_NUMBER, UDIM_TOKEN, tile_files
+
 # --- provenance keys -------------------------------------------------------------------------
 #: key of usdwear's dictionary in ``customLayerData`` (overlay) and ``customData`` (materials)
 PROVENANCE_KEY = "usdwear"
 #: key of the inputs record (JSON) in a material's ``customData.usdwear``
 INPUTS_RECORD_KEY = "inputsRecord"
+#: key of the UDIM tiles (int[]) in a material's ``customData.usdwear``, for a mesh laid out
+#: in tiles: its ``textures`` then hold ``<UDIM>`` paths, one file per tile listed here
+TILES_KEY = "tiles"
 
 # --- prims -------------------------------------------------------------------------------------
 #: scope under each wear root holding one scope of materials per story
@@ -58,8 +63,11 @@ EXR_BIT_DEPTHS = {
 }
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
-#: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
-TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr|tx)$")
+#: ``<mesh_id>.<hash12>.<channel>[.<tile>].<ext>``: the only file names usdwear writes for
+#: textures (``<tile>``: a UDIM tile number 1001-1100, for a mesh laid out in UDIM tiles)
+TEXTURE_NAME = re.compile(
+    rf"^[A-Za-z0-9_]+\.[0-9a-f]{{12}}\.[A-Za-z]+(\.{TILE_NUMBER})?\.(png|exr|tx)$"
+)
 #: in a texture folder: the shared ``flock`` of every run writing into it
 ACTIVE_LOCK = ".active.lock"
 #: the bake and pattern caches' folder inside a texture folder (default location)
@@ -269,16 +277,33 @@ def texture_paths(
     digest: str,
     texture_format: str,
     optional: Iterable[str] = (),
+    *,
+    tiled: bool = False,
 ) -> dict[str, str]:
     """channel -> path relative to the texture folder, content-addressed by ``digest``: the
-    :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`)."""
+    :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`).
+    ``tiled`` (a UDIM layout): ``<mesh_id>.<hash12>.<channel>.<UDIM>.<ext>``, one file per
+    tile (:func:`usdwear.uv_tiles.tile_path` names each)."""
     ext = texture_extension(texture_format)
     short = digest[:HASH_CHARS]
     folder = f"{file_id(root_id)}/{file_id(story)}"
+    tile = f".{UDIM_TOKEN}" if tiled else ""
     return {
-        channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}.{ext}"
+        channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}{tile}.{ext}"
         for channel in (*TEXTURE_CHANNELS, *(c for c in OPTIONAL_CHANNELS if c in optional))
     }
+
+
+def texture_files(textures: dict, tiles: Iterable[int] = ()) -> list[str]:
+    """Every file a material's ``textures`` (channel -> path) name: one per tile in ``tiles``
+    for a tiled path (``<UDIM>``), the path itself otherwise."""
+    tiles = tuple(tiles)
+    return [f for path in textures.values() for f in tile_files(path, tiles)]
+
+
+def texture_channel(name: str) -> str:
+    """The channel of a texture file name usdwear writes (:data:`TEXTURE_NAME`)."""
+    return name.split(".")[2]
 
 
 def is_texture_path(path: str) -> bool:

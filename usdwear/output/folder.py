@@ -140,7 +140,7 @@ def _parts(relative: str) -> tuple[str, ...] | None:
     parts = PurePosixPath(relative).parts
     if len(parts) != 3 or any(p in ("", ".", "..") for p in parts):
         return None
-    channel = parts[-1].split(".")[-2]
+    channel = contract.texture_channel(parts[-1])
     return parts if channel in contract.CHANNEL_KINDS else None
 
 
@@ -334,7 +334,7 @@ def referenced_elsewhere(overlay: Path, stage: Usd.Stage) -> set[str] | None:
             )
             return None
         for prior in author.previous_records(layer).values():
-            for path in prior.textures.values():
+            for path in prior.files():
                 relative = in_folder(overlay, path)
                 if relative is not None:
                     kept.add(relative)

@@ -14,6 +14,7 @@ from pathlib import PurePosixPath
 
 import numpy as np
 
+from usdwear import uv_tiles
 from usdwear.assets import is_missing, local_file, read_asset
 from usdwear.errors import AssetError, UsageMapError
 from usdwear.pipeline.tasks import MeshTask
@@ -28,23 +29,45 @@ def _fix(problem: str) -> str:
     return "re-export it as an 8/16-bit PNG or an EXR"
 
 
-def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None:
+def usage_map_tile(task: MeshTask, story: str, tile: int | None) -> str:
+    """The usage map file of one tile: a tiled map (``<UDIM>`` in its path) names one file
+    per tile, the 0-1 tile's for a single-tile mesh; a map without ``<UDIM>`` serves only a
+    single-tile mesh (UsageMapError naming the tiles otherwise)."""
+    s = task.stories[story]
+    if uv_tiles.is_tiled(s.usage_map):
+        return uv_tiles.tile_path(s.usage_map, tile or uv_tiles.FIRST_TILE)
+    if tile is not None:
+        tiles = ", ".join(map(str, uv_tiles.layout_tiles(task.geometry.uvs) or (tile,)))
+        raise UsageMapError(
+            f"<{task.mesh_path}> {s.usage_map_attribute} = @{s.usage_map_authored}@: the mesh's "
+            f"UVs are laid out in UDIM tiles ({tiles}), one map cannot cover them; paint one "
+            f"map per tile and name them with {uv_tiles.UDIM_TOKEN} in the path "
+            f"(busy.{uv_tiles.UDIM_TOKEN}.png for busy.1001.png, busy.1002.png, ...)"
+        )
+    return s.usage_map
+
+
+def read_usage(
+    task: MeshTask, story: str, resolution: int, tile: int | None = None
+) -> np.ndarray | None:
     """The story's painted usage map (N, N) float32, read by ``usdwear.textures``; None when
-    the story has no map (derive then falls back to the primvar)."""
+    the story has no map (derive then falls back to the primvar). ``tile``: the map of one
+    UDIM tile (:func:`usage_map_tile`)."""
     s = task.stories[story]
     if not s.usage_map:
         return None
     attribute = s.usage_map_attribute
+    wanted = usage_map_tile(task, story, tile)
     try:
-        asset = read_asset(s.usage_map, max_bytes=MAX_IMAGE_FILE_BYTES)
+        asset = read_asset(wanted, max_bytes=MAX_IMAGE_FILE_BYTES)
     except AssetError as error:
         problem = str(error)
         if is_missing(problem):  # the path as authored, and where it was looked for
-            shown = f"@{s.usage_map_authored}@: {problem} (looked for {s.usage_map})"
+            shown = f"@{s.usage_map_authored}@: {problem} (looked for {wanted})"
         else:  # the asset it resolved to, as textures.read_usage_map names it
-            shown = f"@{s.usage_map}@: {problem}"
+            shown = f"@{wanted}@: {problem}"
         raise UsageMapError(f"<{task.mesh_path}> {attribute} = {shown}; {_fix(problem)}") from None
-    suffix = PurePosixPath(s.usage_map.rstrip("]")).suffix
+    suffix = PurePosixPath(wanted.rstrip("]")).suffix
     with local_file(asset.data, suffix) as path:
         del asset  # the copy is all the decoder needs
         return read_usage_map(
@@ -52,5 +75,5 @@ def read_usage(task: MeshTask, story: str, resolution: int) -> np.ndarray | None
             resolution=resolution,
             prim_path=task.mesh_path,
             attribute=attribute,
-            shown=s.usage_map,
+            shown=wanted,
         )

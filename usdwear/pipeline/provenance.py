@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from usdwear import textures
+from usdwear import textures, uv_tiles
 from usdwear.assets import asset_digest
 from usdwear.cache.bake import bake_key
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
@@ -48,6 +48,21 @@ def file_digest(path: str | None) -> str:
         return asset_digest(path, max_bytes=textures.MAX_IMAGE_FILE_BYTES)
     except (OSError, AssetError):
         return f"unreadable:{path}"
+
+
+def usage_map_digest(path: str | None, tiles) -> str:
+    """:func:`file_digest` of a usage map; for a tiled one (``<UDIM>`` in its path) the
+    digest of each tile's file the mesh uses (``tiles``; the 0-1 tile for a single-tile
+    mesh), as ``1001:<sha256>,1002:<sha256>``."""
+    if not path or not uv_tiles.is_tiled(path):
+        return file_digest(path)
+    return ",".join(f"{t}:{file_digest(uv_tiles.tile_path(path, t))}" for t in tiles)
+
+
+def mesh_tiles(task: MeshTask) -> tuple[int, ...]:
+    """The UDIM tiles a mesh's textures cover: its layout's, or ``(1001,)`` for one 0-1 tile."""
+    uvs = task.geometry.uvs if task.geometry is not None else None
+    return uv_tiles.layout_tiles(uvs) or (uv_tiles.FIRST_TILE,)
 
 
 def array_digest(values) -> str:
@@ -98,7 +113,7 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         # the usage map enters by content below; the default story changes no texture
         "settings": settings,
         "usage_scale": story_settings.usage_scale,
-        "usage_map": file_digest(story_settings.usage_map),
+        "usage_map": usage_map_digest(story_settings.usage_map, mesh_tiles(task)),
         # a mesh painted through primvars:wear:usage: its values are an input too
         "corner_usage": array_digest(task.geometry.corner_usage if task.geometry else None),
         "texture_format": options.texture_format,

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from usdwear.output import contract
+
 
 @dataclass
 class StoryResult:
@@ -21,6 +23,12 @@ class StoryResult:
     #: the inputs record hashed into inputs_hash, plus ``mesh_bake`` (the bake key of the
     #: mesh alone, to tell its own geometry from its neighbours'), JSON; "" if unknown
     record: str = ""
+    #: the UDIM tiles of a mesh laid out in tiles (its ``textures`` hold ``<UDIM>``); ()
+    tiles: tuple = ()
+
+    def files(self) -> list[str]:
+        """Every texture file of this (mesh, story), one per tile for a tiled layout."""
+        return contract.texture_files(self.textures, self.tiles)
 
 
 def _count(n: int, one: str, many: str | None = None) -> str:

@@ -84,6 +84,7 @@ from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
+from usdwear.uv_tiles import layout_tiles, tile_files, tile_path
 
 log = logging.getLogger(__name__)
 
@@ -300,16 +301,24 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
     ]
     run.scene, geometry_errors = extract_geometry(run.stage, roots, run.options.only)
     run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
-    maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
+    maps = [
+        path
+        for r in roots
+        for t in r.meshes
+        for s in t.stories.values()
+        if s.usage_map
+        for path in tile_files(s.usage_map, provenance.mesh_tiles(t))
+    ]
     looks = [t.look_file for r in roots for t in r.meshes]  # wear:look files too
     run.fingerprint.update(_fingerprint(m for m in maps + looks if m))
     return roots, errors + geometry_errors
 
 
-def mesh_bake_key(run: Run, task: MeshTask) -> str:
-    """The bake key of one mesh (a hash of what its bake reads; no ray is cast)."""
+def mesh_bake_key(run: Run, task: MeshTask, tile: int | None = None) -> str:
+    """The bake key of one mesh (a hash of what its bake reads; no ray is cast); ``tile``:
+    of one UDIM tile's bake (without: the key of the whole mesh, which the records hold)."""
     return bake_key(
-        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options)
+        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options, tile)
     )
 
 
@@ -323,13 +332,16 @@ class MeshBake(NamedTuple):
     bound: object = None
 
 
-def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -> MeshBake:
+def bake_mesh_maps(
+    run: Run, task: MeshTask, key: str, *, fresh: bool = False, tile: int | None = None
+) -> MeshBake:
     """Phase 2: the mesh's bake maps and story-independent patterns, from the caches when they
-    hold them (``fresh``: patterns computed again whatever the store holds)."""
+    hold them (``fresh``: patterns computed again whatever the store holds). ``tile``: the
+    maps of one UDIM tile, ``key`` that tile's bake key."""
     maps, cached = run.bake_cache.get_or_bake(
         task.geometry,
         occluders_for(task, run.scene),
-        bake_settings_for(task, run.options),
+        bake_settings_for(task, run.options, tile),
         workers=run.ray_threads,
     )
     patterns, _ = run.pattern_store.get_or_compute(
@@ -357,6 +369,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     """The inputs hash of one (mesh, story), its texture names and whether to write them."""
     record = provenance.inputs_record(task, story, key, run.options)
     digest = provenance.record_digest(record)
+    tiles = layout_tiles(task.geometry.uvs) or ()
     relative = contract.texture_paths(
         root.root_id,
         story,
@@ -364,6 +377,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         digest,
         run.options.texture_format,
         optional_channels(task),
+        tiled=bool(tiles),
     )
     folder_name = run.folder.name
     prior = run.previous.get((task.mesh_path, story))
@@ -379,7 +393,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         prior is not None
         and prior.inputs_hash == digest
         and not run.options.force
-        and all((run.folder / p).is_file() for p in relative.values())
+        and all((run.folder / p).is_file() for p in contract.texture_files(relative, tiles))
     )
     result = StoryResult(
         task.mesh_path,
@@ -390,13 +404,15 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         uv_set=material_uv_set(task),
         options=provenance.recorded_options_of(run.options),
         record=record_text,
+        tiles=tiles,
     )
     return StoryPlan(result, relative, not unchanged)
 
 
-def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
-    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
-    painted = read_usage(task, story, baked.maps.resolution)
+def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake, tile: int | None = None):
+    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time (``tile``: of
+    one UDIM tile, from that tile's maps and usage map)."""
+    painted = read_usage(task, story, baked.maps.resolution, tile)
     return derive.channel_arrays(
         task,
         story,
@@ -408,41 +424,49 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
     )
 
 
-def write_story(run: Run, plan: StoryPlan, channels) -> None:
+def write_story(run: Run, plan: StoryPlan, channels, tile: int | None = None) -> None:
     """Phase 4: write the story's textures (atomic, each dropped once on disk), named in the
-    run's journal before the first byte is written."""
+    run's journal before the first byte is written (``tile``: one UDIM tile's files)."""
+    relative = {c: tile_path(p, tile) for c, p in plan.relative.items()} if tile else plan.relative
     if run.journal is not None:
-        run.journal.add(plan.relative.values())
-    write_channels(channels, run.real_folder, plan.relative, run.options.texture_format)
+        run.journal.add(relative.values())
+    write_channels(channels, run.real_folder, relative, run.options.texture_format)
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
-    """Phases 2-4 for every story of one mesh; baked only if some story must be written.
+    """Phases 2-4 for every story of one mesh; baked only if some story must be written, one
+    UDIM tile after the other for a mesh laid out in tiles (each tile's maps are dropped
+    before the next is baked).
 
     Returns ``(story results, bake cached: True/False, None when nothing was baked)``.
     """
     key = mesh_bake_key(run, task)
-    baked = None
-    results = []
+    plans = []
     for story in root.stories:
         if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
-            break
-        plan = plan_story(run, root, task, story, key)
-        if plan.needs_write:
-            if baked is None:
-                baked = bake_mesh_maps(run, task, key)
-                if run.aborted.is_set():  # aborted while this mesh was baked
-                    break
+            return [], None
+        plans.append((story, plan_story(run, root, task, story, key)))
+    pending = [(story, plan) for story, plan in plans if plan.needs_write]
+    cached = None
+    tiles = (layout_tiles(task.geometry.uvs) or (None,)) if pending else ()
+    for tile in tiles:
+        tile_key = key if tile is None else mesh_bake_key(run, task, tile)
+        baked = bake_mesh_maps(run, task, tile_key, tile=tile)
+        cached = baked.cached if cached is None else cached and baked.cached
+        for story, plan in pending:
+            if run.aborted.is_set():  # aborted while this mesh was baked or written
+                return [], cached
             try:
-                write_story(run, plan, derive_story(run, task, story, baked))
+                write_story(run, plan, derive_story(run, task, story, baked, tile), tile)
             except PatternEntryError as error:
                 # a damaged pattern entry (now removed): compute the patterns again and derive
                 # the story once more (its textures are rewritten whole)
                 log.warning("<%s>: %s", task.mesh_path, error)
-                baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, task, story, baked))
-        results.append(plan.result)
-    return results, (baked.cached if baked is not None else None)
+                fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
+                baked = fresh._replace(cached=baked.cached)
+                write_story(run, plan, derive_story(run, task, story, baked, tile), tile)
+        del baked
+    return [plan.result for _, plan in plans], cached
 
 
 def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
@@ -464,7 +488,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                     continue
                 if task.mesh_path in run.skipped:  # a helper mesh now: no material
                     continue
-                if all((run.overlay.parent / p).is_file() for p in prior.textures.values()):
+                if all((run.overlay.parent / p).is_file() for p in prior.files()):
                     merged[(task.mesh_path, story)] = StoryResult(
                         task.mesh_path,
                         story,
@@ -474,6 +498,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         uv_set=prior.uv_set or material_uv_set(task),
                         options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
+                        tiles=prior.tiles,
                     )
     return everything, merged
 
@@ -508,8 +533,8 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
         unchanged = False
     if not unchanged:
         save_layer_atomically(layer, run.overlay)
-    kept = {p for r in merged.values() for p in r.textures.values()}
-    previous = {p for prior in current.values() for p in prior.textures.values()}
+    kept = {p for r in merged.values() for p in r.files()}
+    previous = {p for prior in current.values() for p in prior.files()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
     return kept
 
@@ -525,7 +550,7 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     if not active.alone():
         return 0
     on_disk, _ = author.overlay_on_disk(run.overlay)
-    kept = {p for r in author.previous_records(on_disk).values() for p in r.textures.values()}
+    kept = {p for r in author.previous_records(on_disk).values() for p in r.files()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 
@@ -593,9 +618,9 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 records[(r.mesh_path, r.story)] = r
                 result.results.append(r)
                 if r.written:
-                    result.textures_written += len(r.textures)
+                    result.textures_written += len(r.files())
                 else:
-                    result.textures_skipped += len(r.textures)
+                    result.textures_skipped += len(r.files())
             progress.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before

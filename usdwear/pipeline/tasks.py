@@ -282,8 +282,10 @@ def grain_axis_of(task: MeshTask) -> int:
     return grain_axis_index(task.settings.grain_axis, task.geometry)
 
 
-def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
-    """The BakeSettings of one mesh, in its stage's units."""
+def bake_settings_for(
+    task: MeshTask, options: ProcessOptions, tile: int | None = None
+) -> BakeSettings:
+    """The BakeSettings of one mesh, in its stage's units (``tile``: one UDIM tile's)."""
     mpu = task.geometry.meters_per_unit
     return BakeSettings(
         resolution=resolution_of(task, options)[0],
@@ -291,6 +293,7 @@ def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
         ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
         seed=task.settings.seed,
         bake_alone=task.settings.bake_alone,
+        tile=tile,
     )
 
 

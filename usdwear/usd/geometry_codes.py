@@ -95,9 +95,12 @@ _CODES = (
     GeometryCode(
         "WearUVOutOfRange",
         ERROR,
-        f"UVs lie outside [0, 1] by more than {UV_RANGE_TOLERANCE:g} (or are not finite); "
-        "wear textures are single-tile",
-        "lay the UV set out inside the 0-1 square (no UDIM tiles, no wrapping)",
+        f"UVs lie outside [0, 1] and outside any single UDIM tile 1001-1100 by more than "
+        f"{UV_RANGE_TOLERANCE:g} (triangles across tile borders, negative UVs: a tiling "
+        "texture's layout), or are not finite; wear textures are one 0-1 tile or one per "
+        "UDIM tile",
+        "lay the UV set out inside the 0-1 square or inside UDIM tiles (no triangle across a "
+        "tile border), or leave wear:autoUV on so usdwear unwraps the mesh itself",
     ),
     GeometryCode(
         "WearZeroUVArea",

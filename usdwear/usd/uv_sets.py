@@ -2,7 +2,8 @@
 
 The requested primvar wins; when it is missing the names the bound material's
 ``UsdPrimvarReader_float2`` shaders read are tried, then :data:`FALLBACK_UV_SETS`. UVs must
-lie inside [0, 1] (single-tile wear textures) and cover some area.
+lie inside [0, 1] (one texture per channel) or form a UDIM layout (every triangle inside one
+tile of 1001-1100, one texture per tile: :mod:`usdwear.uv_tiles`), and cover some area.
 """
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ from pxr import Usd, UsdGeom, UsdShade
 
 from usdwear.usd.geometry_codes import (
     GEOMETRY_LOGGER,
-    UV_RANGE_TOLERANCE,
     IssueLog,
     geometry_error,
 )
 from usdwear.usd.primvars import corner_primvar, find_primvar
+from usdwear.uv_tiles import FIRST_TILE, LAST_TILE, triangle_tiles
 
 logger = logging.getLogger(GEOMETRY_LOGGER)
 
@@ -82,23 +83,24 @@ def resolve_uv_primvar(
 
 
 def read_uvs(prim, primvars, uv_set, time, layout, issues) -> tuple[str, np.ndarray]:
-    """The UV set name used and its (m, 3, 2) float32 UVs per triangle corner, checked to lie
-    inside [0, 1] and to cover some area (``WearUVOutOfRange``, ``WearZeroUVArea``)."""
+    """The UV set name used and its (m, 3, 2) float32 UVs per triangle corner, checked to be
+    finite, to form a single-tile or UDIM layout and to cover some area (``WearUVOutOfRange``,
+    ``WearZeroUVArea``)."""
     path = issues.prim_path
     name, primvar = resolve_uv_primvar(prim, primvars, uv_set, issues)
     uvs = corner_primvar(primvar, 2, time, layout, path)
-    low, high = -UV_RANGE_TOLERANCE, 1.0 + UV_RANGE_TOLERANCE
-    bad = ~np.all(np.isfinite(uvs) & (uvs >= low) & (uvs <= high), axis=(1, 2))
-    if bad.any():
-        first = int(np.argmax(bad))
+    tiles, fits = triangle_tiles(uvs)
+    if not fits.all():
+        first = int(np.argmax(~fits))
         face = int(layout["face_indices"][first])
         finite = uvs[np.isfinite(uvs)]
         span = f"[{finite.min():.4g}, {finite.max():.4g}]" if finite.size else "[nan]"
         raise geometry_error(
             path,
             "WearUVOutOfRange",
-            f"primvars:{name} spans {span}: {int(bad.sum())} triangles outside [0, 1] "
-            f"(first from face {face})",
+            f"primvars:{name} spans {span}: {int((~fits).sum())} triangles lie outside the 0-1 "
+            f"square and outside any single UDIM tile {FIRST_TILE}-{LAST_TILE} (first from "
+            f"face {face}, {_corner_tiles(uvs[first])})",
             unusable_uvs=_tiling(uvs),
         )
     if uv_triangle_areas(uvs).sum() <= ZERO_UV_AREA:
@@ -108,18 +110,25 @@ def read_uvs(prim, primvars, uv_set, time, layout, issues) -> tuple[str, np.ndar
     return name, uvs.astype(np.float32)
 
 
+def _corner_tiles(corners: np.ndarray) -> str:
+    """Which tiles one triangle's corners lie in, for a message."""
+    if not np.isfinite(corners).all():
+        return "not finite"
+    cells = np.floor(corners).astype(np.int64)
+    named = []
+    for column, row in cells:
+        inside = 0 <= column < 10 and 0 <= row < 10
+        named.append(str(FIRST_TILE + column + 10 * row) if inside else f"({column}, {row})")
+    return "corners in tiles " + ", ".join(dict.fromkeys(named))
+
+
 def _tiling(uvs: np.ndarray) -> bool:
     """True for finite UVs that repeat a texture (negative, or triangles across integer tile
-    borders: a ground grid in [-1, 1]); False for non-finite UVs (broken data) and for a UDIM
-    layout (u in [0, 10), v >= 0, every triangle inside one tile): that is an asset laid out
-    for texturing, whose error must not be skipped."""
+    borders: a ground grid in [-1, 1]); False for non-finite UVs (broken data). A UDIM layout
+    (every triangle inside one tile) is not tiling: it is read as one texture per tile."""
     if not np.isfinite(uvs).all():
         return False
-    tol = UV_RANGE_TOLERANCE
-    if uvs.min() < -tol or uvs[..., 0].max() > 10 + tol:
-        return True
-    tile = np.floor(uvs.mean(axis=1, keepdims=True))
-    return bool(np.any((uvs < tile - tol) | (uvs > tile + 1 + tol)))
+    return not bool(triangle_tiles(uvs)[1].all())
 
 
 def uv_triangle_areas(uvs: np.ndarray) -> np.ndarray:

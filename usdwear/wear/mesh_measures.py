@@ -13,6 +13,7 @@ import numpy as np
 
 from usdwear.errors import UsageInputError
 from usdwear.geometry import MeshGeometry
+from usdwear.uv_tiles import shift_into_first_tile
 
 #: the range a density-derived resolution is clamped to (texels a side)
 DENSITY_RESOLUTION_RANGE = (256, 8192)
@@ -67,8 +68,10 @@ def _clip_half_plane(polygons, counts, axis: int, bound: float, keep_below: bool
 
 def uv_area_in_tile(uvs: np.ndarray) -> float:
     """Sum of the unsigned areas of UV triangles (m, 3, 2), each clipped to the 0-1 tile, in
-    units of the whole tile (overlapping islands count once per triangle)."""
-    uvs = np.asarray(uvs, dtype=np.float64)
+    units of the whole tile (overlapping islands count once per triangle). A triangle inside
+    a UDIM tile counts in its own tile (:func:`usdwear.uv_tiles.shift_into_first_tile`), so
+    a UDIM layout's area is the mean per tile times the tile count."""
+    uvs = shift_into_first_tile(uvs)
     inside = np.all((uvs >= 0.0) & (uvs <= 1.0), axis=(1, 2))
     areas = _shoelace(uvs, np.full(len(uvs), 3))
     if not inside.all():
