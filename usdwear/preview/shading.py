@@ -10,6 +10,10 @@ Evaluation (:func:`evaluate_surface`, :func:`sample_bilinear`) is pure numpy: im
 per-point material values out. Image conventions follow :mod:`usdwear.textures`: row 0 is the
 top of the image and ``st = (0, 0)`` its lower-left corner, so a point samples row
 ``(1 - t) * H`` and column ``s * W`` (texel centres at half-integers), bilinearly.
+
+A ``<UDIM>`` file (:mod:`usdwear.uv_tiles`) is read as one image per tile file found; a point
+samples the tile its ``st`` lies in, at ``st`` minus the tile's offset (points of tiles with
+no file take the texture's fallback).
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from pxr import UsdShade
 
+from usdwear import uv_tiles
 from usdwear.assets import local_file, outer_file, read_asset
 from usdwear.errors import AssetError, TextureError
 from usdwear.textures import MAX_IMAGE_FILE_BYTES, decode_srgb, image_info, read_image
@@ -209,9 +215,20 @@ def _st_source(texture_shader) -> tuple[str | None, np.ndarray, np.ndarray]:
     return (str(varname) if varname else None), np.zeros(2, np.float32), transform
 
 
+def _tiled_template(shader, asset) -> str:
+    """The resolved ``<UDIM>`` template of a tiled file (anchored to its layer), ""."""
+    attr = shader.GetInput("file").GetAttr()
+    for spec in attr.GetPropertyStack():
+        if spec.HasDefaultValue():
+            return UsdShade.UdimUtils.ResolveUdimPath(asset.path, spec.layer) or ""
+    return ""
+
+
 def _texture_input(shader, output: str) -> TextureInput:
     asset = _input_value(shader, "file", None)
     resolved = (asset.resolvedPath if asset is not None else "") or ""
+    if asset is not None and UsdShade.UdimUtils.IsUdimIdentifier(asset.path):
+        resolved = _tiled_template(shader, asset)
     if not resolved:
         log.warning(
             "<%s> inputs:file = @%s@ does not resolve: its fallback is used",
@@ -318,6 +335,9 @@ def load_images(networks, images: dict) -> dict:
             key = texture.image_key
             if key in images or not texture.path:
                 continue
+            if uv_tiles.is_tiled(texture.path):
+                images[key] = _load_tiles(texture)
+                continue
             try:
                 pixels, is_8bit = _read_texture(texture.path)
             except (AssetError, TextureError) as error:
@@ -326,6 +346,31 @@ def load_images(networks, images: dict) -> dict:
                 continue
             images[key] = decoded_image(pixels, texture.source_color_space, is_8bit)
     return images
+
+
+def _load_tiles(texture: TextureInput) -> dict | None:
+    """tile -> decoded image of every tile file of a ``<UDIM>`` texture; None for none."""
+    folder, name = os.path.split(texture.path)
+    pattern = uv_tiles.tile_name_pattern(name)
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        names = []
+    tiles = {}
+    for found in names:
+        match = pattern.match(found)
+        if match is None:
+            continue
+        try:
+            pixels, is_8bit = _read_texture(os.path.join(folder, found))
+        except (AssetError, TextureError) as error:
+            log.warning("<%s> %s: its fallback is used there", texture.shader_path, error)
+            continue
+        tiles[int(match.group(1))] = decoded_image(pixels, texture.source_color_space, is_8bit)
+    if not tiles:
+        log.warning("<%s> @%s@: no tile file: its fallback is used", texture.shader_path,
+                    texture.path)  # fmt: skip
+    return tiles or None
 
 
 def _wrap_index(index: np.ndarray, size: int, mode: str) -> tuple[np.ndarray, np.ndarray]:
@@ -413,9 +458,26 @@ def _texture_values(texture: TextureInput, st: np.ndarray | None, count: int, im
         else np.broadcast_to(texture.st_constant, (count, 2))
     )
     coordinates = coordinates @ texture.st_transform[:, :2].T + texture.st_transform[:, 2]
-    texel = sample_bilinear(image, coordinates, wrap_s=texture.wrap_s, wrap_t=texture.wrap_t)
+    if isinstance(image, dict):  # <UDIM>: each point samples the tile its st lies in
+        texel = _sample_tiles(image, coordinates, texture)
+    else:
+        texel = sample_bilinear(image, coordinates, wrap_s=texture.wrap_s, wrap_t=texture.wrap_t)
     value = texel * texture.scale + texture.bias
     return value[:, list(channels)]
+
+
+def _sample_tiles(tiles: dict, st: np.ndarray, texture: TextureInput) -> np.ndarray:
+    """(k, 4) texels of a tiled texture at ``st`` (k, 2): the fallback outside its tiles."""
+    cell = np.floor(np.asarray(st, np.float64))
+    number = uv_tiles.tile_number(cell[:, 0], cell[:, 1])
+    inside = (cell[:, 0] >= 0) & (cell[:, 0] < uv_tiles.TILE_COLUMNS) & (cell[:, 1] >= 0)
+    out = np.broadcast_to(texture.fallback, (len(st), 4)).astype(np.float32)
+    for tile, image in tiles.items():
+        mine = inside & (number == tile)
+        if mine.any():
+            local = st[mine] - cell[mine]
+            out[mine] = sample_bilinear(image, local, wrap_s="clamp", wrap_t="clamp")
+    return out
 
 
 def evaluate_surface(

@@ -12,12 +12,12 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 # usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear import assets, textures
+from usdwear import assets, textures, uv_tiles
 from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
@@ -39,6 +39,36 @@ def _quiet_geometry_logs() -> Iterator[None]:
         geometry_log.setLevel(previous)
 
 
+def file_input_files(shader: UsdShade.Shader) -> tuple[Sdf.AssetPath | None, list[str]]:
+    """``(inputs:file value, the files it names that exist)`` of a texture shader: its
+    resolved file, or for a ``<UDIM>`` path every tile file that resolves
+    (``UsdShade.UdimUtils``, anchored to the layer authoring the value), in tile order.
+    ``(None, [])`` without a file input."""
+    file_input = shader.GetInput("file") if shader else None
+    value = file_input.Get() if file_input else None
+    if value is None:
+        return None, []
+    if UsdShade.UdimUtils.IsUdimIdentifier(value.path):
+        layer = _authoring_layer(file_input.GetAttr())
+        tiles = UsdShade.UdimUtils.ResolveUdimTilePaths(value.path, layer) if layer else []
+        return value, [path for path, _tile in tiles if os.path.isfile(path)]
+    found = value.resolvedPath
+    return value, [found] if found and os.path.isfile(found) else []
+
+
+def _authoring_layer(attr: Usd.Attribute) -> Sdf.Layer | None:
+    for spec in attr.GetPropertyStack(Usd.TimeCode.Default()):
+        if spec.HasDefaultValue():
+            return spec.layer
+    return None
+
+
+def material_tiles(material_prim: Usd.Prim) -> tuple[int, ...]:
+    """The UDIM tiles a generated material records (``customData.usdwear.tiles``), ()."""
+    data = material_prim.GetCustomDataByKey(contract.PROVENANCE_KEY) or {}
+    return tuple(int(t) for t in dict(data).get(contract.TILES_KEY, ()))
+
+
 @dataclass
 class MeshFacts:
     """What extraction said about one wear mesh (cached across variant passes)."""
@@ -47,6 +77,8 @@ class MeshFacts:
     warnings: list[tuple[str, str]]
     overlap: float | None
     topology: Topology | None = None
+    #: the UDIM tiles of a mesh laid out in tiles (usdwear.uv_tiles.layout_tiles), else ()
+    tiles: tuple = ()
 
 
 class StageFacts:
@@ -161,6 +193,7 @@ class StageFacts:
                 list(geometry.extras.get("warnings", [])),
                 overlap,
                 mesh_topology(geometry.points, geometry.triangles),
+                uv_tiles.layout_tiles(geometry.uvs) or (),
             )
         self._mesh_cache[key] = facts
         self._mesh_by_path[prim.GetPath()] = facts

@@ -16,13 +16,14 @@ from collections.abc import Iterator
 
 from pxr import Sdf, Usd, UsdShade
 
+from usdwear import uv_tiles
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import ProcessOptions, effective_summary
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_input_files, material_tiles
 from usdwear.validate.findings import ERROR, WARNING, Rule
 from usdwear.validate.staleness import stale_cause
 
@@ -118,17 +119,24 @@ def _check_output_missing(facts: StageFacts):
                 continue
             wirings = (contract.WIRING, contract.MTLX_WIRING) + _OPTIONAL
             shaders = [w.shader for table in wirings for w in table.values()]
+            tiles = material_tiles(prim)
             for name in shaders:
                 shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
-                value = (
-                    shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-                )
+                value, files = file_input_files(shader)
                 if value is None:
                     continue  # an incomplete network, reported as WearOutputIncomplete
-                if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
+                found = {_tile_of(f) for f in files} if uv_tiles.is_tiled(value.path) else None
+                missing = [t for t in tiles if t not in found] if found is not None else []
+                if not files or missing:
+                    what = (
+                        f"has no file for UDIM tile {', '.join(map(str, missing))} of the "
+                        f"tiles the material records ({', '.join(map(str, tiles))})"
+                        if missing and files
+                        else "does not resolve to a file"
+                    )
                     yield (
                         shader.GetPath(),
-                        f"inputs:file = @{value.path}@ does not resolve to a file; run "
+                        f"inputs:file = @{value.path}@ {what}; run "
                         "usdwear process again (or move the texture folder with the overlay)",
                     )
 
@@ -358,8 +366,14 @@ def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | N
 
 
 def _file_key(value: Sdf.AssetPath) -> str:
-    """What two contexts must agree on: the resolved file (the authored path if unresolved)."""
+    """What two contexts must agree on: the resolved file (the authored path if unresolved,
+    as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
     return os.path.normpath(value.resolvedPath) if value.resolvedPath else f"@{value.path}@"
+
+
+def _tile_of(path: str) -> int:
+    """The tile number of a tile file usdwear wrote (``<name>.<channel>.1001.png``)."""
+    return int(path.rsplit(".", 2)[-2])
 
 
 def _context_files(surface: UsdShade.Shader) -> dict[str, tuple[str, Sdf.AssetPath]]:

@@ -32,7 +32,7 @@ from pxr import Sdf, Sdr, Tf, Usd, UsdShade, UsdUtils, UsdValidation
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_input_files
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
 from usdwear.validate.rules import RULES
 
@@ -232,7 +232,39 @@ def _run_pass(
     for error in errors:
         if not error.HasNoError():
             found.extend(_from_error(error))
-    return [f for f in found if not _unknowable_mtlx_id(facts.stage, f)]
+    return [
+        f
+        for f in found
+        if not _unknowable_mtlx_id(facts.stage, f) and not _unreadable_udim(facts.stage, f)
+    ]
+
+
+#: the built-in finding of a normal map texture whose file it cannot open
+_NORMAL_MAP_INVALID_FILE = "usdShadeValidators:NormalMapTextureValidator.InvalidFile"
+
+
+def _unreadable_udim(stage: Usd.Stage, finding: Finding) -> bool:
+    """True for NormalMapTextureValidator's "invalid or unresolvable inputs:file" on a
+    ``<UDIM>`` normal map whose tiles resolve: the validator reads one file and does not
+    expand the token (UsdShade.UdimUtils does). WearOutputMissing checks every tile the
+    material records, the texture rules check the tiles' encoding."""
+    if finding.code != _NORMAL_MAP_INVALID_FILE:
+        return False
+    path = Sdf.Path(finding.prim_path) if Sdf.Path.IsValidPathString(finding.prim_path) else None
+    shader = UsdShade.Shader(stage.GetPrimAtPath(path.GetPrimPath())) if path else None
+    if not shader:
+        return False
+    if shader.GetShaderId() != "UsdUVTexture":  # the surface: follow its normal input
+        normal = shader.GetInput("normal")
+        sources = normal.GetConnectedSources()[0] if normal else []
+        if not sources:
+            return False
+        shader = UsdShade.Shader(sources[0].source.GetPrim())
+    value, files = file_input_files(shader)
+    if value is None or not UsdShade.UdimUtils.IsUdimIdentifier(value.path) or not files:
+        return False
+    log.debug("%s: %s (a <UDIM> path with tiles)", finding.prim_path, finding.code)
+    return True
 
 
 #: the built-in finding of a shader id Sdr does not know

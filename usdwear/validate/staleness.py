@@ -39,6 +39,7 @@ from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import ProcessOptions, cache_directory
 from usdwear.schema import settings as wear_settings
+from usdwear.validate.facts import file_input_files
 from usdwear.version import __version__
 
 #: cause codes, in the order they are looked for
@@ -97,13 +98,11 @@ def _written_ns(material: UsdShade.Material) -> int | None:
     times = []
     for wiring in contract.WIRING.values():
         shader = UsdShade.Shader(material.GetPrim().GetChild(wiring.shader))
-        value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-        if value is None or not value.resolvedPath:
-            continue
-        try:
-            times.append(os.stat(value.resolvedPath).st_mtime_ns)
-        except OSError:
-            continue
+        for path in file_input_files(shader)[1]:  # every tile's file of a <UDIM> path
+            try:
+                times.append(os.stat(path).st_mtime_ns)
+            except OSError:
+                continue
     return min(times) if times else None
 
 

@@ -12,7 +12,7 @@ from pxr import UsdShade
 from usdwear import textures
 from usdwear.errors import TextureError
 from usdwear.output import contract
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_input_files
 from usdwear.validate.findings import ERROR, Rule
 from usdwear.validate.output_rules import generated_materials
 
@@ -29,10 +29,10 @@ def _texture_expectations(
     facts: StageFacts, shader: UsdShade.Shader, kind: str
 ) -> textures.ReaderSettings | None:
     """textures.ReaderSettings the file of ``shader`` needs, or None if unknown."""
-    value = shader.GetInput("file").Get() if shader.GetInput("file") else None
-    if value is None or not value.resolvedPath:
+    files = file_input_files(shader)[1]  # a <UDIM> path's tiles are written alike
+    if not files:
         return None
-    info = facts.image(value.resolvedPath)
+    info = facts.image(files[0])
     if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
         return None
     return textures.reader_settings(kind, _BIT_DEPTHS[info.format])
@@ -71,10 +71,10 @@ def _mtlx_images(facts: StageFacts):
         for wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.values():
             prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
             shader = UsdShade.Shader(prim)
-            value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-            if value is None or not value.resolvedPath:
+            files = file_input_files(shader)[1]
+            if not files:
                 continue
-            info = facts.image(value.resolvedPath)
+            info = facts.image(files[0])
             if not isinstance(info, TextureError) and info.format in _BIT_DEPTHS:
                 yield shader, wiring, info.format
 

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 from pxr import Usd
 
-from usdwear import assets, textures
+from usdwear import assets, textures, uv_tiles
 from usdwear.errors import SettingError, TextureError
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
@@ -31,11 +31,15 @@ def _usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
                     if chosen.usage_map_owner
                     else chosen.usage_map_attribute
                 )
-                key = (str(mesh.GetPath()), attribute, chosen.usage_map)
-                if key in seen:
-                    continue
-                seen.add(key)
-                yield mesh, attribute, chosen.usage_map_authored, chosen.usage_map
+                tiles = facts.mesh(mesh).tiles if uv_tiles.is_tiled(chosen.usage_map) else ()
+                for tile in tiles or (uv_tiles.FIRST_TILE,):
+                    # a tiled map (<UDIM>): one file per tile the mesh's UVs use
+                    resolved = uv_tiles.tile_path(chosen.usage_map, tile)
+                    key = (str(mesh.GetPath()), attribute, resolved)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    yield mesh, attribute, chosen.usage_map_authored, resolved
 
 
 def _check_usage_missing(facts: StageFacts):
@@ -43,7 +47,15 @@ def _check_usage_missing(facts: StageFacts):
     # search paths), or where it was looked for, never one in the current directory
     # (schema.asset_paths)
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if _missing(resolved):
+        tiles = facts.mesh(mesh).tiles
+        if tiles and not uv_tiles.is_tiled(authored):
+            yield (
+                mesh.GetPath(),
+                f"{attribute} = @{authored}@: the mesh's UVs are laid out in UDIM tiles "
+                f"({', '.join(map(str, tiles))}), one map cannot cover them; paint one map per "
+                f"tile and name them with {uv_tiles.UDIM_TOKEN} in the path",
+            )
+        elif _missing(resolved):
             yield (
                 mesh.GetPath(),
                 f"{attribute} = @{authored}@ does not resolve to a file (looked for "
@@ -122,8 +134,10 @@ RULES = [
         "WearUsageMapMissing",
         ERROR,
         "A usage map (wear:usageMap or wear:story:<story>:usageMap) that a bake would "
-        "read does not resolve to a file. Relative asset paths resolve against the layer "
-        "that authors them.",
+        "read does not resolve to a file, or, for a tiled map (<UDIM> in its path), a tile "
+        "the mesh's UDIM layout uses has no file; or a map without <UDIM> is authored for a "
+        "mesh laid out in UDIM tiles. Relative asset paths resolve against the layer that "
+        "authors them.",
         _check_usage_missing,
     ),
     Rule(
