@@ -19,7 +19,7 @@ _PACKAGE = Path(__file__).resolve().parent
 
 #: what computes a bake: the array contract, the bake kernels, the ray engine (the cache's
 #: file layout is not here: an entry that does not load or verify is baked again anyway)
-BAKE_CODE = ("geometry.py", "bake", "raytrace")
+BAKE_CODE = ("geometry.py", "uv_tiles.py", "bake", "raytrace")
 #: what computes the story-independent patterns (the look's numbers enter the key as values)
 PATTERN_CODE = (
     "kernels",

@@ -87,6 +87,13 @@ _APPLY_OPTIONS = (
     ("--default-story", "default_story", str, "story selected by default"),
     ("--ao-distance", "ao_distance", float, "AO ray length in metres, 0 = automatic"),
     ("--bake-alone", "bake_alone", None, "bake AO from the mesh alone (on/off)"),
+    (
+        "--auto-uv",
+        "auto_uv",
+        None,
+        "automatic UVs (xatlas, authored as primvars:wear:st) where a targeted mesh's own UVs "
+        "are missing, tile or overlap (on/off, default on; off: unusable UVs are an error)",
+    ),
 )
 
 

@@ -203,6 +203,7 @@ def author_overlay(
     records: dict,
     *,
     keep_instances: bool = False,
+    auto_uvs: dict | None = None,
 ) -> Sdf.Layer:
     """Build the overlay layer in memory (the caller writes it, atomically).
 
@@ -212,6 +213,9 @@ def author_overlay(
     ``roots``: ``usdwear.pipeline.RootTask`` values. ``records``: (mesh path, story) ->
     ``usdwear.pipeline.StoryResult`` with texture paths relative to the overlay and the
     process options it was made with; a (mesh, story) without one keeps its authored look.
+    ``auto_uvs``: mesh path -> the automatic UVs (face-varying values) its wear materials
+    read, authored on the mesh as ``primvars:wear:st`` outside the variant set (a primvar
+    nothing else reads: the ``none`` variant looks as authored).
     """
     layer = Sdf.Layer.CreateAnonymous(".usda")
     UsdUtils.CopyLayerMetadata(source_layer, layer)
@@ -226,12 +230,22 @@ def author_overlay(
     stage = Usd.Stage.Open(layer)
     for root in roots:
         _author_root(stage, root, records)
+    for path, values in sorted((auto_uvs or {}).items()):
+        _author_auto_uvs(stage, path, values)
     # close the stage before adding the sublayer: an open stage would recompose and try to
     # resolve the relative path against the anonymous layer
     del stage
     if rel_source is not None:
         layer.subLayerPaths.append(rel_source)
     return layer
+
+
+def _author_auto_uvs(stage: Usd.Stage, mesh_path: str, values) -> None:
+    """``primvars:wear:st`` (texCoord2f[], faceVarying) on the mesh: its automatic UVs."""
+    primvar = UsdGeom.PrimvarsAPI(stage.OverridePrim(mesh_path)).CreatePrimvar(
+        contract.AUTO_UV_SET, Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+    )
+    primvar.Set(values if isinstance(values, Vt.Vec2fArray) else Vt.Vec2fArray.FromNumpy(values))
 
 
 def _author_root(stage: Usd.Stage, root, records: dict) -> None:

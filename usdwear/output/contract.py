@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 from pxr import Sdf, UsdShade
 
+from usdwear.usd import uv_sets
 from usdwear.uv_tiles import TILE_NUMBER, UDIM_TOKEN, tile_files
 
 # --- provenance keys -------------------------------------------------------------------------
@@ -37,6 +38,9 @@ MATERIALS_SCOPE = "WearMaterials"
 COLLECTION_PREFIX = "wear_"
 #: name of the primvar reader inside each wear material
 TEXCOORD_READER = "TexCoordReader"
+#: the UV set of a mesh with automatic UVs (wear:autoUV, usdwear.usd.uv_sets): the overlay
+#: authors it on the mesh as ``primvars:wear:st``, its wear materials read it
+AUTO_UV_SET = uv_sets.AUTO_UV_SET
 SURFACE_SHADER = "PreviewSurface"
 #: material purposes the wear binding is authored for (UsdShade's standard three)
 MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)

@@ -21,7 +21,7 @@ from usdwear.layer import relief_normal, reoriented_normal, story_channels
 from usdwear.pipeline.tasks import MeshTask, grain_axis_of
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
-from usdwear.wear.usage import remap_usage, usage_from_corners
+from usdwear.wear.usage import remap_usage, usage_from_corners, usage_through_uvs
 
 log = logging.getLogger(__name__)
 
@@ -101,8 +101,22 @@ def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) ->
 
     ``painted``: the story's usage map as read (N, N) float32, or None. Without one the
     mesh's ``primvars:wear:usage`` is rasterised; without that, the mesh is untouched (0).
+    A mesh with automatic UVs (``extras["auto_uv"]``) reads its map through its own UVs
+    (:func:`~usdwear.wear.usage.usage_through_uvs`); without own UVs it has no map to read.
     """
     try:
+        if painted is not None and task.geometry.extras.get("auto_uv"):
+            source_uvs = task.geometry.extras.get("source_uvs")
+            if source_uvs is None:
+                log.info(
+                    "<%s> has automatic UVs and no UVs of its own: its usage map in story %s "
+                    "cannot be looked up (primvars:wear:usage or usageScale alone apply)",
+                    task.mesh_path,
+                    story,
+                )
+                painted = None
+            else:
+                painted = usage_through_uvs(painted, source_uvs, maps)
         if painted is None and task.geometry.corner_usage is not None:
             painted = usage_from_corners(task.geometry.corner_usage, maps)
         elif painted is None:

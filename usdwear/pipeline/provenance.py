@@ -20,8 +20,9 @@ from pxr import Usd, UsdGeom
 from usdwear import textures, uv_tiles
 from usdwear.assets import asset_digest
 from usdwear.cache.bake import bake_key
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
-from usdwear.errors import AssetError
+from usdwear.errors import AssetError, GeometryError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline.bound import optional_channels
@@ -33,6 +34,7 @@ from usdwear.pipeline.tasks import (
     mesh_task,
     occluders_for,
     resolution_of,
+    wear_geometry,
 )
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -81,8 +83,8 @@ def record_digest(record: dict) -> str:
 #: settings the record holds by their effect instead: the resolution a mesh gets (from
 #: wear:resolution or wear:texelDensity), the grain axis it resolves to, the look digest and
 #: the [parameters] its preset / file give (so moving a look file, or a density that rounds
-#: to the same power of two, re-derives nothing)
-_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look")
+#: to the same power of two, re-derives nothing); wear:autoUV by the UVs it gives (bake key)
+_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look", "auto_uv")
 
 
 def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
@@ -176,13 +178,15 @@ def current_inputs(
     *,
     options: ProcessOptions | None = None,
     scene: list | None = None,
+    unwrap_cache: UnwrapCache | None = None,
 ) -> CurrentInputs:
     """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
 
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
     the bake's inputs, not its result. ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass
-    it when checking many meshes of one stage so the occluders are read once.
+    it when checking many meshes of one stage so the occluders are read once;
+    ``unwrap_cache`` where process keeps automatic UVs (else they are computed again).
     """
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh_prim)
@@ -191,7 +195,15 @@ def current_inputs(
     mesh_id = contract.path_id(mesh_prim.GetPath().MakeRelativePath(root.GetPath()))
     task = mesh_task(mesh_prim, root, mesh_id, [story], options.look)
     cache = UsdGeom.XformCache()
-    task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+    try:
+        task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+        error = None
+    except GeometryError as failed:
+        error = failed
+    # the geometry process bakes: automatic UVs where the mesh's own are unusable
+    task.geometry = wear_geometry(
+        mesh_prim, task, error, unwrap_cache or UnwrapCache(None), xform_cache=cache
+    )
     if scene is None:
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)

@@ -6,6 +6,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from usdwear.output import contract
+from usdwear.schema.targets import SKIPPED_CODE
+
+#: the warning of a mesh with automatic UVs (usdwear.pipeline.auto_uv)
+AUTO_UV_CODE = "WearAutoUV"
 
 
 @dataclass
@@ -53,7 +57,8 @@ class ProcessResult:
     #: texture / temp files no overlay referenced (left by killed or superseded runs), removed
     files_removed: int = 0
     errors: list[str] = field(default_factory=list)
-    #: "<mesh> WearMeshSkipped: why" of every helper mesh left out (not an error)
+    #: "<mesh> WearMeshSkipped: why" of every helper mesh left out, "<mesh> WearAutoUV: why"
+    #: of every mesh given automatic UVs (not errors)
     warnings: list[str] = field(default_factory=list)
     results: list[StoryResult] = field(default_factory=list)
 
@@ -61,6 +66,9 @@ class ProcessResult:
         data = {k: v for k, v in self.__dict__.items() if k != "results"}
         data["materials"] = [r.__dict__ for r in self.results]
         return data
+
+    def _warned(self, code: str) -> int:
+        return sum(f"> {code}: " in warning for warning in self.warnings)
 
     def summary(self) -> str:
         return (
@@ -76,8 +84,13 @@ class ProcessResult:
                 else ""
             )  # fmt: skip
             + (
-                f", {_count(len(self.warnings), 'helper mesh', 'helper meshes')} skipped"
-                if self.warnings
+                f", {_count(self._warned(SKIPPED_CODE), 'helper mesh', 'helper meshes')} skipped"
+                if self._warned(SKIPPED_CODE)
+                else ""
+            )  # fmt: skip
+            + (
+                f", {_count(self._warned(AUTO_UV_CODE), 'mesh', 'meshes')} with automatic UVs"
+                if self._warned(AUTO_UV_CODE)
                 else ""
             )  # fmt: skip
             + (f" ({self.files_removed} stale files removed)" if self.files_removed else "")

@@ -52,6 +52,7 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import (
     GeometryError,
     InputsChangedError,
@@ -63,6 +64,7 @@ from usdwear.errors import (
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.pipeline import derive, live, provenance
+from usdwear.pipeline.auto_uv import auto_uv_values
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.results import ProcessResult, StoryResult
@@ -299,7 +301,9 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
         for root in roots
         if not root.meshes and not run.options.only
     ]
-    run.scene, geometry_errors = extract_geometry(run.stage, roots, run.options.only)
+    run.scene, geometry_errors = extract_geometry(
+        run.stage, roots, run.options.only, UnwrapCache(run.bake_cache.directory)
+    )
     run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
     maps = [
         path
@@ -453,18 +457,19 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
         tile_key = key if tile is None else mesh_bake_key(run, task, tile)
         baked = bake_mesh_maps(run, task, tile_key, tile=tile)
         cached = baked.cached if cached is None else cached and baked.cached
+        tiled = () if tile is None else (tile,)  # a single-tile mesh calls the phases as before
         for story, plan in pending:
             if run.aborted.is_set():  # aborted while this mesh was baked or written
                 return [], cached
             try:
-                write_story(run, plan, derive_story(run, task, story, baked, tile), tile)
+                write_story(run, plan, derive_story(run, task, story, baked, *tiled), *tiled)
             except PatternEntryError as error:
                 # a damaged pattern entry (now removed): compute the patterns again and derive
                 # the story once more (its textures are rewritten whole)
                 log.warning("<%s>: %s", task.mesh_path, error)
                 fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
                 baked = fresh._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, task, story, baked, tile), tile)
+                write_story(run, plan, derive_story(run, task, story, baked, *tiled), *tiled)
         del baked
     return [plan.result for _, plan in plans], cached
 
@@ -526,6 +531,7 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
         everything,
         merged,
         keep_instances=bool(run.options.keep_instances),
+        auto_uvs=auto_uv_values(roots, merged, on_disk),
     )
     if run.overlay.suffix == ".usda" and run.overlay.is_file():
         unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
@@ -585,6 +591,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     roots, errors = collect_meshes(run)
     result.errors.extend(errors)
     result.warnings = [skipped_message(p, why) for p, why in run.skipped.items()]
+    result.warnings += [warning for root in roots for warning in root.warnings]  # WearAutoUV
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)
     result.meshes = len(tasks)

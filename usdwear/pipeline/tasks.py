@@ -15,10 +15,12 @@ from pathlib import Path
 from pxr import Usd, UsdGeom
 
 from usdwear.bake import BakeSettings
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets
@@ -122,6 +124,8 @@ class RootTask:
     #: mesh path -> why it is not processed: helper meshes (:mod:`usdwear.schema.targets`),
     #: set by :func:`extract_geometry`
     skipped: dict[str, str] = field(default_factory=dict)
+    #: ``<mesh> WearAutoUV: why`` of every mesh given automatic UVs (set by extract_geometry)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _under(path: str, prefixes) -> bool:
@@ -225,15 +229,20 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
             raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
 
 
-def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tuple[list, list[str]]:
+def extract_geometry(
+    stage: Usd.Stage, roots: list[RootTask], only=None, unwrap_cache: UnwrapCache | None = None
+) -> tuple[list, list[str]]:
     """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
     mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
     ``--only``, which targets the meshes it names) is dropped with a warning instead, into
-    ``root.skipped``. Returns ``(occluders, errors)``.
+    ``root.skipped``. A mesh with unusable or overlapping UVs gets automatic UVs while
+    ``wear:autoUV`` is on (:mod:`usdwear.pipeline.auto_uv`; ``unwrap_cache``: where they are
+    cached). Returns ``(occluders, errors)``.
     """
     cache = UsdGeom.XformCache()
+    unwrap_cache = unwrap_cache or UnwrapCache(None)
     errors = []
     for root in roots:
         failures = {}
@@ -249,6 +258,28 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tupl
         helpers = targets.helper_meshes(
             stage.GetPrimAtPath(root.path), [t.mesh_path for t in root.meshes], failures, only
         )
+        for task in root.meshes:
+            if task.mesh_path in helpers:
+                continue
+            try:
+                geometry = wear_geometry(
+                    stage.GetPrimAtPath(task.mesh_path),
+                    task,
+                    failures.get(task.mesh_path),
+                    unwrap_cache,
+                    xform_cache=cache,
+                )
+            except GeometryError as error:
+                failures[task.mesh_path] = error
+                continue
+            failures.pop(task.mesh_path, None)
+            task.geometry = geometry
+            if geometry.extras.get("auto_uv"):
+                warning = f"<{task.mesh_path}> {auto_uv.AUTO_UV_CODE}: " + auto_uv.message(
+                    geometry.extras["auto_uv"]
+                )
+                log.warning("%s", warning)
+                root.warnings.append(warning)
         for path, error in failures.items():
             if path in helpers:
                 root.skipped[path] = helpers[path]
@@ -257,6 +288,32 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tupl
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
     return scene_meshes(stage, xform_cache=cache), errors
+
+
+def wear_geometry(
+    prim: Usd.Prim,
+    task: MeshTask,
+    error: GeometryError | None,
+    unwrap_cache: UnwrapCache,
+    *,
+    xform_cache: UsdGeom.XformCache | None = None,
+) -> MeshGeometry:
+    """The geometry a (non-helper) wear mesh is baked with: ``task.geometry`` as extracted, or
+    with automatic UVs (:mod:`usdwear.pipeline.auto_uv`) where its UVs are overlapping or
+    unusable (``error``, the extraction's) and ``wear:autoUV`` is on. Raises ``error`` (or
+    the unwrap's) otherwise."""
+    enabled = auto_uv.auto_uv_enabled(prim)
+    if error is not None:
+        if not (error.unusable_uvs and enabled):
+            raise error
+        bare = extract_mesh(
+            prim, uv_set=task.settings.uv_set, xform_cache=xform_cache, unusable_uvs_ok=True
+        )
+        return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.extras["uv_problem"])
+    reason = auto_uv.overlap_reason(task.geometry) if enabled else None
+    if reason is None:
+        return task.geometry
+    return auto_uv.with_auto_uvs(task.geometry, unwrap_cache, reason)
 
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)

@@ -29,8 +29,9 @@ def apply_wear(
     ``usdwear.schema.settings.WearSettings``: ``under_material``, ``paint_color``,
     ``usage_map``, ``min_usage``, ``max_usage``, ``stairs``, ``pattern_scale``, ``seed``,
     ``resolution``, ``texel_density``, ``grain_axis``, ``look_preset``, ``look``, ``uv_set``,
-    ``default_story``, ``ao_distance``, ``bake_alone``). ``look`` takes a path (a relative one
-    anchors to the layer it is authored in); the file is read when the mesh is processed.
+    ``default_story``, ``ao_distance``, ``bake_alone``, ``auto_uv``). ``look`` takes a path
+    (a relative one anchors to the layer it is authored in); the file is read when the mesh
+    is processed.
     ``finish`` (``paint`` | ``bound``) and ``under_material = "bound"`` use the prim's own
     material; ``finish_material`` / ``under_material_material`` (absolute Material prim paths)
     author ``wear:finish:material`` / ``wear:underMaterial:material`` to name another one.

@@ -99,6 +99,7 @@ _SPECS = (
     _Spec("default_story", "wear:defaultStory"),
     _Spec("ao_distance", "wear:aoDistance", 0.0, 1000.0),
     _Spec("bake_alone", "wear:bakeAlone"),
+    _Spec("auto_uv", "wear:autoUV"),
 )
 SPECS_BY_FIELD = {spec.field: spec for spec in _SPECS}
 SPECS_BY_ATTRIBUTE = {spec.attribute: spec for spec in _SPECS}
@@ -135,6 +136,7 @@ class WearSettings:
     default_story: str
     ao_distance: float
     bake_alone: bool
+    auto_uv: bool = True
     usage_map_authored: str | None = None
 
     def as_dict(self) -> dict:
@@ -439,7 +441,7 @@ def _convert(spec: _Spec, value):
     # show 0.42, not 0.41999998688697815
     if spec.field == "paint_color":
         return tuple(round(float(c), 6) for c in value)
-    if spec.field in ("stairs", "bake_alone"):
+    if spec.field in ("stairs", "bake_alone", "auto_uv"):
         return bool(value)
     if spec.field in ("seed", "resolution"):
         return int(value)

@@ -2,21 +2,23 @@
 ``info`` share for whole scenes as wear roots.
 
 A wear root at the top of a scene holds meshes that are not meant to carry wear: a ground
-grid whose UVs tile a texture over [-1, 1], light backplanes with no UVs at all. A wear
-texture is one 0-1 tile addressed by the mesh's UVs, so such a mesh cannot carry one. It is a
-*helper mesh*, skipped with a named warning (``WearMeshSkipped``) instead of failing the run,
+grid whose UVs tile a texture over [-1, 1], light backplanes with no UVs at all. It is a
+*helper mesh*, skipped with a named warning (``WearMeshSkipped``) instead of getting wear,
 when all of these hold:
 
 - extraction refused it for its UVs alone (``GeometryError.unusable_uvs``): no UV set
   (``WearMissingUVs``), UVs that cover no area (``WearZeroUVArea``), or finite UVs that tile
   (``WearUVOutOfRange`` with negative values or triangles across tile borders; a UDIM layout
-  and non-finite UVs stay errors: they are assets laid out for texturing, and broken data);
+  is read tile by tile, and non-finite UVs stay errors: broken data);
 - nobody targeted it: it is not the wear root itself, carries no WearAPI of its own, is not
-  named by ``process --only``, and no ``wear:autoUV = false`` is authored on it or an ancestor
-  (the switch of issue 14's automatic UVs: with it off, unusable UVs are the mesh's named
-  error, as before; read here ahead of its schema entry);
+  named by ``process --only``, and no ``wear:autoUV = false`` is authored on it or an ancestor;
 - the root keeps some other mesh: when every mesh of a root would be skipped, they are the
-  target after all, and each one's error stands.
+  target after all.
+
+A targeted mesh with unusable UVs gets automatic UVs while ``wear:autoUV`` is on (the
+default: :mod:`usdwear.pipeline.auto_uv`); with ``wear:autoUV = false`` its error stands. So
+a whole scene as a wear root still skips its ground grid and backplanes, while a mesh the
+artist pointed wear at is unwrapped.
 
 Guide, proxy and invisible meshes are never wear meshes at all
 (:func:`usdwear.schema.settings.wear_meshes`).
@@ -43,6 +45,13 @@ _REASONS = {
 AUTO_UV_ATTRIBUTE = "wear:autoUV"
 
 
+def auto_uv_setting(prim: Usd.Prim) -> bool:
+    """``wear:autoUV`` of a mesh: its own or its nearest ancestor's authored value, else the
+    schema's default (True)."""
+    auto_uv = settings.nearest_authored(prim, AUTO_UV_ATTRIBUTE)
+    return True if auto_uv is None else bool(auto_uv.Get())
+
+
 def targeted(prim: Usd.Prim, root: Usd.Prim, only=None) -> bool:
     """True when the user pointed wear at this very mesh: it is the wear root, carries
     WearAPI itself, or ``only`` (``process --only``) names it; or asked for UV errors with
@@ -51,8 +60,7 @@ def targeted(prim: Usd.Prim, root: Usd.Prim, only=None) -> bool:
     named = {str(p).rstrip("/") for p in only or ()}
     if prim.GetPath() == root.GetPath() or settings.has_wear_api(prim) or path in named:
         return True
-    auto_uv = settings.nearest_authored(prim, AUTO_UV_ATTRIBUTE)
-    return auto_uv is not None and auto_uv.Get() is False
+    return not auto_uv_setting(prim)
 
 
 def helper_meshes(root: Usd.Prim, mesh_paths, failures: dict, only=None) -> dict[str, str]:

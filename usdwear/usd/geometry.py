@@ -91,6 +91,7 @@ from usdwear.usd.primvars import expand_to_corners
 from usdwear.usd.stage import stage_meters_per_unit, stage_up_axis
 from usdwear.usd.triangulation import fan_triangulate, triangle_cross
 from usdwear.usd.uv_sets import (
+    AUTO_UV_SET,
     DEFAULT_UV_SET,
     FALLBACK_UV_SETS,
     PRIMVAR_READER_ID,
@@ -112,6 +113,7 @@ __all__ = [
     "smooth_corner_normals",
     "material_uv_sets",
     # the rest of what this module has always offered
+    "AUTO_UV_SET",
     "CREASE_ANGLE_DEGREES",
     "DEFAULT_UV_SET",
     "DEGENERATE_RELATIVE_AREA",

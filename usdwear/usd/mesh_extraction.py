@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom
 
+from usdwear.errors import GeometryError
 from usdwear.geometry import MeshGeometry
 from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE, IssueLog, geometry_error
 from usdwear.usd.normals import (
@@ -77,6 +78,7 @@ def extract_mesh(
     require_uvs: bool = True,
     smooth_normals: bool = True,
     strict: bool = False,
+    unusable_uvs_ok: bool = False,
 ) -> MeshGeometry:
     """Triangulated world-space geometry of one ``UsdGeom.Mesh`` prim (instance proxies too).
 
@@ -99,13 +101,19 @@ def extract_mesh(
         Compute crease-split smooth normals when none are authored (else face normals).
     strict : bool
         Raise warnings (``WearTimeSampledPoints``, ``WearDegenerateTriangles``, ...) as errors.
+    unusable_uvs_ok : bool
+        For a mesh that gets automatic UVs: UVs that cannot address a wear texture (no UV
+        set, no area, tiling: ``GeometryError.unusable_uvs``) give ``uvs = None`` and
+        ``extras["uv_problem"]`` (the error's message) instead of the error.
 
     Returns
     -------
     MeshGeometry
         ``extras`` holds ``uv_set`` (str or None), ``normals_source`` (attribute name or
         ``computed``), ``orientation``, ``time`` (float or None), ``mirrored`` (bool: the world
-        transform has a negative determinant) and ``warnings`` (list of (code, message)).
+        transform has a negative determinant), ``warnings`` (list of (code, message)),
+        ``corner_ids`` ((m, 3) int32: the face-vertex of each triangle corner) and
+        ``corner_count`` (face-vertices of the mesh), to author face-varying primvars.
 
     Raises
     ------
@@ -123,6 +131,7 @@ def extract_mesh(
         require_uvs=require_uvs,
         smooth_normals=smooth_normals,
         strict=strict,
+        unusable_uvs_ok=unusable_uvs_ok,
         up_axis=stage_up_axis(stage),
         meters_per_unit=stage_meters_per_unit(stage),
     )
@@ -140,6 +149,7 @@ def read_mesh(
     strict,
     up_axis,
     meters_per_unit,
+    unusable_uvs_ok=False,
 ) -> MeshGeometry:
     """:func:`extract_mesh` of a prim known to be a loaded Mesh at ``path``, with the stage's
     ``up_axis`` and ``meters_per_unit`` given (a caller reading many meshes reads them once)."""
@@ -214,9 +224,14 @@ def read_mesh(
         "corner_count": int(indices.size),
     }
     primvars = UsdGeom.PrimvarsAPI(prim)
-    uv_name, uvs, corner_usage = None, None, None
+    uv_name, uvs, corner_usage, uv_problem = None, None, None, None
     if require_uvs:
-        uv_name, uvs = read_uvs(prim, primvars, uv_set, time, layout, issues)
+        try:
+            uv_name, uvs = read_uvs(prim, primvars, uv_set, time, layout, issues)
+        except GeometryError as error:
+            if not (unusable_uvs_ok and error.unusable_uvs):
+                raise
+            uv_problem = str(error)
         usage = find_primvar(primvars, USAGE_PRIMVAR)
         if usage is not None:
             corner_usage = corner_primvar(usage, None, time, layout, path).astype(np.float32)
@@ -243,6 +258,9 @@ def read_mesh(
         "time": None if time.IsDefault() else float(time.GetValue()),
         "mirrored": mirrored,
         "warnings": issues.items,
+        "corner_ids": corner_ids.astype(np.int32),
+        "corner_count": int(indices.size),
+        **({"uv_problem": uv_problem} if uv_problem else {}),
     }
     return MeshGeometry(
         prim_path=path,

@@ -30,6 +30,9 @@ FALLBACK_UV_SETS = ("st", "st0", "UVMap", "map1")
 ZERO_UV_AREA = 1e-10
 #: shader id of the reader that names a material's UV set
 PRIMVAR_READER_ID = "UsdPrimvarReader_float2"
+#: the automatic unwrap usdwear authors in its overlay (wear:autoUV): its own output, never a
+#: UV set to bake with (a processed stage's wear material reads it)
+AUTO_UV_SET = "wear:st"
 
 
 def material_uv_sets(prim: Usd.Prim) -> list[str]:
@@ -65,7 +68,7 @@ def resolve_uv_primvar(
     primvar = find_primvar(primvars, uv_set)
     if primvar is not None:
         return uv_set, primvar
-    candidates = [*material_uv_sets(prim), *FALLBACK_UV_SETS]
+    candidates = [n for n in (*material_uv_sets(prim), *FALLBACK_UV_SETS) if n != AUTO_UV_SET]
     for name in candidates:
         if name == uv_set:
             continue

@@ -18,12 +18,13 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
 from usdwear import assets, textures, uv_tiles
+from usdwear.bake import uv_raster
 from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
 from usdwear.output import contract
+from usdwear.pipeline import auto_uv
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets
 from usdwear.usd.geometry import extract_mesh
-from usdwear.validate import uv_raster
 from usdwear.validate.topology import Topology, mesh_topology
 
 
@@ -133,6 +134,24 @@ class StageFacts:
         failures = {str(m.GetPath()): self.mesh(m).error for m in rendered}
         failures = {p: e for p, e in failures.items() if e is not None}
         return targets.helper_meshes(root, [str(m.GetPath()) for m in rendered], failures)
+
+    def auto_uv(self, root: Usd.Prim, mesh: Usd.Prim) -> str | None:
+        """Why ``process`` gives ``mesh`` automatic UVs (:mod:`usdwear.pipeline.auto_uv`: its
+        UVs are unusable and it is no helper mesh, or they overlap, with ``wear:autoUV`` on),
+        else None."""
+        result = self.mesh(mesh)
+        if not auto_uv.auto_uv_enabled(mesh):
+            return None
+        if result.error is not None:
+            usable = not result.error.unusable_uvs
+            if usable or str(mesh.GetPath()) in self.skipped(root):
+                return None
+            return str(result.error).split(": ", 1)[-1]
+        if result.overlap is not None and result.overlap > auto_uv.OVERLAP_TOLERANCE:
+            if not result.tiles:  # an overlapping UDIM layout keeps its UVs
+                shared = f"{result.overlap:.1%}"
+                return f"{shared} of the UV-covered texels are shared by two or more triangles"
+        return None
 
     def mesh_id(self, root: Usd.Prim, mesh: Usd.Prim) -> str:
         """The id ``process`` names ``mesh``'s material and textures by

@@ -4,15 +4,16 @@ triangles and edge topology curvature cannot rely on."""
 
 from __future__ import annotations
 
+from usdwear.bake import uv_raster
+from usdwear.pipeline import auto_uv
 from usdwear.schema import targets
 from usdwear.usd.geometry import CREASE_ANGLE_DEGREES, FALLBACK_UV_SETS, GEOMETRY_CODES
-from usdwear.validate import uv_raster
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, WARNING, Finding, Rule
 
-#: fraction of covered UV texels shared by two triangles above which UVs overlap; a few
-#: texels along island borders come from rasterising at DEFAULT_RESOLUTION only
-UV_OVERLAP_TOLERANCE = 0.002
+#: fraction of covered UV texels shared by two triangles above which UVs overlap (process's
+#: automatic UVs use the same)
+UV_OVERLAP_TOLERANCE = auto_uv.OVERLAP_TOLERANCE
 #: an occluder-only issue of process, not of a wear mesh
 _OCCLUDER_ONLY_CODES = {"WearOccluderSkipped"}
 
@@ -22,7 +23,8 @@ def _geometry_check(code: str, severity: str):
         for root in facts.wear_roots():
             for mesh in facts.meshes(root):
                 result = facts.mesh(mesh)
-                if result.error is not None and result.error.code == code:
+                auto = result.error is not None and facts.auto_uv(root, mesh) is not None
+                if result.error is not None and result.error.code == code and not auto:
                     message = str(result.error).split(f"{code}: ", 1)[-1]
                     yield Finding(str(mesh.GetPath()), code, message, severity, code)
                 for warned, message in result.warnings:
@@ -36,6 +38,8 @@ def _check_uv_overlap(facts: StageFacts):
     for root in facts.wear_roots():
         for mesh in facts.meshes(root):
             result = facts.mesh(mesh)
+            if facts.auto_uv(root, mesh) is not None:
+                continue  # WearAutoUV: process unwraps it
             if result.overlap is not None and result.overlap > UV_OVERLAP_TOLERANCE:
                 yield (
                     mesh.GetPath(),
@@ -43,6 +47,14 @@ def _check_uv_overlap(facts: StageFacts):
                     "triangles: those surfaces get the same wear; lay the islands out without "
                     "overlap (no stacked or mirrored islands)",
                 )
+
+
+def _check_auto_uv(facts: StageFacts):
+    for root in facts.wear_roots():
+        for mesh in facts.meshes(root):
+            reason = facts.auto_uv(root, mesh)
+            if reason is not None:
+                yield mesh.GetPath(), auto_uv.message(reason)
 
 
 def _check_topology(facts: StageFacts):
@@ -128,13 +140,28 @@ MESH_RULES = [
         _check_skipped,
     ),
     Rule(
+        auto_uv.AUTO_UV_CODE,
+        WARNING,
+        "A wear mesh's own UVs cannot carry a wear texture (no UV set, no UV area, UVs that "
+        "tile or wrap across UDIM tile borders) or overlap in the 0-1 square, and "
+        "wear:autoUV is on (the default): process unwraps it with xatlas, authors the "
+        "layout as primvars:wear:st in the overlay (the mesh's own UVs untouched) and its "
+        "wear material reads it. Usage maps are still looked up through the mesh's own UVs "
+        "where it has them; a mesh without UVs takes primvars:wear:usage or usageScale alone. "
+        "Helper meshes nobody targeted stay skipped (WearMeshSkipped). Fix: lay out UVs of "
+        "your own, or set wear:autoUV = false to make unusable UVs an error.",
+        _check_auto_uv,
+    ),
+    Rule(
         "WearUVOverlap",
         WARNING,
         "UV triangles of a wear mesh overlap (checked by rasterising the UV set on a grid "
         f"of {uv_raster.MIN_RESOLUTION}^2 to {uv_raster.DEFAULT_RESOLUTION}^2 texels, finer "
         "for meshes with more triangles): the overlapping "
         "surfaces share texels, so wear painted or baked for one shows on the other and "
-        "AO mixes. Lay the islands out without overlap.",
+        "AO mixes. Reported where process keeps them: with wear:autoUV = false, or in a "
+        "UDIM layout (otherwise WearAutoUV: process unwraps the mesh). Lay the islands out "
+        "without overlap.",
         _check_uv_overlap,
     ),
     Rule(

@@ -13,14 +13,16 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator
+from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
 from usdwear import uv_tiles
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions, effective_summary
+from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
 from usdwear.validate.facts import StageFacts, file_input_files, material_tiles
@@ -365,6 +367,13 @@ def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | N
     return None
 
 
+def _unwrap_cache(stage: Usd.Stage) -> UnwrapCache:
+    """The overlay's cache of automatic UVs, read only (none for an anonymous root layer)."""
+    overlay = stage.GetRootLayer().realPath
+    folder = cache_directory(ProcessOptions(), Path(overlay)) if overlay else None
+    return UnwrapCache(folder, store=False)
+
+
 def _file_key(value: Sdf.AssetPath) -> str:
     """What two contexts must agree on: the resolved file (the authored path if unresolved,
     as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
@@ -452,6 +461,7 @@ def _check_output_stale(facts: StageFacts):
                     "wear root any more; run usdwear process again",
                 )
     scene = None  # the stage's occluders, read once for every material's bake key
+    unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         recorded = data.get("inputsHash") if data else None
@@ -461,7 +471,9 @@ def _check_output_stale(facts: StageFacts):
             options = provenance.recorded_options(data)
             if scene is None:
                 scene = scene_meshes(facts.stage)
-            current = provenance.current_inputs(mesh, story, options=options, scene=scene)
+            current = provenance.current_inputs(
+                mesh, story, options=options, scene=scene, unwrap_cache=unwrap
+            )
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why

@@ -95,3 +95,47 @@ def usage_from_corners(corner_usage: np.ndarray, maps: BakedMaps) -> np.ndarray:
     out[~valid] = 0.0
     np.clip(out, 0.0, 1.0, out=out)
     return out
+
+
+def usage_through_uvs(painted: np.ndarray, source_uvs: np.ndarray, maps: BakedMaps) -> np.ndarray:
+    """A usage map painted in a mesh's own UV layout, moved onto the texels of ``maps`` (baked
+    in another layout: automatic UVs). Each texel samples ``painted`` bilinearly at its own
+    surface point's source UV (``source_uvs`` interpolated with ``maps.triangle`` and
+    ``maps.barycentric``), so overlapping source islands read the same paint, as they did.
+
+    Parameters
+    ----------
+    painted : (H, W) float
+        The map as read, row 0 = top (``t`` near 1), in the 0-1 square of ``source_uvs``.
+    source_uvs : (m, 3, 2) float
+        The mesh's own UVs per triangle corner.
+    maps : BakedMaps
+
+    Returns
+    -------
+    (N, N) float32 (texels without a triangle get 0).
+    """
+    painted = np.asarray(painted, dtype=np.float32)
+    if painted.ndim != 2:
+        raise UsageInputError("painted", painted.shape, "usage map must be one channel (N, N)")
+    triangle = maps.triangle
+    valid = triangle >= 0
+    tri = np.where(valid, triangle, 0)
+    corners = np.asarray(source_uvs, dtype=np.float64)[tri]  # (N, N, 3, 2)
+    b1 = maps.barycentric[..., 0].astype(np.float64)[..., None]
+    b2 = maps.barycentric[..., 1].astype(np.float64)[..., None]
+    uv = corners[..., 0, :] * (1.0 - b1 - b2) + corners[..., 1, :] * b1 + corners[..., 2, :] * b2
+    height, width = painted.shape
+    x = np.clip(uv[..., 0], 0.0, 1.0) * width - 0.5
+    y = (1.0 - np.clip(uv[..., 1], 0.0, 1.0)) * height - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0).astype(np.float32), (y - y0).astype(np.float32)
+    c0 = np.clip(x0.astype(np.int64), 0, width - 1)
+    c1 = np.clip(x0.astype(np.int64) + 1, 0, width - 1)
+    r0 = np.clip(y0.astype(np.int64), 0, height - 1)
+    r1 = np.clip(y0.astype(np.int64) + 1, 0, height - 1)
+    top = painted[r0, c0] * (1 - fx) + painted[r0, c1] * fx
+    bottom = painted[r1, c0] * (1 - fx) + painted[r1, c1] * fx
+    out = (top * (1 - fy) + bottom * fy).astype(np.float32)
+    out[~valid] = 0.0
+    return out
