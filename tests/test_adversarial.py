@@ -123,7 +123,8 @@ def _declare_story(folder: Path, story: str) -> None:
 
 
 def _no_auto_uv(mesh: Usd.Prim) -> None:
-    # automatic UVs are coming (a future issue); this keeps the UV cases failing then
+    # automatic UVs (wear:autoUV, on by default) would unwrap these meshes: off, the UV cases
+    # stay the named errors they test
     mesh.CreateAttribute("wear:autoUV", Sdf.ValueTypeNames.Bool).Set(False)
 
 
@@ -576,9 +577,11 @@ def _(folder):
     return _process(folder)
 
 
-@case("uvs", "outside_the_unit_square", 1, "</Asset/Block>", "WearUVOutOfRange")
+@case("uvs", "across_a_tile_border", 1, "</Asset/Block>", "WearUVOutOfRange", "1001, 1002")
 def _(folder):
-    _set_block_uvs(folder, _block_uvs(folder) + [1.0, 0.0])  # tile 1002, no UDIM here
+    uvs = _block_uvs(folder)
+    uvs[1, 0] += 1.0  # face 0 spans tiles 1001 and 1002: no UDIM layout (a tile of its own is)
+    _set_block_uvs(folder, uvs)
     return _process(folder)
 
 

@@ -539,7 +539,7 @@ def test_a_broken_mesh_keeps_the_previous_overlay(shot, capsys):
     previous = overlay.read_bytes()
     stage = Usd.Stage.Open(str(shot))
     stage.GetPrimAtPath("/Asset/Block").GetAttribute("primvars:st").Set(
-        Vt.Vec2fArray([Gf.Vec2f(2.0, 3.0)] * 24)
+        Vt.Vec2fArray([Gf.Vec2f(float("nan"), 0.5)] * 24)  # broken data: no automatic UVs
     )
     stage.GetRootLayer().Save()
     code = main(["process", str(shot), "--rays", "4"])

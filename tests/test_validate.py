@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd
 
+from usdwear.bake.uv_raster import overlap_fraction, uv_coverage
 from usdwear.validate import RULES, validate_file, validate_stage
 from usdwear.validate import command as validate_command
 from usdwear.validate.registry import register_rule
 from usdwear.validate.report import format_json, format_junit, parse_json, parse_junit
 from usdwear.validate.rules import ERROR, RULE_FAILED, Rule
-from usdwear.bake.uv_raster import overlap_fraction, uv_coverage
 
 DATA = Path(__file__).resolve().parent / "data"
 BAD = DATA / "bad"

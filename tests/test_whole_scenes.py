@@ -93,20 +93,33 @@ def test_shader_ball_scene_processes_with_exit_0_and_adds_no_validation_errors(
     assert len(summary["warnings"]) == 2
 
 
-def test_a_targeted_helper_mesh_is_an_error(tmp_path, capsys, caplog):
+def _auto_uv_meshes(overlay) -> set[str]:
+    """Meshes the overlay authors primvars:wear:st (automatic UVs) on."""
+    stage = Usd.Stage.Open(str(overlay))
+    return {
+        str(p.GetPath())
+        for p in stage.Traverse()
+        if p.IsA(UsdGeom.Mesh) and UsdGeom.PrimvarsAPI(p).HasPrimvar("wear:st")
+    }
+
+
+def test_a_targeted_helper_mesh_gets_automatic_uvs(tmp_path, capsys, caplog):
     scene = write_shader_ball_scene(tmp_path)
+    overlay = tmp_path / "scene.wear.usda"
     # --only naming the mesh itself
-    assert main(["process", str(scene), *FAST, "--only", "/Scene/Ground"]) == 1
-    assert "</Scene/Ground> WearUVOutOfRange" in capsys.readouterr().err
-    # WearAPI on the mesh itself
+    assert main(["process", str(scene), *FAST, "--only", "/Scene/Ground"]) == 0
+    assert "</Scene/Ground> WearAutoUV" in caplog.text
+    assert _auto_uv_meshes(overlay) == {"/Scene/Ground"}
+    # WearAPI on the mesh itself; the ground, not targeted now, is skipped again
+    caplog.clear()
     stage = Usd.Stage.Open(str(scene))
     settings.apply_wear(stage.GetPrimAtPath("/Scene/Lights/Backplane"))
     stage.Save()
-    assert main(["process", str(scene), *FAST]) == 1
-    err = capsys.readouterr().err
-    assert "</Scene/Lights/Backplane> WearMissingUVs" in err
+    assert main(["process", str(scene), *FAST]) == 0
+    assert "</Scene/Lights/Backplane> WearAutoUV" in caplog.text
     assert "</Scene/Ground> WearMeshSkipped" in caplog.text
-    assert not (tmp_path / "scene.wear.usda").exists()
+    assert _auto_uv_meshes(overlay) == {"/Scene/Lights/Backplane"}
+    assert ("/Scene/Ground", "default") not in _materials(overlay)
 
 
 def test_auto_uv_off_keeps_unusable_uvs_errors(tmp_path, capsys):
@@ -121,17 +134,20 @@ def test_auto_uv_off_keeps_unusable_uvs_errors(tmp_path, capsys):
     assert "</Scene/Lights/Backplane> WearMissingUVs" in err
 
 
-def test_a_root_of_helper_meshes_only_keeps_their_errors(tmp_path, capsys):
+def test_a_root_of_helper_meshes_only_gets_automatic_uvs(tmp_path, capsys):
     scene = write_shader_ball_scene(tmp_path)
     stage = Usd.Stage.Open(str(scene))
     stage.RemovePrim("/Scene/Ball")
     stage.Save()
-    assert main(["process", str(scene), *FAST]) == 1
-    err = capsys.readouterr().err
-    assert "</Scene/Ground> WearUVOutOfRange" in err
-    assert "</Scene/Lights/Backplane> WearMissingUVs" in err
     report = validate_file(scene, builtins=False)
-    assert ("/Scene/Ground", "WearUVOutOfRange") in _errors(report)
+    assert not _errors(report)
+    warned = {(f.prim_path, f.code) for f in report.findings}
+    assert {("/Scene/Ground", "WearAutoUV"), ("/Scene/Lights/Backplane", "WearAutoUV")} <= warned
+    assert main(["process", str(scene), *FAST]) == 0
+    assert "2 meshes with automatic UVs" in capsys.readouterr().out
+    overlay = tmp_path / "scene.wear.usda"
+    assert _auto_uv_meshes(overlay) == {"/Scene/Ground", "/Scene/Lights/Backplane"}
+    assert not _errors(validate_file(overlay, builtins=False))
 
 
 def test_udim_and_non_finite_uvs_are_not_helper_layouts():

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -27,17 +28,29 @@ from usdwear.schema import targets
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate.topology import Topology, mesh_topology
 
+#: how many threads are inside _quiet_geometry_logs, and the level to restore after the last
+_QUIET = {"depth": 0, "previous": logging.NOTSET}
+_QUIET_LOCK = threading.Lock()
+
 
 @contextlib.contextmanager
 def _quiet_geometry_logs() -> Iterator[None]:
-    """Geometry warnings become findings; do not also log them while validating."""
+    """Geometry warnings become findings; do not also log them while validating. Rules run on
+    several threads at once: the first to enter saves the level, the last to leave restores
+    it (a save and restore per thread would leave it raised)."""
     geometry_log = logging.getLogger("usdwear.usd.geometry")
-    previous = geometry_log.level
-    geometry_log.setLevel(logging.ERROR)
+    with _QUIET_LOCK:
+        if _QUIET["depth"] == 0:
+            _QUIET["previous"] = geometry_log.level
+            geometry_log.setLevel(logging.ERROR)
+        _QUIET["depth"] += 1
     try:
         yield
     finally:
-        geometry_log.setLevel(previous)
+        with _QUIET_LOCK:
+            _QUIET["depth"] -= 1
+            if _QUIET["depth"] == 0:
+                geometry_log.setLevel(_QUIET["previous"])
 
 
 def file_input_files(shader: UsdShade.Shader) -> tuple[Sdf.AssetPath | None, list[str]]:
