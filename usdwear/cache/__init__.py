@@ -2,7 +2,8 @@
 
 - :mod:`usdwear.cache.bake`: baked maps (``BakedMaps``) per content hash of everything a bake
   reads (geometry, occluders in reach, bake settings).
-- :mod:`usdwear.cache.unwrap`: the automatic UVs (xatlas) of meshes without usable UVs.
+- :mod:`usdwear.cache.unwrap`: the automatic UVs (xatlas) of meshes without usable UVs, and
+  the UV overlap check's result per UV set (``<key>.overlap``).
 - :mod:`usdwear.cache.patterns`: the story-independent wear patterns of one mesh per bake key
   and wear parameters (the look's numbers included), stored as raw arrays read back by rows.
 
@@ -16,7 +17,7 @@ from usdwear.cache.patterns import PatternEntryError, PatternStore, pattern_key
 
 #: the name of every cache entry (a sha256 key and the cache's suffix): the only targets whose
 #: temp files a cache clean-up may delete (``usdwear.atomic.remove_stale_temp_files``)
-CACHE_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.(npz|uv\.npz|patterns\.bin)")
+CACHE_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.(npz|uv\.npz|overlap|patterns\.bin)")
 
 __all__ = [
     "CACHE_ENTRY_NAME",

@@ -24,7 +24,10 @@ log = logging.getLogger(__name__)
 
 #: the code whose digest enters the key (the unwrap kernel and its child process)
 UNWRAP_CODE = ("bake/unwrap.py", "bake/xatlas_child.py")
+#: the code of the overlap check whose results are kept (``<key>.overlap``)
+OVERLAP_CODE = ("bake/uv_raster.py", "uv_tiles.py")
 _ENTRY_SUFFIX = ".uv.npz"
+_OVERLAP_SUFFIX = ".overlap"
 
 
 def unwrap_key(geometry: MeshGeometry) -> str:
@@ -48,6 +51,33 @@ class UnwrapCache:
         self.directory = Path(directory) if directory is not None else None
         self.store = store
         self._known: dict[str, np.ndarray] = {}
+        self._overlaps: dict[str, float] = {}
+
+    def overlap(self, uvs: np.ndarray, compute) -> float:
+        """``compute(uvs)`` (the fraction of texels two UV triangles share), kept by a digest
+        of the UVs: a warm run of many meshes reads one small file per mesh instead of
+        rasterising every UV set again."""
+        array = np.ascontiguousarray(uvs, dtype=np.float32)
+        digest = hashlib.sha256(f"usdwear-overlap:{code_digest(OVERLAP_CODE)};".encode())
+        digest.update(f"{array.shape};".encode() + array.tobytes())
+        key = digest.hexdigest()
+        if key in self._overlaps:
+            return self._overlaps[key]
+        path = self.directory / f"{key}{_OVERLAP_SUFFIX}" if self.directory else None
+        value = None
+        if path is not None and path.is_file():
+            try:
+                value = float(path.read_text())
+            except (OSError, ValueError):
+                value = None
+        if value is None or not 0.0 <= value <= 1.0:
+            value = float(compute(array))
+            if path is not None and self.store:
+                self.directory.mkdir(parents=True, exist_ok=True)
+                with replacing(path) as temporary:
+                    temporary.write_text(repr(value))
+        self._overlaps[key] = value
+        return value
 
     def get_or_unwrap(self, geometry: MeshGeometry) -> tuple[np.ndarray, bool]:
         """``(uvs (m, 3, 2) float32, hit)``: the cached layout, else xatlas's (stored)."""

@@ -25,10 +25,12 @@ def add_process(sub):
         "relative to the layer that authors them (inside a usdz too) or on the stage's search "
         "paths, never in the current folder. A whole scene may be a wear root: guide, proxy "
         "and invisible meshes are skipped, and so are helper meshes whose UVs cannot carry "
-        "a wear texture (none, tiling outside 0-1: ground grids, backplanes) unless "
-        "targeted (the wear root itself, WearAPI of its own, --only naming it, wear:autoUV = "
-        "false on it or above), each with a "
-        "WearMeshSkipped warning; usdwear info lists them.",
+        "a wear texture (none, tiling: ground grids, backplanes) unless targeted (the wear "
+        "root itself, WearAPI of its own, --only naming it), each with a WearMeshSkipped "
+        "warning; usdwear info lists them. A targeted mesh with such UVs, or with "
+        "overlapping ones, gets automatic UVs (xatlas, authored as primvars:wear:st; "
+        "WearAutoUV) unless wear:autoUV = false. UVs laid out in UDIM tiles give one "
+        "texture per tile, authored as <name>.<UDIM>.png.",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument(

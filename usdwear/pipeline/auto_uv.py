@@ -57,9 +57,10 @@ def overlap(uvs: np.ndarray) -> float:
     return uv_raster.overlap_fraction(uvs)
 
 
-def overlap_reason(geometry: MeshGeometry) -> str | None:
-    """Why a mesh whose UVs extracted fine still gets automatic UVs (overlap), else None."""
-    shared = overlap(geometry.uvs)
+def overlap_reason(geometry: MeshGeometry, cache: UnwrapCache) -> str | None:
+    """Why a mesh whose UVs extracted fine still gets automatic UVs (overlap), else None;
+    the check's result is kept in ``cache``."""
+    shared = cache.overlap(geometry.uvs, overlap)
     if shared <= OVERLAP_TOLERANCE:
         return None
     return (

@@ -310,7 +310,7 @@ def wear_geometry(
             prim, uv_set=task.settings.uv_set, xform_cache=xform_cache, unusable_uvs_ok=True
         )
         return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.extras["uv_problem"])
-    reason = auto_uv.overlap_reason(task.geometry) if enabled else None
+    reason = auto_uv.overlap_reason(task.geometry, unwrap_cache) if enabled else None
     if reason is None:
         return task.geometry
     return auto_uv.with_auto_uvs(task.geometry, unwrap_cache, reason)
@@ -397,7 +397,13 @@ def effective_summary(
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh)
     task = mesh_task(mesh, root, "", [], options.look)
-    task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+    try:
+        task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+        error = None
+    except GeometryError as failed:
+        error = failed
+    # as process bakes it: with automatic UVs where its own are unusable or overlap
+    task.geometry = wear_geometry(mesh, task, error, UnwrapCache(None), xform_cache=xform_cache)
     resolution, source = resolution_of(task, options)
     if source == FROM_ATTRIBUTE:
         source += _owner(mesh, "wear:resolution")
@@ -412,4 +418,5 @@ def effective_summary(
         "look_preset": own.preset or None,
         "look_file": own.file[0] if own.file else None,
         "parameters_from_look": dict(own.parameters_from),
+        "auto_uv": task.geometry.extras.get("auto_uv"),
     }

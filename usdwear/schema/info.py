@@ -107,6 +107,8 @@ def _format_effective(effective: dict) -> str:
     given = effective.get("parameters_from_look") or {}
     if given:
         words.append("from the look: " + ", ".join(sorted(given)))
+    if effective.get("auto_uv"):  # why its own UVs are not used (WearAutoUV)
+        words.append("automatic UVs (primvars:wear:st)")
     return "effective: " + "  ".join(words)
 
 
