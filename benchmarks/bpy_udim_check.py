@@ -31,8 +31,9 @@ SOCKETS = ("Base Color", "Roughness", "Normal")
 def make(folder: Path) -> Path:
     """Write and process the two-tile stage (usdwear's own Python, not bpy's)."""
     sys.path.insert(0, str(REPO / "tests"))
-    import usdwear
     from stages import write_udim_block
+
+    import usdwear
 
     shot = write_udim_block(folder)
     result = usdwear.process(shot, usdwear.ProcessOptions(ao_rays=16))
