@@ -121,7 +121,9 @@ def _run_child(points: np.ndarray, triangles: np.ndarray, prim_path: str) -> dic
     given = io.BytesIO()
     np.savez(given, points=points, triangles=triangles, options=np.array(json.dumps(_options())))
     done = subprocess.run(
-        [sys.executable, "-I", str(Path(__file__).with_name("xatlas_child.py"))],
+        # -P: the script's folder (usdwear/bake) is not put on sys.path; the environment and
+        # site-packages are this process's, so the child finds the xatlas this one has
+        [sys.executable, "-P", str(Path(__file__).with_name("xatlas_child.py"))],
         input=given.getvalue(),
         capture_output=True,
         check=False,

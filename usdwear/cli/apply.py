@@ -361,7 +361,8 @@ def _run_info(args) -> int:
 
     cache = UsdGeom.XformCache()
     description = describe_stage(
-        open_stage(args.stage), lambda mesh: effective_summary(mesh, xform_cache=cache)
+        open_stage(args.stage),
+        lambda mesh, **how: effective_summary(mesh, xform_cache=cache, **how),
     )
     if args.json:
         print(json.dumps(description, indent=2, sort_keys=True))

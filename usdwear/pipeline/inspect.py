@@ -32,6 +32,7 @@ from usdwear.schema import require_registered
 from usdwear.textures import write_texture
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage
+from usdwear.uv_tiles import layout_tiles
 from usdwear.wear.masks import debug_layers
 
 log = logging.getLogger(__name__)
@@ -63,10 +64,11 @@ def _prepare(stage_path, options: ProcessOptions):
     return roots, scene, errors, stage
 
 
-def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path):
+def _bake_task(task: MeshTask, scene, options: ProcessOptions, stage_path, tile=None):
     """The mesh's bake maps, from the cache ``process`` uses when there is one (``--cache-dir``,
-    ``$USDWEAR_CACHE`` or an existing ``shot_wear/.cache``); a fresh bake is kept there."""
-    settings = bake_settings_for(task, options)
+    ``$USDWEAR_CACHE`` or an existing ``shot_wear/.cache``); a fresh bake is kept there.
+    ``tile``: one UDIM tile's maps."""
+    settings = bake_settings_for(task, options, tile)
     occluders = occluders_for(task, scene)
     workers = options.ray_threads or ray_threads_from_environment()
     overlay = Path(options.output) if options.output else contract.default_overlay_path(stage_path)
@@ -101,12 +103,14 @@ def bake_to_images(
     written = []
     progress.start("bake", len(tasks))
     for root, task in tasks:
-        maps = _bake_task(task, scene, options, Path(stage_path))
         folder = Path(out_dir) / root.root_id
         folder.mkdir(parents=True, exist_ok=True)
-        for name, image in _map_images(maps).items():
-            path = folder / f"{task.mesh_id}.{name}.png"
-            written.append(write_texture(path, image, kind="data", bit_depth=8))
+        for tile in layout_tiles(task.geometry.uvs) or (None,):  # UDIM: one image per tile
+            maps = _bake_task(task, scene, options, Path(stage_path), tile)
+            suffix = f".{tile}" if tile else ""
+            for name, image in _map_images(maps).items():
+                path = folder / f"{task.mesh_id}.{name}{suffix}.png"
+                written.append(write_texture(path, image, kind="data", bit_depth=8))
         progress.advance()
     progress.finish()
     return written, errors
@@ -119,7 +123,8 @@ def debug_maps(
     resolution: int | None = None,
     options: ProcessOptions | None = None,
 ) -> dict:
-    """Every bake map, wear mask and PBR channel of one mesh and story, for looking at.
+    """Every bake map, wear mask and PBR channel of one mesh and story, for looking at (a mesh
+    laid out in UDIM tiles: its first tile's).
 
     Returns an ordered ``{name: (N, N) or (N, N, 3) float32 in [0, 1]}``.
     """
@@ -144,8 +149,9 @@ def debug_maps(
         raise UsageError(
             f"--story {story}: <{mesh_path}> has no such story; stories: {root.stories}"
         )
-    maps = _bake_task(task, scene, options, Path(stage_path))
-    painted = read_usage(task, story, maps.resolution)
+    tile = (layout_tiles(task.geometry.uvs) or (None,))[0]  # UDIM: the first tile's maps
+    maps = _bake_task(task, scene, options, Path(stage_path), tile)
+    painted = read_usage(task, story, maps.resolution, tile)
     workers = options.noise_threads or noise_threads_from_environment()
     bound = read_bound_layers(stage, task, maps)  # the asset's own material, if it wears
     masks, channels = derive.derive_whole(task, story, maps, painted, workers=workers, bound=bound)

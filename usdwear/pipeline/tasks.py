@@ -389,11 +389,14 @@ def effective_summary(
     options: ProcessOptions | None = None,
     *,
     xform_cache: UsdGeom.XformCache | None = None,
+    targeted: bool = False,
 ) -> dict:
     """What ``usdwear info`` shows of one wear mesh beyond its settings: the resolution it
     gets and where from, the grain axis ``auto`` resolves to, its look's digest and sources,
     and the settings its look preset / file give. Extracts the geometry (no bake). Raises
-    UsdwearError (a setting, a look file, the geometry)."""
+    UsdwearError (a setting, a look file, the geometry). Unusable UVs raise their error
+    unless ``targeted`` (the caller knows it is no helper mesh): then, as in process, the mesh
+    gets automatic UVs while ``wear:autoUV`` is on (overlapping UVs get them either way)."""
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh)
     task = mesh_task(mesh, root, "", [], options.look)
@@ -401,6 +404,8 @@ def effective_summary(
         task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
         error = None
     except GeometryError as failed:
+        if not targeted:
+            raise
         error = failed
     # as process bakes it: with automatic UVs where its own are unusable or overlap
     task.geometry = wear_geometry(mesh, task, error, UnwrapCache(None), xform_cache=xform_cache)

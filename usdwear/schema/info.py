@@ -63,6 +63,17 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
         helpers = targets.helper_meshes(root, [m["path"] for m in meshes], failures)
         skipped += [{"path": m, "reason": "helper", "detail": why} for m, why in helpers.items()]
         meshes = [m for m in meshes if m["path"] not in helpers]
+        for entry in meshes:  # no helper: with wear:autoUV on, unusable UVs get automatic UVs
+            failed = failures.get(entry["path"])
+            if getattr(failed, "unusable_uvs", False) and targets.auto_uv_setting(
+                root.GetStage().GetPrimAtPath(entry["path"])
+            ):
+                try:
+                    mesh = root.GetStage().GetPrimAtPath(entry["path"])
+                    entry["effective"] = effective(mesh, targeted=True)
+                    del entry["effective_error"]
+                except UsdwearError as error:
+                    entry["effective_error"] = str(error)
         roots.append(
             {
                 "path": str(root.GetPath()),
