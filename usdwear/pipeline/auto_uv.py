@@ -71,7 +71,9 @@ def overlap_reason(geometry: MeshGeometry, cache: UnwrapCache) -> str | None:
 
 def with_auto_uvs(geometry: MeshGeometry, cache: UnwrapCache, reason: str) -> MeshGeometry:
     """``geometry`` with xatlas's UVs (from ``cache``) as the UV set :data:`AUTO_UV_SET`;
-    its own UVs, if any, kept as ``extras["source_uvs"]`` for the usage lookup."""
+    its own UVs, if any, kept as ``extras["source_uvs"]`` for the usage lookup, and the
+    face-varying values the overlay authors as ``extras["auto_uv_values"]``
+    (:func:`face_varying_uvs`, whose GeometryError this raises)."""
     uvs, _ = cache.get_or_unwrap(geometry)
     extras = dict(
         geometry.extras,
@@ -81,7 +83,10 @@ def with_auto_uvs(geometry: MeshGeometry, cache: UnwrapCache, reason: str) -> Me
         source_uv_set=geometry.extras.get("uv_set"),
     )
     extras["warnings"] = [*geometry.extras.get("warnings", []), (AUTO_UV_CODE, message(reason))]
-    return dataclasses.replace(geometry, uvs=uvs, extras=extras)
+    unwrapped = dataclasses.replace(geometry, uvs=uvs, extras=extras)
+    # what the overlay authors, made now: a layout it cannot author fails this mesh alone
+    extras["auto_uv_values"] = face_varying_uvs(unwrapped)
+    return unwrapped
 
 
 def message(reason: str) -> str:
@@ -129,7 +134,7 @@ def auto_uv_values(roots, records: dict, on_disk: Sdf.Layer | None) -> dict[str,
         for task in root.meshes:
             geometry = task.geometry
             if task.mesh_path in wanted and geometry is not None and geometry.extras.get("auto_uv"):
-                values[task.mesh_path] = face_varying_uvs(geometry)
+                values[task.mesh_path] = geometry.extras["auto_uv_values"]
     for path in sorted(wanted - values.keys()):
         spec = on_disk.GetAttributeAtPath(f"{path}.{AUTO_UV_PRIMVAR}") if on_disk else None
         if spec is not None and spec.HasDefaultValue():

@@ -85,6 +85,7 @@ def skipped_message(path: str, reason: str) -> str:
     """The one-line warning of a skipped helper mesh."""
     return (
         f"<{path}> {SKIPPED_CODE}: {reason}: skipped as a helper mesh of the scene (to wear "
-        "it, lay its UVs out in the 0-1 square; WearAPI on the mesh, --only naming it or "
-        "wear:autoUV = false makes this an error)"
+        "it, lay its UVs out in the 0-1 square or in UDIM tiles, or target it: WearAPI on the "
+        "mesh or --only naming it gives it automatic UVs; wear:autoUV = false on it makes "
+        "this an error)"
     )

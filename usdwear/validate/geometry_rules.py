@@ -132,11 +132,13 @@ MESH_RULES = [
         targets.SKIPPED_CODE,
         WARNING,
         "A mesh under a wear root is a helper of the scene that cannot carry a wear texture "
-        "(no UV set, UVs that cover no area, or UVs that tile outside the 0-1 square, such as "
+        "(no UV set, UVs that cover no area, or UVs that tile across tile borders, such as "
         "a ground grid or a light backplane), and nobody targeted it (it is not the wear root, "
         "carries no WearAPI of its own, process --only does not name it). process skips it "
         "with this warning and shows it as authored; when every mesh of a root is such a mesh, "
-        "each one's error stands instead. Fix: to wear it, lay its UVs out in the 0-1 square.",
+        "they get automatic UVs instead (WearAutoUV; with wear:autoUV = false, their errors). "
+        "Fix: to wear it, lay its UVs out in the 0-1 square or in UDIM tiles, or target it "
+        "(WearAPI on the mesh) to give it automatic UVs.",
         _check_skipped,
     ),
     Rule(
