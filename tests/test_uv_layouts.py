@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import meshes
 import numpy as np
@@ -17,8 +18,10 @@ from usdwear.bake import BakeSettings, bake_mesh
 from usdwear.bake.lookup import texel_lookup
 from usdwear.bake.unwrap import automatic_uvs
 from usdwear.bake.uv_raster import overlap_fraction
+from usdwear.cli import main
 from usdwear.errors import GeometryError
 from usdwear.pipeline import ProcessOptions, process
+from usdwear.pipeline.inspect import bake_to_images
 from usdwear.schema import settings
 from usdwear.uv_tiles import layout_tiles, triangle_tiles
 from usdwear.validate import validate_file
@@ -320,3 +323,18 @@ def test_a_partial_run_keeps_the_automatic_uvs_of_meshes_it_does_not_process(tmp
     np.testing.assert_array_equal(_auto_uvs_of(stage, "/Asset/Block"), before)
     bound = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath("/Asset/Block")).ComputeBoundMaterial()
     assert str(bound[0].GetPath()) == "/Asset/WearMaterials/busy/Block"
+
+
+def test_bake_writes_one_image_per_tile_and_info_names_automatic_uvs(tmp_path, capsys):
+    shot = write_udim_block(tmp_path / "udim")
+    written, errors = bake_to_images(shot, tmp_path / "maps", ProcessOptions(ao_rays=4))
+    assert not errors
+    names = {p.name for p in written}
+    assert {"Block.ao.1001.png", "Block.ao.1002.png"} <= names
+    assert not any(name == "Block.ao.png" for name in names)
+    shot = _without_uvs_and_overlapping(tmp_path / "auto")
+    assert main(["info", str(shot), "--json"]) == 0
+    (root,) = json.loads(capsys.readouterr().out)["wear_roots"]
+    automatic = {m["path"]: m["effective"].get("auto_uv") for m in root["meshes"]}
+    assert "no UV set found" in automatic["/Asset/Block"]
+    assert "shared by two or more triangles" in automatic["/Asset/Floor"]
