@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fixtures import make_source_looks as fx
-from pxr import Usd, UsdGeom, UsdShade
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 from test_source_material import bake_lookup
 
 from usdwear.errors import SettingError
@@ -247,6 +247,10 @@ def test_reoriented_normal_keeps_both_slopes():
     np.testing.assert_allclose(reoriented_normal(tilted, flat), tilted, atol=1e-6)
     both = reoriented_normal(tilted, detail)[0]
     assert both[0] > 0.4 and both[1] > 0.4 and abs(np.linalg.norm(both) - 1) < 1e-5
+    # an artist normal turned below the surface (a broken texel) still gives a unit normal
+    for base in ([0.0, 0.0, -1.0], [0.6, 0.0, -0.8], [1.0, 0.0, 0.0]):
+        out = reoriented_normal(np.float32([base]), detail)[0]
+        assert np.all(np.isfinite(out)) and abs(np.linalg.norm(out) - 1) < 1e-5, base
 
 
 def test_a_bound_finish_has_a_pattern_key_of_its_own():
@@ -313,3 +317,94 @@ def _texture_names(overlay: Path) -> dict:
     stage = Usd.Stage.Open(str(overlay))
     material = stage.GetPrimAtPath(contract.material_path("/Asset", "default", "Grid"))
     return dict(material.GetCustomDataByKey(contract.PROVENANCE_KEY)["textures"])
+
+
+def test_a_resolving_mtlx_reference_is_a_note_and_a_missing_one_an_error(tmp_path):
+    path = _wall(fx.make_knight(tmp_path), finish="bound")
+    codes = _codes(path)
+    # usd-core cannot compose the reference: USD's own validators would call the asset broken
+    assert "usdValidation:CompositionErrorTest.CompositionError" not in codes
+    assert not [c for c in codes if "InvalidResourcePath" in c]
+    (note,) = codes["WearMtlxReadDirectly"]
+    assert note.severity == "info" and note.prim_path == "/MaterialX"
+    assert "WearMtlxUnresolved" not in codes
+    assert validate_file(path).passed
+
+    (tmp_path / "knight.mtlx").unlink()
+    codes = _codes(path)
+    (error,) = codes["WearMtlxUnresolved"]
+    assert error.severity == "error" and error.prim_path == "/MaterialX"
+    assert "knight.mtlx" in error.message
+    assert "WearMtlxReadDirectly" not in codes
+    assert not validate_file(path).passed
+
+
+def test_a_glass_subset_keeps_its_opacity_in_both_contexts(tmp_path):
+    path = fx.make_subsets(tmp_path)
+    opaque = _processed(_wall(path, finish="bound"))
+    with pytest.raises(KeyError):  # every material opaque: no opacity texture
+        _texture(opaque, "/Asset/Grid", "opacity")
+
+    stage = Usd.Stage.Open(str(path))
+    glass = UsdShade.Shader(stage.GetPrimAtPath("/Asset/Looks/BottomLeft/Surface"))
+    glass.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(0.3)
+    stage.GetRootLayer().Save()
+    overlay = _processed(path)
+    opacity = _texture(overlay, "/Asset/Grid", "opacity")[..., 0]
+    rows, cols = slice(int(N * 0.6), int(N * 0.9)), slice(int(N * 0.1), int(N * 0.35))
+    # calm glass (usage 0, a wall: no dust settles) keeps its opacity; the opaque subsets stay 1
+    assert np.abs(opacity[rows, cols] - 0.3).max() <= 1.5 / 255
+    assert opacity[int(N * 0.1) : int(N * 0.4), cols].min() >= 254 / 255
+    # both render contexts read the one opacity file
+    wear_stage = Usd.Stage.Open(str(overlay))
+    mesh = wear_stage.GetPrimAtPath("/Asset/Grid")
+    material, _ = UsdShade.MaterialBindingAPI(mesh).ComputeBoundMaterial("full")
+    files = {
+        str(prim.GetAttribute("inputs:file").Get().path)
+        for name in ("Opacity", "MtlxOpacity")
+        for prim in [material.GetPrim().GetChild(name)]
+    }
+    assert len(files) == 1 and files.pop().endswith(".opacity.png")
+    assert validate_file(overlay).passed
+
+
+@pytest.mark.parametrize("asset", ["textured", "knight"])
+def test_the_artists_look_inside_a_usdz_reads_as_beside_it(tmp_path, asset):
+    """Textures and .mtlx documents are read through Ar: inside a package as on disk."""
+    folder = tmp_path / "loose"
+    made = fx.make_textured(folder) if asset == "textured" else fx.make_knight(folder)
+    path = _wall(made, finish="bound")
+    loose = _texture(_processed(path), _mesh_of(path), "baseColor")
+    package = tmp_path / "packed" / f"{asset}.usdz"
+    package.parent.mkdir()
+    # the whole folder, stage first (UsdUtils' packager cannot see the files a .mtlx names)
+    writer = Sdf.ZipFileWriter.CreateNew(str(package))
+    for file in [path, *sorted(f for f in folder.rglob("*") if f.is_file() and f != path)]:
+        if ".wear" not in file.name and "_wear" not in str(file.relative_to(folder)):
+            writer.AddFile(str(file), file.relative_to(folder).as_posix())
+    writer.Save()
+    result = process(package, ProcessOptions())
+    assert not result.errors, result.errors
+    packed = _texture(package.with_name(f"{asset}.wear.usda"), _mesh_of(path), "baseColor")
+    assert np.array_equal(packed, loose)
+
+
+def test_validate_notes_a_texture_read_through_another_uv_set(tmp_path):
+    path = _wall(fx.make_textured(tmp_path), finish="bound")  # its packed texture reads st1
+    (note,) = _codes(path)["WearBoundTextureUVSet"]
+    assert note.severity == "info" and note.prim_path == "/Asset/Grid"
+    assert "st1" in note.message and "'st'" in note.message
+    path = _wall(fx.make_knight(tmp_path / "knight"), finish="bound")  # texcoord index 0: st
+    assert "WearBoundTextureUVSet" not in _codes(path)
+
+
+def test_the_artists_occlusion_darkens_the_wear_occlusion_never_twice(tmp_path):
+    path = _wall(fx.make_textured(tmp_path, transform=None), finish="bound")
+    overlay = _processed(path)
+    look, _ = _artist(path)
+    assert look.occlusion is not None  # the packed texture's r: 0.6 + 0.4 t
+    wear = _texture(overlay, "/Asset/Grid", "occlusion")[..., 0]
+    calm, _ = _regions()
+    # an open wall bakes AO near 1: the artist's darker occlusion is what shows, not a product
+    np.testing.assert_allclose(wear[calm], np.clip(look.occlusion[calm], 0, 1), atol=2.5 / 255)
+    assert (wear <= look.occlusion + 1.5 / 255).all()

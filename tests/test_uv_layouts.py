@@ -338,3 +338,32 @@ def test_bake_writes_one_image_per_tile_and_info_names_automatic_uvs(tmp_path, c
     automatic = {m["path"]: m["effective"].get("auto_uv") for m in root["meshes"]}
     assert "no UV set found" in automatic["/Asset/Block"]
     assert "shared by two or more triangles" in automatic["/Asset/Floor"]
+
+
+def test_a_translucent_bound_material_gives_metallic_and_opacity_per_tile(tmp_path):
+    # the asset's own material (wear:finish = bound) is glass: the optional channels, one file
+    # per tile like the others; validate reads the material one tile at a time
+    shot = write_udim_block(tmp_path)
+    stage = Usd.Stage.Open(str(shot))
+    glass = UsdShade.Material.Define(stage, "/Asset/Looks/Glass")
+    surface = UsdShade.Shader.Define(stage, "/Asset/Looks/Glass/Surface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(0.4)
+    glass.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    UsdShade.MaterialBindingAPI.Apply(stage.GetPrimAtPath("/Asset/Block")).Bind(glass)
+    settings.apply_wear(stage.GetPrimAtPath("/Asset"), finish="bound")
+    stage.Save()
+    result = process(shot, dataclasses.replace(FAST, resolution=32))
+    assert not result.errors
+    assert result.textures_written == 2 * 2 * (len(CHANNELS) + 2)  # + metallic, opacity
+    material = _material(result.overlay, "quiet")
+    for shader in ("Metallic", "Opacity", "MtlxOpacity"):
+        value = material.GetChild(shader).GetAttribute("inputs:file").Get()
+        assert value.path.endswith(".<UDIM>.png")
+        for tile in (1001, 1002):
+            tile_file = tmp_path / value.path.replace("<UDIM>", str(tile))
+            opacity = oiio.ImageBuf(str(tile_file)).get_pixels(oiio.FLOAT)
+            if shader == "Opacity":  # calm glass keeps its opacity on every tile
+                assert np.median(opacity[..., 0]) == pytest.approx(0.4, abs=2 / 255)
+    report = validate_file(result.overlay, builtins=True)
+    assert not _errors(report)

@@ -30,7 +30,10 @@ def add_process(sub):
         "warning; usdwear info lists them. A targeted mesh with such UVs, or with "
         "overlapping ones, gets automatic UVs (xatlas, authored as primvars:wear:st; "
         "WearAutoUV) unless wear:autoUV = false. UVs laid out in UDIM tiles give one "
-        "texture per tile, authored as <name>.<UDIM>.png.",
+        "texture per tile, authored as <name>.<UDIM>.png. A story whose "
+        "wear:story:<story>:usageScale is time-sampled ages over the shot: one texture set per "
+        "distinct sample (each with its tiles), authored as inputs:file time samples (the last "
+        "one as default).",
     )
     p.add_argument("stage", metavar="STAGE")
     p.add_argument(
@@ -64,7 +67,16 @@ def add_process(sub):
         default=1,
         help="meshes processed in parallel (default 1: rays and noise already use every "
         "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
-        "holds one mesh: up to ~1.7 GB at 4096^2)",
+        "holds one mesh: up to ~1.7 GB at 4096^2); ignored with --dask",
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="bake, derive and write the meshes on the Dask distributed cluster whose scheduler "
+        'is at ADDRESS (tcp://HOST:8786; pip install "usdwear[dask]"); this process still '
+        "authors the overlay, so the bytes are a local run's. Workers open STAGE from its "
+        "path: STAGE, its maps, the cache and the texture folder must be on storage every "
+        "worker sees at the same paths. --jobs is ignored (the workers' threads decide)",
     )
     p.add_argument(
         "--format",
@@ -120,6 +132,7 @@ def _run_process(args) -> int:
         ao_rays=args.rays,
         keep_instances=args.keep_instances,
         keep_going=args.keep_going,
+        dask=args.dask,
     )
     result = process(args.stage, options, progress=TerminalProgress())
     if args.json:

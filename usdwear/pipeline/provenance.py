@@ -25,6 +25,7 @@ from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import AssetError, GeometryError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import aging
 from usdwear.pipeline.bound import optional_channels
 from usdwear.pipeline.tasks import (
     MeshTask,
@@ -179,8 +180,11 @@ def current_inputs(
     options: ProcessOptions | None = None,
     scene: list | None = None,
     unwrap_cache: UnwrapCache | None = None,
+    time: float | None = None,
 ) -> CurrentInputs:
-    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
+    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (at stage
+    time ``time`` for a story that ages: that time's usage scale; None: the default time's,
+    the last sample's).
 
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
@@ -208,9 +212,23 @@ def current_inputs(
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)
     key = bake_key(task.geometry, occluders_for(task, scene), settings)
-    return CurrentInputs(
+    current = CurrentInputs(
         task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
     )
+    return current if time is None else inputs_at(current, story, time, options)
+
+
+def inputs_at(
+    current: CurrentInputs, story: str, time: float, options: ProcessOptions | None = None
+) -> CurrentInputs:
+    """``current`` (of ``story``, made with ``options``) at stage time ``time``: the inputs of
+    the story sample a story that ages shows then (:func:`usdwear.pipeline.aging.sample_at`);
+    ``current`` itself for a story that does not age."""
+    if not aging.ages(current.task, story):
+        return current
+    task = aging.sample_at(current.task, story, time)
+    record = inputs_record(task, story, current.bake_key, options or ProcessOptions())
+    return current._replace(task=task, record=record)
 
 
 def expected_inputs_hash(

@@ -28,6 +28,10 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
     run.journal.close()
     sweep_folder(run, active)
     active.close()
+
+A story that ages (a time-sampled usageScale) is planned, derived and written once per task of
+``aging.story_samples(task, story)`` and gathered by ``aging.story_result`` (what
+:func:`process_mesh` does).
 """
 
 from __future__ import annotations
@@ -39,7 +43,6 @@ import logging
 import os
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -63,7 +66,7 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.pipeline import derive, live, provenance
+from usdwear.pipeline import aging, derive, live, provenance, scaleout
 from usdwear.pipeline.auto_uv import auto_uv_values
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
@@ -261,6 +264,7 @@ def _check_options(options: ProcessOptions) -> None:
             f"ProcessOptions.look = {type(options.look).__name__}: must be a usdwear.look.Look "
             "(Look.from_dict(mapping) makes one from a mapping)"
         )
+    scaleout.check_options(options)  # dask: an address, and distributed installed
 
 
 def _recorded_look(layer) -> Look | None:
@@ -385,8 +389,11 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     )
     folder_name = run.folder.name
     prior = run.previous.get((task.mesh_path, story))
-    if prior and prior.inputs_hash == digest and prior.record:
-        record_text = prior.record  # same inputs: the same record (a warm run)
+    # the record of the texture set with this hash (the default time's or, for a story that
+    # ages, a time sample's); None: the overlay on disk has no such set
+    known = prior.record_for(digest) if prior else None
+    if known:
+        record_text = known  # same inputs: the same record (a warm run)
     else:
         mesh_key = run.mesh_keys.get(task.mesh_path)
         if mesh_key is None:
@@ -394,8 +401,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
             run.mesh_keys[task.mesh_path] = mesh_key
         record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
     unchanged = (
-        prior is not None
-        and prior.inputs_hash == digest
+        known is not None
         and not run.options.force
         and all((run.folder / p).is_file() for p in contract.texture_files(relative, tiles))
     )
@@ -440,17 +446,20 @@ def write_story(run: Run, plan: StoryPlan, channels, tile: int | None = None) ->
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
     """Phases 2-4 for every story of one mesh; baked only if some story must be written, one
     UDIM tile after the other for a mesh laid out in tiles (each tile's maps are dropped
-    before the next is baked).
+    before the next is baked). Every story sample (one per distinct usage scale of a story
+    that ages, the story itself otherwise) is planned first; each tile then writes its files
+    of every sample that must be written.
 
     Returns ``(story results, bake cached: True/False, None when nothing was baked)``.
     """
     key = mesh_bake_key(run, task)
-    plans = []
+    plans = []  # (story, story sample, plan), story by story, samples in time order
     for story in root.stories:
-        if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
-            return [], None
-        plans.append((story, plan_story(run, root, task, story, key)))
-    pending = [(story, plan) for story, plan in plans if plan.needs_write]
+        for sample in aging.story_samples(task, story):
+            if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+                return [], None
+            plans.append((story, sample, plan_story(run, root, sample, story, key)))
+    pending = [(story, sample, plan) for story, sample, plan in plans if plan.needs_write]
     cached = None
     tiles = (layout_tiles(task.geometry.uvs) or (None,)) if pending else ()
     for tile in tiles:
@@ -458,20 +467,24 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
         baked = bake_mesh_maps(run, task, tile_key, tile=tile)
         cached = baked.cached if cached is None else cached and baked.cached
         tiled = () if tile is None else (tile,)  # a single-tile mesh calls the phases as before
-        for story, plan in pending:
+        for story, sample, plan in pending:
             if run.aborted.is_set():  # aborted while this mesh was baked or written
                 return [], cached
             try:
-                write_story(run, plan, derive_story(run, task, story, baked, *tiled), *tiled)
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
             except PatternEntryError as error:
                 # a damaged pattern entry (now removed): compute the patterns again and derive
                 # the story once more (its textures are rewritten whole)
                 log.warning("<%s>: %s", task.mesh_path, error)
                 fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
                 baked = fresh._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, task, story, baked, *tiled), *tiled)
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
         del baked
-    return [plan.result for _, plan in plans], cached
+    results = [
+        aging.story_result(task, story, [plan.result for s, _, plan in plans if s == story])
+        for story in root.stories
+    ]
+    return results, cached
 
 
 def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
@@ -493,7 +506,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                     continue
                 if task.mesh_path in run.skipped:  # a helper mesh now: no material
                     continue
-                if all((run.overlay.parent / p).is_file() for p in prior.files()):
+                if all((run.overlay.parent / p).is_file() for p in prior.texture_files()):
                     merged[(task.mesh_path, story)] = StoryResult(
                         task.mesh_path,
                         story,
@@ -504,6 +517,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
                         tiles=prior.tiles,
+                        samples=aging.prior_samples(prior),
                     )
     return everything, merged
 
@@ -539,8 +553,8 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
         unchanged = False
     if not unchanged:
         save_layer_atomically(layer, run.overlay)
-    kept = {p for r in merged.values() for p in r.files()}
-    previous = {p for prior in current.values() for p in prior.files()}
+    kept = {p for r in merged.values() for p in r.texture_files()}
+    previous = {p for prior in current.values() for p in prior.texture_files()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
     return kept
 
@@ -556,7 +570,7 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     if not active.alone():
         return 0
     on_disk, _ = author.overlay_on_disk(run.overlay)
-    kept = {p for r in author.previous_records(on_disk).values() for p in r.files()}
+    kept = {p for r in author.previous_records(on_disk).values() for p in r.texture_files()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 
@@ -598,11 +612,12 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     result.stories = len({s for r in roots for s in r.stories})
     records: dict = {}
 
+    # threads of this process, or the workers of a Dask cluster (--dask): pipeline.scaleout
+    pool = scaleout.mesh_pool(run, progress, open_run, collect_meshes)
     progress.start("process", len(tasks))
     # the activity lock before the journal, the journal before the first texture write
     active = folder.ActiveRun(run.real_folder)
     run.journal = folder.Journal(run.real_folder)
-    pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
         for (_, task), future in zip(tasks, futures, strict=True):
@@ -615,7 +630,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 result.errors.append(named or f"<{task.mesh_path}> not processed: {error}")
                 # told once, at the end of the run (result.errors); -v shows it as it happens
                 log.info("failed: %s", error)
-                progress.advance()
+                pool.advance()
                 continue
             if cached is True:
                 result.bakes_cached += 1
@@ -624,11 +639,10 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
             for r in story_results:
                 records[(r.mesh_path, r.story)] = r
                 result.results.append(r)
-                if r.written:
-                    result.textures_written += len(r.files())
-                else:
-                    result.textures_skipped += len(r.files())
-            progress.advance()
+                written, skipped = r.texture_counts()
+                result.textures_written += written
+                result.textures_skipped += skipped
+            pool.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
         # their next story (a worker may already have picked up the next mesh); the journal

@@ -7,6 +7,7 @@ stage's occluders once for every stage-aware bake. Nothing here bakes or writes.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from usdwear.output import contract
 from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
-from usdwear.schema import targets
+from usdwear.schema import targets, time_samples
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -68,6 +69,12 @@ class ProcessOptions:
     ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
         None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
         They never change a byte of the output.
+    dask : the address of a Dask distributed scheduler (``tcp://HOST:8786``, ``--dask``): the
+        meshes are baked, derived and written by its workers, which open the stage from its
+        path (shared storage: the stage, its maps, the cache and the texture folder at the
+        same paths on every machine); this process authors the overlay, so the bytes are a
+        local run's. ``jobs`` is ignored then. Needs ``pip install "usdwear[dask]"``; a live
+        stage must be saved (:mod:`usdwear.pipeline.scaleout`). None: this machine.
     """
 
     output: Path | None = None
@@ -84,6 +91,7 @@ class ProcessOptions:
     keep_going: bool = False
     ray_threads: int | None = None
     noise_threads: int | None = None
+    dask: str | None = None
 
 
 @dataclass
@@ -106,6 +114,9 @@ class MeshTask:
     bound: BoundMaterials | None = None
     #: what those materials read (pipeline/bound.py), for the inputs record; None: no role
     source_digest: dict | None = None
+    #: story -> ((time, usage scale), ...) where its usageScale is time-sampled (the story
+    #: ages: pipeline/aging.py); ``stories[story].usage_scale`` is then the last sample's
+    usage_scale_samples: dict[str, tuple] = field(default_factory=dict)
 
 
 @dataclass
@@ -152,16 +163,25 @@ def mesh_task(
     the run's, which the mesh's look preset and file override."""
     own = mesh_look(mesh, base=look)
     bound = bound_materials(mesh, own.settings)
+    story_values = {s: wear_settings.story_settings(mesh, s) for s in stories}
+    time_samples.check_constant_settings(mesh)
+    aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
+    aging = {s: samples for s, samples in aging.items() if samples}
+    for story, samples in aging.items():  # a reader of the default time gets the last one
+        story_values[story] = dataclasses.replace(
+            story_values[story], usage_scale=time_samples.default_time_scale(samples)
+        )
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
         settings=own.settings,
-        stories={s: wear_settings.story_settings(mesh, s) for s in stories},
+        stories=story_values,
         look=own.look,
         look_file=own.file[0] if own.file else None,
         bound=bound if bound.any else None,
         source_digest=source_digests(mesh, bound, str(root.GetPath())),
+        usage_scale_samples=aging,
     )
 
 

@@ -146,8 +146,9 @@ def neutral_network() -> SurfaceNetwork:
 # reading from USD
 
 
-def _source(usd_input):
-    """(shader, output base name) feeding ``usd_input``, or (None, value) for a constant."""
+def _source(usd_input, time=None):
+    """(shader, output base name) feeding ``usd_input``, or (None, value) for a constant (at
+    ``time``, a ``Usd.TimeCode`` or number; None: the default time)."""
     from pxr import UsdShade
 
     attributes = usd_input.GetValueProducingAttributes()
@@ -157,14 +158,14 @@ def _source(usd_input):
     base, kind = UsdShade.Utils.GetBaseNameAndType(attribute.GetName())
     if kind == UsdShade.AttributeType.Output:
         return UsdShade.Shader(attribute.GetPrim()), str(base)
-    return None, attribute.Get()
+    return None, (attribute.Get() if time is None else attribute.Get(time))
 
 
-def _input_value(shader, name: str, default):
+def _input_value(shader, name: str, default, time=None):
     usd_input = shader.GetInput(name)
     if not usd_input:
         return default
-    source, value = _source(usd_input)
+    source, value = _source(usd_input, time)
     if source is not None or value is None:
         return default
     return value
@@ -216,16 +217,18 @@ def _st_source(texture_shader) -> tuple[str | None, np.ndarray, np.ndarray]:
 
 
 def _tiled_template(shader, asset) -> str:
-    """The resolved ``<UDIM>`` template of a tiled file (anchored to its layer), ""."""
+    """The resolved ``<UDIM>`` template of a tiled file (anchored to the layer authoring its
+    value: a default or, for an aging story, time samples), ""."""
     attr = shader.GetInput("file").GetAttr()
     for spec in attr.GetPropertyStack():
-        if spec.HasDefaultValue():
+        if spec.HasDefaultValue() or spec.layer.GetNumTimeSamplesForPath(spec.path):
             return UsdShade.UdimUtils.ResolveUdimPath(asset.path, spec.layer) or ""
     return ""
 
 
-def _texture_input(shader, output: str) -> TextureInput:
-    asset = _input_value(shader, "file", None)
+def _texture_input(shader, output: str, time=None) -> TextureInput:
+    # the file at ``time``: an aging story's inputs:file is time-sampled
+    asset = _input_value(shader, "file", None, time)
     resolved = (asset.resolvedPath if asset is not None else "") or ""
     if asset is not None and UsdShade.UdimUtils.IsUdimIdentifier(asset.path):
         resolved = _tiled_template(shader, asset)
@@ -251,8 +254,10 @@ def _texture_input(shader, output: str) -> TextureInput:
     )
 
 
-def read_surface_network(material) -> SurfaceNetwork:
-    """The preview network of a ``UsdShade.Material`` (a falsy material gives neutral grey).
+def read_surface_network(material, time=None) -> SurfaceNetwork:
+    """The preview network of a ``UsdShade.Material`` (a falsy material gives neutral grey)
+    at ``time`` (a ``Usd.TimeCode`` or number; None: the default time): constants and texture
+    files as they are then.
 
     Inputs fed by anything but a constant or a ``UsdUVTexture`` keep the spec's fallback,
     with a warning; a surface that is not a ``UsdPreviewSurface`` renders neutral grey.
@@ -270,13 +275,13 @@ def read_surface_network(material) -> SurfaceNetwork:
         usd_input = surface.GetInput(name)
         if not usd_input:
             continue
-        source, value = _source(usd_input)
+        source, value = _source(usd_input, time)
         if source is None:
             if value is not None:
                 inputs[name] = np.asarray(value, np.float32).reshape(-1)[: len(default)]
             continue
         if source.GetShaderId() == UV_TEXTURE_ID:
-            inputs[name] = _texture_input(source, value)
+            inputs[name] = _texture_input(source, value, time)
         else:
             log.warning(
                 "<%s> inputs:%s comes from %s: the fallback %s is used",

@@ -53,26 +53,57 @@ def _quiet_geometry_logs() -> Iterator[None]:
                 geometry_log.setLevel(_QUIET["previous"])
 
 
-def file_input_files(shader: UsdShade.Shader) -> tuple[Sdf.AssetPath | None, list[str]]:
-    """``(inputs:file value, the files it names that exist)`` of a texture shader: its
-    resolved file, or for a ``<UDIM>`` path every tile file that resolves
-    (``UsdShade.UdimUtils``, anchored to the layer authoring the value), in tile order.
-    ``(None, [])`` without a file input."""
+def file_values(file_input: UsdShade.Input) -> list[tuple[float | None, Sdf.AssetPath]]:
+    """``(time, value)`` of a texture shader's ``inputs:file``: its default (time None), then
+    each time sample (an aging story's, docs/output_contract.md), in time order."""
+    attr = file_input.GetAttr()
+    values = [] if attr.Get() is None else [(None, attr.Get())]
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        if value is not None:
+            values.append((time, value))
+    return values
+
+
+def file_input_files(
+    shader: UsdShade.Shader, time: float | None = None
+) -> tuple[Sdf.AssetPath | None, list[str]]:
+    """``(inputs:file value, the files it names that exist)`` of a texture shader (at stage
+    time ``time``; None: the default): its resolved file, or for a ``<UDIM>`` path every tile
+    file that resolves (``UsdShade.UdimUtils``, anchored to the layer authoring the value), in
+    tile order. ``(None, [])`` without a file input."""
     file_input = shader.GetInput("file") if shader else None
-    value = file_input.Get() if file_input else None
+    value = (file_input.Get() if time is None else file_input.Get(time)) if file_input else None
     if value is None:
         return None, []
+    return value, asset_files(file_input.GetAttr(), value)
+
+
+def file_samples(shader: UsdShade.Shader) -> list[tuple[float | None, Sdf.AssetPath, list[str]]]:
+    """``(time, value, files that exist)`` of each :func:`file_values` of ``shader``'s
+    ``inputs:file`` (every tile's file of a ``<UDIM>`` path); [] without a file input."""
+    file_input = shader.GetInput("file") if shader else None
+    if not file_input:
+        return []
+    attr = file_input.GetAttr()
+    return [(time, value, asset_files(attr, value)) for time, value in file_values(file_input)]
+
+
+def asset_files(attr: Usd.Attribute, value: Sdf.AssetPath) -> list[str]:
+    """The files ``value`` (of ``attr``) names that exist: its resolved file, or every tile's
+    of a ``<UDIM>`` path, in tile order."""
     if UsdShade.UdimUtils.IsUdimIdentifier(value.path):
-        layer = _authoring_layer(file_input.GetAttr())
+        layer = _authoring_layer(attr)
         tiles = UsdShade.UdimUtils.ResolveUdimTilePaths(value.path, layer) if layer else []
-        return value, [path for path, _tile in tiles if os.path.isfile(path)]
+        return [path for path, _tile in tiles if os.path.isfile(path)]
     found = value.resolvedPath
-    return value, [found] if found and os.path.isfile(found) else []
+    return [found] if found and os.path.isfile(found) else []
 
 
 def _authoring_layer(attr: Usd.Attribute) -> Sdf.Layer | None:
+    """The layer of the strongest opinion with a value: a default or time samples."""
     for spec in attr.GetPropertyStack(Usd.TimeCode.Default()):
-        if spec.HasDefaultValue():
+        if spec.HasDefaultValue() or spec.layer.GetNumTimeSamplesForPath(spec.path):
             return spec.layer
     return None
 
@@ -117,6 +148,13 @@ class StageFacts:
         self._stories: dict[Sdf.Path, list[str]] = {}
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
+        self._composed: dict[str, object] = {}
+
+    def per_composition(self, key: str, compute):
+        """``compute(stage)``, once per composition (a rule's stage-wide fact)."""
+        if key not in self._composed:
+            self._composed[key] = compute(self.stage)
+        return self._composed[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

@@ -34,6 +34,7 @@ from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts, file_input_files
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
+from usdwear.validate.mtlx_rules import covered_by_mtlx_note
 from usdwear.validate.rules import RULES
 
 log = logging.getLogger(__name__)
@@ -235,7 +236,9 @@ def _run_pass(
     return [
         f
         for f in found
-        if not _unknowable_mtlx_id(facts.stage, f) and not _unreadable_udim(facts.stage, f)
+        if not _unknowable_mtlx_id(facts.stage, f)
+        and not _unreadable_udim(facts.stage, f)
+        and not covered_by_mtlx_note(facts, f)
     ]
 
 
@@ -279,11 +282,15 @@ def _sdr_knows_materialx() -> bool:
 
 
 def unknowable_mtlx_error(stage: Usd.Stage, error: UsdValidation.ValidationError) -> bool:
-    """True for a built-in validator's error that only says this USD build cannot know a
-    MaterialX node id of usdwear's output (see :func:`_unknowable_mtlx_id`), for callers that
-    run ``UsdValidation`` themselves on process output."""
+    """True for a built-in validator's error that only says this USD build cannot know
+    MaterialX: a node id of usdwear's output (see :func:`_unknowable_mtlx_id`), or a ``.mtlx``
+    reference that resolves and a binding into it (:func:`mtlx_rules.covered_by_mtlx_note`),
+    for callers that run ``UsdValidation`` themselves."""
     findings = _from_error(error)
-    return bool(findings) and all(_unknowable_mtlx_id(stage, f) for f in findings)
+    facts = StageFacts(stage)
+    return bool(findings) and all(
+        _unknowable_mtlx_id(stage, f) or covered_by_mtlx_note(facts, f) for f in findings
+    )
 
 
 def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:

@@ -12,7 +12,7 @@ from pxr import UsdShade
 from usdwear import textures
 from usdwear.errors import TextureError
 from usdwear.output import contract
-from usdwear.validate.facts import StageFacts, file_input_files
+from usdwear.validate.facts import StageFacts, file_samples
 from usdwear.validate.findings import ERROR, Rule
 from usdwear.validate.output_rules import generated_materials
 
@@ -28,14 +28,20 @@ _TEXTURE_KINDS = {
 def _texture_expectations(
     facts: StageFacts, shader: UsdShade.Shader, kind: str
 ) -> textures.ReaderSettings | None:
-    """textures.ReaderSettings the file of ``shader`` needs, or None if unknown."""
-    files = file_input_files(shader)[1]  # a <UDIM> path's tiles are written alike
-    if not files:
+    """textures.ReaderSettings the files of ``shader`` need (its default's and, for an aging
+    story, every time sample's: the one that needs other settings than the default's wins),
+    or None if unknown."""
+    found = []
+    for _time, _value, files in file_samples(shader):
+        if not files:
+            continue
+        info = facts.image(files[0])  # a <UDIM> path's tiles are written alike
+        if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
+            continue
+        found.append(textures.reader_settings(kind, _BIT_DEPTHS[info.format]))
+    if not found:
         return None
-    info = facts.image(files[0])
-    if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
-        return None
-    return textures.reader_settings(kind, _BIT_DEPTHS[info.format])
+    return next((expected for expected in found if expected != found[0]), found[0])
 
 
 def _texture_shaders(facts: StageFacts):
@@ -66,17 +72,20 @@ def _check_color_space(facts: StageFacts):
 
 
 def _mtlx_images(facts: StageFacts):
-    """(image shader, wiring, stored pixel type) of each MaterialX image node with a file."""
+    """(image shader, wiring, stored pixel type) of each MaterialX image node with a file
+    (each pixel type its files have: an aging story's time samples too)."""
     for _root, _story, _mesh, material in generated_materials(facts):
         for wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.values():
             prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
             shader = UsdShade.Shader(prim)
-            files = file_input_files(shader)[1]
-            if not files:
-                continue
-            info = facts.image(files[0])
-            if not isinstance(info, TextureError) and info.format in _BIT_DEPTHS:
-                yield shader, wiring, info.format
+            pixel_types = {}
+            for _time, _value, files in file_samples(shader):  # a <UDIM> path's tiles alike
+                info = facts.image(files[0]) if files else None
+                if info is not None and not isinstance(info, TextureError):
+                    if info.format in _BIT_DEPTHS:
+                        pixel_types.setdefault(info.format, None)
+            for pixel_type in pixel_types:
+                yield shader, wiring, pixel_type
 
 
 def _check_mtlx_color_space(facts: StageFacts):
