@@ -15,13 +15,13 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
-from stages import define_box, write_usage_map
+from stages import define_box, write_udim_block, write_usage_map
 
 import usdwear
 from usdwear.cli import main
 from usdwear.errors import SettingError
 from usdwear.output import contract
-from usdwear.pipeline import provenance
+from usdwear.pipeline import ProcessOptions, provenance
 from usdwear.schema import settings, time_samples
 from usdwear.validate import validate_file
 
@@ -393,3 +393,57 @@ def test_samples_in_a_sublayer_of_another_rate_are_read_in_stage_time(tmp_path):
     stage = _overlay(path)
     attr = stage.GetPrimAtPath(f"{MATERIAL}/BaseColor").GetAttribute("inputs:file")
     assert attr.GetTimeSamples() == sorted(AGING)
+
+
+# --- UDIM tiles x time samples --------------------------------------------------------------
+
+
+def test_a_udim_mesh_ages_with_every_tile_in_every_sample(tmp_path):
+    # the two-tile block (tests/stages.write_udim_block) with a story whose usage scale ages
+    path = write_udim_block(tmp_path)
+    stage = Usd.Stage.Open(str(path))
+    settings.apply_story(stage.GetPrimAtPath(ROOT), "aging", usage_map="./maps/busy.<UDIM>.png")
+    _set_samples(stage.GetPrimAtPath(ROOT), {1.0: 0.2, 50.0: 1.0})
+    stage.GetRootLayer().Save()
+    options = ProcessOptions(ao_rays=4, resolution=32)
+    result = usdwear.process(path, options)
+    assert not result.errors and result.overlay_written
+    # busy and quiet: one set each, aging: one per sample; 2 tiles x 4 channels per set
+    assert result.textures_written == 4 * 2 * 4
+    overlay = _overlay(path)
+    data = _data(overlay)
+    assert list(data[contract.TILES_KEY]) == [1001, 1002]
+    recorded = data[contract.TIME_SAMPLES_KEY]
+    assert sorted(map(contract.time_code_of, recorded)) == [1.0, 50.0]
+    assert recorded["1.0"]["inputsHash"] != recorded["50.0"]["inputsHash"]
+    for sample in recorded.values():
+        for texture in sample["textures"].values():
+            assert texture.endswith(".<UDIM>.png")
+            for tile in (1001, 1002):
+                assert (tmp_path / texture.replace("<UDIM>", str(tile))).is_file()
+    # both contexts: <UDIM> file samples at the recorded times, the last one as default
+    for name in ("BaseColor", "Normal", "MtlxBaseColor", "MtlxRoughness"):
+        attr = UsdShade.Shader(overlay.GetPrimAtPath(f"{MATERIAL}/{name}")).GetInput("file")
+        attr = attr.GetAttr()
+        assert attr.GetTimeSamples() == [1.0, 50.0]
+        assert all("<UDIM>" in attr.Get(t).path for t in (1.0, 50.0))
+        assert attr.Get().path == attr.Get(50.0).path != attr.Get(1.0).path
+    for tile in ("1001", "1002"):  # each tile wears more at frame 50 than at frame 1
+        early, late = (
+            _pixels(str(tmp_path / recorded[t]["textures"]["baseColor"].replace("<UDIM>", tile)))
+            for t in ("1.0", "50.0")
+        )
+        assert not np.array_equal(early, late)
+    assert validate_file(path, builtins=True).passed
+    # a warm run writes nothing
+    again = usdwear.process(path, options)
+    assert again.textures_written == 0 and again.textures_skipped == 32
+    # validate checks every tile of every sample: a tile of the first sample goes missing
+    first = recorded["1.0"]["textures"]["roughness"]
+    (tmp_path / first.replace("<UDIM>", "1002")).unlink()
+    report = validate_file(path, builtins=False, codes=["WearOutputMissing"])
+    assert {(f.prim_path, f.code) for f in report.findings} == {
+        (f"{MATERIAL}/Roughness", "WearOutputMissing"),
+        (f"{MATERIAL}/MtlxRoughness", "WearOutputMissing"),
+    }
+    assert all("time sample at 1" in f.message and "1002" in f.message for f in report.findings)

@@ -15,7 +15,7 @@ import sys
 
 import distributed  # the [test] extra installs it: no skip, a missing one fails here
 import pytest
-from pxr import Sdf, Usd
+from pxr import Sdf, Usd, UsdGeom
 from stages import write_floor_and_block
 
 from usdwear.cli import main
@@ -23,6 +23,7 @@ from usdwear.errors import OutputError, UsageError
 from usdwear.output import folder as output_folder
 from usdwear.pipeline import ProcessOptions, process, scaleout
 from usdwear.progress import Progress
+from usdwear.schema import settings
 
 FAST = dict(ao_rays=4, resolution=64)
 FAST_FLAGS = ["--rays", "4", "--resolution", "64"]
@@ -250,3 +251,30 @@ def test_a_task_sees_its_run_aborted_through_the_schedulers_event(cluster):
         distributed.Event(name, client=client).set()
         assert client.submit(_aborted, name, pure=False).result() is True
         distributed.Event(name, client=client).clear()
+
+
+def test_automatic_uvs_on_the_cluster_are_the_bytes_of_a_local_run(cluster, tmp_path):
+    # the block has no UVs and is targeted: it gets an xatlas unwrap; the workers bake with the
+    # unwrap the client made (the shared cache) and the client authors primvars:wear:st
+    local, remote = _two_copies(tmp_path)
+    for shot in (local, remote):
+        stage = Usd.Stage.Open(str(shot))
+        block = stage.GetPrimAtPath("/Asset/Block")
+        UsdGeom.PrimvarsAPI(block).RemovePrimvar("st")
+        settings.apply_wear(block)
+        stage.Save()
+    ran_here = process(local, ProcessOptions(**FAST))
+    ran_there = process(remote, ProcessOptions(dask=cluster.scheduler_address, **FAST))
+    assert ran_here.errors == [] and ran_there.errors == [] and ran_there.overlay_written
+    assert (
+        [w for w in ran_there.warnings if "WearAutoUV" in w]
+        == [w for w in ran_here.warnings if "WearAutoUV" in w]
+        != []
+    )
+    assert [r.__dict__ for r in ran_there.results] == [r.__dict__ for r in ran_here.results]
+    ours, theirs = _output(local.parent), _output(remote.parent)
+    assert sorted(theirs) == sorted(ours)
+    assert [name for name in ours if ours[name] != theirs[name]] == []
+    overlay = Usd.Stage.Open(str(remote.with_name("shot.wear.usda")))
+    block = overlay.GetPrimAtPath("/Asset/Block")
+    assert UsdGeom.PrimvarsAPI(block).GetPrimvar("wear:st").HasAuthoredValue()

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils, Vt
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
@@ -40,14 +40,18 @@ class PriorRecord(NamedTuple):
     uv_set: str
     options: dict
     record: str = ""
+    #: UDIM tiles of a tiled material (its textures, every time sample's too, hold <UDIM>),
+    #: else ()
+    tiles: tuple = ()
     #: time code -> PriorSample where the story ages (None: it does not)
     samples: dict | None = None
 
     def texture_files(self) -> set[str]:
-        """Every texture path the material references, each time sample's included."""
-        files = set(self.textures.values())
+        """Every texture file the material references, each time sample's included, one per
+        tile for a tiled one."""
+        files = set(contract.texture_files(self.textures, self.tiles))
         for sample in (self.samples or {}).values():
-            files.update(sample.textures.values())
+            files.update(contract.texture_files(sample.textures, self.tiles))
         return files
 
     def record_for(self, digest: str) -> str | None:
@@ -117,6 +121,7 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
                     str(varname.default) if varname is not None else "",
                     dict(data.get("options", {})),
                     str(data.get(contract.INPUTS_RECORD_KEY, "")),
+                    tuple(int(t) for t in data.get(contract.TILES_KEY, ())),
                     _prior_samples(data),
                 )
 
@@ -267,6 +272,7 @@ def author_overlay(
     records: dict,
     *,
     keep_instances: bool = False,
+    auto_uvs: dict | None = None,
 ) -> Sdf.Layer:
     """Build the overlay layer in memory (the caller writes it, atomically).
 
@@ -276,6 +282,9 @@ def author_overlay(
     ``roots``: ``usdwear.pipeline.RootTask`` values. ``records``: (mesh path, story) ->
     ``usdwear.pipeline.StoryResult`` with texture paths relative to the overlay and the
     process options it was made with; a (mesh, story) without one keeps its authored look.
+    ``auto_uvs``: mesh path -> the automatic UVs (face-varying values) its wear materials
+    read, authored on the mesh as ``primvars:wear:st`` outside the variant set (a primvar
+    nothing else reads: the ``none`` variant looks as authored).
     """
     layer = Sdf.Layer.CreateAnonymous(".usda")
     UsdUtils.CopyLayerMetadata(source_layer, layer)
@@ -290,12 +299,22 @@ def author_overlay(
     stage = Usd.Stage.Open(layer)
     for root in roots:
         _author_root(stage, root, records)
+    for path, values in sorted((auto_uvs or {}).items()):
+        _author_auto_uvs(stage, path, values)
     # close the stage before adding the sublayer: an open stage would recompose and try to
     # resolve the relative path against the anonymous layer
     del stage
     if rel_source is not None:
         layer.subLayerPaths.append(rel_source)
     return layer
+
+
+def _author_auto_uvs(stage: Usd.Stage, mesh_path: str, values) -> None:
+    """``primvars:wear:st`` (texCoord2f[], faceVarying) on the mesh: its automatic UVs."""
+    primvar = UsdGeom.PrimvarsAPI(stage.OverridePrim(mesh_path)).CreatePrimvar(
+        contract.AUTO_UV_SET, Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+    )
+    primvar.Set(values if isinstance(values, Vt.Vec2fArray) else Vt.Vec2fArray.FromNumpy(values))
 
 
 def _author_root(stage: Usd.Stage, root, records: dict) -> None:
@@ -334,6 +353,7 @@ def _author_binding(stage, prim, binding_api, root, task, story: str, result) ->
         "version": __version__,
         "textures": result.textures,
         "options": result.options,
+        **({contract.TILES_KEY: Vt.IntArray(list(result.tiles))} if result.tiles else {}),
     }
     if result.samples:  # an aging story: each time code's record, hash and textures
         meta[contract.TIME_SAMPLES_KEY] = {

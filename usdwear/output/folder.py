@@ -140,7 +140,7 @@ def _parts(relative: str) -> tuple[str, ...] | None:
     parts = PurePosixPath(relative).parts
     if len(parts) != 3 or any(p in ("", ".", "..") for p in parts):
         return None
-    channel = parts[-1].split(".")[-2]
+    channel = contract.texture_channel(parts[-1])
     return parts if channel in contract.CHANNEL_KINDS else None
 
 

@@ -17,11 +17,12 @@ from typing import NamedTuple
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from usdwear import textures
+from usdwear import textures, uv_tiles
 from usdwear.assets import asset_digest
 from usdwear.cache.bake import bake_key
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
-from usdwear.errors import AssetError
+from usdwear.errors import AssetError, GeometryError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline import aging
@@ -34,6 +35,7 @@ from usdwear.pipeline.tasks import (
     mesh_task,
     occluders_for,
     resolution_of,
+    wear_geometry,
 )
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -49,6 +51,21 @@ def file_digest(path: str | None) -> str:
         return asset_digest(path, max_bytes=textures.MAX_IMAGE_FILE_BYTES)
     except (OSError, AssetError):
         return f"unreadable:{path}"
+
+
+def usage_map_digest(path: str | None, tiles) -> str:
+    """:func:`file_digest` of a usage map; for a tiled one (``<UDIM>`` in its path) the
+    digest of each tile's file the mesh uses (``tiles``; the 0-1 tile for a single-tile
+    mesh), as ``1001:<sha256>,1002:<sha256>``."""
+    if not path or not uv_tiles.is_tiled(path):
+        return file_digest(path)
+    return ",".join(f"{t}:{file_digest(uv_tiles.tile_path(path, t))}" for t in tiles)
+
+
+def mesh_tiles(task: MeshTask) -> tuple[int, ...]:
+    """The UDIM tiles a mesh's textures cover: its layout's, or ``(1001,)`` for one 0-1 tile."""
+    uvs = task.geometry.uvs if task.geometry is not None else None
+    return uv_tiles.layout_tiles(uvs) or (uv_tiles.FIRST_TILE,)
 
 
 def array_digest(values) -> str:
@@ -67,8 +84,8 @@ def record_digest(record: dict) -> str:
 #: settings the record holds by their effect instead: the resolution a mesh gets (from
 #: wear:resolution or wear:texelDensity), the grain axis it resolves to, the look digest and
 #: the [parameters] its preset / file give (so moving a look file, or a density that rounds
-#: to the same power of two, re-derives nothing)
-_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look")
+#: to the same power of two, re-derives nothing); wear:autoUV by the UVs it gives (bake key)
+_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look", "auto_uv")
 
 
 def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
@@ -99,7 +116,7 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         # the usage map enters by content below; the default story changes no texture
         "settings": settings,
         "usage_scale": story_settings.usage_scale,
-        "usage_map": file_digest(story_settings.usage_map),
+        "usage_map": usage_map_digest(story_settings.usage_map, mesh_tiles(task)),
         # a mesh painted through primvars:wear:usage: its values are an input too
         "corner_usage": array_digest(task.geometry.corner_usage if task.geometry else None),
         "texture_format": options.texture_format,
@@ -162,6 +179,7 @@ def current_inputs(
     *,
     options: ProcessOptions | None = None,
     scene: list | None = None,
+    unwrap_cache: UnwrapCache | None = None,
     time: float | None = None,
 ) -> CurrentInputs:
     """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (at stage
@@ -171,7 +189,8 @@ def current_inputs(
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
     the bake's inputs, not its result. ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass
-    it when checking many meshes of one stage so the occluders are read once.
+    it when checking many meshes of one stage so the occluders are read once;
+    ``unwrap_cache`` where process keeps automatic UVs (else they are computed again).
     """
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh_prim)
@@ -180,7 +199,15 @@ def current_inputs(
     mesh_id = contract.path_id(mesh_prim.GetPath().MakeRelativePath(root.GetPath()))
     task = mesh_task(mesh_prim, root, mesh_id, [story], options.look)
     cache = UsdGeom.XformCache()
-    task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+    try:
+        task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+        error = None
+    except GeometryError as failed:
+        error = failed
+    # the geometry process bakes: automatic UVs where the mesh's own are unusable
+    task.geometry = wear_geometry(
+        mesh_prim, task, error, unwrap_cache or UnwrapCache(None), xform_cache=cache
+    )
     if scene is None:
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)

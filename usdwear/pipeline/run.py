@@ -55,6 +55,7 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import (
     GeometryError,
     InputsChangedError,
@@ -66,6 +67,7 @@ from usdwear.errors import (
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.pipeline import aging, derive, live, provenance, scaleout
+from usdwear.pipeline.auto_uv import auto_uv_values
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
 from usdwear.pipeline.results import ProcessResult, StoryResult
@@ -87,6 +89,7 @@ from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
+from usdwear.uv_tiles import layout_tiles, tile_files, tile_path
 
 log = logging.getLogger(__name__)
 
@@ -302,18 +305,28 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
         for root in roots
         if not root.meshes and not run.options.only
     ]
-    run.scene, geometry_errors = extract_geometry(run.stage, roots, run.options.only)
+    run.scene, geometry_errors = extract_geometry(
+        run.stage, roots, run.options.only, UnwrapCache(run.bake_cache.directory)
+    )
     run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
-    maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
+    maps = [
+        path
+        for r in roots
+        for t in r.meshes
+        for s in t.stories.values()
+        if s.usage_map
+        for path in tile_files(s.usage_map, provenance.mesh_tiles(t))
+    ]
     looks = [t.look_file for r in roots for t in r.meshes]  # wear:look files too
     run.fingerprint.update(_fingerprint(m for m in maps + looks if m))
     return roots, errors + geometry_errors
 
 
-def mesh_bake_key(run: Run, task: MeshTask) -> str:
-    """The bake key of one mesh (a hash of what its bake reads; no ray is cast)."""
+def mesh_bake_key(run: Run, task: MeshTask, tile: int | None = None) -> str:
+    """The bake key of one mesh (a hash of what its bake reads; no ray is cast); ``tile``:
+    of one UDIM tile's bake (without: the key of the whole mesh, which the records hold)."""
     return bake_key(
-        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options)
+        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options, tile)
     )
 
 
@@ -327,13 +340,16 @@ class MeshBake(NamedTuple):
     bound: object = None
 
 
-def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -> MeshBake:
+def bake_mesh_maps(
+    run: Run, task: MeshTask, key: str, *, fresh: bool = False, tile: int | None = None
+) -> MeshBake:
     """Phase 2: the mesh's bake maps and story-independent patterns, from the caches when they
-    hold them (``fresh``: patterns computed again whatever the store holds)."""
+    hold them (``fresh``: patterns computed again whatever the store holds). ``tile``: the
+    maps of one UDIM tile, ``key`` that tile's bake key."""
     maps, cached = run.bake_cache.get_or_bake(
         task.geometry,
         occluders_for(task, run.scene),
-        bake_settings_for(task, run.options),
+        bake_settings_for(task, run.options, tile),
         workers=run.ray_threads,
     )
     patterns, _ = run.pattern_store.get_or_compute(
@@ -361,6 +377,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     """The inputs hash of one (mesh, story), its texture names and whether to write them."""
     record = provenance.inputs_record(task, story, key, run.options)
     digest = provenance.record_digest(record)
+    tiles = layout_tiles(task.geometry.uvs) or ()
     relative = contract.texture_paths(
         root.root_id,
         story,
@@ -368,6 +385,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         digest,
         run.options.texture_format,
         optional_channels(task),
+        tiled=bool(tiles),
     )
     folder_name = run.folder.name
     prior = run.previous.get((task.mesh_path, story))
@@ -385,7 +403,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     unchanged = (
         known is not None
         and not run.options.force
-        and all((run.folder / p).is_file() for p in relative.values())
+        and all((run.folder / p).is_file() for p in contract.texture_files(relative, tiles))
     )
     result = StoryResult(
         task.mesh_path,
@@ -396,13 +414,15 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         uv_set=material_uv_set(task),
         options=provenance.recorded_options_of(run.options),
         record=record_text,
+        tiles=tiles,
     )
     return StoryPlan(result, relative, not unchanged)
 
 
-def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
-    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
-    painted = read_usage(task, story, baked.maps.resolution)
+def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake, tile: int | None = None):
+    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time (``tile``: of
+    one UDIM tile, from that tile's maps and usage map)."""
+    painted = read_usage(task, story, baked.maps.resolution, tile)
     return derive.channel_arrays(
         task,
         story,
@@ -414,47 +434,57 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
     )
 
 
-def write_story(run: Run, plan: StoryPlan, channels) -> None:
+def write_story(run: Run, plan: StoryPlan, channels, tile: int | None = None) -> None:
     """Phase 4: write the story's textures (atomic, each dropped once on disk), named in the
-    run's journal before the first byte is written."""
+    run's journal before the first byte is written (``tile``: one UDIM tile's files)."""
+    relative = {c: tile_path(p, tile) for c, p in plan.relative.items()} if tile else plan.relative
     if run.journal is not None:
-        run.journal.add(plan.relative.values())
-    write_channels(channels, run.real_folder, plan.relative, run.options.texture_format)
+        run.journal.add(relative.values())
+    write_channels(channels, run.real_folder, relative, run.options.texture_format)
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
-    """Phases 2-4 for every story of one mesh; baked only if some story must be written.
+    """Phases 2-4 for every story of one mesh; baked only if some story must be written, one
+    UDIM tile after the other for a mesh laid out in tiles (each tile's maps are dropped
+    before the next is baked). Every story sample (one per distinct usage scale of a story
+    that ages, the story itself otherwise) is planned first; each tile then writes its files
+    of every sample that must be written.
 
     Returns ``(story results, bake cached: True/False, None when nothing was baked)``.
     """
     key = mesh_bake_key(run, task)
-    baked = None
-    results = []
+    plans = []  # (story, story sample, plan), story by story, samples in time order
     for story in root.stories:
-        # one story sample, or one per distinct usage scale of a story that ages
-        samples, sampled = aging.story_samples(task, story), []
-        for sample in samples:
+        for sample in aging.story_samples(task, story):
             if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
-                break
-            plan = plan_story(run, root, sample, story, key)
-            if plan.needs_write:
-                if baked is None:
-                    baked = bake_mesh_maps(run, task, key)
-                    if run.aborted.is_set():  # aborted while this mesh was baked
-                        break
-                try:
-                    write_story(run, plan, derive_story(run, sample, story, baked))
-                except PatternEntryError as error:
-                    # a damaged pattern entry (now removed): compute the patterns again and
-                    # derive the story once more (its textures are rewritten whole)
-                    log.warning("<%s>: %s", task.mesh_path, error)
-                    baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
-                    write_story(run, plan, derive_story(run, sample, story, baked))
-            sampled.append(plan.result)
-        if len(sampled) < len(samples):  # aborted
-            break
-        results.append(aging.story_result(task, story, sampled))
-    return results, (baked.cached if baked is not None else None)
+                return [], None
+            plans.append((story, sample, plan_story(run, root, sample, story, key)))
+    pending = [(story, sample, plan) for story, sample, plan in plans if plan.needs_write]
+    cached = None
+    tiles = (layout_tiles(task.geometry.uvs) or (None,)) if pending else ()
+    for tile in tiles:
+        tile_key = key if tile is None else mesh_bake_key(run, task, tile)
+        baked = bake_mesh_maps(run, task, tile_key, tile=tile)
+        cached = baked.cached if cached is None else cached and baked.cached
+        tiled = () if tile is None else (tile,)  # a single-tile mesh calls the phases as before
+        for story, sample, plan in pending:
+            if run.aborted.is_set():  # aborted while this mesh was baked or written
+                return [], cached
+            try:
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
+            except PatternEntryError as error:
+                # a damaged pattern entry (now removed): compute the patterns again and derive
+                # the story once more (its textures are rewritten whole)
+                log.warning("<%s>: %s", task.mesh_path, error)
+                fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
+                baked = fresh._replace(cached=baked.cached)
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
+        del baked
+    results = [
+        aging.story_result(task, story, [plan.result for s, _, plan in plans if s == story])
+        for story in root.stories
+    ]
+    return results, cached
 
 
 def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
@@ -486,6 +516,7 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         uv_set=prior.uv_set or material_uv_set(task),
                         options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
+                        tiles=prior.tiles,
                         samples=aging.prior_samples(prior),
                     )
     return everything, merged
@@ -514,6 +545,7 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
         everything,
         merged,
         keep_instances=bool(run.options.keep_instances),
+        auto_uvs=auto_uv_values(roots, merged, on_disk),
     )
     if run.overlay.suffix == ".usda" and run.overlay.is_file():
         unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
@@ -573,6 +605,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     roots, errors = collect_meshes(run)
     result.errors.extend(errors)
     result.warnings = [skipped_message(p, why) for p, why in run.skipped.items()]
+    result.warnings += [warning for root in roots for warning in root.warnings]  # WearAutoUV
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)
     result.meshes = len(tasks)

@@ -16,10 +16,12 @@ from pathlib import Path
 from pxr import Usd, UsdGeom
 
 from usdwear.bake import BakeSettings
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets, time_samples
@@ -133,6 +135,8 @@ class RootTask:
     #: mesh path -> why it is not processed: helper meshes (:mod:`usdwear.schema.targets`),
     #: set by :func:`extract_geometry`
     skipped: dict[str, str] = field(default_factory=dict)
+    #: ``<mesh> WearAutoUV: why`` of every mesh given automatic UVs (set by extract_geometry)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _under(path: str, prefixes) -> bool:
@@ -245,15 +249,20 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
             raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
 
 
-def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tuple[list, list[str]]:
+def extract_geometry(
+    stage: Usd.Stage, roots: list[RootTask], only=None, unwrap_cache: UnwrapCache | None = None
+) -> tuple[list, list[str]]:
     """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
     mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
     ``--only``, which targets the meshes it names) is dropped with a warning instead, into
-    ``root.skipped``. Returns ``(occluders, errors)``.
+    ``root.skipped``. A mesh with unusable or overlapping UVs gets automatic UVs while
+    ``wear:autoUV`` is on (:mod:`usdwear.pipeline.auto_uv`; ``unwrap_cache``: where they are
+    cached). Returns ``(occluders, errors)``.
     """
     cache = UsdGeom.XformCache()
+    unwrap_cache = unwrap_cache or UnwrapCache(None)
     errors = []
     for root in roots:
         failures = {}
@@ -269,6 +278,28 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tupl
         helpers = targets.helper_meshes(
             stage.GetPrimAtPath(root.path), [t.mesh_path for t in root.meshes], failures, only
         )
+        for task in root.meshes:
+            if task.mesh_path in helpers:
+                continue
+            try:
+                geometry = wear_geometry(
+                    stage.GetPrimAtPath(task.mesh_path),
+                    task,
+                    failures.get(task.mesh_path),
+                    unwrap_cache,
+                    xform_cache=cache,
+                )
+            except GeometryError as error:
+                failures[task.mesh_path] = error
+                continue
+            failures.pop(task.mesh_path, None)
+            task.geometry = geometry
+            if geometry.extras.get("auto_uv"):
+                warning = f"<{task.mesh_path}> {auto_uv.AUTO_UV_CODE}: " + auto_uv.message(
+                    geometry.extras["auto_uv"]
+                )
+                log.warning("%s", warning)
+                root.warnings.append(warning)
         for path, error in failures.items():
             if path in helpers:
                 root.skipped[path] = helpers[path]
@@ -277,6 +308,32 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tupl
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
     return scene_meshes(stage, xform_cache=cache), errors
+
+
+def wear_geometry(
+    prim: Usd.Prim,
+    task: MeshTask,
+    error: GeometryError | None,
+    unwrap_cache: UnwrapCache,
+    *,
+    xform_cache: UsdGeom.XformCache | None = None,
+) -> MeshGeometry:
+    """The geometry a (non-helper) wear mesh is baked with: ``task.geometry`` as extracted, or
+    with automatic UVs (:mod:`usdwear.pipeline.auto_uv`) where its UVs are overlapping or
+    unusable (``error``, the extraction's) and ``wear:autoUV`` is on. Raises ``error`` (or
+    the unwrap's) otherwise."""
+    enabled = auto_uv.auto_uv_enabled(prim)
+    if error is not None:
+        if not (error.unusable_uvs and enabled):
+            raise error
+        bare = extract_mesh(
+            prim, uv_set=task.settings.uv_set, xform_cache=xform_cache, unusable_uvs_ok=True
+        )
+        return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.extras["uv_problem"])
+    reason = auto_uv.overlap_reason(task.geometry, unwrap_cache) if enabled else None
+    if reason is None:
+        return task.geometry
+    return auto_uv.with_auto_uvs(task.geometry, unwrap_cache, reason)
 
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)
@@ -302,8 +359,10 @@ def grain_axis_of(task: MeshTask) -> int:
     return grain_axis_index(task.settings.grain_axis, task.geometry)
 
 
-def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
-    """The BakeSettings of one mesh, in its stage's units."""
+def bake_settings_for(
+    task: MeshTask, options: ProcessOptions, tile: int | None = None
+) -> BakeSettings:
+    """The BakeSettings of one mesh, in its stage's units (``tile``: one UDIM tile's)."""
     mpu = task.geometry.meters_per_unit
     return BakeSettings(
         resolution=resolution_of(task, options)[0],
@@ -311,6 +370,7 @@ def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
         ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
         seed=task.settings.seed,
         bake_alone=task.settings.bake_alone,
+        tile=tile,
     )
 
 
@@ -349,15 +409,26 @@ def effective_summary(
     options: ProcessOptions | None = None,
     *,
     xform_cache: UsdGeom.XformCache | None = None,
+    targeted: bool = False,
 ) -> dict:
     """What ``usdwear info`` shows of one wear mesh beyond its settings: the resolution it
     gets and where from, the grain axis ``auto`` resolves to, its look's digest and sources,
     and the settings its look preset / file give. Extracts the geometry (no bake). Raises
-    UsdwearError (a setting, a look file, the geometry)."""
+    UsdwearError (a setting, a look file, the geometry). Unusable UVs raise their error
+    unless ``targeted`` (the caller knows it is no helper mesh): then, as in process, the mesh
+    gets automatic UVs while ``wear:autoUV`` is on (overlapping UVs get them either way)."""
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh)
     task = mesh_task(mesh, root, "", [], options.look)
-    task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+    try:
+        task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+        error = None
+    except GeometryError as failed:
+        if not targeted:
+            raise
+        error = failed
+    # as process bakes it: with automatic UVs where its own are unusable or overlap
+    task.geometry = wear_geometry(mesh, task, error, UnwrapCache(None), xform_cache=xform_cache)
     resolution, source = resolution_of(task, options)
     if source == FROM_ATTRIBUTE:
         source += _owner(mesh, "wear:resolution")
@@ -372,4 +443,5 @@ def effective_summary(
         "look_preset": own.preset or None,
         "look_file": own.file[0] if own.file else None,
         "parameters_from_look": dict(own.parameters_from),
+        "auto_uv": task.geometry.extras.get("auto_uv"),
     }

@@ -73,6 +73,17 @@ def describe_stage(stage: Usd.Stage, effective=None) -> dict:
         helpers = targets.helper_meshes(root, [m["path"] for m in meshes], failures)
         skipped += [{"path": m, "reason": "helper", "detail": why} for m, why in helpers.items()]
         meshes = [m for m in meshes if m["path"] not in helpers]
+        for entry in meshes:  # no helper: with wear:autoUV on, unusable UVs get automatic UVs
+            failed = failures.get(entry["path"])
+            if getattr(failed, "unusable_uvs", False) and targets.auto_uv_setting(
+                root.GetStage().GetPrimAtPath(entry["path"])
+            ):
+                try:
+                    mesh = root.GetStage().GetPrimAtPath(entry["path"])
+                    entry["effective"] = effective(mesh, targeted=True)
+                    del entry["effective_error"]
+                except UsdwearError as error:
+                    entry["effective_error"] = str(error)
         roots.append(
             {
                 "path": str(root.GetPath()),
@@ -117,6 +128,8 @@ def _format_effective(effective: dict) -> str:
     given = effective.get("parameters_from_look") or {}
     if given:
         words.append("from the look: " + ", ".join(sorted(given)))
+    if effective.get("auto_uv"):  # why its own UVs are not used (WearAutoUV)
+        words.append("automatic UVs (primvars:wear:st)")
     return "effective: " + "  ".join(words)
 
 

@@ -13,16 +13,19 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator
+from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
+from usdwear import uv_tiles
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions, effective_summary
+from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_samples, material_tiles
 from usdwear.validate.findings import ERROR, WARNING, Rule
 from usdwear.validate.staleness import aging_cause, stale_cause
 
@@ -80,18 +83,6 @@ def _provenance(material: UsdShade.Material) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def file_values(file_input: UsdShade.Input) -> list[tuple[float | None, Sdf.AssetPath]]:
-    """``(time, value)`` of a texture shader's ``inputs:file``: its default (time None), then
-    each time sample (an aging story's, docs/output_contract.md), in time order."""
-    attr = file_input.GetAttr()
-    values = [] if attr.Get() is None else [(None, attr.Get())]
-    for time in attr.GetTimeSamples():
-        value = attr.Get(time)
-        if value is not None:
-            values.append((time, value))
-    return values
-
-
 def _at(time: float | None) -> str:
     return "" if time is None else f" (time sample at {time:g})"
 
@@ -140,18 +131,28 @@ def _check_output_missing(facts: StageFacts):
                 continue
             wirings = (contract.WIRING, contract.MTLX_WIRING) + _OPTIONAL
             shaders = [w.shader for table in wirings for w in table.values()]
+            tiles = material_tiles(prim)
             for name in shaders:
                 shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
-                if not shader or not shader.GetInput("file"):
+                samples = file_samples(shader)
+                if not samples:
                     continue  # an incomplete network, reported as WearOutputIncomplete
-                # every time sample's file too: a shot reads them frame by frame
-                for time, value in file_values(shader.GetInput("file")):
-                    if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
+                # every time sample's file too (a shot reads them frame by frame), and each
+                # one's every tile
+                for time, value, files in samples:
+                    found = {_tile_of(f) for f in files} if uv_tiles.is_tiled(value.path) else None
+                    missing = [t for t in tiles if t not in found] if found is not None else []
+                    if not files or missing:
+                        what = (
+                            f"has no file for UDIM tile {', '.join(map(str, missing))} of the "
+                            f"tiles the material records ({', '.join(map(str, tiles))})"
+                            if missing and files
+                            else "does not resolve to a file"
+                        )
                         yield (
                             shader.GetPath(),
-                            f"inputs:file{_at(time)} = @{value.path}@ does not resolve to a "
-                            "file; run usdwear process again (or move the texture folder "
-                            "with the overlay)",
+                            f"inputs:file{_at(time)} = @{value.path}@ {what}; run usdwear "
+                            "process again (or move the texture folder with the overlay)",
                         )
 
 
@@ -394,9 +395,22 @@ def _file_feeding(
     return None
 
 
+def _unwrap_cache(stage: Usd.Stage) -> UnwrapCache:
+    """The overlay's cache of automatic UVs, read only (none for an anonymous root layer)."""
+    overlay = stage.GetRootLayer().realPath
+    folder = cache_directory(ProcessOptions(), Path(overlay)) if overlay else None
+    return UnwrapCache(folder, store=False)
+
+
 def _file_key(value: Sdf.AssetPath) -> str:
-    """What two contexts must agree on: the resolved file (the authored path if unresolved)."""
+    """What two contexts must agree on: the resolved file (the authored path if unresolved,
+    as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
     return os.path.normpath(value.resolvedPath) if value.resolvedPath else f"@{value.path}@"
+
+
+def _tile_of(path: str) -> int:
+    """The tile number of a tile file usdwear wrote (``<name>.<channel>.1001.png``)."""
+    return int(path.rsplit(".", 2)[-2])
 
 
 def _context_files(
@@ -488,6 +502,7 @@ def _check_output_stale(facts: StageFacts):
                     "wear root any more; run usdwear process again",
                 )
     scene = None  # the stage's occluders, read once for every material's bake key
+    unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         recorded = data.get("inputsHash") if data else None
@@ -497,7 +512,9 @@ def _check_output_stale(facts: StageFacts):
             options = provenance.recorded_options(data)
             if scene is None:
                 scene = scene_meshes(facts.stage)
-            current = provenance.current_inputs(mesh, story, options=options, scene=scene)
+            current = provenance.current_inputs(
+                mesh, story, options=options, scene=scene, unwrap_cache=unwrap
+            )
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why

@@ -16,6 +16,7 @@ from usdwear.schema import settings as wear_settings
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.source import texture_uv_sets
 from usdwear.usd.geometry import extract_mesh
+from usdwear.uv_tiles import layout_tiles
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, WARNING, Rule
 
@@ -57,12 +58,20 @@ def _check_unreadable(facts: StageFacts):
             geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
         except GeometryError:
             continue  # the geometry rules report it
-        maps = lookup_only_maps(geometry, CHECK_RESOLUTION)
-        looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
-        for role, look in looks.items():
-            what = "wear:finish" if role == "finish" else "wear:underMaterial"
-            for message in look.warnings:
-                yield mesh.GetPath(), f"{what} = bound: {message}"
+        told = set()
+        # a UDIM layout is read one tile at a time, as process reads it
+        for tile in layout_tiles(geometry.uvs) or (None,):
+            try:
+                maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
+            except GeometryError:
+                break  # a layout process cannot bake: the geometry rules report it
+            looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
+            for role, look in looks.items():
+                what = "wear:finish" if role == "finish" else "wear:underMaterial"
+                for message in look.warnings:
+                    if (what, message) not in told:
+                        told.add((what, message))
+                        yield mesh.GetPath(), f"{what} = bound: {message}"
 
 
 def _check_other_uv_sets(facts: StageFacts):

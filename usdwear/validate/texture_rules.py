@@ -12,9 +12,9 @@ from pxr import UsdShade
 from usdwear import textures
 from usdwear.errors import TextureError
 from usdwear.output import contract
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_samples
 from usdwear.validate.findings import ERROR, Rule
-from usdwear.validate.output_rules import file_values, generated_materials
+from usdwear.validate.output_rules import generated_materials
 
 #: OIIO pixel type -> bit depth accepted by textures.reader_settings
 _BIT_DEPTHS = {"uint8": 8, "uint16": 16, "half": "half", "float": "float"}
@@ -32,10 +32,10 @@ def _texture_expectations(
     story, every time sample's: the one that needs other settings than the default's wins),
     or None if unknown."""
     found = []
-    for _time, value in file_values(shader.GetInput("file")) if shader.GetInput("file") else []:
-        if not value.resolvedPath:
+    for _time, _value, files in file_samples(shader):
+        if not files:
             continue
-        info = facts.image(value.resolvedPath)
+        info = facts.image(files[0])  # a <UDIM> path's tiles are written alike
         if isinstance(info, TextureError) or info.format not in _BIT_DEPTHS:
             continue
         found.append(textures.reader_settings(kind, _BIT_DEPTHS[info.format]))
@@ -78,11 +78,9 @@ def _mtlx_images(facts: StageFacts):
         for wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.values():
             prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
             shader = UsdShade.Shader(prim)
-            if not shader or not shader.GetInput("file"):
-                continue
             pixel_types = {}
-            for _time, value in file_values(shader.GetInput("file")):
-                info = facts.image(value.resolvedPath) if value.resolvedPath else None
+            for _time, _value, files in file_samples(shader):  # a <UDIM> path's tiles alike
+                info = facts.image(files[0]) if files else None
                 if info is not None and not isinstance(info, TextureError):
                     if info.format in _BIT_DEPTHS:
                         pixel_types.setdefault(info.format, None)
