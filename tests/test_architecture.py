@@ -46,6 +46,8 @@ FLOORS = {
     "pipeline": 6,
     "validate": 7,
     "preview": 7,
+    #: usage maps from foot traffic: reads the stage as process does, writes maps and a layer
+    "traffic": 7,
     "cli": 8,
     "__main__": 9,
 }
@@ -172,6 +174,7 @@ LAZY_COMMAND_MODULES = {
     "usdwear.cli.apply",
     "usdwear.cli.process",
     "usdwear.preview.command",
+    "usdwear.traffic.command",
 }
 
 

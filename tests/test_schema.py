@@ -44,12 +44,16 @@ def test_generated_files_match_source(tmp_path):
     kinds = {
         t["schemaIdentifier"]: t["schemaKind"] for t in info["Plugins"][0]["Info"]["Types"].values()
     }
-    assert kinds == {"WearAPI": "singleApplyAPI", "WearStoryAPI": "multipleApplyAPI"}
+    assert kinds == {
+        "WearAPI": "singleApplyAPI",
+        "WearStoryAPI": "multipleApplyAPI",
+        "WearRouteAPI": "singleApplyAPI",
+    }
 
 
 def test_every_attribute_doc_states_unit_or_range():
     layer = Sdf.Layer.FindOrOpen(str(SCHEMA_SOURCE))
-    for cls in ("WearAPI", "WearStoryAPI"):
+    for cls in ("WearAPI", "WearStoryAPI", "WearRouteAPI"):
         for prop in layer.GetPrimAtPath(f"/{cls}").properties:
             doc = prop.documentation
             assert doc, f"{cls}.{prop.name} has no doc"

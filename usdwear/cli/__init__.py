@@ -59,6 +59,12 @@ def _add_preview(sub):
     command.add_parser(sub)
 
 
+def _add_traffic(sub):
+    from usdwear.traffic import command
+
+    command.add_parser(sub)
+
+
 # --- main ----------------------------------------------------------------------------------
 
 
@@ -70,6 +76,7 @@ _COMMANDS = (
     add_info,
     add_package,
     _add_preview,
+    _add_traffic,
     _add_plugin_path,
 )
 

@@ -42,7 +42,7 @@ GRAIN_AXES = ("auto", "x", "y", "z")
 PRESET_DIR = Path(__file__).resolve().parents[1] / "presets"
 LOOK_PRESETS = ("", *sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 #: story instance names that collide with WearStoryAPI property base names (USD_NOTES)
-_STORY_PROPERTY_NAMES = ("usageMap", "usageScale")
+_STORY_PROPERTY_NAMES = ("usageMap", "usageScale", "walkersPerDay")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: keep story names usable as file and variant names on every file system
 MAX_STORY_NAME = 64

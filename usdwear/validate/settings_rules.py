@@ -245,7 +245,8 @@ RULES = [
         ERROR,
         "A WearStoryAPI instance name cannot be a story: it must be an identifier (no "
         "'/', '..' or spaces: it becomes a variant name and part of texture paths), not "
-        "'none', not a WearStoryAPI property name (usageMap, usageScale), not a keyword.",
+        "'none', not a WearStoryAPI property name (usageMap, usageScale, walkersPerDay), "
+        "not a keyword.",
         _check_story_names,
     ),
 ]

@@ -1,0 +1,98 @@
+"""Writing traffic's usage maps and authoring them as a story's usage maps.
+
+Maps are 16-bit PNGs beside the layer that references them, under ``maps/traffic/<story>/``
+(inputs belong with the asset, never in the ``*_wear/`` folder ``process`` sweeps), each
+written atomically (:func:`usdwear.textures.write_texture`). They are authored as
+``wear:story:<story>:usageMap`` on each touched mesh (WearStoryAPI applied, as ``usdwear
+apply --story`` does) on the stage's root layer, saved atomically, or on a copy written to
+``output``. A mesh this story's traffic no longer touches loses the traffic map an earlier
+run authored on it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pxr import Sdf, Usd
+
+from usdwear.errors import UsageError
+from usdwear.schema import settings as wear_settings
+from usdwear.textures import write_texture
+from usdwear.traffic.simulate import TrafficResult
+from usdwear.usd.stage_io import reanchor_relative_paths, save_layer_atomically
+
+#: maps live here, beside the layer that references them
+MAPS_FOLDER = Path("maps") / "traffic"
+_LAYER_EXTENSIONS = (".usda", ".usdc", ".usd")
+
+
+def target_layer_path(stage: Usd.Stage, output: Path | None) -> Path:
+    """The layer traffic writes: ``output``, else the stage's root layer file.
+
+    Raises UsageError for an anonymous or packaged root layer without ``output``, or an
+    ``output`` that is not a .usda/.usdc/.usd file in an existing folder.
+    """
+    layer = stage.GetRootLayer()
+    if output is not None:
+        output = Path(output)
+        if output.suffix.lower() not in _LAYER_EXTENSIONS:
+            raise UsageError(f"-o {output}: write a layer (.usda, .usdc or .usd)")
+        if not output.parent.is_dir():
+            raise UsageError(f"-o {output}: folder {output.parent} does not exist; create it")
+        return output
+    if layer.anonymous or not layer.realPath:
+        raise UsageError("the stage's root layer is not a file: give -o FILE.usda")
+    if layer.GetFileFormat().IsPackage():
+        raise UsageError(
+            f"{layer.realPath}: a usdz package is read-only: write a layer over it with "
+            "-o FILE.usda"
+        )
+    return Path(layer.realPath)
+
+
+def maps_folder(layer_path: Path, story: str) -> Path:
+    """``<layer folder>/maps/traffic/<story>``."""
+    return Path(layer_path).parent / MAPS_FOLDER / story
+
+
+def _asset_path(file: Path, layer_path: Path) -> str:
+    relative = os.path.relpath(file, Path(layer_path).parent).replace(os.sep, "/")
+    return relative if relative.startswith("../") else "./" + relative
+
+
+def _traffic_map(attribute: Usd.Attribute, story: str) -> bool:
+    value = attribute.Get() if attribute and attribute.HasAuthoredValue() else None
+    text = value.path if isinstance(value, Sdf.AssetPath) else ""
+    return f"{MAPS_FOLDER.as_posix()}/{story}/" in text
+
+
+def write_and_author(stage: Usd.Stage, result: TrafficResult, output: Path | None) -> Path:
+    """Write ``result``'s maps and author them on the root layer (or ``output``); return the
+    layer file written."""
+    wear_settings.check_story_name(result.story)
+    layer_path = target_layer_path(stage, output)
+    folder = maps_folder(layer_path, result.story)
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {}
+    for mesh in result.maps:
+        files[mesh.mesh_path] = write_texture(
+            folder / f"{mesh.name}.png", mesh.usage, kind="data", bit_depth=16
+        )
+    layer = stage.GetRootLayer()
+    source = Path(layer.realPath).parent if layer.realPath else layer_path.parent
+    if output is not None:
+        # the copy's own relative paths must name the same files from its folder
+        reanchor_relative_paths(layer, source, layer_path.parent)
+    stage.SetEditTarget(layer)
+    attribute_name = wear_settings.story_attribute(result.story, "usageMap")
+    for path in result.untouched:
+        attribute = stage.GetPrimAtPath(path).GetAttribute(attribute_name)
+        spec = layer.GetAttributeAtPath(Sdf.Path(path).AppendProperty(attribute_name))
+        if spec is not None and _traffic_map(attribute, result.story):
+            attribute.Clear()
+    for mesh_path, file in files.items():
+        wear_settings.apply_story(
+            stage.GetPrimAtPath(mesh_path), result.story, usage_map=_asset_path(file, layer_path)
+        )
+    return save_layer_atomically(layer, layer_path)
