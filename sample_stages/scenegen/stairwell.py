@@ -7,7 +7,12 @@ is built once in its own frame: x across the flight (0 = wall side), y up, z the
 direction.
 
 Stories: ``busy`` (no elevator, every flight heavily used) and ``elevator`` (traffic falls off
-floor by floor through ``wear:story:elevator:usageScale`` on each flight Xform).
+floor by floor). The walked surfaces (floor, treads, landings) get their usage from foot
+traffic: walking routes under ``/Stairwell/Routes`` (BasisCurves, purpose guide) up and down
+every flight, round each landing's turn and to the door of each floor, with walkers per day
+per story; :func:`generate` runs ``usdwear traffic`` for each story, which writes the maps
+under ``maps/traffic/<story>/`` and authors them. The walls keep painted maps (shoe scuffs
+and a hand band beside the flight), scaled per story by ``usageScale``.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from pxr import UsdGeom, Vt
 
 from . import authoring
 from .meshbuild import MeshBuilder
@@ -37,15 +43,32 @@ SLAB = 20.0  # cm landing thickness
 STOREY = RISERS * RISE  # cm climbed by one flight
 RUN = (RISERS - 1) * GOING  # cm from the first riser to the landing edge
 SHAFT_WIDTH = 2 * FLIGHT_WIDTH + WELL_GAP
-#: Traffic of each flight, ground floor first, in the ``elevator`` story.
+#: Usage scale of each storey's painted walls, ground floor first, in the ``elevator`` story.
 ELEVATOR_USAGE = (1.0, 0.6, 0.35, 0.15)
-#: Walking lanes (up and down) as fractions of the flight width, and their spread.
+#: People climbing (and descending) each flight per day, ground floor first: with no
+#: elevator every floor is used; with one, traffic falls off floor by floor (thesis 3.2.4:
+#: the first two or three flights still look used). The difference between two flights
+#: leaves or enters through the door of the floor between them.
+WALKERS_PER_DAY = {"busy": (400, 360, 320, 280), "elevator": (300, 150, 70, 25)}
+#: Days of traffic the maps show, and the seed of the walkers.
+TRAFFIC_DAYS = 365
+TRAFFIC_SEED = SEED
+#: Walking lanes (up and down, keeping right) as fractions of the flight width, lane width.
 LANES = (0.33, 0.67)
-LANE_WIDTH = 0.13
-#: The landing's turn: the walking band's centre from the well's edge and its spread, as
-#: fractions of the flight width (people cut the inside of the corner).
-TURN_INSIDE = 0.38
-TURN_WIDTH = 0.3
+LANE = 60.0  # cm
+#: Routes run this far above the walked surfaces, cm.
+ROUTE_LIFT = 1.0
+#: Routes start and end this far before the first riser and past the landing edge, cm.
+APPROACH = 20.0
+#: Round a landing's turn both lanes hug the well (one broad band, not two rings): radii
+#: of the up and down lanes about the well's centre, and how far into the landing, cm.
+TURN_RADII = (72.0, 52.0)
+TURN_CENTRE = 35.0
+#: The ground floor's door (stage x, z; in the near wall), cm.
+GROUND_DOOR = (SHAFT_WIDTH - 55.0, -LANDING_DEPTH + 25.0)
+#: The door of the landing a flight arrives at, in the flight's frame (x, z), cm: in the
+#: side wall for straight flights, in the end wall for turned ones.
+LANDING_DOOR = {False: (25.0, RUN + LANDING_DEPTH - 55.0), True: (55.0, RUN + LANDING_DEPTH - 25.0)}
 
 TREAD, RISER, SOFFIT, SIDE, LANDING_TOP, LANDING_EDGE, LANDING_BOTTOM, WALL, FLOOR = range(9)
 
@@ -106,41 +129,81 @@ def build_floor():
     return builder.build()
 
 
-def _lanes(x: np.ndarray) -> np.ndarray:
-    return np.maximum(*(gauss(x, f * FLIGHT_WIDTH, LANE_WIDTH * FLIGHT_WIDTH) for f in LANES))
+def to_stage(index: int, points) -> np.ndarray:
+    """Points (k, 3) in flight ``index``'s frame -> stage space (odd flights are turned)."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    x, z = (SHAFT_WIDTH - p[:, 0], RUN - p[:, 2]) if index % 2 else (p[:, 0], p[:, 2])
+    return np.column_stack([x, p[:, 1] + index * STOREY, z])
 
 
-def stairs_usage(samples, flight: int) -> np.ndarray:
-    """Walking lanes on treads and landing, nosings worn most, toe scuffs on risers."""
-    p, tags = samples.points, samples.tags
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    lanes = _lanes(x)
-    strength = np.zeros(len(p))
-    step = np.floor(z / GOING + 1e-9)
-    nosing = gauss(z - step * GOING, 0.0, 7.0)
-    tread = tags == TREAD
-    strength[tread] = (lanes * (0.6 + 0.4 * nosing))[tread]
-    riser = tags == RISER
-    riser_base = np.round(z / GOING) * RISE
-    strength[riser] = (0.5 * lanes * np.exp(-np.maximum(y - riser_base, 0) / 5.0))[riser]
-    # The landing: a U-turn around the well from this flight to the next one. People cut the
-    # inside of the turn: one broad walking band hugging the well, soft at both borders (not
-    # one ring per lane: two rings read as contour lines), fading where the flights join it.
-    centre_x = FLIGHT_WIDTH + 0.5 * WELL_GAP
-    radius = np.hypot(x - centre_x, np.maximum(z - RUN, 0.0))
-    inside = 0.5 * WELL_GAP + TURN_INSIDE * FLIGHT_WIDTH
-    turn = gauss(radius, inside, TURN_WIDTH * FLIGHT_WIDTH)
-    nose = np.where(x < FLIGHT_WIDTH, gauss(z, RUN, 7.0), 0.0)
-    landing = tags == LANDING_TOP
-    strength[landing] = (turn * (0.7 + 0.3 * nose))[landing]
-    return brush(
-        strength,
-        p * METERS_PER_UNIT,
-        seed=SEED + 100 * flight,
-        stroke_size=0.12,
-        breakup=0.4,
-        stretch=np.array([1.0, 1.0, 0.5]),
+def _arc(centre_x: float, centre_z: float, radius: float, start: float, stop: float, y: float):
+    angles = np.linspace(start, stop, 25)
+    return np.column_stack(
+        [centre_x + radius * np.cos(angles), np.full(25, y), centre_z + radius * np.sin(angles)]
     )
+
+
+def _flight_line(x: float, climbing: bool) -> np.ndarray:
+    """Along a flight from just before its first riser to just past its top edge (frame)."""
+    line = np.array([[x, ROUTE_LIFT, -APPROACH], [x, STOREY + ROUTE_LIFT, RUN + APPROACH]])
+    return line if climbing else line[::-1]
+
+
+def routes() -> dict[str, tuple[np.ndarray, dict]]:
+    """Walking routes (stage-space points, cm) and their walkers per day per story."""
+    up_x, down_x = (f * FLIGHT_WIDTH for f in LANES)
+    well_x = FLIGHT_WIDTH + 0.5 * WELL_GAP
+    turn_z = RUN + APPROACH
+    centre_z = RUN + TURN_CENTRE
+    ground = np.array([[GROUND_DOOR[0], ROUTE_LIFT, GROUND_DOOR[1]], [150.0, ROUTE_LIFT, -75.0]])
+    found = {}
+    for index in range(FLIGHTS):
+        counts = {story: per_floor[index] for story, per_floor in WALKERS_PER_DAY.items()}
+        leaving = {
+            story: per_floor[index] - (per_floor[index + 1] if index + 1 < FLIGHTS else 0)
+            for story, per_floor in WALKERS_PER_DAY.items()
+        }
+        climb = to_stage(index, _flight_line(up_x, True))
+        descend = to_stage(index, _flight_line(down_x, False))
+        if index == 0:
+            up = np.concatenate([ground, climb])
+            down = np.concatenate([descend, ground[::-1]])
+        else:
+            # round the turn of the landing below (the previous flight's frame): the up lane
+            # outside, the down lane inside, both hugging the well
+            below = STOREY + ROUTE_LIFT
+            up_turn = _arc(well_x, centre_z, TURN_RADII[0], np.pi, 0.0, below)
+            down_turn = _arc(well_x, centre_z, TURN_RADII[1], 0.0, np.pi, below)
+            up = np.concatenate([to_stage(index - 1, up_turn), climb])
+            down = np.concatenate([descend, to_stage(index - 1, down_turn)])
+        door_x, door_z = LANDING_DOOR[index % 2 == 1]
+        top = STOREY + ROUTE_LIFT
+        door = [door_x, top, door_z]
+        found[f"Flight_{index + 1}_Up"] = (up, counts)
+        found[f"Flight_{index + 1}_Down"] = (down, counts)
+        found[f"Door_{index + 1}_In"] = (to_stage(index, [[up_x, top, turn_z], door]), leaving)
+        found[f"Door_{index + 1}_Out"] = (to_stage(index, [door, [down_x, top, turn_z]]), leaving)
+    return found
+
+
+def define_routes(stage) -> None:
+    """Author the walking routes under ``/Stairwell/Routes`` (guides: never rendered)."""
+    UsdGeom.Scope.Define(stage, "/Stairwell/Routes")
+    for name, (points, walkers) in routes().items():
+        curve = UsdGeom.BasisCurves.Define(stage, f"/Stairwell/Routes/{name}")
+        curve.CreateTypeAttr(UsdGeom.Tokens.linear)
+        curve.CreateCurveVertexCountsAttr([len(points)])
+        curve.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+        curve.CreateWidthsAttr(Vt.FloatArray([LANE]))
+        curve.SetWidthsInterpolation(UsdGeom.Tokens.constant)
+        extent = UsdGeom.BasisCurves.ComputeExtent(points.astype(np.float32), [LANE])
+        curve.CreateExtentAttr(extent)
+        curve.CreatePurposeAttr(UsdGeom.Tokens.guide)
+        prim = curve.GetPrim()
+        prim.ApplyAPI("WearRouteAPI")
+        for story, count in walkers.items():
+            prim.ApplyAPI("WearStoryAPI", story)
+            authoring.set_wear(prim, f"wear:story:{story}:walkersPerDay", float(count))
 
 
 def walls_usage(samples, flight: int) -> np.ndarray:
@@ -156,18 +219,6 @@ def walls_usage(samples, flight: int) -> np.ndarray:
     landing_floor = 0.3 * np.exp(-y / 8.0) * (z < 0.0)
     strength = np.where(beside_flight, np.maximum(scuff, hand), landing_floor)
     return brush(strength, p * METERS_PER_UNIT, seed=SEED + 100 * flight + 1, stroke_size=0.1)
-
-
-def floor_usage(samples) -> np.ndarray:
-    """A path from the ground-floor door (near wall, far side) to the foot of the stairs."""
-    p = samples.points
-    door = np.array([SHAFT_WIDTH - 55.0, -LANDING_DEPTH])
-    foot = np.array([0.5 * FLIGHT_WIDTH, 0.0])
-    flat = p[:, [0, 2]]
-    along = np.clip((flat - door) @ (foot - door) / np.sum((foot - door) ** 2), 0.0, 1.0)
-    distance = np.linalg.norm(flat - (door + along[:, None] * (foot - door)), axis=1)
-    strength = gauss(distance, 0.0, 30.0) * (p[:, 2] < 20.0)
-    return brush(strength, p * METERS_PER_UNIT, seed=SEED + 3, stroke_size=0.15, breakup=0.4)
 
 
 def generate(out_dir: Path) -> None:
@@ -199,14 +250,16 @@ def generate(out_dir: Path) -> None:
         {"busy": {"usageScale": 1.0}, "elevator": {"usageScale": 1.0}},
     )
 
-    def add_mesh(path: str, mesh, map_name: str, material) -> None:
+    def add_mesh(path: str, mesh, material, map_name: str | None = None):
         prim = authoring.define_mesh(stage, path, mesh, indexed_st=True)
         authoring.bind_material(prim, material)
-        prim.ApplyAPI("WearAPI")
-        authoring.set_wear(prim, "wear:usageMap", authoring.map_asset(map_name))
+        if map_name:
+            prim.ApplyAPI("WearAPI")
+            authoring.set_wear(prim, "wear:usageMap", authoring.map_asset(map_name))
+        return prim
 
-    add_mesh("/Stairwell/Floor", floor, "floor", concrete)
-    paint_mesh_maps(floor, MAP_RESOLUTION, {maps / "floor.png": (floor_usage, 8)})
+    walked = ["/Stairwell/Floor"]
+    add_mesh("/Stairwell/Floor", floor, concrete)
     for index in range(FLIGHTS):
         turned = index % 2 == 1
         walls = walls_by_turn[turned]
@@ -216,17 +269,32 @@ def generate(out_dir: Path) -> None:
             translate=(SHAFT_WIDTH if turned else 0.0, index * STOREY, RUN if turned else 0.0),
             rotate_y=180.0 if turned else None,
         )
-        authoring.apply_stories(flight, {"elevator": {"usageScale": ELEVATOR_USAGE[index]}})
-        add_mesh(f"{flight.GetPath()}/Stairs", stairs, f"stairs_{index + 1}", paint)
-        add_mesh(f"{flight.GetPath()}/Walls", walls, f"walls_{index + 1}", paint)
-        paint_mesh_maps(
-            stairs,
-            MAP_RESOLUTION,
-            {maps / f"stairs_{index + 1}.png": (lambda s, i=index: stairs_usage(s, i), 8)},
-        )
+        add_mesh(f"{flight.GetPath()}/Stairs", stairs, paint)
+        walked.append(f"{flight.GetPath()}/Stairs")
+        wall = add_mesh(f"{flight.GetPath()}/Walls", walls, paint, f"walls_{index + 1}")
+        authoring.apply_stories(wall, {"elevator": {"usageScale": ELEVATOR_USAGE[index]}})
         paint_mesh_maps(
             walls,
             MAP_RESOLUTION,
             {maps / f"walls_{index + 1}.png": (lambda s, i=index: walls_usage(s, i), 8)},
         )
-    authoring.save(stage, folder / f"{NAME}.usda")
+    define_routes(stage)
+    path = folder / f"{NAME}.usda"
+    authoring.save(stage, path)
+    walk(path, walked)
+
+
+def walk(path: Path, walked: list[str]) -> None:
+    """Make the walked surfaces' usage maps of every story with ``usdwear traffic`` (the
+    command the README shows; maps at the painted maps' size)."""
+    from usdwear.cli import main
+
+    for story in WALKERS_PER_DAY:
+        only = [flag for mesh in walked for flag in ("--only", mesh)]
+        arguments = [
+            "traffic", str(path), "--story", story, "--paths", "/Stairwell/Routes",
+            "--days", str(TRAFFIC_DAYS), "--seed", str(TRAFFIC_SEED),
+            "--resolution", str(MAP_RESOLUTION), *only,
+        ]  # fmt: skip
+        if main(arguments) != 0:
+            raise RuntimeError(f"usdwear {' '.join(arguments)} failed")

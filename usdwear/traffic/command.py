@@ -84,6 +84,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="map size in texels for every mesh (default: each mesh's wear resolution, "
         "wear:resolution or wear:texelDensity, as process decides)",
     )
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="PRIM",
+        help="map only the wear meshes at or under PRIM (repeatable); others keep their maps",
+    )
     parser.add_argument("-o", "--output", metavar="OUT.usda", help="write the layer here")
     parser.set_defaults(run=run)
     return parser
@@ -104,6 +110,7 @@ def run(args) -> int:
         days=args.days,
         seed=args.seed,
         resolution=args.resolution,
+        only=list(args.only) if args.only else None,
         output=Path(args.output) if args.output else None,
         ray_threads=ray_threads_from_environment(),
     )

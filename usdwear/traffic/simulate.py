@@ -49,6 +49,8 @@ class TrafficOptions:
     seed : the same seed gives the same maps, byte for byte.
     resolution : every map's size in texels; None: each mesh's wear resolution
         (``wear:resolution``, else what ``wear:texelDensity`` asks for).
+    only : map only the wear meshes at or under these prims (``--only``); the others are
+        neither walked on nor mapped (a painted map of theirs stays as it is).
     output : the layer to write (``-o``); None: the stage's root layer.
     ray_threads : threads of the ray batches (None: every core); never changes the maps.
     """
@@ -59,6 +61,7 @@ class TrafficOptions:
     days: float = DEFAULT_DAYS
     seed: int = 0
     resolution: int | None = None
+    only: list[str] | None = None
     output: Path | None = None
     ray_threads: int | None = None
 
@@ -92,9 +95,11 @@ class TrafficResult:
 
 
 def _wear_tasks(stage: Usd.Stage, options: TrafficOptions):
-    process_options = ProcessOptions(stories=[options.story], resolution=options.resolution)
+    process_options = ProcessOptions(
+        stories=[options.story], only=options.only, resolution=options.resolution
+    )
     roots = collect(stage, process_options)
-    _, errors = extract_geometry(stage, roots)
+    _, errors = extract_geometry(stage, roots, options.only)
     if errors:
         raise TrafficError(
             f"{len(errors)} wear mesh(es) cannot be mapped: {errors[0]}"
