@@ -212,18 +212,49 @@ def test_stories_on_descendants_are_declared_on_the_root(scene):
 
 
 def test_elevator_traffic_falls_off_floor_by_floor():
+    """Walkers climbing each flight: every floor used without an elevator, fewer and fewer
+    higher up with one; the painted walls scale down storey by storey too."""
     stage = Usd.Stage.Open(str(stage_path("stairwell")))
+    walkers = {}
+    for story in ("busy", "elevator"):
+        walkers[story] = [
+            stage.GetPrimAtPath(f"/Stairwell/Routes/Flight_{k}_Up")
+            .GetAttribute(f"wear:story:{story}:walkersPerDay")
+            .Get()
+            for k in range(1, 5)
+        ]
+    assert min(walkers["busy"]) > 0.5 * max(walkers["busy"])
+    elevator = walkers["elevator"]
+    assert all(
+        later < 0.6 * earlier for earlier, later in zip(elevator, elevator[1:], strict=False)
+    )
+    assert all(e <= b for e, b in zip(elevator, walkers["busy"], strict=True))
     cache = UsdGeom.XformCache()
-    flights = []
-    for prim in stage.GetDefaultPrim().GetChildren():
+    walls = []
+    for prim in stage.Traverse():
         attribute = prim.GetAttribute("wear:story:elevator:usageScale")
-        if attribute and attribute.HasAuthoredValue():
+        if prim.GetName() == "Walls" and attribute and attribute.HasAuthoredValue():
             height = cache.GetLocalToWorldTransform(prim).ExtractTranslation()[1]
-            flights.append((height, attribute.Get()))
-    assert len(flights) >= 3
-    scales = [scale for _, scale in sorted(flights)]
+            walls.append((height, attribute.Get()))
+    scales = [scale for _, scale in sorted(walls)]
+    assert len(scales) == 4 and scales[0] == pytest.approx(1.0)
     assert all(later < earlier for earlier, later in zip(scales, scales[1:], strict=False))
-    assert scales[0] == pytest.approx(1.0)
+
+
+def test_traffic_maps_make_the_elevator_flights_quieter_higher_up():
+    """The stairs' usage comes from usdwear traffic: less on every higher flight with an
+    elevator, and no more than without one."""
+    stage = Usd.Stage.Open(str(stage_path("stairwell")))
+    mean = {}
+    for story in ("busy", "elevator"):
+        for k in range(1, 5):
+            prim = stage.GetPrimAtPath(f"/Stairwell/Flight_{k}/Stairs")
+            path = resolved_map_of(prim, story)
+            assert "/maps/traffic/" in path.replace("\\", "/")
+            mean[story, k] = float(read_map(path)[0].mean())
+    elevator = [mean["elevator", k] for k in range(1, 5)]
+    assert all(later < earlier for earlier, later in zip(elevator, elevator[1:], strict=False))
+    assert all(mean["elevator", k] <= mean["busy", k] for k in range(1, 5))
 
 
 # -- meshes and UVs --------------------------------------------------------------------------

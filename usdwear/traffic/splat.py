@@ -12,8 +12,9 @@ per footprint). Contacts that press on one plane, a *level* (heights within
 :data:`LEVEL_STEP`), are splatted bilinearly into a horizontal grid of :data:`GRID_CELL`
 metres and blurred with the Gaussian (scipy.ndimage, separable); a surface point reads every
 level within reach bilinearly, times the vertical falloff. The cost grows with the walked
-area, not with the walkers; a grid cell is a third of the narrowest Gaussian, so the result
-matches the pair-by-pair sum to a few per cent.
+area, not with the walkers; a grid cell is a third of the Gaussian's sigma (and the blur
+makes up for the bilinear steps), so the result matches the pair-by-pair sum to about one
+per cent.
 
 Usage is ``1 - exp(-contacts / CONTACTS_SCALE)``: monotonic in contacts, so more walkers or
 days always mean more usage.
@@ -118,6 +119,9 @@ class ContactField:
         bounds = np.append(starts, len(order))
         cell = group.sigma * GRID_CELL
         margin = TRUNCATE * group.sigma
+        # the bilinear splat and the bilinear read each blur by a variance of cell^2 / 6:
+        # the grid's own Gaussian is narrower by as much, so the sum keeps ``sigma``
+        blur = np.sqrt(group.sigma**2 - cell**2 / 3.0)
         for index in range(len(keys)):
             members = order[bounds[index] : bounds[index + 1]]
             weight = group.weight[members]
@@ -130,8 +134,7 @@ class ContactField:
                 int(np.ceil((lb.max() + margin - origin[1]) / cell)) + 2,
             )
             grid = _bilinear_splat((la - origin[0]) / cell, (lb - origin[1]) / cell, weight, shape)
-            grid = ndimage.gaussian_filter(grid, group.sigma / cell, mode="constant",
-                                           truncate=TRUNCATE)  # fmt: skip
+            grid = ndimage.gaussian_filter(grid, blur / cell, mode="constant", truncate=TRUNCATE)
             self.levels.append(
                 _Level(
                     height=float(np.mean(h[members])),
