@@ -114,15 +114,18 @@ class ContactField:
     def _add(self, group: Contacts) -> None:
         a, b, h = self._coordinates(group.centre)
         key = np.round(h / LEVEL_STEP).astype(np.int64)
+        key -= key.min(initial=0)
+        if key.max(initial=0) < np.iinfo(np.int16).max:
+            key = key.astype(np.int16)  # numpy sorts small integers stably by radix
         order = np.argsort(key, kind="stable")
-        keys, starts = np.unique(key[order], return_index=True)
-        bounds = np.append(starts, len(order))
+        sorted_keys = key[order]
+        bounds = np.concatenate([[0], np.flatnonzero(np.diff(sorted_keys)) + 1, [len(order)]])
         cell = group.sigma * GRID_CELL
         margin = TRUNCATE * group.sigma
         # the bilinear splat and the bilinear read each blur by a variance of cell^2 / 6:
         # the grid's own Gaussian is narrower by as much, so the sum keeps ``sigma``
         blur = np.sqrt(group.sigma**2 - cell**2 / 3.0)
-        for index in range(len(keys)):
+        for index in range(len(bounds) - 1):
             members = order[bounds[index] : bounds[index + 1]]
             weight = group.weight[members]
             if not weight.sum() > 0:

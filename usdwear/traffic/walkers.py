@@ -279,10 +279,13 @@ def plan_footsteps(route: Route, weights: np.ndarray, up, cast: Cast, rng) -> Fo
     offset = np.interp(coarse, track.s, mean) + np.interp(coarse, track.s, spread) * place[:, None]
     offset = np.clip(offset, -half_width, half_width)  # (n, m)
     centre, _, left = track.at(coarse)
-    path = _horizontal(centre, up)[None] + offset[..., None] * left[None]
-    length = np.linalg.norm(np.diff(path, axis=1), axis=2)
+    # each walker's path in the horizontal plane, (e1, e2) coordinates: (n, m) each
+    e1, e2 = horizontal_basis(up)
+    path_1 = (centre @ e1)[None] + offset * (left @ e1)[None]
+    path_2 = (centre @ e2)[None] + offset * (left @ e2)[None]
+    length = np.hypot(np.diff(path_1, axis=1), np.diff(path_2, axis=1))
     walked = np.concatenate([np.zeros((n, 1)), np.cumsum(length, axis=1)], axis=1)  # (n, m)
-    del path, length
+    del path_1, path_2, length
     # stretch ends in each walker's own walked length
     ends_s = np.concatenate([[0.0], nosing_s, [track.s[-1]]])
     ends = np.stack([np.interp(e, coarse, np.arange(len(coarse))) for e in ends_s], -1)
