@@ -7,7 +7,7 @@ lookups, splat) and for writing and authoring the maps, per case: walkers in tot
 over the routes) or per route, and the map resolution (the sample's 512, or each mesh's wear
 resolution).
 
-Usage: python benchmarks/bench_traffic.py [--walkers 10000] [--repeat 3] [--full-resolution]
+Usage: python benchmarks/bench_traffic.py [--walkers 10000] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -71,11 +71,6 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--walkers", type=int, default=10_000)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument(
-        "--full-resolution",
-        action="store_true",
-        help="also at each mesh's wear resolution (4096^2 a flight: slow)",
-    )
     args = parser.parse_args()
     print(describe(), f"cores for rays {available_cores()}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,10 +80,8 @@ def main() -> None:
             (f"{args.walkers} walkers in total, 512^2", args.walkers / routes, 512),
             (f"{args.walkers} walkers on every route, 512^2", args.walkers, 512),
             (f"{args.walkers} walkers in total, 1024^2", args.walkers / routes, 1024),
+            (f"{args.walkers} walkers in total, wear resolution", args.walkers / routes, None),
         ]
-        if args.full_resolution:
-            cases.append((f"{args.walkers} walkers in total, wear resolution",
-                          args.walkers / routes, None))  # fmt: skip
         for name, per_route, resolution in cases:
             best = run_case(path, per_route, resolution, args.repeat)
             print(

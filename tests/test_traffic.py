@@ -388,3 +388,23 @@ def test_an_unknown_story_is_a_usage_error(tmp_path, capsys):
     stage = floor_stage(tmp_path / "floor.usda")
     assert _traffic(stage, "--story", "crowded") == 2
     assert "--story crowded" in capsys.readouterr().err
+
+
+def test_a_fine_map_interpolates_contacts_sampled_at_a_third_of_the_footprint_sigma():
+    """2 mm texels (1024 over 2 m) are finer than the footprint needs: contacts are sampled
+    at 256 (7.8 mm texels) and interpolated; the result matches the direct sum at 1024."""
+    from usdwear.traffic.simulate import contact_resolution, usage_map
+
+    geometry = plane_geometry(2.0)
+    assert contact_resolution(geometry, 1024) == 256
+    assert contact_resolution(geometry, 128) == 128
+    rng = np.random.default_rng(11)
+    centres = np.column_stack([rng.uniform(-0.6, 0.6, (30, 2)), np.zeros(30)])
+    headings = np.column_stack([np.cos(a := rng.uniform(0, 6.3, 30)), np.sin(a), np.zeros(30)])
+    weight = np.full(30, 0.5 * splat.CONTACTS_SCALE / 30)
+    field = splat.ContactField([splat.footprint_contacts(centres, headings, weight, UP)], UP)
+    usage, peak = usage_map(geometry, 1024, field)
+    assert usage.shape == (1024, 1024) and usage.dtype == np.float32
+    texels = texel_points(geometry, 1024)
+    direct = texels.expand(splat.usage_from_contacts(field.density(texels.position)))
+    assert peak > 0 and np.max(np.abs(usage - direct)) < 0.03 * direct.max()

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from pxr import Usd, UsdGeom
+from scipy import ndimage
 
 from usdwear.errors import UsdwearError
 from usdwear.output.contract import path_id
@@ -21,6 +22,8 @@ from usdwear.progress import Progress
 from usdwear.traffic import routes as route_io
 from usdwear.traffic.defaults import DEFAULT_DAYS, DEFAULT_WALKERS_PER_DAY
 from usdwear.traffic.splat import (
+    FOOT_SIGMA,
+    GRID_CELL,
     ContactField,
     footprint_contacts,
     grip_contacts,
@@ -28,8 +31,14 @@ from usdwear.traffic.splat import (
 )
 from usdwear.traffic.surfaces import CAST_LIFT, WalkedSurfaces, texel_points
 from usdwear.traffic.walkers import plan_footsteps, plan_grips, route_rng, walker_weights
+from usdwear.wear.mesh_measures import surface_area_m2, uv_area_in_tile
 
 log = logging.getLogger(__name__)
+
+#: contacts are sampled on texels no finer than this, metres (a third of a footprint
+#: Gaussian's sigma, the level grid's own cell): a finer map (the default 512 texels per
+#: metre gives 2 mm) is interpolated bilinearly from them, in UV space
+CONTACT_TEXEL = FOOT_SIGMA * GRID_CELL
 
 
 class TrafficError(UsdwearError):
@@ -150,11 +159,8 @@ def simulate_traffic(
     names = _unique_names([t.mesh_path for t in tasks])
     for task in tasks:
         resolution = resolution_of(task, process_options)[0]
-        texels = texel_points(task.geometry, resolution, workers=options.ray_threads)
-        contacts_here = field_.density(texels.position)
-        peak = float(contacts_here.max(initial=0.0))
+        usage, peak = usage_map(task.geometry, resolution, field_, options.ray_threads)
         if peak > 0.0:
-            usage = texels.expand(usage_from_contacts(contacts_here))
             result.maps.append(MeshUsage(task.mesh_path, names[task.mesh_path], resolution,
                                          usage, peak))  # fmt: skip
         else:
@@ -162,6 +168,38 @@ def simulate_traffic(
         progress.advance()
     progress.finish()
     return result
+
+
+def contact_resolution(geometry, resolution: int) -> int:
+    """The resolution contacts are sampled at for a ``resolution`` map: halved while its
+    texels stay no larger than :data:`CONTACT_TEXEL` (never below 16)."""
+    uv_area = uv_area_in_tile(geometry.uvs)
+    area = surface_area_m2(geometry)
+    if not (uv_area > 0 and area > 0):
+        return resolution
+    texel = np.sqrt(area / uv_area) / resolution
+    sampled = resolution
+    while (
+        sampled % 2 == 0 and sampled > 16 and texel * resolution / (sampled // 2) <= CONTACT_TEXEL
+    ):
+        sampled //= 2
+    return sampled
+
+
+def usage_map(geometry, resolution: int, field_: ContactField, workers=None):
+    """(N, N) float32 usage of one mesh's map (row 0 = top), and the peak contacts per
+    square metre over its sampled texels. Contacts are sampled at :func:`contact_resolution`
+    and, when that is coarser, interpolated bilinearly (texel centres aligned) up to
+    ``resolution`` before they become usage."""
+    sampled = contact_resolution(geometry, resolution)
+    texels = texel_points(geometry, sampled, workers=workers)
+    contacts = field_.density(texels.position)
+    peak = float(contacts.max(initial=0.0))
+    if sampled == resolution:
+        return texels.expand(usage_from_contacts(contacts)), peak
+    image = texels.lookup.expand(contacts, 0.0)
+    image = ndimage.zoom(image, resolution / sampled, order=1, mode="nearest", grid_mode=True)
+    return usage_from_contacts(image).astype(np.float32), peak
 
 
 def _walk(routes, surfaces, up, options, result, progress) -> list:
