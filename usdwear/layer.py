@@ -312,30 +312,20 @@ def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.
     return surface
 
 
-def _metallic_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
-    """Metallic at rows ``rows``: the finish's (0 for paint), the under-material's where worn
-    through (0 for cement and wood), 0 under dirt and dust (dielectric grime)."""
-    m = out["metallic"][rows]
-    m[...] = bound.finish.metallic_rows(rows) if bound.finish is not None else 0.0
-    below = bound.under.metallic_rows(rows) if bound.under is not None else np.float32(0.0)
-    _blend(m, np.broadcast_to(below, m.shape), masks.edge_wear)
-    zero = np.zeros_like(m)
+def _scalar_rows(bound: BoundLayers, channel: str, rows: slice, masks: WearMasks, out) -> None:
+    """``metallic`` or ``opacity`` at rows ``rows``: the finish's (paint: 0 metallic, opaque),
+    the under-material's where worn through (cement and wood likewise), and grime's under dirt
+    and dust: dielectric (metallic 0) and opaque (it covers glass)."""
+    own = {"metallic": 0.0, "opacity": 1.0}[channel]  # paint, cement, wood and grime alike
+    value = out[channel][rows]
+    rows_of = f"{channel}_rows"
+    value[...] = getattr(bound.finish, rows_of)(rows) if bound.finish is not None else own
+    below = getattr(bound.under, rows_of)(rows) if bound.under is not None else np.float32(own)
+    _blend(value, np.broadcast_to(below, value.shape), masks.edge_wear)
+    grime = np.full_like(value, own)
     for level in DIRT_LEVELS:
-        _blend(m, zero, masks.dirt(level))
-    _blend(m, zero, masks.dust)
-
-
-def _opacity_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
-    """Opacity at rows ``rows``: the finish's (1 for paint), the under-material's where worn
-    through (1 for cement and wood); dirt and dust are opaque grime, so they cover glass."""
-    o = out["opacity"][rows]
-    o[...] = bound.finish.opacity_rows(rows) if bound.finish is not None else 1.0
-    below = bound.under.opacity_rows(rows) if bound.under is not None else np.float32(1.0)
-    _blend(o, np.broadcast_to(below, o.shape), masks.edge_wear)
-    one = np.ones_like(o)
-    for level in DIRT_LEVELS:
-        _blend(o, one, masks.dirt(level))
-    _blend(o, one, masks.dust)
+        _blend(value, grime, masks.dirt(level))
+    _blend(value, grime, masks.dust)
 
 
 _FLAT = np.float32([0.0, 0.0, 1.0])
@@ -392,10 +382,9 @@ def _layer_rows(
     under, coat = _bound_samples(patterns, rows, bound)
     if "artist_normal" in out:
         _artist_normal_rows(bound, rows, masks, out)
-    if "metallic" in out:
-        _metallic_rows(bound, rows, masks, out)
-    if "opacity" in out:
-        _opacity_rows(bound, rows, masks, out)
+    for channel in ("metallic", "opacity"):
+        if channel in out:
+            _scalar_rows(bound, channel, rows, masks, out)
     layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]
