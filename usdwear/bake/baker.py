@@ -24,6 +24,7 @@ from usdwear.bake.normals import (
     shading_normals,
     texel_sizes,
 )
+from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.errors import SettingError
 from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
@@ -169,28 +170,20 @@ def resolve_settings(geometry: MeshGeometry, settings: BakeSettings) -> Resolved
 
 
 def occluder_triangles(
-    geometry: MeshGeometry, occluders: Sequence[MeshGeometry], reach: float
+    geometry: MeshGeometry, occluders: Sequence[MeshGeometry] | OccluderIndex, reach: float
 ) -> np.ndarray:
     """(k, 3, 3) float64 corners of the occluder triangles that can shade ``geometry``.
 
     A triangle is kept when its bounding box overlaps the mesh's bounds grown by ``reach``
     (stage units). ``geometry`` itself is skipped if it appears in ``occluders``. Order
     follows ``occluders`` and their triangles, so the result is deterministic.
+    ``occluders`` may be an :class:`~usdwear.bake.occluder_index.OccluderIndex` (or one seen
+    from a mesh, ``index.excluding(path)``) built once per stage: only the meshes whose bounds
+    are within reach are looked at then, with the same result.
     """
-    lo, hi = geometry.bounds()
-    lo, hi = lo - reach, hi + reach
-    kept = []
-    for other in occluders:
-        if other is geometry or other.triangle_count == 0:
-            continue
-        corners = other.corner_positions()
-        tri_lo, tri_hi = corners.min(axis=1), corners.max(axis=1)
-        near = np.all((tri_hi >= lo) & (tri_lo <= hi), axis=1)
-        if near.any():
-            kept.append(corners[near])
-    if not kept:
-        return np.zeros((0, 3, 3), dtype=np.float64)
-    return np.concatenate(kept)
+    if not isinstance(occluders, (OccluderIndex, OccludersOf)):
+        occluders = OccluderIndex(occluders)
+    return occluders.triangles(geometry, reach)
 
 
 def _scene(

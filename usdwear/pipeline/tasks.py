@@ -7,6 +7,7 @@ stage's occluders once for every stage-aware bake. Nothing here bakes or writes.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass, field
@@ -15,6 +16,7 @@ from pathlib import Path
 from pxr import Usd, UsdGeom
 
 from usdwear.bake import BakeSettings
+from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
@@ -24,7 +26,7 @@ from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
-from usdwear.usd.geometry import extract_mesh, scene_meshes
+from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
 log = logging.getLogger(__name__)
@@ -148,11 +150,16 @@ def mesh_task(
     the run's, which the mesh's look preset and file override."""
     own = mesh_look(mesh, base=look)
     bound = bound_materials(mesh, own.settings)
+    mesh_settings = own.settings
+    if not mesh_settings.bake_alone and instancer_above(mesh) is not None:
+        # a PointInstancer's prototype: one wear for every instance, so no neighbour at the
+        # place it is authored (where it is not drawn) may shade it
+        mesh_settings = dataclasses.replace(mesh_settings, bake_alone=True)
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
-        settings=own.settings,
+        settings=mesh_settings,
         stories={s: wear_settings.story_settings(mesh, s) for s in stories},
         look=own.look,
         look_file=own.file[0] if own.file else None,
@@ -225,8 +232,11 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
             raise UsageError(f"--story {missing[0]}: {why}; stories: {sorted(every)}")
 
 
-def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tuple[list, list[str]]:
-    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
+def extract_geometry(
+    stage: Usd.Stage, roots: list[RootTask], only=None
+) -> tuple[OccluderIndex, list[str]]:
+    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO), the
+    latter as an :class:`~usdwear.bake.occluder_index.OccluderIndex` built once.
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
     mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
@@ -256,7 +266,7 @@ def extract_geometry(stage: Usd.Stage, roots: list[RootTask], only=None) -> tupl
             else:
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
-    return scene_meshes(stage, xform_cache=cache), errors
+    return OccluderIndex(scene_meshes(stage, xform_cache=cache)), errors
 
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)
@@ -294,11 +304,16 @@ def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
     )
 
 
-def occluders_for(task: MeshTask, scene: list) -> list:
-    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone)."""
+def occluders_for(task: MeshTask, scene) -> OccludersOf | list:
+    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone).
+
+    ``scene``: the stage's :class:`~usdwear.bake.occluder_index.OccluderIndex` (what
+    :func:`extract_geometry` returns; a list of MeshGeometry is indexed here), seen without
+    ``task``'s own mesh."""
     if task.settings.bake_alone:
         return []
-    return [g for g in scene if g.prim_path != task.mesh_path]
+    index = scene if isinstance(scene, OccluderIndex) else OccluderIndex(scene)
+    return index.excluding(task.mesh_path)
 
 
 def cache_directory(options: ProcessOptions, overlay: Path) -> Path:

@@ -86,7 +86,7 @@ from usdwear.usd.normals import (
     smooth_corner_normals,
     weld_vertices,
 )
-from usdwear.usd.occluders import scene_meshes
+from usdwear.usd.occluders import instancer_above, scene_meshes
 from usdwear.usd.primvars import expand_to_corners
 from usdwear.usd.stage import stage_meters_per_unit, stage_up_axis
 from usdwear.usd.triangulation import fan_triangulate, triangle_cross
@@ -103,6 +103,7 @@ __all__ = [
     "GEOMETRY_CODES",
     "GeometryCode",
     "extract_mesh",
+    "instancer_above",
     "scene_meshes",
     "stage_meters_per_unit",
     "stage_up_axis",

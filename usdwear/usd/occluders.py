@@ -17,6 +17,22 @@ from usdwear.usd.uv_sets import DEFAULT_UV_SET
 logger = logging.getLogger(GEOMETRY_LOGGER)
 
 
+def instancer_above(prim: Usd.Prim) -> Usd.Prim | None:
+    """The nearest UsdGeom.PointInstancer above ``prim`` (its prototypes live there), or None.
+
+    A mesh under a PointInstancer is not drawn where it is authored: the instancer draws its
+    prototypes once per instance, elsewhere. So it occludes nothing at its own place
+    (:func:`scene_meshes` leaves it out), and a prototype's wear is baked alone (one material
+    per prototype mesh, shared by every instance).
+    """
+    above = prim.GetParent()
+    while above and not above.IsPseudoRoot():
+        if above.IsA(UsdGeom.PointInstancer):
+            return above
+        above = above.GetParent()
+    return None
+
+
 def scene_meshes(
     stage: Usd.Stage,
     *,
@@ -29,8 +45,10 @@ def scene_meshes(
     """Every visible mesh of ``stage`` as an occluder, for stage-aware AO.
 
     Includes instance proxies; skips meshes that are invisible (``ComputeVisibility``), whose
-    computed purpose is not in ``purposes`` (guide and proxy by default), or that lie under a
-    path of ``exclude`` (the prim and its descendants). Meshes are read with
+    computed purpose is not in ``purposes`` (guide and proxy by default), that lie under a
+    path of ``exclude`` (the prim and its descendants) or under a PointInstancer (its
+    prototypes are not drawn where they are authored; its instances do not occlude either:
+    a scatter's copies are not read as geometry). Meshes are read with
     ``require_uvs=False``. A mesh that cannot be read is skipped with the warning
     ``WearOccluderSkipped``; prims with unloaded payloads are reported as
     ``WearUnloadedPayload`` warnings (their geometry cannot shadow anything).
@@ -63,6 +81,9 @@ def scene_meshes(
             continue
         imageable = UsdGeom.Imageable(prim)
         if not imageable:
+            continue
+        if prim.IsA(UsdGeom.PointInstancer):
+            iterator.PruneChildren()  # prototypes: not drawn at their own place
             continue
         if imageable.GetVisibilityAttr().Get(time) == UsdGeom.Tokens.invisible:
             iterator.PruneChildren()  # visibility is inherited: nothing below can show
