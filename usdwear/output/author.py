@@ -60,13 +60,15 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
     if layer is None:
         return {}
     records = {}
-
-    def visit(path):
-        spec = layer.GetObjectAtPath(path)
-        if isinstance(spec, Sdf.PrimSpec) and spec.typeName == "Material":
+    pending = list(layer.rootPrims)
+    # prim specs only (variants included), in place of Sdf.Layer.Traverse: that also visits
+    # every property, connection and field spec, ten times as many on a layout's overlay
+    while pending:
+        spec = pending.pop()
+        if spec.typeName == "Material":
             data = dict(spec.customData).get(contract.PROVENANCE_KEY)
             if data and "inputsHash" in data and "textures" in data:
-                reader = layer.GetPrimAtPath(path.AppendChild(contract.TEXCOORD_READER))
+                reader = spec.nameChildren.get(contract.TEXCOORD_READER)
                 varname = reader.attributes.get("inputs:varname") if reader else None
                 records[(data["mesh"], data["story"])] = PriorRecord(
                     data["inputsHash"],
@@ -75,8 +77,10 @@ def previous_records(layer: Sdf.Layer | None) -> dict[tuple[str, str], PriorReco
                     dict(data.get("options", {})),
                     str(data.get(contract.INPUTS_RECORD_KEY, "")),
                 )
-
-    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+            continue  # a material's children are its shaders
+        pending.extend(spec.nameChildren)
+        for variant_set in spec.variantSets:
+            pending.extend(variant.primSpec for variant in variant_set.variants.values())
     return records
 
 

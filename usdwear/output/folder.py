@@ -288,6 +288,12 @@ def _journals(folder: Path) -> list[Path]:
     return found
 
 
+def journals_pending(overlay: Path) -> bool:
+    """Whether the overlay's texture folder holds any journal (a run's, finished or killed):
+    without one, :func:`sweep_journals` has nothing to do."""
+    return bool(_journals(real_folder(overlay)))
+
+
 def _journal_entries(path: Path) -> list[str]:
     try:
         text = path.read_bytes().decode("utf-8", errors="replace")
@@ -355,6 +361,8 @@ def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stag
     overlay's folder) that the new one (``kept``, likewise) and no sibling overlay references.
     Only files inside the texture folder, of usdwear's shape, never through a link."""
     folder = real_folder(overlay)
+    if not set(previous) - set(kept):
+        return 0  # nothing the previous overlay referenced is dropped
     keep = _kept(overlay, kept, stage)
     if keep is None:
         return 0

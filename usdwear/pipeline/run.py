@@ -62,6 +62,7 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
+from usdwear.output.overlay_memo import OverlayMemo, authoring_digest
 from usdwear.pipeline import derive, live, provenance
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
@@ -76,6 +77,7 @@ from usdwear.pipeline.tasks import (
     collect,
     extract_geometry,
     material_uv_set,
+    mesh_task,
     occluders_for,
 )
 from usdwear.pipeline.write import write_channels
@@ -124,6 +126,9 @@ class Run:
     muted_overlay: str | None = None
     #: mesh path -> why it was skipped (helper meshes: usdwear.schema.targets)
     skipped: dict = field(default_factory=dict)
+    #: (fingerprint, records) of the overlay as open_run read it: authoring reuses the records
+    #: while the file is unchanged (reading a layout's overlay again takes seconds)
+    overlay_seen: tuple | None = None
 
     @property
     def folder(self) -> Path:
@@ -171,7 +176,9 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         raise OutputError(
             f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
         )
+    seen = fingerprint(os.path.abspath(overlay))  # before the read: a change reads again
     on_disk, problem = author.overlay_on_disk(overlay)
+    previous = author.previous_records(on_disk)
     if problem:
         log.warning(
             "%s cannot be read (%s): it will be written anew and its old bytes kept as %s",
@@ -185,7 +192,7 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
             options, keep_instances=author.recorded_keep_instances(on_disk)
         )
     if options.look is None:  # the look the overlay on disk was made with, if not the default
-        options = dataclasses.replace(options, look=_recorded_look(on_disk))
+        options = dataclasses.replace(options, look=_recorded_look(previous))
     muted = live.mute_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
     _refuse_overwriting_inputs(stage, overlay)
     textures = contract.texture_folder(overlay)
@@ -214,13 +221,14 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
     if stale:
         log.info("removed %d temp file(s) killed cache writers left", stale)
     run = Run(
+        overlay_seen=(seen, dict(previous)) if seen is not None and not problem else None,
         muted_overlay=muted,
         stage=stage,
         source=source,
         overlay=overlay,
         options=options,
         # --force re-derives, but keeps what it does not touch
-        previous=author.previous_records(on_disk),
+        previous=previous,
         bake_cache=BakeCache(cache_folder),
         pattern_store=PatternStore(cache_folder),
         ray_threads=options.ray_threads or ray_threads_from_environment(),
@@ -260,9 +268,10 @@ def _check_options(options: ProcessOptions) -> None:
         )
 
 
-def _recorded_look(layer) -> Look | None:
-    """The look an overlay's materials record (None: the default, or no overlay)."""
-    for prior in author.previous_records(layer).values():
+def _recorded_look(previous: dict) -> Look | None:
+    """The look an overlay's materials record (``previous``: its records; None: the
+    default, or no overlay)."""
+    for prior in previous.values():
         if prior.options.get("look"):
             return provenance.recorded_options({"options": prior.options}).look
     return None
@@ -445,6 +454,16 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
     return results, (baked.cached if baked is not None else None)
 
 
+def _uv_set_of(run: Run, task: MeshTask) -> str:
+    """The UV set of a mesh whose overlay record names none (an overlay of an older usdwear);
+    an outline task's settings are read here, for that mesh alone."""
+    if task.settings is None:
+        prim = run.stage.GetPrimAtPath(task.mesh_path)
+        root = run.stage.GetPrimAtPath(task.root_path)
+        task = mesh_task(prim, root, task.mesh_id, [], run.options.look)
+    return material_uv_set(task)
+
+
 def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
     """This run's records plus, for every (mesh, story) it did not produce (``--only``,
     ``--story``, or another run that finished meanwhile), what the overlay on disk records,
@@ -453,8 +472,12 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
     everything = roots
     options = run.options
     if options.only or options.stories or current.keys() - records.keys():
+        # paths and ids only: the meshes this run did not process keep what the overlay
+        # records of them, nothing of theirs is read again
         everything = collect(
-            run.stage, ProcessOptions(keep_instances=options.keep_instances, look=options.look)
+            run.stage,
+            ProcessOptions(keep_instances=options.keep_instances, look=options.look),
+            outline=True,
         )
     for root in everything:
         for task in root.meshes:
@@ -471,11 +494,28 @@ def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict
                         prior.inputs_hash,
                         prior.textures,
                         False,
-                        uv_set=prior.uv_set or material_uv_set(task),
+                        uv_set=prior.uv_set or _uv_set_of(run, task),
                         options=prior.options or provenance.recorded_options_of(options),
                         record=prior.record,
                     )
     return everything, merged
+
+
+def _overlay_records_now(run: Run) -> dict:
+    """The records of the overlay on disk now: those open_run read while the file is unchanged,
+    else read again (a corrupt overlay is moved to ``<overlay>.corrupt``: none)."""
+    if (
+        run.overlay_seen is not None
+        and fingerprint(os.path.abspath(run.overlay)) == run.overlay_seen[0]
+    ):
+        return dict(run.overlay_seen[1])
+    on_disk, problem = author.overlay_on_disk(run.overlay)
+    if problem:
+        kept_as = run.overlay.with_name(run.overlay.name + CORRUPT_SUFFIX)
+        os.replace(run.overlay, kept_as)
+        log.warning("%s could not be read (%s): written anew; old bytes in %s",
+                    run.overlay, problem, kept_as.name)  # fmt: skip
+    return author.previous_records(on_disk)
 
 
 def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
@@ -486,28 +526,21 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     Returns the texture paths (relative to the overlay's folder) the new overlay references.
     Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
     """
-    on_disk, problem = author.overlay_on_disk(run.overlay)  # again: under the lock now
-    if problem:
-        kept_as = run.overlay.with_name(run.overlay.name + CORRUPT_SUFFIX)
-        os.replace(run.overlay, kept_as)
-        log.warning("%s could not be read (%s): written anew; old bytes in %s",
-                    run.overlay, problem, kept_as.name)  # fmt: skip
-    current = author.previous_records(on_disk)
+    current = _overlay_records_now(run)  # again: under the lock now
     everything, merged = merged_records(run, roots, records, current)
-    layer = author.author_overlay(
-        run.stage.GetRootLayer(),
-        run.source,
-        run.overlay,
-        everything,
-        merged,
-        keep_instances=bool(run.options.keep_instances),
-    )
-    if run.overlay.suffix == ".usda" and run.overlay.is_file():
-        unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
-    else:
-        unchanged = False
-    if not unchanged:
-        save_layer_atomically(layer, run.overlay)
+    authoring = (run.stage.GetRootLayer(), run.source, run.overlay, everything, merged)
+    keep_instances = bool(run.options.keep_instances)
+    memo = OverlayMemo(run.bake_cache.directory)
+    digest = authoring_digest(*authoring, keep_instances=keep_instances)
+    if not memo.unchanged(run.overlay, digest):  # else the file holds this very layer
+        layer = author.author_overlay(*authoring, keep_instances=keep_instances)
+        if run.overlay.suffix == ".usda" and run.overlay.is_file():
+            unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
+        else:
+            unchanged = False
+        if not unchanged:
+            save_layer_atomically(layer, run.overlay)
+        memo.remember(run.overlay, digest)
     kept = {p for r in merged.values() for p in r.textures.values()}
     previous = {p for prior in current.values() for p in prior.textures.values()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
@@ -524,6 +557,8 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     """
     if not active.alone():
         return 0
+    if not folder.journals_pending(run.overlay):
+        return 0  # no journal: nothing a run wrote is left unaccounted for
     on_disk, _ = author.overlay_on_disk(run.overlay)
     kept = {p for r in author.previous_records(on_disk).values() for p in r.textures.values()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))

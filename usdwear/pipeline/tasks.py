@@ -168,8 +168,13 @@ def mesh_task(
     )
 
 
-def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
+def collect(stage: Usd.Stage, options: ProcessOptions, *, outline: bool = False) -> list[RootTask]:
     """Find wear roots, their meshes and stories, with settings validated.
+
+    ``outline``: only what authoring an overlay reads (roots, stories, instances, each mesh's
+    path and id); the mesh tasks carry no settings (``settings`` None, no stories), and no
+    look file, bound material or source is read: what ``merged_records`` needs of the meshes
+    a partial run does not process.
 
     Raises a UsdwearError naming the prim and attribute for any invalid setting.
     """
@@ -196,6 +201,9 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
             if options.only and not _under(str(mesh.GetPath()), options.only):
                 continue
             mesh_id = ids[str(mesh.GetPath())]
+            if outline:
+                task.meshes.append(MeshTask(task.path, str(mesh.GetPath()), mesh_id, None, {}))
+                continue
             task.meshes.append(mesh_task(mesh, root, mesh_id, selected, options.look))
         task.instances = sorted(instances)
         roots.append(task)
@@ -266,7 +274,8 @@ def extract_geometry(
             else:
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
-    return OccluderIndex(scene_meshes(stage, xform_cache=cache)), errors
+    extracted = {t.mesh_path: t.geometry for r in roots for t in r.meshes}
+    return OccluderIndex(scene_meshes(stage, xform_cache=cache, known=extracted)), errors
 
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)

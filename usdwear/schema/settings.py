@@ -23,6 +23,12 @@ from pxr import Sdf, Usd, UsdGeom
 
 from usdwear.errors import SettingError, StoryNameError
 from usdwear.schema import WEAR_API, WEAR_STORY_API
+from usdwear.schema.applied import (  # noqa: F401  (applied_schemas: re-exported)
+    applied_schemas,
+    has_wear_api,
+    settings_chain,
+    story_instances,
+)
 from usdwear.schema.asset_paths import asset_file
 
 #: variant of the wearStory set that shows the asset exactly as authored
@@ -159,27 +165,6 @@ class StorySettings:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-# --- applied-schema queries that do not depend on the plugin ------------------------------
-
-
-def applied_schemas(prim: Usd.Prim) -> list[str]:
-    """The prim's ``apiSchemas`` list-op as composed, read from raw metadata."""
-    listop = prim.GetMetadata("apiSchemas")
-    if listop is None:
-        return []
-    return [str(item) for item in listop.ApplyOperations([])]
-
-
-def has_wear_api(prim: Usd.Prim) -> bool:
-    return WEAR_API in applied_schemas(prim)
-
-
-def story_instances(prim: Usd.Prim) -> list[str]:
-    """Story names declared by ``WearStoryAPI:<story>`` on this prim, in authored order."""
-    prefix = WEAR_STORY_API + ":"
-    return [s[len(prefix) :] for s in applied_schemas(prim) if s.startswith(prefix)]
-
-
 def _traverse(prim: Usd.Prim) -> Usd.PrimRange:
     # what a render sees: active, loaded, defined, non-abstract prims (no classes, no pure
     # overs), instance proxies included
@@ -292,16 +277,14 @@ def check_story_name(name: str) -> str:
 # --- resolution: nearest ancestor-or-self wins ---------------------------------------------
 
 
-def nearest_authored(prim: Usd.Prim, name: str) -> Usd.Attribute | None:
+def nearest_authored(prim: Usd.Prim, name: str, chain=None) -> Usd.Attribute | None:
     """The attribute ``name`` authored on ``prim`` or its nearest ancestor, up to and
-    including the wear root (opinions above the wear root are not wear settings)."""
-    while prim and not prim.IsPseudoRoot():
-        attr = prim.GetAttribute(name)
+    including the wear root (opinions above the wear root are not wear settings);
+    ``chain``: :func:`~usdwear.schema.applied.settings_chain` of ``prim`` if already known."""
+    for above in settings_chain(prim) if chain is None else chain:
+        attr = above.GetAttribute(name)
         if attr and attr.HasAuthoredValue():
             return attr
-        if has_wear_api(prim) and wear_root_of(prim) == prim:
-            return None
-        prim = prim.GetParent()
     return None
 
 
@@ -401,11 +384,11 @@ def authored_value_problem(attr: Usd.Attribute) -> SettingAuthoringError | None:
     )
 
 
-def _read(prim: Usd.Prim, name: str, api: str = WEAR_API):
+def _read(prim: Usd.Prim, name: str, api: str = WEAR_API, chain=None):
     """(attribute it comes from or None, value) of setting ``name`` of ``prim``: nearest
     ancestor-or-self wins, else the schema fallback. SettingAuthoringError if the value
     authored there cannot be read (wrong type, only time samples)."""
-    attr = nearest_authored(prim, name)
+    attr = nearest_authored(prim, name, chain)
     if attr is None:
         return None, _fallback(name, api)
     problem = authored_value_problem(attr)
@@ -471,9 +454,9 @@ def effective_settings(prim: Usd.Prim) -> WearSettings:
     """Effective WearAPI settings of ``prim``, validated (raises SettingError; a
     SettingAuthoringError for a value authored with the wrong type or only as time
     samples)."""
-    values = {}
+    values, chain = {}, settings_chain(prim)
     for spec in _SPECS:
-        attr, raw = _read(prim, spec.attribute)
+        attr, raw = _read(prim, spec.attribute, chain=chain)
         if spec.field == "usage_map":
             values["usage_map"], values["usage_map_authored"] = _asset(raw, attr)
             continue
@@ -508,7 +491,8 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
 
     The usage map falls back to the effective ``wear:usageMap``; the scale to 1.
     """
-    map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API)
+    chain = settings_chain(prim)
+    map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API, chain)
     if map_attr:
         usage_map, authored = _asset(map_value, map_attr)
         attribute, owner = map_attr.GetName(), str(map_attr.GetPrim().GetPath())
@@ -516,7 +500,9 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
         base = effective_settings(prim)
         usage_map, authored = base.usage_map, base.usage_map_authored
         attribute, owner = "wear:usageMap", ""
-    scale_attr, scale_value = _read(prim, story_attribute(story, "usageScale"), WEAR_STORY_API)
+    scale_attr, scale_value = _read(
+        prim, story_attribute(story, "usageScale"), WEAR_STORY_API, chain
+    )
     scale = round(float(scale_value), 6) if scale_attr else 1.0
     low, high = USAGE_SCALE_RANGE
     if not (low <= scale <= high):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 from pxr import Sdf, Usd, UsdGeom
 
@@ -41,6 +41,7 @@ def scene_meshes(
     purposes: Iterable[str] = ("default", "render"),
     time: Usd.TimeCode = Usd.TimeCode.Default(),  # noqa: B008 - immutable value type
     smooth_normals: bool = False,
+    known: Mapping[str, MeshGeometry] | None = None,
 ) -> list[MeshGeometry]:
     """Every visible mesh of ``stage`` as an occluder, for stage-aware AO.
 
@@ -52,6 +53,10 @@ def scene_meshes(
     ``require_uvs=False``. A mesh that cannot be read is skipped with the warning
     ``WearOccluderSkipped``; prims with unloaded payloads are reported as
     ``WearUnloadedPayload`` warnings (their geometry cannot shadow anything).
+
+    ``known``: prim path -> the MeshGeometry already extracted for that mesh with the same
+    ``xform_cache`` and ``time`` (the wear meshes: ``extract_mesh`` gives the very points and
+    triangles an occluder read does), used in place of reading it again.
 
     Returns
     -------
@@ -93,6 +98,9 @@ def scene_meshes(
         if str(imageable.ComputePurpose()) not in wanted:
             continue
         if imageable.ComputeVisibility(time) == UsdGeom.Tokens.invisible:
+            continue
+        if known and str(prim_path) in known:
+            result.append(known[str(prim_path)])
             continue
         try:
             result.append(

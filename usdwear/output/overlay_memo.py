@@ -1,0 +1,121 @@
+"""What an overlay was authored from, remembered beside the caches, so a warm run that would
+author the very same layer skips building it.
+
+:func:`usdwear.output.author.author_overlay` reads only what :func:`authoring_digest` hashes:
+the source root layer's metadata, the overlay's and the source's paths, the roots (paths,
+stories, default selection, instances, meshes and their ids), the records (inputs hash,
+record, texture paths, UV set, options), ``keep_instances``, usdwear's version and the
+authoring code. Equal digests therefore mean equal layers. :class:`OverlayMemo` keeps, per
+overlay, the digest it was last authored from and the sha256 of the bytes then saved; the
+layer is rebuilt unless both still match (the file on disk is hashed again, so an overlay
+edited or replaced by anything else is always authored anew). Nothing here changes a byte
+of the overlay itself.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from pathlib import Path
+
+from pxr import Sdf, Usd, UsdUtils
+
+from usdwear.atomic import replacing
+from usdwear.code_version import code_digest
+from usdwear.version import __version__
+
+log = logging.getLogger(__name__)
+
+#: what the overlay's bytes are authored by (a change in any of them authors anew)
+AUTHOR_CODE = ("output/author.py", "output/contract.py", "schema/settings.py")
+_MEMO_PREFIX = "overlay-"
+_MEMO_SUFFIX = ".json"
+
+
+def _metadata_text(source_layer: Sdf.Layer) -> str:
+    copy = Sdf.Layer.CreateAnonymous(".usda")
+    UsdUtils.CopyLayerMetadata(source_layer, copy)
+    return copy.ExportToString()
+
+
+def authoring_digest(
+    source_layer: Sdf.Layer,
+    source: Path | None,
+    overlay: Path,
+    roots: list,
+    records: dict,
+    *,
+    keep_instances: bool,
+) -> str:
+    """sha256 hex of everything :func:`~usdwear.output.author.author_overlay` reads for
+    these arguments (same arguments, same digest; any difference, another digest)."""
+    inputs = {
+        "code": code_digest(AUTHOR_CODE),
+        "version": __version__,
+        "usd": list(Usd.GetVersion()),
+        "metadata": _metadata_text(source_layer),
+        "source": os.path.abspath(source) if source is not None else None,
+        "overlay": os.path.abspath(overlay),
+        "keep_instances": bool(keep_instances),
+        "roots": [
+            [
+                root.path,
+                list(root.stories),
+                root.default_story,
+                list(root.instances),
+                [[task.mesh_path, task.mesh_id] for task in root.meshes],
+            ]
+            for root in roots
+        ],
+        "records": [
+            [mesh, story, r.inputs_hash, r.record, r.textures, r.uv_set, r.options]
+            for (mesh, story), r in sorted(records.items())
+        ],
+    }
+    text = json.dumps(inputs, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _file_sha256(path: Path) -> str | None:
+    try:
+        with open(path, "rb") as stream:
+            return hashlib.file_digest(stream, "sha256").hexdigest()
+    except OSError:
+        return None
+
+
+class OverlayMemo:
+    """The digest each overlay was last authored from, in ``directory`` (the cache folder).
+
+    Safe to share: entries are written atomically, and a missing, unreadable or mismatched
+    entry only means the overlay is authored again.
+    """
+
+    def __init__(self, directory):
+        self.directory = Path(directory)
+
+    def _path(self, overlay: Path) -> Path:
+        name = hashlib.sha256(os.path.abspath(overlay).encode()).hexdigest()[:32]
+        return self.directory / f"{_MEMO_PREFIX}{name}{_MEMO_SUFFIX}"
+
+    def unchanged(self, overlay: Path, digest: str) -> bool:
+        """True when ``overlay`` on disk holds the bytes last authored from ``digest``."""
+        try:
+            entry = json.loads(self._path(overlay).read_text())
+        except (OSError, ValueError):
+            return False
+        if not isinstance(entry, dict) or entry.get("digest") != digest:
+            return False
+        return entry.get("sha256") is not None and entry.get("sha256") == _file_sha256(overlay)
+
+    def remember(self, overlay: Path, digest: str) -> None:
+        """Note that ``overlay`` on disk now holds what ``digest`` authors."""
+        entry = {"digest": digest, "sha256": _file_sha256(overlay)}
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            with replacing(self._path(overlay)) as temporary:
+                Path(temporary).write_text(json.dumps(entry))
+        except OSError as error:  # only a later run's speed depends on it
+            log.debug("overlay memo for %s not written: %s", overlay, error)
