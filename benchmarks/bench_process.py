@@ -1,6 +1,15 @@
 """Benchmark of ``usdwear process`` on the stairwell sample: cold, warm, one story changed.
 
     python benchmarks/bench_process.py [--resolution 1024] [--rays 64] [--stage PATH]
+    python benchmarks/bench_process.py --layout 1000 [--jobs 1 2] [--before DIR]
+
+``--layout N`` runs a generated layout of N wear meshes instead (benchmarks/layout_scene.py:
+referenced assets, native instances, a PointInstancer; 64^2 unless --resolution, 2 rays
+unless --rays) and prints cold / warm / story change for every ``--jobs`` value, plus the
+row of a 2-worker Dask LocalCluster when this build's ProcessOptions has a ``dask`` field
+(the ``--dask`` mode) and ``distributed`` is installed. ``--before DIR`` runs the same
+layout with the package of another checkout (``git worktree add DIR REV``) first, in a
+child process, so before and after are measured in one run on one machine.
 
 Works on a copy of the sample in a temp folder (the repo is never touched) and prints:
 - cold: empty bake cache, every texture derived;
@@ -89,13 +98,95 @@ def _repaint_one_usage_map(stage_path: Path) -> tuple[str, int]:
     return f"{Path(path).name} of {prim.GetPath()} brightened", pairs
 
 
+def _timed(stage: Path, options: ProcessOptions):
+    started = time.perf_counter()
+    result = process(stage, options)
+    if result.errors:
+        raise SystemExit(f"{stage}: {result.errors[0]}")
+    return time.perf_counter() - started, result
+
+
+def _layout_rows(args, label: str) -> list[str]:
+    """cold / warm / story change of a fresh layout for each --jobs value (and Dask)."""
+    import dataclasses
+
+    from layout_scene import write_layout
+
+    rows = []
+    runs = [(f"--jobs {jobs}", {"jobs": jobs}) for jobs in args.jobs]
+    if "dask" in {f.name for f in dataclasses.fields(ProcessOptions)}:
+        try:
+            from distributed import LocalCluster
+        except ImportError:
+            rows.append(f"{label} 2-worker LocalCluster: not run (pip install usdwear[dask])")
+        else:
+            runs.append(("2-worker LocalCluster", {"dask": LocalCluster}))
+    else:
+        rows.append(f"{label} 2-worker LocalCluster: not run (no ProcessOptions.dask here)")
+    for name, extra in runs:
+        with tempfile.TemporaryDirectory() as tmp:
+            stage = write_layout(Path(tmp), args.layout, resolution=args.resolution)
+            cluster = None
+            if extra.get("dask") is not None:  # the lead's hook: a cluster per row
+                cluster = extra["dask"](n_workers=2, threads_per_worker=1, processes=True)
+                extra = {"dask": cluster.scheduler_address}
+            try:
+                options = ProcessOptions(ao_rays=args.rays, **extra)
+                t_cold, cold = _timed(stage, options)
+                t_warm, warm = _timed(stage, options)
+                story, affected = _change_one_story(stage)
+                t_changed, changed = _timed(stage, options)
+            finally:
+                if cluster is not None:
+                    cluster.close()
+        rows.append(
+            f"{label} {name:22s} meshes {cold.meshes}  cold {t_cold:8.2f} s  "
+            f"warm {t_warm:6.2f} s ({warm.textures_written} written)  "
+            f"story change {t_changed:6.2f} s ({changed.textures_written} written, "
+            f"{affected} meshes: {story})"
+        )
+    return rows
+
+
+def _layout_main(args) -> int:
+    rows = []
+    if args.before is not None:
+        import os
+        import subprocess
+        import sys
+
+        command = [sys.executable, __file__, "--layout", str(args.layout), "--quiet-machine"]
+        command += ["--resolution", str(args.resolution), "--rays", str(args.rays)]
+        command += ["--jobs", *map(str, args.jobs), "--label", "before"]
+        env = dict(os.environ, PYTHONPATH=str(Path(args.before).resolve()))
+        done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+        rows += done.stdout.splitlines()
+    rows += _layout_rows(args, args.label)
+    if not args.quiet_machine:
+        print(f"machine: {describe()}")
+        print(f"layout of {args.layout} wear meshes, {args.resolution}^2, {args.rays} rays")
+    print("\n".join(rows))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stage", type=Path, default=DEFAULT_STAGE)
-    parser.add_argument("--resolution", type=int, default=1024)
-    parser.add_argument("--rays", type=int, default=64)
-    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--resolution", type=int, default=None)
+    parser.add_argument("--rays", type=int, default=None)
+    parser.add_argument("--jobs", type=int, nargs="+", default=[1])
+    parser.add_argument("--layout", type=int, default=None, help="wear meshes of a layout")
+    parser.add_argument("--before", type=Path, default=None, help="checkout to compare with")
+    parser.add_argument("--label", default="after", help=argparse.SUPPRESS)
+    parser.add_argument("--quiet-machine", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.layout is not None:
+        args.resolution = args.resolution or 64
+        args.rays = args.rays or 2
+        return _layout_main(args)
+    args.resolution = args.resolution or 1024
+    args.rays = args.rays or 64
+    args.jobs = args.jobs[0]
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp) / args.stage.parent.name

@@ -114,3 +114,36 @@ def test_an_occluder_moved_within_reach_rebakes_one_moved_far_away_does_not(tmp_
     _move(shot, "/Near", 7.0)  # out of reach now: the block's AO is its own
     gone = process(shot, ProcessOptions(**FAST))
     assert gone.bakes_computed == 1 and gone.textures_written > 0
+
+
+def test_the_overlay_memo_holds_the_records_the_overlay_does_and_a_warm_run_uses_them(tmp_path):
+    from usdwear.output import author
+    from usdwear.output.overlay_memo import OverlayMemo
+
+    shot = _shot_with_neighbours(tmp_path / "shot")
+    assert not process(shot, ProcessOptions(**FAST)).errors
+    overlay = shot.with_name("shot.wear.usda")
+    memo = OverlayMemo(shot.parent / "shot_wear" / ".cache")
+    parsed = author.previous_records(author.overlay_on_disk(overlay)[0])
+    assert memo.records(overlay) == (parsed, False) and parsed
+    before = overlay.read_bytes()
+    again = process(shot, ProcessOptions(**FAST))
+    assert not again.errors and again.overlay_written and overlay.read_bytes() == before
+    # an overlay changed by anything else is read and authored anew, never trusted
+    overlay.write_bytes(before.replace(b"wearStory", b"wearStory", 1) + b"\n")
+    assert memo.records(overlay) is None
+    third = process(shot, ProcessOptions(**FAST))
+    assert not third.errors and overlay.read_bytes() == before
+
+
+def test_wear_meshes_stand_in_for_their_occluder_reads_with_the_same_triangles(tmp_path):
+    from usdwear.usd.geometry import scene_meshes
+
+    shot = _small_layout(tmp_path)
+    run = open_run(shot, ProcessOptions(**FAST))
+    collect_meshes(run)
+    fresh = scene_meshes(Usd.Stage.Open(str(shot)))
+    assert [g.prim_path for g in run.scene] == [g.prim_path for g in fresh]
+    assert len(fresh) > 12  # the wear meshes and the floor, no prototype
+    for used, read in zip(run.scene, fresh, strict=True):
+        assert used.corner_positions().tobytes() == read.corner_positions().tobytes()

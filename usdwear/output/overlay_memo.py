@@ -6,10 +6,11 @@ the source root layer's metadata, the overlay's and the source's paths, the root
 stories, default selection, instances, meshes and their ids), the records (inputs hash,
 record, texture paths, UV set, options), ``keep_instances``, usdwear's version and the
 authoring code. Equal digests therefore mean equal layers. :class:`OverlayMemo` keeps, per
-overlay, the digest it was last authored from and the sha256 of the bytes then saved; the
-layer is rebuilt unless both still match (the file on disk is hashed again, so an overlay
-edited or replaced by anything else is always authored anew). Nothing here changes a byte
-of the overlay itself.
+overlay, the digest it was last authored from, the sha256 of the bytes then saved and the
+records those bytes hold (``author.previous_records`` of the layer, and whether it keeps
+instances); the layer is rebuilt, and the file parsed, unless the file still has those bytes
+(it is hashed again, so an overlay edited or replaced by anything else is always read and
+authored anew). Nothing here changes a byte of the overlay itself.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pxr import Sdf, Usd, UsdUtils
 
 from usdwear.atomic import replacing
 from usdwear.code_version import code_digest
+from usdwear.output.author import PriorRecord
 from usdwear.version import __version__
 
 log = logging.getLogger(__name__)
@@ -100,19 +102,46 @@ class OverlayMemo:
         name = hashlib.sha256(os.path.abspath(overlay).encode()).hexdigest()[:32]
         return self.directory / f"{_MEMO_PREFIX}{name}{_MEMO_SUFFIX}"
 
-    def unchanged(self, overlay: Path, digest: str) -> bool:
-        """True when ``overlay`` on disk holds the bytes last authored from ``digest``."""
+    def _entry(self, overlay: Path) -> dict | None:
+        """The memo of ``overlay`` if the file on disk still holds the bytes it names."""
         try:
             entry = json.loads(self._path(overlay).read_text())
         except (OSError, ValueError):
-            return False
-        if not isinstance(entry, dict) or entry.get("digest") != digest:
-            return False
-        return entry.get("sha256") is not None and entry.get("sha256") == _file_sha256(overlay)
+            return None
+        if not isinstance(entry, dict) or entry.get("sha256") is None:
+            return None
+        return entry if entry["sha256"] == _file_sha256(overlay) else None
 
-    def remember(self, overlay: Path, digest: str) -> None:
-        """Note that ``overlay`` on disk now holds what ``digest`` authors."""
-        entry = {"digest": digest, "sha256": _file_sha256(overlay)}
+    def unchanged(self, overlay: Path, digest: str) -> bool:
+        """True when ``overlay`` on disk holds the bytes last authored from ``digest``."""
+        entry = self._entry(overlay)
+        return entry is not None and entry.get("digest") == digest
+
+    def records(self, overlay: Path) -> tuple[dict, bool] | None:
+        """``(author.previous_records, keep_instances)`` of ``overlay`` on disk without
+        parsing it, when its bytes are those last remembered; else None."""
+        entry = self._entry(overlay)
+        if entry is None or entry.get("code") != code_digest(AUTHOR_CODE):
+            return None  # written by another usdwear: its records may read differently
+        try:
+            records = {(r[0], r[1]): PriorRecord(*r[2:]) for r in entry["records"]}
+            return records, bool(entry["keepInstances"])
+        except (TypeError, KeyError, IndexError, ValueError):
+            return None
+
+    def remember(
+        self, overlay: Path, digest: str, records: dict | None, keep_instances: bool
+    ) -> None:
+        """Note that ``overlay`` on disk now holds what ``digest`` authors, and ``records``
+        (``author.previous_records`` of it; None: not known, parse the file next time)."""
+        entry = {
+            "digest": digest,
+            "sha256": _file_sha256(overlay),
+            "code": code_digest(AUTHOR_CODE),
+        }
+        if records is not None:
+            entry["keepInstances"] = bool(keep_instances)
+            entry["records"] = [[*key, *prior] for key, prior in sorted(records.items())]
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
             with replacing(self._path(overlay)) as temporary:

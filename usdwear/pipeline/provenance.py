@@ -10,6 +10,7 @@ and, from the record stored beside it, name what changed.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from typing import NamedTuple
@@ -160,16 +161,28 @@ def current_inputs(
     story: str,
     *,
     options: ProcessOptions | None = None,
-    scene: list | None = None,
+    scene=None,
+    memo: dict | None = None,
 ) -> CurrentInputs:
     """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
 
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
     the bake's inputs, not its result. ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass
-    it when checking many meshes of one stage so the occluders are read once.
+    it when checking many meshes of one stage so the occluders are read once (an
+    ``OccluderIndex`` of them, so they are indexed once too). ``memo``: a dict the caller
+    keeps while the stage does not change: a mesh's geometry, settings and bake keys are then
+    read once for all of its stories.
     """
     options = options or ProcessOptions()
+    look = options.look.digest() if options.look is not None else None
+    memo_key = (str(mesh_prim.GetPath()), options.resolution, options.ao_rays, look)
+    if memo is not None and memo_key in memo:
+        task, key, alone = memo[memo_key]
+        task = dataclasses.replace(
+            task, stories={story: wear_settings.story_settings(mesh_prim, story)}
+        )
+        return CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
     root = wear_settings.wear_root_of(mesh_prim)
     # the id names files only; the record does not hold it (no need for the root's other
     # meshes to tell colliding ids apart)
@@ -181,9 +194,10 @@ def current_inputs(
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)
     key = bake_key(task.geometry, occluders_for(task, scene), settings)
-    return CurrentInputs(
-        task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
-    )
+    alone = bake_key(task.geometry, [], settings)
+    if memo is not None:
+        memo[memo_key] = (task, key, alone)
+    return CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
 
 
 def expected_inputs_hash(

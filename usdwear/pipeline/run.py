@@ -177,8 +177,10 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
             f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
         )
     seen = fingerprint(os.path.abspath(overlay))  # before the read: a change reads again
-    on_disk, problem = author.overlay_on_disk(overlay)
-    previous = author.previous_records(on_disk)
+    # the records of an overlay this usdwear authored are remembered beside the caches
+    remembered = OverlayMemo(cache_directory(options, overlay)).records(overlay)
+    on_disk, problem = (None, None) if remembered else author.overlay_on_disk(overlay)
+    previous = remembered[0] if remembered else author.previous_records(on_disk)
     if problem:
         log.warning(
             "%s cannot be read (%s): it will be written anew and its old bytes kept as %s",
@@ -188,9 +190,8 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         )
     _check_options(options)
     if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
-        options = dataclasses.replace(
-            options, keep_instances=author.recorded_keep_instances(on_disk)
-        )
+        kept = remembered[1] if remembered else author.recorded_keep_instances(on_disk)
+        options = dataclasses.replace(options, keep_instances=kept)
     if options.look is None:  # the look the overlay on disk was made with, if not the default
         options = dataclasses.replace(options, look=_recorded_look(previous))
     muted = live.mute_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
@@ -540,7 +541,7 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
             unchanged = False
         if not unchanged:
             save_layer_atomically(layer, run.overlay)
-        memo.remember(run.overlay, digest)
+        memo.remember(run.overlay, digest, author.previous_records(layer), keep_instances)
     kept = {p for r in merged.values() for p in r.textures.values()}
     previous = {p for prior in current.values() for p in prior.textures.values()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)

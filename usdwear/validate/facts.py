@@ -7,11 +7,13 @@ settings, extracted geometry, image headers), so a stage is walked once, not onc
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 # usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
@@ -155,7 +157,7 @@ class StageFacts:
         except GeometryError as error:
             facts = MeshFacts(error, [], None)
         else:
-            overlap = uv_raster.overlap_fraction(geometry.uvs)
+            overlap = self._overlap(geometry.uvs)
             facts = MeshFacts(
                 None,
                 list(geometry.extras.get("warnings", [])),
@@ -165,6 +167,15 @@ class StageFacts:
         self._mesh_cache[key] = facts
         self._mesh_by_path[prim.GetPath()] = facts
         return facts
+
+    def _overlap(self, uvs: np.ndarray) -> float:
+        """:func:`uv_raster.overlap_fraction` of ``uvs``, once per distinct UV layout (a
+        layout's copies of one asset share theirs; the fraction reads nothing else)."""
+        key = hashlib.sha256(np.ascontiguousarray(uvs).tobytes() + str(uvs.shape).encode())
+        key = ("overlap", key.hexdigest())
+        if key not in self._image_cache:
+            self._image_cache[key] = uv_raster.overlap_fraction(uvs)
+        return self._image_cache[key]
 
     # -- images ---------------------------------------------------------------------------
 

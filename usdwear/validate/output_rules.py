@@ -16,6 +16,7 @@ from collections.abc import Iterator
 
 from pxr import Sdf, Usd, UsdShade
 
+from usdwear.bake.occluder_index import OccluderIndex
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
@@ -437,7 +438,8 @@ def _check_output_stale(facts: StageFacts):
                     f"{wear_settings.VARIANT_SET} variant {name!r} belongs to no story of the "
                     "wear root any more; run usdwear process again",
                 )
-    scene = None  # the stage's occluders, read once for every material's bake key
+    scene = None  # the stage's occluders, read and indexed once for every material's bake key
+    memo: dict = {}  # each mesh's geometry and bake keys, once for all of its stories
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         recorded = data.get("inputsHash") if data else None
@@ -446,8 +448,10 @@ def _check_output_stale(facts: StageFacts):
         try:
             options = provenance.recorded_options(data)
             if scene is None:
-                scene = scene_meshes(facts.stage)
-            current = provenance.current_inputs(mesh, story, options=options, scene=scene)
+                scene = OccluderIndex(scene_meshes(facts.stage))
+            current = provenance.current_inputs(
+                mesh, story, options=options, scene=scene, memo=memo
+            )
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
