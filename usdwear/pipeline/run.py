@@ -375,7 +375,8 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         run.options.texture_format,
         optional_channels(task),
     )
-    folder_name = run.folder.name
+    texture_folder = run.folder
+    folder_name = texture_folder.name
     prior = run.previous.get((task.mesh_path, story))
     if prior and prior.inputs_hash == digest and prior.record:
         record_text = prior.record  # same inputs: the same record (a warm run)
@@ -389,7 +390,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         prior is not None
         and prior.inputs_hash == digest
         and not run.options.force
-        and all((run.folder / p).is_file() for p in relative.values())
+        and all((texture_folder / p).is_file() for p in relative.values())
     )
     result = StoryResult(
         task.mesh_path,
@@ -533,7 +534,10 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     keep_instances = bool(run.options.keep_instances)
     memo = OverlayMemo(run.bake_cache.directory)
     digest = authoring_digest(*authoring, keep_instances=keep_instances)
-    if not memo.unchanged(run.overlay, digest):  # else the file holds this very layer
+    if memo.unchanged(run.overlay, digest):  # the file holds this very layer
+        if memo.records(run.overlay) is None:  # remembered by a run that kept no records
+            memo.remember(run.overlay, digest, current, keep_instances)
+    else:
         layer = author.author_overlay(*authoring, keep_instances=keep_instances)
         if run.overlay.suffix == ".usda" and run.overlay.is_file():
             unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()

@@ -106,6 +106,8 @@ class MeshTask:
     bound: BoundMaterials | None = None
     #: what those materials read (pipeline/bound.py), for the inputs record; None: no role
     source_digest: dict | None = None
+    #: values derived from the geometry once for every story (:func:`grain_axis_of`)
+    derived: dict = field(default_factory=dict, repr=False)
 
 
 @dataclass
@@ -148,7 +150,8 @@ def mesh_task(
 ) -> MeshTask:
     """The task of one wear mesh with its effective settings for ``stories``; ``look`` is
     the run's, which the mesh's look preset and file override."""
-    own = mesh_look(mesh, base=look)
+    plain = wear_settings.effective_settings(mesh)  # read once for the look and the stories
+    own = mesh_look(mesh, plain, base=look)
     bound = bound_materials(mesh, own.settings)
     mesh_settings = own.settings
     if not mesh_settings.bake_alone and instancer_above(mesh) is not None:
@@ -160,7 +163,7 @@ def mesh_task(
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
         settings=mesh_settings,
-        stories={s: wear_settings.story_settings(mesh, s) for s in stories},
+        stories={s: wear_settings.story_settings(mesh, s, plain) for s in stories},
         look=own.look,
         look_file=own.file[0] if own.file else None,
         bound=bound if bound.any else None,
@@ -297,8 +300,12 @@ def resolution_of(task: MeshTask, options: ProcessOptions) -> tuple[int, str]:
 
 def grain_axis_of(task: MeshTask) -> int:
     """The wood grain's object axis of one mesh (0 x, 1 y, 2 z): ``wear:grainAxis``, its
-    long principal axis for ``auto``."""
-    return grain_axis_index(task.settings.grain_axis, task.geometry)
+    long principal axis for ``auto`` (found once per task: every story's record holds it)."""
+    known = task.derived.get("grain_axis")
+    if known is None or known[0] != task.settings.grain_axis or known[1] is not task.geometry:
+        axis = grain_axis_index(task.settings.grain_axis, task.geometry)
+        known = task.derived["grain_axis"] = (task.settings.grain_axis, task.geometry, axis)
+    return known[2]
 
 
 def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:

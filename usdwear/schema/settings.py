@@ -486,10 +486,11 @@ def story_attribute(story: str, name: str) -> str:
     return f"wear:story:{story}:{name}"
 
 
-def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
+def story_settings(prim: Usd.Prim, story: str, base: WearSettings | None = None) -> StorySettings:
     """Effective settings of ``prim`` in ``story`` (nearest ancestor-or-self wins).
 
-    The usage map falls back to the effective ``wear:usageMap``; the scale to 1.
+    The usage map falls back to the effective ``wear:usageMap`` (``base``: the
+    :func:`effective_settings` of ``prim`` if already read); the scale to 1.
     """
     chain = settings_chain(prim)
     map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API, chain)
@@ -497,7 +498,7 @@ def story_settings(prim: Usd.Prim, story: str) -> StorySettings:
         usage_map, authored = _asset(map_value, map_attr)
         attribute, owner = map_attr.GetName(), str(map_attr.GetPrim().GetPath())
     else:
-        base = effective_settings(prim)
+        base = base or effective_settings(prim)
         usage_map, authored = base.usage_map, base.usage_map_authored
         attribute, owner = "wear:usageMap", ""
     scale_attr, scale_value = _read(
