@@ -73,6 +73,14 @@ class StageFacts:
         self._stories: dict[Sdf.Path, list[str]] = {}
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
+        self._per_pass: dict = {}
+
+    def per_pass(self, key, compute):
+        """``compute()``, once per pass (the stage's composition) for ``key``: what several
+        rules read alike (the usage maps a bake would read, whether an asset is there)."""
+        if key not in self._per_pass:
+            self._per_pass[key] = compute()
+        return self._per_pass[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

@@ -14,8 +14,18 @@ from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, WARNING, Rule
 
 
-def _usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
-    """(mesh, attribute, authored path, resolved path) of every usage map a bake would read."""
+def _usage_sites(facts: StageFacts) -> list[tuple[Usd.Prim, str, str, str]]:
+    """(mesh, attribute, authored path, resolved path) of every usage map a bake would read
+    (found once per pass for the four rules)."""
+    return facts.per_pass("usage_sites", lambda: list(_find_usage_sites(facts)))
+
+
+def _asset_problem(facts: StageFacts, resolved: str) -> str | None:
+    """:func:`usdwear.assets.asset_problem` of ``resolved``, once per pass."""
+    return facts.per_pass(("asset_problem", resolved), lambda: assets.asset_problem(resolved))
+
+
+def _find_usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
     seen = set()
     for root in facts.wear_roots():
         for story in facts.stories(root):
@@ -43,7 +53,7 @@ def _check_usage_missing(facts: StageFacts):
     # search paths), or where it was looked for, never one in the current directory
     # (schema.asset_paths)
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if _missing(resolved):
+        if _missing(facts, resolved):
             yield (
                 mesh.GetPath(),
                 f"{attribute} = @{authored}@ does not resolve to a file (looked for "
@@ -52,14 +62,14 @@ def _check_usage_missing(facts: StageFacts):
             )
 
 
-def _missing(resolved: str) -> bool:
+def _missing(facts: StageFacts, resolved: str) -> bool:
     """No asset there (a FIFO or a device is there, and unreadable: not missing)."""
-    return assets.is_missing(assets.asset_problem(resolved))
+    return assets.is_missing(_asset_problem(facts, resolved))
 
 
 def _check_usage_unreadable(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if _missing(resolved):
+        if _missing(facts, resolved):
             continue
         info = facts.asset_image(resolved)
         if isinstance(info, TextureError):
@@ -80,7 +90,7 @@ def _usage_channels_supported(info) -> bool:
 
 def _check_usage_type(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if assets.asset_problem(resolved):
+        if _asset_problem(facts, resolved):
             continue
         info = facts.asset_image(resolved)
         if isinstance(info, TextureError):
@@ -104,7 +114,7 @@ def _check_usage_type(facts: StageFacts):
 
 def _check_usage_aspect(facts: StageFacts):
     for mesh, attribute, authored, resolved in _usage_sites(facts):
-        if assets.asset_problem(resolved):
+        if _asset_problem(facts, resolved):
             continue
         info = facts.asset_image(resolved)
         if isinstance(info, TextureError) or info.width == info.height:
