@@ -2,7 +2,11 @@
 
 Prints seconds for: opening the stage, the usdwear rules alone, and the full run (usdwear
 rules + every built-in validator) over the stage as opened and every wearStory variant.
-Usage: python benchmarks/bench_validate.py [--meshes 3000] [--stories 2]
+Usage: python benchmarks/bench_validate.py [--meshes 3000] [--stories 2] [--distinct-uvs]
+
+Every mesh has the same UVs (as copies of one asset do) unless ``--distinct-uvs``, which
+shrinks each mesh's UVs by its own tiny factor, so no two share a UV layout (validate
+rasterises each distinct layout once).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import usdwear  # noqa: F401  (registers the schema before any stage opens)
 from usdwear.textures import write_texture
 
 
-def build_stage(folder: Path, meshes: int, stories: int) -> Path:
+def build_stage(folder: Path, meshes: int, stories: int, distinct_uvs: bool = False) -> Path:
     """A Z-up stage: one wear root, ``meshes`` 2x2-quad grids in rows, one usage map."""
     write_texture(folder / "usage.png", np.full((64, 64), 0.5, np.float32), kind="data")
     names = [f"s{k}" for k in range(stories)]
@@ -45,7 +49,12 @@ def build_stage(folder: Path, meshes: int, stories: int) -> Path:
         offset = np.array([3 * (index % 100), 3 * (index // 100), 0])
         moved = ", ".join(f"({x + offset[0]}, {y + offset[1]}, {z})" for x, y, z in points)
         lines.append(f'    def Mesh "M{index}"\n    {{')
-        lines.append(mesh_body.replace("{points}", moved) + "    }")
+        body = mesh_body.replace("{points}", moved)
+        if distinct_uvs:
+            shrink = 1 - 1e-2 * (index + 1) / meshes
+            shrunk = ", ".join(f"({u * shrink:.7f}, {v * shrink:.7f})" for u, v in uvs)
+            body = body.replace(", ".join(f"({u}, {v})" for u, v in uvs), shrunk)
+        lines.append(body + "    }")
     lines.append("}")
     path = folder / "bench.usda"
     path.write_text("\n".join(lines) + "\n")
@@ -56,12 +65,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--meshes", type=int, default=3000)
     parser.add_argument("--stories", type=int, default=2)
+    parser.add_argument("--distinct-uvs", action="store_true")
     args = parser.parse_args()
     from usdwear.usd.stage_io import open_stage
     from usdwear.validate import validate_file, validate_stage
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = build_stage(Path(tmp), args.meshes, args.stories)
+        path = build_stage(Path(tmp), args.meshes, args.stories, args.distinct_uvs)
         start = time.perf_counter()
         stage = open_stage(path)
         opened = time.perf_counter() - start
@@ -71,7 +81,10 @@ def main() -> None:
         start = time.perf_counter()
         report = validate_file(path)
         full = time.perf_counter() - start
-    print(f"meshes={args.meshes} stories={args.stories} (source stage, no overlay)")
+    print(
+        f"meshes={args.meshes} stories={args.stories} (source stage, no overlay"
+        f"{', distinct UVs' if args.distinct_uvs else ''})"
+    )
     print(f"open stage           {opened:7.2f} s")
     print(f"usdwear rules only   {rules_only:7.2f} s  ({len(ours)} findings)")
     print(f"full validate        {full:7.2f} s  ({len(report.findings)} findings, incl. open)")
