@@ -108,6 +108,7 @@ class StageFacts:
     def skipped(self, root: Usd.Prim) -> dict[str, str]:
         """mesh path -> why process skips it as a helper mesh of ``root``."""
         rendered = self._rendered(root)
+        self.prepare(rendered)
         failures = {str(m.GetPath()): self.mesh(m).error for m in rendered}
         failures = {p: e for p, e in failures.items() if e is not None}
         return targets.helper_meshes(root, [str(m.GetPath()) for m in rendered], failures)
@@ -146,44 +147,60 @@ class StageFacts:
         known = self._mesh_by_path.get(prim.GetPath())
         if known is not None:
             return known
-        matrix = self._xform_cache.GetLocalToWorldTransform(prim)
-        stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
-        key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
-        cached = self._mesh_cache.get(key)
-        if cached is not None:
-            self._mesh_by_path[prim.GetPath()] = cached
-            return cached
+        self.prepare([prim])
+        return self._mesh_by_path[prim.GetPath()]
+
+    def prepare(self, prims) -> None:
+        """Read the MeshFacts of many meshes at once: the UV overlaps of the layouts not yet
+        known are rasterised in batches (:func:`uv_raster.overlap_fractions`), each distinct
+        layout once (a layout's copies of one asset share theirs; the fraction reads nothing
+        else)."""
+        pending = []
+        for prim in prims:
+            if prim.GetPath() in self._mesh_by_path:
+                continue
+            matrix = self._xform_cache.GetLocalToWorldTransform(prim)
+            stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
+            key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
+            cached = self._mesh_cache.get(key)
+            if cached is not None:
+                self._mesh_by_path[prim.GetPath()] = cached
+                continue
+            pending.append((prim, key, self._extract(prim)))
+        layouts = {}
+        for _prim, _key, got in pending:
+            if not isinstance(got, GeometryError):
+                layout = _layout_key(got.uvs)
+                if layout not in self._image_cache:
+                    layouts[layout] = got.uvs
+        overlaps = uv_raster.overlap_fractions(list(layouts.values()))
+        self._image_cache.update(zip(layouts, overlaps, strict=True))
+        for prim, key, got in pending:
+            if isinstance(got, GeometryError):
+                facts = MeshFacts(got, [], None)
+            else:
+                facts = MeshFacts(
+                    None,
+                    list(got.extras.get("warnings", [])),
+                    self._image_cache[_layout_key(got.uvs)],
+                    mesh_topology(got.points, got.triangles),
+                )
+            self._mesh_cache[key] = facts
+            self._mesh_by_path[prim.GetPath()] = facts
+
+    def _extract(self, prim: Usd.Prim):
+        """The mesh's geometry as validate reads it, or the GeometryError extraction gave."""
         try:
             uv_set = wear_settings.effective_settings(prim).uv_set
         except SettingError:
             uv_set = "st"  # the setting itself is reported by WearParameterOutOfRange
         try:
             with _quiet_geometry_logs():
-                geometry = extract_mesh(
+                return extract_mesh(
                     prim, uv_set=uv_set, xform_cache=self._xform_cache, smooth_normals=False
                 )
         except GeometryError as error:
-            facts = MeshFacts(error, [], None)
-        else:
-            overlap = self._overlap(geometry.uvs)
-            facts = MeshFacts(
-                None,
-                list(geometry.extras.get("warnings", [])),
-                overlap,
-                mesh_topology(geometry.points, geometry.triangles),
-            )
-        self._mesh_cache[key] = facts
-        self._mesh_by_path[prim.GetPath()] = facts
-        return facts
-
-    def _overlap(self, uvs: np.ndarray) -> float:
-        """:func:`uv_raster.overlap_fraction` of ``uvs``, once per distinct UV layout (a
-        layout's copies of one asset share theirs; the fraction reads nothing else)."""
-        key = hashlib.sha256(np.ascontiguousarray(uvs).tobytes() + str(uvs.shape).encode())
-        key = ("overlap", key.hexdigest())
-        if key not in self._image_cache:
-            self._image_cache[key] = uv_raster.overlap_fraction(uvs)
-        return self._image_cache[key]
+            return error
 
     # -- images ---------------------------------------------------------------------------
 
@@ -217,3 +234,9 @@ class StageFacts:
             except TextureError as error:
                 self._image_cache[key] = error
         return self._image_cache[key]
+
+
+def _layout_key(uvs: np.ndarray) -> tuple[str, str]:
+    """The key of a UV layout in the facts' cache (its bytes and shape)."""
+    digest = hashlib.sha256(np.ascontiguousarray(uvs).tobytes() + str(uvs.shape).encode())
+    return ("overlap", digest.hexdigest())

@@ -47,14 +47,21 @@ def uv_coverage(uvs: np.ndarray, *, resolution: int = DEFAULT_RESOLUTION) -> np.
     n = int(resolution)
     counts = np.zeros(n * n, dtype=np.int64)
     tri = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2) * n  # texel units
+    _raster(counts, n, tri, np.zeros(tri.shape[0], dtype=np.int64))
+    return counts.reshape(n, n).astype(np.int32)
+
+
+def _raster(counts, n, tri, base) -> None:
+    """Add the coverage of triangles ``tri`` ((m, 3, 2), texel units) to ``counts``; triangle
+    k counts into ``counts[base[k] : base[k] + N*N]`` (one grid per mesh of a batch)."""
     if tri.shape[0] == 0:
-        return counts.reshape(n, n).astype(np.int32)
+        return
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
         c[:, 0] - a[:, 0]
     )
     keep = np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA)
-    tri, double_area = tri[keep], double_area[keep]
+    tri, double_area, base = tri[keep], double_area[keep], base[keep]
     # texel centres at i + 0.5: the candidate range of each triangle's bounding box
     lo = np.clip(np.ceil(tri.min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
     hi = np.clip(np.floor(tri.max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
@@ -69,14 +76,14 @@ def uv_coverage(uvs: np.ndarray, *, resolution: int = DEFAULT_RESOLUTION) -> np.
         stop = start + max(1, int(np.searchsorted(cumulative, CHUNK_PAIRS, side="right")))
         _accumulate(
             counts, n, tri[start:stop], double_area[start:stop], lo[start:stop],
-            width[start:stop], pairs[start:stop],
+            width[start:stop], pairs[start:stop], base[start:stop],
         )  # fmt: skip
         start = stop
-    return counts.reshape(n, n).astype(np.int32)
 
 
-def _accumulate(counts, n, tri, double_area, lo, width, pairs) -> None:
-    """Add the coverage of a chunk of triangles to ``counts`` ((N*N,) int64, t-up rows)."""
+def _accumulate(counts, n, tri, double_area, lo, width, pairs, base) -> None:
+    """Add the coverage of a chunk of triangles to ``counts`` (t-up rows of N*N texels from
+    each triangle's ``base``)."""
     total = int(pairs.sum())
     if total == 0:
         return
@@ -95,8 +102,8 @@ def _accumulate(counts, n, tri, double_area, lo, width, pairs) -> None:
     w_c = 1.0 - w_a - w_b
     inside = (w_a > INSIDE_EPSILON) & (w_b > INSIDE_EPSILON) & (w_c > INSIDE_EPSILON)
     # row 0 = top: texel row index is N - 1 - y
-    index = (n - 1 - y[inside]) * n + x[inside]
-    counts += np.bincount(index, minlength=n * n)
+    index = base[owner][inside] + (n - 1 - y[inside]) * n + x[inside]
+    counts += np.bincount(index, minlength=counts.size)
 
 
 def check_resolution(triangle_count: int) -> int:
@@ -108,6 +115,36 @@ def check_resolution(triangle_count: int) -> int:
     wanted = TEXELS_PER_SQRT_TRIANGLE * np.sqrt(max(int(triangle_count), 1))
     power = int(np.ceil(np.log2(wanted)))
     return int(np.clip(2**power, MIN_RESOLUTION, DEFAULT_RESOLUTION))
+
+
+#: texel counters of one batch of :func:`overlap_fractions` (bounds its memory to ~32 MB)
+BATCH_TEXELS = 4_000_000
+
+
+def overlap_fractions(uv_sets, *, resolution: int | None = None) -> list[float]:
+    """:func:`overlap_fraction` of each of ``uv_sets`` ((m_k, 3, 2) float each), computed in
+    batches: the meshes of one grid size share one raster pass (one grid per mesh, so the
+    values are those of one call per mesh), which saves the per-call cost on many small
+    meshes."""
+    results = [0.0] * len(uv_sets)
+    groups: dict[int, list] = {}
+    for k, uvs in enumerate(uv_sets):
+        uvs = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2)
+        n = int(resolution) if resolution is not None else check_resolution(uvs.shape[0])
+        groups.setdefault(n, []).append((k, uvs))
+    for n, members in groups.items():
+        step = max(1, BATCH_TEXELS // (n * n))
+        for first in range(0, len(members), step):
+            batch = members[first : first + step]
+            counts = np.zeros(len(batch) * n * n, dtype=np.int64)
+            tri = np.concatenate([uvs for _, uvs in batch]) * n
+            sizes = [uvs.shape[0] for _, uvs in batch]
+            base = np.repeat(np.arange(len(batch), dtype=np.int64) * n * n, sizes)
+            _raster(counts, n, tri, base)
+            for (k, _), grid in zip(batch, counts.reshape(len(batch), n * n), strict=True):
+                covered = int(np.count_nonzero(grid))
+                results[k] = int(np.count_nonzero(grid > 1)) / covered if covered else 0.0
+    return results
 
 
 def overlap_fraction(uvs: np.ndarray, *, resolution: int | None = None) -> float:
