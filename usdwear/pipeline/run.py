@@ -177,8 +177,10 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
             f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
         )
     seen = fingerprint(os.path.abspath(overlay))  # before the read: a change reads again
-    # the records of an overlay this usdwear authored are remembered beside the caches
-    remembered = OverlayMemo(cache_directory(options, overlay)).records(overlay)
+    # the records of an overlay this usdwear authored are remembered beside the caches (not
+    # through a link: a linked default cache folder is refused below)
+    memo_folder = cache_directory(options, overlay)
+    remembered = None if os.path.islink(memo_folder) else OverlayMemo(memo_folder).records(overlay)
     on_disk, problem = (None, None) if remembered else author.overlay_on_disk(overlay)
     previous = remembered[0] if remembered else author.previous_records(on_disk)
     if problem:
