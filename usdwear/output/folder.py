@@ -194,12 +194,12 @@ def _owned_file(folder: Path, relative: str) -> Path | None:
         return None
 
 
-def in_folder(overlay: Path, overlay_relative: str) -> str | None:
+def in_folder(overlay: Path, overlay_relative: str, *, name: str | None = None) -> str | None:
     """A texture path as an overlay records it (relative to the overlay's folder:
     ``shot_wear/Root/story/x...png``) as a path relative to the texture folder; None if it
-    does not lie in this overlay's texture folder."""
+    does not lie in this overlay's texture folder (``name``: its name, if already known)."""
     parts = PurePosixPath(overlay_relative).parts
-    if len(parts) < 2 or parts[0] != contract.texture_folder_name(overlay):
+    if len(parts) < 2 or parts[0] != (name or contract.texture_folder_name(overlay)):
         return None
     return PurePosixPath(*parts[1:]).as_posix()
 
@@ -353,7 +353,10 @@ def _kept(overlay: Path, kept: Iterable[str], stage: Usd.Stage) -> set[str] | No
     elsewhere = referenced_elsewhere(overlay, stage)
     if elsewhere is None:
         return None
-    return {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
+    name = contract.texture_folder_name(overlay)
+    return {r for r in (in_folder(overlay, p, name=name) for p in kept) if r is not None} | (
+        elsewhere
+    )
 
 
 def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stage) -> int:

@@ -547,7 +547,10 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
             unchanged = False
         if not unchanged:
             save_layer_atomically(layer, run.overlay)
-        memo.remember(run.overlay, digest, author.previous_records(layer), keep_instances)
+        written = author.previous_records(layer)
+        memo.remember(run.overlay, digest, written, keep_instances)
+        # what the overlay on disk holds now, for the sweep (while nothing else replaces it)
+        run.overlay_seen = (fingerprint(os.path.abspath(run.overlay)), written)
     kept = {p for r in merged.values() for p in r.textures.values()}
     previous = {p for prior in current.values() for p in prior.textures.values()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
@@ -566,8 +569,13 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
         return 0
     if not folder.journals_pending(run.overlay):
         return 0  # no journal: nothing a run wrote is left unaccounted for
-    on_disk, _ = author.overlay_on_disk(run.overlay)
-    kept = {p for r in author.previous_records(on_disk).values() for p in r.textures.values()}
+    now = fingerprint(os.path.abspath(run.overlay))
+    if run.overlay_seen is not None and now is not None and now == run.overlay_seen[0]:
+        records = run.overlay_seen[1]  # the overlay as this run read or wrote it
+    else:
+        on_disk, _ = author.overlay_on_disk(run.overlay)
+        records = author.previous_records(on_disk)
+    kept = {p for r in records.values() for p in r.textures.values()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 
