@@ -205,7 +205,11 @@ class StageFacts:
     # -- images ---------------------------------------------------------------------------
 
     def image(self, path: str) -> textures.ImageInfo | TextureError:
-        """``textures.ImageInfo`` of a file, or the TextureError reading its header gave."""
+        """``textures.ImageInfo`` of a file, or the TextureError reading its header gave
+        (stat'ed once per pass: several rules ask for each texture)."""
+        return self.per_pass(("image", path), lambda: self._image(path))
+
+    def _image(self, path: str) -> textures.ImageInfo | TextureError:
         try:
             stat = os.stat(path)
         except OSError as error:

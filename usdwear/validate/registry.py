@@ -378,8 +378,9 @@ def validate_stage(
             previous = _select(stage, choices)
             try:
                 facts.recompose()
+                context_label = prefix + _context_label(choices)  # once per pass
                 for finding in _run_pass(context, facts, names, told):
-                    collector.add(finding, prefix + _context_label(choices))
+                    collector.add(finding, context_label)
             finally:
                 _restore(stage, previous)
                 facts.recompose()
