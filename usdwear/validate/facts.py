@@ -75,6 +75,21 @@ class StageFacts:
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
         self._per_pass: dict = {}
 
+    def settings(self, prim: Usd.Prim) -> wear_settings.WearSettings:
+        """``wear_settings.effective_settings(prim)``, read once per pass for every rule that
+        asks (its SettingError is raised again to each of them)."""
+
+        def read():
+            try:
+                return wear_settings.effective_settings(prim)
+            except SettingError as error:
+                return error
+
+        found = self.per_pass(("settings", prim.GetPath()), read)
+        if isinstance(found, SettingError):
+            raise found
+        return found
+
     def per_pass(self, key, compute):
         """``compute()``, once per pass (the stage's composition) for ``key``: what several
         rules read alike (the usage maps a bake would read, whether an asset is there)."""
@@ -191,7 +206,7 @@ class StageFacts:
     def _extract(self, prim: Usd.Prim):
         """The mesh's geometry as validate reads it, or the GeometryError extraction gave."""
         try:
-            uv_set = wear_settings.effective_settings(prim).uv_set
+            uv_set = self.settings(prim).uv_set
         except SettingError:
             uv_set = "st"  # the setting itself is reported by WearParameterOutOfRange
         try:

@@ -115,7 +115,7 @@ def _check_parameters(facts: StageFacts):
     for root in facts.wear_roots():
         for prim in [root, *facts.meshes(root)]:
             try:
-                wear_settings.effective_settings(prim)
+                facts.settings(prim)
             except wear_settings.SettingAuthoringError:
                 continue  # reported by WearParameterWrongType / WearParameterTimeSamplesOnly
             except SettingError as error:
@@ -145,7 +145,7 @@ def _check_look_files(facts: StageFacts):
     for root in facts.wear_roots():
         for prim in [root, *facts.meshes(root)]:
             try:
-                wear = wear_settings.effective_settings(prim)
+                wear = facts.settings(prim)
             except SettingError:
                 continue  # WearParameterOutOfRange / WearParameterWrongType report it
             if not (wear.look or wear.look_preset):

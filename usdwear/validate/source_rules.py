@@ -11,7 +11,6 @@ from __future__ import annotations
 from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
 from usdwear.pipeline.bound import read_looks
-from usdwear.schema import settings as wear_settings
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate.facts import StageFacts
@@ -27,7 +26,7 @@ def _bound_meshes(facts: StageFacts):
     for root in facts.wear_roots():
         for mesh in facts.meshes(root):
             try:
-                bound = bound_materials(mesh, wear_settings.effective_settings(mesh))
+                bound = bound_materials(mesh, facts.settings(mesh))
             except SettingError:
                 continue
             if bound.any:
@@ -39,7 +38,7 @@ def _check_bound_twice(facts: StageFacts):
     for root in facts.wear_roots():
         for prim in [root, *facts.meshes(root)]:
             try:
-                bound_materials(prim, wear_settings.effective_settings(prim))
+                bound_materials(prim, facts.settings(prim))
             except BoundTwiceError as error:
                 if str(error) not in seen:
                     seen.add(str(error))
@@ -50,7 +49,7 @@ def _check_bound_twice(facts: StageFacts):
 
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
-        uv_set = wear_settings.effective_settings(mesh).uv_set
+        uv_set = facts.settings(mesh).uv_set
         try:
             geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
         except GeometryError:

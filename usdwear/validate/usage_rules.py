@@ -31,7 +31,11 @@ def _find_usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, s
         for story in facts.stories(root):
             for mesh in facts.meshes(root):
                 try:
-                    chosen = wear_settings.story_settings(mesh, story)
+                    base = facts.settings(mesh)
+                except SettingError:
+                    base = None  # a story with its own map reads none of them
+                try:
+                    chosen = wear_settings.story_settings(mesh, story, base)
                 except SettingError:
                     continue  # reported by WearParameterOutOfRange
                 if chosen.usage_map_authored is None:
