@@ -122,3 +122,15 @@ def test_an_empty_index_selects_nothing():
     query = _cube(0.0, name="/Query")
     assert OccluderIndex([]).triangles(query, 100.0).shape == (0, 3, 3)
     assert OccluderIndex([]).near(*query.bounds(), 100.0).tolist() == []
+
+
+def test_an_index_pickles_for_worker_processes_and_selects_the_same():
+    import pickle
+
+    scene = [_cube(3.0 * k, name=f"/B{k}") for k in range(5)]
+    index = OccluderIndex(scene)
+    query = _cube(-1.5, name="/Query")
+    before = index.triangles(query, 2.0)  # fills the corner cache
+    copy = pickle.loads(pickle.dumps(index.excluding("/B0")))
+    assert copy.triangles(query, 2.0).shape[0] == 0  # /B0 is the only one within reach
+    assert pickle.loads(pickle.dumps(index)).triangles(query, 2.0).tobytes() == before.tobytes()

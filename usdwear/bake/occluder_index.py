@@ -45,7 +45,8 @@ class OccluderIndex:
         Every mesh that may shade another (``usdwear.usd.geometry.scene_meshes``), in a
         deterministic order; meshes without triangles are never selected.
 
-    The index is read-only once built and safe to share between threads (``--jobs``).
+    The index is read-only once built, safe to share between threads (``--jobs``) and
+    picklable (a worker process rebuilds its corner cache).
     """
 
     def __init__(self, occluders: Sequence[MeshGeometry]):
@@ -68,6 +69,17 @@ class OccluderIndex:
         self._small_radius = float(radii[~large].max()) if (~large).any() else 0.0
         self._tree = cKDTree(centres[~large]) if (~large).any() else None
         self._corners: dict[int, tuple] = {}
+        self._lock = threading.Lock()
+
+    def __getstate__(self) -> dict:
+        # picklable for process pools and Dask workers: the lock and the corner cache stay
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_corners"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
