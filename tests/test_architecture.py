@@ -29,6 +29,8 @@ FLOORS = {
     "tiff_dates": 1,
     "kernels": 1,
     "geometry": 1,
+    #: UDIM tiles of a UV layout and <UDIM> file names
+    "uv_tiles": 1,
     "raytrace": 1,
     #: the bake's array contract (BakedMaps), read by the wear kernels
     "bake.maps": 1,
@@ -46,6 +48,8 @@ FLOORS = {
     "pipeline": 6,
     "validate": 7,
     "preview": 7,
+    #: usage maps from foot traffic: reads the stage as process does, writes maps and a layer
+    "traffic": 7,
     "cli": 8,
     "__main__": 9,
 }
@@ -172,6 +176,7 @@ LAZY_COMMAND_MODULES = {
     "usdwear.cli.apply",
     "usdwear.cli.process",
     "usdwear.preview.command",
+    "usdwear.traffic.command",
 }
 
 

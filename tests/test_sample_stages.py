@@ -16,6 +16,7 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
 
 import usdwear  # noqa: F401  (registers the wear schemas)
+from usdwear.validate.mtlx_rules import mtlx_references
 from usdwear.validate.registry import unknowable_mtlx_error
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_stages"
@@ -25,6 +26,7 @@ EXPECTED = {
     "kitchen": ("Z", 1.0, {"dailyUse", "rarelyUsed"}),
     "test_cube": ("Z", 1.0, {"used"}),
     "test_sphere": ("Y", 1.0, {"random"}),
+    "step_stool": ("Z", 1.0, {"oneYear", "tenYears"}),
 }
 OVERLAP_RESOLUTION = 256
 #: Strict-inside margin (barycentric) so texel centres on a shared edge belong to nobody.
@@ -183,13 +185,19 @@ def test_stage_metadata(scene):
     assert stage.GetDefaultPrim().IsValid()
 
 
-def test_one_wear_root_with_the_expected_stories(scene):
+#: scenes that place an asset several times: each placement is its own wear root (layout
+#: picks each one's story); the others have one wear root, the default prim
+PLACED_ROOTS = {"step_stool": ["/Workshop/StoolRed", "/Workshop/StoolTeal"]}
+
+
+def test_wear_roots_with_the_expected_stories(scene):
     name, stage = scene
     roots = wear_roots(stage)
-    assert [r.GetPath() for r in roots] == [stage.GetDefaultPrim().GetPath()]
-    assert stories_of(roots[0]) == EXPECTED[name][2]
-    default_story = roots[0].GetAttribute("wear:defaultStory").Get()
-    assert default_story in EXPECTED[name][2]
+    expected = PLACED_ROOTS.get(name, [str(stage.GetDefaultPrim().GetPath())])
+    assert [str(r.GetPath()) for r in roots] == expected
+    for root in roots:
+        assert stories_of(root) == EXPECTED[name][2]
+        assert root.GetAttribute("wear:defaultStory").Get() in EXPECTED[name][2]
 
 
 def test_every_wear_attribute_is_defined_by_the_applied_schemas(scene):
@@ -212,18 +220,49 @@ def test_stories_on_descendants_are_declared_on_the_root(scene):
 
 
 def test_elevator_traffic_falls_off_floor_by_floor():
+    """Walkers climbing each flight: every floor used without an elevator, fewer and fewer
+    higher up with one; the painted walls scale down storey by storey too."""
     stage = Usd.Stage.Open(str(stage_path("stairwell")))
+    walkers = {}
+    for story in ("busy", "elevator"):
+        walkers[story] = [
+            stage.GetPrimAtPath(f"/Stairwell/Routes/Flight_{k}_Up")
+            .GetAttribute(f"wear:story:{story}:walkersPerDay")
+            .Get()
+            for k in range(1, 5)
+        ]
+    assert min(walkers["busy"]) > 0.5 * max(walkers["busy"])
+    elevator = walkers["elevator"]
+    assert all(
+        later < 0.6 * earlier for earlier, later in zip(elevator, elevator[1:], strict=False)
+    )
+    assert all(e <= b for e, b in zip(elevator, walkers["busy"], strict=True))
     cache = UsdGeom.XformCache()
-    flights = []
-    for prim in stage.GetDefaultPrim().GetChildren():
+    walls = []
+    for prim in stage.Traverse():
         attribute = prim.GetAttribute("wear:story:elevator:usageScale")
-        if attribute and attribute.HasAuthoredValue():
+        if prim.GetName() == "Walls" and attribute and attribute.HasAuthoredValue():
             height = cache.GetLocalToWorldTransform(prim).ExtractTranslation()[1]
-            flights.append((height, attribute.Get()))
-    assert len(flights) >= 3
-    scales = [scale for _, scale in sorted(flights)]
+            walls.append((height, attribute.Get()))
+    scales = [scale for _, scale in sorted(walls)]
+    assert len(scales) == 4 and scales[0] == pytest.approx(1.0)
     assert all(later < earlier for earlier, later in zip(scales, scales[1:], strict=False))
-    assert scales[0] == pytest.approx(1.0)
+
+
+def test_traffic_maps_make_the_elevator_flights_quieter_higher_up():
+    """The stairs' usage comes from usdwear traffic: less on every higher flight with an
+    elevator, and no more than without one."""
+    stage = Usd.Stage.Open(str(stage_path("stairwell")))
+    mean = {}
+    for story in ("busy", "elevator"):
+        for k in range(1, 5):
+            prim = stage.GetPrimAtPath(f"/Stairwell/Flight_{k}/Stairs")
+            path = resolved_map_of(prim, story)
+            assert "/maps/traffic/" in path.replace("\\", "/")
+            mean[story, k] = float(read_map(path)[0].mean())
+    elevator = [mean["elevator", k] for k in range(1, 5)]
+    assert all(later < earlier for earlier, later in zip(elevator, elevator[1:], strict=False))
+    assert all(mean["elevator", k] <= mean["busy", k] for k in range(1, 5))
 
 
 # -- meshes and UVs --------------------------------------------------------------------------
@@ -240,7 +279,10 @@ def test_meshes_are_plain_polygons_with_a_direct_artist_material(scene):
         )[0]
         assert mesh.GetExtentAttr().HasAuthoredValue()
         binding = UsdShade.MaterialBindingAPI(mesh.GetPrim())
-        assert binding.GetDirectBindingRel().GetTargets()
+        (target,) = binding.GetDirectBindingRel().GetTargets()
+        readable = [r.prim for r in mtlx_references(stage) if r.resolved]
+        if any(target.HasPrefix(prim) for prim in readable):
+            continue  # a material of a .mtlx document: usd-core composes nothing there
         material, _ = binding.ComputeBoundMaterial()
         assert material.GetPrim().IsValid()
 
@@ -394,7 +436,13 @@ def test_daily_use_doors_are_used_more_than_the_others():
 # -- validation and determinism ----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def validation_context():
-    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    # USD's own validators (usdwear's, registered once another test ran validate, have their
+    # own tests: validate_file below and tests/test_validate*.py)
+    validators = [
+        v
+        for v in UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+        if not str(v.GetMetadata().name).startswith("usdwear:")
+    ]
     assert len(validators) > 0
     return UsdValidation.ValidationContext(validators=validators)
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import meshes
 import numpy as np
 
-from usdwear.validate.uv_raster import overlap_fraction, overlap_fractions
+from usdwear.bake.uv_raster import overlap_fraction, overlap_fractions
 
 
 def test_a_batch_gives_every_mesh_the_fraction_of_its_own_raster(monkeypatch):
-    from usdwear.validate import uv_raster
+    from usdwear.bake import uv_raster
 
     rng = np.random.default_rng(3)
     box = meshes.box((1, 1, 1), subdivisions=2).uvs

@@ -19,7 +19,7 @@ _PACKAGE = Path(__file__).resolve().parent
 
 #: what computes a bake: the array contract, the bake kernels, the ray engine (the cache's
 #: file layout is not here: an entry that does not load or verify is baked again anyway)
-BAKE_CODE = ("geometry.py", "bake", "raytrace")
+BAKE_CODE = ("geometry.py", "uv_tiles.py", "bake", "raytrace")
 #: what computes the story-independent patterns (the look's numbers enter the key as values)
 PATTERN_CODE = (
     "kernels",
@@ -31,7 +31,7 @@ PATTERN_CODE = (
     "cache/patterns.py",
 )
 #: what reads the asset's own material into the wear UV space (wear:finish = bound)
-SOURCE_CODE = ("source", "pipeline/bound.py")
+SOURCE_CODE = ("source", "pipeline/bound.py", "assets.py", "textures.py")
 #: what derives and encodes a (mesh, story)'s texture pixels, patterns included (the channels'
 #: kinds and bit depths enter the inputs record as values)
 STORY_CODE = (

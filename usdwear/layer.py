@@ -61,6 +61,8 @@ class PBRChannels:
     metallic : float or (N, N) float32
         0 where every layer is usdwear's own (dielectrics); a map where the asset's own
         material wears (``BoundLayers``).
+    opacity : float or (N, N) float32
+        1 where every layer is opaque; a map where the asset's own material is not.
     """
 
     base_color: np.ndarray
@@ -69,25 +71,34 @@ class PBRChannels:
     occlusion: np.ndarray
     height: np.ndarray
     metallic: float = 0.0
+    opacity: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
 class ArtistSurface:
     """A material of the asset read at every wear texel (``usdwear.source.SourceLook``'s maps).
 
-    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic : (N, N) float32
-    (metallic None: 0); normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
+    base_color : (N, N, 3) float32 linear Rec.709; roughness, metallic, opacity, occlusion :
+    (N, N) float32 (metallic None: 0, opacity None: 1, occlusion None: the wear's own);
+    normal : (N, N, 3) float32 unit tangent-space (+Y up) or None (flat).
     """
 
     base_color: np.ndarray
     roughness: np.ndarray
     normal: np.ndarray | None = None
     metallic: np.ndarray | None = None
+    opacity: np.ndarray | None = None
+    occlusion: np.ndarray | None = None
 
     def metallic_rows(self, rows: slice) -> np.ndarray | float:
         if self.metallic is None:
             return np.float32(0.0)
         return np.clip(np.asarray(self.metallic[rows], dtype=np.float32), 0.0, 1.0)
+
+    def opacity_rows(self, rows: slice) -> np.ndarray | float:
+        if self.opacity is None:
+            return np.float32(1.0)
+        return np.clip(np.asarray(self.opacity[rows], dtype=np.float32), 0.0, 1.0)
 
     def sample(self, rows: slice, height: np.ndarray, relief_depth: float) -> MaterialSample:
         """Rows ``rows`` as a MaterialSample of the given height (metres)."""
@@ -105,14 +116,20 @@ class ArtistSurface:
 @dataclass(frozen=True, eq=False)
 class BoundLayers:
     """The asset's materials in the layering: ``finish`` replaces the paint coat, ``under``
-    the procedural under-material (either may be None)."""
+    the procedural under-material (either may be None). ``opacity``: the story has an opacity
+    channel (a material of the mesh is not opaque; paint, cement and wood are)."""
 
     finish: ArtistSurface | None = None
     under: ArtistSurface | None = None
+    opacity: bool = False
 
     @property
     def has_normal(self) -> bool:
         return any(s is not None and s.normal is not None for s in (self.finish, self.under))
+
+
+#: lowest tangent-space z of an artist normal the reoriented blend takes (about 87 degrees)
+MIN_BASE_Z = np.float32(0.05)
 
 
 def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
@@ -127,10 +144,21 @@ def reoriented_normal(base: np.ndarray, detail: np.ndarray) -> np.ndarray:
     base = np.asarray(base, dtype=np.float32)
     detail = np.asarray(detail, dtype=np.float32)
     t = base.copy()
+    # a tangent-space normal faces out of the surface: one turned below the horizon (a broken
+    # texel, a wrongly packed map) is lifted to MIN_BASE_Z, where the rotation stays defined
+    # (at z = -1 it divides by 0)
+    low = t[..., 2] < MIN_BASE_Z
+    if low.any():
+        t[low, 2] = MIN_BASE_Z
+        t[low] /= np.sqrt(np.einsum("...i,...i->...", t[low], t[low]))[..., None]
     t[..., 2] += np.float32(1.0)
     u = detail * np.float32([-1.0, -1.0, 1.0])
     scale = np.einsum("...i,...i->...", t, u) / np.maximum(t[..., 2], np.float32(1e-6))
     out = t * scale[..., None] - u
+    # a steep artist normal and a relief leaning the other way can turn below the surface:
+    # kept at the horizon's MIN_BASE_Z (tangent-space normals face out: z > 0)
+    np.maximum(out[..., 2], MIN_BASE_Z * np.sqrt(np.einsum("...i,...i->...", out, out)),
+               out=out[..., 2])  # fmt: skip
     out /= np.maximum(np.sqrt(np.einsum("...i,...i->...", out, out)), np.float32(1e-12))[..., None]
     return out.astype(np.float32)
 
@@ -277,6 +305,8 @@ def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.
     }
     if bound is not None:
         surface["metallic"] = np.empty((n, n), dtype=np.float32)
+    if bound is not None and bound.opacity:
+        surface["opacity"] = np.empty((n, n), dtype=np.float32)
     if bound is not None and bound.has_normal:
         surface["artist_normal"] = np.empty((n, n, 3), dtype=np.float32)
     return surface
@@ -293,6 +323,19 @@ def _metallic_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> No
     for level in DIRT_LEVELS:
         _blend(m, zero, masks.dirt(level))
     _blend(m, zero, masks.dust)
+
+
+def _opacity_rows(bound: BoundLayers, rows: slice, masks: WearMasks, out) -> None:
+    """Opacity at rows ``rows``: the finish's (1 for paint), the under-material's where worn
+    through (1 for cement and wood); dirt and dust are opaque grime, so they cover glass."""
+    o = out["opacity"][rows]
+    o[...] = bound.finish.opacity_rows(rows) if bound.finish is not None else 1.0
+    below = bound.under.opacity_rows(rows) if bound.under is not None else np.float32(1.0)
+    _blend(o, np.broadcast_to(below, o.shape), masks.edge_wear)
+    one = np.ones_like(o)
+    for level in DIRT_LEVELS:
+        _blend(o, one, masks.dirt(level))
+    _blend(o, one, masks.dust)
 
 
 _FLAT = np.float32([0.0, 0.0, 1.0])
@@ -351,6 +394,8 @@ def _layer_rows(
         _artist_normal_rows(bound, rows, masks, out)
     if "metallic" in out:
         _metallic_rows(bound, rows, masks, out)
+    if "opacity" in out:
+        _opacity_rows(bound, rows, masks, out)
     layer_look = patterns.look.layer
     wear = masks.edge_wear
     color = out["base_color"][rows]
@@ -393,6 +438,11 @@ def _layer_rows(
     cavity = ops.clamp01((np.float32(0.5) - relief) * np.float32(2.0))
     occlusion = np.clip(np.asarray(maps.ao[rows], dtype=np.float32), 0.0, 1.0)
     occlusion *= np.float32(1.0) - np.float32(patterns.look.layer.micro_occlusion) * cavity
+    for surface in (bound.finish, bound.under) if bound is not None else ():
+        if surface is not None and surface.occlusion is not None:
+            # the artist's occlusion is of the same geometry (often baked from a finer one):
+            # the darker of the two, never their product (that would darken crevices twice)
+            np.minimum(occlusion, surface.occlusion[rows], out=occlusion)
     np.clip(occlusion, 0.0, 1.0, out=out["occlusion"][rows])
 
 

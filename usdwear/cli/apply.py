@@ -87,6 +87,13 @@ _APPLY_OPTIONS = (
     ("--default-story", "default_story", str, "story selected by default"),
     ("--ao-distance", "ao_distance", float, "AO ray length in metres, 0 = automatic"),
     ("--bake-alone", "bake_alone", None, "bake AO from the mesh alone (on/off)"),
+    (
+        "--auto-uv",
+        "auto_uv",
+        None,
+        "automatic UVs (xatlas, authored as primvars:wear:st) where a targeted mesh's own UVs "
+        "are missing, tile or overlap (on/off, default on; off: unusable UVs are an error)",
+    ),
 )
 
 
@@ -354,7 +361,8 @@ def _run_info(args) -> int:
 
     cache = UsdGeom.XformCache()
     description = describe_stage(
-        open_stage(args.stage), lambda mesh: effective_summary(mesh, xform_cache=cache)
+        open_stage(args.stage),
+        lambda mesh, **how: effective_summary(mesh, xform_cache=cache, **how),
     )
     if args.json:
         print(json.dumps(description, indent=2, sort_keys=True))

@@ -19,11 +19,35 @@ from typing import NamedTuple
 
 from pxr import Sdf, UsdShade
 
+from usdwear.usd import uv_sets
+from usdwear.uv_tiles import TILE_NUMBER, UDIM_TOKEN, tile_files
+
 # --- provenance keys -------------------------------------------------------------------------
 #: key of usdwear's dictionary in ``customLayerData`` (overlay) and ``customData`` (materials)
 PROVENANCE_KEY = "usdwear"
 #: key of the inputs record (JSON) in a material's ``customData.usdwear``
 INPUTS_RECORD_KEY = "inputsRecord"
+#: key of the UDIM tiles (int[]) in a material's ``customData.usdwear``, for a mesh laid out
+#: in tiles: its ``textures`` then hold ``<UDIM>`` paths, one file per tile listed here
+TILES_KEY = "tiles"
+#: key of an aging story's per-time-code records in a material's ``customData.usdwear``:
+#: ``{time code key: {inputsHash, inputsRecord, textures}}`` (:func:`time_code_key`)
+TIME_SAMPLES_KEY = "timeSamples"
+#: the source root layer's time metadata the overlay (its root layer from then on) copies,
+#: so stage times and the overlay's ``inputs:file`` samples mean the same frames
+TIME_METADATA = ("timeCodesPerSecond", "framesPerSecond", "startTimeCode", "endTimeCode")
+
+
+def time_code_key(time: float) -> str:
+    """A time code as a ``customData`` key: the shortest text that reads back as the same
+    float (``1.0``, ``50.0``, ``12.5``)."""
+    return repr(float(time))
+
+
+def time_code_of(key: str) -> float:
+    """The time code a :func:`time_code_key` names."""
+    return float(key)
+
 
 # --- prims -------------------------------------------------------------------------------------
 #: scope under each wear root holding one scope of materials per story
@@ -32,6 +56,9 @@ MATERIALS_SCOPE = "WearMaterials"
 COLLECTION_PREFIX = "wear_"
 #: name of the primvar reader inside each wear material
 TEXCOORD_READER = "TexCoordReader"
+#: the UV set of a mesh with automatic UVs (wear:autoUV, usdwear.usd.uv_sets): the overlay
+#: authors it on the mesh as ``primvars:wear:st``, its wear materials read it
+AUTO_UV_SET = uv_sets.AUTO_UV_SET
 SURFACE_SHADER = "PreviewSurface"
 #: material purposes the wear binding is authored for (UsdShade's standard three)
 MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
@@ -46,8 +73,10 @@ TEXTURE_CHANNELS = {
 }
 #: channels a material has only when it needs them: ``metallic`` where the asset's own
 #: material wears (``wear:finish`` / ``wear:underMaterial = bound``); without it
-#: UsdPreviewSurface ``metallic`` and OpenPBR ``base_metalness`` are the constant 0
-OPTIONAL_CHANNELS = {"metallic": ("data", 8)}
+#: UsdPreviewSurface ``metallic`` and OpenPBR ``base_metalness`` are the constant 0.
+#: ``opacity`` where such a material is not opaque (an opacity texture, or a constant below
+#: 1: glass, a cut-out); without it both surfaces keep their default, opaque
+OPTIONAL_CHANNELS = {"metallic": ("data", 8), "opacity": ("data", 8)}
 #: every channel's (kind, PNG bit depth)
 CHANNEL_KINDS = {**TEXTURE_CHANNELS, **OPTIONAL_CHANNELS}
 #: channel -> EXR pixel type (``--format exr``): half, but float for normals, whose 16-bit PNG
@@ -58,8 +87,11 @@ EXR_BIT_DEPTHS = {
 }
 #: hex digits of the inputs hash in a texture's name
 HASH_CHARS = 12
-#: ``<mesh_id>.<hash12>.<channel>.<ext>``: the only file names usdwear writes for textures
-TEXTURE_NAME = re.compile(r"^[A-Za-z0-9_]+\.[0-9a-f]{12}\.[A-Za-z]+\.(png|exr|tx)$")
+#: ``<mesh_id>.<hash12>.<channel>[.<tile>].<ext>``: the only file names usdwear writes for
+#: textures (``<tile>``: a UDIM tile number 1001-1100, for a mesh laid out in UDIM tiles)
+TEXTURE_NAME = re.compile(
+    rf"^[A-Za-z0-9_]+\.[0-9a-f]{{12}}\.[A-Za-z]+(\.{TILE_NUMBER})?\.(png|exr|tx)$"
+)
 #: in a texture folder: the shared ``flock`` of every run writing into it
 ACTIVE_LOCK = ".active.lock"
 #: the bake and pattern caches' folder inside a texture folder (default location)
@@ -107,6 +139,9 @@ WIRING = {
 OPTIONAL_WIRING = {
     "metallic": Wiring(
         "Metallic", "metallic", _T.Float, "r", _T.Float, "raw", "raw", (0.0, 0.0, 0.0, 1.0)
+    ),
+    "opacity": Wiring(
+        "Opacity", "opacity", _T.Float, "r", _T.Float, "raw", "raw", (1.0, 1.0, 1.0, 1.0)
     ),
 }
 #: normal maps, PNG and EXR alike, store n * 0.5 + 0.5: UsdUVTexture scale/bias decode them
@@ -173,6 +208,7 @@ MTLX_WIRING = {
 #: the optional channels' wiring into OpenPBR (the same file as :data:`OPTIONAL_WIRING`'s)
 OPTIONAL_MTLX_WIRING = {
     "metallic": MtlxWiring("MtlxMetallic", "ND_image_float", _T.Float, "base_metalness", "", ""),
+    "opacity": MtlxWiring("MtlxOpacity", "ND_image_float", _T.Float, "geometry_opacity", "", ""),
 }
 #: OpenPBR inputs authored as constants (UsdPreviewSurface says metallic = 0 likewise)
 MTLX_SURFACE_CONSTANTS = {"base_metalness": (_T.Float, 0.0)}
@@ -269,16 +305,33 @@ def texture_paths(
     digest: str,
     texture_format: str,
     optional: Iterable[str] = (),
+    *,
+    tiled: bool = False,
 ) -> dict[str, str]:
     """channel -> path relative to the texture folder, content-addressed by ``digest``: the
-    :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`)."""
+    :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`).
+    ``tiled`` (a UDIM layout): ``<mesh_id>.<hash12>.<channel>.<UDIM>.<ext>``, one file per
+    tile (:func:`usdwear.uv_tiles.tile_path` names each)."""
     ext = texture_extension(texture_format)
     short = digest[:HASH_CHARS]
     folder = f"{file_id(root_id)}/{file_id(story)}"
+    tile = f".{UDIM_TOKEN}" if tiled else ""
     return {
-        channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}.{ext}"
+        channel: f"{folder}/{file_id(mesh_id)}.{short}.{channel}{tile}.{ext}"
         for channel in (*TEXTURE_CHANNELS, *(c for c in OPTIONAL_CHANNELS if c in optional))
     }
+
+
+def texture_files(textures: dict, tiles: Iterable[int] = ()) -> list[str]:
+    """Every file a material's ``textures`` (channel -> path) name: one per tile in ``tiles``
+    for a tiled path (``<UDIM>``), the path itself otherwise."""
+    tiles = tuple(tiles)
+    return [f for path in textures.values() for f in tile_files(path, tiles)]
+
+
+def texture_channel(name: str) -> str:
+    """The channel of a texture file name usdwear writes (:data:`TEXTURE_NAME`)."""
+    return name.split(".")[2]
 
 
 def is_texture_path(path: str) -> bool:

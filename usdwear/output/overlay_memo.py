@@ -21,17 +21,25 @@ import logging
 import os
 from pathlib import Path
 
+import numpy as np
 from pxr import Sdf, Usd, UsdUtils
 
 from usdwear.atomic import replacing
 from usdwear.code_version import code_digest
-from usdwear.output.author import PriorRecord
+from usdwear.output.author import PriorRecord, PriorSample
 from usdwear.version import __version__
 
 log = logging.getLogger(__name__)
 
 #: what the overlay's bytes are authored by (a change in any of them authors anew)
-AUTHOR_CODE = ("output/author.py", "output/contract.py", "schema/settings.py")
+AUTHOR_CODE = (
+    "output/author.py",
+    "output/contract.py",
+    "schema/settings.py",
+    "uv_tiles.py",
+    "usd/uv_sets.py",
+    "pipeline/auto_uv.py",
+)
 _MEMO_PREFIX = "overlay-"
 _MEMO_SUFFIX = ".json"
 
@@ -50,9 +58,15 @@ def authoring_digest(
     records: dict,
     *,
     keep_instances: bool,
+    auto_uvs: dict | None = None,
+    kept_auto_uvs: list | tuple = (),
 ) -> str:
     """sha256 hex of everything :func:`~usdwear.output.author.author_overlay` reads for
-    these arguments (same arguments, same digest; any difference, another digest)."""
+    these arguments (same arguments, same digest; any difference, another digest).
+    ``auto_uvs``: mesh path -> the automatic UVs this run authors (``primvars:wear:st``);
+    ``kept_auto_uvs``: the meshes whose automatic UVs are copied from the overlay on disk
+    (what it holds is then read only when it is authored anew, and the memo's own check of
+    the file's bytes covers those values)."""
     inputs = {
         "code": code_digest(AUTHOR_CODE),
         "version": __version__,
@@ -72,12 +86,48 @@ def authoring_digest(
             for root in roots
         ],
         "records": [
-            [mesh, story, r.inputs_hash, r.record, r.textures, r.uv_set, r.options]
+            [
+                mesh,
+                story,
+                r.inputs_hash,
+                r.record,
+                r.textures,
+                r.uv_set,
+                r.options,
+                list(r.tiles),
+                [
+                    [time, s.inputs_hash, s.record, s.textures]
+                    for time, s in sorted((r.samples or {}).items())
+                ],
+            ]
             for (mesh, story), r in sorted(records.items())
         ],
+        "autoUVs": {
+            path: hashlib.sha256(np.ascontiguousarray(values, dtype=np.float32)).hexdigest()
+            for path, values in sorted((auto_uvs or {}).items())
+        },
+        "keptAutoUVs": sorted(kept_auto_uvs),
     }
     text = json.dumps(inputs, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _record_fields(prior: PriorRecord) -> list:
+    """A PriorRecord as JSON values (its time samples as [time, hash, textures, record])."""
+    samples = None
+    if prior.samples is not None:
+        samples = [[t, *sample] for t, sample in sorted(prior.samples.items())]
+    return [*prior[:5], list(prior.tiles), samples]
+
+
+def _prior_record(fields: list) -> PriorRecord:
+    """:func:`_record_fields` read back."""
+    inputs_hash, textures, uv_set, options, record, tiles, samples = fields
+    if samples is not None:
+        samples = {float(s[0]): PriorSample(str(s[1]), dict(s[2]), str(s[3])) for s in samples}
+    return PriorRecord(
+        inputs_hash, dict(textures), uv_set, dict(options), record, tuple(tiles), samples
+    )
 
 
 def _file_sha256(path: Path) -> str | None:
@@ -124,7 +174,7 @@ class OverlayMemo:
         if entry is None or entry.get("code") != code_digest(AUTHOR_CODE):
             return None  # written by another usdwear: its records may read differently
         try:
-            records = {(r[0], r[1]): PriorRecord(*r[2:]) for r in entry["records"]}
+            records = {(r[0], r[1]): _prior_record(r[2:]) for r in entry["records"]}
             return records, bool(entry["keepInstances"])
         except (TypeError, KeyError, IndexError, ValueError):
             return None
@@ -141,7 +191,9 @@ class OverlayMemo:
         }
         if records is not None:
             entry["keepInstances"] = bool(keep_instances)
-            entry["records"] = [[*key, *prior] for key, prior in sorted(records.items())]
+            entry["records"] = [
+                [*key, *_record_fields(prior)] for key, prior in sorted(records.items())
+            ]
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
             with replacing(self._path(overlay)) as temporary:

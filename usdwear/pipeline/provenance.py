@@ -18,13 +18,15 @@ from typing import NamedTuple
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from usdwear import textures
+from usdwear import textures, uv_tiles
 from usdwear.assets import asset_digest
 from usdwear.cache.bake import bake_key
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
-from usdwear.errors import AssetError
+from usdwear.errors import AssetError, GeometryError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import aging
 from usdwear.pipeline.bound import optional_channels
 from usdwear.pipeline.tasks import (
     MeshTask,
@@ -34,6 +36,9 @@ from usdwear.pipeline.tasks import (
     mesh_task,
     occluders_for,
     resolution_of,
+    stories_of,
+    tiles_of,
+    wear_geometry,
 )
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import extract_mesh, scene_meshes
@@ -49,6 +54,21 @@ def file_digest(path: str | None) -> str:
         return asset_digest(path, max_bytes=textures.MAX_IMAGE_FILE_BYTES)
     except (OSError, AssetError):
         return f"unreadable:{path}"
+
+
+def usage_map_digest(path: str | None, tiles) -> str:
+    """:func:`file_digest` of a usage map; for a tiled one (``<UDIM>`` in its path) the
+    digest of each tile's file the mesh uses (``tiles``; the 0-1 tile for a single-tile
+    mesh), as ``1001:<sha256>,1002:<sha256>``."""
+    if not path or not uv_tiles.is_tiled(path):
+        return file_digest(path)
+    return ",".join(f"{t}:{file_digest(uv_tiles.tile_path(path, t))}" for t in tiles)
+
+
+def mesh_tiles(task: MeshTask) -> tuple[int, ...]:
+    """The UDIM tiles a mesh's textures cover: its layout's, or ``(1001,)`` for one 0-1 tile."""
+    tiles = tiles_of(task) if task.geometry is not None else None
+    return tiles or (uv_tiles.FIRST_TILE,)
 
 
 def array_digest(values) -> str:
@@ -67,8 +87,8 @@ def record_digest(record: dict) -> str:
 #: settings the record holds by their effect instead: the resolution a mesh gets (from
 #: wear:resolution or wear:texelDensity), the grain axis it resolves to, the look digest and
 #: the [parameters] its preset / file give (so moving a look file, or a density that rounds
-#: to the same power of two, re-derives nothing)
-_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look")
+#: to the same power of two, re-derives nothing); wear:autoUV by the UVs it gives (bake key)
+_BY_EFFECT = ("default_story", "texel_density", "look_preset", "look", "auto_uv")
 
 
 def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOptions) -> dict:
@@ -99,7 +119,7 @@ def inputs_record(task: MeshTask, story: str, bake_key: str, options: ProcessOpt
         # the usage map enters by content below; the default story changes no texture
         "settings": settings,
         "usage_scale": story_settings.usage_scale,
-        "usage_map": file_digest(story_settings.usage_map),
+        "usage_map": usage_map_digest(story_settings.usage_map, mesh_tiles(task)),
         # a mesh painted through primvars:wear:usage: its values are an input too
         "corner_usage": array_digest(task.geometry.corner_usage if task.geometry else None),
         "texture_format": options.texture_format,
@@ -163,8 +183,12 @@ def current_inputs(
     options: ProcessOptions | None = None,
     scene=None,
     memo: dict | None = None,
+    unwrap_cache: UnwrapCache | None = None,
+    time: float | None = None,
 ) -> CurrentInputs:
-    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now.
+    """The :func:`inputs_record` of ``mesh_prim`` in ``story`` as the stage is now (at stage
+    time ``time`` for a story that ages: that time's usage scale; None: the default time's,
+    the last sample's).
 
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
@@ -172,32 +196,55 @@ def current_inputs(
     it when checking many meshes of one stage so the occluders are read once (an
     ``OccluderIndex`` of them, so they are indexed once too). ``memo``: a dict the caller
     keeps while the stage does not change: a mesh's geometry, settings and bake keys are then
-    read once for all of its stories.
+    read once for all of its stories. ``unwrap_cache`` where process keeps automatic UVs
+    (else they are computed again).
     """
     options = options or ProcessOptions()
     look = options.look.digest() if options.look is not None else None
     memo_key = (str(mesh_prim.GetPath()), options.resolution, options.ao_rays, look)
     if memo is not None and memo_key in memo:
         task, key, alone = memo[memo_key]
-        task = dataclasses.replace(
-            task, stories={story: wear_settings.story_settings(mesh_prim, story)}
-        )
-        return CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
+        stories, samples = stories_of(mesh_prim, [story])
+        task = dataclasses.replace(task, stories=stories, usage_scale_samples=samples)
+        current = CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
+        return current if time is None else inputs_at(current, story, time, options)
     root = wear_settings.wear_root_of(mesh_prim)
     # the id names files only; the record does not hold it (no need for the root's other
     # meshes to tell colliding ids apart)
     mesh_id = contract.path_id(mesh_prim.GetPath().MakeRelativePath(root.GetPath()))
     task = mesh_task(mesh_prim, root, mesh_id, [story], options.look)
     cache = UsdGeom.XformCache()
-    task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+    try:
+        task.geometry = extract_mesh(mesh_prim, uv_set=task.settings.uv_set, xform_cache=cache)
+        error = None
+    except GeometryError as failed:
+        error = failed
+    # the geometry process bakes: automatic UVs where the mesh's own are unusable
+    task.geometry = wear_geometry(
+        mesh_prim, task, error, unwrap_cache or UnwrapCache(None), xform_cache=cache
+    )
     if scene is None:
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)
     key = bake_key(task.geometry, occluders_for(task, scene), settings)
     alone = bake_key(task.geometry, [], settings)
+    current = CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
     if memo is not None:
         memo[memo_key] = (task, key, alone)
-    return CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
+    return current if time is None else inputs_at(current, story, time, options)
+
+
+def inputs_at(
+    current: CurrentInputs, story: str, time: float, options: ProcessOptions | None = None
+) -> CurrentInputs:
+    """``current`` (of ``story``, made with ``options``) at stage time ``time``: the inputs of
+    the story sample a story that ages shows then (:func:`usdwear.pipeline.aging.sample_at`);
+    ``current`` itself for a story that does not age."""
+    if not aging.ages(current.task, story):
+        return current
+    task = aging.sample_at(current.task, story, time)
+    record = inputs_record(task, story, current.bake_key, options or ProcessOptions())
+    return current._replace(task=task, record=record)
 
 
 def expected_inputs_hash(

@@ -28,6 +28,10 @@ A Python user can run the phases one by one (``tests/test_pipeline_phases.py`` d
     run.journal.close()
     sweep_folder(run, active)
     active.close()
+
+A story that ages (a time-sampled usageScale) is planned, derived and written once per task of
+``aging.story_samples(task, story)`` and gathered by ``aging.story_result`` (what
+:func:`process_mesh` does).
 """
 
 from __future__ import annotations
@@ -39,7 +43,6 @@ import logging
 import os
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -52,6 +55,7 @@ from usdwear.bake.maps import BakedMaps
 from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import (
     GeometryError,
     InputsChangedError,
@@ -62,10 +66,11 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.output.overlay_memo import OverlayMemo, authoring_digest
-from usdwear.pipeline import derive, live, provenance
+from usdwear.output.overlay_memo import OverlayMemo
+from usdwear.pipeline import aging, derive, live, overlay_output, provenance, scaleout
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
+from usdwear.pipeline.overlay_output import CORRUPT_SUFFIX, merged_records  # noqa: F401
 from usdwear.pipeline.results import ProcessResult, StoryResult
 from usdwear.pipeline.tasks import (
     TEXTURE_FORMATS,
@@ -77,20 +82,18 @@ from usdwear.pipeline.tasks import (
     collect,
     extract_geometry,
     material_uv_set,
-    mesh_task,
     occluders_for,
+    tiles_of,
 )
 from usdwear.pipeline.write import write_channels
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
-from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
+from usdwear.usd.stage_io import open_stage, require_resolved_dependencies
+from usdwear.uv_tiles import tile_files, tile_path
 
 log = logging.getLogger(__name__)
-
-#: a corrupt overlay's bytes are kept beside it under this suffix when it is written anew
-CORRUPT_SUFFIX = ".corrupt"
 
 
 # --- the run's context ---------------------------------------------------------------------------
@@ -269,6 +272,7 @@ def _check_options(options: ProcessOptions) -> None:
             f"ProcessOptions.look = {type(options.look).__name__}: must be a usdwear.look.Look "
             "(Look.from_dict(mapping) makes one from a mapping)"
         )
+    scaleout.check_options(options)  # dask: an address, and distributed installed
 
 
 def _recorded_look(previous: dict) -> Look | None:
@@ -310,18 +314,28 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
         for root in roots
         if not root.meshes and not run.options.only
     ]
-    run.scene, geometry_errors = extract_geometry(run.stage, roots, run.options.only)
+    run.scene, geometry_errors = extract_geometry(
+        run.stage, roots, run.options.only, UnwrapCache(run.bake_cache.directory)
+    )
     run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
-    maps = [s.usage_map for r in roots for t in r.meshes for s in t.stories.values()]
+    maps = [
+        path
+        for r in roots
+        for t in r.meshes
+        for s in t.stories.values()
+        if s.usage_map
+        for path in tile_files(s.usage_map, provenance.mesh_tiles(t))
+    ]
     looks = [t.look_file for r in roots for t in r.meshes]  # wear:look files too
     run.fingerprint.update(_fingerprint(m for m in maps + looks if m))
     return roots, errors + geometry_errors
 
 
-def mesh_bake_key(run: Run, task: MeshTask) -> str:
-    """The bake key of one mesh (a hash of what its bake reads; no ray is cast)."""
+def mesh_bake_key(run: Run, task: MeshTask, tile: int | None = None) -> str:
+    """The bake key of one mesh (a hash of what its bake reads; no ray is cast); ``tile``:
+    of one UDIM tile's bake (without: the key of the whole mesh, which the records hold)."""
     return bake_key(
-        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options)
+        task.geometry, occluders_for(task, run.scene), bake_settings_for(task, run.options, tile)
     )
 
 
@@ -335,13 +349,16 @@ class MeshBake(NamedTuple):
     bound: object = None
 
 
-def bake_mesh_maps(run: Run, task: MeshTask, key: str, *, fresh: bool = False) -> MeshBake:
+def bake_mesh_maps(
+    run: Run, task: MeshTask, key: str, *, fresh: bool = False, tile: int | None = None
+) -> MeshBake:
     """Phase 2: the mesh's bake maps and story-independent patterns, from the caches when they
-    hold them (``fresh``: patterns computed again whatever the store holds)."""
+    hold them (``fresh``: patterns computed again whatever the store holds). ``tile``: the
+    maps of one UDIM tile, ``key`` that tile's bake key."""
     maps, cached = run.bake_cache.get_or_bake(
         task.geometry,
         occluders_for(task, run.scene),
-        bake_settings_for(task, run.options),
+        bake_settings_for(task, run.options, tile),
         workers=run.ray_threads,
     )
     patterns, _ = run.pattern_store.get_or_compute(
@@ -369,6 +386,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     """The inputs hash of one (mesh, story), its texture names and whether to write them."""
     record = provenance.inputs_record(task, story, key, run.options)
     digest = provenance.record_digest(record)
+    tiles = tiles_of(task) or ()
     relative = contract.texture_paths(
         root.root_id,
         story,
@@ -376,12 +394,16 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         digest,
         run.options.texture_format,
         optional_channels(task),
+        tiled=bool(tiles),
     )
     texture_folder = run.folder
     folder_name = texture_folder.name
     prior = run.previous.get((task.mesh_path, story))
-    if prior and prior.inputs_hash == digest and prior.record:
-        record_text = prior.record  # same inputs: the same record (a warm run)
+    # the record of the texture set with this hash (the default time's or, for a story that
+    # ages, a time sample's); None: the overlay on disk has no such set
+    known = prior.record_for(digest) if prior else None
+    if known:
+        record_text = known  # same inputs: the same record (a warm run)
     else:
         mesh_key = run.mesh_keys.get(task.mesh_path)
         if mesh_key is None:
@@ -389,10 +411,9 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
             run.mesh_keys[task.mesh_path] = mesh_key
         record_text = json.dumps(dict(record, mesh_bake=mesh_key), sort_keys=True, default=str)
     unchanged = (
-        prior is not None
-        and prior.inputs_hash == digest
+        known is not None
         and not run.options.force
-        and all((texture_folder / p).is_file() for p in relative.values())
+        and all((texture_folder / p).is_file() for p in contract.texture_files(relative, tiles))
     )
     result = StoryResult(
         task.mesh_path,
@@ -403,13 +424,15 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         uv_set=material_uv_set(task),
         options=provenance.recorded_options_of(run.options),
         record=record_text,
+        tiles=tiles,
     )
     return StoryPlan(result, relative, not unchanged)
 
 
-def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
-    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time."""
-    painted = read_usage(task, story, baked.maps.resolution)
+def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake, tile: int | None = None):
+    """Phase 3: the (channel, array) pairs of one (mesh, story), one at a time (``tile``: of
+    one UDIM tile, from that tile's maps and usage map)."""
+    painted = read_usage(task, story, baked.maps.resolution, tile)
     return derive.channel_arrays(
         task,
         story,
@@ -421,105 +444,57 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake):
     )
 
 
-def write_story(run: Run, plan: StoryPlan, channels) -> None:
+def write_story(run: Run, plan: StoryPlan, channels, tile: int | None = None) -> None:
     """Phase 4: write the story's textures (atomic, each dropped once on disk), named in the
-    run's journal before the first byte is written."""
+    run's journal before the first byte is written (``tile``: one UDIM tile's files)."""
+    relative = {c: tile_path(p, tile) for c, p in plan.relative.items()} if tile else plan.relative
     if run.journal is not None:
-        run.journal.add(plan.relative.values())
-    write_channels(channels, run.real_folder, plan.relative, run.options.texture_format)
+        run.journal.add(relative.values())
+    write_channels(channels, run.real_folder, relative, run.options.texture_format)
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
-    """Phases 2-4 for every story of one mesh; baked only if some story must be written.
+    """Phases 2-4 for every story of one mesh; baked only if some story must be written, one
+    UDIM tile after the other for a mesh laid out in tiles (each tile's maps are dropped
+    before the next is baked). Every story sample (one per distinct usage scale of a story
+    that ages, the story itself otherwise) is planned first; each tile then writes its files
+    of every sample that must be written.
 
     Returns ``(story results, bake cached: True/False, None when nothing was baked)``.
     """
     key = mesh_bake_key(run, task)
-    baked = None
-    results = []
+    plans = []  # (story, story sample, plan), story by story, samples in time order
     for story in root.stories:
-        if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
-            break
-        plan = plan_story(run, root, task, story, key)
-        if plan.needs_write:
-            if baked is None:
-                baked = bake_mesh_maps(run, task, key)
-                if run.aborted.is_set():  # aborted while this mesh was baked
-                    break
+        for sample in aging.story_samples(task, story):
+            if run.aborted.is_set():  # Ctrl-C or a failure elsewhere: write nothing more
+                return [], None
+            plans.append((story, sample, plan_story(run, root, sample, story, key)))
+    pending = [(story, sample, plan) for story, sample, plan in plans if plan.needs_write]
+    cached = None
+    tiles = (tiles_of(task) or (None,)) if pending else ()
+    for tile in tiles:
+        tile_key = key if tile is None else mesh_bake_key(run, task, tile)
+        baked = bake_mesh_maps(run, task, tile_key, tile=tile)
+        cached = baked.cached if cached is None else cached and baked.cached
+        tiled = () if tile is None else (tile,)  # a single-tile mesh calls the phases as before
+        for story, sample, plan in pending:
+            if run.aborted.is_set():  # aborted while this mesh was baked or written
+                return [], cached
             try:
-                write_story(run, plan, derive_story(run, task, story, baked))
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
             except PatternEntryError as error:
                 # a damaged pattern entry (now removed): compute the patterns again and derive
                 # the story once more (its textures are rewritten whole)
                 log.warning("<%s>: %s", task.mesh_path, error)
-                baked = bake_mesh_maps(run, task, key, fresh=True)._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, task, story, baked))
-        results.append(plan.result)
-    return results, (baked.cached if baked is not None else None)
-
-
-def _uv_set_of(run: Run, task: MeshTask) -> str:
-    """The UV set of a mesh whose overlay record names none (an overlay of an older usdwear);
-    an outline task's settings are read here, for that mesh alone."""
-    if task.settings is None:
-        prim = run.stage.GetPrimAtPath(task.mesh_path)
-        root = run.stage.GetPrimAtPath(task.root_path)
-        task = mesh_task(prim, root, task.mesh_id, [], run.options.look)
-    return material_uv_set(task)
-
-
-def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
-    """This run's records plus, for every (mesh, story) it did not produce (``--only``,
-    ``--story``, or another run that finished meanwhile), what the overlay on disk records,
-    if its files are all there. Returns ``(every root, merged records)``."""
-    merged = dict(records)
-    everything = roots
-    options = run.options
-    if options.only or options.stories or current.keys() - records.keys():
-        # paths and ids only: the meshes this run did not process keep what the overlay
-        # records of them, nothing of theirs is read again
-        everything = collect(
-            run.stage,
-            ProcessOptions(keep_instances=options.keep_instances, look=options.look),
-            outline=True,
-        )
-    for root in everything:
-        for task in root.meshes:
-            for story in root.stories:
-                prior = current.get((task.mesh_path, story))
-                if (task.mesh_path, story) in merged or prior is None:
-                    continue
-                if task.mesh_path in run.skipped:  # a helper mesh now: no material
-                    continue
-                if all((run.overlay.parent / p).is_file() for p in prior.textures.values()):
-                    merged[(task.mesh_path, story)] = StoryResult(
-                        task.mesh_path,
-                        story,
-                        prior.inputs_hash,
-                        prior.textures,
-                        False,
-                        uv_set=prior.uv_set or _uv_set_of(run, task),
-                        options=prior.options or provenance.recorded_options_of(options),
-                        record=prior.record,
-                    )
-    return everything, merged
-
-
-def _overlay_records_now(run: Run) -> dict:
-    """The records of the overlay on disk now: those open_run read while the file is unchanged,
-    else read again (a corrupt overlay is moved to ``<overlay>.corrupt``: none)."""
-    if (
-        run.overlay_seen is not None
-        and fingerprint(os.path.abspath(run.overlay)) == run.overlay_seen[0]
-    ):
-        return dict(run.overlay_seen[1])
-    on_disk, problem = author.overlay_on_disk(run.overlay)
-    if problem:
-        kept_as = run.overlay.with_name(run.overlay.name + CORRUPT_SUFFIX)
-        os.replace(run.overlay, kept_as)
-        log.warning("%s could not be read (%s): written anew; old bytes in %s",
-                    run.overlay, problem, kept_as.name)  # fmt: skip
-    return author.previous_records(on_disk)
+                fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
+                baked = fresh._replace(cached=baked.cached)
+                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
+        del baked
+    results = [
+        aging.story_result(task, story, [plan.result for s, _, plan in plans if s == story])
+        for story in root.stories
+    ]
+    return results, cached
 
 
 def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
@@ -530,29 +505,11 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     Returns the texture paths (relative to the overlay's folder) the new overlay references.
     Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
     """
-    current = _overlay_records_now(run)  # again: under the lock now
+    current = overlay_output.overlay_records_now(run)  # again: under the lock now
     everything, merged = merged_records(run, roots, records, current)
-    authoring = (run.stage.GetRootLayer(), run.source, run.overlay, everything, merged)
-    keep_instances = bool(run.options.keep_instances)
-    memo = OverlayMemo(run.bake_cache.directory)
-    digest = authoring_digest(*authoring, keep_instances=keep_instances)
-    if memo.unchanged(run.overlay, digest):  # the file holds this very layer
-        if memo.records(run.overlay) is None:  # remembered by a run that kept no records
-            memo.remember(run.overlay, digest, current, keep_instances)
-    else:
-        layer = author.author_overlay(*authoring, keep_instances=keep_instances)
-        if run.overlay.suffix == ".usda" and run.overlay.is_file():
-            unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
-        else:
-            unchanged = False
-        if not unchanged:
-            save_layer_atomically(layer, run.overlay)
-        written = author.previous_records(layer)
-        memo.remember(run.overlay, digest, written, keep_instances)
-        # what the overlay on disk holds now, for the sweep (while nothing else replaces it)
-        run.overlay_seen = (fingerprint(os.path.abspath(run.overlay)), written)
-    kept = {p for r in merged.values() for p in r.textures.values()}
-    previous = {p for prior in current.values() for p in prior.textures.values()}
+    overlay_output.author_if_changed(run, roots, everything, merged, current)
+    kept = {p for r in merged.values() for p in r.texture_files()}
+    previous = {p for prior in current.values() for p in prior.texture_files()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
     return kept
 
@@ -569,13 +526,8 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
         return 0
     if not folder.journals_pending(run.overlay):
         return 0  # no journal: nothing a run wrote is left unaccounted for
-    now = fingerprint(os.path.abspath(run.overlay))
-    if run.overlay_seen is not None and now is not None and now == run.overlay_seen[0]:
-        records = run.overlay_seen[1]  # the overlay as this run read or wrote it
-    else:
-        on_disk, _ = author.overlay_on_disk(run.overlay)
-        records = author.previous_records(on_disk)
-    kept = {p for r in records.values() for p in r.textures.values()}
+    records = overlay_output.overlay_records_for_sweep(run)
+    kept = {p for r in records.values() for p in r.texture_files()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 
@@ -610,17 +562,19 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     roots, errors = collect_meshes(run)
     result.errors.extend(errors)
     result.warnings = [skipped_message(p, why) for p, why in run.skipped.items()]
+    result.warnings += [warning for root in roots for warning in root.warnings]  # WearAutoUV
     tasks = [(root, task) for root in roots for task in root.meshes]
     result.roots = len(roots)
     result.meshes = len(tasks)
     result.stories = len({s for r in roots for s in r.stories})
     records: dict = {}
 
+    # threads of this process, or the workers of a Dask cluster (--dask): pipeline.scaleout
+    pool = scaleout.mesh_pool(run, progress, open_run, collect_meshes)
     progress.start("process", len(tasks))
     # the activity lock before the journal, the journal before the first texture write
     active = folder.ActiveRun(run.real_folder)
     run.journal = folder.Journal(run.real_folder)
-    pool = ThreadPoolExecutor(max(1, int(run.options.jobs)))
     try:
         futures = [pool.submit(process_mesh, run, root, task) for root, task in tasks]
         for (_, task), future in zip(tasks, futures, strict=True):
@@ -633,7 +587,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 result.errors.append(named or f"<{task.mesh_path}> not processed: {error}")
                 # told once, at the end of the run (result.errors); -v shows it as it happens
                 log.info("failed: %s", error)
-                progress.advance()
+                pool.advance()
                 continue
             if cached is True:
                 result.bakes_cached += 1
@@ -642,11 +596,10 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
             for r in story_results:
                 records[(r.mesh_path, r.story)] = r
                 result.results.append(r)
-                if r.written:
-                    result.textures_written += len(r.textures)
-                else:
-                    result.textures_skipped += len(r.textures)
-            progress.advance()
+                written, skipped = r.texture_counts()
+                result.textures_written += written
+                result.textures_skipped += skipped
+            pool.advance()
     except BaseException:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
         # their next story (a worker may already have picked up the next mesh); the journal

@@ -17,16 +17,19 @@ from pxr import Usd, UsdGeom
 
 from usdwear.bake import BakeSettings
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
+from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
-from usdwear.schema import targets
+from usdwear.schema import targets, time_samples
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
+from usdwear.uv_tiles import layout_tiles
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
 log = logging.getLogger(__name__)
@@ -68,6 +71,12 @@ class ProcessOptions:
     ray_threads, noise_threads : threads of the ray batches and of the noise evaluation;
         None: ``$USDWEAR_RAY_THREADS`` / ``$USDWEAR_NOISE_THREADS`` (``usdwear.threads``).
         They never change a byte of the output.
+    dask : the address of a Dask distributed scheduler (``tcp://HOST:8786``, ``--dask``): the
+        meshes are baked, derived and written by its workers, which open the stage from its
+        path (shared storage: the stage, its maps, the cache and the texture folder at the
+        same paths on every machine); this process authors the overlay, so the bytes are a
+        local run's. ``jobs`` is ignored then. Needs ``pip install "usdwear[dask]"``; a live
+        stage must be saved (:mod:`usdwear.pipeline.scaleout`). None: this machine.
     """
 
     output: Path | None = None
@@ -84,6 +93,7 @@ class ProcessOptions:
     keep_going: bool = False
     ray_threads: int | None = None
     noise_threads: int | None = None
+    dask: str | None = None
 
 
 @dataclass
@@ -108,6 +118,9 @@ class MeshTask:
     source_digest: dict | None = None
     #: values derived from the geometry once for every story (:func:`grain_axis_of`)
     derived: dict = field(default_factory=dict, repr=False)
+    #: story -> ((time, usage scale), ...) where its usageScale is time-sampled (the story
+    #: ages: pipeline/aging.py); ``stories[story].usage_scale`` is then the last sample's
+    usage_scale_samples: dict[str, tuple] = field(default_factory=dict)
 
 
 @dataclass
@@ -126,6 +139,8 @@ class RootTask:
     #: mesh path -> why it is not processed: helper meshes (:mod:`usdwear.schema.targets`),
     #: set by :func:`extract_geometry`
     skipped: dict[str, str] = field(default_factory=dict)
+    #: ``<mesh> WearAutoUV: why`` of every mesh given automatic UVs (set by extract_geometry)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _under(path: str, prefixes) -> bool:
@@ -145,6 +160,20 @@ def _instances_above(mesh: Usd.Prim, root: Usd.Prim, keep_instances: bool) -> se
     return found
 
 
+def stories_of(mesh: Usd.Prim, stories, plain=None) -> tuple[dict, dict]:
+    """``(story -> StorySettings, story -> usage scale samples)`` of ``mesh`` for ``stories``
+    (``plain``: its effective settings, if read already), as :class:`MeshTask` holds them: a
+    story that ages reads its last sample's usage scale at the default time."""
+    story_values = {s: wear_settings.story_settings(mesh, s, plain) for s in stories}
+    aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
+    aging = {s: samples for s, samples in aging.items() if samples}
+    for story, samples in aging.items():  # a reader of the default time gets the last one
+        story_values[story] = dataclasses.replace(
+            story_values[story], usage_scale=time_samples.default_time_scale(samples)
+        )
+    return story_values, aging
+
+
 def mesh_task(
     mesh: Usd.Prim, root: Usd.Prim, mesh_id: str, stories, look: Look | None = None
 ) -> MeshTask:
@@ -158,16 +187,19 @@ def mesh_task(
         # a PointInstancer's prototype: one wear for every instance, so no neighbour at the
         # place it is authored (where it is not drawn) may shade it
         mesh_settings = dataclasses.replace(mesh_settings, bake_alone=True)
+    time_samples.check_constant_settings(mesh)
+    story_values, aging = stories_of(mesh, stories, plain)
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
         settings=mesh_settings,
-        stories={s: wear_settings.story_settings(mesh, s, plain) for s in stories},
+        stories=story_values,
         look=own.look,
         look_file=own.file[0] if own.file else None,
         bound=bound if bound.any else None,
         source_digest=source_digests(mesh, bound, str(root.GetPath())),
+        usage_scale_samples=aging,
     )
 
 
@@ -244,7 +276,7 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
 
 
 def extract_geometry(
-    stage: Usd.Stage, roots: list[RootTask], only=None
+    stage: Usd.Stage, roots: list[RootTask], only=None, unwrap_cache: UnwrapCache | None = None
 ) -> tuple[OccluderIndex, list[str]]:
     """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO), the
     latter as an :class:`~usdwear.bake.occluder_index.OccluderIndex` built once.
@@ -252,9 +284,12 @@ def extract_geometry(
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
     mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
     ``--only``, which targets the meshes it names) is dropped with a warning instead, into
-    ``root.skipped``. Returns ``(occluders, errors)``.
+    ``root.skipped``. A mesh with unusable or overlapping UVs gets automatic UVs while
+    ``wear:autoUV`` is on (:mod:`usdwear.pipeline.auto_uv`; ``unwrap_cache``: where they are
+    cached). Returns ``(occluders, errors)``.
     """
     cache = UsdGeom.XformCache()
+    unwrap_cache = unwrap_cache or UnwrapCache(None)
     errors = []
     for root in roots:
         failures = {}
@@ -270,6 +305,28 @@ def extract_geometry(
         helpers = targets.helper_meshes(
             stage.GetPrimAtPath(root.path), [t.mesh_path for t in root.meshes], failures, only
         )
+        for task in root.meshes:
+            if task.mesh_path in helpers:
+                continue
+            try:
+                geometry = wear_geometry(
+                    stage.GetPrimAtPath(task.mesh_path),
+                    task,
+                    failures.get(task.mesh_path),
+                    unwrap_cache,
+                    xform_cache=cache,
+                )
+            except GeometryError as error:
+                failures[task.mesh_path] = error
+                continue
+            failures.pop(task.mesh_path, None)
+            task.geometry = geometry
+            if geometry.extras.get("auto_uv"):
+                warning = f"<{task.mesh_path}> {auto_uv.AUTO_UV_CODE}: " + auto_uv.message(
+                    geometry.extras["auto_uv"]
+                )
+                log.warning("%s", warning)
+                root.warnings.append(warning)
         for path, error in failures.items():
             if path in helpers:
                 root.skipped[path] = helpers[path]
@@ -277,8 +334,41 @@ def extract_geometry(
             else:
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
-    extracted = {t.mesh_path: t.geometry for r in roots for t in r.meshes}
+    # a wear mesh's extraction stands in for its occluder read; not one given automatic UVs
+    # (read from its bare points, its own UVs unusable): its occluder is read as on any stage
+    extracted = {
+        t.mesh_path: t.geometry
+        for r in roots
+        for t in r.meshes
+        if not t.geometry.extras.get("auto_uv")
+    }
     return OccluderIndex(scene_meshes(stage, xform_cache=cache, known=extracted)), errors
+
+
+def wear_geometry(
+    prim: Usd.Prim,
+    task: MeshTask,
+    error: GeometryError | None,
+    unwrap_cache: UnwrapCache,
+    *,
+    xform_cache: UsdGeom.XformCache | None = None,
+) -> MeshGeometry:
+    """The geometry a (non-helper) wear mesh is baked with: ``task.geometry`` as extracted, or
+    with automatic UVs (:mod:`usdwear.pipeline.auto_uv`) where its UVs are overlapping or
+    unusable (``error``, the extraction's) and ``wear:autoUV`` is on. Raises ``error`` (or
+    the unwrap's) otherwise."""
+    enabled = auto_uv.auto_uv_enabled(prim)
+    if error is not None:
+        if not (error.unusable_uvs and enabled):
+            raise error
+        bare = extract_mesh(
+            prim, uv_set=task.settings.uv_set, xform_cache=xform_cache, unusable_uvs_ok=True
+        )
+        return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.extras["uv_problem"])
+    reason = auto_uv.overlap_reason(task.geometry, unwrap_cache) if enabled else None
+    if reason is None:
+        return task.geometry
+    return auto_uv.with_auto_uvs(task.geometry, unwrap_cache, reason)
 
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)
@@ -308,8 +398,19 @@ def grain_axis_of(task: MeshTask) -> int:
     return known[2]
 
 
-def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
-    """The BakeSettings of one mesh, in its stage's units."""
+def tiles_of(task: MeshTask) -> tuple[int, ...] | None:
+    """:func:`usdwear.uv_tiles.layout_tiles` of the task's UVs (None: one 0-1 tile), found
+    once per geometry (the record, the plans and the bake all ask)."""
+    known = task.derived.get("tiles")
+    if known is None or known[0] is not task.geometry:
+        known = task.derived["tiles"] = (task.geometry, layout_tiles(task.geometry.uvs))
+    return known[1]
+
+
+def bake_settings_for(
+    task: MeshTask, options: ProcessOptions, tile: int | None = None
+) -> BakeSettings:
+    """The BakeSettings of one mesh, in its stage's units (``tile``: one UDIM tile's)."""
     mpu = task.geometry.meters_per_unit
     return BakeSettings(
         resolution=resolution_of(task, options)[0],
@@ -317,6 +418,7 @@ def bake_settings_for(task: MeshTask, options: ProcessOptions) -> BakeSettings:
         ao_distance=(task.settings.ao_distance / mpu) if task.settings.ao_distance else None,
         seed=task.settings.seed,
         bake_alone=task.settings.bake_alone,
+        tile=tile,
     )
 
 
@@ -360,15 +462,26 @@ def effective_summary(
     options: ProcessOptions | None = None,
     *,
     xform_cache: UsdGeom.XformCache | None = None,
+    targeted: bool = False,
 ) -> dict:
     """What ``usdwear info`` shows of one wear mesh beyond its settings: the resolution it
     gets and where from, the grain axis ``auto`` resolves to, its look's digest and sources,
     and the settings its look preset / file give. Extracts the geometry (no bake). Raises
-    UsdwearError (a setting, a look file, the geometry)."""
+    UsdwearError (a setting, a look file, the geometry). Unusable UVs raise their error
+    unless ``targeted`` (the caller knows it is no helper mesh): then, as in process, the mesh
+    gets automatic UVs while ``wear:autoUV`` is on (overlapping UVs get them either way)."""
     options = options or ProcessOptions()
     root = wear_settings.wear_root_of(mesh)
     task = mesh_task(mesh, root, "", [], options.look)
-    task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+    try:
+        task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+        error = None
+    except GeometryError as failed:
+        if not targeted:
+            raise
+        error = failed
+    # as process bakes it: with automatic UVs where its own are unusable or overlap
+    task.geometry = wear_geometry(mesh, task, error, UnwrapCache(None), xform_cache=xform_cache)
     resolution, source = resolution_of(task, options)
     if source == FROM_ATTRIBUTE:
         source += _owner(mesh, "wear:resolution")
@@ -383,4 +496,5 @@ def effective_summary(
         "look_preset": own.preset or None,
         "look_file": own.file[0] if own.file else None,
         "parameters_from_look": dict(own.parameters_from),
+        "auto_uv": task.geometry.extras.get("auto_uv"),
     }

@@ -11,9 +11,7 @@ is missing (USD_NOTES: ``HasAPI`` then silently says no).
 from __future__ import annotations
 
 import functools
-import json
 import keyword
-import numbers
 import os
 import re
 from dataclasses import dataclass, fields
@@ -30,6 +28,7 @@ from usdwear.schema.applied import (  # noqa: F401  (applied_schemas: re-exporte
     story_instances,
 )
 from usdwear.schema.asset_paths import asset_file
+from usdwear.schema.value_kinds import kind_problem, show_authored
 
 #: variant of the wearStory set that shows the asset exactly as authored
 NONE_STORY = "none"
@@ -48,7 +47,7 @@ GRAIN_AXES = ("auto", "x", "y", "z")
 PRESET_DIR = Path(__file__).resolve().parents[1] / "presets"
 LOOK_PRESETS = ("", *sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 #: story instance names that collide with WearStoryAPI property base names (USD_NOTES)
-_STORY_PROPERTY_NAMES = ("usageMap", "usageScale")
+_STORY_PROPERTY_NAMES = ("usageMap", "usageScale", "walkersPerDay")
 _IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: keep story names usable as file and variant names on every file system
 MAX_STORY_NAME = 64
@@ -58,9 +57,9 @@ _STORY_NAMESPACE = "wear:story"
 #: codes of :class:`SettingAuthoringError`, shared with ``usdwear validate``'s rules
 WRONG_TYPE = "WearParameterWrongType"
 TIME_SAMPLES_ONLY = "WearParameterTimeSamplesOnly"
-#: base names of settings whose time samples usdwear reads (none yet: every setting is read
-#: at its default value, so samples alone would be ignored)
-TIME_SAMPLED_SETTINGS: frozenset[str] = frozenset()
+#: base names of settings whose time samples usdwear reads (a story ages: the others are read
+#: at their default value, schema/time_samples.py refuses samples beside one)
+TIME_SAMPLED_SETTINGS: frozenset[str] = frozenset({"usageScale"})
 
 
 class SettingAuthoringError(SettingError):
@@ -105,6 +104,7 @@ _SPECS = (
     _Spec("default_story", "wear:defaultStory"),
     _Spec("ao_distance", "wear:aoDistance", 0.0, 1000.0),
     _Spec("bake_alone", "wear:bakeAlone"),
+    _Spec("auto_uv", "wear:autoUV"),
 )
 SPECS_BY_FIELD = {spec.field: spec for spec in _SPECS}
 SPECS_BY_ATTRIBUTE = {spec.attribute: spec for spec in _SPECS}
@@ -141,6 +141,7 @@ class WearSettings:
     default_story: str
     ao_distance: float
     bake_alone: bool
+    auto_uv: bool = True
     usage_map_authored: str | None = None
 
     def as_dict(self) -> dict:
@@ -322,26 +323,6 @@ def schema_type(attribute: str) -> Sdf.ValueTypeName | None:
     return spec.typeName if spec else None
 
 
-def _show_authored(value) -> str:
-    """An authored value on one line, as a .usda file spells it (long arrays cut)."""
-    if isinstance(value, str):
-        shown = json.dumps(value)  # quotes, and escapes a newline
-    elif isinstance(value, Sdf.AssetPath):
-        shown = f"@{value.path}@"
-    elif isinstance(value, bool):
-        shown = "true" if value else "false"
-    elif isinstance(value, float):
-        shown = f"{value:g}"
-    elif hasattr(value, "__len__"):
-        # Vt arrays print as [..], Gf vectors as (..)
-        opening, closing = "[]" if type(value).__name__.endswith("Array") else "()"
-        shown = opening + ", ".join(_show_authored(v) for v in list(value)[:4])
-        shown += (", ..." if len(value) > 4 else "") + closing
-    else:
-        shown = str(value)
-    return shown if len(shown) <= 60 else shown[:57] + "..."
-
-
 def authored_value_problem(attr: Usd.Attribute) -> SettingAuthoringError | None:
     """Why usdwear cannot read the value authored on the wear setting ``attr``, or None.
 
@@ -378,7 +359,7 @@ def authored_value_problem(attr: Usd.Attribute) -> SettingAuthoringError | None:
         where,
         name,
         source.default,
-        f": authored as {source.typeName} {_show_authored(source.default)}, the schema says "
+        f": authored as {source.typeName} {show_authored(source.default)}, the schema says "
         f"{expected}: re-author it as {expected}",
         code=WRONG_TYPE,
     )
@@ -422,7 +403,7 @@ def _convert(spec: _Spec, value):
     # show 0.42, not 0.41999998688697815
     if spec.field == "paint_color":
         return tuple(round(float(c), 6) for c in value)
-    if spec.field in ("stairs", "bake_alone"):
+    if spec.field in ("stairs", "bake_alone", "auto_uv"):
         return bool(value)
     if spec.field in ("seed", "resolution"):
         return int(value)
@@ -504,7 +485,7 @@ def story_settings(prim: Usd.Prim, story: str, base: WearSettings | None = None)
     scale_attr, scale_value = _read(
         prim, story_attribute(story, "usageScale"), WEAR_STORY_API, chain
     )
-    scale = round(float(scale_value), 6) if scale_attr else 1.0
+    scale = round(float(scale_value), 6) if scale_value is not None else 1.0
     low, high = USAGE_SCALE_RANGE
     if not (low <= scale <= high):
         raise SettingError(
@@ -519,40 +500,8 @@ def story_settings(prim: Usd.Prim, story: str, base: WearSettings | None = None)
 # --- authoring -----------------------------------------------------------------------------
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _kind_problem(value, expected: Sdf.ValueTypeName | None) -> str | None:
-    """Why a Python ``value`` cannot be authored as ``expected`` without a silent coercion
-    (``bool("off")`` is True, ``int(32.7)`` is 32), or None."""
-    kind = str(expected) if expected is not None else None
-    if kind == "bool":
-        ok, what = isinstance(value, bool), "True or False"
-    elif kind == "int":
-        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
-        what = "a whole number"
-    elif kind == "float":
-        ok, what = _is_number(value), "a number"
-    elif kind == "color3f":
-        ok = (
-            not isinstance(value, str)
-            and hasattr(value, "__len__")
-            and len(value) == 3
-            and all(_is_number(c) for c in value)
-        )
-        what = "three numbers (linear R, G, B)"
-    elif kind == "token":
-        ok, what = isinstance(value, str), "a string"
-    elif kind == "asset":
-        ok, what = isinstance(value, (str, os.PathLike, Sdf.AssetPath)), "a path"
-    else:
-        return None
-    return None if ok else f"must be {what} ({kind} in the schema), not {type(value).__name__}"
-
-
 def _check_kind(prim_path, attribute: str, value) -> None:
-    problem = _kind_problem(value, schema_type(attribute))
+    problem = kind_problem(value, schema_type(attribute))
     if problem:
         raise SettingError(prim_path, attribute, value, problem)
 
@@ -592,8 +541,10 @@ def _check_retypable(prim: Usd.Prim, attribute: str) -> None:
 def _retype(prim: Usd.Prim, attribute: str) -> None:
     """Give the edit target's spec of ``attribute`` the schema's type before a value is set:
     USD would write the new value under the old type (``string wear:stairs = 0``), which
-    does not even parse back. Its metadata (doc, custom data) is kept."""
+    does not even parse back. Its metadata (doc, custom data) is kept, its time samples not."""
     spec = _edit_target_spec(prim, attribute)
+    if spec is not None and spec.HasInfo("timeSamples"):  # the value set replaces them
+        spec.ClearInfo("timeSamples")
     expected = schema_type(attribute)
     if spec is None or expected is None or spec.typeName == expected:
         return

@@ -15,16 +15,17 @@ import json
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
+from usdwear.assets import asset_digest
 from usdwear.bake.maps import BakedMaps
+from usdwear.errors import UsdwearError
 from usdwear.geometry import MeshGeometry
 from usdwear.source.evaluate import Evaluator
 from usdwear.source.graph import AssetFile, Link, Network, walk
 from usdwear.source.images import TextureCache
 from usdwear.source.look import SourceLook
-from usdwear.source.surfaces import preview_defaults, surface_channels
-from usdwear.source.texels import MeshSamples
+from usdwear.source.surfaces import not_opaque, preview_defaults, surface_channels
+from usdwear.source.texels import FALLBACK_UV_SETS, MeshSamples
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
-from usdwear.textures import file_digest
 
 #: shader inputs that name primvars (their values enter the digest)
 _PRIMVAR_INPUTS = ("varname", "geomprop")
@@ -182,7 +183,7 @@ def read_source_look(
     files = dict(textures.digests)
     for network in networks.values():
         for document in network.documents:
-            files.setdefault(document, file_digest(document))
+            files.setdefault(document, _digest(document))
     return SourceLook(
         base_color=flat["base_color"].reshape(size, size, 3),
         roughness=flat["roughness"].reshape(size, size),
@@ -205,7 +206,25 @@ def source_inputs_digest(
     material: str | None = None,
     ignore: str | None = None,
 ) -> str:
-    """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake.
+    """sha256 hex of everything :func:`read_source_look` reads besides the geometry and bake
+    (:func:`source_inputs`' digest)."""
+    digest, _ = source_inputs(
+        mesh_prim, purpose=purpose, contexts=contexts, material=material, ignore=ignore
+    )
+    return digest
+
+
+def source_inputs(
+    mesh_prim: Usd.Prim,
+    *,
+    purpose: str = "full",
+    contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
+    ignore: str | None = None,
+) -> tuple[str, bool]:
+    """``(digest, translucent)``: the sha256 hex of everything :func:`read_source_look` reads
+    besides the geometry and bake, and whether a material it reads is not opaque (its
+    surface's opacity input is connected, or a constant below 1).
 
     Covers: which material each face binds; each network's nodes (identifier, every authored
     input value, connections, colour spaces); the sha256 of every texture and ``.mtlx`` file
@@ -223,15 +242,17 @@ def source_inputs_digest(
     }
     primvar_names: set[str] = set()
     stage = mesh_prim.GetStage()
+    translucent = False
     for path in paths:
         network = read_material_network(stage, Sdf.Path(path), contexts=contexts)
         entry = {
             "path": path,
             "context": network.context,
-            "documents": {d: file_digest(d) for d in network.documents},
+            "documents": {d: _digest(d) for d in network.documents},
             "warnings": network.warnings,
             "nodes": [],
         }
+        translucent = translucent or not_opaque(network.surface)
         for node in walk(network.surface) if network.surface else []:
             inputs = {}
             for name in sorted(node.inputs):
@@ -247,14 +268,63 @@ def source_inputs_digest(
         name: _primvar_digest(primvars, name) for name in sorted(primvar_names | {"st"})
     }
     text = json.dumps(record, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256(text.encode()).hexdigest(), translucent
+
+
+def texture_uv_sets(
+    mesh_prim: Usd.Prim,
+    *,
+    purpose: str = "full",
+    contexts: tuple[str, ...] = DEFAULT_CONTEXTS,
+    material: str | None = None,
+    ignore: str | None = None,
+    wear_uv_set: str = "st",
+) -> dict[str, list[str]]:
+    """``{material path: UV sets its networks read}``: the primvars of every
+    ``UsdPrimvarReader_float2`` (``varname``), ``ND_geompropvalue_vector2`` (``geomprop``) and
+    ``ND_texcoord_*`` (``st<index>``; index 0 and a texture whose coordinates are not
+    connected read the mesh's default set, as the read does: the first of
+    :data:`~usdwear.source.texels.FALLBACK_UV_SETS` it has, else ``wear_uv_set``), sorted; a
+    set the mesh does not have is still named (the read warns about it)."""
+    _, paths = _face_materials(mesh_prim, purpose, material, ignore)
+    primvars = UsdGeom.PrimvarsAPI(mesh_prim)
+    default = next((n for n in FALLBACK_UV_SETS if primvars.HasPrimvar(n)), wear_uv_set)
+    found: dict[str, list[str]] = {}
+    for path in paths:
+        network = read_material_network(mesh_prim.GetStage(), Sdf.Path(path), contexts=contexts)
+        names = set()
+        for node in walk(network.surface) if network.surface else []:
+            if node.node_id == "UsdPrimvarReader_float2":
+                names.add(str(node.authored("varname") or ""))
+            elif node.node_id == "ND_geompropvalue_vector2":
+                names.add(str(node.authored("geomprop") or ""))
+            elif node.node_id.startswith("ND_texcoord_"):
+                index = int(float(np.asarray(node.authored("index") or 0.0).reshape(-1)[0]))
+                names.add(default if index == 0 else f"st{index}")
+            elif node.node_id == "UsdUVTexture" and not isinstance(node.inputs.get("st"), Link):
+                names.add(default)
+            elif node.node_id.startswith(("ND_image_", "ND_tiledimage_")) and not isinstance(
+                node.inputs.get("texcoord"), Link
+            ):
+                names.add(default)
+        found[path] = sorted(n for n in names if n)
+    return found
+
+
+def _digest(resolved: str) -> str:
+    """sha256 of the asset's bytes read through Ar; ``unreadable`` when it cannot be read (the
+    read names why)."""
+    try:
+        return asset_digest(resolved)
+    except UsdwearError:
+        return "unreadable"
 
 
 def _describe(value):
     if isinstance(value, Link):
         return ["link", value.node.label, value.output, _describe(value.value)]
     if isinstance(value, AssetFile):
-        digest = file_digest(value.resolved) if value.resolved else "missing"
+        digest = _digest(value.resolved) if value.resolved else "missing"
         return ["file", value.authored, digest]
     if isinstance(value, np.ndarray):
         return ["array", value.tolist()]

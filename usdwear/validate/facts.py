@@ -10,35 +10,110 @@ import contextlib
 import hashlib
 import logging
 import os
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 # usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear import assets, textures
+from usdwear import assets, textures, uv_tiles
+from usdwear.bake import uv_raster
 from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
 from usdwear.output import contract
+from usdwear.pipeline import auto_uv
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets
 from usdwear.usd.geometry import extract_mesh
-from usdwear.validate import uv_raster
 from usdwear.validate.topology import Topology, mesh_topology
+
+#: how many threads are inside _quiet_geometry_logs, and the level to restore after the last
+_QUIET = {"depth": 0, "previous": logging.NOTSET}
+_QUIET_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
 def _quiet_geometry_logs() -> Iterator[None]:
-    """Geometry warnings become findings; do not also log them while validating."""
+    """Geometry warnings become findings; do not also log them while validating. Rules run on
+    several threads at once: the first to enter saves the level, the last to leave restores
+    it (a save and restore per thread would leave it raised)."""
     geometry_log = logging.getLogger("usdwear.usd.geometry")
-    previous = geometry_log.level
-    geometry_log.setLevel(logging.ERROR)
+    with _QUIET_LOCK:
+        if _QUIET["depth"] == 0:
+            _QUIET["previous"] = geometry_log.level
+            geometry_log.setLevel(logging.ERROR)
+        _QUIET["depth"] += 1
     try:
         yield
     finally:
-        geometry_log.setLevel(previous)
+        with _QUIET_LOCK:
+            _QUIET["depth"] -= 1
+            if _QUIET["depth"] == 0:
+                geometry_log.setLevel(_QUIET["previous"])
+
+
+def file_values(file_input: UsdShade.Input) -> list[tuple[float | None, Sdf.AssetPath]]:
+    """``(time, value)`` of a texture shader's ``inputs:file``: its default (time None), then
+    each time sample (an aging story's, docs/output_contract.md), in time order."""
+    attr = file_input.GetAttr()
+    values = [] if attr.Get() is None else [(None, attr.Get())]
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        if value is not None:
+            values.append((time, value))
+    return values
+
+
+def file_input_files(
+    shader: UsdShade.Shader, time: float | None = None
+) -> tuple[Sdf.AssetPath | None, list[str]]:
+    """``(inputs:file value, the files it names that exist)`` of a texture shader (at stage
+    time ``time``; None: the default): its resolved file, or for a ``<UDIM>`` path every tile
+    file that resolves (``UsdShade.UdimUtils``, anchored to the layer authoring the value), in
+    tile order. ``(None, [])`` without a file input."""
+    file_input = shader.GetInput("file") if shader else None
+    value = (file_input.Get() if time is None else file_input.Get(time)) if file_input else None
+    if value is None:
+        return None, []
+    return value, asset_files(file_input.GetAttr(), value)
+
+
+def file_samples(shader: UsdShade.Shader) -> list[tuple[float | None, Sdf.AssetPath, list[str]]]:
+    """``(time, value, files that exist)`` of each :func:`file_values` of ``shader``'s
+    ``inputs:file`` (every tile's file of a ``<UDIM>`` path); [] without a file input."""
+    file_input = shader.GetInput("file") if shader else None
+    if not file_input:
+        return []
+    attr = file_input.GetAttr()
+    return [(time, value, asset_files(attr, value)) for time, value in file_values(file_input)]
+
+
+def asset_files(attr: Usd.Attribute, value: Sdf.AssetPath) -> list[str]:
+    """The files ``value`` (of ``attr``) names that exist: its resolved file, or every tile's
+    of a ``<UDIM>`` path, in tile order."""
+    if UsdShade.UdimUtils.IsUdimIdentifier(value.path):
+        layer = _authoring_layer(attr)
+        tiles = UsdShade.UdimUtils.ResolveUdimTilePaths(value.path, layer) if layer else []
+        return [path for path, _tile in tiles if os.path.isfile(path)]
+    found = value.resolvedPath
+    return [found] if found and os.path.isfile(found) else []
+
+
+def _authoring_layer(attr: Usd.Attribute) -> Sdf.Layer | None:
+    """The layer of the strongest opinion with a value: a default or time samples."""
+    for spec in attr.GetPropertyStack(Usd.TimeCode.Default()):
+        if spec.HasDefaultValue() or spec.layer.GetNumTimeSamplesForPath(spec.path):
+            return spec.layer
+    return None
+
+
+def material_tiles(material_prim: Usd.Prim) -> tuple[int, ...]:
+    """The UDIM tiles a generated material records (``customData.usdwear.tiles``), ()."""
+    data = material_prim.GetCustomDataByKey(contract.PROVENANCE_KEY) or {}
+    return tuple(int(t) for t in dict(data).get(contract.TILES_KEY, ()))
 
 
 @dataclass
@@ -49,6 +124,8 @@ class MeshFacts:
     warnings: list[tuple[str, str]]
     overlap: float | None
     topology: Topology | None = None
+    #: the UDIM tiles of a mesh laid out in tiles (usdwear.uv_tiles.layout_tiles), else ()
+    tiles: tuple = ()
 
 
 class StageFacts:
@@ -74,6 +151,7 @@ class StageFacts:
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
         self._per_pass: dict = {}
+        self._composed: dict[str, object] = {}
 
     def settings(self, prim: Usd.Prim) -> wear_settings.WearSettings:
         """``wear_settings.effective_settings(prim)``, read once per pass for every rule that
@@ -96,6 +174,12 @@ class StageFacts:
         if key not in self._per_pass:
             self._per_pass[key] = compute()
         return self._per_pass[key]
+
+    def per_composition(self, key: str, compute):
+        """``compute(stage)``, once per composition (a rule's stage-wide fact)."""
+        if key not in self._composed:
+            self._composed[key] = compute(self.stage)
+        return self._composed[key]
 
     # -- wear roots -----------------------------------------------------------------------
 
@@ -127,6 +211,24 @@ class StageFacts:
         failures = {str(m.GetPath()): self.mesh(m).error for m in rendered}
         failures = {p: e for p, e in failures.items() if e is not None}
         return targets.helper_meshes(root, [str(m.GetPath()) for m in rendered], failures)
+
+    def auto_uv(self, root: Usd.Prim, mesh: Usd.Prim) -> str | None:
+        """Why ``process`` gives ``mesh`` automatic UVs (:mod:`usdwear.pipeline.auto_uv`: its
+        UVs are unusable and it is no helper mesh, or they overlap, with ``wear:autoUV`` on),
+        else None."""
+        result = self.mesh(mesh)
+        if not auto_uv.auto_uv_enabled(mesh):
+            return None
+        if result.error is not None:
+            usable = not result.error.unusable_uvs
+            if usable or str(mesh.GetPath()) in self.skipped(root):
+                return None
+            return str(result.error).split(": ", 1)[-1]
+        if result.overlap is not None and result.overlap > auto_uv.OVERLAP_TOLERANCE:
+            if not result.tiles:  # an overlapping UDIM layout keeps its UVs
+                shared = f"{result.overlap:.1%}"
+                return f"{shared} of the UV-covered texels are shared by two or more triangles"
+        return None
 
     def mesh_id(self, root: Usd.Prim, mesh: Usd.Prim) -> str:
         """The id ``process`` names ``mesh``'s material and textures by
@@ -199,6 +301,7 @@ class StageFacts:
                     list(got.extras.get("warnings", [])),
                     self._image_cache[_layout_key(got.uvs)],
                     mesh_topology(got.points, got.triangles),
+                    uv_tiles.layout_tiles(got.uvs) or (),
                 )
             self._mesh_cache[key] = facts
             self._mesh_by_path[prim.GetPath()] = facts

@@ -13,19 +13,22 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator
+from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
+from usdwear import uv_tiles
 from usdwear.bake.occluder_index import OccluderIndex
+from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions, effective_summary
+from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
-from usdwear.validate.facts import StageFacts
+from usdwear.validate.facts import StageFacts, file_samples, material_tiles
 from usdwear.validate.findings import ERROR, WARNING, Rule
-from usdwear.validate.staleness import stale_cause
+from usdwear.validate.staleness import aging_cause, stale_cause
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +84,16 @@ def _provenance(material: UsdShade.Material) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
+def _at(time: float | None) -> str:
+    return "" if time is None else f" (time sample at {time:g})"
+
+
+def _recorded_times(data: dict | None) -> list[float]:
+    """The time codes a material's ``customData.usdwear.timeSamples`` records, sorted."""
+    samples = (data or {}).get(contract.TIME_SAMPLES_KEY)
+    return sorted(contract.time_code_of(key) for key in samples) if samples else []
+
+
 # --------------------------------------------------------------------------------------------
 # WearOutputMissing
 
@@ -119,19 +132,29 @@ def _check_output_missing(facts: StageFacts):
                 continue
             wirings = (contract.WIRING, contract.MTLX_WIRING) + _OPTIONAL
             shaders = [w.shader for table in wirings for w in table.values()]
+            tiles = material_tiles(prim)
             for name in shaders:
                 shader = UsdShade.Shader(facts.stage.GetPrimAtPath(path.AppendChild(name)))
-                value = (
-                    shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-                )
-                if value is None:
+                samples = file_samples(shader)
+                if not samples:
                     continue  # an incomplete network, reported as WearOutputIncomplete
-                if not value.resolvedPath or not os.path.isfile(value.resolvedPath):
-                    yield (
-                        shader.GetPath(),
-                        f"inputs:file = @{value.path}@ does not resolve to a file; run "
-                        "usdwear process again (or move the texture folder with the overlay)",
-                    )
+                # every time sample's file too (a shot reads them frame by frame), and each
+                # one's every tile
+                for time, value, files in samples:
+                    found = {_tile_of(f) for f in files} if uv_tiles.is_tiled(value.path) else None
+                    missing = [t for t in tiles if t not in found] if found is not None else []
+                    if not files or missing:
+                        what = (
+                            f"has no file for UDIM tile {', '.join(map(str, missing))} of the "
+                            f"tiles the material records ({', '.join(map(str, tiles))})"
+                            if missing and files
+                            else "does not resolve to a file"
+                        )
+                        yield (
+                            shader.GetPath(),
+                            f"inputs:file{_at(time)} = @{value.path}@ {what}; run usdwear "
+                            "process again (or move the texture folder with the overlay)",
+                        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -185,6 +208,13 @@ def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
             continue
         if texture.GetInput("file").Get() is None:
             yield str(texture.GetPath()), "inputs:file is not authored"
+        times = list(texture.GetInput("file").GetAttr().GetTimeSamples())
+        if times != _recorded_times(data):
+            yield (
+                str(texture.GetPath()),
+                f"inputs:file has time samples at {_times(times)} but customData "
+                f"{_KEY}.{contract.TIME_SAMPLES_KEY} records {_times(_recorded_times(data))}",
+            )
         for wrap in ("wrapS", "wrapT"):
             value = texture.GetInput(wrap).Get() if texture.GetInput(wrap) else None
             if value != contract.WRAP:
@@ -207,6 +237,10 @@ def _network_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]:
             reader.GetInput("varname").Get() if reader and reader.GetInput("varname") else None
         )
         yield from _mtlx_network_problems(material, varname)
+
+
+def _times(times) -> str:
+    return "[" + ", ".join(f"{t:g}" for t in times) + "]" if times else "none"
 
 
 def _rounded(value) -> tuple | None:
@@ -339,9 +373,13 @@ def _context_surface(material: UsdShade.Material, context: str) -> UsdShade.Shad
     return UsdShade.Shader(sources[0].source.GetPrim()) if sources else None
 
 
-def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | None:
-    """(shader path, ``inputs:file`` value) of the first shader upstream of an input that reads
-    a file, following connections as a renderer does (through a normal map node), or None."""
+def _file_feeding(
+    shader_input: UsdShade.Input,
+    time=Usd.TimeCode.Default(),  # noqa: B008
+) -> tuple[str, Sdf.AssetPath] | None:
+    """(shader path, ``inputs:file`` value at ``time``) of the first shader upstream of an
+    input that reads a file, following connections as a renderer does (through a normal map
+    node), or None."""
     current = shader_input
     for _ in range(_MAX_UPSTREAM):
         sources, _ = current.GetConnectedSources() if current else ([], [])
@@ -349,8 +387,8 @@ def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | N
             return None
         shader = UsdShade.Shader(sources[0].source.GetPrim())
         file_input = shader.GetInput("file")
-        if file_input and file_input.Get() is not None:
-            return str(shader.GetPath()), file_input.Get()
+        if file_input and file_input.Get(time) is not None:
+            return str(shader.GetPath()), file_input.Get(time)
         upstream = [i for i in shader.GetInputs() if i.HasConnectedSource()]
         if len(upstream) != 1:
             return None
@@ -358,16 +396,33 @@ def _file_feeding(shader_input: UsdShade.Input) -> tuple[str, Sdf.AssetPath] | N
     return None
 
 
+def _unwrap_cache(stage: Usd.Stage) -> UnwrapCache:
+    """The overlay's cache of automatic UVs, read only (none for an anonymous root layer)."""
+    overlay = stage.GetRootLayer().realPath
+    folder = cache_directory(ProcessOptions(), Path(overlay)) if overlay else None
+    return UnwrapCache(folder, store=False)
+
+
 def _file_key(value: Sdf.AssetPath) -> str:
-    """What two contexts must agree on: the resolved file (the authored path if unresolved)."""
+    """What two contexts must agree on: the resolved file (the authored path if unresolved,
+    as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
     return os.path.normpath(value.resolvedPath) if value.resolvedPath else f"@{value.path}@"
 
 
-def _context_files(surface: UsdShade.Shader) -> dict[str, tuple[str, Sdf.AssetPath]]:
-    """surface input name -> (shader path, file) for every input of ``surface`` fed by a file."""
+def _tile_of(path: str) -> int:
+    """The tile number of a tile file usdwear wrote (``<name>.<channel>.1001.png``)."""
+    return int(path.rsplit(".", 2)[-2])
+
+
+def _context_files(
+    surface: UsdShade.Shader,
+    time=Usd.TimeCode.Default(),  # noqa: B008
+) -> dict[str, tuple[str, Sdf.AssetPath]]:
+    """surface input name -> (shader path, file at ``time``) for every input of ``surface``
+    fed by a file."""
     files = {}
     for shader_input in surface.GetInputs():
-        found = _file_feeding(shader_input)
+        found = _file_feeding(shader_input, time)
         if found is not None:
             files[shader_input.GetBaseName()] = found
     return files
@@ -387,7 +442,15 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
             )
     if preview is None or mtlx is None:
         return
-    preview_files, mtlx_files = _context_files(preview), _context_files(mtlx)
+    # an aging story: the two contexts must read the same file at every time sample too
+    times = [Usd.TimeCode.Default(), *map(Usd.TimeCode, _recorded_times(_provenance(material)))]
+    for time in times:
+        yield from _contexts_files_differ(preview, mtlx, time)
+
+
+def _contexts_files_differ(preview: UsdShade.Shader, mtlx: UsdShade.Shader, time):
+    at = "" if time.IsDefault() else f" at time {time.GetValue():g}"
+    preview_files, mtlx_files = _context_files(preview, time), _context_files(mtlx, time)
     wired = set()
     preview_wiring = {**contract.WIRING, **contract.OPTIONAL_WIRING}
     for channel, wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.items():
@@ -399,13 +462,14 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
         if have is None:
             yield (
                 str(mtlx.GetPath()),
-                f"{channel}: inputs:{wiring.surface_input} reads no file, the UsdPreviewSurface "
-                f"context reads @{want[1].path}@ ({want[0]}); run usdwear process again",
+                f"{channel}: inputs:{wiring.surface_input} reads no file{at}, the "
+                f"UsdPreviewSurface context reads @{want[1].path}@ ({want[0]}); run usdwear "
+                "process again",
             )
         elif _file_key(have[1]) != _file_key(want[1]):
             yield (
                 have[0],
-                f"{channel}: the MaterialX context reads @{have[1].path}@ but the "
+                f"{channel}: the MaterialX context reads @{have[1].path}@{at} but the "
                 f"UsdPreviewSurface context reads @{want[1].path}@ ({want[0]}): renderers "
                 "would show different wear; run usdwear process again",
             )
@@ -414,7 +478,7 @@ def _contexts_problems(material: UsdShade.Material) -> Iterator[tuple[str, str]]
         if name not in wired and _file_key(value) not in read_by_preview:
             yield (
                 site,
-                f"inputs:{name} of the MaterialX surface reads @{value.path}@, a file the "
+                f"inputs:{name} of the MaterialX surface reads @{value.path}@{at}, a file the "
                 "UsdPreviewSurface context does not read; run usdwear process again",
             )
 
@@ -440,6 +504,7 @@ def _check_output_stale(facts: StageFacts):
                 )
     scene = None  # the stage's occluders, read and indexed once for every material's bake key
     memo: dict = {}  # each mesh's geometry and bake keys, once for all of its stories
+    unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         recorded = data.get("inputsHash") if data else None
@@ -450,11 +515,18 @@ def _check_output_stale(facts: StageFacts):
             if scene is None:
                 scene = OccluderIndex(scene_meshes(facts.stage))
             current = provenance.current_inputs(
-                mesh, story, options=options, scene=scene, memo=memo
+                mesh, story, options=options, scene=scene, memo=memo, unwrap_cache=unwrap
             )
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
+        moved = aging_cause(data, current, story)
+        if moved is not None:  # the story ages now, no more, or at other times
+            yield (
+                material.GetPath(),
+                f"<{mesh.GetPath()}> in story {story!r}: {moved.detail}; run usdwear process again",
+            )
+            continue
         if provenance.record_digest(current.record) != recorded:
             cause = stale_cause(mesh, story, material, data, options, scene, current=current)
             yield (
@@ -464,6 +536,28 @@ def _check_output_stale(facts: StageFacts):
                 f"{recorded[: contract.HASH_CHARS]}...): "
                 f"{cause.detail}; run usdwear process again",
             )
+        yield from _stale_samples(mesh, story, material, data, options, scene, current)
+
+
+def _stale_samples(mesh, story: str, material, data: dict, options, scene, current):
+    """WearOutputStale of each time sample of an aging story whose inputs moved (a sample of
+    the default time's texture set is judged with the default)."""
+    for key, sample in sorted((data.get(contract.TIME_SAMPLES_KEY) or {}).items()):
+        recorded = sample.get("inputsHash") if isinstance(sample, dict) else None
+        if not recorded or recorded == data.get("inputsHash"):
+            continue
+        time = contract.time_code_of(key)
+        at = provenance.inputs_at(current, story, time, options)
+        if provenance.record_digest(at.record) == recorded:
+            continue
+        cause = stale_cause(mesh, story, material, {**data, **sample}, options, scene, current=at)
+        yield (
+            material.GetPath(),
+            f"<{mesh.GetPath()}> in story {story!r} at time {time:g} no longer has the inputs "
+            f"that time sample's textures were made from (customData {_KEY}."
+            f"{contract.TIME_SAMPLES_KEY}[{key!r}].inputsHash {recorded[: contract.HASH_CHARS]}"
+            f"...): {cause.detail}; run usdwear process again",
+        )
 
 
 # --------------------------------------------------------------------------------------------

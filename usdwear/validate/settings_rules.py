@@ -7,7 +7,7 @@ from __future__ import annotations
 from pxr import Usd
 
 from usdwear.errors import SettingError, StoryNameError
-from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered
+from usdwear.schema import WEAR_API, WEAR_STORY_API, schema_is_registered, time_samples
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.look_files import mesh_look
 from usdwear.validate.facts import StageFacts
@@ -67,6 +67,7 @@ def _authoring_problems(facts: StageFacts, code: str):
             if not attr.GetName().startswith("wear:"):
                 continue
             problem = wear_settings.authored_value_problem(attr)
+            problem = problem or time_samples.time_sampled_problem(attr)
             if problem is not None and problem.code == code:
                 yield problem.prim_path, problem.detail
 
@@ -77,6 +78,10 @@ def _check_types(facts: StageFacts):
 
 def _check_time_samples(facts: StageFacts):
     yield from _authoring_problems(facts, wear_settings.TIME_SAMPLES_ONLY)
+
+
+def _check_time_sampled(facts: StageFacts):
+    yield from _authoring_problems(facts, time_samples.TIME_SAMPLED)
 
 
 def _out_of_range(spec, value) -> str | None:
@@ -110,6 +115,7 @@ def _check_parameters(facts: StageFacts):
                     prim.GetPath(),
                     f"{attribute} = {_show(value)}: must be in [{low:g}, {high:g}]",
                 )
+            yield from _usage_scale_samples_out_of_range(prim, attribute)
     # combinations (min below max, uv set name) resolve per mesh
     seen = set()
     for root in facts.wear_roots():
@@ -128,6 +134,22 @@ def _check_parameters(facts: StageFacts):
                         error.prim_path,
                         f"{error.attribute} = {_show(error.value)}: " + (error.requirement),
                     )
+
+
+def _usage_scale_samples_out_of_range(prim: Usd.Prim, attribute: str):
+    """Each time sample of an aging story's usageScale authored on ``prim`` out of range."""
+    low, high = wear_settings.USAGE_SCALE_RANGE
+    attr = prim.GetAttribute(attribute)
+    if not attr or time_samples.time_sampled_problem(attr) is not None:
+        return  # not there, or its samples are of another type (WearParameterWrongType)
+    for time in attr.GetTimeSamples():
+        value = attr.Get(time)
+        if value is None or not (low <= float(value) <= high):
+            yield (
+                prim.GetPath(),
+                f"{attribute} (time sample at {time:g}) = {_show(value)}: must be in "
+                f"[{low:g}, {high:g}]",
+            )
 
 
 def _show(value) -> str:
@@ -225,6 +247,15 @@ RULES = [
         _check_time_samples,
     ),
     Rule(
+        time_samples.TIME_SAMPLED,
+        ERROR,
+        "A wear:* attribute other than wear:story:<story>:usageScale has time samples beside "
+        "its default value. Only a story's usageScale may vary in time (the story ages over "
+        "a shot); every other setting is read once per mesh, so the samples would be "
+        "ignored; process stops on it. Remove the time samples and keep one value.",
+        _check_time_sampled,
+    ),
+    Rule(
         "WearLookFileInvalid",
         ERROR,
         "A wear:look file (or a wear:lookPreset's file) cannot be used: it does not "
@@ -245,7 +276,8 @@ RULES = [
         ERROR,
         "A WearStoryAPI instance name cannot be a story: it must be an identifier (no "
         "'/', '..' or spaces: it becomes a variant name and part of texture paths), not "
-        "'none', not a WearStoryAPI property name (usageMap, usageScale), not a keyword.",
+        "'none', not a WearStoryAPI property name (usageMap, usageScale, walkersPerDay), "
+        "not a keyword.",
         _check_story_names,
     ),
 ]

@@ -39,6 +39,7 @@ from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import ProcessOptions, cache_directory
 from usdwear.schema import settings as wear_settings
+from usdwear.validate.facts import file_input_files
 from usdwear.version import __version__
 
 #: cause codes, in the order they are looked for
@@ -97,13 +98,11 @@ def _written_ns(material: UsdShade.Material) -> int | None:
     times = []
     for wiring in contract.WIRING.values():
         shader = UsdShade.Shader(material.GetPrim().GetChild(wiring.shader))
-        value = shader.GetInput("file").Get() if shader and shader.GetInput("file") else None
-        if value is None or not value.resolvedPath:
-            continue
-        try:
-            times.append(os.stat(value.resolvedPath).st_mtime_ns)
-        except OSError:
-            continue
+        for path in file_input_files(shader)[1]:  # every tile's file of a <UDIM> path
+            try:
+                times.append(os.stat(path).st_mtime_ns)
+            except OSError:
+                continue
     return min(times) if times else None
 
 
@@ -207,6 +206,34 @@ def _value(value) -> str:
     if isinstance(value, (list, tuple)):
         return "(" + ", ".join(_value(v) for v in value) + ")"
     return repr(value) if isinstance(value, str) else str(value)
+
+
+def _times(times) -> str:
+    return ", ".join(f"{t:g}" for t in times)
+
+
+def aging_cause(data: dict, current: provenance.CurrentInputs, story: str) -> StaleCause | None:
+    """The cause when the story's ``usageScale`` time samples are not at the time codes the
+    material records (``customData.usdwear.timeSamples``): the story ages now, no longer
+    ages, or its samples moved. None when the time codes agree (each sample's inputs are then
+    judged by its own hash)."""
+    recorded = sorted(
+        contract.time_code_of(key) for key in data.get(contract.TIME_SAMPLES_KEY) or {}
+    )
+    now = [time for time, _ in current.task.usage_scale_samples.get(story, ())]
+    if recorded == now:
+        return None
+    attribute = wear_settings.story_attribute(story, "usageScale")
+    if not recorded:
+        detail = f"{attribute} is time-sampled now (at {_times(now)}); the material was made "
+        detail += "from one value"
+    elif not now:
+        detail = f"{attribute} is no longer time-sampled; the material has texture sets for "
+        detail += f"time samples at {_times(recorded)}"
+    else:
+        detail = f"{attribute}'s time samples moved: the material has texture sets for "
+        detail += f"{_times(recorded)}, the stage samples it at {_times(now)}"
+    return StaleCause(SETTINGS, detail)
 
 
 def _bake_cached(stage: Usd.Stage, key: str) -> bool | None:
