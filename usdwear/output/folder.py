@@ -194,12 +194,12 @@ def _owned_file(folder: Path, relative: str) -> Path | None:
         return None
 
 
-def in_folder(overlay: Path, overlay_relative: str) -> str | None:
+def in_folder(overlay: Path, overlay_relative: str, *, name: str | None = None) -> str | None:
     """A texture path as an overlay records it (relative to the overlay's folder:
     ``shot_wear/Root/story/x...png``) as a path relative to the texture folder; None if it
-    does not lie in this overlay's texture folder."""
+    does not lie in this overlay's texture folder (``name``: its name, if already known)."""
     parts = PurePosixPath(overlay_relative).parts
-    if len(parts) < 2 or parts[0] != contract.texture_folder_name(overlay):
+    if len(parts) < 2 or parts[0] != (name or contract.texture_folder_name(overlay)):
         return None
     return PurePosixPath(*parts[1:]).as_posix()
 
@@ -297,6 +297,12 @@ def _journals(folder: Path) -> list[Path]:
     return found
 
 
+def journals_pending(overlay: Path) -> bool:
+    """Whether the overlay's texture folder holds any journal (a run's, finished or killed):
+    without one, :func:`sweep_journals` has nothing to do."""
+    return bool(_journals(real_folder(overlay)))
+
+
 def _journal_entries(path: Path) -> list[str]:
     try:
         text = path.read_bytes().decode("utf-8", errors="replace")
@@ -356,7 +362,10 @@ def _kept(overlay: Path, kept: Iterable[str], stage: Usd.Stage) -> set[str] | No
     elsewhere = referenced_elsewhere(overlay, stage)
     if elsewhere is None:
         return None
-    return {r for r in (in_folder(overlay, p) for p in kept) if r is not None} | elsewhere
+    name = contract.texture_folder_name(overlay)
+    return {r for r in (in_folder(overlay, p, name=name) for p in kept) if r is not None} | (
+        elsewhere
+    )
 
 
 def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stage) -> int:
@@ -364,6 +373,8 @@ def remove_replaced(overlay: Path, previous: Iterable[str], kept: set[str], stag
     overlay's folder) that the new one (``kept``, likewise) and no sibling overlay references.
     Only files inside the texture folder, of usdwear's shape, never through a link."""
     folder = real_folder(overlay)
+    if not set(previous) - set(kept):
+        return 0  # nothing the previous overlay referenced is dropped
     keep = _kept(overlay, kept, stage)
     if keep is None:
         return 0

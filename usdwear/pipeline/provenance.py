@@ -10,6 +10,7 @@ and, from the record stored beside it, name what changed.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from typing import NamedTuple
@@ -35,6 +36,8 @@ from usdwear.pipeline.tasks import (
     mesh_task,
     occluders_for,
     resolution_of,
+    stories_of,
+    tiles_of,
     wear_geometry,
 )
 from usdwear.schema import settings as wear_settings
@@ -64,8 +67,8 @@ def usage_map_digest(path: str | None, tiles) -> str:
 
 def mesh_tiles(task: MeshTask) -> tuple[int, ...]:
     """The UDIM tiles a mesh's textures cover: its layout's, or ``(1001,)`` for one 0-1 tile."""
-    uvs = task.geometry.uvs if task.geometry is not None else None
-    return uv_tiles.layout_tiles(uvs) or (uv_tiles.FIRST_TILE,)
+    tiles = tiles_of(task) if task.geometry is not None else None
+    return tiles or (uv_tiles.FIRST_TILE,)
 
 
 def array_digest(values) -> str:
@@ -178,7 +181,8 @@ def current_inputs(
     story: str,
     *,
     options: ProcessOptions | None = None,
-    scene: list | None = None,
+    scene=None,
+    memo: dict | None = None,
     unwrap_cache: UnwrapCache | None = None,
     time: float | None = None,
 ) -> CurrentInputs:
@@ -189,10 +193,21 @@ def current_inputs(
     Pass the options the output was made with (:func:`recorded_options` of the material's
     ``customData.usdwear``). Extracts geometry (cheap) but never bakes: the bake key hashes
     the bake's inputs, not its result. ``scene`` is ``usd.geometry.scene_meshes(stage)``: pass
-    it when checking many meshes of one stage so the occluders are read once;
-    ``unwrap_cache`` where process keeps automatic UVs (else they are computed again).
+    it when checking many meshes of one stage so the occluders are read once (an
+    ``OccluderIndex`` of them, so they are indexed once too). ``memo``: a dict the caller
+    keeps while the stage does not change: a mesh's geometry, settings and bake keys are then
+    read once for all of its stories. ``unwrap_cache`` where process keeps automatic UVs
+    (else they are computed again).
     """
     options = options or ProcessOptions()
+    look = options.look.digest() if options.look is not None else None
+    memo_key = (str(mesh_prim.GetPath()), options.resolution, options.ao_rays, look)
+    if memo is not None and memo_key in memo:
+        task, key, alone = memo[memo_key]
+        stories, samples = stories_of(mesh_prim, [story])
+        task = dataclasses.replace(task, stories=stories, usage_scale_samples=samples)
+        current = CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
+        return current if time is None else inputs_at(current, story, time, options)
     root = wear_settings.wear_root_of(mesh_prim)
     # the id names files only; the record does not hold it (no need for the root's other
     # meshes to tell colliding ids apart)
@@ -212,9 +227,10 @@ def current_inputs(
         scene = scene_meshes(mesh_prim.GetStage(), xform_cache=cache)
     settings = bake_settings_for(task, options)
     key = bake_key(task.geometry, occluders_for(task, scene), settings)
-    current = CurrentInputs(
-        task, key, bake_key(task.geometry, [], settings), inputs_record(task, story, key, options)
-    )
+    alone = bake_key(task.geometry, [], settings)
+    current = CurrentInputs(task, key, alone, inputs_record(task, story, key, options))
+    if memo is not None:
+        memo[memo_key] = (task, key, alone)
     return current if time is None else inputs_at(current, story, time, options)
 
 

@@ -66,10 +66,11 @@ from usdwear.errors import (
 )
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
-from usdwear.pipeline import aging, derive, live, provenance, scaleout
-from usdwear.pipeline.auto_uv import auto_uv_values
+from usdwear.output.overlay_memo import OverlayMemo
+from usdwear.pipeline import aging, derive, live, overlay_output, provenance, scaleout
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
+from usdwear.pipeline.overlay_output import CORRUPT_SUFFIX, merged_records  # noqa: F401
 from usdwear.pipeline.results import ProcessResult, StoryResult
 from usdwear.pipeline.tasks import (
     TEXTURE_FORMATS,
@@ -82,19 +83,17 @@ from usdwear.pipeline.tasks import (
     extract_geometry,
     material_uv_set,
     occluders_for,
+    tiles_of,
 )
 from usdwear.pipeline.write import write_channels
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
-from usdwear.usd.stage_io import open_stage, require_resolved_dependencies, save_layer_atomically
-from usdwear.uv_tiles import layout_tiles, tile_files, tile_path
+from usdwear.usd.stage_io import open_stage, require_resolved_dependencies
+from usdwear.uv_tiles import tile_files, tile_path
 
 log = logging.getLogger(__name__)
-
-#: a corrupt overlay's bytes are kept beside it under this suffix when it is written anew
-CORRUPT_SUFFIX = ".corrupt"
 
 
 # --- the run's context ---------------------------------------------------------------------------
@@ -130,6 +129,9 @@ class Run:
     muted_overlay: str | None = None
     #: mesh path -> why it was skipped (helper meshes: usdwear.schema.targets)
     skipped: dict = field(default_factory=dict)
+    #: (fingerprint, records) of the overlay as open_run read it: authoring reuses the records
+    #: while the file is unchanged (reading a layout's overlay again takes seconds)
+    overlay_seen: tuple | None = None
 
     @property
     def folder(self) -> Path:
@@ -177,7 +179,13 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         raise OutputError(
             f"{overlay}: is a folder, the overlay would go there: remove it or pick another -o"
         )
-    on_disk, problem = author.overlay_on_disk(overlay)
+    seen = fingerprint(os.path.abspath(overlay))  # before the read: a change reads again
+    # the records of an overlay this usdwear authored are remembered beside the caches (not
+    # through a link: a linked default cache folder is refused below)
+    memo_folder = cache_directory(options, overlay)
+    remembered = None if os.path.islink(memo_folder) else OverlayMemo(memo_folder).records(overlay)
+    on_disk, problem = (None, None) if remembered else author.overlay_on_disk(overlay)
+    previous = remembered[0] if remembered else author.previous_records(on_disk)
     if problem:
         log.warning(
             "%s cannot be read (%s): it will be written anew and its old bytes kept as %s",
@@ -187,11 +195,10 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
         )
     _check_options(options)
     if options.keep_instances is None:  # as the overlay on disk chose (an --only run, say)
-        options = dataclasses.replace(
-            options, keep_instances=author.recorded_keep_instances(on_disk)
-        )
+        kept = remembered[1] if remembered else author.recorded_keep_instances(on_disk)
+        options = dataclasses.replace(options, keep_instances=kept)
     if options.look is None:  # the look the overlay on disk was made with, if not the default
-        options = dataclasses.replace(options, look=_recorded_look(on_disk))
+        options = dataclasses.replace(options, look=_recorded_look(previous))
     muted = live.mute_overlay(stage, overlay) if isinstance(stage_arg, Usd.Stage) else None
     _refuse_overwriting_inputs(stage, overlay)
     textures = contract.texture_folder(overlay)
@@ -220,13 +227,14 @@ def open_run(stage: Usd.Stage | str | os.PathLike, options: ProcessOptions | Non
     if stale:
         log.info("removed %d temp file(s) killed cache writers left", stale)
     run = Run(
+        overlay_seen=(seen, dict(previous)) if seen is not None and not problem else None,
         muted_overlay=muted,
         stage=stage,
         source=source,
         overlay=overlay,
         options=options,
         # --force re-derives, but keeps what it does not touch
-        previous=author.previous_records(on_disk),
+        previous=previous,
         bake_cache=BakeCache(cache_folder),
         pattern_store=PatternStore(cache_folder),
         ray_threads=options.ray_threads or ray_threads_from_environment(),
@@ -267,9 +275,10 @@ def _check_options(options: ProcessOptions) -> None:
     scaleout.check_options(options)  # dask: an address, and distributed installed
 
 
-def _recorded_look(layer) -> Look | None:
-    """The look an overlay's materials record (None: the default, or no overlay)."""
-    for prior in author.previous_records(layer).values():
+def _recorded_look(previous: dict) -> Look | None:
+    """The look an overlay's materials record (``previous``: its records; None: the
+    default, or no overlay)."""
+    for prior in previous.values():
         if prior.options.get("look"):
             return provenance.recorded_options({"options": prior.options}).look
     return None
@@ -377,7 +386,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     """The inputs hash of one (mesh, story), its texture names and whether to write them."""
     record = provenance.inputs_record(task, story, key, run.options)
     digest = provenance.record_digest(record)
-    tiles = layout_tiles(task.geometry.uvs) or ()
+    tiles = tiles_of(task) or ()
     relative = contract.texture_paths(
         root.root_id,
         story,
@@ -387,7 +396,8 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
         optional_channels(task),
         tiled=bool(tiles),
     )
-    folder_name = run.folder.name
+    texture_folder = run.folder
+    folder_name = texture_folder.name
     prior = run.previous.get((task.mesh_path, story))
     # the record of the texture set with this hash (the default time's or, for a story that
     # ages, a time sample's); None: the overlay on disk has no such set
@@ -403,7 +413,7 @@ def plan_story(run: Run, root: RootTask, task: MeshTask, story: str, key: str) -
     unchanged = (
         known is not None
         and not run.options.force
-        and all((run.folder / p).is_file() for p in contract.texture_files(relative, tiles))
+        and all((texture_folder / p).is_file() for p in contract.texture_files(relative, tiles))
     )
     result = StoryResult(
         task.mesh_path,
@@ -461,7 +471,7 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
             plans.append((story, sample, plan_story(run, root, sample, story, key)))
     pending = [(story, sample, plan) for story, sample, plan in plans if plan.needs_write]
     cached = None
-    tiles = (layout_tiles(task.geometry.uvs) or (None,)) if pending else ()
+    tiles = (tiles_of(task) or (None,)) if pending else ()
     for tile in tiles:
         tile_key = key if tile is None else mesh_bake_key(run, task, tile)
         baked = bake_mesh_maps(run, task, tile_key, tile=tile)
@@ -487,41 +497,6 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
     return results, cached
 
 
-def merged_records(run: Run, roots: list[RootTask], records: dict, current: dict):
-    """This run's records plus, for every (mesh, story) it did not produce (``--only``,
-    ``--story``, or another run that finished meanwhile), what the overlay on disk records,
-    if its files are all there. Returns ``(every root, merged records)``."""
-    merged = dict(records)
-    everything = roots
-    options = run.options
-    if options.only or options.stories or current.keys() - records.keys():
-        everything = collect(
-            run.stage, ProcessOptions(keep_instances=options.keep_instances, look=options.look)
-        )
-    for root in everything:
-        for task in root.meshes:
-            for story in root.stories:
-                prior = current.get((task.mesh_path, story))
-                if (task.mesh_path, story) in merged or prior is None:
-                    continue
-                if task.mesh_path in run.skipped:  # a helper mesh now: no material
-                    continue
-                if all((run.overlay.parent / p).is_file() for p in prior.texture_files()):
-                    merged[(task.mesh_path, story)] = StoryResult(
-                        task.mesh_path,
-                        story,
-                        prior.inputs_hash,
-                        prior.textures,
-                        False,
-                        uv_set=prior.uv_set or material_uv_set(task),
-                        options=prior.options or provenance.recorded_options_of(options),
-                        record=prior.record,
-                        tiles=prior.tiles,
-                        samples=aging.prior_samples(prior),
-                    )
-    return everything, merged
-
-
 def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     """Phase 5 (call under :func:`usdwear.output.folder.overlay_lock`): merge with the overlay
     on disk, author and save it, and delete the textures it no longer references (and no
@@ -530,29 +505,9 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     Returns the texture paths (relative to the overlay's folder) the new overlay references.
     Files of killed runs are :func:`sweep_folder`'s business, under the activity lock.
     """
-    on_disk, problem = author.overlay_on_disk(run.overlay)  # again: under the lock now
-    if problem:
-        kept_as = run.overlay.with_name(run.overlay.name + CORRUPT_SUFFIX)
-        os.replace(run.overlay, kept_as)
-        log.warning("%s could not be read (%s): written anew; old bytes in %s",
-                    run.overlay, problem, kept_as.name)  # fmt: skip
-    current = author.previous_records(on_disk)
+    current = overlay_output.overlay_records_now(run)  # again: under the lock now
     everything, merged = merged_records(run, roots, records, current)
-    layer = author.author_overlay(
-        run.stage.GetRootLayer(),
-        run.source,
-        run.overlay,
-        everything,
-        merged,
-        keep_instances=bool(run.options.keep_instances),
-        auto_uvs=auto_uv_values(roots, merged, on_disk),
-    )
-    if run.overlay.suffix == ".usda" and run.overlay.is_file():
-        unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
-    else:
-        unchanged = False
-    if not unchanged:
-        save_layer_atomically(layer, run.overlay)
+    overlay_output.author_if_changed(run, roots, everything, merged, current)
     kept = {p for r in merged.values() for p in r.texture_files()}
     previous = {p for prior in current.values() for p in prior.texture_files()}
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
@@ -569,8 +524,10 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     """
     if not active.alone():
         return 0
-    on_disk, _ = author.overlay_on_disk(run.overlay)
-    kept = {p for r in author.previous_records(on_disk).values() for p in r.texture_files()}
+    if not folder.journals_pending(run.overlay):
+        return 0  # no journal: nothing a run wrote is left unaccounted for
+    records = overlay_output.overlay_records_for_sweep(run)
+    kept = {p for r in records.values() for p in r.texture_files()}
     return len(folder.sweep_journals(run.overlay, kept, run.stage))
 
 

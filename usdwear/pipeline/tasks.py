@@ -16,6 +16,7 @@ from pathlib import Path
 from pxr import Usd, UsdGeom
 
 from usdwear.bake import BakeSettings
+from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, UsageError
 from usdwear.geometry import MeshGeometry
@@ -27,7 +28,8 @@ from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets, time_samples
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
-from usdwear.usd.geometry import extract_mesh, scene_meshes
+from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
+from usdwear.uv_tiles import layout_tiles
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
 log = logging.getLogger(__name__)
@@ -114,6 +116,8 @@ class MeshTask:
     bound: BoundMaterials | None = None
     #: what those materials read (pipeline/bound.py), for the inputs record; None: no role
     source_digest: dict | None = None
+    #: values derived from the geometry once for every story (:func:`grain_axis_of`)
+    derived: dict = field(default_factory=dict, repr=False)
     #: story -> ((time, usage scale), ...) where its usageScale is time-sampled (the story
     #: ages: pipeline/aging.py); ``stories[story].usage_scale`` is then the last sample's
     usage_scale_samples: dict[str, tuple] = field(default_factory=dict)
@@ -156,26 +160,40 @@ def _instances_above(mesh: Usd.Prim, root: Usd.Prim, keep_instances: bool) -> se
     return found
 
 
-def mesh_task(
-    mesh: Usd.Prim, root: Usd.Prim, mesh_id: str, stories, look: Look | None = None
-) -> MeshTask:
-    """The task of one wear mesh with its effective settings for ``stories``; ``look`` is
-    the run's, which the mesh's look preset and file override."""
-    own = mesh_look(mesh, base=look)
-    bound = bound_materials(mesh, own.settings)
-    story_values = {s: wear_settings.story_settings(mesh, s) for s in stories}
-    time_samples.check_constant_settings(mesh)
+def stories_of(mesh: Usd.Prim, stories, plain=None) -> tuple[dict, dict]:
+    """``(story -> StorySettings, story -> usage scale samples)`` of ``mesh`` for ``stories``
+    (``plain``: its effective settings, if read already), as :class:`MeshTask` holds them: a
+    story that ages reads its last sample's usage scale at the default time."""
+    story_values = {s: wear_settings.story_settings(mesh, s, plain) for s in stories}
     aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
     aging = {s: samples for s, samples in aging.items() if samples}
     for story, samples in aging.items():  # a reader of the default time gets the last one
         story_values[story] = dataclasses.replace(
             story_values[story], usage_scale=time_samples.default_time_scale(samples)
         )
+    return story_values, aging
+
+
+def mesh_task(
+    mesh: Usd.Prim, root: Usd.Prim, mesh_id: str, stories, look: Look | None = None
+) -> MeshTask:
+    """The task of one wear mesh with its effective settings for ``stories``; ``look`` is
+    the run's, which the mesh's look preset and file override."""
+    plain = wear_settings.effective_settings(mesh)  # read once for the look and the stories
+    own = mesh_look(mesh, plain, base=look)
+    bound = bound_materials(mesh, own.settings)
+    mesh_settings = own.settings
+    if not mesh_settings.bake_alone and instancer_above(mesh) is not None:
+        # a PointInstancer's prototype: one wear for every instance, so no neighbour at the
+        # place it is authored (where it is not drawn) may shade it
+        mesh_settings = dataclasses.replace(mesh_settings, bake_alone=True)
+    time_samples.check_constant_settings(mesh)
+    story_values, aging = stories_of(mesh, stories, plain)
     return MeshTask(
         root_path=str(root.GetPath()),
         mesh_path=str(mesh.GetPath()),
         mesh_id=mesh_id,
-        settings=own.settings,
+        settings=mesh_settings,
         stories=story_values,
         look=own.look,
         look_file=own.file[0] if own.file else None,
@@ -185,8 +203,13 @@ def mesh_task(
     )
 
 
-def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
+def collect(stage: Usd.Stage, options: ProcessOptions, *, outline: bool = False) -> list[RootTask]:
     """Find wear roots, their meshes and stories, with settings validated.
+
+    ``outline``: only what authoring an overlay reads (roots, stories, instances, each mesh's
+    path and id); the mesh tasks carry no settings (``settings`` None, no stories), and no
+    look file, bound material or source is read: what ``merged_records`` needs of the meshes
+    a partial run does not process.
 
     Raises a UsdwearError naming the prim and attribute for any invalid setting.
     """
@@ -213,6 +236,9 @@ def collect(stage: Usd.Stage, options: ProcessOptions) -> list[RootTask]:
             if options.only and not _under(str(mesh.GetPath()), options.only):
                 continue
             mesh_id = ids[str(mesh.GetPath())]
+            if outline:
+                task.meshes.append(MeshTask(task.path, str(mesh.GetPath()), mesh_id, None, {}))
+                continue
             task.meshes.append(mesh_task(mesh, root, mesh_id, selected, options.look))
         task.instances = sorted(instances)
         roots.append(task)
@@ -251,8 +277,9 @@ def _check_selection(stage: Usd.Stage, roots: list[RootTask], options: ProcessOp
 
 def extract_geometry(
     stage: Usd.Stage, roots: list[RootTask], only=None, unwrap_cache: UnwrapCache | None = None
-) -> tuple[list, list[str]]:
-    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO).
+) -> tuple[OccluderIndex, list[str]]:
+    """Extract every task's MeshGeometry and the stage's occluders (for stage-aware AO), the
+    latter as an :class:`~usdwear.bake.occluder_index.OccluderIndex` built once.
 
     A mesh that cannot be baked is dropped from its root with its error returned, so one bad
     mesh does not stop the others; a helper mesh (:mod:`usdwear.schema.targets`; ``only``:
@@ -307,7 +334,15 @@ def extract_geometry(
             else:
                 errors.append(str(error))
         root.meshes = [t for t in root.meshes if t.mesh_path not in failures]
-    return scene_meshes(stage, xform_cache=cache), errors
+    # a wear mesh's extraction stands in for its occluder read; not one given automatic UVs
+    # (read from its bare points, its own UVs unusable): its occluder is read as on any stage
+    extracted = {
+        t.mesh_path: t.geometry
+        for r in roots
+        for t in r.meshes
+        if not t.geometry.extras.get("auto_uv")
+    }
+    return OccluderIndex(scene_meshes(stage, xform_cache=cache, known=extracted)), errors
 
 
 def wear_geometry(
@@ -355,8 +390,21 @@ def resolution_of(task: MeshTask, options: ProcessOptions) -> tuple[int, str]:
 
 def grain_axis_of(task: MeshTask) -> int:
     """The wood grain's object axis of one mesh (0 x, 1 y, 2 z): ``wear:grainAxis``, its
-    long principal axis for ``auto``."""
-    return grain_axis_index(task.settings.grain_axis, task.geometry)
+    long principal axis for ``auto`` (found once per task: every story's record holds it)."""
+    known = task.derived.get("grain_axis")
+    if known is None or known[0] != task.settings.grain_axis or known[1] is not task.geometry:
+        axis = grain_axis_index(task.settings.grain_axis, task.geometry)
+        known = task.derived["grain_axis"] = (task.settings.grain_axis, task.geometry, axis)
+    return known[2]
+
+
+def tiles_of(task: MeshTask) -> tuple[int, ...] | None:
+    """:func:`usdwear.uv_tiles.layout_tiles` of the task's UVs (None: one 0-1 tile), found
+    once per geometry (the record, the plans and the bake all ask)."""
+    known = task.derived.get("tiles")
+    if known is None or known[0] is not task.geometry:
+        known = task.derived["tiles"] = (task.geometry, layout_tiles(task.geometry.uvs))
+    return known[1]
 
 
 def bake_settings_for(
@@ -374,11 +422,16 @@ def bake_settings_for(
     )
 
 
-def occluders_for(task: MeshTask, scene: list) -> list:
-    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone)."""
+def occluders_for(task: MeshTask, scene) -> OccludersOf | list:
+    """Other meshes of the stage that may occlude ``task`` (none when it bakes alone).
+
+    ``scene``: the stage's :class:`~usdwear.bake.occluder_index.OccluderIndex` (what
+    :func:`extract_geometry` returns; a list of MeshGeometry is indexed here), seen without
+    ``task``'s own mesh."""
     if task.settings.bake_alone:
         return []
-    return [g for g in scene if g.prim_path != task.mesh_path]
+    index = scene if isinstance(scene, OccluderIndex) else OccluderIndex(scene)
+    return index.excluding(task.mesh_path)
 
 
 def cache_directory(options: ProcessOptions, overlay: Path) -> Path:

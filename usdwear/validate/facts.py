@@ -7,12 +7,14 @@ settings, extracted geometry, image headers), so a stage is walked once, not onc
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import os
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 # usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
@@ -148,7 +150,30 @@ class StageFacts:
         self._stories: dict[Sdf.Path, list[str]] = {}
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
+        self._per_pass: dict = {}
         self._composed: dict[str, object] = {}
+
+    def settings(self, prim: Usd.Prim) -> wear_settings.WearSettings:
+        """``wear_settings.effective_settings(prim)``, read once per pass for every rule that
+        asks (its SettingError is raised again to each of them)."""
+
+        def read():
+            try:
+                return wear_settings.effective_settings(prim)
+            except SettingError as error:
+                return error
+
+        found = self.per_pass(("settings", prim.GetPath()), read)
+        if isinstance(found, SettingError):
+            raise found
+        return found
+
+    def per_pass(self, key, compute):
+        """``compute()``, once per pass (the stage's composition) for ``key``: what several
+        rules read alike (the usage maps a bake would read, whether an asset is there)."""
+        if key not in self._per_pass:
+            self._per_pass[key] = compute()
+        return self._per_pass[key]
 
     def per_composition(self, key: str, compute):
         """``compute(stage)``, once per composition (a rule's stage-wide fact)."""
@@ -182,6 +207,7 @@ class StageFacts:
     def skipped(self, root: Usd.Prim) -> dict[str, str]:
         """mesh path -> why process skips it as a helper mesh of ``root``."""
         rendered = self._rendered(root)
+        self.prepare(rendered)
         failures = {str(m.GetPath()): self.mesh(m).error for m in rendered}
         failures = {p: e for p, e in failures.items() if e is not None}
         return targets.helper_meshes(root, [str(m.GetPath()) for m in rendered], failures)
@@ -238,41 +264,70 @@ class StageFacts:
         known = self._mesh_by_path.get(prim.GetPath())
         if known is not None:
             return known
-        matrix = self._xform_cache.GetLocalToWorldTransform(prim)
-        stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
-        key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
-        cached = self._mesh_cache.get(key)
-        if cached is not None:
-            self._mesh_by_path[prim.GetPath()] = cached
-            return cached
+        self.prepare([prim])
+        return self._mesh_by_path[prim.GetPath()]
+
+    def prepare(self, prims) -> None:
+        """Read the MeshFacts of many meshes at once: the UV overlaps of the layouts not yet
+        known are rasterised in batches (:func:`uv_raster.overlap_fractions`), each distinct
+        layout once (a layout's copies of one asset share theirs; the fraction reads nothing
+        else)."""
+        pending = []
+        for prim in prims:
+            if prim.GetPath() in self._mesh_by_path:
+                continue
+            matrix = self._xform_cache.GetLocalToWorldTransform(prim)
+            stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
+            key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
+            cached = self._mesh_cache.get(key)
+            if cached is not None:
+                self._mesh_by_path[prim.GetPath()] = cached
+                continue
+            pending.append((prim, key, self._extract(prim)))
+        layouts = {}
+        for _prim, _key, got in pending:
+            if not isinstance(got, GeometryError):
+                layout = _layout_key(got.uvs)
+                if layout not in self._image_cache:
+                    layouts[layout] = got.uvs
+        overlaps = uv_raster.overlap_fractions(list(layouts.values()))
+        self._image_cache.update(zip(layouts, overlaps, strict=True))
+        for prim, key, got in pending:
+            if isinstance(got, GeometryError):
+                facts = MeshFacts(got, [], None)
+            else:
+                facts = MeshFacts(
+                    None,
+                    list(got.extras.get("warnings", [])),
+                    self._image_cache[_layout_key(got.uvs)],
+                    mesh_topology(got.points, got.triangles),
+                    uv_tiles.layout_tiles(got.uvs) or (),
+                )
+            self._mesh_cache[key] = facts
+            self._mesh_by_path[prim.GetPath()] = facts
+
+    def _extract(self, prim: Usd.Prim):
+        """The mesh's geometry as validate reads it, or the GeometryError extraction gave."""
         try:
-            uv_set = wear_settings.effective_settings(prim).uv_set
+            uv_set = self.settings(prim).uv_set
         except SettingError:
             uv_set = "st"  # the setting itself is reported by WearParameterOutOfRange
         try:
             with _quiet_geometry_logs():
-                geometry = extract_mesh(
+                return extract_mesh(
                     prim, uv_set=uv_set, xform_cache=self._xform_cache, smooth_normals=False
                 )
         except GeometryError as error:
-            facts = MeshFacts(error, [], None)
-        else:
-            overlap = uv_raster.overlap_fraction(geometry.uvs)
-            facts = MeshFacts(
-                None,
-                list(geometry.extras.get("warnings", [])),
-                overlap,
-                mesh_topology(geometry.points, geometry.triangles),
-                uv_tiles.layout_tiles(geometry.uvs) or (),
-            )
-        self._mesh_cache[key] = facts
-        self._mesh_by_path[prim.GetPath()] = facts
-        return facts
+            return error
 
     # -- images ---------------------------------------------------------------------------
 
     def image(self, path: str) -> textures.ImageInfo | TextureError:
-        """``textures.ImageInfo`` of a file, or the TextureError reading its header gave."""
+        """``textures.ImageInfo`` of a file, or the TextureError reading its header gave
+        (stat'ed once per pass: several rules ask for each texture)."""
+        return self.per_pass(("image", path), lambda: self._image(path))
+
+    def _image(self, path: str) -> textures.ImageInfo | TextureError:
         try:
             stat = os.stat(path)
         except OSError as error:
@@ -301,3 +356,9 @@ class StageFacts:
             except TextureError as error:
                 self._image_cache[key] = error
         return self._image_cache[key]
+
+
+def _layout_key(uvs: np.ndarray) -> tuple[str, str]:
+    """The key of a UV layout in the facts' cache (its bytes and shape)."""
+    digest = hashlib.sha256(np.ascontiguousarray(uvs).tobytes() + str(uvs.shape).encode())
+    return ("overlap", digest.hexdigest())

@@ -18,6 +18,7 @@ from pathlib import Path
 from pxr import Sdf, Usd, UsdShade
 
 from usdwear import uv_tiles
+from usdwear.bake.occluder_index import OccluderIndex
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
@@ -501,7 +502,8 @@ def _check_output_stale(facts: StageFacts):
                     f"{wear_settings.VARIANT_SET} variant {name!r} belongs to no story of the "
                     "wear root any more; run usdwear process again",
                 )
-    scene = None  # the stage's occluders, read once for every material's bake key
+    scene = None  # the stage's occluders, read and indexed once for every material's bake key
+    memo: dict = {}  # each mesh's geometry and bake keys, once for all of its stories
     unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
@@ -511,9 +513,9 @@ def _check_output_stale(facts: StageFacts):
         try:
             options = provenance.recorded_options(data)
             if scene is None:
-                scene = scene_meshes(facts.stage)
+                scene = OccluderIndex(scene_meshes(facts.stage))
             current = provenance.current_inputs(
-                mesh, story, options=options, scene=scene, unwrap_cache=unwrap
+                mesh, story, options=options, scene=scene, memo=memo, unwrap_cache=unwrap
             )
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)

@@ -30,7 +30,7 @@ def _bound_meshes(facts: StageFacts):
     for root in facts.wear_roots():
         for mesh in facts.meshes(root):
             try:
-                bound = bound_materials(mesh, wear_settings.effective_settings(mesh))
+                bound = bound_materials(mesh, facts.settings(mesh))
             except SettingError:
                 continue
             if bound.any:
@@ -42,7 +42,7 @@ def _check_bound_twice(facts: StageFacts):
     for root in facts.wear_roots():
         for prim in [root, *facts.meshes(root)]:
             try:
-                bound_materials(prim, wear_settings.effective_settings(prim))
+                bound_materials(prim, facts.settings(prim))
             except BoundTwiceError as error:
                 if str(error) not in seen:
                     seen.add(str(error))
@@ -53,7 +53,7 @@ def _check_bound_twice(facts: StageFacts):
 
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
-        uv_set = wear_settings.effective_settings(mesh).uv_set
+        uv_set = facts.settings(mesh).uv_set
         try:
             geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
         except GeometryError:
