@@ -447,3 +447,18 @@ def test_a_udim_mesh_ages_with_every_tile_in_every_sample(tmp_path):
         (f"{MATERIAL}/MtlxRoughness", "WearOutputMissing"),
     }
     assert all("time sample at 1" in f.message and "1002" in f.message for f in report.findings)
+
+
+def test_validate_warns_when_the_source_was_re_timed_after_process(tmp_path):
+    path = _write_stage(tmp_path)
+    usdwear.process(path)
+    report = validate_file(path, builtins=False, codes=["WearOutputTimeMetadata"])
+    assert not report.findings
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    layer.timeCodesPerSecond = 24.0  # the shot re-timed: the overlay's 30 would mask it
+    layer.Save()
+    report = validate_file(path, builtins=False, codes=["WearOutputTimeMetadata"])
+    (finding,) = report.findings
+    assert finding.severity == "warning" and "timeCodesPerSecond" in finding.message
+    usdwear.process(path)  # copies the source's time metadata again
+    assert not validate_file(path, builtins=False, codes=["WearOutputTimeMetadata"]).findings

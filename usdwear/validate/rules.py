@@ -12,7 +12,8 @@ The rules live with what they check:
   shared with ``usdwear process``);
 - :mod:`~usdwear.validate.output_rules`: what ``process`` wrote: present, complete, fresh,
   made with the stage's own settings;
-- :mod:`~usdwear.validate.texture_rules`: how each generated texture shader decodes its file.
+- :mod:`~usdwear.validate.texture_rules`: how each generated texture shader decodes its file;
+- :mod:`~usdwear.validate.time_rules`: the overlay's time metadata is still the source's.
 
 All read one :class:`~usdwear.validate.facts.StageFacts` per stage and report
 :class:`~usdwear.validate.findings.Finding` objects. Codes are stable identifiers (tests and CI
@@ -28,6 +29,7 @@ from usdwear.validate import (
     settings_rules,
     source_rules,
     texture_rules,
+    time_rules,
     usage_rules,
 )
 from usdwear.validate.facts import StageFacts
@@ -70,6 +72,7 @@ def all_rules() -> list[Rule]:
         *geometry_rules.EXTRACTION_RULES,
         *output_rules.RULES,
         *texture_rules.RULES,
+        *time_rules.RULES,
     ]
 
 
