@@ -27,7 +27,8 @@ try:
 except ImportError:  # an optional extra: say how to get it, never a traceback
     sys.exit("bpy_import_check.py needs Blender as a Python module: pip install -e '.[render]'")
 
-from pxr import Sdf, Usd, UsdShade
+from pxr import Usd, UsdShade
+from render_cycles import view_layer
 
 VARIANT_SET = "wearStory"
 #: Principled BSDF input -> the UsdPreviewSurface input it comes from
@@ -85,14 +86,8 @@ def main(argv: list[str]) -> int:
     roots = [p for p in stage.Traverse() if p.GetVariantSets().HasVariantSet(VARIANT_SET)]
     story = args.story or roots[0].GetVariantSet(VARIANT_SET).GetVariantSelection()
     with tempfile.TemporaryDirectory() as tmp:
-        view = Path(tmp) / "view.usda"
-        layer = Sdf.Layer.CreateNew(str(view))
-        layer.subLayerPaths.append(str(overlay))
-        for root in roots:
-            spec = Sdf.CreatePrimInLayer(layer, root.GetPath())
-            spec.specifier = Sdf.SpecifierOver
-            spec.variantSelections[VARIANT_SET] = story
-        layer.Save()
+        # the story's view layer render_cycles.py renders through, so both see the same stage
+        view = view_layer(overlay, [str(r.GetPath()) for r in roots], story, Path(tmp))
         stage = Usd.Stage.Open(str(view))
         wanted = {}
         for prim in stage.Traverse():
