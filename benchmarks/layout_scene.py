@@ -22,6 +22,7 @@ write the same bytes.
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,16 +33,9 @@ from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 import usdwear  # noqa: F401  (registers the schema before any stage opens)
 from usdwear.schema import settings
 
-#: (outward normal, u axis, v axis) of the six box faces; face k's chart is cell k of 3 x 2
-_FACES = (
-    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
-    ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
-    ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
-    ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
-    ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
-    ((0, 0, -1), (1, 0, 0), (0, -1, 0)),
-)
-_PADDING = 0.03
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+# the box atlas of the tests' stages: the same faces and charts, subdivided here
+from stages import BOX_FACES, box_chart  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -75,15 +69,13 @@ def box_arrays(size, centre, cells: int):
     quad = np.array([0, 1, cells + 2, cells + 1])
     starts = (np.arange(cells)[None, :] + np.arange(cells)[:, None] * (cells + 1)).ravel()
     points, indices, uvs = [], [], []
-    for face, (n, u, v) in enumerate(_FACES):
+    for face, (n, u, v) in enumerate(BOX_FACES):
         n, u, v = (np.asarray(a, float) for a in (n, u, v))
         eu, ev = np.abs(u) @ half, np.abs(v) @ half
         corner = np.asarray(centre, float) + n * half
         grid = corner + grid_u.reshape(-1, 1) * u * eu + grid_v.reshape(-1, 1) * v * ev
         local = starts[:, None] + quad[None, :]
-        col, row = face % 3, face // 3
-        u0, u1 = col / 3 + _PADDING, (col + 1) / 3 - _PADDING
-        v0, v1 = row / 2 + _PADDING, (row + 1) / 2 - _PADDING
+        u0, u1, v0, v1 = box_chart(face)
         chart = np.column_stack(
             [u0 + (grid_u.ravel() + 1) / 2 * (u1 - u0), v0 + (grid_v.ravel() + 1) / 2 * (v1 - v0)]
         )

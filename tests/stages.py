@@ -12,7 +12,7 @@ from usdwear.schema import settings
 
 # Six faces of a box: (outward normal, u axis, v axis); each face gets its own UV chart in a
 # 3 x 2 atlas, so the layout never overlaps.
-_BOX_FACES = (
+BOX_FACES = (
     ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
     ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
     ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
@@ -23,13 +23,13 @@ _BOX_FACES = (
 _CHART_PADDING = 0.03
 
 
-#: names of define_box's faces, in atlas order (face k's outward normal is _BOX_FACES[k][0])
+#: names of define_box's faces, in atlas order (face k's outward normal is BOX_FACES[k][0])
 BOX_FACE_NAMES = ("+X", "-X", "+Y", "-Y", "top", "bottom")
 
 
 def box_chart(face: int) -> tuple[float, float, float, float]:
     """``(u0, u1, v0, v1)``: the UV rectangle of face ``face`` of :func:`define_box`'s atlas;
-    the face's own u axis (``_BOX_FACES[face][1]``) runs from u0 to u1."""
+    the face's own u axis (``BOX_FACES[face][1]``) runs from u0 to u1."""
     col, row = face % 3, face // 3
     return (
         col / 3 + _CHART_PADDING,
@@ -43,7 +43,7 @@ def define_box(stage, path, size, center) -> UsdGeom.Mesh:
     """A box mesh of ``size`` (x, y, z) at ``center`` with a non-overlapping UV atlas."""
     half = np.asarray(size, float) / 2
     points, counts, indices, uvs = [], [], [], []
-    for face, (n, u, v) in enumerate(_BOX_FACES):
+    for face, (n, u, v) in enumerate(BOX_FACES):
         n, u, v = (np.asarray(a, float) for a in (n, u, v))
         c = np.asarray(center, float) + n * half
         eu, ev = np.abs(u) @ half, np.abs(v) @ half
