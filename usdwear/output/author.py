@@ -160,8 +160,8 @@ def author_material(
 def _author_file_samples(stage: Usd.Stage, material: UsdShade.Material, samples: dict) -> None:
     """``inputs:file`` time samples on every texture shader of both contexts (the same file
     per time code in each, as their defaults are)."""
-    wirings = {**contract.WIRING, **contract.OPTIONAL_WIRING}
-    mtlx = {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}
+    wirings = contract.ALL_WIRING
+    mtlx = contract.ALL_MTLX_WIRING
     for channel in next(iter(samples.values())):
         for table in (wirings, mtlx):
             if channel not in table:

@@ -210,6 +210,9 @@ OPTIONAL_MTLX_WIRING = {
     "metallic": MtlxWiring("MtlxMetallic", "ND_image_float", _T.Float, "base_metalness", "", ""),
     "opacity": MtlxWiring("MtlxOpacity", "ND_image_float", _T.Float, "geometry_opacity", "", ""),
 }
+#: every channel's wiring, the four textures' and the optional ones', in each context
+ALL_WIRING = {**WIRING, **OPTIONAL_WIRING}
+ALL_MTLX_WIRING = {**MTLX_WIRING, **OPTIONAL_MTLX_WIRING}
 #: OpenPBR inputs authored as constants (UsdPreviewSurface says metallic = 0 likewise)
 MTLX_SURFACE_CONSTANTS = {"base_metalness": (_T.Float, 0.0)}
 #: every nodedef a wear material's MaterialX context uses
@@ -226,8 +229,8 @@ MTLX_NODE_IDS = frozenset(
 def mtlx_default(channel: str):
     """The ``inputs:default`` of a channel's image node: its :data:`WIRING` fallback in the
     node's own type (a float, or the first three components)."""
-    fallback = {**WIRING, **OPTIONAL_WIRING}[channel].fallback
-    if {**MTLX_WIRING, **OPTIONAL_MTLX_WIRING}[channel].value_type == _T.Float:
+    fallback = ALL_WIRING[channel].fallback
+    if ALL_MTLX_WIRING[channel].value_type == _T.Float:
         return fallback[0]
     return tuple(fallback[:3])
 

@@ -130,6 +130,18 @@ def _prior_record(fields: list) -> PriorRecord:
     )
 
 
+def _records_of(entry: dict | None) -> tuple[dict, bool] | None:
+    """A memo entry's ``(records, keep_instances)``; None without them, or when another
+    usdwear wrote it (its records may read differently)."""
+    if entry is None or entry.get("code") != code_digest(AUTHOR_CODE):
+        return None
+    try:
+        records = {(r[0], r[1]): _prior_record(r[2:]) for r in entry["records"]}
+        return records, bool(entry["keepInstances"])
+    except (TypeError, KeyError, IndexError, ValueError):
+        return None
+
+
 def _file_sha256(path: Path) -> str | None:
     try:
         with open(path, "rb") as stream:
@@ -162,22 +174,18 @@ class OverlayMemo:
             return None
         return entry if entry["sha256"] == _file_sha256(overlay) else None
 
-    def unchanged(self, overlay: Path, digest: str) -> bool:
-        """True when ``overlay`` on disk holds the bytes last authored from ``digest``."""
+    def state(self, overlay: Path, digest: str) -> tuple[bool, bool]:
+        """``(unchanged, with records)``: whether ``overlay`` on disk holds the bytes last
+        authored from ``digest``, and whether the memo keeps its records (one read of both)."""
         entry = self._entry(overlay)
-        return entry is not None and entry.get("digest") == digest
+        if entry is None or entry.get("digest") != digest:
+            return False, False
+        return True, _records_of(entry) is not None
 
     def records(self, overlay: Path) -> tuple[dict, bool] | None:
         """``(author.previous_records, keep_instances)`` of ``overlay`` on disk without
         parsing it, when its bytes are those last remembered; else None."""
-        entry = self._entry(overlay)
-        if entry is None or entry.get("code") != code_digest(AUTHOR_CODE):
-            return None  # written by another usdwear: its records may read differently
-        try:
-            records = {(r[0], r[1]): _prior_record(r[2:]) for r in entry["records"]}
-            return records, bool(entry["keepInstances"])
-        except (TypeError, KeyError, IndexError, ValueError):
-            return None
+        return _records_of(self._entry(overlay))
 
     def remember(
         self, overlay: Path, digest: str, records: dict | None, keep_instances: bool

@@ -26,13 +26,13 @@ from usdwear.pipeline.tasks import (
     collect,
     extract_geometry,
     occluders_for,
+    tiles_of,
 )
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
 from usdwear.textures import write_texture
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage
-from usdwear.uv_tiles import layout_tiles
 from usdwear.wear.masks import debug_layers
 
 log = logging.getLogger(__name__)
@@ -105,7 +105,7 @@ def bake_to_images(
     for root, task in tasks:
         folder = Path(out_dir) / root.root_id
         folder.mkdir(parents=True, exist_ok=True)
-        for tile in layout_tiles(task.geometry.uvs) or (None,):  # UDIM: one image per tile
+        for tile in tiles_of(task) or (None,):  # UDIM: one image per tile
             maps = _bake_task(task, scene, options, Path(stage_path), tile)
             suffix = f".{tile}" if tile else ""
             for name, image in _map_images(maps).items():
@@ -149,7 +149,7 @@ def debug_maps(
         raise UsageError(
             f"--story {story}: <{mesh_path}> has no such story; stories: {root.stories}"
         )
-    tile = (layout_tiles(task.geometry.uvs) or (None,))[0]  # UDIM: the first tile's maps
+    tile = (tiles_of(task) or (None,))[0]  # UDIM: the first tile's maps
     maps = _bake_task(task, scene, options, Path(stage_path), tile)
     painted = read_usage(task, story, maps.resolution, tile)
     workers = options.noise_threads or noise_threads_from_environment()

@@ -109,8 +109,9 @@ def author_if_changed(run, roots: list, everything: list, merged: dict, current:
     digest = authoring_digest(
         *authoring, keep_instances=keep_instances, auto_uvs=auto_uvs, kept_auto_uvs=kept_uvs
     )
-    if memo.unchanged(run.overlay, digest):  # the file holds this very layer
-        if memo.records(run.overlay) is None:  # remembered by a run that kept no records
+    held, with_records = memo.state(run.overlay, digest)
+    if held:  # the file holds this very layer
+        if not with_records:  # remembered by a run that kept no records
             memo.remember(run.overlay, digest, current, keep_instances)
         return
     if kept_uvs:  # what the overlay on disk authored of them (parsed only then)

@@ -70,7 +70,7 @@ from usdwear.output.overlay_memo import OverlayMemo
 from usdwear.pipeline import aging, derive, live, overlay_output, provenance, scaleout
 from usdwear.pipeline.bound import optional_channels, read_bound_layers
 from usdwear.pipeline.inputs import read_usage
-from usdwear.pipeline.overlay_output import CORRUPT_SUFFIX, merged_records  # noqa: F401
+from usdwear.pipeline.overlay_output import CORRUPT_SUFFIX, merged_records
 from usdwear.pipeline.results import ProcessResult, StoryResult
 from usdwear.pipeline.tasks import (
     TEXTURE_FORMATS,

@@ -19,7 +19,14 @@ from usdwear.usd.geometry_codes import (
     geometry_error,
 )
 from usdwear.usd.primvars import corner_primvar, find_primvar
-from usdwear.uv_tiles import FIRST_TILE, LAST_TILE, triangle_tiles
+from usdwear.uv_tiles import (
+    FIRST_TILE,
+    LAST_TILE,
+    TILE_COLUMNS,
+    TILE_ROWS,
+    tile_number,
+    triangle_tiles,
+)
 
 logger = logging.getLogger(GEOMETRY_LOGGER)
 
@@ -120,8 +127,8 @@ def _corner_tiles(corners: np.ndarray) -> str:
     cells = np.floor(corners).astype(np.int64)
     named = []
     for column, row in cells:
-        inside = 0 <= column < 10 and 0 <= row < 10
-        named.append(str(FIRST_TILE + column + 10 * row) if inside else f"({column}, {row})")
+        inside = 0 <= column < TILE_COLUMNS and 0 <= row < TILE_ROWS
+        named.append(str(tile_number(column, row)) if inside else f"({column}, {row})")
     return "corners in tiles " + ", ".join(dict.fromkeys(named))
 
 

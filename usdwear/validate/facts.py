@@ -151,7 +151,6 @@ class StageFacts:
         self._xform_cache = UsdGeom.XformCache()
         self._mesh_by_path: dict[Sdf.Path, MeshFacts] = {}
         self._per_pass: dict = {}
-        self._composed: dict[str, object] = {}
 
     def settings(self, prim: Usd.Prim) -> wear_settings.WearSettings:
         """``wear_settings.effective_settings(prim)``, read once per pass for every rule that
@@ -174,12 +173,6 @@ class StageFacts:
         if key not in self._per_pass:
             self._per_pass[key] = compute()
         return self._per_pass[key]
-
-    def per_composition(self, key: str, compute):
-        """``compute(stage)``, once per composition (a rule's stage-wide fact)."""
-        if key not in self._composed:
-            self._composed[key] = compute(self.stage)
-        return self._composed[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

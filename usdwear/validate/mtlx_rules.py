@@ -58,6 +58,7 @@ def mtlx_references(stage: Usd.Stage) -> list[MtlxReference]:
     """Every ``.mtlx`` reference of the composed stage (instance proxies included), in
     traversal order, each resolved through Ar against the layer that authors it."""
     found: dict[tuple, MtlxReference] = {}
+    parsed: dict[str, frozenset] = {}  # a document many prims reference is read once
     predicate = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
     for prim in Usd.PrimRange.Stage(stage, predicate):
         for spec in prim.GetPrimStack():
@@ -70,9 +71,11 @@ def mtlx_references(stage: Usd.Stage) -> list[MtlxReference]:
                 key = (str(prim.GetPath()), asset, spec.layer.identifier)
                 if key not in found:
                     resolved = resolve_asset(spec.layer, asset) or ""
+                    if resolved and resolved not in parsed:
+                        parsed[resolved] = document_materials(resolved)
                     found[key] = MtlxReference(
                         prim.GetPath(), asset, spec.layer.identifier, resolved, reference.primPath,
-                        document_materials(resolved) if resolved else frozenset(),
+                        parsed.get(resolved, frozenset()),
                     )  # fmt: skip
     return list(found.values())
 
@@ -98,7 +101,7 @@ def _readable(facts: StageFacts) -> list[MtlxReference]:
 
 
 def _references(facts: StageFacts) -> list[MtlxReference]:
-    return facts.per_composition("mtlx_references", mtlx_references)
+    return facts.per_pass("mtlx_references", lambda: mtlx_references(facts.stage))
 
 
 def covered_by_mtlx_note(facts: StageFacts, finding: Finding) -> bool:

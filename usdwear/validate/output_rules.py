@@ -452,8 +452,8 @@ def _contexts_files_differ(preview: UsdShade.Shader, mtlx: UsdShade.Shader, time
     at = "" if time.IsDefault() else f" at time {time.GetValue():g}"
     preview_files, mtlx_files = _context_files(preview, time), _context_files(mtlx, time)
     wired = set()
-    preview_wiring = {**contract.WIRING, **contract.OPTIONAL_WIRING}
-    for channel, wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.items():
+    preview_wiring = contract.ALL_WIRING
+    for channel, wiring in contract.ALL_MTLX_WIRING.items():
         want = preview_files.get(preview_wiring[channel].surface_input)
         have = mtlx_files.get(wiring.surface_input)
         wired.add(wiring.surface_input)

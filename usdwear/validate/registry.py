@@ -287,10 +287,12 @@ def unknowable_mtlx_error(stage: Usd.Stage, error: UsdValidation.ValidationError
     reference that resolves and a binding into it (:func:`mtlx_rules.covered_by_mtlx_note`),
     for callers that run ``UsdValidation`` themselves."""
     findings = _from_error(error)
-    facts = StageFacts(stage)
-    return bool(findings) and all(
-        _unknowable_mtlx_id(stage, f) or covered_by_mtlx_note(facts, f) for f in findings
-    )
+    if not findings:
+        return False
+    if all(_unknowable_mtlx_id(stage, f) for f in findings):
+        return True
+    facts = _facts_for(stage)  # the pass's own facts while one runs
+    return all(_unknowable_mtlx_id(stage, f) or covered_by_mtlx_note(facts, f) for f in findings)
 
 
 def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:

@@ -12,7 +12,6 @@ from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
 from usdwear.output import contract
 from usdwear.pipeline.bound import PURPOSE, read_looks
-from usdwear.schema import settings as wear_settings
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.source import texture_uv_sets
 from usdwear.usd.geometry import extract_mesh
@@ -76,7 +75,7 @@ def _check_unreadable(facts: StageFacts):
 
 def _check_other_uv_sets(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
-        uv_set = wear_settings.effective_settings(mesh).uv_set
+        uv_set = facts.settings(mesh).uv_set
         roles = [("wear:finish", bound.finish, bound.finish_material)]
         roles.append(("wear:underMaterial", bound.under, bound.under_material))
         for what, used, named in roles:

@@ -20,7 +20,7 @@ from usdwear.validate.output_rules import generated_materials
 _BIT_DEPTHS = {"uint8": 8, "uint16": 16, "half": "half", "float": "float"}
 #: texture shader of a generated material -> its texture kind (for textures.reader_settings)
 _TEXTURE_KINDS = {
-    {**contract.WIRING, **contract.OPTIONAL_WIRING}[channel].shader: kind
+    contract.ALL_WIRING[channel].shader: kind
     for channel, (kind, _bits) in contract.CHANNEL_KINDS.items()
 }
 
@@ -75,7 +75,7 @@ def _mtlx_images(facts: StageFacts):
     """(image shader, wiring, stored pixel type) of each MaterialX image node with a file
     (each pixel type its files have: an aging story's time samples too)."""
     for _root, _story, _mesh, material in generated_materials(facts):
-        for wiring in {**contract.MTLX_WIRING, **contract.OPTIONAL_MTLX_WIRING}.values():
+        for wiring in contract.ALL_MTLX_WIRING.values():
             prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(wiring.shader))
             shader = UsdShade.Shader(prim)
             pixel_types = {}
