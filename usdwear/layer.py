@@ -90,15 +90,13 @@ class ArtistSurface:
     opacity: np.ndarray | None = None
     occlusion: np.ndarray | None = None
 
-    def metallic_rows(self, rows: slice) -> np.ndarray | float:
-        if self.metallic is None:
-            return np.float32(0.0)
-        return np.clip(np.asarray(self.metallic[rows], dtype=np.float32), 0.0, 1.0)
-
-    def opacity_rows(self, rows: slice) -> np.ndarray | float:
-        if self.opacity is None:
-            return np.float32(1.0)
-        return np.clip(np.asarray(self.opacity[rows], dtype=np.float32), 0.0, 1.0)
+    def channel_rows(self, channel: str, rows: slice, default: float) -> np.ndarray | float:
+        """Rows ``rows`` of the map ``channel`` (``metallic``, ``opacity``) in [0, 1];
+        ``default`` where the material has none."""
+        values = getattr(self, channel)
+        if values is None:
+            return np.float32(default)
+        return np.clip(np.asarray(values[rows], dtype=np.float32), 0.0, 1.0)
 
     def sample(self, rows: slice, height: np.ndarray, relief_depth: float) -> MaterialSample:
         """Rows ``rows`` as a MaterialSample of the given height (metres)."""
@@ -289,11 +287,17 @@ def layer(
     surface = _allocate_surface(maps.resolution, bound)
     _layer_rows(maps, masks, patterns, slice(None), surface, bound)
     height = surface.pop("height")
-    normal = relief_normal(height, maps, patterns.look)
-    artist = surface.pop("artist_normal", None)
-    if artist is not None:
-        normal = reoriented_normal(artist, normal)
+    normal = wear_normal(surface, height, maps, patterns.look)
     return PBRChannels(**surface, normal=normal, height=height)
+
+
+def wear_normal(surface: dict, height: np.ndarray, maps: BakedMaps, look: Look) -> np.ndarray:
+    """The story's normal map: the relief's (:func:`relief_normal`), combined with the
+    artist's normal map when ``surface`` holds one (``artist_normal``, popped) by
+    :func:`reoriented_normal`."""
+    normal = relief_normal(height, maps, look)
+    artist = surface.pop("artist_normal", None)
+    return normal if artist is None else reoriented_normal(artist, normal)
 
 
 def _allocate_surface(n: int, bound: BoundLayers | None = None) -> dict[str, np.ndarray]:
@@ -318,9 +322,9 @@ def _scalar_rows(bound: BoundLayers, channel: str, rows: slice, masks: WearMasks
     and dust: dielectric (metallic 0) and opaque (it covers glass)."""
     own = {"metallic": 0.0, "opacity": 1.0}[channel]  # paint, cement, wood and grime alike
     value = out[channel][rows]
-    rows_of = f"{channel}_rows"
-    value[...] = getattr(bound.finish, rows_of)(rows) if bound.finish is not None else own
-    below = getattr(bound.under, rows_of)(rows) if bound.under is not None else np.float32(own)
+    finish, under = bound.finish, bound.under
+    value[...] = finish.channel_rows(channel, rows, own) if finish is not None else own
+    below = under.channel_rows(channel, rows, own) if under is not None else np.float32(own)
     _blend(value, np.broadcast_to(below, value.shape), masks.edge_wear)
     grime = np.full_like(value, own)
     for level in DIRT_LEVELS:
@@ -451,12 +455,12 @@ def story_channels(
     the layering run in row blocks of ``block_rows`` rows (default about
     :data:`usdwear.wear.texels.BLOCK_TEXELS` texels) on ``workers`` threads, so only the four
     result maps are full-size (a 4096^2 story needs ~0.4 GB for them instead of ~3 GB of masks
-    and temporaries). Derive the normal map with :func:`relief_normal` from ``height``
-    (it needs the neighbours). No byte depends on ``block_rows`` or ``workers``.
+    and temporaries). Derive the normal map with :func:`wear_normal` from ``height`` (it
+    needs the neighbours). No byte depends on ``block_rows`` or ``workers``.
 
     Returns ``{"base_color": (N, N, 3), "roughness", "occlusion", "height": (N, N)}`` float32,
-    plus ``"artist_normal"`` (N, N, 3) when ``bound`` has a normal map: combine it with the
-    relief normal by :func:`reoriented_normal`.
+    plus ``"artist_normal"`` (N, N, 3) when ``bound`` has a normal map (:func:`wear_normal`
+    combines it with the relief's).
     """
     check_patterns(patterns, maps, params)
     n = maps.resolution

@@ -28,7 +28,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 from scipy import ndimage
 
 from . import authoring
-from .meshbuild import MeshBuilder
+from .meshbuild import BuiltMesh, MeshBuilder
 from .paint import brush, fbm, fill_map, gauss, sample_surface, smoothstep, value_noise
 
 NAME = "step_stool"
@@ -286,7 +286,7 @@ def _write(path: Path, image: np.ndarray, kind: str) -> None:
     write_texture(path, pixels, kind=kind, bit_depth=8)
 
 
-def write_asset(folder: Path) -> None:
+def write_asset(folder: Path) -> BuiltMesh:
     """``folder/assets/stool.usda``, its textures and ``stool_teal.mtlx``."""
     mesh = build_mesh()
     assets = folder / "assets"
@@ -314,7 +314,7 @@ def write_asset(folder: Path) -> None:
         with variants.GetVariantEditContext():
             if name == "enamelRed":
                 material = _preview_look(stage, "/Stool/Looks/EnamelRed")
-                UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
+                authoring.bind_material(prim, material)
             else:
                 scope = stage.DefinePrim("/Stool/MaterialX", "Scope")
                 scope.GetReferences().AddReference("./stool_teal.mtlx", "/MaterialX")

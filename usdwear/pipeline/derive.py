@@ -17,7 +17,7 @@ from pxr import Sdf
 
 from usdwear.errors import SettingError, UsageInputError
 from usdwear.layer import derive as layer_derive
-from usdwear.layer import relief_normal, reoriented_normal, story_channels
+from usdwear.layer import story_channels, wear_normal
 from usdwear.pipeline.tasks import MeshTask, grain_axis_of
 from usdwear.schema import settings as wear_settings
 from usdwear.wear.masks import WearParameters
@@ -166,12 +166,7 @@ def channel_arrays(
     ):
         if name in surface:  # metallic, opacity: only where the asset's material needs them
             yield channel, surface.pop(name)
-    height = surface.pop("height")
-    normal = relief_normal(height, maps, patterns.look)
-    del height
-    artist = surface.pop("artist_normal", None)
-    if artist is not None:
-        normal = reoriented_normal(artist, normal)
+    normal = wear_normal(surface, surface.pop("height"), maps, patterns.look)
     yield "normal", normal
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from pxr import Sdf, Usd
 
 from usdwear.errors import UsageError
+from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.textures import write_texture
 from usdwear.traffic.simulate import TrafficResult
@@ -24,7 +25,6 @@ from usdwear.usd.stage_io import reanchor_relative_paths, save_layer_atomically
 
 #: maps live here, beside the layer that references them
 MAPS_FOLDER = Path("maps") / "traffic"
-_LAYER_EXTENSIONS = (".usda", ".usdc", ".usd")
 
 
 def target_layer_path(stage: Usd.Stage, output: Path | None) -> Path:
@@ -36,7 +36,7 @@ def target_layer_path(stage: Usd.Stage, output: Path | None) -> Path:
     layer = stage.GetRootLayer()
     if output is not None:
         output = Path(output)
-        if output.suffix.lower() not in _LAYER_EXTENSIONS:
+        if output.suffix.lower() not in contract.LAYER_SUFFIXES:
             raise UsageError(f"-o {output}: write a layer (.usda, .usdc or .usd)")
         if not output.parent.is_dir():
             raise UsageError(f"-o {output}: folder {output.parent} does not exist; create it")

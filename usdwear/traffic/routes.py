@@ -21,6 +21,7 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from usdwear.errors import UsageError, UsdwearError
+from usdwear.schema.settings import story_attribute
 
 #: lane width of a route whose curve authors no widths, metres
 DEFAULT_LANE_WIDTH = 0.6
@@ -34,11 +35,6 @@ class RouteError(UsdwearError):
     """A ``--paths`` prim cannot give routes (missing, or no BasisCurves under it): exit 2."""
 
     exit_code = 2
-
-
-def walkers_attribute(story: str) -> str:
-    """``wear:story:<story>:walkersPerDay``: a route's walker count in ``story``."""
-    return f"wear:story:{story}:walkersPerDay"
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,9 +159,10 @@ def _routes_of(prim, story, default_walkers, cache, units) -> list[Route]:
     world = (points @ matrix[:3, :3] + matrix[3, :3]) * units
     widths = _widths(curve, counts, path, units)
     walkers = default_walkers
-    attribute = prim.GetAttribute(walkers_attribute(story))
+    name = story_attribute(story, "walkersPerDay")  # a route's walker count in the story
+    attribute = prim.GetAttribute(name)
     if attribute and attribute.HasAuthoredValue():
-        walkers = check_count(walkers_attribute(story), attribute.Get(), f"<{path}>")
+        walkers = check_count(name, attribute.Get(), f"<{path}>")
     handrail_attribute = prim.GetAttribute(HANDRAIL_ATTRIBUTE)
     handrail = bool(handrail_attribute.Get()) if handrail_attribute else False
     routes, start = [], 0

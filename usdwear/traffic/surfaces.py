@@ -84,13 +84,6 @@ class WalkedSurfaces:
         height = origins @ self.up - hits.distance.astype(np.float64)
         return np.where(hits.triangle >= 0, height, np.nan)
 
-    def cast_down_meshes(self, points: np.ndarray) -> np.ndarray:
-        """(k,) index of the mesh below each point (as :meth:`cast_down`), -1: none."""
-        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        origins = points + CAST_LIFT * self.up
-        directions = np.broadcast_to(-self.up, origins.shape)
-        return self.scene.intersect(origins, directions, CAST_LIFT + CAST_DROP).mesh
-
     def touched(self, points: np.ndarray, reach: float = GRIP_REACH) -> np.ndarray:
         """(k,) bool: a surface lies within ``reach`` of each point (probed along 14 rays)."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
