@@ -27,11 +27,11 @@ from machine import cpu_model
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
 import usdwear  # noqa: F401  (registers the schema before any stage opens)
+from usdwear.files.textures import write_texture
 from usdwear.preview.camera import pixel_offsets, primary_rays
 from usdwear.preview.render import Lighting, render_image
 from usdwear.preview.scene import PreviewScene, select_story, story_variants
 from usdwear.raytrace import RayScene
-from usdwear.textures import write_texture
 from usdwear.usd.stage_io import open_stage
 
 TEXTURE_SIZE = 512

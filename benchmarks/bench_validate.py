@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import usdwear  # noqa: F401  (registers the schema before any stage opens)
-from usdwear.textures import write_texture
+from usdwear.files.textures import write_texture
 
 
 def build_stage(folder: Path, meshes: int, stories: int, distinct_uvs: bool = False) -> Path:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import Delaunay
 
-from usdwear.geometry import MeshGeometry
+from usdwear.arrays.mesh import MeshGeometry
 
 #: gap between UV islands of the atlas layouts, in UV units
 ISLAND_MARGIN = 0.04

@@ -17,8 +17,8 @@ import pytest
 from pxr import Sdf, Usd, UsdShade, UsdUtils
 from stages import write_floor_and_block, write_usage_map
 
-from usdwear import textures
 from usdwear.cli import main
+from usdwear.files import textures
 from usdwear.output import contract
 from usdwear.schema import look_files, settings
 from usdwear.validate import validate_file

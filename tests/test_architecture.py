@@ -18,30 +18,23 @@ MAX_MODULE_LINES = 700
 FLOORS = {
     "version": 0,
     "errors": 0,
-    "atomic": 0,
     "progress": 0,
     "threads": 0,
     "code_version": 0,
     "look": 1,
-    #: reading resolved assets through Ar (usage maps, look files)
-    "assets": 1,
-    #: pinning the dates make_texture stamps into a .tx
-    "tiff_dates": 1,
+    #: file IO: images and their colour, assets through Ar, atomic writes, .tx dates
+    "files": 1,
     "kernels": 1,
-    "geometry": 1,
-    #: UDIM tiles of a UV layout and <UDIM> file names
-    "uv_tiles": 1,
+    #: the array contracts: mesh geometry, baked maps, UDIM tile maths
+    "arrays": 1,
     "raytrace": 1,
-    #: the bake's array contract (BakedMaps), read by the wear kernels
-    "bake.maps": 1,
     "schema": 2,
-    "textures": 2,
     "materials": 2,
     "bake": 3,
     "usd": 3,
     "wear": 3,
     "layer": 4,
-    #: the artist's bound material read into the wear UV space (usd, textures, bake.maps)
+    #: the artist's bound material read into the wear UV space (usd, files, arrays)
     "source": 4,
     "cache": 5,
     "output": 5,
@@ -54,7 +47,7 @@ FLOORS = {
     "__main__": 9,
 }
 #: parts on one floor that may use each other in one direction only: (user, used)
-SAME_FLOOR = {("threads", "errors"), ("bake", "bake.maps"), ("code_version", "version")}
+SAME_FLOOR = {("threads", "errors"), ("code_version", "version")}
 
 
 def _modules() -> dict[str, Path]:

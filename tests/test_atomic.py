@@ -1,10 +1,10 @@
-"""usdwear.atomic.replacing: a file under its final name is always complete."""
+"""usdwear.files.atomic.replacing: a file under its final name is always complete."""
 
 from __future__ import annotations
 
 import pytest
 
-from usdwear.atomic import replacing
+from usdwear.files.atomic import replacing
 
 
 def test_success_replaces_and_leaves_no_temp(tmp_path):
@@ -32,7 +32,7 @@ def test_only_old_temp_files_of_replacing_are_removed(tmp_path):
     import os
     import time
 
-    from usdwear.atomic import STALE_TEMP_SECONDS, remove_stale_temp_files
+    from usdwear.files.atomic import STALE_TEMP_SECONDS, remove_stale_temp_files
 
     old = time.time() - STALE_TEMP_SECONDS - 60
     from usdwear.cache import CACHE_ENTRY_NAME
@@ -60,7 +60,7 @@ def test_new_files_honour_the_umask_and_replaced_files_keep_their_mode(tmp_path)
     import os
     import stat
 
-    from usdwear import atomic
+    from usdwear.files import atomic
 
     fresh = tmp_path / "fresh.usda"
     with replacing(fresh) as temp:

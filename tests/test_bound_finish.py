@@ -18,12 +18,12 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 from test_source_material import bake_lookup
 
 from usdwear.errors import SettingError
+from usdwear.files.textures import encode_srgb, read_image, write_texture
 from usdwear.output import contract
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.schema.apply import apply_wear
 from usdwear.schema.finish import BoundTwiceError
 from usdwear.source import read_source_look
-from usdwear.textures import encode_srgb, read_image, write_texture
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate import validate_file
 

@@ -20,7 +20,6 @@ import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom
 from stages import write_floor_and_block, write_usage_map
 
-from usdwear import textures
 from usdwear.cli import main
 from usdwear.errors import (
     GeometryError,
@@ -29,6 +28,7 @@ from usdwear.errors import (
     UnresolvedDependencyError,
     UsageMapError,
 )
+from usdwear.files import textures
 from usdwear.schema import settings
 from usdwear.usd.geometry import GEOMETRY_CODES, extract_mesh
 from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE

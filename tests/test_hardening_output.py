@@ -14,9 +14,9 @@ from pxr import Sdf, Usd, UsdGeom
 from stages import define_box, write_floor_and_block, write_usage_map
 
 from usdwear import pipeline
-from usdwear.atomic import STALE_TEMP_SECONDS
 from usdwear.cli import main
 from usdwear.errors import OutputError
+from usdwear.files.atomic import STALE_TEMP_SECONDS
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline import run as pipeline_run
 from usdwear.schema import settings

@@ -9,11 +9,11 @@ from pxr import Gf, Usd, UsdGeom
 from scipy import ndimage
 from stages import define_box, write_usage_map
 
+from usdwear.files.textures import read_image
 from usdwear.look import DEFAULT_LOOK
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline.derive import pattern_seed
 from usdwear.schema import settings
-from usdwear.textures import read_image
 
 FAST = dict(ao_rays=4)
 

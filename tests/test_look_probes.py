@@ -26,11 +26,11 @@ from pxr import Gf, Usd, UsdGeom
 from scipy import ndimage
 from stages import BOX_FACE_NAMES, box_chart, define_box, define_geometry
 
+from usdwear.files.textures import decode_srgb, read_image
 from usdwear.look import DEFAULT_LOOK, DIRT_LEVELS
 from usdwear.output.contract import NORMAL_BIAS, NORMAL_SCALE
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.schema import settings
-from usdwear.textures import decode_srgb, read_image
 
 #: few AO rays: the probes compare regions, not single texels
 FAST = dict(ao_rays=4)

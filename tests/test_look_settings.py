@@ -15,12 +15,12 @@ from stages import define_box, write_usage_map
 
 from usdwear.cli import main
 from usdwear.errors import SettingError
+from usdwear.files.textures import read_image
 from usdwear.look import DEFAULT_LOOK
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline.tasks import effective_summary
 from usdwear.schema import settings
 from usdwear.schema.look_files import mesh_look
-from usdwear.textures import read_image
 from usdwear.validate import validate_file
 from usdwear.wear.mesh_measures import (
     density_resolution,

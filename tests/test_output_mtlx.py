@@ -12,9 +12,9 @@ import pytest
 from pxr import Sdf, Usd, UsdShade
 from test_validate_output import SOURCE
 
+from usdwear.files.textures import read_image, write_texture
 from usdwear.output import contract
 from usdwear.pipeline import ProcessOptions, process
-from usdwear.textures import read_image, write_texture
 from usdwear.validate import validate_file
 
 STORIES = ("busy", "quiet")

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
+from usdwear.files.textures import read_image, write_texture
 from usdwear.preview import command
 from usdwear.preview.camera import ViewCamera, frame_bounds
 from usdwear.preview.render import Lighting, coverage_mask, render_image
@@ -27,7 +28,6 @@ from usdwear.preview.scene import (
 )
 from usdwear.preview.shading import NEUTRAL_GREY
 from usdwear.preview.sheet import BACKGROUND, TEXT_VALUE, labelled_grid, tile_boxes
-from usdwear.textures import read_image, write_texture
 
 WIDTH, HEIGHT = 48, 32
 RED, BLUE, GREY = (0.7, 0.05, 0.05), (0.05, 0.1, 0.7), (0.4, 0.4, 0.4)

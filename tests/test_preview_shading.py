@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from usdwear.files.textures import encode_srgb
 from usdwear.preview.camera import look_at, pixel_offsets, primary_rays, stage_axes
 from usdwear.preview.render import (
     Lighting,
@@ -22,7 +23,6 @@ from usdwear.preview.shading import (
     evaluate_surface,
     sample_bilinear,
 )
-from usdwear.textures import encode_srgb
 
 
 def _image():

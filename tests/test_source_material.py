@@ -13,11 +13,11 @@ import pytest
 from fixtures import make_source_looks as fx
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
+from usdwear.arrays.baked import BakedMaps
 from usdwear.bake.lookup import lookup_only_maps
-from usdwear.bake.maps import BakedMaps
+from usdwear.files.textures import decode_srgb, encode_srgb, write_texture
 from usdwear.source import face_materials, read_source_look, source_inputs_digest
 from usdwear.source.filtering import build_mip_texture, sample
-from usdwear.textures import decode_srgb, encode_srgb, write_texture
 from usdwear.usd.geometry import extract_mesh
 
 RESOLUTION = 96

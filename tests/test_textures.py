@@ -1,4 +1,4 @@
-"""usdwear.textures: reading usage maps, writing textures (colour, data, normals), atomically."""
+"""usdwear.files.textures: usage maps read, textures written (colour, data, normals), atomic."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from usdwear import textures
 from usdwear.errors import SettingError, TextureError, UsageMapError
-from usdwear.textures import (
+from usdwear.files import textures
+from usdwear.files.textures import (
     decode_srgb,
     encode_srgb,
     image_info,
@@ -154,7 +154,7 @@ def test_two_pixel_pattern_keeps_its_orientation(tmp_path):
 def test_float_values_outside_unit_range_are_clamped_with_a_warning(tmp_path, caplog):
     values = np.array([[[-0.5], [0.25], [3.0]]], np.float32)
     path = write_fixture(tmp_path / "hdr.exr", values, "half")
-    with caplog.at_level(logging.WARNING, logger="usdwear.textures"):
+    with caplog.at_level(logging.WARNING, logger="usdwear.files.textures"):
         usage = read_usage_map(path, resolution=3, prim_path="/A", attribute="wear:usageMap")
     np.testing.assert_allclose(usage[0], [0.0, 0.25, 1.0], atol=1e-6)
     assert "clamped" in caplog.text and "/A" in caplog.text

@@ -10,8 +10,8 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom
 
 import usdwear  # noqa: F401  (registers the wear schemas)
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.cli import main
-from usdwear.geometry import MeshGeometry
 from usdwear.traffic import splat, walkers
 from usdwear.traffic.routes import Route
 from usdwear.traffic.simulate import TrafficOptions, simulate_traffic

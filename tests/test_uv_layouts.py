@@ -14,6 +14,7 @@ import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 from stages import write_floor_and_block, write_udim_block, write_usage_map
 
+from usdwear.arrays.udim import layout_tiles, triangle_tiles
 from usdwear.bake import BakeSettings, bake_mesh
 from usdwear.bake.lookup import texel_lookup
 from usdwear.bake.unwrap import automatic_uvs
@@ -23,7 +24,6 @@ from usdwear.errors import GeometryError
 from usdwear.pipeline import ProcessOptions, process
 from usdwear.pipeline.inspect import bake_to_images
 from usdwear.schema import settings
-from usdwear.uv_tiles import layout_tiles, triangle_tiles
 from usdwear.validate import validate_file
 from usdwear.wear.usage import usage_through_uvs
 

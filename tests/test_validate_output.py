@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-from usdwear.textures import write_texture
+from usdwear.files.textures import write_texture
 from usdwear.validate import validate_file, validate_stage
 
 SOURCE = """#usda 1.0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 
 #: stair profile along t (arc length in metres, 1 m total): (length, kind)
 STAIR_PROFILE = ((0.3, "tread"), (0.2, "riser"), (0.3, "tread"), (0.2, "riser"))

@@ -19,7 +19,7 @@ _PACKAGE = Path(__file__).resolve().parent
 
 #: what computes a bake: the array contract, the bake kernels, the ray engine (the cache's
 #: file layout is not here: an entry that does not load or verify is baked again anyway)
-BAKE_CODE = ("geometry.py", "uv_tiles.py", "bake", "raytrace")
+BAKE_CODE = ("arrays", "bake", "raytrace")
 #: what computes the story-independent patterns (the look's numbers enter the key as values)
 PATTERN_CODE = (
     "kernels",
@@ -31,7 +31,7 @@ PATTERN_CODE = (
     "cache/patterns.py",
 )
 #: what reads the asset's own material into the wear UV space (wear:finish = bound)
-SOURCE_CODE = ("source", "pipeline/bound.py", "assets.py", "textures.py")
+SOURCE_CODE = ("source", "pipeline/bound.py", "files/assets.py", "files/textures.py")
 #: what derives and encodes a (mesh, story)'s texture pixels, patterns included (the channels'
 #: kinds and bit depths enter the inputs record as values)
 STORY_CODE = (
@@ -39,7 +39,7 @@ STORY_CODE = (
     "wear/masks.py",
     "wear/usage.py",
     "layer.py",
-    "textures.py",
+    "files/textures.py",
     "pipeline/derive.py",
     "pipeline/inputs.py",
     "pipeline/write.py",
@@ -59,6 +59,10 @@ def code_digest(parts: tuple[str, ...]) -> str:
     found = 0
     for part in parts:
         path = _PACKAGE / part
+        if not path.exists() and (_PACKAGE / "__init__.py").is_file():
+            # a moved or renamed module left behind in a digest list would silently drop out
+            # of every key (an installed release without sources has no __init__.py either)
+            raise FileNotFoundError(f"code_digest: {part} is not part of the package")
         files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         for file in files:
             if not file.is_file():

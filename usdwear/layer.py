@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.kernels import noise, ops
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DIRT_LEVELS, Look

@@ -277,8 +277,8 @@ def _preview_look(stage, path: str) -> UsdShade.Material:
 
 def _write(path: Path, image: np.ndarray, kind: str) -> None:
     """``color``: sRGB-encoded values (what the artist painted), ``data`` and ``normal`` as
-    :func:`usdwear.textures.write_texture` takes them."""
-    from usdwear.textures import decode_srgb, write_texture
+    :func:`usdwear.files.textures.write_texture` takes them."""
+    from usdwear.files.textures import decode_srgb, write_texture
 
     pixels = np.asarray(image, dtype=np.float32)
     if kind == "color":

@@ -5,6 +5,7 @@ The kernels are public for callers that need one map alone: ``texel_lookup``
 (UV -> surface), ``ambient_occlusion``, ``surface_curvature``.
 """
 
+from usdwear.arrays.baked import BakedMaps
 from usdwear.bake.ao import ambient_occlusion
 from usdwear.bake.baker import (
     BakeSettings,
@@ -15,7 +16,6 @@ from usdwear.bake.baker import (
 )
 from usdwear.bake.curvature import surface_curvature
 from usdwear.bake.lookup import TexelLookup, texel_lookup, validate_uvs
-from usdwear.bake.maps import BakedMaps
 
 __all__ = [
     "BakeSettings",

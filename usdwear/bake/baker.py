@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.ao import ambient_occlusion
 from usdwear.bake.curvature import surface_curvature
 from usdwear.bake.lookup import texel_lookup, validate_uvs
-from usdwear.bake.maps import BakedMaps
 from usdwear.bake.normals import (
     geometric_normals,
     interpolate_corners,
@@ -26,7 +27,6 @@ from usdwear.bake.normals import (
 )
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.errors import SettingError
-from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
 
 log = logging.getLogger(__name__)
@@ -69,7 +69,7 @@ class BakeSettings:
     bake_alone : bool
         Ignore the stage's other meshes (AO of the mesh by itself).
     tile : int or None
-        The UDIM tile whose texels are baked (:mod:`usdwear.uv_tiles`; the whole mesh still
+        The UDIM tile whose texels are baked (:mod:`usdwear.arrays.udim`; the whole mesh still
         shades and occludes); None: the 0-1 square of a single-tile layout.
     """
 

@@ -7,9 +7,9 @@ nearest boundary edge (clamped barycentrics), so a seam never shows an empty tex
 map is dilated past the islands by copying the nearest sampled texel.
 
 Texel ``(r, c)`` has its centre at ``u = (c + 0.5) / N``, ``t = 1 - (r + 0.5) / N``: row 0 is
-the top of the image (USD ``st`` convention, see :mod:`usdwear.bake.maps`).
+the top of the image (USD ``st`` convention, see :mod:`usdwear.arrays.baked`).
 
-A UDIM layout (:mod:`usdwear.uv_tiles`) is looked up one tile at a time: the tile's triangles,
+A UDIM layout (:mod:`usdwear.arrays.udim`) is looked up one tile at a time: the tile's triangles,
 moved into the 0-1 square, are the only ones rasterised, attached at borders and dilated, so
 a texel never samples an island of the neighbouring tile and dilation stops at the tile's own
 image border.
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.mesh import MeshGeometry
+from usdwear.arrays.udim import FIRST_TILE, LAST_TILE, layout_tiles, local_uvs, triangle_tiles
 from usdwear.errors import GeometryError
-from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
-from usdwear.uv_tiles import FIRST_TILE, LAST_TILE, layout_tiles, local_uvs, triangle_tiles
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +106,7 @@ def validate_uvs(geometry: MeshGeometry) -> np.ndarray:
     GeometryError
         ``WearMissingUVs`` if ``uvs`` is None, ``WearUVOutOfRange`` if a UV is not finite or
         a triangle lies in no single tile of 1001-1100 (by more than
-        :data:`usdwear.uv_tiles.TILE_TOLERANCE`), ``WearZeroUVArea`` if the UV triangles have
+        :data:`usdwear.arrays.udim.TILE_TOLERANCE`), ``WearZeroUVArea`` if the UV triangles have
         no area at all.
     """
     uvs = geometry.uvs
@@ -382,7 +382,7 @@ def texel_lookup(
 
 
 def lookup_only_maps(geometry: MeshGeometry, n: int, tile: int | None = None) -> BakedMaps:
-    """A :class:`~usdwear.bake.maps.BakedMaps` of ``n`` texels a side whose texel lookup
+    """A :class:`~usdwear.arrays.baked.BakedMaps` of ``n`` texels a side whose texel lookup
     (coverage, triangle, barycentric) is the real one and whose other maps are zeros: for
     readers that only map texels to the surface (the asset's own material, validate's check).
     ``tile``: one UDIM tile's (see :func:`texel_lookup`).

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from usdwear.geometry import MeshGeometry
+from usdwear.arrays.mesh import MeshGeometry
 
 #: an occluder whose bound radius exceeds this many times the median is tested against every
 #: query directly (a floor or a terrain would otherwise widen every KD-tree search)

@@ -16,7 +16,7 @@ from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore, pattern_key
 
 #: the name of every cache entry (a sha256 key and the cache's suffix): the only targets whose
-#: temp files a cache clean-up may delete (``usdwear.atomic.remove_stale_temp_files``)
+#: temp files a cache clean-up may delete (``usdwear.files.atomic.remove_stale_temp_files``)
 CACHE_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.(npz|uv\.npz|overlap|patterns\.bin)")
 
 __all__ = [

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from usdwear.atomic import replacing
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.baker import BakeSettings, bake_resolved, occluder_triangles, resolve_settings
-from usdwear.bake.maps import BakedMaps
 from usdwear.code_version import BAKE_CODE, code_digest
-from usdwear.geometry import MeshGeometry
+from usdwear.files.atomic import replacing
 
 log = logging.getLogger(__name__)
 

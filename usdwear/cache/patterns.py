@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from usdwear.atomic import replacing
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.code_version import PATTERN_CODE, code_digest
 from usdwear.errors import UsdwearError
+from usdwear.files.atomic import replacing
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.kernels.ops import SlopeWarp
 from usdwear.look import part_types

@@ -15,17 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
-from usdwear.atomic import replacing
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.unwrap import automatic_uvs, unwrap_settings
 from usdwear.code_version import code_digest
-from usdwear.geometry import MeshGeometry
+from usdwear.files.atomic import replacing
 
 log = logging.getLogger(__name__)
 
 #: the code whose digest enters the key (the unwrap kernel and its child process)
 UNWRAP_CODE = ("bake/unwrap.py", "bake/xatlas_child.py")
 #: the code of the overlap check whose results are kept (``<key>.overlap``)
-OVERLAP_CODE = ("bake/uv_raster.py", "uv_tiles.py")
+OVERLAP_CODE = ("bake/uv_raster.py", "arrays/udim.py")
 _ENTRY_SUFFIX = ".uv.npz"
 _OVERLAP_SUFFIX = ".overlap"
 

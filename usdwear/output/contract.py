@@ -19,8 +19,8 @@ from typing import NamedTuple
 
 from pxr import Sdf, UsdShade
 
+from usdwear.arrays.udim import TILE_NUMBER, UDIM_TOKEN, tile_files
 from usdwear.usd import uv_sets
-from usdwear.uv_tiles import TILE_NUMBER, UDIM_TOKEN, tile_files
 
 # --- provenance keys -------------------------------------------------------------------------
 #: key of usdwear's dictionary in ``customLayerData`` (overlay) and ``customData`` (materials)
@@ -64,7 +64,7 @@ SURFACE_SHADER = "PreviewSurface"
 MATERIAL_PURPOSES = (UsdShade.Tokens.allPurpose, UsdShade.Tokens.preview, UsdShade.Tokens.full)
 
 # --- texture files -----------------------------------------------------------------------------
-#: channel name -> (texture kind for usdwear.textures, PNG bit depth)
+#: channel name -> (texture kind for usdwear.files.textures, PNG bit depth)
 TEXTURE_CHANNELS = {
     "baseColor": ("color", 8),
     "roughness": ("data", 8),
@@ -314,7 +314,7 @@ def texture_paths(
     """channel -> path relative to the texture folder, content-addressed by ``digest``: the
     :data:`TEXTURE_CHANNELS`, then the ``optional`` ones (of :data:`OPTIONAL_CHANNELS`).
     ``tiled`` (a UDIM layout): ``<mesh_id>.<hash12>.<channel>.<UDIM>.<ext>``, one file per
-    tile (:func:`usdwear.uv_tiles.tile_path` names each)."""
+    tile (:func:`usdwear.arrays.udim.tile_path` names each)."""
     ext = texture_extension(texture_format)
     short = digest[:HASH_CHARS]
     folder = f"{file_id(root_id)}/{file_id(story)}"

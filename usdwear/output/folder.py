@@ -41,8 +41,8 @@ from pathlib import Path, PurePosixPath
 from pxr import Usd
 
 from usdwear.errors import OutputError
+from usdwear.files.textures import TEMP_MARKER
 from usdwear.output import author, contract
-from usdwear.textures import TEMP_MARKER
 
 log = logging.getLogger(__name__)
 

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdUtils
 
-from usdwear.atomic import replacing
 from usdwear.code_version import code_digest
+from usdwear.files.atomic import replacing
 from usdwear.output.author import PriorRecord, PriorSample
 from usdwear.version import __version__
 
@@ -36,7 +36,7 @@ AUTHOR_CODE = (
     "output/author.py",
     "output/contract.py",
     "schema/settings.py",
-    "uv_tiles.py",
+    "arrays/udim.py",
     "usd/uv_sets.py",
     "pipeline/auto_uv.py",
 )

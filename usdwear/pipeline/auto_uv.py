@@ -26,14 +26,14 @@ import dataclasses
 import numpy as np
 from pxr import Sdf, Usd
 
+from usdwear.arrays.mesh import MeshGeometry
+from usdwear.arrays.udim import layout_tiles
 from usdwear.bake import uv_raster
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError
-from usdwear.geometry import MeshGeometry
 from usdwear.pipeline.results import AUTO_UV_CODE
 from usdwear.schema import targets
 from usdwear.usd.geometry import AUTO_UV_SET
-from usdwear.uv_tiles import layout_tiles
 
 #: the attribute the automatic UVs are authored as
 AUTO_UV_PRIMVAR = f"primvars:{AUTO_UV_SET}"

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
-from usdwear.atomic import replacing
 from usdwear.code_version import SOURCE_CODE, code_digest
+from usdwear.files.atomic import replacing
 from usdwear.layer import ArtistSurface, BoundLayers
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials

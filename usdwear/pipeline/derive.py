@@ -1,6 +1,6 @@
 """Phase 3, derive: a (mesh, story)'s usage and its PBR channels, from arrays only.
 
-The usage map arrives as pixels (``usdwear.textures`` reads it, in the run phase); the bake
+The usage map arrives as pixels (``usdwear.files.textures`` reads it, in the run phase); the bake
 maps and the story-independent patterns come from the caches. Nothing here touches a file.
 A kernel error names the kernel's parameter; here it becomes the schema attribute the artist
 set (``pattern_scale`` -> ``wear:patternScale``) on the mesh it came from.

@@ -3,7 +3,7 @@
 Kept apart from :mod:`.derive` (which touches no file) and from :mod:`.run` (orchestration):
 this is derivation input, so its code enters the inputs record's code digest.
 
-The map is read through Ar (:func:`usdwear.assets.read_asset`: a file, a file inside a
+The map is read through Ar (:func:`usdwear.files.assets.read_asset`: a file, a file inside a
 ``.usdz``, a custom resolver's asset) and decoded from those bytes, the same bytes its digest
 in the inputs record is of.
 """
@@ -14,11 +14,11 @@ from pathlib import PurePosixPath
 
 import numpy as np
 
-from usdwear import uv_tiles
-from usdwear.assets import is_missing, local_file, read_asset
+from usdwear.arrays import udim
 from usdwear.errors import AssetError, UsageMapError
+from usdwear.files.assets import is_missing, local_file, read_asset
+from usdwear.files.textures import MAX_IMAGE_FILE_BYTES, read_usage_map
 from usdwear.pipeline.tasks import MeshTask
-from usdwear.textures import MAX_IMAGE_FILE_BYTES, read_usage_map
 
 
 def _fix(problem: str) -> str:
@@ -34,15 +34,15 @@ def usage_map_tile(task: MeshTask, story: str, tile: int | None) -> str:
     per tile, the 0-1 tile's for a single-tile mesh; a map without ``<UDIM>`` serves only a
     single-tile mesh (UsageMapError naming the tiles otherwise)."""
     s = task.stories[story]
-    if uv_tiles.is_tiled(s.usage_map):
-        return uv_tiles.tile_path(s.usage_map, tile or uv_tiles.FIRST_TILE)
+    if udim.is_tiled(s.usage_map):
+        return udim.tile_path(s.usage_map, tile or udim.FIRST_TILE)
     if tile is not None:
-        tiles = ", ".join(map(str, uv_tiles.layout_tiles(task.geometry.uvs) or (tile,)))
+        tiles = ", ".join(map(str, udim.layout_tiles(task.geometry.uvs) or (tile,)))
         raise UsageMapError(
             f"<{task.mesh_path}> {s.usage_map_attribute} = @{s.usage_map_authored}@: the mesh's "
             f"UVs are laid out in UDIM tiles ({tiles}), one map cannot cover them; paint one "
-            f"map per tile and name them with {uv_tiles.UDIM_TOKEN} in the path "
-            f"(busy.{uv_tiles.UDIM_TOKEN}.png for busy.1001.png, busy.1002.png, ...)"
+            f"map per tile and name them with {udim.UDIM_TOKEN} in the path "
+            f"(busy.{udim.UDIM_TOKEN}.png for busy.1001.png, busy.1002.png, ...)"
         )
     return s.usage_map
 
@@ -50,7 +50,7 @@ def usage_map_tile(task: MeshTask, story: str, tile: int | None) -> str:
 def read_usage(
     task: MeshTask, story: str, resolution: int, tile: int | None = None
 ) -> np.ndarray | None:
-    """The story's painted usage map (N, N) float32, read by ``usdwear.textures``; None when
+    """The story's painted usage map (N, N) float32, read by ``usdwear.files.textures``; None when
     the story has no map (derive then falls back to the primvar). ``tile``: the map of one
     UDIM tile (:func:`usage_map_tile`)."""
     s = task.stories[story]

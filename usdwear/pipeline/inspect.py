@@ -14,6 +14,7 @@ import numpy as np
 from usdwear.bake import bake_mesh
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.errors import UsageError, UsdwearError
+from usdwear.files.textures import write_texture
 from usdwear.output import contract
 from usdwear.pipeline import derive
 from usdwear.pipeline.bound import read_bound_layers
@@ -30,7 +31,6 @@ from usdwear.pipeline.tasks import (
 )
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
-from usdwear.textures import write_texture
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage
 from usdwear.wear.masks import debug_layers

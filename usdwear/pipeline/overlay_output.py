@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import os
 
-from usdwear.assets import fingerprint
+from usdwear.files.assets import fingerprint
 from usdwear.output import author
 from usdwear.output.overlay_memo import OverlayMemo, authoring_digest
 from usdwear.pipeline import aging, provenance

@@ -18,12 +18,13 @@ from typing import NamedTuple
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from usdwear import textures, uv_tiles
-from usdwear.assets import asset_digest
+from usdwear.arrays import udim
 from usdwear.cache.bake import bake_key
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.code_version import BAKE_CODE, STORY_CODE, code_digest
 from usdwear.errors import AssetError, GeometryError
+from usdwear.files import textures
+from usdwear.files.assets import asset_digest
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline import aging
@@ -46,7 +47,7 @@ from usdwear.usd.geometry import extract_mesh, scene_meshes
 
 def file_digest(path: str | None) -> str:
     """sha256 hex of the bytes Ar reads for a resolved asset path (a file, a file inside a
-    usdz, a resolver's asset: :func:`usdwear.assets.asset_digest`); ``none`` without a path,
+    usdz, a resolver's asset: :func:`usdwear.files.assets.asset_digest`); ``none`` without a path,
     ``unreadable:PATH`` on an error."""
     if not path:
         return "none"
@@ -60,15 +61,15 @@ def usage_map_digest(path: str | None, tiles) -> str:
     """:func:`file_digest` of a usage map; for a tiled one (``<UDIM>`` in its path) the
     digest of each tile's file the mesh uses (``tiles``; the 0-1 tile for a single-tile
     mesh), as ``1001:<sha256>,1002:<sha256>``."""
-    if not path or not uv_tiles.is_tiled(path):
+    if not path or not udim.is_tiled(path):
         return file_digest(path)
-    return ",".join(f"{t}:{file_digest(uv_tiles.tile_path(path, t))}" for t in tiles)
+    return ",".join(f"{t}:{file_digest(udim.tile_path(path, t))}" for t in tiles)
 
 
 def mesh_tiles(task: MeshTask) -> tuple[int, ...]:
     """The UDIM tiles a mesh's textures cover: its layout's, or ``(1001,)`` for one 0-1 tile."""
     tiles = tiles_of(task) if task.geometry is not None else None
-    return tiles or (uv_tiles.FIRST_TILE,)
+    return tiles or (udim.FIRST_TILE,)
 
 
 def array_digest(values) -> str:

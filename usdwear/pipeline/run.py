@@ -49,9 +49,8 @@ from typing import NamedTuple
 
 from pxr import Usd
 
-from usdwear.assets import fingerprint
-from usdwear.atomic import remove_stale_temp_files
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.udim import tile_files, tile_path
 from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
@@ -64,6 +63,8 @@ from usdwear.errors import (
     UsageMapError,
     UsdwearError,
 )
+from usdwear.files.assets import fingerprint
+from usdwear.files.atomic import remove_stale_temp_files
 from usdwear.look import Look
 from usdwear.output import author, contract, folder
 from usdwear.output.overlay_memo import OverlayMemo
@@ -91,7 +92,6 @@ from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage, require_resolved_dependencies
-from usdwear.uv_tiles import tile_files, tile_path
 
 log = logging.getLogger(__name__)
 
@@ -286,7 +286,7 @@ def _recorded_look(previous: dict) -> Look | None:
 
 def _fingerprint(paths) -> dict[str, tuple | None]:
     """path -> (mtime ns, size, inode) of the file holding it (the package of a packaged
-    asset: :func:`usdwear.assets.fingerprint`), None if it cannot be stat'ed."""
+    asset: :func:`usdwear.files.assets.fingerprint`), None if it cannot be stat'ed."""
     return {path: fingerprint(path) for path in sorted(set(paths))}
 
 

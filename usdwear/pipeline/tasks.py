@@ -15,11 +15,12 @@ from pathlib import Path
 
 from pxr import Usd, UsdGeom
 
+from usdwear.arrays.mesh import MeshGeometry
+from usdwear.arrays.udim import layout_tiles
 from usdwear.bake import BakeSettings
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, UsageError
-from usdwear.geometry import MeshGeometry
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline import auto_uv
@@ -29,7 +30,6 @@ from usdwear.schema import targets, time_samples
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
-from usdwear.uv_tiles import layout_tiles
 from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
 
 log = logging.getLogger(__name__)
@@ -399,7 +399,7 @@ def grain_axis_of(task: MeshTask) -> int:
 
 
 def tiles_of(task: MeshTask) -> tuple[int, ...] | None:
-    """:func:`usdwear.uv_tiles.layout_tiles` of the task's UVs (None: one 0-1 tile), found
+    """:func:`usdwear.arrays.udim.layout_tiles` of the task's UVs (None: one 0-1 tile), found
     once per geometry (the record, the plans and the bake all ask)."""
     known = task.derived.get("tiles")
     if known is None or known[0] is not task.geometry:

@@ -1,5 +1,5 @@
 """Phase 4, write: the texture files of one (mesh, story), each atomic, each dropped from
-memory as soon as it is on disk (``usdwear.textures`` encodes and writes them)."""
+memory as soon as it is on disk (``usdwear.files.textures`` encodes and writes them)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from usdwear.files.textures import write_texture
 from usdwear.output import contract
 from usdwear.output.folder import prepare_write
-from usdwear.textures import write_texture
 
 
 def write_channels(

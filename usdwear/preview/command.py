@@ -139,9 +139,9 @@ def _terminal_progress():
 
 def run_maps(args) -> int:
     """``--maps``: the bake maps and masks of one mesh and story, as a labelled grid."""
+    from usdwear.files.textures import write_texture
     from usdwear.pipeline import debug_maps
     from usdwear.preview.sheet import maps_grid
-    from usdwear.textures import write_texture
 
     output = _check_output(Path(args.output))
     story = None if args.story == "all" else args.story
@@ -159,9 +159,9 @@ def run(args) -> int:
             raise PreviewUsageError("--times renders stories in time; --maps shows one story's "
                                     "bake maps and masks: pass one of them")  # fmt: skip
         return run_maps(args)
+    from usdwear.files.textures import write_texture
     from usdwear.preview.scene import render_stories, resolve_stories
     from usdwear.preview.sheet import labelled_grid
-    from usdwear.textures import write_texture
     from usdwear.usd.stage_io import open_stage
 
     output = _check_output(Path(args.output))

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usdwear.geometry import MeshGeometry
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.preview.camera import ViewCamera, pixel_offsets, primary_rays
 from usdwear.preview.shading import SurfaceNetwork, evaluate_surface
 from usdwear.raytrace import RayScene

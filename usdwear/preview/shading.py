@@ -7,11 +7,11 @@ Reading (:func:`read_surface_network`) follows the connections of the bound mate
 through a ``UsdTransform2d``. Interface connections (material inputs) are resolved.
 
 Evaluation (:func:`evaluate_surface`, :func:`sample_bilinear`) is pure numpy: images in,
-per-point material values out. Image conventions follow :mod:`usdwear.textures`: row 0 is the
+per-point material values out. Image conventions follow :mod:`usdwear.files.textures`: row 0 is the
 top of the image and ``st = (0, 0)`` its lower-left corner, so a point samples row
 ``(1 - t) * H`` and column ``s * W`` (texel centres at half-integers), bilinearly.
 
-A ``<UDIM>`` file (:mod:`usdwear.uv_tiles`) is read as one image per tile file found; a point
+A ``<UDIM>`` file (:mod:`usdwear.arrays.udim`) is read as one image per tile file found; a point
 samples the tile its ``st`` lies in, at ``st`` minus the tile's offset (points of tiles with
 no file take the texture's fallback).
 """
@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import UsdShade
 
-from usdwear import uv_tiles
-from usdwear.assets import local_file, outer_file, read_asset
+from usdwear.arrays import udim
 from usdwear.errors import AssetError, TextureError
-from usdwear.textures import MAX_IMAGE_FILE_BYTES, decode_srgb, image_info, read_image
+from usdwear.files.assets import local_file, outer_file, read_asset
+from usdwear.files.textures import MAX_IMAGE_FILE_BYTES, decode_srgb, image_info, read_image
 
 log = logging.getLogger(__name__)
 
@@ -340,7 +340,7 @@ def load_images(networks, images: dict) -> dict:
             key = texture.image_key
             if key in images or not texture.path:
                 continue
-            if uv_tiles.is_tiled(texture.path):
+            if udim.is_tiled(texture.path):
                 images[key] = _load_tiles(texture)
                 continue
             try:
@@ -356,7 +356,7 @@ def load_images(networks, images: dict) -> dict:
 def _load_tiles(texture: TextureInput) -> dict | None:
     """tile -> decoded image of every tile file of a ``<UDIM>`` texture; None for none."""
     folder, name = os.path.split(texture.path)
-    pattern = uv_tiles.tile_name_pattern(name)
+    pattern = udim.tile_name_pattern(name)
     try:
         names = sorted(os.listdir(folder))
     except OSError:
@@ -474,8 +474,8 @@ def _texture_values(texture: TextureInput, st: np.ndarray | None, count: int, im
 def _sample_tiles(tiles: dict, st: np.ndarray, texture: TextureInput) -> np.ndarray:
     """(k, 4) texels of a tiled texture at ``st`` (k, 2): the fallback outside its tiles."""
     cell = np.floor(np.asarray(st, np.float64))
-    number = uv_tiles.tile_number(cell[:, 0], cell[:, 1])
-    inside = (cell[:, 0] >= 0) & (cell[:, 0] < uv_tiles.TILE_COLUMNS) & (cell[:, 1] >= 0)
+    number = udim.tile_number(cell[:, 0], cell[:, 1])
+    inside = (cell[:, 0] >= 0) & (cell[:, 0] < udim.TILE_COLUMNS) & (cell[:, 1] >= 0)
     out = np.broadcast_to(texture.fallback, (len(st), 4)).astype(np.float32)
     for tile, image in tiles.items():
         mine = inside & (number == tile)

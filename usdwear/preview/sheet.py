@@ -3,7 +3,7 @@
 Labels are drawn with a small built-in bitmap font (5 x 7 pixel glyphs, 2 rows of descender,
 scaled by an integer): pure numpy, the same pixels on every machine, no font files.
 (OpenImageIO's ``render_text`` works with the Droid fonts it ships, but only
-:mod:`usdwear.textures` may touch OpenImageIO, and a bitmap keeps figures reproducible.)
+:mod:`usdwear.files.textures` may touch OpenImageIO, and a bitmap keeps figures reproducible.)
 All images here are (H, W, 3) float32, row 0 = top.
 """
 

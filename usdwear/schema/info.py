@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pxr import Usd
 
-from usdwear import assets
 from usdwear.errors import UsdwearError
+from usdwear.files import assets
 from usdwear.schema import settings, targets, time_samples
 
 #: settings.not_rendered's reasons, as info words them

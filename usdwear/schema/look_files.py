@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 from pxr import Usd
 
-from usdwear.assets import read_asset
 from usdwear.errors import AssetError, SettingError, UsageInputError
+from usdwear.files.assets import read_asset
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.schema import settings
 from usdwear.schema.asset_paths import authoring_layer, resolve_asset
@@ -166,7 +166,7 @@ MAX_LOOK_FILE_BYTES = 1 << 20
 def read_look_file(attr: Usd.Attribute) -> LookTable:
     """Read and check the TOML file ``attr`` (a ``wear:look``) names, through Ar
     (:func:`~usdwear.schema.asset_paths.resolve_asset`, then
-    :func:`usdwear.assets.read_asset`), as usage maps are read.
+    :func:`usdwear.files.assets.read_asset`), as usage maps are read.
 
     Raises SettingError naming the prim, the attribute, the file and what is wrong."""
     value = attr.Get()

@@ -1,16 +1,16 @@
 """Texture files to linear, filter-ready :class:`~usdwear.source.filtering.MipTexture` s.
 
-Files are read with :func:`usdwear.textures.read_image` (stored values, integer formats
+Files are read with :func:`usdwear.files.textures.read_image` (stored values, integer formats
 normalised to [0, 1], alpha unassociated, row 0 = top). Colour is decoded **before** the mip
 pyramid is built, so filtering averages linear light:
 
 * ``UsdUVTexture.sourceColorSpace``: ``raw`` keeps the values; ``sRGB`` decodes the colour
-  channels with :func:`usdwear.textures.decode_srgb`; ``auto`` is sRGB for 8-bit images with
+  channels with :func:`usdwear.files.textures.decode_srgb`; ``auto`` is sRGB for 8-bit images with
   three or four channels and raw otherwise (what Hydra's image reader does).
 * MaterialX ``colorspace`` names (``srgb_texture``, ``lin_rec709``, ``acescg``, ``g22_ap1``,
   ``lin_displayp3``, ...) are the aliases of OpenColorIO's built-in config
-  (:data:`usdwear.textures.OCIO_CONFIG_URI`): each is converted to
-  :data:`usdwear.textures.LINEAR_REC709`. ``none``/``raw``/``data`` keep the values.
+  (:data:`usdwear.files.textures.OCIO_CONFIG_URI`): each is converted to
+  :data:`usdwear.files.textures.LINEAR_REC709`. ``none``/``raw``/``data`` keep the values.
   Only ``color3``/``color4`` images are converted (MaterialX leaves data types alone).
 
 Alpha (channel 4, or 2 of a grey+alpha image) is never colour-converted.
@@ -24,10 +24,9 @@ import os
 import numpy as np
 import PyOpenColorIO as OCIO
 
-from usdwear.assets import local_file, read_asset
 from usdwear.errors import TextureError
-from usdwear.source.filtering import MipTexture, build_mip_texture
-from usdwear.textures import (
+from usdwear.files.assets import local_file, read_asset
+from usdwear.files.textures import (
     LINEAR_REC709,
     MAX_IMAGE_FILE_BYTES,
     OCIO_CONFIG_URI,
@@ -35,6 +34,7 @@ from usdwear.textures import (
     image_info,
     read_image,
 )
+from usdwear.source.filtering import MipTexture, build_mip_texture
 
 #: colour-space names meaning "do not convert"
 RAW_NAMES = frozenset({"raw", "none", "data", "", "utility - raw"})

@@ -12,7 +12,7 @@ class SourceLook:
     """The bound material(s) of a mesh read at every wear texel.
 
     Maps are ``(N, N[, C])`` float32 in the wear UV space at the wear resolution, row 0 = top
-    (the layout of :class:`usdwear.bake.maps.BakedMaps`). Texels no triangle covers hold
+    (the layout of :class:`usdwear.arrays.baked.BakedMaps`). Texels no triangle covers hold
     UsdPreviewSurface's defaults.
 
     Attributes

@@ -20,7 +20,7 @@ import os
 
 import MaterialX as mx
 
-from usdwear.assets import beside, exists, outer_file, read_asset
+from usdwear.files.assets import beside, exists, outer_file, read_asset
 from usdwear.source.graph import AssetFile, Link, Network, Node, as_constant, mtlx_library
 
 

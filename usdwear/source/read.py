@@ -15,10 +15,10 @@ import json
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-from usdwear.assets import asset_digest
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import UsdwearError
-from usdwear.geometry import MeshGeometry
+from usdwear.files.assets import asset_digest
 from usdwear.source.evaluate import Evaluator
 from usdwear.source.graph import AssetFile, Link, Network, walk
 from usdwear.source.images import TextureCache

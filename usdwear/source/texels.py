@@ -1,9 +1,9 @@
 """Wear texels as points on the mesh: primvars and other UV sets read at each texel.
 
-Every wear texel ``(r, c)`` of a :class:`~usdwear.bake.maps.BakedMaps` names the triangle it
+Every wear texel ``(r, c)`` of a :class:`~usdwear.arrays.baked.BakedMaps` names the triangle it
 samples (``triangle``) and where on it (``barycentric`` ``(b1, b2)``, ``b0 = 1 - b1 - b2``).
 Any per-corner attribute of that triangle is therefore known at the texel by barycentric
-interpolation. Triangles of a :class:`~usdwear.geometry.MeshGeometry` come from
+interpolation. Triangles of a :class:`~usdwear.arrays.mesh.MeshGeometry` come from
 ``face_indices`` faces; a face-varying primvar needs the face-vertex index of each triangle
 corner, which the geometry does not keep, so :func:`corner_layout` rebuilds it with the same
 fan triangulation, winding flip and degenerate-triangle drop as
@@ -20,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import GeometryError
-from usdwear.geometry import MeshGeometry
 from usdwear.usd.primvars import as_array, corner_primvar, find_primvar
 from usdwear.usd.triangulation import fan_triangulate
 from usdwear.usd.uv_sets import FALLBACK_UV_SETS

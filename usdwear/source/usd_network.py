@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from pxr import Ar, Sdf, Usd, UsdShade
 
-from usdwear.assets import exists
+from usdwear.files.assets import exists
 from usdwear.source.graph import Link, Network, Node, as_constant, canonical_id
 from usdwear.source.mtlx_document import read_document
 

@@ -2,7 +2,7 @@
 
 Maps are 16-bit PNGs beside the layer that references them, under ``maps/traffic/<story>/``
 (inputs belong with the asset, never in the ``*_wear/`` folder ``process`` sweeps), each
-written atomically (:func:`usdwear.textures.write_texture`). They are authored as
+written atomically (:func:`usdwear.files.textures.write_texture`). They are authored as
 ``wear:story:<story>:usageMap`` on each touched mesh (WearStoryAPI applied, as ``usdwear
 apply --story`` does) on the stage's root layer, saved atomically, or on a copy written to
 ``output``. A mesh this story's traffic no longer touches loses the traffic map an earlier
@@ -17,9 +17,9 @@ from pathlib import Path
 from pxr import Sdf, Usd
 
 from usdwear.errors import UsageError
+from usdwear.files.textures import write_texture
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
-from usdwear.textures import write_texture
 from usdwear.traffic.simulate import TrafficResult
 from usdwear.usd.stage_io import reanchor_relative_paths, save_layer_atomically
 

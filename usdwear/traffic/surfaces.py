@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.lookup import texel_lookup
-from usdwear.geometry import MeshGeometry
 from usdwear.raytrace import RayScene
 
 #: a footstep is cast down from this far above the route (routes run on or just above the

@@ -1,4 +1,4 @@
-"""Read ``UsdGeom.Mesh`` prims into pure-array :class:`~usdwear.geometry.MeshGeometry`.
+"""Read ``UsdGeom.Mesh`` prims into pure-array :class:`~usdwear.arrays.mesh.MeshGeometry`.
 
 Callers import from here. The package :mod:`usdwear.usd` is the only code that touches
 ``pxr`` for geometry; the work is split over its modules:

@@ -1,4 +1,4 @@
-"""One ``UsdGeom.Mesh`` prim to a :class:`~usdwear.geometry.MeshGeometry`.
+"""One ``UsdGeom.Mesh`` prim to a :class:`~usdwear.arrays.mesh.MeshGeometry`.
 
 :func:`extract_mesh` checks the prim, reads its attributes at one time, triangulates, places
 the points in world space, drops degenerate triangles and gathers UVs, normals and usage per
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom
 
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import GeometryError
-from usdwear.geometry import MeshGeometry
 from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE, IssueLog, geometry_error
 from usdwear.usd.normals import (
     WELD_RELATIVE_TOLERANCE,

@@ -7,8 +7,8 @@ from collections.abc import Iterable, Mapping
 
 from pxr import Sdf, Usd, UsdGeom
 
+from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import GeometryError
-from usdwear.geometry import MeshGeometry
 from usdwear.usd.geometry_codes import GEOMETRY_LOGGER
 from usdwear.usd.mesh_extraction import read_mesh
 from usdwear.usd.stage import stage_meters_per_unit, stage_up_axis

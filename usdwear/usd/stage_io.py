@@ -10,9 +10,9 @@ from pathlib import Path
 
 from pxr import Pcp, Sdf, Tf, Usd, UsdUtils
 
-from usdwear.assets import exists
-from usdwear.atomic import replacing
 from usdwear.errors import StageError, UnresolvedDependencyError
+from usdwear.files.assets import exists
+from usdwear.files.atomic import replacing
 
 log = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 The requested primvar wins; when it is missing the names the bound material's
 ``UsdPrimvarReader_float2`` shaders read are tried, then :data:`FALLBACK_UV_SETS`. UVs must
 lie inside [0, 1] (one texture per channel) or form a UDIM layout (every triangle inside one
-tile of 1001-1100, one texture per tile: :mod:`usdwear.uv_tiles`), and cover some area.
+tile of 1001-1100, one texture per tile: :mod:`usdwear.arrays.udim`), and cover some area.
 """
 
 from __future__ import annotations
@@ -13,13 +13,7 @@ import logging
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade
 
-from usdwear.usd.geometry_codes import (
-    GEOMETRY_LOGGER,
-    IssueLog,
-    geometry_error,
-)
-from usdwear.usd.primvars import corner_primvar, find_primvar
-from usdwear.uv_tiles import (
+from usdwear.arrays.udim import (
     FIRST_TILE,
     LAST_TILE,
     TILE_COLUMNS,
@@ -27,6 +21,12 @@ from usdwear.uv_tiles import (
     tile_number,
     triangle_tiles,
 )
+from usdwear.usd.geometry_codes import (
+    GEOMETRY_LOGGER,
+    IssueLog,
+    geometry_error,
+)
+from usdwear.usd.primvars import corner_primvar, find_primvar
 
 logger = logging.getLogger(GEOMETRY_LOGGER)
 

@@ -11,8 +11,8 @@ import sys
 import textwrap
 from pathlib import Path
 
-from usdwear.atomic import replacing
 from usdwear.errors import StageError
+from usdwear.files.atomic import replacing
 from usdwear.validate import validate_file
 from usdwear.validate.registry import builtin_validator_names, register_validators
 from usdwear.validate.report import FORMATTERS

@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-# usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
+# usdwear.files.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear import assets, textures, uv_tiles
+from usdwear.arrays import udim
 from usdwear.bake import uv_raster
 from usdwear.errors import AssetError, GeometryError, SettingError, TextureError
+from usdwear.files import assets, textures
 from usdwear.output import contract
 from usdwear.pipeline import auto_uv
 from usdwear.schema import settings as wear_settings
@@ -124,7 +125,7 @@ class MeshFacts:
     warnings: list[tuple[str, str]]
     overlap: float | None
     topology: Topology | None = None
-    #: the UDIM tiles of a mesh laid out in tiles (usdwear.uv_tiles.layout_tiles), else ()
+    #: the UDIM tiles of a mesh laid out in tiles (usdwear.arrays.udim.layout_tiles), else ()
     tiles: tuple = ()
 
 
@@ -294,7 +295,7 @@ class StageFacts:
                     list(got.extras.get("warnings", [])),
                     self._image_cache[_layout_key(got.uvs)],
                     mesh_topology(got.points, got.triangles),
-                    uv_tiles.layout_tiles(got.uvs) or (),
+                    udim.layout_tiles(got.uvs) or (),
                 )
             self._mesh_cache[key] = facts
             self._mesh_by_path[prim.GetPath()] = facts

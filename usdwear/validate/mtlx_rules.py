@@ -20,7 +20,7 @@ from typing import NamedTuple
 import MaterialX as mx
 from pxr import Sdf, Usd
 
-from usdwear.assets import read_asset
+from usdwear.files.assets import read_asset
 from usdwear.source.usd_network import MTLX_EXTENSION, resolve_asset
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, Finding, Rule

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
-from usdwear import uv_tiles
+from usdwear.arrays import udim
 from usdwear.bake.occluder_index import OccluderIndex
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
@@ -141,7 +141,7 @@ def _check_output_missing(facts: StageFacts):
                 # every time sample's file too (a shot reads them frame by frame), and each
                 # one's every tile
                 for time, value, files in samples:
-                    found = {_tile_of(f) for f in files} if uv_tiles.is_tiled(value.path) else None
+                    found = {_tile_of(f) for f in files} if udim.is_tiled(value.path) else None
                     missing = [t for t in tiles if t not in found] if found is not None else []
                     if not files or missing:
                         what = (

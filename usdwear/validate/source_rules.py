@@ -8,6 +8,7 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 
 from __future__ import annotations
 
+from usdwear.arrays.udim import layout_tiles
 from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
 from usdwear.output import contract
@@ -15,7 +16,6 @@ from usdwear.pipeline.bound import PURPOSE, read_looks
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.source import texture_uv_sets
 from usdwear.usd.geometry import extract_mesh
-from usdwear.uv_tiles import layout_tiles
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, WARNING, Rule
 

@@ -33,8 +33,8 @@ from pathlib import Path
 
 from pxr import Usd, UsdShade
 
-from usdwear import assets
 from usdwear.cache.bake import BakeCache
+from usdwear.files import assets
 from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import ProcessOptions, cache_directory

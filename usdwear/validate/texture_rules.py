@@ -1,16 +1,17 @@
 """Rules on how each generated ``UsdUVTexture`` decodes its file: the colour space and, for
 normal maps, the scale/bias that the file's stored pixel type needs
-(:func:`usdwear.textures.reader_settings`, read from the file's header, not from its name)."""
+(:func:`usdwear.files.textures.reader_settings`, read from the file's header, not from its name)."""
 
 from __future__ import annotations
 
 from pxr import UsdShade
 
-# usdwear.textures as a module, not its names: the validators USD's registry keeps until exit
+from usdwear.errors import TextureError
+
+# usdwear.files.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear import textures
-from usdwear.errors import TextureError
+from usdwear.files import textures
 from usdwear.output import contract
 from usdwear.validate.facts import StageFacts, file_samples
 from usdwear.validate.findings import ERROR, Rule

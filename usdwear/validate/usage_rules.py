@@ -7,8 +7,9 @@ from collections.abc import Iterator
 
 from pxr import Usd
 
-from usdwear import assets, textures, uv_tiles
+from usdwear.arrays import udim
 from usdwear.errors import SettingError, TextureError
+from usdwear.files import assets, textures
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, WARNING, Rule
@@ -21,7 +22,7 @@ def _usage_sites(facts: StageFacts) -> list[tuple[Usd.Prim, str, str, str]]:
 
 
 def _asset_problem(facts: StageFacts, resolved: str) -> str | None:
-    """:func:`usdwear.assets.asset_problem` of ``resolved``, once per pass."""
+    """:func:`usdwear.files.assets.asset_problem` of ``resolved``, once per pass."""
     return facts.per_pass(("asset_problem", resolved), lambda: assets.asset_problem(resolved))
 
 
@@ -45,10 +46,10 @@ def _find_usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, s
                     if chosen.usage_map_owner
                     else chosen.usage_map_attribute
                 )
-                tiles = facts.mesh(mesh).tiles if uv_tiles.is_tiled(chosen.usage_map) else ()
-                for tile in tiles or (uv_tiles.FIRST_TILE,):
+                tiles = facts.mesh(mesh).tiles if udim.is_tiled(chosen.usage_map) else ()
+                for tile in tiles or (udim.FIRST_TILE,):
                     # a tiled map (<UDIM>): one file per tile the mesh's UVs use
-                    resolved = uv_tiles.tile_path(chosen.usage_map, tile)
+                    resolved = udim.tile_path(chosen.usage_map, tile)
                     key = (str(mesh.GetPath()), attribute, resolved)
                     if key in seen:
                         continue
@@ -62,12 +63,12 @@ def _check_usage_missing(facts: StageFacts):
     # (schema.asset_paths)
     for mesh, attribute, authored, resolved in _usage_sites(facts):
         tiles = facts.mesh(mesh).tiles
-        if tiles and not uv_tiles.is_tiled(authored):
+        if tiles and not udim.is_tiled(authored):
             yield (
                 mesh.GetPath(),
                 f"{attribute} = @{authored}@: the mesh's UVs are laid out in UDIM tiles "
                 f"({', '.join(map(str, tiles))}), one map cannot cover them; paint one map per "
-                f"tile and name them with {uv_tiles.UDIM_TOKEN} in the path",
+                f"tile and name them with {udim.UDIM_TOKEN} in the path",
             )
         elif _missing(facts, resolved):
             yield (

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.errors import UsageInputError
 from usdwear.kernels import ops
 from usdwear.kernels.noise import DEFAULT_WORKERS

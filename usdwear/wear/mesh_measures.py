@@ -1,7 +1,7 @@
 """Measures of a mesh that turn settings into numbers: the texture resolution a texel density
 asks for, and the long axis wood grain follows.
 
-Pure functions on a :class:`~usdwear.geometry.MeshGeometry` (or its arrays); deterministic
+Pure functions on a :class:`~usdwear.arrays.mesh.MeshGeometry` (or its arrays); deterministic
 (float64 throughout, fixed summation order, ties broken by axis order).
 """
 
@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
+from usdwear.arrays.mesh import MeshGeometry
+from usdwear.arrays.udim import shift_into_first_tile
 from usdwear.errors import UsageInputError
-from usdwear.geometry import MeshGeometry
-from usdwear.uv_tiles import shift_into_first_tile
 
 #: the range a density-derived resolution is clamped to (texels a side)
 DENSITY_RESOLUTION_RANGE = (256, 8192)
@@ -69,7 +69,7 @@ def _clip_half_plane(polygons, counts, axis: int, bound: float, keep_below: bool
 def uv_area_in_tile(uvs: np.ndarray) -> float:
     """Sum of the unsigned areas of UV triangles (m, 3, 2), each clipped to the 0-1 tile, in
     units of the whole tile (overlapping islands count once per triangle). A triangle inside
-    a UDIM tile counts in its own tile (:func:`usdwear.uv_tiles.shift_into_first_tile`), so
+    a UDIM tile counts in its own tile (:func:`usdwear.arrays.udim.shift_into_first_tile`), so
     a UDIM layout's area is the mean per tile times the tile count."""
     uvs = shift_into_first_tile(uvs)
     inside = np.all((uvs >= 0.0) & (uvs <= 1.0), axis=(1, 2))

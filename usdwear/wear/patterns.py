@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.errors import UsageInputError
 from usdwear.kernels import noise, ops
 from usdwear.kernels.noise import DEFAULT_WORKERS, FBM_STD

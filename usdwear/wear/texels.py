@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.errors import UsageInputError
 from usdwear.kernels import noise
 from usdwear.kernels.noise import DEFAULT_WORKERS

@@ -3,14 +3,14 @@
 ``usage = clamp(remap(painted, min_usage, max_usage) * usage_scale, 0, 1)`` (DESIGN.md), where
 ``remap`` sends ``min_usage`` and below to 0 and ``max_usage`` and above to 1
 (thesis 3.3: min and max sliders).
-Pure array functions; reading image files happens in :mod:`usdwear.textures`.
+Pure array functions; reading image files happens in :mod:`usdwear.files.textures`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from usdwear.bake.maps import BakedMaps
+from usdwear.arrays.baked import BakedMaps
 from usdwear.errors import UsageInputError  # re-exported: its home before usdwear.errors
 
 

@@ -4,7 +4,7 @@ Every writer in usdwear (overlay layers, bake and pattern caches, reports) goes 
 :func:`replacing`: the content is written to a temp file in the target's folder (``os.replace``
 must not cross file systems) and renamed over the target only when writing succeeded. On any
 failure, including ``KeyboardInterrupt``, the temp file is removed and an older target stays
-intact. (``usdwear.textures`` names its temp files itself, so OpenImageIO sees the extension.)
+intact. (``usdwear.files.textures`` names its temp files itself, so OpenImageIO sees the extension.)
 """
 
 from __future__ import annotations

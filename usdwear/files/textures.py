@@ -1,6 +1,6 @@
 """Image files in and out: the only module that touches OpenImageIO and OpenColorIO.
 
-Conventions shared with every array in usdwear (see :mod:`usdwear.bake.maps`):
+Conventions shared with every array in usdwear (see :mod:`usdwear.arrays.baked`):
 
 * Arrays are ``(H, W)`` or ``(H, W, C)`` float32, **row 0 = top of the image**, exactly as the
   file stores them. USD's ``st = (0, 0)`` is the image's *lower-left* corner, so texel row ``r``
@@ -36,9 +36,9 @@ import OpenImageIO as oiio
 import PyOpenColorIO as OCIO
 from OpenImageIO import ImageBufAlgo
 
-from usdwear.assets import asset_problem
 from usdwear.errors import SettingError, TextureError, UsageMapError
-from usdwear.tiff_dates import pin_dates
+from usdwear.files.assets import asset_problem
+from usdwear.files.tiff_dates import pin_dates
 
 _LOG = logging.getLogger(__name__)
 
