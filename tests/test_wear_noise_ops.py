@@ -202,3 +202,40 @@ def test_equalise_spreads_fbm_evenly_over_minus_one_to_one():
     counts, _ = np.histogram(even, bins=10, range=(-1.0, 1.0))
     # an even spread: every tenth of the range holds 10 % of the texels, give or take 1.5 %
     assert np.abs(counts / len(even) - 0.1).max() < 0.015, counts / len(even)
+
+
+def test_no_two_noises_draw_the_same_stream():
+    """Every named noise stream has its own offset from the mesh's seed, and no worley
+    lattice's salted seed lands on another stream (kernels/seeds.py)."""
+    from usdwear.kernels import seeds
+    from usdwear.kernels.noise import WORLEY_LATTICE_SALT
+
+    offsets = seeds.offsets()
+    by_offset: dict[int, list] = {}
+    for key, offset in offsets.items():
+        by_offset.setdefault(offset, []).append(key)
+    shared = {offset: keys for offset, keys in by_offset.items() if len(keys) > 1}
+    assert not shared, f"noises share a stream: {shared}"
+    salted = {offset + WORLEY_LATTICE_SALT for offset in offsets.values()}
+    assert not salted & set(offsets.values())
+    assert seeds.stream(7, "scratches.climb.patches", 1) == 7 + 123
+    with pytest.raises(ValueError):
+        seeds.stream(7, "scratches.climb.lines", 2)
+    with pytest.raises(KeyError):
+        seeds.stream(7, "dust.nothing")
+
+
+def test_no_literal_seed_offsets_in_the_package():
+    """Noises take their seed from the table, never from a literal ``seed + N``."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "usdwear"
+    literal = re.compile(r"\bseed\)?\s*\+\s*\d")
+    found = [
+        f"{path.relative_to(root)}:{number}"
+        for path in sorted(root.rglob("*.py"))
+        for number, line in enumerate(path.read_text().splitlines(), 1)
+        if literal.search(line)
+    ]
+    assert not found, found

@@ -369,6 +369,11 @@ def _worley_axis(
     return (h_own, h_side), (base_own, base_side)
 
 
+#: a worley lattice's frame is drawn from its seed plus this (so a worley and an fbm of one
+#: seed do not share their rotation); usdwear.kernels.seeds keeps clear of it
+WORLEY_LATTICE_SALT = 7919
+
+
 def worley(
     points: np.ndarray, *, scale: float, seed: int, workers: int = DEFAULT_WORKERS
 ) -> np.ndarray:
@@ -385,7 +390,7 @@ def worley(
     if scale <= 0:
         raise ValueError(f"scale must be > 0 metres, got {scale!r}")
     flat, shape = _as_points(points)
-    ((rot, offset, salt),) = _octave_frames(int(seed) + 7919, 1)
+    ((rot, offset, salt),) = _octave_frames(int(seed) + WORLEY_LATTICE_SALT, 1)
     matrix = rot * np.float32(1.0 / scale)
     out = np.empty(flat.shape[0], dtype=np.float32)
     jitter = np.float32(WORLEY_JITTER / 255.0)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.kernels import noise, ops
+from usdwear.kernels import noise, ops, seeds
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DEFAULT_LOOK, CementLook
 from usdwear.materials.sample import MaterialSample, check_position, resolved, tint
@@ -49,18 +49,36 @@ def cement(
     position = check_position(position)
     s = float(pattern_scale)
     pores = 1.0 - ops.smoothstep(
-        noise.worley(position, scale=s * look.pore_size, seed=seed, workers=workers),
+        noise.worley(
+            position,
+            scale=s * look.pore_size,
+            seed=seeds.stream(seed, "cement.pores"),
+            workers=workers,
+        ),
         0.0,
         look.pore_radius,
     )
     aggregate = noise.worley(
-        position, scale=s * look.aggregate_size, seed=seed + 1, workers=workers
+        position,
+        scale=s * look.aggregate_size,
+        seed=seeds.stream(seed, "cement.aggregate"),
+        workers=workers,
     )
     grains = 1.0 - ops.smoothstep(aggregate, *look.aggregate_window)
     variation = noise.fbm(
-        position, scale=s * look.variation_size, seed=seed + 2, octaves=3, workers=workers
+        position,
+        scale=s * look.variation_size,
+        seed=seeds.stream(seed, "cement.variation"),
+        octaves=3,
+        workers=workers,
     )
-    grit = noise.fbm(position, scale=s * look.grit_size, seed=seed + 3, octaves=2, workers=workers)
+    grit = noise.fbm(
+        position,
+        scale=s * look.grit_size,
+        seed=seeds.stream(seed, "cement.grit"),
+        octaves=2,
+        workers=workers,
+    )
 
     base = tint(variation, look.color, look.color_variation)
     grain_tone = np.float32(1.0) + np.float32(look.aggregate_contrast) * (grains - np.float32(0.5))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usdwear.kernels import noise
+from usdwear.kernels import noise, seeds
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DEFAULT_LOOK, DIRT_LEVELS, DUST, GrimeLayerLook, GrimeLook
 from usdwear.materials.sample import MaterialSample, check_position, tint
@@ -33,8 +33,8 @@ def clump_options(
         raise ValueError(f"dirt level must be one of {DIRT_LEVELS}, got {kind!r}")
     scale = pattern_scale * look.layer(kind).clump_size
     if kind == DUST:
-        return {"scale": scale, "seed": seed + 41, "octaves": 2}
-    return {"scale": scale, "seed": seed + 31 + DIRT_LEVELS.index(kind), "octaves": 3}
+        return {"scale": scale, "seed": seeds.stream(seed, "grime.dust"), "octaves": 2}
+    return {"scale": scale, "seed": seeds.stream(seed, f"grime.{kind}"), "octaves": 3}
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.kernels import noise
+from usdwear.kernels import noise, seeds
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DEFAULT_LOOK, PaintLook
 from usdwear.materials.sample import ALBEDO_RANGE, MaterialSample, check_position, tint
@@ -40,13 +40,25 @@ def paint(
     color = np.clip(np.asarray(paint_color, dtype=np.float32).reshape(3), *ALBEDO_RANGE)
     s = float(pattern_scale)
     variation = noise.fbm(
-        position, scale=s * look.variation_size, seed=seed + 21, octaves=2, workers=workers
+        position,
+        scale=s * look.variation_size,
+        seed=seeds.stream(seed, "paint.variation"),
+        octaves=2,
+        workers=workers,
     )
     peel = noise.fbm(
-        position, scale=s * look.orange_peel_size, seed=seed + 22, octaves=2, workers=workers
+        position,
+        scale=s * look.orange_peel_size,
+        seed=seeds.stream(seed, "paint.orange_peel"),
+        octaves=2,
+        workers=workers,
     )
     roller = noise.fbm(
-        position, scale=s * look.roller_size, seed=seed + 23, octaves=2, workers=workers
+        position,
+        scale=s * look.roller_size,
+        seed=seeds.stream(seed, "paint.roller"),
+        octaves=2,
+        workers=workers,
     )
     mix = np.float32(look.roller_mix)
     variation = (np.float32(1.0) - mix) * variation + mix * roller

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.kernels import noise, ops
+from usdwear.kernels import noise, ops, seeds
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.look import DEFAULT_LOOK, WoodLook
 from usdwear.materials.sample import MaterialSample, check_position, resolved
@@ -84,7 +84,7 @@ def wood(
     warp = noise.fbm(
         position,
         scale=s * look.warp_size,
-        seed=seed + 11,
+        seed=seeds.stream(seed, "wood.warp"),
         octaves=3,
         stretch=stretch,
         workers=workers,
@@ -98,7 +98,7 @@ def wood(
     fibres = noise.fbm(
         position,
         scale=s * look.fibre_size,
-        seed=seed + 12,
+        seed=seeds.stream(seed, "wood.fibres"),
         octaves=2,
         stretch=stretch,
         workers=workers,

@@ -18,7 +18,7 @@ import numpy as np
 
 from usdwear.arrays.baked import BakedMaps
 from usdwear.errors import UsageInputError
-from usdwear.kernels import noise, ops
+from usdwear.kernels import noise, ops, seeds
 from usdwear.kernels.noise import DEFAULT_WORKERS, FBM_STD
 from usdwear.look import DIRT_LEVELS, DUST, Look
 from usdwear.materials import UNDER_MATERIALS, MaterialSample, paint
@@ -171,8 +171,12 @@ def _edge_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, lo
     edge_base = edge_shape * exposure
 
     # box D: grunges (standard for high use, grain-following for low use)
-    blotches = texels.fbm(scale=s * high.grunge_size, seed=seed + 101, octaves=4)
-    chips = texels.worley(scale=s * high.grunge_size * high.chip_size, seed=seed + 102)
+    blotches = texels.fbm(
+        scale=s * high.grunge_size, seed=seeds.stream(seed, "edge.blotches"), octaves=4
+    )
+    chips = texels.worley(
+        scale=s * high.grunge_size * high.chip_size, seed=seeds.stream(seed, "edge.chips")
+    )
     blotch_weight, chip_weight = (np.float32(w) for w in high.grunge_mix)
     grunge_high = ops.levels(
         blotch_weight * blotches + chip_weight * chips,
@@ -181,7 +185,12 @@ def _edge_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, lo
     )
     del blotches, chips
     out["grunge_high"] = grunge_high
-    grain = texels.fbm(scale=s * low.grunge_size, seed=seed + 103, octaves=3, stretch=low_stretch)
+    grain = texels.fbm(
+        scale=s * low.grunge_size,
+        seed=seeds.stream(seed, "edge.grain"),
+        octaves=3,
+        stretch=low_stretch,
+    )
     grain_weight, relief_weight = (np.float32(w) for w in low.grunge_mix)
     grunge_low = ops.levels(
         grain_weight * grain + relief_weight * relief,
@@ -225,7 +234,9 @@ def _stairs_filter(texels: NoiseTexels, block: _Block, look: Look, *, s, seed) -
     stairs = look.stairs
     floor = np.float32(stairs.grunge_floor)
     grunge = ops.levels(
-        texels.fbm(scale=s * stairs.grunge_size, seed=seed + 104, octaves=3),
+        texels.fbm(
+            scale=s * stairs.grunge_size, seed=seeds.stream(seed, "stairs.grunge"), octaves=3
+        ),
         in_low=stairs.grunge_window[0],
         in_high=stairs.grunge_window[1],
     )
@@ -260,7 +271,9 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, te
     np.maximum(contact_hold, np.float32(dirt.underside_contact) * underside, out=contact_hold)
     ao_dirt = ao + (one - ao) * (one - dirt_hold)
     occlusion = ops.levels(one - ao_dirt, in_low=0.0, in_high=dirt.occlusion_full)
-    dirt_grunge = texels.fbm(scale=s * dirt.grunge_size, seed=seed + 105, octaves=4)
+    dirt_grunge = texels.fbm(
+        scale=s * dirt.grunge_size, seed=seeds.stream(seed, "dirt.grunge"), octaves=4
+    )
     edge_keep = ops.clamp01(one - np.float32(dirt.edge_masking) * block.convex)
     breakup = one - np.float32(dirt.grunge_amount) * (
         one - ops.levels(dirt_grunge, in_low=dirt.grunge_window[0], in_high=dirt.grunge_window[1])
@@ -268,7 +281,7 @@ def _dirt_filters(texels: NoiseTexels, block: _Block, look: Look, *, s, seed, te
     # what moves each texel's usage thresholds (masks), equalised to an even spread in [0, 1]
     # (never finer than SHIFT_MIN_TEXELS texels: finer, it aliases into stripes of texels)
     shift_size = max(s * dirt.band_noise_size, SHIFT_MIN_TEXELS * texel_size)
-    shift = texels.fbm(scale=shift_size, seed=seed + 108, octaves=2)
+    shift = texels.fbm(scale=shift_size, seed=seeds.stream(seed, "dirt.band_shift"), octaves=2)
     band_shift = ops.equalise(shift, FBM_STD)
     band_shift += one
     band_shift *= np.float32(0.5)
@@ -292,7 +305,7 @@ def _dust_base(texels: NoiseTexels, block: _Block, look: Look, *, s, seed) -> np
     dust = look.dust
     one = np.float32(1.0)
     dust_noise = ops.levels(
-        texels.fbm(scale=s * dust.noise_size, seed=seed + 106, octaves=3),
+        texels.fbm(scale=s * dust.noise_size, seed=seeds.stream(seed, "dust.noise"), octaves=3),
         in_low=dust.noise_range[0],
         in_high=dust.noise_range[1],
     )
@@ -430,7 +443,9 @@ def precompute_patterns(
 
         # box A: the grunge that drives the slope blur of the usage map (warped whole below)
         slope_grunge[rows] = texels.fbm(
-            scale=s * look.usage.slope_grunge_size, seed=seed + 107, octaves=3
+            scale=s * look.usage.slope_grunge_size,
+            seed=seeds.stream(seed, "usage.slope_grunge"),
+            octaves=3,
         )
 
     noise.for_each_chunk(n, filters, step=step, workers=workers)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usdwear.kernels import ops
+from usdwear.kernels import ops, seeds
 from usdwear.look import Look
 from usdwear.wear.texels import NoiseTexels, rotate_points
 
@@ -178,14 +178,21 @@ def _surface_normals(position: np.ndarray, first: int, last: int) -> np.ndarray:
     return normal
 
 
-def _family(texels: NoiseTexels, frame, *, scale, width_threshold, patch_scale, look, seed):
-    """Groove strength (R, N) in [0, 1] of one family of lines along ``frame[0]``."""
+def _family(
+    texels: NoiseTexels, frame, *, scale, width_threshold, patch_scale, look, seed, kind, k
+):
+    """Groove strength (R, N) in [0, 1] of family ``k`` of ``kind`` (``random`` or ``climb``):
+    lines along ``frame[0]``, in patches."""
     scratches = look.scratches
     rotated = texels.rotated(frame)
-    field = rotated.fbm(scale=scale, seed=seed, octaves=2, stretch=(scratches.length, 1.0, 1.0))
+    lines_seed = seeds.stream(seed, f"scratches.{kind}.lines", k)
+    field = rotated.fbm(
+        scale=scale, seed=lines_seed, octaves=2, stretch=(scratches.length, 1.0, 1.0)
+    )
     distance = np.abs(np.float32(2.0) * field - np.float32(1.0))
     groove = np.float32(1.0) - ops.smoothstep(distance, 0.0, width_threshold)
-    patches = rotated.fbm(scale=patch_scale, seed=seed + 1, octaves=2, stretch=(3.0, 1.0, 1.0))
+    patches_seed = seeds.stream(seed, f"scratches.{kind}.patches", k)
+    patches = rotated.fbm(scale=patch_scale, seed=patches_seed, octaves=2, stretch=(3.0, 1.0, 1.0))
     groove *= ops.levels(
         patches, in_low=scratches.patch_window[0], in_high=scratches.patch_window[1]
     )
@@ -228,12 +235,12 @@ def scratch_lines(
     for k, frame in enumerate(frames.random):
         along = rotate_points(normal, frame)[..., 0]
         in_surface = one - along * along
-        family = _family(texels, frame, seed=seed + 110 + 2 * k, **options)
+        family = _family(texels, frame, seed=seed, kind="random", k=k, **options)
         np.maximum(lines, family * in_surface, out=lines)
     if frames.climb:
         treads = np.zeros_like(lines)
         for k, frame in enumerate(frames.climb):
-            family = _family(texels, frame, seed=seed + 120 + 2 * k, **options)
+            family = _family(texels, frame, seed=seed, kind="climb", k=k, **options)
             np.maximum(treads, family, out=treads)
         lines = ops.lerp(lines, treads, flats)
     reach = np.maximum(flats, np.float32(scratches.wall_amount) * block.wall)
