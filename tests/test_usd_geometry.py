@@ -197,7 +197,7 @@ def test_left_handed_fixture_faces_plus_z_with_matching_uvs():
     np.testing.assert_allclose(geometry.normals.reshape(-1, 3), [[0, 0, 1]] * 6, atol=1e-6)
     # the corner reorder carries the face-varying UVs along: here st == (x, y) everywhere
     np.testing.assert_allclose(geometry.uvs, geometry.corner_positions()[..., :2], atol=1e-6)
-    assert geometry.extras["orientation"] == "leftHanded"
+    assert geometry.orientation == "leftHanded"
 
 
 def test_degenerate_triangles_are_dropped_with_a_warning(caplog):
@@ -206,7 +206,7 @@ def test_degenerate_triangles_are_dropped_with_a_warning(caplog):
         geometry = extract_mesh(prim)
     np.testing.assert_array_equal(geometry.face_indices, [0, 0])
     assert areas(geometry).sum() == pytest.approx(1.0)
-    assert [code for code, _ in geometry.extras["warnings"]] == ["WearDegenerateTriangles"]
+    assert [code for code, _ in geometry.warnings] == ["WearDegenerateTriangles"]
     assert "WearDegenerateTriangles" in caplog.text
 
 
@@ -236,7 +236,7 @@ def test_mirroring_transform_keeps_faces_pointing_outwards():
     geometry = extract_mesh(mesh.GetPrim())
     # mirroring x leaves a +Z-facing quad facing +Z; without the flip it would face -Z
     np.testing.assert_allclose(world_face_normals(geometry), [[0, 0, 1]] * 2, atol=1e-12)
-    assert geometry.extras["mirrored"] is True
+    assert geometry.mirrored is True
 
 
 @pytest.mark.parametrize(("axis", "expected"), [("Y", (0, 1, 0)), ("Z", (0, 0, 1))])
@@ -353,15 +353,15 @@ def test_missing_uv_set_falls_back_to_the_material_reader_varname():
     reader.CreateInput("varname", Sdf.ValueTypeNames.String).ConnectToSource(interface)
     UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
     geometry = extract_mesh(prim)
-    assert geometry.extras["uv_set"] == "paintUV"
-    assert geometry.extras["warnings"] == []  # the default name was asked for: no warning
+    assert geometry.uv_set == "paintUV"
+    assert geometry.warnings == ()  # the default name was asked for: no warning
 
 
 def test_fallback_from_an_explicit_uv_set_warns_and_strict_raises():
     stage, prim = quad_stage()
     geometry = extract_mesh(prim, uv_set="bakeUV")
-    assert geometry.extras["uv_set"] == "st"
-    assert [code for code, _ in geometry.extras["warnings"]] == ["WearUVSetFallback"]
+    assert geometry.uv_set == "st"
+    assert [code for code, _ in geometry.warnings] == ["WearUVSetFallback"]
     with pytest.raises(GeometryError) as raised:
         extract_mesh(prim, uv_set="bakeUV", strict=True)
     assert raised.value.code == "WearUVSetFallback"
@@ -376,7 +376,7 @@ def test_occluders_ignore_uv_problems():
     ):
         _, prim = fixture_mesh(BAD / name)
         geometry = extract_mesh(prim, require_uvs=False)
-        assert geometry.uvs is None and geometry.extras["uv_set"] is None
+        assert geometry.uvs is None and geometry.uv_set is None
         assert areas(geometry).sum() == pytest.approx(1.0)
 
 
@@ -394,7 +394,7 @@ def test_authored_normals_are_used_and_turn_with_the_transform():
     geometry = extract_mesh(mesh.GetPrim())
     expected = tilted @ rotation_about_z(90)  # (0, 1, 1) / sqrt 2
     np.testing.assert_allclose(geometry.normals.reshape(-1, 3), [expected] * 6, atol=1e-6)
-    assert geometry.extras["normals_source"] == "normals"
+    assert geometry.normals_source == "normals"
 
 
 def test_normals_primvar_wins_over_the_normals_attribute_and_follows_non_uniform_scale():
@@ -411,7 +411,7 @@ def test_normals_primvar_wins_over_the_normals_attribute_and_follows_non_uniform
     local_normal = np.array([-1.0, 0.0, 1.0]) / math.sqrt(2.0)
     primvar.Set([Gf.Vec3f(*local_normal)])
     geometry = extract_mesh(mesh.GetPrim())
-    assert geometry.extras["normals_source"] == "primvars:normals"
+    assert geometry.normals_source == "primvars:normals"
     np.testing.assert_allclose(
         geometry.normals.reshape(-1, 3), world_face_normals(geometry).repeat(3, axis=0), atol=1e-6
     )
@@ -437,7 +437,7 @@ def test_computed_normals_of_a_cube_stay_faceted_and_point_outwards():
     np.testing.assert_allclose(geometry.normals, face_normal[:, None, :].repeat(3, 1), atol=1e-6)
     centre = geometry.corner_positions().mean(axis=1) - 0.5
     assert np.all(np.einsum("ij,ij->i", face_normal, centre) > 0)  # outwards
-    assert geometry.extras["normals_source"] == "computed"
+    assert geometry.normals_source == "computed"
 
 
 def test_computed_normals_are_smooth_across_a_gentle_uv_seam():
@@ -509,9 +509,9 @@ def test_uv_indices_out_of_range_raise_bad_primvar():
 def test_time_sampled_points_use_the_earliest_sample_or_the_given_time():
     _, prim = fixture_mesh(BAD / "time_sampled_points.usda")
     earliest = extract_mesh(prim)
-    assert earliest.extras["time"] == 1.0
+    assert earliest.time == 1.0
     np.testing.assert_allclose(earliest.points, UNIT_QUAD)
-    assert [code for code, _ in earliest.extras["warnings"]] == ["WearTimeSampledPoints"]
+    assert [code for code, _ in earliest.warnings] == ["WearTimeSampledPoints"]
     late = extract_mesh(prim, time=Usd.TimeCode(10))
     assert areas(late).sum() == pytest.approx(4.0)
     np.testing.assert_allclose(late.points[:, 2], 5.0)
@@ -531,7 +531,7 @@ def test_each_bad_fixture_raises_its_code(name):
     code, only_strict = BAD_FIXTURE_CODES[name]
     _, prim = fixture_mesh(BAD / name)
     if only_strict:
-        assert code in [warned for warned, _ in extract_mesh(prim).extras["warnings"]]
+        assert code in [warned for warned, _ in extract_mesh(prim).warnings]
     with pytest.raises(GeometryError) as raised:
         extract_mesh(prim, strict=True)
     assert raised.value.code == code

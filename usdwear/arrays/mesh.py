@@ -12,9 +12,25 @@ knowledge of prims or paths. Conventions used everywhere in usdwear:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class AutoUV:
+    """What automatic UVs replaced on a mesh (``wear:autoUV``).
+
+    reason : why its own UVs could not carry a wear texture (the ``WearAutoUV`` warning's cause);
+    source_uvs : (m, 3, 2) float32 or None, its own UVs (the usage map is read through them);
+    source_uv_set : their UV set's name; values : (k, 2) float32, the automatic UVs per
+    face-vertex of the source mesh, what the overlay authors as ``primvars:wear:st``.
+    """
+
+    reason: str
+    source_uvs: np.ndarray | None
+    source_uv_set: str | None
+    values: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +61,27 @@ class MeshGeometry:
         Source face each triangle comes from (for messages and uniform primvars).
     corner_usage : (m, 3) float32 or None
         Painted usage from the ``primvars:wear:usage`` primvar, per triangle corner, if any.
+    uv_set : str or None
+        Name of the UV set ``uvs`` came from (a fallback's when the asked one is missing;
+        :data:`usdwear.pipeline.auto_uv.AUTO_UV_SET` for automatic UVs).
+    uv_problem : str or None
+        Why the mesh's own UVs cannot carry a wear texture (read with ``uv_problem`` allowed).
+    normals_source : str or None
+        The attribute the normals came from, or ``"computed"``.
+    orientation : str
+        The mesh's ``orientation`` (``rightHanded`` / ``leftHanded``).
+    mirrored : bool
+        Its world transform mirrors (negative determinant).
+    time : float or None
+        The time code the points were read at; None for the default time.
+    warnings : tuple of (code, message)
+        What extraction fell back on (``usdwear.usd.geometry_codes``).
+    corner_ids : (m, 3) int32 or None
+        The source face-vertex of each triangle corner.
+    corner_count : int
+        The source mesh's face-vertex count.
+    auto_uv : AutoUV or None
+        Set when ``uvs`` are automatic UVs (why, and the mesh's own UVs).
     """
 
     prim_path: str
@@ -57,7 +94,16 @@ class MeshGeometry:
     meters_per_unit: float
     face_indices: np.ndarray
     corner_usage: np.ndarray | None = None
-    extras: dict = field(default_factory=dict)
+    uv_set: str | None = None
+    uv_problem: str | None = None
+    normals_source: str | None = None
+    orientation: str = "rightHanded"
+    mirrored: bool = False
+    time: float | None = None
+    warnings: tuple[tuple[str, str], ...] = ()
+    corner_ids: np.ndarray | None = None
+    corner_count: int = 0
+    auto_uv: AutoUV | None = None
 
     @property
     def triangle_count(self) -> int:

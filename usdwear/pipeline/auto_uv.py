@@ -15,8 +15,8 @@ The unwrap (:mod:`usdwear.bake.unwrap`, cached by :mod:`usdwear.cache.unwrap`) i
 the overlay as ``primvars:wear:st`` (:data:`AUTO_UV_SET`, texCoord2f, faceVarying) and read by
 the wear material's primvar readers; the mesh's own UVs stay as they are. Overlapping UVs are
 still the mesh's own layout for reading: its usage maps are looked up through them
-(``extras["source_uvs"]``). A mesh without UVs takes its usage from ``primvars:wear:usage`` or
-from ``usageScale`` alone. Each such mesh gets a ``WearAutoUV`` warning saying why.
+(``MeshGeometry.auto_uv.source_uvs``). A mesh without UVs takes its usage from
+``primvars:wear:usage`` or from ``usageScale`` alone. Each such mesh gets a ``WearAutoUV`` warning saying why.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import dataclasses
 import numpy as np
 from pxr import Sdf, Usd
 
-from usdwear.arrays.mesh import MeshGeometry
+from usdwear.arrays.mesh import AutoUV, MeshGeometry
 from usdwear.arrays.udim import layout_tiles
 from usdwear.bake import uv_raster
 from usdwear.cache.unwrap import UnwrapCache
@@ -64,29 +64,30 @@ def overlap_reason(geometry: MeshGeometry, cache: UnwrapCache) -> str | None:
     if shared <= OVERLAP_TOLERANCE:
         return None
     return (
-        f"primvars:{geometry.extras.get('uv_set')}: {shared:.1%} of the UV-covered texels are "
+        f"primvars:{geometry.uv_set}: {shared:.1%} of the UV-covered texels are "
         "shared by two or more triangles"
     )
 
 
 def with_auto_uvs(geometry: MeshGeometry, cache: UnwrapCache, reason: str) -> MeshGeometry:
     """``geometry`` with xatlas's UVs (from ``cache``) as the UV set :data:`AUTO_UV_SET`;
-    its own UVs, if any, kept as ``extras["source_uvs"]`` for the usage lookup, and the
-    face-varying values the overlay authors as ``extras["auto_uv_values"]``
-    (:func:`face_varying_uvs`, whose GeometryError this raises)."""
+    its ``auto_uv`` keeps its own UVs, if any, for the usage lookup, and the face-varying
+    values the overlay authors (:func:`face_varying_uvs`, whose GeometryError this raises)."""
     uvs, _ = cache.get_or_unwrap(geometry)
-    extras = dict(
-        geometry.extras,
+    unwrapped = dataclasses.replace(
+        geometry,
+        uvs=uvs,
         uv_set=AUTO_UV_SET,
-        auto_uv=reason,
-        source_uvs=geometry.uvs,
-        source_uv_set=geometry.extras.get("uv_set"),
+        warnings=(*geometry.warnings, (AUTO_UV_CODE, message(reason))),
     )
-    extras["warnings"] = [*geometry.extras.get("warnings", []), (AUTO_UV_CODE, message(reason))]
-    unwrapped = dataclasses.replace(geometry, uvs=uvs, extras=extras)
     # what the overlay authors, made now: a layout it cannot author fails this mesh alone
-    extras["auto_uv_values"] = face_varying_uvs(unwrapped)
-    return unwrapped
+    values = face_varying_uvs(unwrapped)
+    return dataclasses.replace(
+        unwrapped,
+        auto_uv=AutoUV(
+            reason=reason, source_uvs=geometry.uvs, source_uv_set=geometry.uv_set, values=values
+        ),
+    )
 
 
 def message(reason: str) -> str:
@@ -106,8 +107,8 @@ def face_varying_uvs(geometry: MeshGeometry) -> np.ndarray:
     Raises GeometryError ``WearAutoUVFailed`` when the two triangles of a polygon disagree
     on a shared face-vertex (xatlas cut the polygon between two charts).
     """
-    corner_ids = geometry.extras["corner_ids"]
-    values = np.zeros((int(geometry.extras["corner_count"]), 2), np.float32)
+    corner_ids = geometry.corner_ids
+    values = np.zeros((int(geometry.corner_count), 2), np.float32)
     flat_ids, flat_uvs = corner_ids.reshape(-1), geometry.uvs.reshape(-1, 2)
     values[flat_ids] = flat_uvs
     differs = np.abs(values[flat_ids] - flat_uvs).max(axis=1) > _FACE_VARYING_TOLERANCE
@@ -133,8 +134,8 @@ def auto_uv_values(roots, records: dict, on_disk: Sdf.Layer | None) -> dict[str,
     for root in roots:
         for task in root.meshes:
             geometry = task.geometry
-            if task.mesh_path in wanted and geometry is not None and geometry.extras.get("auto_uv"):
-                values[task.mesh_path] = geometry.extras["auto_uv_values"]
+            if task.mesh_path in wanted and geometry is not None and geometry.auto_uv:
+                values[task.mesh_path] = geometry.auto_uv.values
     for path in sorted(wanted - values.keys()):
         spec = on_disk.GetAttributeAtPath(f"{path}.{AUTO_UV_PRIMVAR}") if on_disk else None
         if spec is not None and spec.HasDefaultValue():

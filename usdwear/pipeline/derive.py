@@ -101,12 +101,12 @@ def story_usage(task: MeshTask, story: str, maps, painted: np.ndarray | None) ->
 
     ``painted``: the story's usage map as read (N, N) float32, or None. Without one the
     mesh's ``primvars:wear:usage`` is rasterised; without that, the mesh is untouched (0).
-    A mesh with automatic UVs (``extras["auto_uv"]``) reads its map through its own UVs
+    A mesh with automatic UVs (``geometry.auto_uv``) reads its map through its own UVs
     (:func:`~usdwear.wear.usage.usage_through_uvs`); without own UVs it has no map to read.
     """
     try:
-        if painted is not None and task.geometry.extras.get("auto_uv"):
-            source_uvs = task.geometry.extras.get("source_uvs")
+        if painted is not None and task.geometry.auto_uv is not None:
+            source_uvs = task.geometry.auto_uv.source_uvs
             if source_uvs is None:
                 log.info(
                     "<%s> has automatic UVs and no UVs of its own: its usage map in story %s "

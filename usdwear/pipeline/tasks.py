@@ -321,9 +321,9 @@ def extract_geometry(
                 continue
             failures.pop(task.mesh_path, None)
             task.geometry = geometry
-            if geometry.extras.get("auto_uv"):
+            if geometry.auto_uv is not None:
                 warning = f"<{task.mesh_path}> {auto_uv.AUTO_UV_CODE}: " + auto_uv.message(
-                    geometry.extras["auto_uv"]
+                    geometry.auto_uv.reason
                 )
                 log.warning("%s", warning)
                 root.warnings.append(warning)
@@ -340,7 +340,7 @@ def extract_geometry(
         t.mesh_path: t.geometry
         for r in roots
         for t in r.meshes
-        if not t.geometry.extras.get("auto_uv")
+        if t.geometry.auto_uv is None
     }
     return OccluderIndex(scene_meshes(stage, xform_cache=cache, known=extracted)), errors
 
@@ -364,7 +364,7 @@ def wear_geometry(
         bare = extract_mesh(
             prim, uv_set=task.settings.uv_set, xform_cache=xform_cache, unusable_uvs_ok=True
         )
-        return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.extras["uv_problem"])
+        return auto_uv.with_auto_uvs(bare, unwrap_cache, bare.uv_problem)
     reason = auto_uv.overlap_reason(task.geometry, unwrap_cache) if enabled else None
     if reason is None:
         return task.geometry
@@ -447,7 +447,7 @@ def cache_directory(options: ProcessOptions, overlay: Path) -> Path:
 def material_uv_set(task: MeshTask) -> str:
     """The UV primvar a mesh's wear material reads: the set extraction used (a fallback may
     have applied), else the mesh's ``wear:uvSet``."""
-    return (task.geometry.extras.get("uv_set") if task.geometry else None) or task.settings.uv_set
+    return (task.geometry.uv_set if task.geometry else None) or task.settings.uv_set
 
 
 def _owner(prim: Usd.Prim, attribute: str) -> str:
@@ -496,5 +496,5 @@ def effective_summary(
         "look_preset": own.preset or None,
         "look_file": own.file[0] if own.file else None,
         "parameters_from_look": dict(own.parameters_from),
-        "auto_uv": task.geometry.extras.get("auto_uv"),
+        "auto_uv": task.geometry.auto_uv.reason if task.geometry.auto_uv else None,
     }

@@ -35,7 +35,7 @@ def corner_layout(prim: Usd.Prim, geometry: MeshGeometry) -> dict:
     Raises GeometryError ``WearBadTopology`` if the prim's topology no longer gives the
     geometry's triangles (the geometry was extracted from another state of the prim)."""
     mesh = UsdGeom.Mesh(prim)
-    time = geometry.extras.get("time")
+    time = geometry.time
     time = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
     counts = as_array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
     indices = as_array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
@@ -43,8 +43,8 @@ def corner_layout(prim: Usd.Prim, geometry: MeshGeometry) -> dict:
     keep = np.ones(counts.size, dtype=bool)
     keep[holes[(holes >= 0) & (holes < counts.size)]] = False
     corner_ids, faces = fan_triangulate(counts, keep)
-    left_handed = geometry.extras.get("orientation") == UsdGeom.Tokens.leftHanded
-    if left_handed != bool(geometry.extras.get("mirrored", False)):
+    left_handed = geometry.orientation == UsdGeom.Tokens.leftHanded
+    if left_handed != geometry.mirrored:
         corner_ids = corner_ids[:, [0, 2, 1]]
     triangles = indices[corner_ids]
     wanted = geometry.triangles.astype(np.int64)
@@ -108,7 +108,7 @@ class MeshSamples:
     prim : Usd.Prim
         The Mesh prim ``geometry`` was extracted from.
     geometry : MeshGeometry
-        Its extracted geometry (``uvs`` are the wear UV set, ``extras["uv_set"]`` its name).
+        Its extracted geometry (``uvs`` are the wear UV set, ``uv_set`` its name).
     maps : BakedMaps
         The wear bake: ``triangle`` and ``barycentric`` per texel.
 
@@ -133,10 +133,10 @@ class MeshSamples:
         b12 = np.asarray(maps.barycentric, dtype=np.float64).reshape(-1, 2)[self.texels]
         self.weights = np.column_stack([1.0 - b12.sum(axis=1), b12])
         self.face = geometry.face_indices.astype(np.int64)[self.triangle]
-        self.wear_uv_set = geometry.extras.get("uv_set")
+        self.wear_uv_set = geometry.uv_set
         self._layout: dict | None = None
         self._corner_cache: dict = {}
-        time = geometry.extras.get("time")
+        time = geometry.time
         self.time = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
 
     @property

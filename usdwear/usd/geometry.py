@@ -34,7 +34,7 @@ What extraction does, in order:
 5. UVs (``primvars:<uv_set>``, any interpolation, indexed or not) become one (u, v) per
    triangle corner. When the primvar is missing the set is looked up, in order, in the
    ``UsdPrimvarReader_float2`` ``varname`` inputs of the bound material, then ``st``, ``st0``,
-   ``UVMap``, ``map1``; the name used is ``extras["uv_set"]``.
+   ``UVMap``, ``map1``; the name used is ``MeshGeometry.uv_set``.
 6. Normals: ``primvars:normals`` (wins, as in UsdGeom) or ``normals``, any interpolation,
    transformed by the inverse transpose of the world transform. Otherwise (or where authored
    normals are zero or not finite) they are computed: area-weighted averages over the
@@ -52,13 +52,13 @@ Time samples
 Geometry is baked at one instant. Points are read at ``time``; when ``time`` is the default
 time code and the points have no default value, the earliest time sample is used instead
 (USD itself would return nothing). Points that really vary (two or more samples) give the
-warning ``WearTimeSampledPoints`` naming the time used. ``extras["time"]`` is the time code
+warning ``WearTimeSampledPoints`` naming the time used. ``MeshGeometry.time`` is the time code
 read (``None`` for the default).
 
 Errors and warnings
 -------------------
 Errors raise :class:`usdwear.errors.GeometryError` with a stable ``code``; warnings are
-logged and listed in ``extras["warnings"]`` as ``(code, message)`` tuples; ``strict=True``
+logged and listed in ``MeshGeometry.warnings`` as ``(code, message)`` tuples; ``strict=True``
 raises them as errors too. The codes, shared with ``usdwear validate``, are listed in
 :data:`GEOMETRY_CODES`. With ``require_uvs=False`` (meshes read only as occluders) UVs and
 usage are not read at all: their codes cannot occur and ``uvs`` / ``corner_usage`` are None.

@@ -2,7 +2,7 @@
 
 Errors raise :class:`usdwear.errors.GeometryError` (built by :func:`geometry_error`, whose
 message ends with the code's documented fix); warnings go through an :class:`IssueLog`, which
-logs them, keeps them for ``extras["warnings"]`` and raises them instead in strict mode. The
+logs them, keeps them for ``MeshGeometry.warnings`` and raises them instead in strict mode. The
 codes are shared with ``usdwear validate``.
 """
 
@@ -111,7 +111,7 @@ _CODES = (
     GeometryCode(
         "WearTimeSampledPoints",
         WARNING,
-        "points vary over time; the bake uses one instant (extras['time'])",
+        "points vary over time; the bake uses one instant (MeshGeometry.time)",
         "author a default (rest) value for points: process bakes that, else the earliest sample",
     ),
     GeometryCode(
@@ -123,7 +123,7 @@ _CODES = (
     GeometryCode(
         "WearUVSetFallback",
         WARNING,
-        "the requested UV set is missing; another one was used (extras['uv_set'])",
+        "the requested UV set is missing; another one was used (MeshGeometry.uv_set)",
         "set wear:uvSet to the UV set the asset really uses",
     ),
     GeometryCode(

@@ -89,8 +89,8 @@ def extract_mesh(
         ``Usd.TraverseInstanceProxies``): it is placed with its instance's transform.
     uv_set : str
         Primvar name (without ``primvars:``) of the UVs, usually ``wear:uvSet``. If missing,
-        the fallbacks of :mod:`usdwear.usd.geometry` apply; ``extras["uv_set"]`` says which
-        was used.
+        the fallbacks of :mod:`usdwear.usd.geometry` apply; ``uv_set`` of the result says
+        which was used.
     xform_cache : UsdGeom.XformCache, optional
         Shared cache for many meshes (its own time is used); a new one at ``time`` otherwise.
     time : Usd.TimeCode
@@ -104,16 +104,14 @@ def extract_mesh(
     unusable_uvs_ok : bool
         For a mesh that gets automatic UVs: UVs that cannot address a wear texture (no UV
         set, no area, tiling: ``GeometryError.unusable_uvs``) give ``uvs = None`` and
-        ``extras["uv_problem"]`` (the error's message) instead of the error.
+        ``uv_problem`` (the error's message) instead of the error.
 
     Returns
     -------
     MeshGeometry
-        ``extras`` holds ``uv_set`` (str or None), ``normals_source`` (attribute name or
-        ``computed``), ``orientation``, ``time`` (float or None), ``mirrored`` (bool: the world
-        transform has a negative determinant), ``warnings`` (list of (code, message)),
-        ``corner_ids`` ((m, 3) int32: the face-vertex of each triangle corner) and
-        ``corner_count`` (face-vertices of the mesh), to author face-varying primvars.
+        With its typed provenance: ``uv_set``, ``normals_source``, ``orientation``, ``time``,
+        ``mirrored``, ``warnings``, ``corner_ids`` and ``corner_count`` (to author
+        face-varying primvars); see :class:`usdwear.arrays.mesh.MeshGeometry`.
 
     Raises
     ------
@@ -251,17 +249,6 @@ def read_mesh(
         if authored is not None:
             normals = np.where(usable[..., None], authored, normals).astype(np.float32)
 
-    extras = {
-        "uv_set": uv_name,
-        "normals_source": normals_source,
-        "orientation": orientation,
-        "time": None if time.IsDefault() else float(time.GetValue()),
-        "mirrored": mirrored,
-        "warnings": issues.items,
-        "corner_ids": corner_ids.astype(np.int32),
-        "corner_count": int(indices.size),
-        **({"uv_problem": uv_problem} if uv_problem else {}),
-    }
     return MeshGeometry(
         prim_path=path,
         points=points,
@@ -273,7 +260,15 @@ def read_mesh(
         meters_per_unit=meters_per_unit,
         face_indices=face_indices.astype(np.int32),
         corner_usage=corner_usage,
-        extras=extras,
+        uv_set=uv_name,
+        uv_problem=uv_problem or None,
+        normals_source=normals_source,
+        orientation=orientation,
+        mirrored=bool(mirrored),
+        time=None if time.IsDefault() else float(time.GetValue()),
+        warnings=tuple(issues.items),
+        corner_ids=corner_ids.astype(np.int32),
+        corner_count=int(indices.size),
     )
 
 

@@ -292,7 +292,7 @@ class StageFacts:
             else:
                 facts = MeshFacts(
                     None,
-                    list(got.extras.get("warnings", [])),
+                    list(got.warnings),
                     self._image_cache[_layout_key(got.uvs)],
                     mesh_topology(got.points, got.triangles),
                     udim.layout_tiles(got.uvs) or (),
