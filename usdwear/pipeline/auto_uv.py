@@ -16,7 +16,8 @@ the overlay as ``primvars:wear:st`` (:data:`AUTO_UV_SET`, texCoord2f, faceVaryin
 the wear material's primvar readers; the mesh's own UVs stay as they are. Overlapping UVs are
 still the mesh's own layout for reading: its usage maps are looked up through them
 (``MeshGeometry.auto_uv.source_uvs``). A mesh without UVs takes its usage from
-``primvars:wear:usage`` or from ``usageScale`` alone. Each such mesh gets a ``WearAutoUV`` warning saying why.
+``primvars:wear:usage`` or from ``usageScale`` alone. Each such mesh gets a ``WearAutoUV``
+warning saying why.
 """
 
 from __future__ import annotations
