@@ -21,10 +21,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from wear_maps import stair_maps  # noqa: E402
 
 from usdwear.kernels import noise  # noqa: E402
-from usdwear.layer import layer  # noqa: E402
-from usdwear.wear.masks import compute_masks  # noqa: E402
 from usdwear.wear.parameters import WearParameters  # noqa: E402
-from usdwear.wear.patterns import precompute_patterns  # noqa: E402
+from usdwear.wear.stack import (
+    compute_masks,  # noqa: E402
+    layer,  # noqa: E402
+    precompute_patterns,  # noqa: E402
+)
 from usdwear.wear.usage import remap_usage  # noqa: E402
 
 

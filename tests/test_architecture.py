@@ -12,6 +12,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "usdwear"
 MAX_MODULE_LINES = 700
+#: a function longer than this is two functions (its parts deserve names)
+MAX_FUNCTION_LINES = 100
 
 #: floor of each top-level part of the package: a module imports only from its own floor or
 #: below, never up (the picture in docs/architecture.md)
@@ -32,8 +34,8 @@ FLOORS = {
     "materials": 2,
     "bake": 3,
     "usd": 3,
+    #: the wear layers (wear/layers/: one module per imperfection) and the stack that runs them
     "wear": 3,
-    "layer": 4,
     #: the artist's bound material read into the wear UV space (usd, files, arrays)
     "source": 4,
     "cache": 5,
@@ -162,6 +164,17 @@ def test_no_module_is_over_the_limit(module):
     assert lines <= MAX_MODULE_LINES, f"{MODULES[module]}: {lines} lines"
 
 
+def test_no_function_is_over_the_limit():
+    long = []
+    for path in MODULES.values():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long.append(f"{path}:{node.lineno} {node.name}: {lines} lines")
+    assert not long, "\n".join(long)
+
+
 #: command modules that load a subcommand's machinery only when it runs, so that
 #: ``usdwear --help`` or ``usdwear plugin-path`` do not import scipy, embree and the pipeline
 LAZY_COMMAND_MODULES = {
@@ -185,7 +198,7 @@ def test_usdwear_is_imported_at_module_level():
 
 
 #: the pure array code: arguments in, arrays out
-KERNEL_PARTS = ("kernels", "raytrace", "bake", "wear", "materials", "layer.py", "look")
+KERNEL_PARTS = ("kernels", "raytrace", "bake", "wear", "materials", "look")
 
 
 @pytest.mark.parametrize("part", KERNEL_PARTS)

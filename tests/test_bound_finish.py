@@ -238,7 +238,7 @@ def test_validate_reports_bound_twice_and_process_refuses_it(tmp_path):
 
 
 def test_reoriented_normal_keeps_both_slopes():
-    from usdwear.layer import reoriented_normal
+    from usdwear.wear.relief import reoriented_normal
 
     flat = np.float32([[0.0, 0.0, 1.0]])
     tilted = np.float32([[0.6, 0.0, 0.8]])

@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 from wear_maps import flat_maps, stair_maps, step_usage
 
-from usdwear.layer import derive, layer, normal_from_height, story_channels
 from usdwear.materials import ALBEDO_RANGE, cement, dirt, dust, paint, wood
 from usdwear.materials.dirt import DIRT_LEVELS
-from usdwear.wear.masks import compute_masks
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import precompute_patterns
+from usdwear.wear.relief import normal_from_height
+from usdwear.wear.stack import compute_masks, derive, layer, precompute_patterns, story_channels
 
 N = 64
 
@@ -73,7 +72,8 @@ def test_no_usage_floor_shows_paint_and_dust_only():
     assert masks.edge_wear.max() == 0
     assert max(masks.dirt_stain.max(), masks.dirt_film.max(), masks.dirt_deposit.max()) == 0
     dust = masks.dust[..., None]
-    expected = patterns.paint.base_color * (1 - dust) + patterns.dust.base_color * dust
+    dust_color = patterns.dust.clump_layer(patterns.look.materials.grime).base_color
+    expected = patterns.paint.base_color * (1 - dust) + dust_color * dust
     assert np.allclose(channels.base_color, expected, atol=1e-5)
     assert masks.dust.min() > 0  # an untouched open floor gathers dust all over
     dusty = masks.dust > 0.5 * masks.dust.max()  # (its normal amount: corners gather more)
@@ -97,10 +97,11 @@ def test_worn_through_paint_exposes_the_under_material():
     dirt = np.maximum(np.maximum(masks.dirt_stain, masks.dirt_film), masks.dirt_deposit)
     bare = worn & (dirt == 0)
     assert bare.any()
+    dust_color = patterns.dust.clump_layer(patterns.look.materials.grime).base_color
     assert np.allclose(
         channels.base_color[bare],
         patterns.under.base_color[bare] * (1 - masks.dust[bare, None])
-        + patterns.dust.base_color[bare] * masks.dust[bare, None],
+        + dust_color[bare] * masks.dust[bare, None],
         atol=1e-5,
     )
 
@@ -111,7 +112,7 @@ def test_dirt_lies_on_exposed_under_material_too():
     patterns, masks, channels = _wood_stairs_in_full_use()
     grimy = (masks.edge_wear == 1) & (masks.dirt_stain > 0.2) & (masks.dust == 0)
     assert grimy.any()
-    stain = patterns.dirt["stain"].base_color[grimy]
+    stain = patterns.dirt.clump_layers(patterns.look.materials.grime)[0].base_color[grimy]
     mask = masks.dirt_stain[grimy, None]
     expected = patterns.under.base_color[grimy] * (1 - mask) + stain * mask
     assert np.allclose(channels.base_color[grimy], expected, atol=1e-5)
@@ -198,6 +199,7 @@ def test_story_channels_in_row_blocks_match_layer_of_whole_masks(block_rows, wor
     blocks = story_channels(
         maps, usage, params, patterns=patterns, block_rows=block_rows, workers=workers
     )
-    assert sorted(blocks) == ["base_color", "height", "occlusion", "roughness"]
-    for name, value in blocks.items():
-        assert value.tobytes() == getattr(whole, name).tobytes(), name
+    # no bound material: no metallic, opacity or artist normal channel
+    assert (blocks.metallic, blocks.opacity, blocks.artist_normal) == (None, None, None)
+    for name in ("base_color", "height", "occlusion", "roughness"):
+        assert getattr(blocks, name).tobytes() == getattr(whole, name).tobytes(), name

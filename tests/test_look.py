@@ -14,7 +14,6 @@ from wear_maps import make_maps, stair_maps, uv_grid
 
 from usdwear.cache.patterns import pattern_key
 from usdwear.errors import UsageInputError
-from usdwear.layer import relief_normal, story_channels
 from usdwear.look import (
     DEFAULT_LOOK,
     DIRT_LEVELS,
@@ -26,7 +25,8 @@ from usdwear.look import (
 )
 from usdwear.materials import dirt
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import precompute_patterns
+from usdwear.wear.relief import relief_normal
+from usdwear.wear.stack import precompute_patterns, story_channels
 
 N = 32
 
@@ -162,8 +162,13 @@ def _textures(maps, look: Look, under: str) -> dict[str, bytes]:
     usage = np.clip(0.55 * u + 0.55 * t, 0, 1).astype(np.float32)
     patterns = precompute_patterns(maps, params)
     surface = story_channels(maps, usage, params, patterns=patterns)
-    surface["normal"] = relief_normal(surface["height"], maps, look)
-    return {name: value.tobytes() for name, value in surface.items()}
+    channels = {
+        f.name: getattr(surface, f.name)
+        for f in dataclasses.fields(surface)
+        if getattr(surface, f.name) is not None
+    }
+    channels["normal"] = relief_normal(surface.height, maps, look)
+    return {name: value.tobytes() for name, value in channels.items()}
 
 
 #: thresholds a small move does not cross on these maps, each with its own test
@@ -204,9 +209,10 @@ def test_a_changed_look_changes_the_pattern_arrays():
     look = DEFAULT_LOOK.replace(edge_wear={"high": {"level": 0.7}}, dust={"noise_size": 0.4})
     other = precompute_patterns(maps, dataclasses.replace(params, look=look))
     assert other.look == look and other.key != base.key
-    assert not np.array_equal(other.edge_filter_high, base.edge_filter_high)
-    assert not np.array_equal(other.dust_base, base.dust_base)
-    assert np.array_equal(other.edge_filter_low, base.edge_filter_low)  # untouched by both
+    assert not np.array_equal(other.edge.edge_filter_high, base.edge.edge_filter_high)
+    assert not np.array_equal(other.dust.dust_base, base.dust.dust_base)
+    # untouched by both
+    assert np.array_equal(other.edge.edge_filter_low, base.edge.edge_filter_low)
 
 
 def test_material_functions_read_their_look():

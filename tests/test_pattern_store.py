@@ -16,7 +16,7 @@ from usdwear.cache import patterns as pattern_store
 from usdwear.cache.patterns import PatternEntryError, PatternStore, _flatten, pattern_key
 from usdwear.look import DEFAULT_LOOK
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import precompute_patterns
+from usdwear.wear.stack import precompute_patterns
 
 N = 32
 
@@ -69,9 +69,9 @@ def test_patterns_do_not_depend_on_block_size_or_threads(tmp_path):
 def test_stored_rows_are_read_as_copies(stored):
     store, maps, params, patterns = stored
     loaded = store.load(pattern_key("bake-key", params))
-    rows = loaded.dust_base[2:5]
+    rows = loaded.dust.dust_base[2:5]
     assert isinstance(rows, np.ndarray) and rows.shape == (3, N) and rows.flags.writeable
-    assert np.array_equal(rows, np.asarray(patterns.dust_base)[2:5])
+    assert np.array_equal(rows, np.asarray(patterns.dust.dust_base)[2:5])
 
 
 def test_a_pickle_in_the_store_is_never_executed(stored, tmp_path):
@@ -91,11 +91,12 @@ def test_an_entry_keeps_its_look_and_another_look_is_another_entry(stored):
     store, maps, params, patterns = stored
     loaded = store.load(pattern_key("bake-key", params))
     assert loaded.look == params.look and loaded.key == patterns.key
-    assert loaded.dirt["deposit"].look == params.look.materials.grime.deposit
+    deposit = loaded.dirt.clump_layers(loaded.look.materials.grime)[2]
+    assert deposit.look == params.look.materials.grime.deposit
     dusty = dataclasses.replace(params, look=DEFAULT_LOOK.replace(dust={"amount": 0.9}))
     other, hit = store.get_or_compute(maps, dusty, "bake-key")
     assert not hit and other.look == dusty.look
-    assert not np.array_equal(np.asarray(other.dust_base), np.asarray(patterns.dust_base))
+    assert not np.array_equal(np.asarray(other.dust.dust_base), np.asarray(patterns.dust.dust_base))
     assert len(list(store.directory.iterdir())) == 2  # the first entry stays for its look
 
 
@@ -112,7 +113,7 @@ def _with_footer(path, data, header, start):
 
 def _damage(path, damage):
     data, header, start = _footer(path)
-    first = header["arrays"]["p.dust_base"]
+    first = header["arrays"]["p.dust.dust_base"]
     if damage == "flipped bytes":
         raw = bytearray(data)
         for i in range(10):
@@ -155,7 +156,7 @@ def test_damaged_rows_are_never_used_and_the_entry_goes(stored, damage):
     _damage(path, damage)
     loaded = store.load(pattern_key("bake-key", params))  # the layout is fine ...
     with pytest.raises(PatternEntryError, match="checksum"):
-        loaded.dust_base[0:N]  # ... the rows are not: checked as they are read
+        loaded.dust.dust_base[0:N]  # ... the rows are not: checked as they are read
     assert not path.exists()  # removed: the next load computes them again
     again, hit = store.get_or_compute(maps, params, "bake-key")
     assert not hit and _contents(again) == expected
@@ -164,9 +165,9 @@ def test_damaged_rows_are_never_used_and_the_entry_goes(stored, damage):
 def test_rows_are_checked_in_whole_chunks_whatever_slice_is_asked(stored):
     store, maps, params, patterns = stored
     loaded = store.load(pattern_key("bake-key", params))
-    whole = np.asarray(patterns.exposure)
+    whole = np.asarray(patterns.edge.exposure)
     for rows in (slice(0, N), slice(3, 7), slice(N - 1, N), slice(5, 5)):
-        assert np.array_equal(loaded.exposure[rows], whole[rows])
+        assert np.array_equal(loaded.edge.exposure[rows], whole[rows])
 
 
 def test_a_failed_compute_closes_its_temp_file(tmp_path, monkeypatch):

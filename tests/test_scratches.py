@@ -7,17 +7,16 @@ import math
 import numpy as np
 from wear_maps import flat_maps, stair_maps
 
-from usdwear.layer import story_channels
 from usdwear.look import DEFAULT_LOOK
-from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import precompute_patterns
-from usdwear.wear.scratches import (
+from usdwear.wear.layers.scratches import (
     MIN_GROOVE_TEXELS,
     climb_direction,
     groove_width,
     object_up,
     scratch_frames,
 )
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.stack import precompute_patterns, story_channels
 
 N = 128
 
@@ -57,7 +56,8 @@ def test_climb_slope_decides_what_is_a_flight():
     flight = precompute_patterns(maps, WearParameters(stairs=True, seed=3))
     floor = precompute_patterns(maps, WearParameters(stairs=True, seed=3, look=steep))
     treads = _treads(maps)
-    assert not np.array_equal(flight.scratch_lines[treads], floor.scratch_lines[treads])
+    lines = flight.scratches.scratch_lines[treads], floor.scratches.scratch_lines[treads]
+    assert not np.array_equal(*lines)
 
 
 def test_tread_scratches_are_long_along_the_walking_direction():
@@ -65,7 +65,7 @@ def test_tread_scratches_are_long_along_the_walking_direction():
     along t than across it."""
     maps = stair_maps(256)
     patterns = precompute_patterns(maps, WearParameters(stairs=True, seed=3, pattern_scale=0.5))
-    lines = np.asarray(patterns.scratch_lines)
+    lines = np.asarray(patterns.scratches.scratch_lines)
     treads = _treads(maps)
     inner = treads & np.roll(treads, 1, 0) & np.roll(treads, -1, 0)
     inner &= np.roll(treads, 1, 1) & np.roll(treads, -1, 1)
@@ -95,7 +95,7 @@ def test_heavy_use_scratches_roughen_the_treads_and_light_use_does_not():
         params = WearParameters(stairs=True, seed=3, look=look)
         patterns = precompute_patterns(maps, params)
         used = np.full((N, N), usage, np.float32)
-        return story_channels(maps, used, params, patterns=patterns)["roughness"]
+        return story_channels(maps, used, params, patterns=patterns).roughness
 
     # what the scratches add (their roughness and the paint their deep grooves cut)
     heavy = roughness(1.0, DEFAULT_LOOK) - roughness(1.0, none)

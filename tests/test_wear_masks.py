@@ -14,9 +14,10 @@ from usdwear.kernels import noise
 from usdwear.look import DEFAULT_LOOK
 from usdwear.materials import UNDER_MATERIALS
 from usdwear.wear import texels
-from usdwear.wear.masks import WearMasks, compute_masks, debug_layers
+from usdwear.wear.masks import WearMasks, debug_layers
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import PatternMismatchError, precompute_patterns
+from usdwear.wear.patterns import PatternMismatchError
+from usdwear.wear.stack import compute_masks, precompute_patterns
 
 N = 96
 MASK_NAMES = (

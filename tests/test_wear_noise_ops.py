@@ -13,7 +13,7 @@ from usdwear.errors import UsageInputError
 from usdwear.kernels import noise, ops
 from usdwear.materials import cement, wood
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import precompute_patterns
+from usdwear.wear.stack import precompute_patterns
 
 RNG = np.random.default_rng(7)
 POINTS = (RNG.random((20000, 3)) * 3.0 - 1.5).astype(np.float32)

@@ -206,6 +206,39 @@ def _scene(
     return RayScene(meshes, workers=workers)
 
 
+class _Laps:
+    """``lap(name)`` stores the wall and process CPU seconds since the last lap in ``timings``
+    (``name``, ``<name>_cpu``)."""
+
+    def __init__(self, timings: dict):
+        self.timings = timings
+        self.clock, self.cpu_clock = time.perf_counter(), time.process_time()
+
+    def __call__(self, name: str) -> None:
+        now, cpu_now = time.perf_counter(), time.process_time()
+        self.timings[name] = now - self.clock
+        self.timings[f"{name}_cpu"] = cpu_now - self.cpu_clock
+        self.clock, self.cpu_clock = now, cpu_now
+
+
+def _surface_maps(geometry: MeshGeometry, lookup, resolution: int, normals, corners) -> dict:
+    """The maps of the surface itself at each texel: up-facing, world normal, object-space
+    position (metres) and texel size (metres per texel)."""
+    tri, bary = lookup.sample_triangle, lookup.sample_barycentric
+    maps = {}
+    up = np.asarray(geometry.up_axis, dtype=np.float64)
+    maps["up_facing"] = lookup.expand(normals @ (up / np.linalg.norm(up)).astype(np.float32), 0.0)
+    maps["world_normal"] = lookup.expand(normals, 0.0)
+    object_corners = geometry.object_points[geometry.triangles] * geometry.meters_per_unit
+    maps["position"] = lookup.expand(interpolate_corners(object_corners, tri, bary), 0.0)
+    sizes = texel_sizes(corners, geometry.uvs, resolution, geometry.meters_per_unit)
+    finite = np.isfinite(sizes)
+    # a degenerate-UV triangle owns no texel centre; keep its value finite all the same
+    sizes[~finite] = np.median(sizes[finite]) if finite.any() else 0.0
+    maps["texel_size"] = lookup.expand(sizes.astype(np.float32)[tri], 0.0)
+    return maps
+
+
 def bake_resolved(
     geometry: MeshGeometry,
     occluder_corners: np.ndarray,
@@ -223,15 +256,8 @@ def bake_resolved(
     seconds of each (``<phase>_cpu``, all threads) and the ``samples`` and ``rays`` counts.
     """
     timings = {} if timings is None else timings
-    started = clock = time.perf_counter()
-    cpu_clock = time.process_time()
-
-    def lap(name):
-        nonlocal clock, cpu_clock
-        now, cpu_now = time.perf_counter(), time.process_time()
-        timings[name], timings[f"{name}_cpu"] = now - clock, cpu_now - cpu_clock
-        clock, cpu_clock = now, cpu_now
-
+    started = time.perf_counter()
+    lap = _Laps(timings)
     lookup = texel_lookup(
         geometry,
         resolved.resolution,
@@ -280,17 +306,8 @@ def bake_resolved(
     maps["curvature"] = lookup.expand(curvature, 0.0)
     del curvature
     lap("curvature")
-    up = np.asarray(geometry.up_axis, dtype=np.float64)
-    maps["up_facing"] = lookup.expand(normals @ (up / np.linalg.norm(up)).astype(np.float32), 0.0)
-    maps["world_normal"] = lookup.expand(normals, 0.0)
+    maps.update(_surface_maps(geometry, lookup, resolved.resolution, normals, corners))
     del normals
-    object_corners = geometry.object_points[geometry.triangles] * geometry.meters_per_unit
-    maps["position"] = lookup.expand(interpolate_corners(object_corners, tri, bary), 0.0)
-    sizes = texel_sizes(corners, geometry.uvs, resolved.resolution, geometry.meters_per_unit)
-    finite = np.isfinite(sizes)
-    # a degenerate-UV triangle owns no texel centre; keep its value finite all the same
-    sizes[~finite] = np.median(sizes[finite]) if finite.any() else 0.0
-    maps["texel_size"] = lookup.expand(sizes.astype(np.float32)[tri], 0.0)
     maps = BakedMaps(
         resolution=resolved.resolution, meters_per_unit=float(geometry.meters_per_unit), **maps
     )

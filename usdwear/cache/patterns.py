@@ -44,9 +44,14 @@ from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.kernels.ops import SlopeWarp
 from usdwear.look import part_types
 from usdwear.materials import MaterialSample
-from usdwear.materials.dirt import ClumpLayer
+from usdwear.wear.layers.dirt import DirtPatterns
+from usdwear.wear.layers.dust import DustPatterns
+from usdwear.wear.layers.edge import EdgePatterns
+from usdwear.wear.layers.scratches import ScratchPatterns
+from usdwear.wear.layers.walk import WalkPatterns
 from usdwear.wear.parameters import WearParameters
-from usdwear.wear.patterns import PatternCache, precompute_patterns
+from usdwear.wear.patterns import PatternCache
+from usdwear.wear.stack import precompute_patterns
 from usdwear.wear.texels import rows_per_block
 
 log = logging.getLogger(__name__)
@@ -279,7 +284,17 @@ def pattern_key(bake_key: str, params: WearParameters) -> str:
 #: nothing else is ever constructed on load
 _KNOWN_TYPES = {
     cls.__name__: cls
-    for cls in (PatternCache, MaterialSample, ClumpLayer, SlopeWarp, *part_types())
+    for cls in (
+        PatternCache,
+        MaterialSample,
+        SlopeWarp,
+        EdgePatterns,
+        WalkPatterns,
+        ScratchPatterns,
+        DirtPatterns,
+        DustPatterns,
+        *part_types(),
+    )
 }
 
 

@@ -29,20 +29,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from usdwear.look.filters import (
-    DirtLevelLook,
-    DirtLook,
-    DustLook,
-    EdgeWearLook,
-    HighWearLook,
-    LayerLook,
-    LowWearLook,
-    ScratchLook,
-    StairsLook,
-    SurfaceLook,
-    UsageLook,
-    WalkLook,
-)
+from usdwear.look.dirt import DirtLevelLook, DirtLook
+from usdwear.look.dust import DustLook
+from usdwear.look.edge import EdgeWearLook, HighWearLook, LowWearLook
+from usdwear.look.layering import LayerLook
 from usdwear.look.materials import (
     CementLook,
     GrimeLayerLook,
@@ -52,6 +42,9 @@ from usdwear.look.materials import (
     WoodLook,
 )
 from usdwear.look.rules import DIRT_LEVELS, DUST, _LookPart, _Nested, _part
+from usdwear.look.scratches import ScratchLook
+from usdwear.look.surface import SurfaceLook, UsageLook
+from usdwear.look.walk import StairsLook, WalkLook
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,15 @@ TEXTURE_CHANNELS = {
 #: ``opacity`` where such a material is not opaque (an opacity texture, or a constant below
 #: 1: glass, a cut-out); without it both surfaces keep their default, opaque
 OPTIONAL_CHANNELS = {"metallic": ("data", 8), "opacity": ("data", 8)}
+#: channel -> the :class:`usdwear.wear.layers.base.Surface` field it is written from (the
+#: normal map is derived from the surface's height and artist normal, usdwear.wear.relief)
+SURFACE_CHANNELS = {
+    "baseColor": "base_color",
+    "roughness": "roughness",
+    "occlusion": "occlusion",
+    "metallic": "metallic",
+    "opacity": "opacity",
+}
 #: every channel's (kind, PNG bit depth)
 CHANNEL_KINDS = {**TEXTURE_CHANNELS, **OPTIONAL_CHANNELS}
 #: channel -> EXR pixel type (``--format exr``): half, but float for normals, whose 16-bit PNG

@@ -3,7 +3,8 @@
 :func:`source_digests` is what the inputs record holds of it (``usdwear.source``'s digest of
 every network value, texture and ``.mtlx`` file it reads, per role), so editing the artist's
 texture re-derives and makes ``validate`` report the output stale. :func:`read_bound_layers`
-reads it into the wear UV space once per mesh, for the layering (``usdwear.layer.BoundLayers``).
+reads it into the wear UV space once per mesh, for the layering
+(``usdwear.wear.layers.bound.BoundLayers``).
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from pxr import Usd
 
 from usdwear.code_version import SOURCE_CODE, code_digest
 from usdwear.files.atomic import replacing
-from usdwear.layer import ArtistSurface, BoundLayers
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials
 from usdwear.source import SourceLook, read_source_look, source_inputs
+from usdwear.wear.layers.bound import ArtistSurface, BoundLayers
 
 log = logging.getLogger(__name__)
 

@@ -16,11 +16,13 @@ import numpy as np
 from pxr import Sdf
 
 from usdwear.errors import SettingError, UsageInputError
-from usdwear.layer import derive as layer_derive
-from usdwear.layer import story_channels, wear_normal
+from usdwear.output.contract import SURFACE_CHANNELS
 from usdwear.pipeline.tasks import MeshTask, grain_axis_of
 from usdwear.schema import settings as wear_settings
-from usdwear.wear.masks import WearParameters
+from usdwear.wear.parameters import WearParameters
+from usdwear.wear.relief import wear_normal
+from usdwear.wear.stack import derive as stack_derive
+from usdwear.wear.stack import story_channels
 from usdwear.wear.usage import remap_usage, usage_from_corners, usage_through_uvs
 
 log = logging.getLogger(__name__)
@@ -143,11 +145,11 @@ def channel_arrays(
 ) -> Iterator[tuple[str, np.ndarray]]:
     """``(channel, array)`` of one (mesh, story), one at a time, for the write phase.
 
-    Base colour, roughness and occlusion come from ``usdwear.layer.story_channels`` (masks in
+    Base colour, roughness and occlusion come from ``usdwear.wear.stack.story_channels`` (masks in
     row blocks); the normal map is derived only after they were handed out, so a caller that
     drops each array after writing it never holds more than the surface maps and one normal.
-    ``bound``: the asset's own materials (``usdwear.layer.BoundLayers``, pipeline/bound.py);
-    their normal map is combined with the relief normal.
+    ``bound``: the asset's own materials (``usdwear.wear.layers.bound.BoundLayers``,
+    pipeline/bound.py); their normal map is combined with the relief normal.
     """
     usage = story_usage(task, story, maps, painted)
     try:
@@ -157,16 +159,18 @@ def channel_arrays(
     except UsageInputError as error:
         raise as_setting_error(task, error, story) from error
     del usage
-    for channel, name in (
-        ("baseColor", "base_color"),
-        ("roughness", "roughness"),
-        ("occlusion", "occlusion"),
-        ("metallic", "metallic"),
-        ("opacity", "opacity"),
-    ):
-        if name in surface:  # metallic, opacity: only where the asset's material needs them
-            yield channel, surface.pop(name)
-    normal = wear_normal(surface, surface.pop("height"), maps, patterns.look)
+    height, artist_normal = surface.height, surface.artist_normal
+    # metallic, opacity: only where the asset's material needs them (None otherwise)
+    channels = [
+        (channel, getattr(surface, name))
+        for channel, name in SURFACE_CHANNELS.items()
+        if getattr(surface, name) is not None
+    ]
+    del surface
+    while channels:  # handed out one by one, held by nobody here once yielded
+        yield channels.pop(0)
+    normal = wear_normal(height, maps, patterns.look, artist_normal)
+    del height, artist_normal
     yield "normal", normal
 
 
@@ -176,7 +180,7 @@ def derive_whole(
     """``(WearMasks, PBRChannels)`` of one (mesh, story), masks whole (for looking at them)."""
     usage = story_usage(task, story, maps, painted)
     try:
-        return layer_derive(
+        return stack_derive(
             maps, usage, wear_parameters(task), patterns=patterns, workers=workers, bound=bound
         )
     except UsageInputError as error:

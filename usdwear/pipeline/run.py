@@ -345,7 +345,7 @@ class MeshBake(NamedTuple):
     maps: BakedMaps
     patterns: object  # usdwear.wear PatternCache (arrays read back by rows from the store)
     cached: bool
-    #: the asset's own materials in the layering (usdwear.layer.BoundLayers), or None
+    #: the asset's own materials in the layering (usdwear.wear.layers.bound.BoundLayers), or None
     bound: object = None
 
 

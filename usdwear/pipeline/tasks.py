@@ -337,10 +337,7 @@ def extract_geometry(
     # a wear mesh's extraction stands in for its occluder read; not one given automatic UVs
     # (read from its bare points, its own UVs unusable): its occluder is read as on any stage
     extracted = {
-        t.mesh_path: t.geometry
-        for r in roots
-        for t in r.meshes
-        if t.geometry.auto_uv is None
+        t.mesh_path: t.geometry for r in roots for t in r.meshes if t.geometry.auto_uv is None
     }
     return OccluderIndex(scene_meshes(stage, xform_cache=cache, known=extracted)), errors
 

@@ -290,6 +290,76 @@ def _lookup_irradiance(table: np.ndarray, height: np.ndarray) -> np.ndarray:
     return table[lower] * (1 - weight) + table[lower + 1] * weight
 
 
+def _hit_materials(arrays, meshes, images, hits, triangle, st, normal, view, back):
+    """``(diffuse, f0, emissive, roughness, occlusion)`` of the hits from each mesh's material
+    network; ``normal`` is turned by the material's normal map in place."""
+    count = len(triangle)
+    diffuse = np.zeros((count, 3), np.float32)
+    emissive = np.zeros((count, 3), np.float32)
+    f0 = np.zeros((count, 3), np.float32)
+    roughness = np.zeros(count, np.float32)
+    occlusion = np.zeros(count, np.float32)
+    for mesh_index in np.unique(hits.mesh):
+        where = np.flatnonzero(hits.mesh == mesh_index)
+        mesh = meshes[mesh_index]
+        sample = evaluate_surface(
+            mesh.network, st[where] if arrays.has_uvs[mesh_index] else None, len(where), images
+        )
+        metal = sample.metallic[:, None]
+        specular_flow = sample.use_specular_workflow[:, None]
+        diffuse[where] = np.where(
+            specular_flow, sample.diffuse_color, sample.diffuse_color * (1 - metal)
+        )
+        f0[where] = np.where(
+            specular_flow,
+            sample.specular_color,
+            DIELECTRIC_F0 * (1 - metal) + sample.diffuse_color * metal,
+        )
+        emissive[where] = sample.emissive_color
+        roughness[where] = sample.roughness
+        occlusion[where] = sample.occlusion
+        if sample.normal is not None and arrays.has_uvs[mesh_index]:
+            local = triangle[where]
+            handedness = arrays.handedness[local] * np.where(back[where], -1.0, 1.0)
+            mapped = _tangent_frame_normals(
+                normal[where], arrays.tangents[local], handedness, sample.normal.astype(np.float64)
+            )
+            # a mapped normal must still face the viewer
+            facing = np.sum(mapped * view[where], axis=1) > 0
+            normal[where] = np.where(facing[:, None], mapped, normal[where])
+
+    return diffuse, f0, emissive, roughness, occlusion
+
+
+def _key_light(
+    scene, lighting, lifted, normal32, geometric, view32, n_dot_v, diffuse, f0, roughness
+):
+    """Radiance (k, 3) float32 the key light adds to the hits (shadowed by the scene)."""
+    out = np.zeros_like(diffuse)
+    light = np.asarray(lighting.key_direction, np.float32)
+    n_dot_l = normal32 @ light
+    lit = np.flatnonzero((n_dot_l > 0) & (geometric @ light > 0))
+    if len(lit):
+        shadowed = scene.occluded(lifted[lit], np.broadcast_to(light, (len(lit), 3)))
+        lit = lit[~shadowed]
+    if len(lit):
+        nl = n_dot_l[lit][:, None]
+        term = diffuse[lit] / math.pi
+        if lighting.specular:
+            half = _unit(light[None, :] + view32[lit])
+            n_dot_h = np.clip(np.sum(normal32[lit] * half, axis=1), 0, 1)[:, None]
+            v_dot_h = np.clip(np.sum(view32[lit] * half, axis=1), 0, 1)[:, None]
+            nv = n_dot_v[lit][:, None]
+            alpha = np.maximum(roughness[lit] ** 2, MIN_ALPHA)[:, None]
+            distribution = alpha**2 / (math.pi * (n_dot_h**2 * (alpha**2 - 1) + 1) ** 2)
+            k = (roughness[lit][:, None] + 1) ** 2 / 8
+            visibility = (nl / (nl * (1 - k) + k)) * (nv / (nv * (1 - k) + k))
+            fresnel = f0[lit] + (1 - f0[lit]) * (1 - v_dot_h) ** 5
+            term = term * (1 - fresnel) + distribution * visibility * fresnel / (4 * nl * nv)
+        out[lit] = term * np.asarray(lighting.key_irradiance, np.float32) * nl
+    return out
+
+
 def _shade_hits(
     scene: RayScene,
     arrays: _SceneArrays,
@@ -325,40 +395,9 @@ def _shade_hits(
     corner_uvs = arrays.uvs[triangle]
     st = b0 * corner_uvs[:, 0] + b1 * corner_uvs[:, 1] + b2 * corner_uvs[:, 2]
 
-    diffuse = np.zeros((count, 3), np.float32)
-    emissive = np.zeros((count, 3), np.float32)
-    f0 = np.zeros((count, 3), np.float32)
-    roughness = np.zeros(count, np.float32)
-    occlusion = np.zeros(count, np.float32)
-    for mesh_index in np.unique(hits.mesh):
-        where = np.flatnonzero(hits.mesh == mesh_index)
-        mesh = meshes[mesh_index]
-        sample = evaluate_surface(
-            mesh.network, st[where] if arrays.has_uvs[mesh_index] else None, len(where), images
-        )
-        metal = sample.metallic[:, None]
-        specular_flow = sample.use_specular_workflow[:, None]
-        diffuse[where] = np.where(
-            specular_flow, sample.diffuse_color, sample.diffuse_color * (1 - metal)
-        )
-        f0[where] = np.where(
-            specular_flow,
-            sample.specular_color,
-            DIELECTRIC_F0 * (1 - metal) + sample.diffuse_color * metal,
-        )
-        emissive[where] = sample.emissive_color
-        roughness[where] = sample.roughness
-        occlusion[where] = sample.occlusion
-        if sample.normal is not None and arrays.has_uvs[mesh_index]:
-            local = triangle[where]
-            handedness = arrays.handedness[local] * np.where(back[where], -1.0, 1.0)
-            mapped = _tangent_frame_normals(
-                normal[where], arrays.tangents[local], handedness, sample.normal.astype(np.float64)
-            )
-            # a mapped normal must still face the viewer
-            facing = np.sum(mapped * view[where], axis=1) > 0
-            normal[where] = np.where(facing[:, None], mapped, normal[where])
-
+    diffuse, f0, emissive, roughness, occlusion = _hit_materials(
+        arrays, meshes, images, hits, triangle, st, normal, view, back
+    )
     normal32 = normal.astype(np.float32)
     view32 = view.astype(np.float32)
     n_dot_v = np.clip(np.sum(normal32 * view32, axis=1), 1e-4, 1.0)
@@ -392,27 +431,9 @@ def _shade_hits(
     radiance += occlusion[:, None] * ambient
 
     if lighting.key_direction is not None:
-        light = np.asarray(lighting.key_direction, np.float32)
-        n_dot_l = normal32 @ light
-        lit = np.flatnonzero((n_dot_l > 0) & (geometric @ light > 0))
-        if len(lit):
-            shadowed = scene.occluded(lifted[lit], np.broadcast_to(light, (len(lit), 3)))
-            lit = lit[~shadowed]
-        if len(lit):
-            nl = n_dot_l[lit][:, None]
-            term = diffuse[lit] / math.pi
-            if lighting.specular:
-                half = _unit(light[None, :] + view32[lit])
-                n_dot_h = np.clip(np.sum(normal32[lit] * half, axis=1), 0, 1)[:, None]
-                v_dot_h = np.clip(np.sum(view32[lit] * half, axis=1), 0, 1)[:, None]
-                nv = n_dot_v[lit][:, None]
-                alpha = np.maximum(roughness[lit] ** 2, MIN_ALPHA)[:, None]
-                distribution = alpha**2 / (math.pi * (n_dot_h**2 * (alpha**2 - 1) + 1) ** 2)
-                k = (roughness[lit][:, None] + 1) ** 2 / 8
-                visibility = (nl / (nl * (1 - k) + k)) * (nv / (nv * (1 - k) + k))
-                fresnel = f0[lit] + (1 - f0[lit]) * (1 - v_dot_h) ** 5
-                term = term * (1 - fresnel) + distribution * visibility * fresnel / (4 * nl * nv)
-            radiance[lit] += term * np.asarray(lighting.key_irradiance, np.float32) * nl
+        radiance += _key_light(
+            scene, lighting, lifted, normal32, geometric, view32, n_dot_v, diffuse, f0, roughness
+        )
     return radiance
 
 

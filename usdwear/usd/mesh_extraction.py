@@ -161,14 +161,7 @@ def read_mesh(
     holes = as_array(mesh.GetHoleIndicesAttr().Get(time), np.int64)
     orientation = str(mesh.GetOrientationAttr().Get(time))
 
-    if not np.isfinite(object_points).all():
-        bad_rows = ~np.isfinite(object_points).all(axis=1)
-        raise geometry_error(
-            path,
-            "WearNonFinitePoints",
-            f"points[{int(np.argmax(bad_rows))}] = {object_points[np.argmax(bad_rows)].tolist()}: "
-            f"{int(bad_rows.sum())} of {object_points.shape[0]} points are NaN or infinite",
-        )
+    _check_points(path, object_points)
     check_topology(path, counts, indices, holes, object_points.shape[0])
 
     keep = np.ones(counts.size, dtype=bool)
@@ -187,7 +180,75 @@ def read_mesh(
         corner_ids = corner_ids[:, [0, 2, 1]]
     triangles = indices[corner_ids]
 
-    # degenerate triangles: relative to the size of the mesh, so units do not matter
+    corner_ids, face_indices, triangles, extent = _drop_degenerate(
+        path, points, counts, holes, too_small, (corner_ids, face_indices, triangles), issues
+    )
+
+    layout = {
+        "corner_ids": corner_ids,
+        "triangles": triangles,
+        "face_indices": face_indices,
+        "face_count": int(counts.size),
+        "point_count": int(object_points.shape[0]),
+        "corner_count": int(indices.size),
+    }
+    primvars = UsdGeom.PrimvarsAPI(prim)
+    uv_name, uvs, corner_usage, uv_problem = None, None, None, None
+    if require_uvs:
+        try:
+            uv_name, uvs = read_uvs(prim, primvars, uv_set, time, layout, issues)
+        except GeometryError as error:
+            if not (unusable_uvs_ok and error.unusable_uvs):
+                raise
+            uv_problem = str(error)
+        usage = find_primvar(primvars, USAGE_PRIMVAR)
+        if usage is not None:
+            corner_usage = corner_primvar(usage, None, time, layout, path).astype(np.float32)
+
+    normals, normals_source = _corner_normals(
+        mesh, primvars, time, layout, (linear, points, extent), smooth_normals, issues
+    )
+
+    return MeshGeometry(
+        prim_path=path,
+        points=points,
+        triangles=triangles.astype(np.int32),
+        uvs=uvs,
+        normals=normals,
+        object_points=object_points,
+        up_axis=up_axis,
+        meters_per_unit=meters_per_unit,
+        face_indices=face_indices.astype(np.int32),
+        corner_usage=corner_usage,
+        uv_set=uv_name,
+        uv_problem=uv_problem or None,
+        normals_source=normals_source,
+        orientation=orientation,
+        mirrored=bool(mirrored),
+        time=None if time.IsDefault() else float(time.GetValue()),
+        warnings=tuple(issues.items),
+        corner_ids=corner_ids.astype(np.int32),
+        corner_count=int(indices.size),
+    )
+
+
+def _check_points(path: str, object_points: np.ndarray) -> None:
+    """GeometryError naming the first point that is NaN or infinite, if one is."""
+    if not np.isfinite(object_points).all():
+        bad_rows = ~np.isfinite(object_points).all(axis=1)
+        raise geometry_error(
+            path,
+            "WearNonFinitePoints",
+            f"points[{int(np.argmax(bad_rows))}] = {object_points[np.argmax(bad_rows)].tolist()}: "
+            f"{int(bad_rows.sum())} of {object_points.shape[0]} points are NaN or infinite",
+        )
+
+
+def _drop_degenerate(path, points, counts, holes, too_small, kept, issues):
+    """``(corner_ids, face_indices, triangles, extent)`` without the zero-area triangles
+    (relative to the size of the mesh, so units do not matter); ``kept``: the three before.
+    GeometryError when no triangle is left; a warning names what was dropped."""
+    corner_ids, face_indices, triangles = kept
     cross = triangle_cross(points, triangles)
     twice_area = np.linalg.norm(cross, axis=1)
     extent = points.max(axis=0) - points.min(axis=0) if points.size else np.zeros(3)
@@ -212,29 +273,15 @@ def read_mesh(
             face_indices[solid],
             triangles[solid],
         )
+    return corner_ids, face_indices, triangles, extent
 
-    layout = {
-        "corner_ids": corner_ids,
-        "triangles": triangles,
-        "face_indices": face_indices,
-        "face_count": int(counts.size),
-        "point_count": int(object_points.shape[0]),
-        "corner_count": int(indices.size),
-    }
-    primvars = UsdGeom.PrimvarsAPI(prim)
-    uv_name, uvs, corner_usage, uv_problem = None, None, None, None
-    if require_uvs:
-        try:
-            uv_name, uvs = read_uvs(prim, primvars, uv_set, time, layout, issues)
-        except GeometryError as error:
-            if not (unusable_uvs_ok and error.unusable_uvs):
-                raise
-            uv_problem = str(error)
-        usage = find_primvar(primvars, USAGE_PRIMVAR)
-        if usage is not None:
-            corner_usage = corner_primvar(usage, None, time, layout, path).astype(np.float32)
 
-    linear_inverse_t = _inverse_transpose(linear, path)
+def _corner_normals(mesh, primvars, time, layout, world, smooth_normals, issues):
+    """``(normals, normals_source)``: the authored normals where usable, computed (smooth or
+    per face) elsewhere; ``world``: (linear part of the transform, world points, extent)."""
+    linear, points, extent = world
+    triangles = layout["triangles"]
+    linear_inverse_t = _inverse_transpose(linear, issues.prim_path)
     authored, usable, normals_source = read_authored_normals(
         mesh, primvars, time, layout, linear_inverse_t, issues
     )
@@ -249,27 +296,7 @@ def read_mesh(
         if authored is not None:
             normals = np.where(usable[..., None], authored, normals).astype(np.float32)
 
-    return MeshGeometry(
-        prim_path=path,
-        points=points,
-        triangles=triangles.astype(np.int32),
-        uvs=uvs,
-        normals=normals,
-        object_points=object_points,
-        up_axis=up_axis,
-        meters_per_unit=meters_per_unit,
-        face_indices=face_indices.astype(np.int32),
-        corner_usage=corner_usage,
-        uv_set=uv_name,
-        uv_problem=uv_problem or None,
-        normals_source=normals_source,
-        orientation=orientation,
-        mirrored=bool(mirrored),
-        time=None if time.IsDefault() else float(time.GetValue()),
-        warnings=tuple(issues.items),
-        corner_ids=corner_ids.astype(np.int32),
-        corner_count=int(indices.size),
-    )
+    return normals, normals_source
 
 
 def _check_transform(path: str, matrix: np.ndarray) -> float:

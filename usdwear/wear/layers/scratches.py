@@ -1,4 +1,11 @@
-"""Scratches (thesis 2.1.1): fine grooves along the direction of use, story-independent part.
+"""Scratches (thesis 2.1.1): fine grooves along the direction of use. Look fields:
+``look.scratches`` (:mod:`usdwear.look.scratches`).
+
+- *patterns*: :func:`scratch_lines` (below) and the depth a full-strength groove has on this
+  map (:func:`groove_depth`);
+- *masks*: the lines times the story's usage (heavy use scratches); the deep ones cut through
+  the coat (``cut``, taken into the edge wear by :func:`.edge.combine`);
+- *layer*: scratches roughen and groove the surface (roughness up, height down).
 
 A scratch family is a 3D gradient noise stretched ``look.scratches.length`` times along one
 object-space direction; its zero crossings are long thin lines, kept where a coarser noise says
@@ -17,7 +24,7 @@ Directions (``look.scratches``):
 
 The result, :func:`scratch_lines`, is (R, N) float32 in [0, 1]: groove strength times where use
 can scratch (flats fully, steep faces ``wall_amount``, sheltered places less). The stories scale
-it by usage (:mod:`usdwear.wear.masks`). Grooves narrower than two texels are widened to two
+it by usage (:func:`masks`). Grooves narrower than two texels are widened to two
 and made shallower by as much (:func:`groove_depth`), so a coarse map shows a faint wide line
 instead of aliased dashes.
 """
@@ -31,6 +38,7 @@ import numpy as np
 
 from usdwear.kernels import ops, seeds
 from usdwear.look import Look
+from usdwear.wear.layers.base import LayerMaps, PatternBlock, StoryRows, Surface, map_field
 from usdwear.wear.texels import NoiseTexels, rotate_points
 
 #: zero crossings per lattice cell of a two-octave fbm, and its slope (per cell) at them; they
@@ -247,3 +255,57 @@ def scratch_lines(
     exposure_range = look.surface.exposure_ao_range
     reach *= ops.levels(block.ao, in_low=exposure_range[0] * 0.5, in_high=exposure_range[1])
     return lines * reach
+
+
+@dataclass(frozen=True, eq=False)
+class ScratchPatterns(LayerMaps):
+    """Story-independent scratches: the groove strength before usage, (N, N) float32 in
+    [0, 1], and the depth in metres of a full-strength groove on this map (prefiltered)."""
+
+    scratch_lines: np.ndarray = map_field()
+    scratch_depth: float
+
+
+def patterns(block: PatternBlock, frames: ScratchFrames, position: np.ndarray) -> ScratchPatterns:
+    """The scratch lines of one row block (``position``: the whole map's, for the normals)."""
+    lines = scratch_lines(
+        block.texels,
+        block,
+        frames,
+        block.look,
+        position=position,
+        rows=block.rows,
+        pattern_scale=block.pattern_scale,
+        texel_size=block.texel_size,
+        seed=block.seed,
+    )
+    depth = groove_depth(block.look, block.pattern_scale, block.texel_size)
+    return ScratchPatterns(lines, depth)
+
+
+@dataclass(frozen=True, eq=False)
+class ScratchMasks:
+    """Of one row block of one story, (R, N) float32 in [0, 1]: the grooves, and where they
+    cut through the coat."""
+
+    scratches: np.ndarray
+    cut: np.ndarray
+
+
+def masks(used: np.ndarray, p: ScratchPatterns, look: Look) -> ScratchMasks:
+    """2.1.1: scratches come with heavy use; the deep ones cut through the coat."""
+    scratch_look = look.scratches
+    scratches = p.scratch_lines * ops.levels(
+        used, in_low=scratch_look.use_range[0], in_high=scratch_look.use_range[1]
+    )
+    # (a groove the map had to widen and flatten cuts as much less deep: no cuts from aliasing)
+    depth_kept = np.float32(p.scratch_depth / max(scratch_look.depth, 1e-12))
+    cut = ops.smoothstep(scratches * depth_kept, *scratch_look.cut_range)
+    return ScratchMasks(scratches, cut)
+
+
+def layer(surface: Surface, story: StoryRows) -> None:
+    """Scratches roughen and groove the surface."""
+    grooves = story.masks.scratches
+    surface.roughness[...] += np.float32(story.look.scratches.roughness) * grooves
+    surface.height[...] -= np.float32(story.patterns.scratches.scratch_depth) * grooves
