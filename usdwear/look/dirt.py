@@ -1,5 +1,6 @@
-"""The look of the three dirt levels (thesis 3.2.1, 4.1 the custom dirt filter):
-:mod:`usdwear.wear.layers.dirt`."""
+"""Where the three dirt levels lie (thesis 3.2.1, 4.1 the custom dirt filter):
+:mod:`usdwear.wear.layers.dirt`. What each level looks like (colour, roughness, thickness,
+clumps) is ``look.materials.grime.<level>`` (:class:`usdwear.look.materials.GrimeLayerLook`)."""
 
 from __future__ import annotations
 

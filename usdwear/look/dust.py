@@ -1,4 +1,6 @@
-"""The look of dust (thesis 3.2.2, 3.2.4): :mod:`usdwear.wear.layers.dust`."""
+"""Where dust gathers (thesis 3.2.2, 3.2.4): :mod:`usdwear.wear.layers.dust`. What dust looks
+like (colour, roughness, thickness, clumps) is ``look.materials.grime.dust``
+(:class:`usdwear.look.materials.GrimeLayerLook`)."""
 
 from __future__ import annotations
 

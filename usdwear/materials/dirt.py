@@ -120,7 +120,10 @@ def dust(
     look: GrimeLook = DEFAULT_LOOK.materials.grime,
     workers: int = DEFAULT_WORKERS,
 ) -> MaterialSample:
-    """Dust layer on (N, N, 3) metres positions: light grey, very rough, a fraction of a mm."""
+    """Dust layer on (N, N, 3) metres positions: light grey, very rough, a fraction of a mm.
+
+    The same :class:`ClumpLayer` the wear stack layers (``usdwear.wear.layers.dust``), made at
+    once on whole positions (for looking at the material alone)."""
     position = check_position(position)
     options = clump_options(DUST, pattern_scale=pattern_scale, seed=seed, look=look)
     clumps = noise.fbm(position, **options, workers=workers)
