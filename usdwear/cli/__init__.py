@@ -4,15 +4,21 @@ Thin by design: each command parses its arguments, calls the library (``usdwear.
 ``usdwear.schema.settings``, ...), formats the result and returns an exit code:
 0 success, 1 content problems (validation failures, processing errors), 2 usage errors or
 tool failures. Errors print as one line naming prim, attribute and fix; ``--debug`` shows
-the traceback.
+the traceback. SIGTERM and SIGHUP end a run as Ctrl-C does (the same clean-up, one line
+``interrupted (SIGTERM)``), with exit code 128 + the signal's number (SIGINT 130, SIGHUP
+129, SIGTERM 143).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import logging
 import os
+import signal
 import sys
+import threading
 
 from pxr import Tf
 
@@ -20,6 +26,7 @@ from usdwear.cli.apply import add_apply, add_info
 from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK, EXIT_USAGE  # noqa: F401 - re-exported
 from usdwear.cli.process import add_bake, add_package, add_process
 from usdwear.errors import UsdwearError
+from usdwear.files.atomic import os_error_reason
 
 log = logging.getLogger("usdwear")
 
@@ -87,9 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
         "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
         epilog="exit codes: 0 success, 1 content problems (validation failures, processing "
-        "errors), 2 usage errors or tool failures. Environment: USDWEAR_CACHE (bake and "
-        "pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process may use), "
-        "USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
+        "errors), 2 usage errors or tool failures, 128 + N ended by signal N (Ctrl-C 130, "
+        "SIGHUP 129, SIGTERM 143: the run cleans up as for Ctrl-C). Environment: USDWEAR_CACHE "
+        "(bake and pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process "
+        "may use), USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
     )
     from usdwear.version import __version__
 
@@ -114,18 +122,75 @@ def _add_log_flags(parser: argparse.ArgumentParser, default) -> None:
     )
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the main thread is, so a run unwinds as for Ctrl-C."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
+#: the signals that end a run the way Ctrl-C does
+ENDING_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+@contextlib.contextmanager
+def _signals_as_interrupts():
+    """SIGTERM and SIGHUP raise :class:`Terminated` while a command runs (main thread only:
+    Python runs handlers there); the previous handlers come back after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {number: signal.signal(number, _terminate) for number in ENDING_SIGNALS}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+#: errors of the file system that have a named line and a fix (os_error_reason)
+_NAMED_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EPERM, errno.EACCES, errno.EROFS}
+_NAMED_ERRNOS.add(errno.ENAMETOOLONG)
+
+
+def _os_error_line(error: OSError, command: str) -> str:
+    """``<file>: <what happened>; <what to do>`` for a full disk, a refused write or a name
+    too long; else the error's own words."""
+    if error.errno in _NAMED_ERRNOS:
+        name = error.filename
+        folder = os.path.dirname(os.path.abspath(name)) if name else None
+        where = f"{name}: " if name else ""
+        return f"{where}{os_error_reason(error, folder)}"
+    reason = " ".join(str(error).split()) or type(error).__name__
+    hint = ""
+    if isinstance(error, PermissionError):
+        hint = "; check the folder's permissions" + (
+            " or write the output elsewhere with -o" if command == "process" else ""
+        )
+    return f"{type(error).__name__}: {reason}{hint}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="usdwear: %(levelname)s: %(message)s")
     try:
-        return args.run(args)
+        with _signals_as_interrupts():
+            return args.run(args)
     except UsdwearError as error:
         if args.debug:
             raise
         print(f"usdwear {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
+    except Terminated as ended:
+        print(f"usdwear {args.command}: interrupted ({ended})", file=sys.stderr)
+        return 128 + ended.signum
     except KeyboardInterrupt:
         print(f"usdwear {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -141,18 +206,12 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(error, Tf.ErrorException):
             from usdwear.usd.stage_io import tf_error_reason  # its text may not even decode
 
-            reason = tf_error_reason(error)
+            line = f"{type(error).__name__}: {tf_error_reason(error)}"
+        elif isinstance(error, OSError):
+            line = _os_error_line(error, args.command)
         else:
-            reason = " ".join(str(error).split()) or type(error).__name__
-        hint = ""
-        if isinstance(error, PermissionError):
-            hint = "; check the folder's permissions" + (
-                " or write the output elsewhere with -o" if args.command == "process" else ""
-            )
-        print(
-            f"usdwear {args.command}: error: {type(error).__name__}: {reason}{hint}",
-            file=sys.stderr,
-        )
+            line = f"{type(error).__name__}: {' '.join(str(error).split()) or 'out of memory'}"
+        print(f"usdwear {args.command}: error: {line}", file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -5,10 +5,13 @@ Every writer in usdwear (overlay layers, bake and pattern caches, reports) goes 
 must not cross file systems) and renamed over the target only when writing succeeded. On any
 failure, including ``KeyboardInterrupt``, the temp file is removed and an older target stays
 intact. (``usdwear.files.textures`` names its temp files itself, so OpenImageIO sees the extension.)
+A writer checks its temp file is complete (:func:`fsync_file`, then a size or a decode) before
+the rename: a full disk must fail the write, never leave a broken file under the final name.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import stat
@@ -39,6 +42,49 @@ def replacing(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def fsync_file(path: str | os.PathLike) -> None:
+    """Flush ``path``'s data to its device (OSError if it cannot: ``ENOSPC``, ``EIO``)."""
+    handle = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    try:
+        os.fsync(handle)
+    finally:
+        os.close(handle)
+
+
+def write_bytes_synced(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` (a temp file), flush and fsync it, and check its size."""
+    with open(path, "wb") as stream:
+        stream.write(data)
+        stream.flush()
+        os.fsync(stream.fileno())
+    if os.stat(path).st_size != len(data):
+        raise OSError(errno.EIO, "written short", str(path))
+
+
+def free_bytes(folder: str | os.PathLike) -> int | None:
+    """Bytes an unprivileged writer may still use on ``folder``'s device, None if unknown."""
+    try:
+        info = os.statvfs(folder)
+    except OSError:
+        return None
+    return info.f_bavail * info.f_frsize
+
+
+def os_error_reason(error: OSError, folder: str | os.PathLike | None = None) -> str:
+    """One line for a failed write: what happened and what to do (no errno numbers)."""
+    where = f" in {os.path.abspath(folder)}" if folder is not None else ""
+    if error.errno in (errno.ENOSPC, errno.EDQUOT):
+        return f"no space left{where}: free space there (or write elsewhere) and run again"
+    if error.errno in (errno.EPERM, errno.EACCES, errno.EROFS):
+        return (
+            f"not allowed to write{where} (read-only, immutable or not yours): check its "
+            "permissions and attributes (lsattr), or write elsewhere"
+        )
+    if error.errno == errno.ENAMETOOLONG:
+        return "a file name would be too long for the file system: use a shorter stage name"
+    return error.strerror or str(error) or type(error).__name__
 
 
 def _current_umask() -> int:

@@ -38,6 +38,7 @@ from OpenImageIO import ImageBufAlgo
 
 from usdwear.errors import SettingError, TextureError, UsageMapError
 from usdwear.files.assets import asset_problem
+from usdwear.files.image_check import check_written
 from usdwear.files.tiff_dates import pin_dates
 
 _LOG = logging.getLogger(__name__)
@@ -687,6 +688,7 @@ def write_texture(
     temp = _temp_path(path)
     try:
         (_write_tx if path.suffix.lower() == TX_EXTENSION else _write_file)(temp, stored, spec)
+        check_written(temp, path, array.shape)  # flushed and decoded: a full disk fails
         os.replace(temp, path)
     except BaseException as error:
         temp.unlink(missing_ok=True)

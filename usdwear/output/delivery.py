@@ -4,7 +4,8 @@ The overlay ``process`` wrote sublayers the source and names its textures with `
 paths; ``UsdUtils.CreateNewUsdzPackage`` follows every layer and asset the overlay composes
 (sublayers, references, payloads, textures, usage maps), copies them into the package and
 re-writes their paths to point inside it. The package is written under a temporary name in
-the destination folder and renamed into place only when complete, so a failed run leaves
+the destination folder, flushed and read back entry by entry (a full disk must fail it), and
+renamed into place only when complete, so a failed run leaves
 no half-written package and an older one stays as it was.
 
 usdz readers take PNG and JPEG textures (EXR in recent ones, ``.tx`` in none), so only an
@@ -15,12 +16,14 @@ from __future__ import annotations
 
 import logging
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from pxr import Ar, Sdf, Tf, UsdUtils
 
 from usdwear.errors import StageError, UnresolvedDependencyError, UsageError
+from usdwear.files.atomic import free_bytes, fsync_file, os_error_reason
 from usdwear.output import contract
 from usdwear.usd.stage_io import tf_error_reason
 
@@ -103,6 +106,27 @@ def _check_textures(overlay: Path, assets) -> None:
                 )
 
 
+def _check_complete(temp: Path, output: Path) -> None:
+    """Flush the package and read every entry back (each one's CRC): USD may report success
+    on a full disk with a short zip. StageError naming ``output`` if it is not whole."""
+    fsync_file(temp)
+    try:
+        with zipfile.ZipFile(temp) as package:
+            broken = package.testzip()
+            names = package.namelist()
+    except (zipfile.BadZipFile, EOFError, ValueError) as error:
+        broken, names = str(error) or "not a zip archive", []
+    if broken is None and not names:
+        broken = "no layer in it"
+    if broken is not None:
+        free = free_bytes(output.parent)
+        room = f"; {free} bytes free there" if free is not None else ""
+        raise StageError(
+            f"-o {output}: the package written does not read back whole ({broken}){room}: "
+            "free space (or write elsewhere) and package again"
+        )
+
+
 def package_overlay(overlay: str | os.PathLike, output: str | os.PathLike) -> Delivery:
     """Write ``output`` (a ``.usdz``): ``overlay``, its textures and the source it sublayers.
 
@@ -140,9 +164,13 @@ def package_overlay(overlay: str | os.PathLike, output: str | os.PathLike) -> De
             raise StageError(f"{overlay}: cannot be packaged ({why})")
         for problem in problems:
             log.warning("while packaging %s: %s", overlay, problem)
+        _check_complete(temp, output)
         os.replace(temp, output)
     except Tf.ErrorException as error:
         raise StageError(f"{overlay}: cannot be packaged ({tf_error_reason(error)})") from None
+    except OSError as error:
+        reason = os_error_reason(error, output.parent)
+        raise StageError(f"-o {output}: the package could not be written ({reason})") from None
     finally:
         del diagnostics
         temp.unlink(missing_ok=True)

@@ -41,6 +41,7 @@ from pathlib import Path, PurePosixPath
 from pxr import Usd
 
 from usdwear.errors import OutputError
+from usdwear.files.atomic import os_error_reason
 from usdwear.files.textures import TEMP_MARKER
 from usdwear.output import author, contract
 
@@ -270,11 +271,19 @@ class Journal:
         self._lock = threading.Lock()
 
     def add(self, relatives: Iterable[str]) -> None:
-        text = "".join(f"{r}\n" for r in relatives)
+        data = "".join(f"{r}\n" for r in relatives).encode()
         with self._lock:  # one write per story: O_APPEND keeps whole lines together
-            if self._fd < 0:
-                self._fd = _open_no_follow(self.path, "journal")
-            os.write(self._fd, text.encode())
+            try:
+                if self._fd < 0:
+                    self._fd = _open_no_follow(self.path, "journal")
+                while data:  # a short write (a nearly full disk) is finished or fails
+                    data = data[os.write(self._fd, data) :]
+            except OSError as error:
+                # no texture may be written that the journal does not name: stop the run
+                reason = os_error_reason(error, self.path.parent)
+                raise OutputError(
+                    f"{self.path}: the run's journal cannot be written ({reason})"
+                ) from error
 
     def close(self) -> None:
         with self._lock:

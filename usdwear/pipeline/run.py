@@ -36,6 +36,7 @@ A story that ages (a time-sampled usageScale) is planned, derived and written on
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
@@ -600,30 +601,49 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 result.textures_written += written
                 result.textures_skipped += skipped
             pool.advance()
-    except BaseException:
+    except BaseException as failure:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
-        # their next story (a worker may already have picked up the next mesh); the journal
-        # stays, so the next run that is alone removes what this one wrote
+        # their next story (a worker may already have picked up the next mesh); on Ctrl-C the
+        # journal stays, so the next run that is alone removes what this one wrote; on a
+        # failure (a full disk, an unsafe folder) the run waits for its writers and sweeps
+        # what it wrote itself, so no texture or journal is left behind
         run.aborted.set()
-        pool.shutdown(wait=False, cancel_futures=True)
-        active.close_when_done(pool)
+        if not isinstance(failure, Exception):
+            pool.shutdown(wait=False, cancel_futures=True)
+            active.close_when_done(pool)
+            raise
+        try:
+            pool.shutdown(wait=True, cancel_futures=True)
+            run.journal.close()
+            with contextlib.suppress(Exception):
+                sweep_folder(run, active)
+        finally:
+            active.close()
         raise
     pool.shutdown()
     progress.finish()
 
     try:
-        if not result.errors or run.options.keep_going:
-            # with errors the previous overlay stays: writing one without the failed meshes
-            # would drop their materials from every shot that uses it (summary: NOT updated);
-            # --keep-going authors the rest, a failed mesh keeps its material on disk
-            # (merged_records), and sweeps keep what the new overlay references
-            with folder.overlay_lock(run.overlay):
-                changed = changed_inputs(run)
-                if changed:  # a later run may already have authored fresher output
-                    result.errors.append(str(_inputs_changed_error(run, changed)))
-                else:
-                    author_output(run, roots, records)
-                    result.overlay_written = True
+        try:
+            if not result.errors or run.options.keep_going:
+                # with errors the previous overlay stays: writing one without the failed meshes
+                # would drop their materials from every shot that uses it (summary: NOT
+                # updated); --keep-going authors the rest, a failed mesh keeps its material on
+                # disk (merged_records), and sweeps keep what the new overlay references
+                with folder.overlay_lock(run.overlay):
+                    changed = changed_inputs(run)
+                    if changed:  # a later run may already have authored fresher output
+                        result.errors.append(str(_inputs_changed_error(run, changed)))
+                    else:
+                        author_output(run, roots, records)
+                        result.overlay_written = True
+        except Exception:
+            # the overlay could not be written (a full disk, a read-only folder): what this run
+            # wrote is swept now, by the overlays on disk, not left for the next run
+            run.journal.close()
+            with contextlib.suppress(Exception):
+                sweep_folder(run, active)
+            raise
         run.journal.close()
         # a failed run's new textures are removed now: no partial output stays behind
         result.files_removed = sweep_folder(run, active)

@@ -7,10 +7,17 @@ written atomically (:func:`usdwear.files.textures.write_texture`). They are auth
 apply --story`` does) on the stage's root layer, saved atomically, or on a copy written to
 ``output``. A mesh this story's traffic no longer touches loses the traffic map an earlier
 run authored on it.
+
+A failed run changes nothing the stage references: every map is first written (and read back
+whole) under a staging name, ``.<mesh>.staged-<pid>.png``; the layer is saved next, and only
+then are the staged maps renamed over the maps it names. If writing a map or saving the layer
+fails (a full disk, a read-only layer), the staged maps and the folders this run made are
+removed and the maps and layer on disk are as they were.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -73,12 +80,40 @@ def write_and_author(stage: Usd.Stage, result: TrafficResult, output: Path | Non
     wear_settings.check_story_name(result.story)
     layer_path = target_layer_path(stage, output)
     folder = maps_folder(layer_path, result.story)
-    folder.mkdir(parents=True, exist_ok=True)
-    files = {}
-    for mesh in result.maps:
-        files[mesh.mesh_path] = write_texture(
-            folder / f"{mesh.name}.png", mesh.usage, kind="data", bit_depth=16
-        )
+    made = _missing_folders(folder, layer_path.parent)
+    staged: dict[Path, Path] = {}
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        files = {}
+        for mesh in result.maps:
+            final = folder / f"{mesh.name}.png"
+            temporary = folder / f".{mesh.name}.staged-{os.getpid()}.png"
+            staged[temporary] = final
+            write_texture(temporary, mesh.usage, kind="data", bit_depth=16)
+            files[mesh.mesh_path] = final
+        written = _author(stage, result, output, layer_path, files)
+        for temporary, final in staged.items():
+            os.replace(temporary, final)
+    except BaseException:
+        for temporary in staged:
+            temporary.unlink(missing_ok=True)
+        for made_folder in made:  # deepest first; only folders left empty
+            with contextlib.suppress(OSError):
+                made_folder.rmdir()
+        raise
+    return written
+
+
+def _missing_folders(folder: Path, base: Path) -> list[Path]:
+    """The folders from ``folder`` up to (not including) ``base`` that do not exist yet."""
+    missing = []
+    while folder != base and folder != folder.parent and not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    return missing
+
+
+def _author(stage, result: TrafficResult, output, layer_path: Path, files: dict) -> Path:
     layer = stage.GetRootLayer()
     source = Path(layer.realPath).parent if layer.realPath else layer_path.parent
     if output is not None:

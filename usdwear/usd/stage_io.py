@@ -12,7 +12,13 @@ from pxr import Pcp, Sdf, Tf, Usd, UsdUtils
 
 from usdwear.errors import StageError, UnresolvedDependencyError
 from usdwear.files.assets import exists
-from usdwear.files.atomic import replacing
+from usdwear.files.atomic import (
+    free_bytes,
+    fsync_file,
+    os_error_reason,
+    replacing,
+    write_bytes_synced,
+)
 
 log = logging.getLogger(__name__)
 
@@ -210,10 +216,38 @@ def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
     The layer's own identifier is left untouched (it may be anonymous).
     """
     path = Path(path)
-    with replacing(path, suffix=path.suffix) as temporary:
-        if not layer.Export(str(temporary)):
-            raise StageError(f"{path}: could not write the layer")
+    try:
+        with replacing(path, suffix=path.suffix) as temporary:
+            _export_verified(layer, temporary, path)
+    except OSError as error:
+        raise StageError(
+            f"{path}: the layer could not be written ({os_error_reason(error, path.parent)})"
+        ) from None
     return path
+
+
+def _export_verified(layer: Sdf.Layer, temporary: Path, path: Path) -> None:
+    """Write ``layer`` to ``temporary`` and make sure it is all there before it is renamed:
+    a text layer is written by us (a full disk is an OSError, its size is checked), any other
+    format by USD, then flushed and read back (USD may report a short write as success)."""
+    file_format = Sdf.FileFormat.FindByExtension(path.suffix.lstrip("."))
+    if file_format is not None and file_format.formatId == "usda":
+        write_bytes_synced(temporary, layer.ExportToString().encode("utf-8"))
+        return
+    try:
+        written = layer.Export(str(temporary))
+    except Tf.ErrorException as error:
+        written, reason = False, tf_error_reason(error)
+    else:
+        reason = "USD reported a failed write"
+    if written:
+        fsync_file(temporary)
+        if Sdf.Layer.OpenAsAnonymous(str(temporary)) is None:
+            written, reason = False, "it does not read back"
+    if not written:
+        free = free_bytes(path.parent)
+        hint = f"{free} bytes free there" if free is not None else "check the disk"
+        raise StageError(f"{path}: the layer could not be written ({reason}; {hint})")
 
 
 def reanchor_relative_paths(layer: Sdf.Layer, source_dir: Path, target_dir: Path) -> int:

@@ -1,0 +1,74 @@
+"""Does an image file decode whole? For files usdwear has just written (a texture, a traffic
+map) before they replace anything, and for ``validate``, which must not pass a texture that
+only has a readable header.
+
+OpenImageIO's writers may report success on a full disk and leave a short or empty file, and
+its readers open such a file and fail only on the missing rows: so every row is decoded, in
+bands (as bytes, whatever the file's type: memory stays small) and thrown away.
+"""
+
+from __future__ import annotations
+
+import os
+
+import OpenImageIO as oiio
+
+from usdwear.errors import TextureError
+from usdwear.files.atomic import free_bytes, fsync_file, os_error_reason
+
+#: texels decoded per band
+BAND_TEXELS = 1 << 20
+
+
+def _one_line(message: str) -> str:
+    parts = [part.strip() for part in message.splitlines() if part.strip()]
+    return "; ".join(dict.fromkeys(parts))
+
+
+def decode_problem(path: str | os.PathLike, shape: tuple[int, ...] | None = None) -> str | None:
+    """Why ``path`` does not decode whole (``"not an image"``, ``"Read error: hit end of file
+    ..."``, ``"holds 32x16x3, not 32x32x3"``), or None if every row of subimage 0 / mip 0
+    decodes. ``shape``: the (height, width, channels) it must hold."""
+    image_input = oiio.ImageInput.open(str(path))
+    if image_input is None:
+        return _one_line(oiio.geterror()) or "not an image"
+    try:
+        spec = image_input.spec()
+        found = (spec.height, spec.width, spec.nchannels)
+        if shape is not None and found != tuple(shape):
+            return f"holds {found[1]}x{found[0]}x{found[2]}, not {shape[1]}x{shape[0]}x{shape[2]}"
+        if min(found) <= 0:
+            return "holds no pixels"
+        rows = max(1, BAND_TEXELS // spec.width)
+        if spec.tile_width > 0:
+            rows = max(1, rows // spec.tile_height) * spec.tile_height
+        for first in range(0, spec.height, rows):
+            y0, y1 = spec.y + first, spec.y + min(first + rows, spec.height)
+            if spec.tile_width > 0:
+                x0, x1, z = spec.x, spec.x + spec.width, spec.z
+                band = image_input.read_tiles(0, 0, x0, x1, y0, y1, z, z + 1, 0, found[2], "uint8")
+            else:
+                band = image_input.read_scanlines(0, 0, y0, y1, spec.z, 0, found[2], "uint8")
+            error = image_input.geterror()
+            if band is None or error:
+                return _one_line(error) or "pixel data could not be decoded"
+    finally:
+        image_input.close()
+    return None
+
+
+def check_written(temp: str | os.PathLike, path: str | os.PathLike, shape) -> None:
+    """Flush ``temp`` (a file just written for ``path``) to its device and decode all of it:
+    TextureError naming ``path`` unless it holds the whole ``shape`` (height, width,
+    channels). A writer renames ``temp`` over ``path`` only after this."""
+    folder = os.path.dirname(os.path.abspath(path))
+    try:
+        fsync_file(temp)
+    except OSError as error:
+        raise TextureError(f"{path}: write failed ({os_error_reason(error, folder)})") from None
+    problem = decode_problem(temp, shape)
+    if problem:
+        raise TextureError(
+            f"{path}: the file written does not read back whole ({problem}); "
+            f"{free_bytes(folder)} bytes free on its device: free space and run again"
+        )
