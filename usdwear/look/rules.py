@@ -41,7 +41,7 @@ class _Real:
         return not (self.open_high and value >= self.high or value > self.high)
 
     def normalise(self, name: str, value) -> float:
-        if isinstance(value, bool):
+        if isinstance(value, (bool, str, bytes)):  # "0.3" is text, not a number
             raise UsageInputError(name, value, self.requirement)
         try:
             number = float(value)
@@ -53,11 +53,11 @@ class _Real:
 
 
 class _Count:
-    """A whole number >= ``low``."""
+    """A whole number in ``[low, high]``."""
 
-    def __init__(self, low: int = 1):
-        self.low = low
-        self.requirement = f"must be an integer >= {low}"
+    def __init__(self, low: int = 1, high: int = 64):
+        self.low, self.high = low, high
+        self.requirement = f"must be an integer in [{low}, {high}]"
 
     def normalise(self, name: str, value) -> int:
         if isinstance(value, bool):
@@ -66,7 +66,7 @@ class _Count:
             whole = int(value)
         except (TypeError, ValueError, OverflowError):
             raise UsageInputError(name, value, self.requirement) from None
-        if whole != value or whole < self.low:
+        if whole != value or not self.low <= whole <= self.high:
             raise UsageInputError(name, value, self.requirement)
         return whole
 
@@ -135,14 +135,21 @@ def _amount(default: float = MISSING):
     return _field(default, _AMOUNT)
 
 
+#: the largest size, depth or gain a look may give, and the smallest size (metres: a micron):
+#: beyond them the maths overflows float32 (1e308, 1e-300 end in NaN texels), and no wear is
+#: that large or that fine
+LOOK_MAX = 1e4
+LOOK_MIN_SIZE = 1e-6
+
+
 def _positive(default: float = MISSING):
-    """A float > 0 (a size)."""
-    return _field(default, _Real(0.0, open_low=True))
+    """A float in [1e-6, 1e4] (a size)."""
+    return _field(default, _Real(LOOK_MIN_SIZE, LOOK_MAX))
 
 
 def _non_negative(default: float = MISSING):
-    """A float >= 0 (a depth, a gain)."""
-    return _field(default, _Real(0.0))
+    """A float in [0, 1e4] (a depth, a gain)."""
+    return _field(default, _Real(0.0, LOOK_MAX))
 
 
 def _window(low: float, high: float, within: _Real = _ANY):

@@ -137,6 +137,8 @@ def parse_table(data: bytes, path: str) -> LookTable:
         table = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise _TableProblem(None, None, f"not valid UTF-8 TOML ({error})") from None
+    except RecursionError:  # arrays or tables nested thousands deep: no look is
+        raise _TableProblem(None, None, "nested too deep to be a look file") from None
     parameters = table.pop(PARAMETERS, {})
     if not isinstance(parameters, dict):
         raise _TableProblem(PARAMETERS, parameters, "must be a table ([parameters])")
