@@ -67,3 +67,21 @@ def test_a_look_file_nested_too_deep_is_a_named_error(tmp_path, capsys):
     shot = _shot_with_look(tmp_path / "shot", "x = " + "[" * 100_000 + "]" * 100_000 + "\n")
     assert main(["process", str(shot), "--rays", "4"]) != 0
     assert "nested too deep" in error_line(capsys)
+
+
+# --- traffic routes ------------------------------------------------------------------------------
+
+
+def test_a_nan_point_in_the_middle_of_a_route_is_named_not_dropped(tmp_path, capsys):
+    from test_traffic import _curve, floor_stage
+
+    path = floor_stage(tmp_path / "set.usda")
+    stage = Usd.Stage.Open(str(path))
+    nan = float("nan")
+    _curve(stage, "/Set/Routes/Walk", [(-2.5, 0, 0.01), (0, nan, 0.01), (1, 0, 0.01), (2.5, 0, 0.01)])
+    stage.GetRootLayer().Save()
+    before = path.read_bytes()
+    assert main(["traffic", str(path), "--story", "busy", "--paths", "/Set/Routes"]) != 0
+    line = error_line(capsys)
+    assert "</Set/Routes/Walk> point 1 (of 4)" in line and "finite" in line
+    assert path.read_bytes() == before and not (tmp_path / "maps").exists()

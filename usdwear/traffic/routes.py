@@ -170,6 +170,12 @@ def _routes_of(prim, story, default_walkers, cache, units) -> list[Route]:
         name = path if len(counts) == 1 else f"{path}[{index}]"
         own = world[start : start + count]
         own_widths = widths[start : start + count]
+        bad = np.flatnonzero(~np.all(np.isfinite(own), axis=1))
+        if len(bad):  # before dropping repeats: a NaN compares unequal to everything
+            raise RouteError(
+                f"<{name}> point {int(bad[0])} (of {count}) = {tuple(points[start + bad[0]])}: "
+                "every route point must be finite; fix or remove it"
+            )
         start += count
         keep = np.ones(len(own), dtype=bool)
         keep[1:] = np.linalg.norm(np.diff(own, axis=0), axis=1) > 1e-9
