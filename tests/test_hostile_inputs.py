@@ -38,7 +38,11 @@ def _shot_with_look(folder: Path, toml: str) -> Path:
 @pytest.mark.parametrize(
     "toml, key, words",
     [
-        ('[dirt.stain]\namount = "0.3"\n', "dirt.stain.amount = '0.3'", "must be a number in [0, 1]"),
+        (
+            '[dirt.stain]\namount = "0.3"\n',
+            "dirt.stain.amount = '0.3'",
+            "must be a number in [0, 1]",
+        ),
         ("[walk]\ngrunge_depth = 1e308\n", "walk.grunge_depth = 1e+308", "[0, 10000]"),
         ("[scratches]\nspacing = 1e-300\n", "scratches.spacing = 1e-300", "[1e-06, 10000]"),
         ("[usage]\nslope_samples = 1000000000\n", "usage.slope_samples", "integer in [1, 64]"),
@@ -78,7 +82,8 @@ def test_a_nan_point_in_the_middle_of_a_route_is_named_not_dropped(tmp_path, cap
     path = floor_stage(tmp_path / "set.usda")
     stage = Usd.Stage.Open(str(path))
     nan = float("nan")
-    _curve(stage, "/Set/Routes/Walk", [(-2.5, 0, 0.01), (0, nan, 0.01), (1, 0, 0.01), (2.5, 0, 0.01)])
+    points = [(-2.5, 0, 0.01), (0, nan, 0.01), (1, 0, 0.01), (2.5, 0, 0.01)]
+    _curve(stage, "/Set/Routes/Walk", points)
     stage.GetRootLayer().Save()
     before = path.read_bytes()
     assert main(["traffic", str(path), "--story", "busy", "--paths", "/Set/Routes"]) != 0

@@ -329,7 +329,12 @@ def test_a_look_file_inside_a_usdz_is_read_through_ar(tmp_path):
     [
         ("[dirt.stainn]\namount = 0.5\n", "dirt.stainn", "{'amount': 0.5}", "not a field"),
         ("[dirt.stain]\namount = 1.4\n", "dirt.stain.amount", "1.4", "must be a number in [0, 1]"),
-        ("[dust]\nnoise_size = -1\n", "dust.noise_size", "-1", "must be a number in [1e-06, 10000]"),
+        (
+            "[dust]\nnoise_size = -1\n",
+            "dust.noise_size",
+            "-1",
+            "must be a number in [1e-06, 10000]",
+        ),
         ("[parameters]\npaint_color = [1.0, 0.5, 0.5]\n", "parameters.paint_color",
          "[1.0, 0.5, 0.5]", "in [0.02, 0.9]"),
         ("[parameters]\nwear = 1\n", "parameters.wear", "1", "not a parameter"),
