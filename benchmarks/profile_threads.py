@@ -1,0 +1,158 @@
+"""Where a ``process`` run spends its time, on every thread: a sampling profile.
+
+    python benchmarks/profile_threads.py [--resolution 4096] [--only PRIM] [--story-change]
+
+cProfile sees only the thread that calls it, and a run's work happens on its mesh, noise,
+ray and writer threads. This samples every thread's stack every ``--interval`` seconds
+(``sys._current_frames``) and counts, for each busy thread (one not waiting on a lock or a
+queue), its innermost usdwear function and its phase (the outermost bake, wear, cache, files
+or pipeline/derive-write function on its stack). Printed: wall and CPU seconds,
+(user + sys) / wall, peak memory, busy samples per thread, then both tables as shares of all
+busy samples with the thread-seconds they stand for. Time inside native code (embree, numpy,
+OpenImageIO) counts against the usdwear function that called it.
+
+Works on a copy of the stairwell sample (``--stage`` for another) in a temp folder with its
+own bake and pattern cache: a cold run (bake, patterns, every story), then with
+``--story-change`` one story's usageScale raised and the run repeated (bakes and patterns from
+the caches: the story work alone).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import resource
+import shutil
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from machine import describe
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_STAGE = REPO / "sample_stages" / "stairwell" / "stairwell.usda"
+#: the outermost frames on a stack that name a phase
+PHASE_PREFIXES = ("bake/", "wear/", "files/", "cache/", "pipeline/derive", "pipeline/write")
+#: innermost non-usdwear frames of a thread that is waiting, not working
+WAITING = {"wait", "acquire", "_worker", "get", "result", "select", "poll"}
+
+
+class Sampler:
+    """Counts every other thread's innermost usdwear frame and phase every ``interval`` s."""
+
+    def __init__(self, interval: float):
+        self.interval = interval
+        self.inner = collections.Counter()
+        self.phase = collections.Counter()
+        self.per_thread = collections.Counter()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+    def _run(self) -> None:
+        me = threading.get_ident()
+        while not self._stop.wait(self.interval):
+            for ident, frame in sys._current_frames().items():
+                if ident != me:
+                    self._count(ident, frame)
+
+    def _count(self, ident: int, frame) -> None:
+        names = []
+        top = frame
+        while frame is not None:
+            code = frame.f_code
+            if "/usdwear/" in code.co_filename:
+                names.append(f"{code.co_filename.split('/usdwear/')[1]}:{code.co_name}")
+            frame = frame.f_back
+        if not names or (
+            "/usdwear/" not in top.f_code.co_filename and top.f_code.co_name in WAITING
+        ):
+            return
+        self.inner[names[0]] += 1
+        self.per_thread[ident] += 1
+        phases = [n for n in names if n.startswith(PHASE_PREFIXES)]
+        self.phase[phases[-1] if phases else names[-1]] += 1
+
+    def report(self, rows: int) -> None:
+        total = sum(self.inner.values()) or 1
+        busy = sorted(self.per_thread.values(), reverse=True)
+        print(f"busy samples per thread: {busy}")
+        for title, counter in (("phase", self.phase), ("innermost usdwear function", self.inner)):
+            print(f"--- by {title} (share of busy samples, ~thread-seconds) ---")
+            for name, count in counter.most_common(rows):
+                print(f"{100 * count / total:5.1f}%  {count * self.interval:7.1f} s  {name}")
+
+
+def _raise_one_story(stage_path: Path) -> str:
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(stage_path))
+    scales = [
+        attr
+        for prim in stage.Traverse()
+        for attr in prim.GetAttributes()
+        if attr.GetName().endswith(":usageScale") and attr.HasAuthoredValue()
+    ]
+    if not scales:
+        raise SystemExit("no usageScale authored: nothing to change")
+    attr = scales[0]
+    attr.Set(float(attr.Get()) * 1.1)
+    stage.GetRootLayer().Save()
+    return str(attr.GetPath())
+
+
+def _profiled_run(stage: Path, options, interval: float, rows: int, title: str) -> None:
+    from usdwear.pipeline import process
+
+    before = resource.getrusage(resource.RUSAGE_SELF)
+    started = time.perf_counter()
+    with Sampler(interval) as sampler:
+        result = process(stage, options)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    print(
+        f"\n== {title}: wall {wall:.1f} s, CPU {cpu:.1f} s, (user + sys) / wall "
+        f"{cpu / wall:.2f}, peak {after.ru_maxrss / 1e6:.2f} GB, {len(result.errors)} errors"
+    )
+    sampler.report(rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--stage", type=Path, default=DEFAULT_STAGE)
+    parser.add_argument("--only", default="/Stairwell/Flight_1/Stairs")
+    parser.add_argument("--resolution", type=int, default=4096)
+    parser.add_argument("--story-change", action="store_true")
+    parser.add_argument("--interval", type=float, default=0.005)
+    parser.add_argument("--rows", type=int, default=20)
+    args = parser.parse_args()
+    print(describe())
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "stage"
+        shutil.copytree(args.stage.parent, copy)
+        os.environ["USDWEAR_CACHE"] = str(Path(tmp) / "cache")
+        import usdwear  # noqa: F401  (registers the schema)
+        from usdwear.pipeline import ProcessOptions
+
+        stage = copy / args.stage.name
+        options = ProcessOptions(resolution=args.resolution, only=[args.only])
+        where = f"{args.only} at {args.resolution}^2"
+        _profiled_run(stage, options, args.interval, args.rows, f"cold, {where}")
+        if args.story_change:
+            changed = _raise_one_story(stage)
+            _profiled_run(stage, options, args.interval, args.rows, f"story change ({changed})")
+
+
+if __name__ == "__main__":
+    main()
