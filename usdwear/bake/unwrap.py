@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from usdwear.bake import unwrap_polygons, uv_raster
 from usdwear.errors import GeometryError
 
 #: the atlas xatlas packs into (texels a side) and the gap it keeps between charts (texels):
@@ -36,6 +37,9 @@ PACK_PADDING = 4
 CHART_MAX_ITERATIONS = 1
 CHART_NORMAL_DEVIATION_WEIGHT = 2.0
 CHART_MAX_COST = 2.0
+#: times a layout whose polygons were laid whole into one chart is packed again (each pass
+#: detaches what the last one's mends made overlap, and what packing split)
+PACK_PASSES = 3
 
 
 def xatlas_version() -> str:
@@ -55,7 +59,13 @@ def unwrap_settings() -> dict:
     }
 
 
-def automatic_uvs(points: np.ndarray, triangles: np.ndarray, *, prim_path: str = "") -> np.ndarray:
+def automatic_uvs(
+    points: np.ndarray,
+    triangles: np.ndarray,
+    *,
+    corners: np.ndarray | None = None,
+    prim_path: str = "",
+) -> np.ndarray:
     """A non-overlapping UV layout of a triangle mesh.
 
     Parameters
@@ -64,6 +74,10 @@ def automatic_uvs(points: np.ndarray, triangles: np.ndarray, *, prim_path: str =
         Positions (object space, any units: the layout is scale-free).
     triangles : (m, 3) int
         Indices into ``points``, counter-clockwise.
+    corners : (m, 3) int, optional
+        The face-vertex id of each triangle corner (``MeshGeometry.corner_ids``): the
+        triangles of one polygon then give each of its face-vertices one UV, so the layout
+        can be authored faceVarying on the polygons (:mod:`usdwear.bake.unwrap_polygons`).
     prim_path : str
         For messages only.
 
@@ -76,13 +90,51 @@ def automatic_uvs(points: np.ndarray, triangles: np.ndarray, *, prim_path: str =
     ------
     GeometryError
         ``WearAutoUVFailed`` when xatlas fails (it runs in a child process,
-        :mod:`usdwear.bake.xatlas_child`: a crash there is this error) or gives no single atlas
-        covering every triangle in the mesh's order.
+        :mod:`usdwear.bake.xatlas_child`: a crash there is this error), gives no single atlas
+        covering every triangle in the mesh's order, or a polygon cannot be kept whole.
     """
     points = np.ascontiguousarray(points, dtype=np.float32)
     triangles = np.ascontiguousarray(triangles, dtype=np.uint32)
-    result = _run_child(points, triangles, prim_path)
-    vertex_map, indices, uvs = result["vertex_map"], result["indices"], result["uvs"]
+    uvs = _atlas_uvs(points, triangles, None, prim_path)
+    if corners is None:
+        return uvs.astype(np.float32)
+    # the first pass unfolds split polygons into one of their charts; later ones detach what
+    # packing split again (sliver triangles of long fans collapse, a chart may be cut)
+    unfolded = np.zeros(0, np.int64)  # every triangle a pass unfolded: checked for overlap
+    for unfold in (True, *[False] * (PACK_PASSES - 1)):
+        mended, moved, unmended = unwrap_polygons.mend(
+            points, triangles, corners, uvs, unfold=unfold
+        )
+        if not moved.size and not unmended:
+            break
+        unfolded = np.union1d(unfolded, moved)
+        uvs = _repacked(points, triangles, corners, mended, unfolded, unmended, prim_path)
+    else:
+        mended, _, unmended = unwrap_polygons.mend(points, triangles, corners, uvs)
+    if unmended:
+        raise _failed(prim_path, f"{len(unmended)} polygons stay split between charts")
+    return np.clip(mended, 0.0, 1.0).astype(np.float32)
+
+
+def _repacked(points, triangles, corners, uvs, moved, unmended, prim_path: str) -> np.ndarray:
+    """The charts of ``uvs`` packed again after polygons were laid whole into them: a
+    polygon whose unfolded triangle (of ``moved``) overlaps anything, or that could not be
+    mended, is detached as an island of its own first. The overlap is looked for on twice
+    the grid validate's check uses (a chart keeps its shape when packed, but lands on
+    another texel grid)."""
+    resolution = 2 * uv_raster.check_resolution(len(triangles))
+    overlapping = moved[uv_raster.shared_texels(uvs, moved, resolution=resolution)]
+    loose = unwrap_polygons.polygons_of(overlapping, corners) if overlapping.size else []
+    uvs = unwrap_polygons.detach(points, triangles, corners, uvs, [*loose, *unmended])
+    point_of, vertex_triangles, vertex_uvs = unwrap_polygons.welded(triangles, uvs)
+    return _atlas_uvs(points[point_of], vertex_triangles, vertex_uvs, prim_path)
+
+
+def _atlas_uvs(points, triangles, uvs, prim_path: str) -> np.ndarray:
+    """(m, 3, 2) float64 UVs of xatlas's one atlas (charts of its own, or the islands of the
+    vertices' ``uvs`` packed), one texel square on the surface, inside [0, 1]."""
+    result = _run_child(points, triangles, prim_path, uvs)
+    vertex_map, indices, atlas_uvs = result["vertex_map"], result["indices"], result["uvs"]
     count, width, height = (int(v) for v in result["atlas"])
     if count != 1 or indices.shape != triangles.shape:
         raise _failed(
@@ -95,17 +147,20 @@ def automatic_uvs(points: np.ndarray, triangles: np.ndarray, *, prim_path: str =
     # xatlas normalises u by the atlas width and v by its height: undo the aspect, so one
     # texel stays square (the atlas then fills the square's lower-left, its longer side 1)
     side = float(max(width, height))
-    scaled = np.asarray(uvs, np.float64) * np.array([width / side, height / side])
-    return np.clip(scaled[indices], 0.0, 1.0).astype(np.float32)
+    scaled = np.asarray(atlas_uvs, np.float64) * np.array([width / side, height / side])
+    return np.clip(scaled[indices], 0.0, 1.0)
 
 
-def _options() -> dict:
+def _options(packing_only: bool = False) -> dict:
+    chart = {
+        "max_iterations": CHART_MAX_ITERATIONS,
+        "normal_deviation_weight": CHART_NORMAL_DEVIATION_WEIGHT,
+        "max_cost": CHART_MAX_COST,
+    }
+    if packing_only:
+        chart["use_input_mesh_uvs"] = True
     return {
-        "chart": {
-            "max_iterations": CHART_MAX_ITERATIONS,
-            "normal_deviation_weight": CHART_NORMAL_DEVIATION_WEIGHT,
-            "max_cost": CHART_MAX_COST,
-        },
+        "chart": chart,
         "pack": {
             "resolution": PACK_RESOLUTION,
             "padding": PACK_PADDING,
@@ -117,9 +172,13 @@ def _options() -> dict:
     }
 
 
-def _run_child(points: np.ndarray, triangles: np.ndarray, prim_path: str) -> dict:
+def _run_child(points: np.ndarray, triangles: np.ndarray, prim_path: str, uvs=None) -> dict:
     given = io.BytesIO()
-    np.savez(given, points=points, triangles=triangles, options=np.array(json.dumps(_options())))
+    arrays = {"points": points, "triangles": triangles}
+    if uvs is not None:
+        arrays["uvs"] = np.ascontiguousarray(uvs, dtype=np.float32)
+    options = np.array(json.dumps(_options(packing_only=uvs is not None)))
+    np.savez(given, options=options, **arrays)
     done = subprocess.run(
         # -P: the script's folder (usdwear/bake) is not put on sys.path; the environment and
         # site-packages are this process's, so the child finds the xatlas this one has

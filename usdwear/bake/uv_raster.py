@@ -84,9 +84,17 @@ def _raster(counts, n, tri, base) -> None:
 def _accumulate(counts, n, tri, double_area, lo, width, pairs, base) -> None:
     """Add the coverage of a chunk of triangles to ``counts`` (t-up rows of N*N texels from
     each triangle's ``base``)."""
+    owner, index = _covered(n, tri, double_area, lo, width, pairs)
+    if owner.size:
+        counts += np.bincount(base[owner] + index, minlength=counts.size)
+
+
+def _covered(n, tri, double_area, lo, width, pairs) -> tuple[np.ndarray, np.ndarray]:
+    """``(triangle, texel)`` of every texel centre inside a triangle of a chunk: the
+    triangle's index in the chunk and the texel's index in a t-up N*N grid."""
     total = int(pairs.sum())
     if total == 0:
-        return
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     owner = np.repeat(np.arange(tri.shape[0]), pairs)
     first = np.cumsum(pairs) - pairs
     local = np.arange(total) - first[owner]
@@ -102,8 +110,28 @@ def _accumulate(counts, n, tri, double_area, lo, width, pairs, base) -> None:
     w_c = 1.0 - w_a - w_b
     inside = (w_a > INSIDE_EPSILON) & (w_b > INSIDE_EPSILON) & (w_c > INSIDE_EPSILON)
     # row 0 = top: texel row index is N - 1 - y
-    index = base[owner][inside] + (n - 1 - y[inside]) * n + x[inside]
-    counts += np.bincount(index, minlength=counts.size)
+    return owner[inside], (n - 1 - y[inside]) * n + x[inside]
+
+
+def shared_texels(uvs: np.ndarray, which: np.ndarray, *, resolution: int) -> np.ndarray:
+    """(len(which),) bool: does triangle ``which[k]`` of ``uvs`` ((m, 3, 2)) cover a texel
+    centre another triangle covers too (it overlaps another in UV space)."""
+    n = int(resolution)
+    counts = uv_coverage(uvs, resolution=n).reshape(-1)  # the t-up grid _covered indexes
+    tri = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2)[np.asarray(which)] * n
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+        c[:, 0] - a[:, 0]
+    )
+    shared = np.zeros(tri.shape[0], dtype=bool)
+    keep = np.flatnonzero(np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA))
+    lo = np.clip(np.ceil(tri[keep].min(axis=1) - 0.5), 0, n).astype(np.int64)
+    hi = np.clip(np.floor(tri[keep].max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
+    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
+    pairs = width * np.maximum(hi[:, 1] - lo[:, 1], 0)
+    owner, index = _covered(n, tri[keep], double_area[keep], lo, width, pairs)
+    shared[keep[np.unique(owner[counts[index] > 1])]] = True
+    return shared
 
 
 def check_resolution(triangle_count: int) -> int:

@@ -4,7 +4,8 @@ xatlas is C++ that crashes (a segmentation fault) on some meshes (jpcy/xatlas is
 in its own process such a crash is a mesh's named error, not the end of the run. Run by path
 (``python xatlas_child.py``) it imports only numpy and xatlas. It reads one ``.npz`` from
 stdin (``points`` (n, 3) float32, ``triangles`` (m, 3) uint32, ``options``: JSON of the
-chart and pack options) and writes one to stdout: ``vertex_map``, ``indices``, ``uvs`` of
+chart and pack options, and optionally ``uvs`` (n, 2) float32: charts given, only packed)
+and writes one to stdout: ``vertex_map``, ``indices``, ``uvs`` of
 atlas 0 and ``atlas`` = (atlas count, width, height).
 """
 
@@ -18,10 +19,11 @@ import numpy as np
 import xatlas
 
 
-def parametrize(points: np.ndarray, triangles: np.ndarray, options: dict) -> dict:
-    """xatlas's atlas 0 of a mesh with the given chart and pack options."""
+def parametrize(points: np.ndarray, triangles: np.ndarray, options: dict, uvs=None) -> dict:
+    """xatlas's atlas 0 of a mesh with the given chart and pack options (``uvs``: the
+    vertices' UVs, whose islands are packed as they are)."""
     atlas = xatlas.Atlas()
-    atlas.add_mesh(points, triangles)
+    atlas.add_mesh(points, triangles, uvs=uvs)
     chart_options = xatlas.ChartOptions()
     for name, value in options["chart"].items():
         setattr(chart_options, name, value)
@@ -42,7 +44,8 @@ def main() -> int:
     with np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False) as given:
         points, triangles = given["points"], given["triangles"]
         options = json.loads(str(given["options"]))
-    result = parametrize(points, triangles, options)
+        uvs = given["uvs"] if "uvs" in given.files else None
+    result = parametrize(points, triangles, options, uvs)
     out = io.BytesIO()
     np.savez(out, **result)
     sys.stdout.buffer.write(out.getvalue())

@@ -23,7 +23,7 @@ from usdwear.files.atomic import replacing
 log = logging.getLogger(__name__)
 
 #: the code whose digest enters the key (the unwrap kernel and its child process)
-UNWRAP_CODE = ("bake/unwrap.py", "bake/xatlas_child.py")
+UNWRAP_CODE = ("bake/unwrap.py", "bake/unwrap_polygons.py", "bake/xatlas_child.py")
 #: the code of the overlap check whose results are kept (``<key>.overlap``)
 OVERLAP_CODE = ("bake/uv_raster.py", "arrays/udim.py")
 _ENTRY_SUFFIX = ".uv.npz"
@@ -31,12 +31,17 @@ _OVERLAP_SUFFIX = ".overlap"
 
 
 def unwrap_key(geometry: MeshGeometry) -> str:
-    """sha256 hex of everything :func:`usdwear.bake.unwrap.automatic_uvs` reads."""
+    """sha256 hex of everything :func:`usdwear.bake.unwrap.automatic_uvs` reads (the polygons
+    as face-vertex ids: the layout keeps them whole)."""
     digest = hashlib.sha256()
     settings = json.dumps(unwrap_settings(), sort_keys=True)
     digest.update(f"usdwear-unwrap:{code_digest(UNWRAP_CODE)};{settings};".encode())
-    for name in ("object_points", "triangles"):
-        array = np.ascontiguousarray(getattr(geometry, name))
+    for name in ("object_points", "triangles", "corner_ids"):
+        value = getattr(geometry, name)
+        if value is None:  # no face-vertices known: triangles unwrapped as they are
+            digest.update(f"{name}:none;".encode())
+            continue
+        array = np.ascontiguousarray(value)
         digest.update(f"{name}:{array.dtype.str}:{array.shape};".encode())
         digest.update(array.tobytes())
     return digest.hexdigest()
@@ -100,7 +105,10 @@ class UnwrapCache:
             except Exception as error:  # any unreadable entry is computed again
                 log.warning("unwrap cache entry %s is corrupt (%s): unwrapping again", path, error)
         uvs = automatic_uvs(
-            geometry.object_points, geometry.triangles, prim_path=geometry.prim_path
+            geometry.object_points,
+            geometry.triangles,
+            corners=geometry.corner_ids,
+            prim_path=geometry.prim_path,
         )
         if path is not None and self.store:
             self.directory.mkdir(parents=True, exist_ok=True)
