@@ -150,3 +150,27 @@ def test_a_folded_quad_mesh_without_uvs_processes_and_authors_one_uv_per_face_ve
     )
     assert primvar.GetInterpolation() == UsdGeom.Tokens.faceVarying
     assert len(primvar.Get()) == sum(len(f) for f in faces)
+
+
+def test_a_mesh_xatlas_stops_on_is_unwrapped_in_parts():
+    # xatlas 0.0.11 ends in a segmentation fault on this 81,920-triangle icosphere; its halves
+    # it takes: charted part by part, packed together
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=6)
+    uvs = automatic_uvs(sphere.vertices, sphere.faces, prim_path="/Ico")
+    assert uvs.shape == (81920, 3, 2) and uvs.min() >= 0.0 and uvs.max() <= 1.0
+    assert overlap_fraction(uvs, resolution=check_resolution(len(uvs))) <= OVERLAP_TOLERANCE
+    # every triangle has an area of its own: nothing collapsed
+    e1, e2 = uvs[:, 1] - uvs[:, 0], uvs[:, 2] - uvs[:, 0]
+    area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    assert (area > 0).mean() > 0.999
+
+
+def test_halves_keep_polygons_whole():
+    points, faces = _sculpt(columns=16, rows=8)
+    triangles, corners = _fan(faces)
+    lower, upper = unwrap_polygons.bisected(points, triangles, corners, np.arange(len(triangles)))
+    assert len(lower) + len(upper) == len(triangles) and abs(len(lower) - len(upper)) < 40
+    groups = unwrap_polygons.polygon_groups(corners)
+    assert not set(groups[lower]) & set(groups[upper])

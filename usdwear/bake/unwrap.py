@@ -40,6 +40,8 @@ CHART_MAX_COST = 2.0
 #: times a layout whose polygons were laid whole into one chart is packed again (each pass
 #: detaches what the last one's mends made overlap, and what packing split)
 PACK_PASSES = 3
+#: times a mesh xatlas stops on is halved (at most 2^MAX_SPLITS parts) before it is an error
+MAX_SPLITS = 5
 
 
 def xatlas_version() -> str:
@@ -95,7 +97,12 @@ def automatic_uvs(
     """
     points = np.ascontiguousarray(points, dtype=np.float32)
     triangles = np.ascontiguousarray(triangles, dtype=np.uint32)
-    uvs = _atlas_uvs(points, triangles, None, prim_path)
+    try:
+        uvs = _atlas_uvs(points, triangles, None, prim_path)
+    except XatlasStopped:
+        # xatlas crashes on some meshes (81,920 triangles of an icosphere): chart them in
+        # parts that it takes, then pack the parts' charts together
+        uvs = _in_parts(points, triangles, corners, prim_path)
     if corners is None:
         return uvs.astype(np.float32)
     # the first pass unfolds split polygons into one of their charts; later ones detach what
@@ -114,6 +121,38 @@ def automatic_uvs(
     if unmended:
         raise _failed(prim_path, f"{len(unmended)} polygons stay split between charts")
     return np.clip(mended, 0.0, 1.0).astype(np.float32)
+
+
+def _in_parts(points, triangles, corners, prim_path: str) -> np.ndarray:
+    """(m, 3, 2) UVs charted part by part (:func:`unwrap_polygons.bisected`: halves of the
+    mesh along its longest extent, polygons kept whole, halved again where xatlas still
+    stops, at most :data:`MAX_SPLITS` times), each part's charts brought to one scale (UV per
+    metre) and packed together."""
+    uvs = np.zeros((len(triangles), 3, 2))
+    pending = [(np.arange(len(triangles)), 0)]
+    parts = []
+    while pending:
+        members, depth = pending.pop()
+        used, local = np.unique(triangles[members], return_inverse=True)
+        try:
+            part = _atlas_uvs(points[used], local.reshape(-1, 3).astype(np.uint32), None, prim_path)
+        except XatlasStopped:
+            if depth >= MAX_SPLITS or len(members) < 2:
+                raise
+            halves = unwrap_polygons.bisected(points, triangles, corners, members)
+            pending += [(half, depth + 1) for half in halves]
+            continue
+        parts.append((members, part))
+    for k, (members, part) in enumerate(sorted(parts, key=lambda p: int(p[0][0]))):
+        scale = unwrap_polygons.metric_scale(points, triangles[members], part)
+        uvs[members] = part / max(scale, 1e-30) + (0.0, 3.0 * k * _extent(points))
+    point_of, vertex_triangles, vertex_uvs = unwrap_polygons.welded(triangles, uvs)
+    return _atlas_uvs(points[point_of], vertex_triangles, vertex_uvs, prim_path)
+
+
+def _extent(points) -> float:
+    """The longest side of the points' bounding box (at least 1e-12)."""
+    return max(float(np.ptp(points, axis=0).max()) if len(points) else 0.0, 1e-12)
 
 
 def _repacked(points, triangles, corners, uvs, moved, unmended, prim_path: str) -> np.ndarray:
@@ -193,15 +232,24 @@ def _run_child(points: np.ndarray, triangles: np.ndarray, prim_path: str, uvs=No
             if done.returncode < 0
             else done.stderr.decode(errors="replace").strip().splitlines()[-1:] or "failed"
         )
-        raise _failed(prim_path, f"xatlas {xatlas_version()} stopped ({why}) on this mesh")
+        raise XatlasStopped(prim_path, f"xatlas {xatlas_version()} stopped ({why}) on this mesh")
     with np.load(io.BytesIO(done.stdout), allow_pickle=False) as result:
         return {name: result[name] for name in result.files}
 
 
+class XatlasStopped(GeometryError):
+    """The xatlas child process crashed or failed on a mesh (a ``WearAutoUVFailed``)."""
+
+    def __init__(self, prim_path: str, what: str):
+        super().__init__(prim_path, "WearAutoUVFailed", _failure(what))
+
+
 def _failed(prim_path: str, what: str) -> GeometryError:
-    return GeometryError(
-        prim_path,
-        "WearAutoUVFailed",
+    return GeometryError(prim_path, "WearAutoUVFailed", _failure(what))
+
+
+def _failure(what: str) -> str:
+    return (
         f"no automatic UVs: {what}; give the mesh UVs of its own (laid out in the 0-1 square "
-        "or in UDIM tiles), or set wear:autoUV = false to see why its UVs are unusable",
+        "or in UDIM tiles), or set wear:autoUV = false to see why its UVs are unusable"
     )

@@ -146,11 +146,7 @@ def detach(points, triangles, corners, uvs, polygons) -> np.ndarray:
     corner_points = points[np.asarray(triangles, np.int64)]
     edges = corner_points[:, 1:] - corner_points[:, :1]
     surface = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
-    flat = np.abs(
-        (uvs[:, 1, 0] - uvs[:, 0, 0]) * (uvs[:, 2, 1] - uvs[:, 0, 1])
-        - (uvs[:, 1, 1] - uvs[:, 0, 1]) * (uvs[:, 2, 0] - uvs[:, 0, 0])
-    )
-    scale = float(np.sqrt(flat.sum() / max(surface.sum(), 1e-30)))
+    scale = metric_scale(points, triangles, uvs)
     for k, members in enumerate(polygons):
         anchor = int(members[np.argmax(surface[members])])
         pa, pb, pc = corner_points[anchor]
@@ -162,6 +158,39 @@ def detach(points, triangles, corners, uvs, polygons) -> np.ndarray:
         island = uvs[members] * scale
         uvs[members] = island - np.nanmin(island.reshape(-1, 2), axis=0) + (2.0 + 2.0 * k, 0.0)
     return uvs
+
+
+def metric_scale(points, triangles, uvs) -> float:
+    """UV units per metre of a layout: sqrt(UV area / surface area) over its triangles."""
+    corner_points = np.asarray(points, np.float64)[np.asarray(triangles, np.int64)]
+    edges = corner_points[:, 1:] - corner_points[:, :1]
+    surface = float(np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1).sum())
+    uvs = np.asarray(uvs, np.float64)
+    flat = np.abs(
+        (uvs[:, 1, 0] - uvs[:, 0, 0]) * (uvs[:, 2, 1] - uvs[:, 0, 1])
+        - (uvs[:, 1, 1] - uvs[:, 0, 1]) * (uvs[:, 2, 0] - uvs[:, 0, 0])
+    ).sum()
+    return float(np.sqrt(flat / max(surface, 1e-30)))
+
+
+def bisected(points, triangles, corners, members) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles ``members`` in two halves of about equal count, cut across the longest
+    extent of their centres (each polygon whole on one side: by the centre of its first
+    triangle when ``corners`` are known)."""
+    members = np.asarray(members)
+    centres = np.asarray(points, np.float64)[np.asarray(triangles)[members]].mean(axis=1)
+    if corners is not None:
+        groups = polygon_groups(np.asarray(corners)[members])
+        _, first = np.unique(groups, return_index=True)
+        centres = centres[first][groups]  # every triangle at its polygon's first centre
+    axis = int(np.argmax(np.ptp(centres, axis=0)))
+    order = np.argsort(centres[:, axis], kind="stable")
+    cut = centres[order[len(order) // 2], axis]
+    lower = centres[:, axis] < cut
+    if lower.all() or not lower.any():  # every centre on the cut: split by order
+        lower = np.zeros(len(members), bool)
+        lower[order[: len(order) // 2]] = True
+    return members[lower], members[~lower]
 
 
 def welded(triangles: np.ndarray, uvs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,7 +1,8 @@
 """The xatlas call of :mod:`usdwear.bake.unwrap`, run as a child process.
 
 xatlas is C++ that crashes (a segmentation fault) on some meshes (jpcy/xatlas issue 151):
-in its own process such a crash is a mesh's named error, not the end of the run. Run by path
+in its own process such a crash is survived (the mesh is charted in parts,
+:mod:`usdwear.bake.unwrap`), never the end of the run. Run by path
 (``python xatlas_child.py``) it imports only numpy and xatlas. It reads one ``.npz`` from
 stdin (``points`` (n, 3) float32, ``triangles`` (m, 3) uint32, ``options``: JSON of the
 chart and pack options, and optionally ``uvs`` (n, 2) float32: charts given, only packed)
