@@ -1,7 +1,7 @@
 """Texel -> surface lookup: which triangle, and where in it, every texel of an N x N map samples.
 
-The UV layout is turned into a flat copy of the mesh (z = 0) and one ray per texel centre is
-shot straight down at it (thesis 3.2: every geometry map is evaluated at the same points).
+Every texel centre is found in the UV layout by a float64 numpy raster (thesis 3.2: every
+geometry map is evaluated at the same points), which gives the same bytes on every CPU.
 Texels whose centre falls just outside an island border are *conservatively* attached to the
 nearest boundary edge (clamped barycentrics), so a seam never shows an empty texel; then every
 map is dilated past the islands by copying the nearest sampled texel.
@@ -26,8 +26,8 @@ from scipy import ndimage
 from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.arrays.udim import FIRST_TILE, LAST_TILE, layout_tiles, local_uvs, triangle_tiles
+from usdwear.bake.uv_raster import covering_triangles
 from usdwear.errors import GeometryError
-from usdwear.raytrace import RayScene
 
 log = logging.getLogger(__name__)
 
@@ -50,10 +50,6 @@ BORDER_INSET_TEXELS = 0.5
 _INTERIOR_BLEND = 1e-3
 #: UVs are snapped to this grid (1 / 2**20 UV units) to find edges shared by two triangles
 UV_WELD_SCALE = float(1 << 20)
-#: rows of texels per lookup ray batch (bounds memory at 4096^2)
-LOOKUP_BATCH_TEXELS = 1 << 20
-#: height of the ray origins above the flat UV mesh (which lies at z = 0)
-_RAY_HEIGHT = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,29 +158,14 @@ def texel_centres(resolution: int, rows: slice | None = None) -> tuple[np.ndarra
     return u, t
 
 
-def _covered_texels(uvs: np.ndarray, resolution: int, workers: int | None):
-    """Ray-cast texel centres onto the flat UV mesh: (N, N) triangle int32 and (N, N, 2) bary."""
-    m = len(uvs)
-    flat = np.zeros((m * 3, 3), dtype=np.float32)
-    flat[:, :2] = uvs.reshape(-1, 2)
-    scene = RayScene([(flat, np.arange(m * 3, dtype=np.int32).reshape(m, 3))], workers=workers)
-    n = resolution
-    triangle = np.full((n, n), -1, dtype=np.int32)
-    barycentric = np.zeros((n, n, 2), dtype=np.float32)
-    rows_per_batch = max(1, LOOKUP_BATCH_TEXELS // n)
-    for start in range(0, n, rows_per_batch):
-        rows = slice(start, min(n, start + rows_per_batch))
-        u, t = texel_centres(n, rows)
-        origins = np.empty(u.shape + (3,), dtype=np.float32)
-        origins[..., 0], origins[..., 1], origins[..., 2] = u, t, _RAY_HEIGHT
-        directions = np.zeros_like(origins)
-        directions[..., 2] = -1.0
-        hits = scene.intersect(origins, directions, 2.0 * _RAY_HEIGHT)
-        shape = u.shape
-        triangle[rows] = hits.triangle.reshape(shape)
-        barycentric[rows, :, 0] = hits.u.reshape(shape)
-        barycentric[rows, :, 1] = hits.v.reshape(shape)
-    return triangle, barycentric
+def _covered_texels(uvs: np.ndarray, resolution: int):
+    """Texel centres on the flat UV mesh: (N, N) triangle int32 and (N, N, 2) bary float32.
+
+    A numpy raster (:func:`usdwear.bake.uv_raster.covering_triangles`), not embree: rays cast
+    at the flat UV mesh came back with barycentrics (and, on shared edges, triangles) that
+    depended on the CPU's SIMD width, so textures differed by a code or two between machines.
+    """
+    return covering_triangles(np.asarray(uvs, dtype=np.float32), resolution)
 
 
 def _boundary_edges(uvs: np.ndarray, usable: np.ndarray):
@@ -308,7 +289,7 @@ def texel_lookup(
         Texels farther than this (in texels) from every sampled texel get no source (-1);
         ``None`` fills the whole map.
     workers : int or None
-        Ray-tracing threads (see :class:`usdwear.raytrace.RayScene`); the result is the same
+        Unused (the lookup is one numpy raster, no rays); the result is the same
         for any count.
     tile : int or None
         The UDIM tile to look up (its triangles only, moved into the 0-1 square); None: the
@@ -340,7 +321,7 @@ def texel_lookup(
         uvs = np.where(in_tile[:, None, None], local_uvs(uvs, tile), _AWAY)
         usable &= in_tile
         flat_uvs = uvs.astype(np.float32)
-    triangle, barycentric = _covered_texels(flat_uvs, n, workers)
+    triangle, barycentric = _covered_texels(flat_uvs, n)
     covered = triangle >= 0
     border_flat, border_triangle, border_bary = _border_texels(uvs, usable, covered, n)
     triangle.ravel()[border_flat] = border_triangle

@@ -196,3 +196,78 @@ def overlap_fraction(uvs: np.ndarray, *, resolution: int | None = None) -> float
     if covered == 0:
         return 0.0
     return int(np.count_nonzero(coverage > 1)) / covered
+
+
+#: candidate (triangle, texel) pairs per chunk of :func:`covering_triangles` (~200 MB peak)
+LOOKUP_CHUNK_PAIRS = 1 << 21
+
+
+def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:
+    """The triangle whose UVs hold each texel centre, and the centre's barycentrics in it.
+
+    The bake's UV lookup (:func:`usdwear.bake.lookup.texel_lookup`). Plain float64 numpy,
+    elementwise in a fixed order, so the result is the same bytes on every CPU (the ray
+    caster it replaces chose, and placed, by the CPU's SIMD width). A centre on a triangle's
+    edge or corner (every weight >= 0) is covered; where several triangles hold one (a shared
+    edge, overlapping UVs), the one it lies deepest in wins (largest smallest weight), then
+    the lowest triangle index.
+
+    Parameters
+    ----------
+    uvs : (m, 3, 2) float
+        UV of each triangle corner, ``st`` convention; outside [0, 1] is ignored.
+    resolution : int
+        ``N``, texels per side.
+
+    Returns
+    -------
+    triangle : (N, N) int32
+        Covering triangle, -1 for none; row 0 = top (``t`` near 1).
+    barycentric : (N, N, 2) float32
+        Weights of corners 1 and 2 at the centre (the point is ``(1-u-v) p0 + u p1 + v p2``).
+    """
+    n = int(resolution)
+    tri = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2) * n  # texel units
+    best_score = np.full(n * n, -np.inf)
+    best_triangle = np.full(n * n, -1, dtype=np.int64)
+    weights = np.zeros((n * n, 2))
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+        c[:, 0] - a[:, 0]
+    )
+    keep = np.flatnonzero(np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA))
+    lo = np.clip(np.ceil(tri[keep].min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
+    hi = np.clip(np.floor(tri[keep].max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
+    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
+    pairs = width * np.maximum(hi[:, 1] - lo[:, 1], 0)
+    end = np.cumsum(pairs)
+    for start in range(0, int(end[-1]) if len(end) else 0, LOOKUP_CHUNK_PAIRS):
+        pair = np.arange(start, min(int(end[-1]), start + LOOKUP_CHUNK_PAIRS), dtype=np.int64)
+        owner = np.searchsorted(end, pair, side="right")
+        local = pair - (end[owner] - pairs[owner])
+        x = lo[owner, 0] + local % width[owner]
+        y = lo[owner, 1] + local // width[owner]
+        k = keep[owner]
+        px, py = x + 0.5, y + 0.5
+        ta, tb, tc = a[k], b[k], c[k]
+        area = double_area[k]
+        w_a = ((tb[:, 0] - px) * (tc[:, 1] - py) - (tb[:, 1] - py) * (tc[:, 0] - px)) / area
+        w_b = ((tc[:, 0] - px) * (ta[:, 1] - py) - (tc[:, 1] - py) * (ta[:, 0] - px)) / area
+        w_c = ((ta[:, 0] - px) * (tb[:, 1] - py) - (ta[:, 1] - py) * (tb[:, 0] - px)) / area
+        score = np.minimum(np.minimum(w_a, w_b), w_c)
+        inside = np.flatnonzero(score >= 0.0)
+        texel = (n - 1 - y[inside]) * n + x[inside]
+        score, k = score[inside], k[inside]
+        # the best candidate of each texel in this chunk, then against the chunks before
+        order = np.lexsort((k, -score, texel))
+        first = order[np.r_[True, texel[order][1:] != texel[order][:-1]]] if len(order) else order
+        texel, score, k = texel[first], score[first], k[first]
+        held = best_score[texel]
+        better = (score > held) | ((score == held) & (k < best_triangle[texel]))
+        texel, chosen = texel[better], inside[first[better]]
+        best_score[texel] = score[better]
+        best_triangle[texel] = k[better]
+        weights[texel, 0] = w_b[chosen]
+        weights[texel, 1] = w_c[chosen]
+    triangle = best_triangle.astype(np.int32).reshape(n, n)
+    return triangle, weights.astype(np.float32).reshape(n, n, 2)

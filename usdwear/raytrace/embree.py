@@ -4,6 +4,12 @@ embreex runs one batch single-threaded but releases the GIL, so a batch is split
 run on a thread pool: on two cores this is about 1.7x one thread. The pool size is the
 scene's ``workers`` argument (the commands get it from :mod:`usdwear.threads`); results
 never depend on it.
+
+Nor on the CPU: embree picks its kernels (SSE4.2, AVX, AVX2, AVX-512) by the CPU it runs on,
+and their barycentrics and distances differ in the last bits (up to 2 ULP of float32), which
+moved wood rings and normal maps by a code or two between machines. So embree only says which
+triangle a ray hits; :meth:`RayScene.intersect` computes where, from that triangle's corners in
+float64 with elementwise operations in a fixed order (IEEE-rounded the same everywhere).
 """
 
 from __future__ import annotations
@@ -50,6 +56,10 @@ class RayHits:
         Barycentrics of the hit: the point is ``(1-u-v)*p0 + u*p1 + v*p2``.
     distance : (k,) float32
         Ray parameter of the hit (in units of the direction's length), ``inf`` for a miss.
+
+    ``u``, ``v`` and ``distance`` are the ray's crossing with the hit triangle's plane,
+    computed in float64 from the float32 corners and ray, then rounded: the same bytes on every
+    CPU (see the module).
     """
 
     triangle: np.ndarray
@@ -93,6 +103,18 @@ class RayScene:
             [i for i, k in enumerate(self._keep) if k is not None] or [-1], dtype=np.int32
         )
         self._empty = all(k is None for k in self._keep)
+        # every mesh's triangle corners, for the hit positions (built at the first intersect)
+        self._corner_table = None
+        offsets = np.cumsum([0] + [len(k[1]) for k in self._keep if k is not None])
+        self._first_triangle = offsets[:-1].astype(np.int64)
+
+    def _corners(self) -> np.ndarray:
+        """(m, 3, 3) float32 corners of every triangle, meshes in construction order."""
+        if self._corner_table is None:
+            self._corner_table = np.concatenate(
+                [v[t] for v, t in (k for k in self._keep if k is not None)]
+            )
+        return self._corner_table
 
     def _chunks(self, count: int):
         return [(s, min(s + CHUNK_RAYS, count)) for s in range(0, count, CHUNK_RAYS)]
@@ -149,6 +171,7 @@ class RayScene:
         distance = np.full(count, np.inf, np.float32)
         if self._empty or count == 0:
             return RayHits(triangle, mesh, u, v, distance)
+        table = self._corners()  # built here, not by the threads at once
 
         def run(start, stop):
             out = self._scene.run(
@@ -161,10 +184,51 @@ class RayScene:
             hit = prim != -1
             sl = slice(start, stop)
             triangle[sl] = prim
-            mesh[sl] = np.where(hit, self._geom_to_mesh[np.maximum(out["geomID"], 0)], -1)
-            u[sl] = np.where(hit, out["u"], 0)
-            v[sl] = np.where(hit, out["v"], 0)
-            distance[sl] = np.where(hit, out["tfar"], np.inf)
+            geom = np.maximum(out["geomID"], 0)
+            mesh[sl] = np.where(hit, self._geom_to_mesh[geom], -1)
+            rows = np.flatnonzero(hit)
+            corners = table[self._first_triangle[geom[rows]] + prim[rows]]
+            hu, hv, ht = _crossing(origins[start:stop][rows], directions[start:stop][rows], corners)
+            u[start + rows], v[start + rows], distance[start + rows] = hu, hv, ht
 
         self._map(run, count)
         return RayHits(triangle, mesh, u, v, distance)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) dot products of (k, 3) rows, summed x + y + z (a fixed order, no BLAS, no SIMD
+    reduction)."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k, 3) cross products of (k, 3) rows, spelled out."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
+
+
+def _crossing(origins, directions, corners):
+    """Barycentrics ``u``, ``v`` and ray parameter ``t`` (each (k,) float32) where rays
+    ``origins + t directions`` (k, 3) cross the planes of triangles ``corners`` (k, 3, 3).
+
+    Moeller-Trumbore in float64: only IEEE-rounded elementwise operations, so the same bytes
+    on any CPU and numpy SIMD target. Embree found the hits, so no determinant is zero.
+    """
+    o = origins.astype(np.float64)
+    d = directions.astype(np.float64)
+    p = corners.astype(np.float64)
+    e1, e2, s = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], o - p[:, 0]
+    pv = _cross(d, e2)
+    qv = _cross(s, e1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = _dot(e1, pv)
+        u = _dot(s, pv) / det
+        v = _dot(d, qv) / det
+        t = _dot(e2, qv) / det
+    return u.astype(np.float32), v.astype(np.float32), t.astype(np.float32)
