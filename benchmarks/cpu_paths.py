@@ -17,7 +17,8 @@ textures off the recorded table ``tests/golden/pixels_256.json``, and generated 
 that differ from the committed ones.
 
 ``--before REV`` runs every path with that commit's package, tests and samples too (from
-``git archive``, in a temp folder), so before and after a fix come from one run on one machine.
+``git archive``, in a temp folder), so before and after a fix come from one run on one machine;
+``--after REV`` runs a commit instead of the working tree (which may then change meanwhile).
 
 Usage: python benchmarks/cpu_paths.py [--paths native,embree-avx2,...] [--before REV] [--keep DIR]
 """
@@ -119,13 +120,14 @@ def run_path(
 ) -> tuple[dict, dict[str, np.ndarray], float]:
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    subprocess.run(
+    done = subprocess.run(
         [sys.executable, "-c", CHILD, str(repo), str(folder)],
         env=child_env(PATHS[name], repo),
-        check=True,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
     )
+    if done.returncode:
+        raise RuntimeError(f"{name} child failed:\n{done.stderr[-3000:]}")
     seconds = time.perf_counter() - start
     hashes = json.loads((folder / "hashes.json").read_text())
     with np.load(folder / "pixels.npz") as data:
@@ -195,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--paths", default=",".join(PATHS), help="comma-separated path names")
     parser.add_argument("--before", help="also run every path with this commit (git rev)")
+    parser.add_argument("--after", help="run this commit instead of the working tree (git rev)")
     parser.add_argument("--keep", type=Path, help="keep the children's outputs in this folder")
     args = parser.parse_args(argv)
     names = [n for n in args.paths.split(",") if n]
@@ -215,9 +218,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"CPU flags: {' '.join(shown)}; numpy {np.__version__}")
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
-        trees = {"after": REPO}
+        after = export(args.after, root / "tree-after") if args.after else REPO
+        trees = {"after": after}
         if args.before:
-            trees = {"before": export(args.before, root / "tree-before"), "after": REPO}
+            trees = {"before": export(args.before, root / "tree-before"), "after": after}
         cells = {}
         for label, repo in trees.items():
             results = {name: run_path(name, root / label / name, repo) for name in names}

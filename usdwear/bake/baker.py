@@ -27,6 +27,7 @@ from usdwear.bake.normals import (
 )
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
 from usdwear.errors import SettingError
+from usdwear.kernels.fixedmath import dot3
 from usdwear.raytrace import RayScene
 
 log = logging.getLogger(__name__)
@@ -227,7 +228,8 @@ def _surface_maps(geometry: MeshGeometry, lookup, resolution: int, normals, corn
     tri, bary = lookup.sample_triangle, lookup.sample_barycentric
     maps = {}
     up = np.asarray(geometry.up_axis, dtype=np.float64)
-    maps["up_facing"] = lookup.expand(normals @ (up / np.linalg.norm(up)).astype(np.float32), 0.0)
+    up_facing = dot3(normals, (up / np.linalg.norm(up)).astype(np.float32))
+    maps["up_facing"] = lookup.expand(up_facing, 0.0)
     maps["world_normal"] = lookup.expand(normals, 0.0)
     object_corners = geometry.object_points[geometry.triangles] * geometry.meters_per_unit
     maps["position"] = lookup.expand(interpolate_corners(object_corners, tri, bary), 0.0)

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdwear.kernels import fixedmath
+
 #: target number of cloud points within ``radius`` of any surface point
 NEIGHBOURS_TARGET = 96
 #: the cloud never exceeds this many points (bounds time and memory on huge meshes)
@@ -190,4 +192,4 @@ def surface_curvature(
     cloud_points, cloud_normals = sample_surface(corners, corner_normals, count, rng)
     cloud_h = cloud_mean_curvature(cloud_points, cloud_normals, radius=radius)
     h = interpolate_cloud(points, normals, cloud_points, cloud_normals, cloud_h)
-    return np.tanh(radius * h).astype(np.float32)
+    return fixedmath.tanh(radius * h).astype(np.float32)

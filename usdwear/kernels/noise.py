@@ -24,6 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from usdwear.errors import UsageInputError
+from usdwear.kernels.fixedmath import integer_power
 
 #: number of points evaluated per chunk (keeps temporaries cache-resident); fixed, so chunk
 #: boundaries never depend on the number of threads
@@ -78,9 +79,8 @@ def _octave_frames(seed: int, octaves: int) -> tuple[tuple[np.ndarray, np.ndarra
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x5EED])
     frames = []
     for octave in range(octaves):
-        q, r = np.linalg.qr(rng.standard_normal((3, 3)))
-        q = q * np.sign(np.diag(r))  # a proper, uniformly random orientation
-        if np.linalg.det(q) < 0:
+        q = _orthonormal_columns(rng.standard_normal((3, 3)))  # a uniformly random orientation
+        if _det3(q) < 0:  # a proper one
             q[:, 0] = -q[:, 0]
         offset = rng.uniform(-1000.0, 1000.0, 3)
         rotation, offset = q.astype(np.float32), offset.astype(np.float32)
@@ -88,6 +88,26 @@ def _octave_frames(seed: int, octaves: int) -> tuple[tuple[np.ndarray, np.ndarra
         offset.setflags(write=False)
         frames.append((rotation, offset, _seed_hash(seed, octave + 1)))
     return tuple(frames)
+
+
+def _orthonormal_columns(m: np.ndarray) -> np.ndarray:
+    """Gram-Schmidt on the columns of a (3, 3) float64 matrix: the Q of its QR decomposition
+    with R's diagonal positive, spelled out (LAPACK's QR rounds by the CPU's BLAS kernels)."""
+    q = np.zeros((3, 3))
+    for j in range(3):
+        v = m[:, j].copy()
+        for i in range(j):
+            v -= (q[0, i] * v[0] + q[1, i] * v[1] + q[2, i] * v[2]) * q[:, i]
+        q[:, j] = v / np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return q
+
+
+def _det3(m: np.ndarray) -> float:
+    return float(
+        m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+        - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+        + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
+    )
 
 
 _SIGN_BIT = np.uint32(0x80000000)
@@ -312,7 +332,7 @@ def fbm(
     flat, shape = _as_points(points)
     frames = _octave_frames(int(seed), int(octaves))
     inv = 1.0 / (scale * np.asarray(stretch, dtype=np.float64))
-    amplitudes = gain ** np.arange(octaves)
+    amplitudes = np.array([integer_power(gain, k) for k in range(octaves)], dtype=np.float64)
     # normalise by the RMS amplitude so the result has a usable contrast (std ~0.14) whatever
     # the octave count; rare tails are clipped
     norm = FBM_CONTRAST * 0.5 / np.sqrt((amplitudes**2).sum())
@@ -320,7 +340,8 @@ def fbm(
     # weight of the octave with the gradient normalisation folded in
     octave_terms = []
     for octave, (rot, offset, salt) in enumerate(frames):
-        matrix = (inv[:, None] * rot.astype(np.float64) * lacunarity**octave).astype(np.float32)
+        frequency = integer_power(lacunarity, octave)
+        matrix = (inv[:, None] * rot.astype(np.float64) * frequency).astype(np.float32)
         weight = np.float32(amplitudes[octave] * norm * float(_GRADIENT_NORM))
         octave_terms.append((matrix, offset, salt, weight))
     out = np.empty(flat.shape[0], dtype=np.float32)

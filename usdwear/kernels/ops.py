@@ -7,12 +7,14 @@ to live in [0, 1]; functions whose name says so clamp.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import fft as sp_fft
-from scipy import ndimage, special
+from scipy import special
 
+from usdwear.kernels import fixedmath
 from usdwear.kernels.noise import DEFAULT_WORKERS, for_each_chunk
 from usdwear.kernels.noise import chunk_size as noise_chunk
 
@@ -67,7 +69,7 @@ def levels(
     t = (_f32(image) - np.float32(in_low)) * np.float32(1.0 / (in_high - in_low))
     np.clip(t, 0.0, 1.0, out=t)
     if gamma != 1.0:
-        np.power(t, np.float32(1.0 / gamma), out=t)
+        t[...] = fixedmath.power(t, 1.0 / gamma)
     if out_low != 0.0 or out_high != 1.0:
         t *= np.float32(out_high - out_low)
         t += np.float32(out_low)
@@ -149,7 +151,7 @@ def gaussian_blur(image: np.ndarray, sigma_px: float) -> np.ndarray:
     if sigma_px <= 0:
         return image.copy()
     if sigma_px < FFT_BLUR_MIN_SIGMA or image.ndim != 2:
-        return ndimage.gaussian_filter(
+        return fixedmath.gaussian_filter(
             image, sigma=float(sigma_px), mode="nearest", truncate=BLUR_TRUNCATE
         )
     # wide kernels: the same truncated, normalised kernel applied through FFTs (the direct
@@ -169,8 +171,8 @@ def _fft_blur_axis(image: np.ndarray, sigma_px: float, axis: int) -> np.ndarray:
     """Gaussian blur of a 2D float32 map along one axis, edge texels repeated (FFT, float32)."""
     radius = int(BLUR_TRUNCATE * sigma_px + 0.5)
     taps = np.arange(-radius, radius + 1, dtype=np.float64)
-    kernel = np.exp(-0.5 * (taps / sigma_px) ** 2)
-    kernel /= kernel.sum()
+    kernel = fixedmath.exp(-0.5 * (taps / sigma_px) ** 2)
+    kernel /= math.fsum(kernel.tolist())
     pad = [(0, 0), (0, 0)]
     pad[axis] = (radius, radius)
     padded = np.pad(image, pad, mode="edge")

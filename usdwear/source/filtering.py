@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from usdwear.errors import UsageInputError
+from usdwear.kernels import fixedmath
 
 #: most taps along the footprint's major axis (GPU hardware uses 16; 8 keeps the cost bounded)
 MAX_ANISOTROPY = 8
@@ -184,7 +185,7 @@ def sample(
     # the filter width is the minor axis, widened when the taps cannot cover the major axis
     width_texels = np.maximum(minor, major / taps)
     last = len(texture.levels) - 1
-    lod = np.clip(np.log2(np.maximum(width_texels, 1e-12)), 0.0, float(last))
+    lod = np.clip(fixedmath.log2(np.maximum(width_texels, 1e-12)), 0.0, float(last))
     lower = np.floor(lod).astype(np.int64)
     blend = (lod - lower).astype(np.float32)
     most = int(taps.max(initial=1))

@@ -21,6 +21,7 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from usdwear.errors import UsageError, UsdwearError
+from usdwear.kernels.fixedmath import matmul3
 from usdwear.schema.settings import story_attribute
 
 #: lane width of a route whose curve authors no widths, metres
@@ -156,7 +157,7 @@ def _routes_of(prim, story, default_walkers, cache, units) -> list[Route]:
             f"<{path}> curveVertexCounts {counts} do not add up to its {len(points)} points"
         )
     matrix = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64)
-    world = (points @ matrix[:3, :3] + matrix[3, :3]) * units
+    world = (matmul3(points, matrix[:3, :3]) + matrix[3, :3]) * units
     widths = _widths(curve, counts, path, units)
     walkers = default_walkers
     name = story_attribute(story, "walkersPerDay")  # a route's walker count in the story

@@ -25,8 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
+from usdwear.kernels import fixedmath
 from usdwear.traffic.defaults import CONTACTS_SCALE
 from usdwear.traffic.walkers import horizontal_basis
 
@@ -109,7 +109,8 @@ class ContactField:
         self.levels.sort(key=lambda level: level.height)
 
     def _coordinates(self, points: np.ndarray):
-        return points @ self._e1, points @ self._e2, points @ self.up
+        dot = fixedmath.dot3
+        return dot(points, self._e1), dot(points, self._e2), dot(points, self.up)
 
     def _add(self, group: Contacts) -> None:
         a, b, h = self._coordinates(group.centre)
@@ -137,7 +138,7 @@ class ContactField:
                 int(np.ceil((lb.max() + margin - origin[1]) / cell)) + 2,
             )
             grid = _bilinear_splat((la - origin[0]) / cell, (lb - origin[1]) / cell, weight, shape)
-            grid = ndimage.gaussian_filter(grid, blur / cell, mode="constant", truncate=TRUNCATE)
+            grid = fixedmath.gaussian_filter(grid, blur / cell, mode="constant", truncate=TRUNCATE)
             self.levels.append(
                 _Level(
                     height=float(np.mean(h[members])),
@@ -170,7 +171,7 @@ class ContactField:
             if not inside.any():
                 continue
             candidates, ga, gb = candidates[inside], ga[inside], gb[inside]
-            falloff = np.exp(-0.5 * ((h[candidates] - level.height) / level.sigma_up) ** 2)
+            falloff = fixedmath.exp(-0.5 * ((h[candidates] - level.height) / level.sigma_up) ** 2)
             out[candidates] += _bilinear_sample(level.density, ga, gb) * falloff
         return out
 
@@ -204,4 +205,4 @@ def _bilinear_sample(grid, ga, gb) -> np.ndarray:
 
 def usage_from_contacts(contacts: np.ndarray, scale: float = CONTACTS_SCALE) -> np.ndarray:
     """Usage in [0, 1): ``1 - exp(-contacts / scale)``, contacts per square metre."""
-    return -np.expm1(-np.maximum(np.asarray(contacts, dtype=np.float64), 0.0) / scale)
+    return -fixedmath.expm1(-np.maximum(np.asarray(contacts, dtype=np.float64), 0.0) / scale)

@@ -14,6 +14,7 @@ import numpy as np
 
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.lookup import texel_lookup
+from usdwear.kernels.fixedmath import dot3
 from usdwear.raytrace import RayScene
 
 #: a footstep is cast down from this far above the route (routes run on or just above the
@@ -81,7 +82,7 @@ class WalkedSurfaces:
         origins = points + CAST_LIFT * self.up
         directions = np.broadcast_to(-self.up, origins.shape)
         hits = self.scene.intersect(origins, directions, CAST_LIFT + CAST_DROP)
-        height = origins @ self.up - hits.distance.astype(np.float64)
+        height = dot3(origins, self.up) - hits.distance.astype(np.float64)
         return np.where(hits.triangle >= 0, height, np.nan)
 
     def touched(self, points: np.ndarray, reach: float = GRIP_REACH) -> np.ndarray:

@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
+from usdwear.kernels.fixedmath import arctan2, dot3, gaussian_filter1d, hypot
 from usdwear.traffic.routes import Route
 
 #: route resampling for the ground profile and the nosings, metres
@@ -137,7 +137,7 @@ def horizontal_basis(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _horizontal(vectors: np.ndarray, up: np.ndarray) -> np.ndarray:
-    return vectors - (vectors @ up)[..., None] * up
+    return vectors - dot3(vectors, up)[..., None] * up
 
 
 def _unit(vectors: np.ndarray) -> np.ndarray:
@@ -211,10 +211,10 @@ def lane_profile(track: _Track, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     the inside and tightens the spread, in proportion to how sharp the turn is for the lane.
     """
     e1, e2 = horizontal_basis(up)
-    heading = np.unwrap(np.arctan2(track.forward @ e2, track.forward @ e1))
+    heading = np.unwrap(arctan2(dot3(track.forward, e2), dot3(track.forward, e1)))
     rate = np.gradient(heading, track.s) if len(track.s) > 1 else np.zeros(1)
     spacing = track.s[1] - track.s[0] if len(track.s) > 1 else 1.0
-    rate = ndimage.gaussian_filter1d(rate, TURN_SMOOTHING / max(spacing, 1e-9), mode="nearest")
+    rate = gaussian_filter1d(rate, TURN_SMOOTHING / max(spacing, 1e-9), mode="nearest")
     turn = np.clip(np.abs(rate) * track.width * TURN_GAIN, 0.0, 1.0)
     mean = np.sign(rate) * turn * TURN_INSIDE_SHIFT * track.width
     spread = LANE_SPREAD * track.width * (1.0 - TURN_TIGHTENING * turn)
@@ -281,9 +281,9 @@ def plan_footsteps(route: Route, weights: np.ndarray, up, cast: Cast, rng) -> Fo
     centre, _, left = track.at(coarse)
     # each walker's path in the horizontal plane, (e1, e2) coordinates: (n, m) each
     e1, e2 = horizontal_basis(up)
-    path_1 = (centre @ e1)[None] + offset * (left @ e1)[None]
-    path_2 = (centre @ e2)[None] + offset * (left @ e2)[None]
-    length = np.hypot(np.diff(path_1, axis=1), np.diff(path_2, axis=1))
+    path_1 = dot3(centre, e1)[None] + offset * dot3(left, e1)[None]
+    path_2 = dot3(centre, e2)[None] + offset * dot3(left, e2)[None]
+    length = hypot(np.diff(path_1, axis=1), np.diff(path_2, axis=1))
     walked = np.concatenate([np.zeros((n, 1)), np.cumsum(length, axis=1)], axis=1)  # (n, m)
     del path_1, path_2, length
     # stretch ends in each walker's own walked length
@@ -326,7 +326,7 @@ def plan_footsteps(route: Route, weights: np.ndarray, up, cast: Cast, rng) -> Fo
     heel = ball + (HEEL_OFFSET - BALL_OFFSET) * forward
     sole = np.fmax(cast(ball), cast(heel))  # the foot rests on the higher support
     hit = np.isfinite(sole)
-    ball = ball[hit] + (sole[hit] - ball[hit] @ up)[:, None] * up
+    ball = ball[hit] + (sole[hit] - dot3(ball[hit], up))[:, None] * up
     forward = forward[hit]
     return Footsteps(
         centre=ball - BALL_OFFSET * forward,

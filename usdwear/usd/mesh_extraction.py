@@ -14,6 +14,7 @@ from pxr import Usd, UsdGeom
 
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import GeometryError
+from usdwear.kernels.fixedmath import matmul3
 from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE, IssueLog, geometry_error
 from usdwear.usd.normals import (
     WELD_RELATIVE_TOLERANCE,
@@ -331,7 +332,7 @@ def _world_points(path, object_points, linear, translation, meters_per_unit) -> 
     """(n, 3) float64 world-space points, or GeometryError ``WearPointsOutOfRange`` if some
     |coordinate| exceeds MAX_WORLD_COORDINATE stage units (or metres, when a unit is longer)."""
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked right below
-        points = object_points @ linear + translation
+        points = matmul3(object_points, linear) + translation
     largest = float(np.abs(points).max(initial=0.0)) if np.isfinite(points).all() else np.inf
     limit = MAX_WORLD_COORDINATE / max(1.0, meters_per_unit)
     if largest > limit:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from usdwear.kernels.fixedmath import matmul3
 from usdwear.usd.primvars import as_array, expand_to_corners, find_primvar
 from usdwear.usd.triangulation import triangle_cross
 
@@ -169,7 +170,7 @@ def read_authored_normals(mesh, primvars, time, layout, linear_inverse_t, issues
     except ValueError as exc:
         issues.warn("WearBadNormals", f"{source}: {exc}; computing normals instead")
         return None, None, "computed"
-    world = local.reshape(-1, 3) @ linear_inverse_t
+    world = matmul3(local.reshape(-1, 3), linear_inverse_t)
     unit, usable = normalise_rows(world)
     if not usable.all():
         issues.warn(
