@@ -17,9 +17,10 @@ from usdwear.version import __version__
 
 _PACKAGE = Path(__file__).resolve().parent
 
-#: what computes a bake: the array contract, the bake kernels, the ray engine (the cache's
-#: file layout is not here: an entry that does not load or verify is baked again anyway)
-BAKE_CODE = ("arrays", "bake", "raytrace")
+#: what computes a bake: the array contract, the bake kernels, the ray engine and the
+#: fixed-order math they use (the cache's file layout is not here: an entry that does not load
+#: or verify is baked again anyway)
+BAKE_CODE = ("arrays", "bake", "raytrace", "kernels/fixedmath.py")
 #: what computes the story-independent patterns (the look's numbers enter the key as values)
 PATTERN_CODE = (
     "kernels",
