@@ -181,3 +181,64 @@ def hypot(a, b) -> np.ndarray:
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     return np.sqrt(a * a + b * b)
+
+
+def gram3(rows: np.ndarray) -> np.ndarray:
+    """(3, 3) ``rows.T @ rows`` of (k, 3) float64 rows, each entry one numpy sum (no BLAS)."""
+    rows = np.asarray(rows, dtype=np.float64)
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            out[i, j] = out[j, i] = float(np.sum(rows[:, i] * rows[:, j]))
+    return out
+
+
+def principal_axis(matrix: np.ndarray) -> np.ndarray:
+    """(3,) unit eigenvector of the largest eigenvalue of a symmetric (3, 3) matrix (sign
+    arbitrary): cyclic Jacobi rotations in Python floats (LAPACK's ``eigh`` rounds by the CPU's
+    BLAS kernels)."""
+    a = [[float(v) for v in row] for row in np.asarray(matrix, dtype=np.float64)]
+    v = [[1.0 if i == j else 0.0 for j in range(3)] for i in range(3)]
+    for _ in range(32):
+        off = abs(a[0][1]) + abs(a[0][2]) + abs(a[1][2])
+        if off <= 1e-300 + 1e-18 * (abs(a[0][0]) + abs(a[1][1]) + abs(a[2][2])):
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            if a[p][q] == 0.0:
+                continue
+            theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q])
+            t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+            c = 1.0 / math.sqrt(t * t + 1.0)
+            s = t * c
+            for k in range(3):  # A <- A J (columns p, q)
+                akp, akq = a[k][p], a[k][q]
+                a[k][p], a[k][q] = c * akp - s * akq, s * akp + c * akq
+            for k in range(3):  # A <- J^T A (rows p, q)
+                apk, aqk = a[p][k], a[q][k]
+                a[p][k], a[q][k] = c * apk - s * aqk, s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = v[k][p], v[k][q]
+                v[k][p], v[k][q] = c * vkp - s * vkq, s * vkp + c * vkq
+    best = max(range(3), key=lambda i: (a[i][i], -i))
+    axis = np.array([v[0][best], v[1][best], v[2][best]])
+    return axis / math.sqrt(float(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2))
+
+
+def solve3(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(3,) solution of a (3, 3) linear system by Cramer's rule (NaN when singular)."""
+    m = np.asarray(matrix, dtype=np.float64)
+
+    def det(x):
+        return (
+            x[0, 0] * (x[1, 1] * x[2, 2] - x[1, 2] * x[2, 1])
+            - x[0, 1] * (x[1, 0] * x[2, 2] - x[1, 2] * x[2, 0])
+            + x[0, 2] * (x[1, 0] * x[2, 1] - x[1, 1] * x[2, 0])
+        )
+
+    whole = det(m)
+    out = np.empty(3)
+    for k in range(3):
+        replaced = m.copy()
+        replaced[:, k] = rhs
+        out[k] = det(replaced) / whole if whole != 0 else np.nan
+    return out

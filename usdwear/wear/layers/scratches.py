@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usdwear.kernels import ops, seeds
+from usdwear.kernels import fixedmath, ops, seeds
 from usdwear.look import Look
 from usdwear.wear.layers.base import LayerMaps, PatternBlock, StoryRows, Surface, map_field
 from usdwear.wear.texels import NoiseTexels, rotate_points
@@ -105,10 +105,9 @@ def object_up(position: np.ndarray, up_facing: np.ndarray, coverage: np.ndarray)
     if flat.sum() < 8:
         return None
     flats = normal[flat].astype(np.float64)
-    # principal direction of n n^T: the common normal whatever each texel's sign
-    _, vectors = np.linalg.eigh(flats.T @ flats)
-    up = vectors[:, -1]
-    return up / np.linalg.norm(up)
+    # principal direction of n n^T: the common normal whatever each texel's sign (spelled
+    # out, as LAPACK's eigh rounds by the CPU)
+    return fixedmath.principal_axis(fixedmath.gram3(flats))
 
 
 def climb_direction(position, up_facing, coverage, up, min_slope: float):
@@ -124,9 +123,13 @@ def climb_direction(position, up_facing, coverage, up, min_slope: float):
     points = position[sample][flat].astype(np.float64)
     a = _frame(up)[1].astype(np.float64)
     b = np.cross(up, a)
-    design = np.stack([points @ a, points @ b, np.ones(len(points))], axis=1)
-    height = points @ up
-    (ga, gb, _), *_ = np.linalg.lstsq(design, height, rcond=None)
+    design = np.stack(
+        [fixedmath.dot3(points, a), fixedmath.dot3(points, b), np.ones(len(points))], 1
+    )
+    height = fixedmath.dot3(points, up)
+    # normal equations, spelled out (LAPACK's lstsq rounds by the CPU)
+    rhs = np.array([float(np.sum(design[:, k] * height)) for k in range(3)])
+    ga, gb, _ = fixedmath.solve3(fixedmath.gram3(design), rhs)
     slope = math.hypot(ga, gb)
     if not slope > min_slope:
         return None
