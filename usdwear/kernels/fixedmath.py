@@ -242,3 +242,20 @@ def solve3(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         replaced[:, k] = rhs
         out[k] = det(replaced) / whole if whole != 0 else np.nan
     return out
+
+
+def inverse3(matrix: np.ndarray) -> np.ndarray:
+    """Inverse of a (3, 3) matrix by its adjugate (LAPACK's ``inv`` rounds by the CPU's BLAS);
+    raises ``np.linalg.LinAlgError`` when singular."""
+    m = np.asarray(matrix, dtype=np.float64)
+    cofactor = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            r = [k for k in range(3) if k != i]
+            c = [k for k in range(3) if k != j]
+            minor = m[r[0], c[0]] * m[r[1], c[1]] - m[r[0], c[1]] * m[r[1], c[0]]
+            cofactor[i, j] = minor if (i + j) % 2 == 0 else -minor
+    det = m[0, 0] * cofactor[0, 0] + m[0, 1] * cofactor[0, 1] + m[0, 2] * cofactor[0, 2]
+    if det == 0 or not np.isfinite(det):
+        raise np.linalg.LinAlgError("singular matrix")
+    return cofactor.T / det

@@ -185,10 +185,25 @@ class MeshSamples:
                 wear = self.geometry.uvs.astype(np.float64)
                 wear_edges = np.stack([wear[:, 1] - wear[:, 0], wear[:, 2] - wear[:, 0]], axis=2)
                 edges = np.stack([target[:, 1] - target[:, 0], target[:, 2] - target[:, 0]], 2)
-                determinant = np.linalg.det(wear_edges)
+                # 2 x 2 determinant, inverse and product spelled out (LAPACK and BLAS round
+                # by the CPU)
+                w = wear_edges
+                determinant = w[:, 0, 0] * w[:, 1, 1] - w[:, 0, 1] * w[:, 1, 0]
                 usable = np.abs(determinant) > 1e-14
-                inverse = np.zeros_like(wear_edges)
-                inverse[usable] = np.linalg.inv(wear_edges[usable])
-                jacobian = edges @ inverse
+                scale = np.divide(1.0, determinant, out=np.zeros_like(determinant), where=usable)
+                inverse = (
+                    np.stack(
+                        [
+                            np.stack([w[:, 1, 1], -w[:, 0, 1]], axis=1),
+                            np.stack([-w[:, 1, 0], w[:, 0, 0]], axis=1),
+                        ],
+                        axis=1,
+                    )
+                    * scale[:, None, None]
+                )
+                jacobian = (
+                    edges[:, :, 0:1] * inverse[:, None, 0, :]
+                    + edges[:, :, 1:2] * inverse[:, None, 1, :]
+                )
             self._corner_cache[key] = jacobian
         return self._corner_cache[key]

@@ -14,7 +14,7 @@ from pxr import Usd, UsdGeom
 
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.errors import GeometryError
-from usdwear.kernels.fixedmath import matmul3
+from usdwear.kernels.fixedmath import inverse3, matmul3
 from usdwear.usd.geometry_codes import MAX_WORLD_COORDINATE, IssueLog, geometry_error
 from usdwear.usd.normals import (
     WELD_RELATIVE_TOLERANCE,
@@ -351,7 +351,7 @@ def _world_points(path, object_points, linear, translation, meters_per_unit) -> 
 def _inverse_transpose(linear: np.ndarray, path: str) -> np.ndarray:
     """Matrix that maps row-vector normals to world space for row-vector points ``p @ linear``."""
     try:
-        return np.linalg.inv(linear).T
+        return inverse3(linear).T
     except np.linalg.LinAlgError:
         raise geometry_error(
             path, "WearDegenerateMesh", "the local-to-world transform is singular (zero scale)"
