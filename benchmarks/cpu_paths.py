@@ -125,11 +125,14 @@ def run_path(
         env=child_env(PATHS[name], repo),
         capture_output=True,
         text=True,
+        cwd=folder,  # not this checkout: ``python -c`` puts the cwd first on sys.path
     )
     if done.returncode:
         raise RuntimeError(f"{name} child failed:\n{done.stderr[-3000:]}")
     seconds = time.perf_counter() - start
     hashes = json.loads((folder / "hashes.json").read_text())
+    if not Path(hashes["usdwear"]).resolve().is_relative_to(repo.resolve()):
+        raise RuntimeError(f"{name} child imported usdwear from {hashes['usdwear']}, not {repo}")
     with np.load(folder / "pixels.npz") as data:
         pixels = {key.replace("|", "/"): data[key] for key in data.files}
     return hashes, pixels, seconds

@@ -118,7 +118,7 @@ def _child(overrides: dict[str, str]) -> dict:
     env.update(overrides)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), str(REPO / "tests" / "cpu_force")])
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, str(REPO)], env=env, capture_output=True, text=True
+        [sys.executable, "-c", CHILD, str(REPO)], env=env, capture_output=True, text=True, cwd=REPO
     )
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
