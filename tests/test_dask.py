@@ -9,9 +9,14 @@ fake of Dask or of USD. ``benchmarks/dask_check.py`` starts them from the comman
 
 from __future__ import annotations
 
+import contextlib
+import http.server
 import logging
+import re
 import shutil
+import socket
 import sys
+import threading
 
 import distributed  # the [test] extra installs it: no skip, a missing one fails here
 import pytest
@@ -150,11 +155,125 @@ def test_without_distributed_it_is_a_usage_error_naming_the_extra(tmp_path, monk
 def test_an_address_no_scheduler_answers_is_a_usage_error(tmp_path, monkeypatch):
     shot = write_floor_and_block(tmp_path)
     monkeypatch.setattr(scaleout, "CONNECT_TIMEOUT", "1s")
-    with pytest.raises(UsageError, match="no Dask scheduler answers there.*dask scheduler"):
-        process(shot, ProcessOptions(dask="tcp://127.0.0.1:9", **FAST))
+    with pytest.raises(UsageError, match="nothing listens there.*dask scheduler"):
+        process(shot, ProcessOptions(dask=f"tcp://127.0.0.1:{_free_port()}", **FAST))
     assert not (tmp_path / "shot.wear.usda").exists()
     with pytest.raises(UsageError, match="ProcessOptions.dask = 8786"):
         process(shot, ProcessOptions(dask=8786))
+
+
+def _free_port() -> int:
+    """A loopback port nothing listens on (bound, then released)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def _silent_server():
+    """tcp://127.0.0.1:PORT of a server that accepts connections and never writes a byte."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)
+    held = []
+
+    def accept():
+        while True:
+            try:
+                held.append(listener.accept()[0])
+            except OSError:  # closed: the test is over
+                return
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+    finally:
+        listener.close()
+        for connection in held:
+            connection.close()
+        thread.join(5)
+
+
+class _QuietHandler(http.server.BaseHTTPRequestHandler):
+    def log_message(self, *args) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def _http_server():
+    """tcp://127.0.0.1:PORT of a web server (what a scheduler's dashboard port holds)."""
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _QuietHandler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(5)
+
+
+@pytest.mark.parametrize(
+    ("server", "found"),
+    [
+        (_silent_server, "accepts connections but does not answer as a Dask scheduler"),
+        (_http_server, "an HTTP server answers there"),
+        (None, "nothing listens there"),
+    ],
+    ids=["silent", "http", "nothing"],
+)
+def test_what_answers_at_a_wrong_address_is_named(tmp_path, monkeypatch, capsys, server, found):
+    shot = write_floor_and_block(tmp_path)
+    source = shot.read_bytes()
+    monkeypatch.setattr(scaleout, "CONNECT_TIMEOUT", "1s")
+    with contextlib.ExitStack() as stack:
+        address = stack.enter_context(server()) if server else f"tcp://127.0.0.1:{_free_port()}"
+        with pytest.raises(UsageError, match=re.escape(f"--dask {address}: {found}")):
+            process(shot, ProcessOptions(dask=address, **FAST))
+        assert main(["process", str(shot), *FAST_FLAGS, "--dask", address]) == 2
+    err = capsys.readouterr().err
+    assert f"--dask {address}: {found}" in err and "Traceback" not in err
+    assert not (tmp_path / "shot.wear.usda").exists() and shot.read_bytes() == source
+    assert not list((tmp_path / "shot_wear").rglob("*.png"))
+
+
+@pytest.mark.parametrize(
+    ("address", "found"),
+    [
+        (
+            "http://127.0.0.1:8787",
+            "not a Dask address: the scheme must be tcp://, tls://, inproc://",
+        ),
+        ("tcp://127.0.0.1:99999", "not a Dask address: tcp:// needs HOST:PORT"),
+        ("tcp://", "not a Dask address: tcp:// needs HOST:PORT"),
+        ("not an address", "not a Dask address: tcp:// needs HOST:PORT"),
+        ("127.0.0.1", "not a Dask address: tcp:// needs HOST:PORT"),
+    ],
+)
+def test_what_is_not_a_dask_address_is_named_before_any_connection(
+    tmp_path, capsys, address, found
+):
+    shot = write_floor_and_block(tmp_path)
+    with pytest.raises(UsageError, match=re.escape(f"--dask {address}: {found}")):
+        process(shot, ProcessOptions(dask=address, **FAST))
+    assert main(["process", str(shot), "--dask", address]) == 2
+    err = capsys.readouterr().err
+    assert found in err and "Traceback" not in err
+    assert not (tmp_path / "shot.wear.usda").exists()
+
+
+def test_a_real_scheduler_passes_the_probe():
+    # over TCP, as a farm's (the module's cluster is in-process: inproc://, never probed)
+    with distributed.LocalCluster(
+        n_workers=0,
+        processes=False,
+        protocol="tcp",
+        dashboard_address=":0",
+        silence_logs=logging.CRITICAL,
+    ) as running:
+        assert running.scheduler_address.startswith("tcp://127.0.0.1:")
+        scaleout.probe_address(running.scheduler_address)  # no error: it greets as Dask does
 
 
 def test_a_live_stage_must_be_saved_to_go_to_a_cluster(tmp_path):

@@ -76,7 +76,9 @@ def add_process(sub):
         'is at ADDRESS (tcp://HOST:8786; pip install "usdwear[dask]"); this process still '
         "authors the overlay, so the bytes are a local run's. Workers open STAGE from its "
         "path: STAGE, its maps, the cache and the texture folder must be on storage every "
-        "worker sees at the same paths. --jobs is ignored (the workers' threads decide)",
+        "worker sees at the same paths. --jobs is ignored (the workers' threads decide). "
+        "An address where no scheduler answers is a usage error (exit 2) naming what is "
+        "there, within about 20 s",
     )
     p.add_argument(
         "--format",

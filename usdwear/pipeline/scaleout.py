@@ -39,6 +39,7 @@ import dataclasses
 import logging
 import os
 import socket
+import struct
 import threading
 import uuid
 from collections import OrderedDict
@@ -56,8 +57,15 @@ log = logging.getLogger(__name__)
 
 #: what installs Dask distributed with usdwear
 INSTALL_HINT = 'pip install "usdwear[dask]"'
-#: how long the client waits for the scheduler to answer
+#: how long the client waits for the scheduler to answer: the probe's connection, then its
+#: greeting (a scheduler greets in milliseconds; only a wrong address waits this long), then
+#: Dask's own connection
 CONNECT_TIMEOUT = "20s"
+#: how long the probe waits for an HTTP reply once an address stayed silent (a web server
+#: answers a request at once)
+HTTP_PROBE_TIMEOUT = 2.0
+#: the most a scheduler's greeting (Dask's handshake, one small message) can announce
+_GREETING_MOST = 1 << 20
 #: worker runs (an opened stage and its geometry) a worker process keeps, newest first
 KEPT_WORKER_RUNS = 2
 
@@ -83,6 +91,160 @@ def _distributed():
             f"--dask needs Dask distributed, which cannot be imported ({error}): {INSTALL_HINT}"
         ) from None
     return distributed
+
+
+def _seconds(timeout: str | float) -> float:
+    """``"20s"`` / ``"500ms"`` / ``2`` in seconds, as Dask reads its timeouts."""
+    from dask.utils import parse_timedelta
+
+    return float(parse_timedelta(timeout, default="seconds"))
+
+
+def _bad_address(address: str, found: str, *, start_one: bool = True) -> UsageError:
+    hint = (
+        f": start one with `dask scheduler`, and workers with `dask worker {address} --nthreads 1`"
+        if start_one
+        else ""
+    )
+    return UsageError(
+        f"--dask {address}: {found}; --dask takes the address of a Dask scheduler "
+        f"(tcp://HOST:8786){hint}"
+    )
+
+
+def probe_address(address: str) -> None:
+    """UsageError naming what is at ``address`` unless a Dask scheduler may answer there: not
+    a Dask address (its scheme or form), a host name that does not resolve, nothing listening,
+    nothing answering within :data:`CONNECT_TIMEOUT`, an HTTP server, or a server that accepts
+    connections but does not greet as a Dask scheduler does.
+
+    A ``tcp://`` address is probed with a plain socket before Dask connects: a Dask scheduler
+    writes its handshake as soon as it accepts a connection, so the probe only reads (it never
+    sends a scheduler anything); only an address that stays silent gets an HTTP request.
+    ``tls://`` addresses are probed up to the connection (the TLS handshake is Dask's), the
+    other schemes not at all (Dask's connection, bounded by the same timeout, tells)."""
+    from distributed.comm import parse_address, registry
+    from distributed.comm.addressing import parse_host_port
+
+    first = ("tcp", "tls", "inproc")
+    schemes = [*first, *sorted(set(registry.backends) - set(first))]
+    scheme, location = parse_address(address)
+    if scheme not in registry.backends:
+        raise _bad_address(
+            address,
+            f"not a Dask address: the scheme must be {', '.join(s + '://' for s in schemes)} "
+            f"(not {scheme}://)",
+            start_one=False,
+        )
+    if scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = parse_host_port(location)
+        port = int(port)
+    except (TypeError, ValueError):
+        host, port = "", 0
+    if not host or any(c.isspace() or c in "/?#@" for c in host) or not 0 < port < 65536:
+        raise _bad_address(
+            address,
+            f"not a Dask address: {scheme}:// needs HOST:PORT (an address without a scheme "
+            "is read as tcp://)",
+            start_one=False,
+        )
+    timeout = _seconds(CONNECT_TIMEOUT)
+    try:
+        probe = socket.create_connection((host, port), timeout=timeout)
+    except socket.gaierror as error:
+        raise _bad_address(address, f"the host name {host} does not resolve ({error})") from None
+    except ConnectionRefusedError:
+        raise _bad_address(address, "nothing listens there (connection refused)") from None
+    except TimeoutError:
+        raise _bad_address(
+            address,
+            f"nothing accepts a connection there within {CONNECT_TIMEOUT} (no such machine, "
+            "or a firewall drops the connection)",
+        ) from None
+    except OSError as error:
+        raise _bad_address(address, f"no connection can be made there ({error})") from None
+    with probe:
+        if scheme == "tcp":
+            _probe_greeting(probe, address, timeout)
+
+
+def _probe_greeting(probe: socket.socket, address: str, timeout: float) -> None:
+    """UsageError unless the connected ``probe`` receives what a Dask scheduler sends first:
+    one message whose 8-byte little-endian length is small."""
+    greeting = _receive(probe, timeout)
+    if greeting is None:  # silent: a Dask scheduler would have greeted; is it a web server?
+        try:
+            probe.sendall(b"HEAD / HTTP/1.0\r\n\r\n")
+        except OSError:
+            reply = b""
+        else:
+            reply = _receive(probe, min(HTTP_PROBE_TIMEOUT, timeout)) or b""
+        if reply.startswith(b"HTTP/"):
+            raise _bad_address(address, _HTTP_FOUND)
+        raise _bad_address(
+            address,
+            "accepts connections but does not answer as a Dask scheduler (nothing came back "
+            f"within {CONNECT_TIMEOUT})",
+        )
+    if greeting.startswith(b"HTTP/"):
+        raise _bad_address(address, _HTTP_FOUND)
+    if not greeting:
+        raise _bad_address(
+            address, "accepts connections but closes them without answering as a Dask scheduler"
+        )
+    if len(greeting) >= 8 and 8 <= struct.unpack("<Q", greeting[:8])[0] <= _GREETING_MOST:
+        return
+    raise _bad_address(
+        address,
+        f"accepts connections but does not answer as a Dask scheduler (it sent {greeting[:16]!r})",
+    )
+
+
+_HTTP_FOUND = (
+    "an HTTP server answers there, not a Dask scheduler (a scheduler's dashboard? the "
+    "scheduler itself listens on its own port, 8786 by default)"
+)
+
+
+def _receive(probe: socket.socket, timeout: float) -> bytes | None:
+    """What ``probe`` receives first (up to 64 bytes; ``b""`` if the peer closed), None if
+    nothing within ``timeout`` seconds."""
+    probe.settimeout(timeout)
+    try:
+        return probe.recv(64)
+    except TimeoutError:
+        return None
+    except OSError:  # reset by the peer
+        return b""
+
+
+def _connect(distributed, address: str):
+    """``distributed.Client`` on ``address``, or a UsageError (and no client left behind to
+    time out in its ``__del__`` when the process ends)."""
+    client = distributed.Client.__new__(distributed.Client)
+    try:
+        client.__init__(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (
+        Exception
+    ) as error:  # OSError, TimeoutError, ValueError; MemoryError from a non-Dask peer
+        _discard(client)
+        raise _bad_address(
+            address, f"no Dask scheduler answers there ({type(error).__name__}: {error})"
+        ) from None
+    except BaseException:
+        _discard(client)
+        raise
+    return client
+
+
+def _discard(client) -> None:
+    """Close a client whose connection failed, quietly and at once."""
+    try:
+        client.close(timeout=1)
+    except Exception as error:
+        log.debug("--dask: closing the failed client: %s", error)
 
 
 def check_live_stage(stage: Usd.Stage) -> None:
@@ -145,13 +307,8 @@ class DaskMeshes:
         address = run.options.dask
         if run.source is None:  # live.source_of refuses it first; a Python caller may not
             check_live_stage(run.stage)
-        try:
-            self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as error:
-            raise UsageError(
-                f"--dask {address}: no Dask scheduler answers there ({error}): start one with "
-                f"`dask scheduler`, and workers with `dask worker {address} --nthreads 1`"
-            ) from None
+        probe_address(address)  # a named usage error, in about CONNECT_TIMEOUT, for a wrong one
+        self.client = _connect(distributed, address)
         self.token = uuid.uuid4().hex[:16]
         self.abort = distributed.Event(_abort_name(self.token), client=self.client)
         options = dataclasses.replace(
