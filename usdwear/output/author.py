@@ -336,11 +336,13 @@ def _author_root(stage: Usd.Stage, root, records: dict) -> None:
         with vset.GetVariantEditContext():
             UsdGeom.Scope.Define(stage, contract.materials_scope(root.path))
             UsdGeom.Scope.Define(stage, f"{contract.materials_scope(root.path)}/{story}")
-            binding_api = UsdShade.MaterialBindingAPI.Apply(prim)
-            for task in root.meshes:
-                result = records.get((task.mesh_path, story))
-                if result is not None:
-                    _author_binding(stage, prim, binding_api, root, task, story, result)
+            UsdShade.MaterialBindingAPI.Apply(prim)
+            bindings = [
+                _author_mesh_material(stage, root, task, story, result)
+                for task in root.meshes
+                if (result := records.get((task.mesh_path, story))) is not None
+            ]
+            _author_collections(stage, prim, bindings)
     vset.SetVariantSelection(
         root.default_story
         if root.default_story in root.stories
@@ -348,7 +350,15 @@ def _author_root(stage: Usd.Stage, root, records: dict) -> None:
     )
 
 
-def _author_binding(stage, prim, binding_api, root, task, story: str, result) -> None:
+class _Binding(NamedTuple):
+    """One mesh's collection on the wear root and the material it binds."""
+
+    name: str
+    mesh_path: str
+    material_path: Sdf.Path
+
+
+def _author_mesh_material(stage, root, task, story: str, result) -> _Binding:
     meta = {
         "inputsHash": result.inputs_hash,
         **({contract.INPUTS_RECORD_KEY: result.record} if result.record else {}),
@@ -382,18 +392,63 @@ def _author_binding(stage, prim, binding_api, root, task, story: str, result) ->
             for time, sample in result.samples.items()
         },
     )
-    name = contract.collection_name(task.mesh_id)
-    collection = Usd.CollectionAPI.Apply(prim, name)
-    collection.CreateIncludesRel().SetTargets([Sdf.Path(task.mesh_path)])
-    collection.CreateExpansionRuleAttr(Usd.Tokens.expandPrims)
-    # every purpose: a renderer asking for "preview" (Storm) or "full" falls back to
-    # allPurpose only where no binding of its own purpose exists, so a source's direct
-    # preview/full binding would beat an allPurpose one
+    return _Binding(contract.collection_name(task.mesh_id), task.mesh_path, material.GetPath())
+
+
+def _author_collections(stage: Usd.Stage, prim: Usd.Prim, bindings: list[_Binding]) -> None:
+    """On the wear root, in the current (variant) edit target: one ``CollectionAPI:<name>``
+    per mesh (``includes`` the mesh, ``expandPrims``) and its collection binding to the mesh's
+    material for every purpose, ``strongerThanDescendants``: a renderer asking for "preview"
+    (Storm) or "full" falls back to allPurpose only where no binding of its own purpose
+    exists, so a source's direct preview/full binding would beat an allPurpose one.
+
+    The specs Usd.CollectionAPI and UsdShade.MaterialBindingAPI.Bind author, written with the
+    Sdf API in one change block: through Usd each new collection property re-reads the prim's
+    definition, which holds every collection applied before it (1,000 meshes under one root
+    took 772 s); here the ``apiSchemas`` list op is set once and the stage recomposes once.
+    """
+    if not bindings:
+        return
+    spec_path = stage.GetEditTarget().MapToSpecPath(prim.GetPath())
+    layer = stage.GetEditTarget().GetLayer()
+    with Sdf.ChangeBlock():
+        spec = layer.GetPrimAtPath(spec_path) or Sdf.CreatePrimInLayer(layer, spec_path)
+        schemas = spec.GetInfo("apiSchemas") if spec.HasInfo("apiSchemas") else Sdf.TokenListOp()
+        listed = set(schemas.GetAddedOrExplicitItems())
+        added = [f"CollectionAPI:{b.name}" for b in bindings]
+        added = [name for name in dict.fromkeys(added) if name not in listed]
+        if schemas.isExplicit:
+            schemas.explicitItems = [*schemas.explicitItems, *added]
+        else:
+            schemas.prependedItems = [*schemas.prependedItems, *added]
+        spec.SetInfo("apiSchemas", schemas)
+        for binding in bindings:
+            _collection_specs(spec, prim.GetPath(), binding)
+
+
+def _collection_specs(spec: Sdf.PrimSpec, root_path: Sdf.Path, binding: _Binding) -> None:
+    prefix = f"collection:{binding.name}"
+    includes = _relationship_spec(spec, f"{prefix}:includes")
+    includes.targetPathList.explicitItems = [Sdf.Path(binding.mesh_path)]
+    rule = spec.attributes.get(f"{prefix}:expansionRule") or Sdf.AttributeSpec(
+        spec, f"{prefix}:expansionRule", Sdf.ValueTypeNames.Token, Sdf.VariabilityUniform
+    )
+    rule.custom = False
+    rule.default = Usd.Tokens.expandPrims
+    targets = [root_path.AppendProperty(prefix), binding.material_path]
     for purpose in contract.MATERIAL_PURPOSES:
-        binding_api.Bind(
-            collection,
-            material,
-            bindingName=name,
-            bindingStrength=UsdShade.Tokens.strongerThanDescendants,
-            materialPurpose=purpose,
-        )
+        rel = _relationship_spec(spec, _binding_rel_name(binding.name, purpose))
+        rel.targetPathList.explicitItems = targets
+        rel.SetInfo("bindMaterialAs", UsdShade.Tokens.strongerThanDescendants)
+
+
+def _binding_rel_name(name: str, purpose: str) -> str:
+    """``material:binding:collection[:<purpose>]:<name>``, as MaterialBindingAPI names it."""
+    base = "material:binding:collection"
+    return f"{base}:{purpose}:{name}" if purpose else f"{base}:{name}"
+
+
+def _relationship_spec(spec: Sdf.PrimSpec, name: str) -> Sdf.RelationshipSpec:
+    rel = spec.relationships.get(name) or Sdf.RelationshipSpec(spec, name, custom=False)
+    rel.custom = False
+    return rel
