@@ -205,7 +205,9 @@ def in_folder(overlay: Path, overlay_relative: str, *, name: str | None = None) 
     return PurePosixPath(*parts[1:]).as_posix()
 
 
-def _remove(folder: Path, relative: str, *, temps: bool = False) -> list[Path]:
+def _remove(
+    folder: Path, relative: str, *, temps: bool = False, listings: dict | None = None
+) -> list[Path]:
     """Delete the texture ``relative`` if it is an owned regular file (and, ``temps``, the
     temp files a killed writer of that very name left beside it); return what went."""
     removed = []
@@ -214,28 +216,48 @@ def _remove(folder: Path, relative: str, *, temps: bool = False) -> list[Path]:
         target.unlink(missing_ok=True)
         removed.append(target)
     if temps:
-        removed.extend(_remove_temps(folder, relative))
+        removed.extend(_remove_temps(folder, relative, listings))
     return removed
 
 
-def _remove_temps(folder: Path, relative: str) -> list[Path]:
+def _temp_names(parent: Path) -> list[str]:
+    """The names in ``parent`` that may be temp files (``.<stem>.tmp-...``), never through a
+    link."""
+    try:
+        names = os.listdir(parent) if not os.path.islink(parent) else []
+    except OSError:
+        names = []
+    return [name for name in names if name.startswith(".") and TEMP_MARKER in name]
+
+
+def _remove_temps(folder: Path, relative: str, listings: dict | None = None) -> list[Path]:
     """Delete the temp files killed writers of texture ``relative`` left beside it (regular
-    files named ``.<stem>.tmp-<pid>-<thread><suffix>``, never through a link)."""
+    files named ``.<stem>.tmp-<pid>-<thread><suffix>``, never through a link).
+
+    ``listings`` (folder -> its temp names), shared by the calls of one sweep: a story folder
+    holds every mesh's textures, so listing it once per texture was quadratic in the meshes
+    (3,000 meshes: 12,000 listings of 12,000 names)."""
     removed = []
     if _parts(relative) is not None:
         parent = folder / PurePosixPath(relative).parent
         stem, suffix = os.path.splitext(PurePosixPath(relative).name)
         prefix = f".{stem}{TEMP_MARKER}"
-        try:
-            names = os.listdir(parent) if not os.path.islink(parent) else []
-        except OSError:
-            names = []
+        if listings is None:
+            names = _temp_names(parent)
+        elif parent in listings:
+            names = listings[parent]
+        else:
+            names = listings[parent] = _temp_names(parent)
         for name in names:
             counters = name[len(prefix) : -len(suffix)].split("-") if suffix else []
             mine = name.startswith(prefix) and name.endswith(suffix) and len(counters) == 2
             if mine and all(c.isdigit() for c in counters):
                 path = parent / name
-                if stat.S_ISREG(os.lstat(path).st_mode):
+                try:
+                    regular = stat.S_ISREG(os.lstat(path).st_mode)
+                except FileNotFoundError:  # gone since the folder was listed
+                    continue
+                if regular:
                     path.unlink(missing_ok=True)
                     removed.append(path)
     return removed
@@ -409,13 +431,14 @@ def sweep_journals(overlay: Path, kept: set[str], stage: Usd.Stage) -> list[Path
         return []
     removed: list[Path] = []
     touched = []
+    listings: dict = {}  # each story folder listed once (no writer runs: the lock is ours)
     for journal in _journals(folder):
         for relative in _journal_entries(journal):
             if relative not in keep:
-                removed.extend(_remove(folder, relative, temps=True))
+                removed.extend(_remove(folder, relative, temps=True, listings=listings))
                 touched.append(relative)
             else:  # kept, but a killed writer of it (a Dask worker, say) left its temp file
-                removed.extend(_remove_temps(folder, relative))
+                removed.extend(_remove_temps(folder, relative, listings))
         journal.unlink(missing_ok=True)
     _prune(folder, touched)
     if removed:
