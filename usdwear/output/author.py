@@ -430,7 +430,9 @@ def _collection_specs(spec: Sdf.PrimSpec, root_path: Sdf.Path, binding: _Binding
     prefix = f"collection:{binding.name}"
     includes = _relationship_spec(spec, f"{prefix}:includes")
     includes.targetPathList.explicitItems = [Sdf.Path(binding.mesh_path)]
-    rule = spec.attributes.get(f"{prefix}:expansionRule") or Sdf.AttributeSpec(
+    rule = spec.layer.GetAttributeAtPath(
+        spec.path.AppendProperty(f"{prefix}:expansionRule")
+    ) or Sdf.AttributeSpec(
         spec, f"{prefix}:expansionRule", Sdf.ValueTypeNames.Token, Sdf.VariabilityUniform
     )
     rule.custom = False
@@ -449,6 +451,8 @@ def _binding_rel_name(name: str, purpose: str) -> str:
 
 
 def _relationship_spec(spec: Sdf.PrimSpec, name: str) -> Sdf.RelationshipSpec:
-    rel = spec.relationships.get(name) or Sdf.RelationshipSpec(spec, name, custom=False)
+    # looked up by path: spec.relationships.get lists every property of the prim first
+    found = spec.layer.GetRelationshipAtPath(spec.path.AppendProperty(name))
+    rel = found or Sdf.RelationshipSpec(spec, name, custom=False)
     rel.custom = False
     return rel
