@@ -27,6 +27,7 @@ from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import source_digests
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets, time_samples
+from usdwear.schema.applied import settings_chain
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
@@ -164,8 +165,9 @@ def stories_of(mesh: Usd.Prim, stories, plain=None) -> tuple[dict, dict]:
     """``(story -> StorySettings, story -> usage scale samples)`` of ``mesh`` for ``stories``
     (``plain``: its effective settings, if read already), as :class:`MeshTask` holds them: a
     story that ages reads its last sample's usage scale at the default time."""
-    story_values = {s: wear_settings.story_settings(mesh, s, plain) for s in stories}
-    aging = {s: time_samples.usage_scale_samples(mesh, s) for s in stories}
+    chain = settings_chain(mesh)  # once for every story (see story_settings)
+    story_values = {s: wear_settings.story_settings(mesh, s, plain, chain=chain) for s in stories}
+    aging = {s: time_samples.usage_scale_samples(mesh, s, chain) for s in stories}
     aging = {s: samples for s, samples in aging.items() if samples}
     for story, samples in aging.items():  # a reader of the default time gets the last one
         story_values[story] = dataclasses.replace(

@@ -467,13 +467,22 @@ def story_attribute(story: str, name: str) -> str:
     return f"wear:story:{story}:{name}"
 
 
-def story_settings(prim: Usd.Prim, story: str, base: WearSettings | None = None) -> StorySettings:
+def story_settings(
+    prim: Usd.Prim,
+    story: str,
+    base: WearSettings | None = None,
+    *,
+    chain: list[Usd.Prim] | None = None,
+) -> StorySettings:
     """Effective settings of ``prim`` in ``story`` (nearest ancestor-or-self wins).
 
     The usage map falls back to the effective ``wear:usageMap`` (``base``: the
-    :func:`effective_settings` of ``prim`` if already read); the scale to 1.
+    :func:`effective_settings` of ``prim`` if already read); the scale to 1. ``chain``: its
+    :func:`~usdwear.schema.applied.settings_chain` if already known (finding it composes the
+    ``apiSchemas`` of every ancestor, each as long as the root's stories: read once per mesh,
+    not once per story, or a root of 300 stories costs stories x stories).
     """
-    chain = settings_chain(prim)
+    chain = settings_chain(prim) if chain is None else chain
     map_attr, map_value = _read(prim, story_attribute(story, "usageMap"), WEAR_STORY_API, chain)
     if map_attr:
         usage_map, authored = _asset(map_value, map_attr)

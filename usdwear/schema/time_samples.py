@@ -89,15 +89,18 @@ def check_constant_settings(prim: Usd.Prim) -> None:
         prim = prim.GetParent()
 
 
-def usage_scale_samples(prim: Usd.Prim, story: str) -> tuple[tuple[float, float], ...]:
+def usage_scale_samples(
+    prim: Usd.Prim, story: str, chain: list[Usd.Prim] | None = None
+) -> tuple[tuple[float, float], ...]:
     """``((time, usage scale), ...)`` of ``prim`` in ``story``, sorted by time; ``()`` where
-    the story's ``usageScale`` (nearest ancestor-or-self) is not time-sampled.
+    the story's ``usageScale`` (nearest ancestor-or-self) is not time-sampled. ``chain``: the
+    prim's settings chain if already known.
 
     Raises SettingAuthoringError (``WearParameterWrongType``) for samples not of the schema's
     ``float`` and SettingError for a sample out of ``[0, 4]`` (naming its time code).
     """
     name = wear_settings.story_attribute(story, AGING_PROPERTY)
-    attr = wear_settings.nearest_authored(prim, name)
+    attr = wear_settings.nearest_authored(prim, name, chain)
     if attr is None or not attr.GetNumTimeSamples():
         return ()
     problem = _aging_type_problem(attr)

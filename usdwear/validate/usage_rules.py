@@ -11,6 +11,7 @@ from usdwear.arrays import udim
 from usdwear.errors import SettingError, TextureError
 from usdwear.files import assets, textures
 from usdwear.schema import settings as wear_settings
+from usdwear.schema.applied import settings_chain
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, WARNING, Rule
 
@@ -28,15 +29,19 @@ def _asset_problem(facts: StageFacts, resolved: str) -> str | None:
 
 def _find_usage_sites(facts: StageFacts) -> Iterator[tuple[Usd.Prim, str, str, str]]:
     seen = set()
+    chains: dict = {}  # mesh path -> its settings chain, found once for every story
     for root in facts.wear_roots():
         for story in facts.stories(root):
             for mesh in facts.meshes(root):
+                path = mesh.GetPath()
+                if path not in chains:
+                    chains[path] = settings_chain(mesh)
                 try:
                     base = facts.settings(mesh)
                 except SettingError:
                     base = None  # a story with its own map reads none of them
                 try:
-                    chosen = wear_settings.story_settings(mesh, story, base)
+                    chosen = wear_settings.story_settings(mesh, story, base, chain=chains[path])
                 except SettingError:
                     continue  # reported by WearParameterOutOfRange
                 if chosen.usage_map_authored is None:
