@@ -43,6 +43,10 @@ def mesh_topology(points: np.ndarray, triangles: np.ndarray) -> Topology:
     )
     if len(mesh.faces) == 0:
         return Topology(0, True)
-    _, counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+    # one int64 key per edge: np.unique over rows (axis=0) sorts a structured view, 2-3x
+    # slower than a plain sort (1.9 of 5.5 s on 180 k triangles)
+    edges = mesh.edges_sorted.astype(np.int64)
+    keys = edges[:, 0] * np.int64(max(len(mesh.vertices), 1)) + edges[:, 1]
+    _, counts = np.unique(keys, return_counts=True)
     non_manifold = int(np.count_nonzero(counts > 2))
     return Topology(non_manifold, bool(mesh.is_winding_consistent))
