@@ -226,9 +226,8 @@ def _connect(distributed, address: str):
     client = distributed.Client.__new__(distributed.Client)
     try:
         client.__init__(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except (
-        Exception
-    ) as error:  # OSError, TimeoutError, ValueError; MemoryError from a non-Dask peer
+    # OSError, TimeoutError, ValueError; a MemoryError from a peer that is not Dask
+    except Exception as error:
         _discard(client)
         raise _bad_address(
             address, f"no Dask scheduler answers there ({type(error).__name__}: {error})"
