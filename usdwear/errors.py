@@ -130,3 +130,9 @@ class UnresolvedDependencyError(StageError):
     def __init__(self, message: str, dependencies=()):
         super().__init__(message)
         self.dependencies = tuple(dependencies)
+
+
+class LayerBusyError(UsdwearError):
+    """Another usdwear run (``apply``, ``traffic``) held the lock of the layer this run edits
+    for longer than the run may wait (``USDWEAR_LOCK_WAIT`` seconds): nothing was written
+    (exit 1; run again once the other run is done)."""

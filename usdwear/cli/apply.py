@@ -13,6 +13,7 @@ from pxr import Ar, Sdf, Tf, Usd, UsdUtils
 from usdwear.cli.codes import EXIT_OK
 from usdwear.errors import SettingError, StoryNameError
 from usdwear.errors import UsageError as _UsageError
+from usdwear.files.layer_lock import layer_lock
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.apply import apply_wear
 from usdwear.schema.asset_paths import URI_PATTERN, relative_to_folder
@@ -161,6 +162,16 @@ def _run_apply(args) -> int:
         _check_apply_output(stage, args.stage, args.output)
     if package:
         stage = _stage_over_package(stage, args.stage)
+    target = args.output or args.stage
+    # one edit of a layer at a time: a concurrent apply or traffic saved meanwhile is read
+    # again before this edit, so neither edit is lost (usdwear.files.layer_lock)
+    with layer_lock(target, "apply"):
+        if not package and os.path.realpath(target) == os.path.realpath(args.stage):
+            stage.GetRootLayer().Reload(force=True)
+        return _apply_and_save(stage, args, package)
+
+
+def _apply_and_save(stage, args, package: bool) -> int:
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
     # paths on the command line are the shell's (relative to the current directory): stored
     # relative to the layer they are authored in (-o re-anchors them below), so the layer

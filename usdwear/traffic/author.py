@@ -13,6 +13,11 @@ whole) under a staging name, ``.<mesh>.staged-<pid>.png``; the layer is saved ne
 then are the staged maps renamed over the maps it names. If writing a map or saving the layer
 fails (a full disk, a read-only layer), the staged maps and the folders this run made are
 removed and the maps and layer on disk are as they were.
+
+Runs for several stories (or an ``apply``) on one layer at once take turns under the layer's
+edit lock (:mod:`usdwear.files.layer_lock`): each re-reads the layer before it authors, so
+every story's maps stay authored. With ``-o`` the copy is this run's source layer plus its
+story: two runs writing one ``-o`` file take turns too, and the later one's copy is the file.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from pathlib import Path
 from pxr import Sdf, Usd
 
 from usdwear.errors import UsageError
+from usdwear.files.layer_lock import layer_lock
 from usdwear.files.textures import write_texture
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
@@ -79,6 +85,15 @@ def write_and_author(stage: Usd.Stage, result: TrafficResult, output: Path | Non
     layer file written."""
     wear_settings.check_story_name(result.story)
     layer_path = target_layer_path(stage, output)
+    # one edit of a layer at a time (usdwear.files.layer_lock): traffic for another story,
+    # or an apply, saved meanwhile is read again before this story's maps are authored
+    with layer_lock(layer_path, "traffic"):
+        if output is None:
+            stage.GetRootLayer().Reload(force=True)
+        return _write_and_author(stage, result, output, layer_path)
+
+
+def _write_and_author(stage, result: TrafficResult, output, layer_path: Path) -> Path:
     folder = maps_folder(layer_path, result.story)
     made = _missing_folders(folder, layer_path.parent)
     staged: dict[Path, Path] = {}

@@ -1,0 +1,105 @@
+"""Issue 21, the next round: races and bad timing. Two edits of one layer at once, a signal
+between the overlay's rename and the sweep, hand edits of the overlay, a texture truncated
+after a run. Each ends in every edit kept, every orphan swept, a warning naming what is lost,
+or a named validate rule; none in a silent loss or a pass."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from pxr import Sdf, Usd
+from stages import write_floor_and_block
+from test_traffic import floor_stage
+
+from usdwear.schema import settings
+
+REPO = Path(__file__).resolve().parents[1]
+ENV = dict(os.environ, PYTHONPATH=str(REPO))
+TRIES = 6
+
+
+def _together(*commands: list[str]) -> list[subprocess.CompletedProcess]:
+    """Start every command at once (real processes), wait for all."""
+    children = [
+        subprocess.Popen(
+            [sys.executable, "-m", "usdwear", *c],
+            env=ENV,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        for c in commands
+    ]
+    return [subprocess.CompletedProcess(c.args, c.wait(), *c.communicate()) for c in children]
+
+
+# --- concurrent edits of one layer ---------------------------------------------------------------
+
+
+def _bulk_up(layer_path: Path, prims: int = 20000) -> None:
+    """Many plain prims in the layer: reading and saving it take long enough (a real set's
+    size) for two runs started together to overlap between their read and their save."""
+    layer = Sdf.Layer.FindOrOpen(str(layer_path))
+    with Sdf.ChangeBlock():
+        Sdf.CreatePrimInLayer(layer, "/Bulk")
+        for i in range(prims):
+            spec = Sdf.CreatePrimInLayer(layer, f"/Bulk/P{i}")
+            spec.specifier = Sdf.SpecifierDef
+            Sdf.AttributeSpec(spec, "note", Sdf.ValueTypeNames.Float).default = float(i)
+    layer.Save()
+
+
+def test_two_applies_on_one_stage_at_once_keep_both_edits(tmp_path):
+    pristine = write_floor_and_block(tmp_path / "pristine")
+    _bulk_up(pristine)
+    for attempt in range(TRIES):
+        folder = tmp_path / f"try{attempt}"
+        shutil.copytree(pristine.parent, folder)
+        shot = str(folder / "shot.usda")
+        done = _together(
+            ["apply", "/Asset", shot, "--story", "first", "--usage-scale", "0.5"],
+            ["apply", "/Asset", shot, "--story", "second", "--usage-scale", "0.7"],
+        )
+        assert [d.returncode for d in done] == [0, 0], [d.stderr for d in done]
+        stage = Usd.Stage.Open(shot)
+        stories = set(settings.stories(stage.GetPrimAtPath("/Asset")))
+        assert {"first", "second"} <= stories, (attempt, stories)
+
+
+def test_two_traffic_runs_for_two_stories_at_once_keep_both_maps(tmp_path):
+    for attempt in range(TRIES):
+        folder = tmp_path / f"try{attempt}"
+        folder.mkdir()
+        stage = str(floor_stage(folder / "set.usda"))
+        flags = ["--paths", "/Set/Routes", "--resolution", "32", "--walkers-per-day", "50"]
+        done = _together(
+            ["traffic", stage, "--story", "busy", *flags],
+            ["traffic", stage, "--story", "quiet", *flags],
+        )
+        assert [d.returncode for d in done] == [0, 0], [d.stderr for d in done]
+        opened = Usd.Stage.Open(stage)
+        floor = opened.GetPrimAtPath("/Set/Floor")
+        for story in ("busy", "quiet"):
+            value = floor.GetAttribute(settings.story_attribute(story, "usageMap")).Get()
+            assert value is not None and f"traffic/{story}/" in value.path, (attempt, story)
+
+
+def test_an_apply_that_cannot_get_the_layer_lock_waits_then_fails_by_name(tmp_path):
+    from usdwear.files.layer_lock import layer_lock
+
+    shot = write_floor_and_block(tmp_path / "shot")
+    before = shot.read_bytes()
+    env = dict(ENV, USDWEAR_LOCK_WAIT="0.5")
+    with layer_lock(shot, "test"):  # another run holds it
+        done = subprocess.run(
+            [sys.executable, "-m", "usdwear", "apply", "/Asset", str(shot), "--seed", "9"],
+            env=env, capture_output=True, text=True,
+        )  # fmt: skip
+    assert done.returncode == 1, done.stderr
+    assert "another usdwear run has been editing it" in done.stderr, done.stderr
+    assert ".shot.usda.lock" in done.stderr and "Traceback" not in done.stderr
+    assert shot.read_bytes() == before
