@@ -103,3 +103,57 @@ def test_an_apply_that_cannot_get_the_layer_lock_waits_then_fails_by_name(tmp_pa
     assert "another usdwear run has been editing it" in done.stderr, done.stderr
     assert ".shot.usda.lock" in done.stderr and "Traceback" not in done.stderr
     assert shot.read_bytes() == before
+
+
+# --- a signal between the overlay's rename and the sweep ------------------------------------------
+
+
+def _process(shot: Path, *flags: str) -> int:
+    from usdwear.cli import main
+
+    cache = shot.parent / "cache"
+    return main(["process", str(shot), "--rays", "4", "--cache-dir", str(cache), *flags])
+
+
+def _unreferenced(shot: Path) -> list[str]:
+    """Files in the texture folder that the overlay does not reference (bookkeeping aside)."""
+    from usdwear.output.author import previous_records
+
+    overlay = shot.with_name("shot.wear.usda")
+    layer = Sdf.Layer.OpenAsAnonymous(str(overlay))
+    referenced = {p for r in previous_records(layer).values() for p in r.texture_files()}
+    folder = shot.parent / "shot_wear"
+    return sorted(
+        p.relative_to(shot.parent).as_posix()
+        for p in folder.rglob("*")
+        if p.is_file()
+        and p.name not in (".active.lock", ".shot.wear.usda.lock")
+        and p.relative_to(shot.parent).as_posix() not in referenced
+    )
+
+
+def _set_quiet_scale(shot: Path, value: float) -> None:
+    stage = Usd.Stage.Open(str(shot))
+    settings.apply_story(stage.GetPrimAtPath("/Asset"), "quiet", usage_scale=value)
+    stage.GetRootLayer().Save()
+
+
+def test_a_kill_between_the_overlay_rename_and_the_sweep_leaves_no_orphan(tmp_path, monkeypatch):
+    from usdwear.output import folder
+
+    shot = write_floor_and_block(tmp_path / "shot")
+    assert _process(shot) == 0
+    _set_quiet_scale(shot, 0.8)  # the quiet story's textures get new names
+
+    def killed(*args, **kwargs):  # SIGTERM right after the rename, before the sweep
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patch:
+        patch.setattr(folder, "remove_replaced", killed)
+        assert _process(shot) == 130
+    orphans = _unreferenced(shot)
+    assert any(o.endswith(".png") for o in orphans)  # the previous quiet textures
+    assert _process(shot) == 0  # a normal run (nothing to re-make)
+    assert _unreferenced(shot) == []
+    assert _process(shot, "--force") == 0
+    assert _unreferenced(shot) == []

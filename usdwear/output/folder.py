@@ -294,6 +294,8 @@ class Journal:
 
     def add(self, relatives: Iterable[str]) -> None:
         data = "".join(f"{r}\n" for r in relatives).encode()
+        if not data:
+            return  # nothing to name: no journal file for it
         with self._lock:  # one write per story: O_APPEND keeps whole lines together
             try:
                 if self._fd < 0:

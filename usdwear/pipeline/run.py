@@ -508,9 +508,14 @@ def author_output(run: Run, roots: list[RootTask], records: dict) -> set[str]:
     """
     current = overlay_output.overlay_records_now(run)  # again: under the lock now
     everything, merged = merged_records(run, roots, records, current)
-    overlay_output.author_if_changed(run, roots, everything, merged, current)
     kept = {p for r in merged.values() for p in r.texture_files()}
     previous = {p for prior in current.values() for p in prior.texture_files()}
+    if run.journal is not None:
+        # before the rename: killed between it and remove_replaced, the next run that is
+        # alone still knows (from this journal) which files the previous overlay referenced
+        dropped = (folder.in_folder(run.overlay, p) for p in previous - kept)
+        run.journal.add(sorted(r for r in dropped if r is not None))
+    overlay_output.author_if_changed(run, roots, everything, merged, current)
     folder.remove_replaced(run.overlay, previous, kept, run.stage)
     return kept
 
