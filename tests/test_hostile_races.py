@@ -157,3 +157,25 @@ def test_a_kill_between_the_overlay_rename_and_the_sweep_leaves_no_orphan(tmp_pa
     assert _unreferenced(shot) == []
     assert _process(shot, "--force") == 0
     assert _unreferenced(shot) == []
+
+
+# --- validate decodes what it checks -------------------------------------------------------------
+
+
+def test_validate_fails_on_a_truncated_texture_naming_the_shader_and_file(tmp_path, capsys):
+    from usdwear.cli import main
+
+    shot = write_floor_and_block(tmp_path / "shot")
+    assert _process(shot) == 0
+    overlay = shot.with_name("shot.wear.usda")
+    assert main(["validate", str(overlay)]) == 0
+    capsys.readouterr()
+    texture = next((shot.parent / "shot_wear").rglob("*.roughness.png"))
+    data = texture.read_bytes()
+    texture.write_bytes(data[: len(data) // 2])  # the header is there, the rows are not
+    assert main(["validate", str(overlay)]) == 1
+    out = capsys.readouterr()
+    text = out.out + out.err
+    lines = [line for line in text.splitlines() if "WearOutputUnreadable" in line]
+    assert lines and all(texture.name in line for line in lines), text
+    assert any("Roughness" in line or "roughness" in line for line in lines), lines
