@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from pxr import Sdf, Usd
 from stages import write_floor_and_block
 from test_traffic import floor_stage
@@ -179,3 +180,37 @@ def test_validate_fails_on_a_truncated_texture_naming_the_shader_and_file(tmp_pa
     lines = [line for line in text.splitlines() if "WearOutputUnreadable" in line]
     assert lines and all(texture.name in line for line in lines), text
     assert any("Roughness" in line or "roughness" in line for line in lines), lines
+
+
+# --- hand edits of the overlay --------------------------------------------------------------------
+
+
+def _edit_by_hand(overlay: Path) -> None:
+    """An artist's opinions in the overlay: a new attribute on the root, a changed shader input."""
+    layer = Sdf.Layer.FindOrOpen(str(overlay))
+    layer.Reload(force=True)
+    root = layer.GetPrimAtPath("/Asset")
+    Sdf.AttributeSpec(root, "artistNote", Sdf.ValueTypeNames.String).default = "keep me"
+    layer.Save()
+
+
+@pytest.mark.parametrize("run", ["warm", "cold"])
+def test_a_hand_edit_of_the_overlay_is_named_when_the_next_run_drops_it(tmp_path, caplog, run):
+    shot = write_floor_and_block(tmp_path / "shot")
+    assert _process(shot) == 0
+    overlay = shot.with_name("shot.wear.usda")
+    _edit_by_hand(overlay)
+    edited = overlay.read_bytes()
+    if run == "cold":  # the inputs changed and the caches are gone: everything authored anew
+        _set_quiet_scale(shot, 0.8)
+        shutil.rmtree(shot.parent / "cache")
+    caplog.clear()
+    assert _process(shot) == 0
+    warnings = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    named = [w for w in warnings if "edited by hand" in w]
+    assert named and "</Asset.artistNote> (added)" in named[0], warnings
+    assert "source layer" in named[0] and "shot.wear.usda.edited" in named[0]
+    assert shot.with_name("shot.wear.usda.edited").read_bytes() == edited
+    caplog.clear()
+    assert _process(shot) == 0  # what usdwear wrote itself is no hand edit
+    assert not [r for r in caplog.records if "edited by hand" in r.getMessage()]

@@ -15,7 +15,7 @@ import logging
 import os
 
 from usdwear.files.assets import fingerprint
-from usdwear.output import author
+from usdwear.output import author, hand_edits
 from usdwear.output.overlay_memo import OverlayMemo, authoring_digest
 from usdwear.pipeline import aging, provenance
 from usdwear.pipeline.auto_uv import AUTO_UV_SET, auto_uv_values
@@ -118,6 +118,12 @@ def author_if_changed(run, roots: list, everything: list, merged: dict, current:
         on_disk, _ = author.overlay_on_disk(run.overlay)
         auto_uvs = auto_uv_values(roots, merged, on_disk)
     layer = author.author_overlay(*authoring, keep_instances=keep_instances, auto_uvs=auto_uvs)
+    hand_edits.stamp(layer)
+    if run.overlay.is_file():  # edited by hand since usdwear wrote it: say what is dropped
+        on_disk, _ = author.overlay_on_disk(run.overlay)
+        warning = hand_edits.find_hand_edits(run.overlay, on_disk, layer)
+        if warning:
+            log.warning("%s", warning)
     if run.overlay.suffix == ".usda" and run.overlay.is_file():
         unchanged = run.overlay.read_bytes() == layer.ExportToString().encode()
     else:
