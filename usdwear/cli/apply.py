@@ -162,16 +162,21 @@ def _run_apply(args) -> int:
         _check_apply_output(stage, args.stage, args.output)
     if package:
         stage = _stage_over_package(stage, args.stage)
+    # the values are refused (a usage error) before anything is written, the lock file too
+    prim = _apply(stage, args)
     target = args.output or args.stage
     # one edit of a layer at a time: a concurrent apply or traffic saved meanwhile is read
     # again before this edit, so neither edit is lost (usdwear.files.layer_lock)
     with layer_lock(target, "apply"):
         if not package and os.path.realpath(target) == os.path.realpath(args.stage):
-            stage.GetRootLayer().Reload(force=True)
-        return _apply_and_save(stage, args, package)
+            stage.GetRootLayer().Reload(force=True)  # drops the edit above: made again
+            prim = _apply(stage, args)
+        return _save_applied(stage, prim, args, package)
 
 
-def _apply_and_save(stage, args, package: bool) -> int:
+def _apply(stage, args):
+    """Author the command line's settings on the stage's root layer (in memory); return the
+    prim. UsageError naming the flag for a value that is refused."""
     values = {f: getattr(args, f) for _, f, _, _ in _APPLY_OPTIONS if getattr(args, f) is not None}
     # paths on the command line are the shell's (relative to the current directory): stored
     # relative to the layer they are authored in (-o re-anchors them below), so the layer
@@ -183,7 +188,7 @@ def _apply_and_save(stage, args, package: bool) -> int:
     story_map = args.story_usage_map and relative_to_folder(args.story_usage_map, folder)
     stage.SetEditTarget(stage.GetRootLayer())
     try:
-        prim = apply_wear(
+        return apply_wear(
             stage,
             args.prim_path,
             story=args.story,
@@ -194,6 +199,9 @@ def _apply_and_save(stage, args, package: bool) -> int:
     except (SettingError, StoryNameError) as error:
         # the values came from this command line: a usage error, and nothing is saved
         raise _UsageError(_name_the_flag(error, args)) from error
+
+
+def _save_applied(stage, prim, args, package: bool) -> int:
     _warn_about_apply(stage, prim, args)
     layer = stage.GetRootLayer()
     if args.output:
