@@ -1049,11 +1049,12 @@ def _tree(folder: Path, excluded) -> dict[str, str]:
 
 
 def _output_paths(folder: Path, outputs) -> set[str]:
-    """The overlays (and their kept-aside ``.corrupt`` copies) and texture folders, lexical
+    """The overlays (and their kept-aside ``.corrupt`` and hand-``.edited`` copies) and texture
+    folders, lexical
     and as they resolve when inside the case folder."""
     paths = set()
     for overlay, textures in outputs:
-        paths |= {overlay, overlay + ".corrupt"}
+        paths |= {overlay, overlay + ".corrupt", overlay + ".edited"}
         if not textures:
             continue
         paths.add(textures)
