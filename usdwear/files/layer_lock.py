@@ -58,6 +58,7 @@ def layer_lock(layer: str | os.PathLike, command: str) -> Iterator[None]:
     folder: the layer could not be saved there either)."""
     path = lock_path(layer)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)  # apply -o into a new folder
         fd = os.open(path, _FLAGS, 0o666)
     except OSError as error:
         if error.errno in (errno.ELOOP, errno.EMLINK):
