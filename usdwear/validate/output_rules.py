@@ -21,7 +21,6 @@ from usdwear.arrays import udim
 from usdwear.bake.occluder_index import OccluderIndex
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
-from usdwear.files.image_check import decode_problem
 from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
@@ -156,43 +155,6 @@ def _check_output_missing(facts: StageFacts):
                             f"inputs:file{_at(time)} = @{value.path}@ {what}; run usdwear "
                             "process again (or move the texture folder with the overlay)",
                         )
-
-
-# --------------------------------------------------------------------------------------------
-# WearOutputUnreadable
-
-
-def _check_output_unreadable(facts: StageFacts):
-    """Every file WearOutputMissing finds (each shader's, each time sample's, each tile's)
-    decoded whole (:func:`usdwear.files.image_check.decode_problem`): a truncated texture
-    resolves but renders as garbage or not at all. Each file is decoded once per pass (both
-    render contexts read it), keyed by its real path, size and modification time."""
-    decoded: dict[tuple, str | None] = {}
-    wirings = (contract.WIRING, contract.MTLX_WIRING) + _OPTIONAL
-    names = [w.shader for table in wirings for w in table.values()]
-    for _root, _story, _mesh, material in generated_materials(facts):
-        for name in names:
-            prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(name))
-            for time, value, files in file_samples(UsdShade.Shader(prim)):
-                for file in files:
-                    problem = _decode_once(decoded, file)
-                    if problem:
-                        yield (
-                            prim.GetPath(),
-                            f"inputs:file{_at(time)} = @{value.path}@: {file} does not "
-                            f"decode ({problem}); run usdwear process --force again",
-                        )
-
-
-def _decode_once(decoded: dict, file: str) -> str | None:
-    try:
-        info = os.stat(file)
-    except OSError as error:
-        return error.strerror or "cannot be read"
-    key = (os.path.realpath(file), info.st_size, info.st_mtime_ns)
-    if key not in decoded:
-        decoded[key] = decode_problem(file)
-    return decoded[key]
 
 
 # --------------------------------------------------------------------------------------------
@@ -644,14 +606,6 @@ RULES = [
         "the selected story, or a texture file (of either render context) that does not "
         "resolve.",
         _check_output_missing,
-    ),
-    Rule(
-        "WearOutputUnreadable",
-        ERROR,
-        "A texture file of a generated material (of either render context, any time sample "
-        "or UDIM tile) exists but does not decode whole: truncated, empty or not an image "
-        "(a full disk, a copy cut short). Every row is decoded once per validate pass.",
-        _check_output_unreadable,
     ),
     Rule(
         "WearOutputIncomplete",

@@ -1,8 +1,11 @@
-"""Rules on how each generated ``UsdUVTexture`` decodes its file: the colour space and, for
-normal maps, the scale/bias that the file's stored pixel type needs
-(:func:`usdwear.files.textures.reader_settings`, read from the file's header, not from its name)."""
+"""Rules on how each generated ``UsdUVTexture`` decodes its file: whether it decodes at all
+(every row), the colour space and, for normal maps, the scale/bias that the file's stored pixel
+type needs (:func:`usdwear.files.textures.reader_settings`, read from the file's header, not
+from its name)."""
 
 from __future__ import annotations
+
+import os
 
 from pxr import UsdShade
 
@@ -11,11 +14,11 @@ from usdwear.errors import TextureError
 # usdwear.files.textures as a module, not its names: the validators USD's registry keeps until exit
 # reach this module's globals, and a function or class of textures held there keeps
 # OpenImageIO's objects alive past shutdown (nanobind then prints "leaked instances")
-from usdwear.files import textures
+from usdwear.files import image_check, textures
 from usdwear.output import contract
 from usdwear.validate.facts import StageFacts, file_samples
 from usdwear.validate.findings import ERROR, Rule
-from usdwear.validate.output_rules import generated_materials
+from usdwear.validate.output_rules import _at, generated_materials
 
 #: OIIO pixel type -> bit depth accepted by textures.reader_settings
 _BIT_DEPTHS = {"uint8": 8, "uint16": 16, "half": "half", "float": "float"}
@@ -126,8 +129,56 @@ def _check_normal_encoding(facts: StageFacts):
                 )
 
 
+# --------------------------------------------------------------------------------------------
+# WearOutputUnreadable
+
+
+def _check_output_unreadable(facts: StageFacts):
+    """Every file WearOutputMissing finds (each shader's, each time sample's, each tile's)
+    decoded whole (:func:`usdwear.files.image_check.decode_problem`): a truncated texture
+    resolves but renders as garbage or not at all. Each file is decoded once per pass (both
+    render contexts read it), keyed by its real path, size and modification time."""
+    decoded: dict[tuple, str | None] = {}
+    names = [
+        w.shader
+        for table in (contract.ALL_WIRING, contract.ALL_MTLX_WIRING)
+        for w in table.values()
+    ]
+    for _root, _story, _mesh, material in generated_materials(facts):
+        for name in names:
+            prim = facts.stage.GetPrimAtPath(material.GetPath().AppendChild(name))
+            for time, value, files in file_samples(UsdShade.Shader(prim)):
+                for file in files:
+                    problem = _decode_once(decoded, file)
+                    if problem:
+                        yield (
+                            prim.GetPath(),
+                            f"inputs:file{_at(time)} = @{value.path}@: {file} does not "
+                            f"decode ({problem}); run usdwear process --force again",
+                        )
+
+
+def _decode_once(decoded: dict, file: str) -> str | None:
+    try:
+        info = os.stat(file)
+    except OSError as error:
+        return error.strerror or "cannot be read"
+    key = (os.path.realpath(file), info.st_size, info.st_mtime_ns)
+    if key not in decoded:
+        decoded[key] = image_check.decode_problem(file)
+    return decoded[key]
+
+
 #: in report order
 RULES = [
+    Rule(
+        "WearOutputUnreadable",
+        ERROR,
+        "A texture file of a generated material (of either render context, any time sample "
+        "or UDIM tile) exists but does not decode whole: truncated, empty or not an image "
+        "(a full disk, a copy cut short). Every row is decoded once per validate pass.",
+        _check_output_unreadable,
+    ),
     Rule(
         "WearMaterialColorSpace",
         ERROR,
