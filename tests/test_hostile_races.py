@@ -214,3 +214,22 @@ def test_a_hand_edit_of_the_overlay_is_named_when_the_next_run_drops_it(tmp_path
     caplog.clear()
     assert _process(shot) == 0  # what usdwear wrote itself is no hand edit
     assert not [r for r in caplog.records if "edited by hand" in r.getMessage()]
+
+
+def test_a_save_of_the_overlay_killed_before_its_rename_leaves_no_temp_file(tmp_path):
+    shot = write_floor_and_block(tmp_path / "shot")
+    overlay = shot.with_name("shot.wear.usda")
+    child = subprocess.Popen(  # a save that SIGKILL stops between the temp file and the rename
+        [sys.executable, "-c", "import sys, time\nfrom usdwear.files.atomic import replacing\n"
+         f"with replacing({str(overlay)!r}, suffix='.usda') as t:\n"
+         "    t.write_text('#usda 1.0\\n'); print(t, flush=True); time.sleep(600)"],
+        env=ENV, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    temporary = Path(child.stdout.readline().strip())
+    child.kill()
+    child.communicate()
+    assert temporary.is_file() and temporary.name.startswith(".shot.wear.usda.")
+    notes = shot.with_name(".shot.wear.usda.notes.txt")  # not of that shape: stays
+    notes.write_text("mine")
+    assert _process(shot) == 0
+    assert not temporary.exists() and notes.exists()

@@ -29,6 +29,7 @@ import errno
 import fcntl
 import logging
 import os
+import re
 import socket
 import stat
 import threading
@@ -445,4 +446,27 @@ def sweep_journals(overlay: Path, kept: set[str], stage: Usd.Stage) -> list[Path
     _prune(folder, touched)
     if removed:
         log.info("removed %d file(s) no overlay references in %s", len(removed), folder)
+    return removed
+
+
+def sweep_overlay_temps(overlay: Path) -> list[Path]:
+    """Delete the temp files a killed save of ``overlay`` left beside it (SIGKILL or a power
+    cut between the temp file and its rename): regular files named exactly as
+    :func:`usdwear.files.atomic.replacing` names them, ``.<overlay name>.<8 random>.<suffix>``.
+    Call it only while holding the activity lock exclusively: every save of the overlay is
+    made under the shared lock, so no save is under way then."""
+    overlay = Path(overlay)
+    shape = re.compile(re.escape(f".{overlay.name}.") + r"[a-z0-9_]{8}" + re.escape(overlay.suffix))
+    removed = []
+    try:
+        names = os.listdir(overlay.parent)
+    except OSError:
+        return []
+    for name in names:
+        path = overlay.parent / name
+        if shape.fullmatch(name) and stat.S_ISREG(os.lstat(path).st_mode):
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    if removed:
+        log.info("removed %d temp file(s) of a killed save of %s", len(removed), overlay.name)
     return removed

@@ -530,6 +530,7 @@ def sweep_folder(run: Run, active: folder.ActiveRun) -> int:
     """
     if not active.alone():
         return 0
+    folder.sweep_overlay_temps(run.overlay)  # a save killed before its rename (SIGKILL)
     if not folder.journals_pending(run.overlay):
         return 0  # no journal: nothing a run wrote is left unaccounted for
     records = overlay_output.overlay_records_for_sweep(run)
