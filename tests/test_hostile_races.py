@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -233,3 +234,35 @@ def test_a_save_of_the_overlay_killed_before_its_rename_leaves_no_temp_file(tmp_
     notes.write_text("mine")
     assert _process(shot) == 0
     assert not temporary.exists() and notes.exists()
+
+
+# --- a signal while usdwear starts ----------------------------------------------------------------
+
+
+def test_a_signal_while_usdwear_loads_its_libraries_ends_the_run_by_name(tmp_path):
+    """SIGINT/SIGTERM arriving inside the import of pxr (here sent by the import itself) is
+    noted, not raised there (a KeyboardInterrupt inside an extension's set-up left pxr half
+    made and the run went on, exit 0): the command ends at once, 128 + N, with one line."""
+    shot = write_floor_and_block(tmp_path / "shot")
+    script = (
+        "import builtins, os, signal, sys\n"
+        "real = builtins.__import__\n"
+        "def send_once(name, *args, **kwargs):\n"
+        "    if name.startswith('pxr') and not getattr(send_once, 'sent', False):\n"
+        "        send_once.sent = True\n"
+        f"        os.kill(os.getpid(), signal.{{}})\n"
+        "    return real(name, *args, **kwargs)\n"
+        "builtins.__import__ = send_once\n"
+        "sys.argv = ['usdwear']\n"
+        "from usdwear.cli import main\n"
+        f"sys.exit(main(['process', {str(shot)!r}, '--rays', '2']))\n"
+    )
+    for name in ("SIGINT", "SIGTERM"):
+        done = subprocess.run(
+            [sys.executable, "-c", script.format(name)], env=ENV, capture_output=True, text=True
+        )
+        number = getattr(signal, name)
+        assert done.returncode == 128 + number, (name, done.returncode, done.stderr[-600:])
+        assert f"usdwear: interrupted ({name}) while starting" in done.stderr
+        assert "Traceback" not in done.stderr and "already registered" not in done.stderr
+        assert not shot.with_name("shot.wear.usda").exists()

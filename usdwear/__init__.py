@@ -30,10 +30,13 @@ if not sys.platform.startswith(SUPPORTED_PLATFORMS):
         "platform lacks (on Windows, run it under WSL2)"
     )
 
-from usdwear import schema as _schema  # noqa: E402 - after the platform check
+from usdwear import startup as _startup  # noqa: E402 - after the platform check
 from usdwear.version import __version__  # noqa: E402
 
-_schema.register()
+with _startup.held():  # a signal inside pxr's set-up would leave it half made
+    from usdwear import schema as _schema
+
+    _schema.register()
 
 #: public name -> module that defines it (loaded on first access, PEP 562)
 _PUBLIC = {

@@ -20,13 +20,18 @@ import signal
 import sys
 import threading
 
-from pxr import Tf
+from usdwear import startup
 
-from usdwear.cli.apply import add_apply, add_info
-from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK, EXIT_USAGE  # noqa: F401 - re-exported
-from usdwear.cli.process import add_bake, add_package, add_process
-from usdwear.errors import UsdwearError
-from usdwear.files.atomic import os_error_reason
+with startup.held():  # loaded now: a signal inside an extension's set-up would break it
+    import numpy  # noqa: F401 - loaded now, with the signals held
+    import OpenImageIO  # noqa: F401
+    from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils  # noqa: F401
+
+    from usdwear.cli.apply import add_apply, add_info
+    from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK, EXIT_USAGE  # noqa: F401 - re-exported
+    from usdwear.cli.process import add_bake, add_package, add_process
+    from usdwear.errors import UsdwearError
+    from usdwear.files.atomic import os_error_reason
 
 log = logging.getLogger("usdwear")
 
@@ -115,7 +120,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_log_flags(parser: argparse.ArgumentParser, default) -> None:
     parser.add_argument(
-        "--debug", action="store_true", default=default, help="show tracebacks and debug logs"
+        "--debug",
+        action="store_true",
+        default=default,
+        help="show tracebacks and debug logs",
     )
     parser.add_argument(
         "-v", "--verbose", action="store_true", default=default, help="show info logs"
@@ -176,8 +184,16 @@ def _os_error_line(error: OSError, command: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    with startup.held():  # build_parser imports the commands' modules (validate: MaterialX)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    number = startup.pop_arrived()
+    if number is not None:  # while usdwear was starting: nothing was done
+        print(
+            f"usdwear: interrupted ({signal.Signals(number).name}) while starting",
+            file=sys.stderr,
+        )
+        return 128 + number
     level = logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING
     logging.basicConfig(level=level, format="usdwear: %(levelname)s: %(message)s")
     try:
@@ -204,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         if isinstance(error, Tf.ErrorException):
-            from usdwear.usd.stage_io import tf_error_reason  # its text may not even decode
+            from usdwear.usd.stage_io import (
+                tf_error_reason,
+            )  # its text may not even decode
 
             line = f"{type(error).__name__}: {tf_error_reason(error)}"
         elif isinstance(error, OSError):
