@@ -14,7 +14,8 @@ After a killed run the overlay on disk (if any) must still be whole: it opens an
 texture it references exists and decodes. After every completed run: the overlay opens with
 Usd; every texture it references exists and decodes whole; ``usdwear validate`` passes; no
 journal, texture temp file, staged map or overlay temp file is left; no texture of usdwear's
-shape is left that the overlay does not reference (an orphan); the source is unchanged by
+shape is left that the overlay does not reference (an orphan); the overlay was not taken for a
+hand-edited or corrupt one (no ``.edited``/``.corrupt`` copy); the source is unchanged by
 process. Prints the counts: runs, kills by signal, concurrent pairs, failures by kind. Exit 1
 if any failure.
 """
@@ -104,7 +105,15 @@ class Soak:
         if alive:
             self.counts[f"kills: {signal.Signals(number).name}"] += 1
         expected = {0, 128 + number, -number}
-        if child.returncode not in expected:
+        before_usdwear = (  # Python's own start-up (site, runpy), before any usdwear code
+            number == signal.SIGINT
+            and child.returncode == 1
+            and err.rstrip().endswith("KeyboardInterrupt")
+            and "usdwear" not in err
+        )
+        if before_usdwear:
+            self.counts["SIGINT during Python's own start-up (exit 1, nothing run)"] += 1
+        elif child.returncode not in expected:
             self.fail(
                 f"exit after {signal.Signals(number).name}", f"{child.returncode}: {err[-400:]}"
             )
@@ -235,6 +244,11 @@ class Soak:
             self.fail("bookkeeping left after a completed run", ", ".join(left[:5]))
         if orphans:
             self.fail("orphan textures after a completed run", f"{len(orphans)}: {orphans[0]}")
+        for suffix in (".edited", ".corrupt"):  # usdwear's own overlay taken for another's
+            kept = self.overlay.with_name(self.overlay.name + suffix)
+            if kept.exists():
+                self.fail(f"overlay kept aside as {suffix}", str(kept))
+                kept.unlink()
         self.check_source()
         self.validate()
         cache_temps = [p.name for p in self.cache.rglob("*.tmp")] if self.cache.exists() else []
