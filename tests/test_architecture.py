@@ -23,6 +23,8 @@ FLOORS = {
     "progress": 0,
     "threads": 0,
     "code_version": 0,
+    #: signals held while usdwear loads its libraries (import usdwear, the command line)
+    "startup": 0,
     "look": 1,
     #: file IO: images and their colour, assets through Ar, atomic writes, .tx dates
     "files": 1,
