@@ -146,5 +146,17 @@ def blend(into: np.ndarray, top, mask: np.ndarray) -> None:
     into += step
 
 
+def cover(surface: Surface, grime, mask: np.ndarray) -> None:
+    """Grime (a dirt level or dust: ``grime`` its MaterialSample on these rows) over the
+    surface by ``mask``: its colour and roughness blended in, its thickness added; it is a
+    dielectric and opaque (metallic 0, opacity 1: it covers glass)."""
+    for channel, own in ((surface.metallic, 0.0), (surface.opacity, 1.0)):
+        if channel is not None:
+            blend(channel, np.full_like(channel, own), mask)
+    blend(surface.base_color, grime.base_color, mask)
+    blend(surface.roughness, grime.roughness, mask)
+    surface.height[...] += grime.height * mask
+
+
 #: a tangent-space normal pointing straight out of the surface
 FLAT = np.float32([0.0, 0.0, 1.0])

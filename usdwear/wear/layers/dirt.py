@@ -31,7 +31,7 @@ from usdwear.wear.layers.base import (
     PatternBlock,
     StoryRows,
     Surface,
-    blend,
+    cover,
     map_field,
 )
 
@@ -172,15 +172,9 @@ class DirtLevel:
     def layer(self, surface: Surface, story: StoryRows) -> None:
         """This level's colour and roughness blended in by its mask, its thickness added;
         grime is a dielectric and opaque (it covers glass)."""
-        mask = story.masks.dirt_levels()[self.index]
-        for channel, own in ((surface.metallic, 0.0), (surface.opacity, 1.0)):
-            if channel is not None:
-                blend(channel, np.full_like(channel, own), mask)
         grime = story.look.materials.grime
         sample = story.patterns.dirt.clump_layers(grime)[self.index].rows()
-        blend(surface.base_color, sample.base_color, mask)
-        blend(surface.roughness, sample.roughness, mask)
-        surface.height[...] += sample.height * mask
+        cover(surface, sample, story.masks.dirt_levels()[self.index])
 
 
 STAIN, FILM, DEPOSIT = (DirtLevel(i) for i in range(len(DIRT_LEVELS)))

@@ -28,6 +28,7 @@ from usdwear.wear.layers.base import (
     StoryRows,
     Surface,
     blend,
+    cover,
     map_field,
 )
 
@@ -90,12 +91,6 @@ def masks(p: DustPatterns, *, dust_band: np.ndarray, dirt_levels) -> DustMasks:
 def layer(surface: Surface, story: StoryRows) -> None:
     """Dust over everything below it."""
     mask = story.masks.dust
-    for channel, own in ((surface.metallic, 0.0), (surface.opacity, 1.0)):
-        if channel is not None:
-            blend(channel, np.full_like(channel, own), mask)
     if surface.artist_normal is not None:
-        blend(surface.artist_normal, FLAT, mask)
-    dust = story.patterns.dust.clump_layer(story.look.materials.grime).rows()
-    blend(surface.base_color, dust.base_color, mask)
-    blend(surface.roughness, dust.roughness, mask)
-    surface.height[...] += dust.height * mask
+        blend(surface.artist_normal, FLAT, mask)  # dust hides the asset's own relief
+    cover(surface, story.patterns.dust.clump_layer(story.look.materials.grime).rows(), mask)
