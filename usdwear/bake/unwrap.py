@@ -107,17 +107,19 @@ def automatic_uvs(
         return uvs.astype(np.float32)
     # the first pass unfolds split polygons into one of their charts; later ones detach what
     # packing split again (sliver triangles of long fans collapse, a chart may be cut)
+    groups = unwrap_polygons.polygon_groups(corners)
     unfolded = np.zeros(0, np.int64)  # every triangle a pass unfolded: checked for overlap
     for unfold in (True, *[False] * (PACK_PASSES - 1)):
         mended, moved, unmended = unwrap_polygons.mend(
-            points, triangles, corners, uvs, unfold=unfold
+            points, triangles, corners, uvs, unfold=unfold, groups=groups
         )
         if not moved.size and not unmended:
             break
         unfolded = np.union1d(unfolded, moved)
-        uvs = _repacked(points, triangles, corners, mended, unfolded, unmended, prim_path)
+        loose = _overlapping_polygons(mended, unfolded, groups)
+        uvs = _repacked(points, triangles, corners, mended, [*loose, *unmended], prim_path)
     else:
-        mended, _, unmended = unwrap_polygons.mend(points, triangles, corners, uvs)
+        mended, _, unmended = unwrap_polygons.mend(points, triangles, corners, uvs, groups=groups)
     if unmended:
         raise _failed(prim_path, f"{len(unmended)} polygons stay split between charts")
     return np.clip(mended, 0.0, 1.0).astype(np.float32)
@@ -155,16 +157,19 @@ def _extent(points) -> float:
     return max(float(np.ptp(points, axis=0).max()) if len(points) else 0.0, 1e-12)
 
 
-def _repacked(points, triangles, corners, uvs, moved, unmended, prim_path: str) -> np.ndarray:
-    """The charts of ``uvs`` packed again after polygons were laid whole into them: a
-    polygon whose unfolded triangle (of ``moved``) overlaps anything, or that could not be
-    mended, is detached as an island of its own first. The overlap is looked for on twice
-    the grid validate's check uses (a chart keeps its shape when packed, but lands on
-    another texel grid)."""
-    resolution = 2 * uv_raster.check_resolution(len(triangles))
+def _overlapping_polygons(uvs, moved, groups) -> list[np.ndarray]:
+    """The polygons whose unfolded triangle (of ``moved``) overlaps anything in ``uvs``,
+    looked for on twice the grid validate's check uses (a chart keeps its shape when packed,
+    but lands on another texel grid)."""
+    resolution = 2 * uv_raster.check_resolution(len(uvs))
     overlapping = moved[uv_raster.shared_texels(uvs, moved, resolution=resolution)]
-    loose = unwrap_polygons.polygons_of(overlapping, corners) if overlapping.size else []
-    uvs = unwrap_polygons.detach(points, triangles, corners, uvs, [*loose, *unmended])
+    return unwrap_polygons.polygons_of(overlapping, groups) if overlapping.size else []
+
+
+def _repacked(points, triangles, corners, uvs, detached, prim_path: str) -> np.ndarray:
+    """The charts of ``uvs`` packed again after polygons were laid whole into them, each
+    polygon of ``detached`` (triangle index arrays) first laid flat as an island of its own."""
+    uvs = unwrap_polygons.detach(points, triangles, corners, uvs, detached)
     point_of, vertex_triangles, vertex_uvs = unwrap_polygons.welded(triangles, uvs)
     return _atlas_uvs(points[point_of], vertex_triangles, vertex_uvs, prim_path)
 

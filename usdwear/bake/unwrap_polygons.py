@@ -108,14 +108,15 @@ def _mend_polygon(
     return True
 
 
-def mend(points, triangles, corners, uvs, *, unfold: bool = True):
+def mend(points, triangles, corners, uvs, *, unfold: bool = True, groups=None):
     """``(uvs, moved, unmended)``: the (m, 3, 2) float64 UVs with every split polygon laid
     whole into one chart (module doc), the triangles unfolded to get there, and the polygons
     (triangle index arrays) that could not be (their triangles share no edge path, or one
-    needs unfolding and ``unfold`` is False)."""
+    needs unfolding and ``unfold`` is False). ``groups``: :func:`polygon_groups` of
+    ``corners``, when already known."""
     uvs = np.array(uvs, dtype=np.float64)
     points = np.asarray(points, np.float64)
-    groups = polygon_groups(corners)
+    groups = polygon_groups(corners) if groups is None else groups
     split = split_polygons(corners, uvs, groups)
     moved: list[int] = []
     unmended = []
@@ -129,9 +130,9 @@ def mend(points, triangles, corners, uvs, *, unfold: bool = True):
     return uvs, np.asarray(moved, np.int64), unmended
 
 
-def polygons_of(triangles_wanted: np.ndarray, corners: np.ndarray) -> list[np.ndarray]:
-    """The polygons (triangle index arrays) holding any of ``triangles_wanted``."""
-    groups = polygon_groups(corners)
+def polygons_of(triangles_wanted: np.ndarray, groups: np.ndarray) -> list[np.ndarray]:
+    """The polygons (triangle index arrays) holding any of ``triangles_wanted`` (``groups``:
+    :func:`polygon_groups`)."""
     return [np.flatnonzero(groups == g) for g in np.unique(groups[triangles_wanted])]
 
 

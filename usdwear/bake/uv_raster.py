@@ -56,18 +56,8 @@ def _raster(counts, n, tri, base) -> None:
     k counts into ``counts[base[k] : base[k] + N*N]`` (one grid per mesh of a batch)."""
     if tri.shape[0] == 0:
         return
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
-        c[:, 0] - a[:, 0]
-    )
-    keep = np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA)
-    tri, double_area, base = tri[keep], double_area[keep], base[keep]
-    # texel centres at i + 0.5: the candidate range of each triangle's bounding box
-    lo = np.clip(np.ceil(tri.min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
-    hi = np.clip(np.floor(tri.max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
-    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
-    height = np.maximum(hi[:, 1] - lo[:, 1], 0)
-    pairs = width * height
+    keep, double_area, lo, width, pairs = _boxes(tri, n)
+    tri, base = tri[keep], base[keep]
     start = 0
     order = np.arange(tri.shape[0])
     while start < order.size:
@@ -79,6 +69,23 @@ def _raster(counts, n, tri, base) -> None:
             width[start:stop], pairs[start:stop], base[start:stop],
         )  # fmt: skip
         start = stop
+
+
+def _boxes(tri, n):
+    """``(kept, double_area, lo, width, pairs)`` of triangles ``tri`` ((m, 3, 2), texel units):
+    the indices of those with an area, and of each kept one its doubled signed area, the
+    lower corner and width of the texel centres its bounding box holds (centres at i + 0.5)
+    and how many those are."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+        c[:, 0] - a[:, 0]
+    )
+    kept = np.flatnonzero(np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA))
+    lo = np.clip(np.ceil(tri[kept].min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
+    hi = np.clip(np.floor(tri[kept].max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
+    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
+    pairs = width * np.maximum(hi[:, 1] - lo[:, 1], 0)
+    return kept, double_area[kept], lo, width, pairs
 
 
 def _accumulate(counts, n, tri, double_area, lo, width, pairs, base) -> None:
@@ -119,17 +126,9 @@ def shared_texels(uvs: np.ndarray, which: np.ndarray, *, resolution: int) -> np.
     n = int(resolution)
     counts = uv_coverage(uvs, resolution=n).reshape(-1)  # the t-up grid _covered indexes
     tri = np.asarray(uvs, dtype=np.float64).reshape(-1, 3, 2)[np.asarray(which)] * n
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
-        c[:, 0] - a[:, 0]
-    )
     shared = np.zeros(tri.shape[0], dtype=bool)
-    keep = np.flatnonzero(np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA))
-    lo = np.clip(np.ceil(tri[keep].min(axis=1) - 0.5), 0, n).astype(np.int64)
-    hi = np.clip(np.floor(tri[keep].max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
-    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
-    pairs = width * np.maximum(hi[:, 1] - lo[:, 1], 0)
-    owner, index = _covered(n, tri[keep], double_area[keep], lo, width, pairs)
+    keep, double_area, lo, width, pairs = _boxes(tri, n)
+    owner, index = _covered(n, tri[keep], double_area, lo, width, pairs)
     shared[keep[np.unique(owner[counts[index] > 1])]] = True
     return shared
 
@@ -232,14 +231,7 @@ def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np
     best_triangle = np.full(n * n, -1, dtype=np.int64)
     weights = np.zeros((n * n, 2))
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    double_area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
-        c[:, 0] - a[:, 0]
-    )
-    keep = np.flatnonzero(np.isfinite(double_area) & (np.abs(double_area) > MIN_DOUBLE_AREA))
-    lo = np.clip(np.ceil(tri[keep].min(axis=1) - 0.5), 0, n).astype(np.int64)  # (m, 2)
-    hi = np.clip(np.floor(tri[keep].max(axis=1) - 0.5) + 1, 0, n).astype(np.int64)
-    width = np.maximum(hi[:, 0] - lo[:, 0], 0)
-    pairs = width * np.maximum(hi[:, 1] - lo[:, 1], 0)
+    keep, kept_area, lo, width, pairs = _boxes(tri, n)
     end = np.cumsum(pairs)
     for start in range(0, int(end[-1]) if len(end) else 0, LOOKUP_CHUNK_PAIRS):
         pair = np.arange(start, min(int(end[-1]), start + LOOKUP_CHUNK_PAIRS), dtype=np.int64)
@@ -250,7 +242,7 @@ def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np
         k = keep[owner]
         px, py = x + 0.5, y + 0.5
         ta, tb, tc = a[k], b[k], c[k]
-        area = double_area[k]
+        area = kept_area[owner]
         w_a = ((tb[:, 0] - px) * (tc[:, 1] - py) - (tb[:, 1] - py) * (tc[:, 0] - px)) / area
         w_b = ((tc[:, 0] - px) * (ta[:, 1] - py) - (tc[:, 1] - py) * (ta[:, 0] - px)) / area
         w_c = ((ta[:, 0] - px) * (tb[:, 1] - py) - (ta[:, 1] - py) * (tb[:, 0] - px)) / area
