@@ -72,6 +72,13 @@ def free_bytes(folder: str | os.PathLike) -> int | None:
     return info.f_bavail * info.f_frsize
 
 
+def free_space(folder: str | os.PathLike) -> str:
+    """``<N> bytes free there`` of ``folder``'s device, for a message on a short write (or
+    that the free space is unknown)."""
+    free = free_bytes(folder)
+    return f"{free} bytes free there" if free is not None else "free space there unknown"
+
+
 def os_error_reason(error: OSError, folder: str | os.PathLike | None = None) -> str:
     """One line for a failed write: what happened and what to do (no errno numbers)."""
     where = f" in {os.path.abspath(folder)}" if folder is not None else ""

@@ -14,7 +14,7 @@ import os
 import OpenImageIO as oiio
 
 from usdwear.errors import TextureError
-from usdwear.files.atomic import free_bytes, fsync_file, os_error_reason
+from usdwear.files.atomic import free_space, fsync_file, os_error_reason
 
 #: texels decoded per band
 BAND_TEXELS = 1 << 20
@@ -70,5 +70,5 @@ def check_written(temp: str | os.PathLike, path: str | os.PathLike, shape) -> No
     if problem:
         raise TextureError(
             f"{path}: the file written does not read back whole ({problem}); "
-            f"{free_bytes(folder)} bytes free on its device: free space and run again"
+            f"{free_space(folder)}: free space and run again"
         )

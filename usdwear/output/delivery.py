@@ -23,7 +23,7 @@ from pathlib import Path
 from pxr import Ar, Sdf, Tf, UsdUtils
 
 from usdwear.errors import StageError, UnresolvedDependencyError, UsageError
-from usdwear.files.atomic import free_bytes, fsync_file, os_error_reason
+from usdwear.files.atomic import free_space, fsync_file, os_error_reason
 from usdwear.output import contract
 from usdwear.usd.stage_io import tf_error_reason
 
@@ -119,10 +119,9 @@ def _check_complete(temp: Path, output: Path) -> None:
     if broken is None and not names:
         broken = "no layer in it"
     if broken is not None:
-        free = free_bytes(output.parent)
-        room = f"; {free} bytes free there" if free is not None else ""
         raise StageError(
-            f"-o {output}: the package written does not read back whole ({broken}){room}: "
+            f"-o {output}: the package written does not read back whole ({broken}); "
+            f"{free_space(output.parent)}: "
             "free space (or write elsewhere) and package again"
         )
 

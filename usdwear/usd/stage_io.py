@@ -13,7 +13,7 @@ from pxr import Pcp, Sdf, Tf, Usd, UsdUtils
 from usdwear.errors import StageError, UnresolvedDependencyError
 from usdwear.files.assets import exists
 from usdwear.files.atomic import (
-    free_bytes,
+    free_space,
     fsync_file,
     os_error_reason,
     replacing,
@@ -245,9 +245,9 @@ def _export_verified(layer: Sdf.Layer, temporary: Path, path: Path) -> None:
         if Sdf.Layer.OpenAsAnonymous(str(temporary)) is None:
             written, reason = False, "it does not read back"
     if not written:
-        free = free_bytes(path.parent)
-        hint = f"{free} bytes free there" if free is not None else "check the disk"
-        raise StageError(f"{path}: the layer could not be written ({reason}; {hint})")
+        raise StageError(
+            f"{path}: the layer could not be written ({reason}; {free_space(path.parent)})"
+        )
 
 
 def reanchor_relative_paths(layer: Sdf.Layer, source_dir: Path, target_dir: Path) -> int:
