@@ -128,6 +128,99 @@ def _shared_normals(normals: np.ndarray):
     return group, group_normals
 
 
+class OcclusionTracer:
+    """AO rays of a set of surface points, traced for any subset of them.
+
+    Every point's direction set is chosen once, from ``rng``, when the tracer is made, so a
+    point's AO is the same whether it is traced alone, with a subset or with all points (embree
+    answers every ray on its own). Arguments as :func:`ambient_occlusion`.
+    """
+
+    def __init__(
+        self,
+        origins: np.ndarray,
+        normals: np.ndarray,
+        scene: RayScene,
+        *,
+        rays: int = 64,
+        max_distance: float,
+        offset: float,
+        rng: np.random.Generator | int | None = 0,
+        offset_normals: np.ndarray | None = None,
+    ):
+        if int(rays) < 1:
+            raise ValueError(f"rays = {rays!r}: must be a positive integer")
+        self.rays = rays = int(rays)
+        self.scene, self.max_distance = scene, max_distance
+        rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.normals = normals = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
+        origins = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+        self.count = count = len(origins)
+        if count == 0:
+            return
+        self.sets = _direction_sets(rays, rng)  # (SET_COUNT, rays, 3) around +Z
+        self.choice = rng.integers(0, SET_COUNT, size=count, dtype=np.int32)
+        lift = normals if offset_normals is None else np.asarray(offset_normals, np.float32)
+        self.lift = lift
+        self.start = origins + np.float32(offset) * lift
+        # only points whose shading normal leans away from the geometric one need the mirror
+        if offset_normals is None:
+            self.leaning = np.zeros(count, dtype=bool)
+        else:
+            self.leaning = np.einsum("kd,kd->k", normals, lift) < LEANING_COS
+        # flat panels share normals: their direction sets are turned into world space once per
+        # normal, and a point then only looks its set up (no per-ray arithmetic at all)
+        self.group, group_normals = _shared_normals(normals)
+        self.tables = (
+            np.matmul(self.sets[None], _frames(group_normals)[:, None])
+            if len(group_normals)
+            else None
+        )
+
+    def _directions(self, points):
+        """Origins and directions of the rays of ``points`` (a slice or an index array)."""
+        own = self.group[points]
+        choice = self.choice[points]
+        shared = own >= 0
+        if shared.all():
+            d = self.tables[own, choice]
+        else:
+            d = np.matmul(self.sets[choice], _frames(self.normals[points]))  # (p, rays, 3)
+            if shared.any():
+                d[shared] = self.tables[own[shared], choice[shared]]
+        lean = np.flatnonzero(self.leaning[points])
+        if len(lean):
+            g = self.lift[points][lean][:, :, None]  # (q, 3, 1)
+            sub = d[lean]
+            below = np.minimum(np.matmul(sub, g), 0.0)  # (q, rays, 1)
+            d[lean] = sub - 2.0 * below * g.transpose(0, 2, 1)
+        return np.repeat(self.start[points], self.rays, axis=0), d.reshape(-1, 3)
+
+    def trace(self, points: np.ndarray | None = None) -> np.ndarray:
+        """(p,) float32 AO of ``points`` (indices; None = every point), 1 = fully open."""
+        rays = self.rays
+        total = self.count if points is None else len(points)
+        result = np.empty(total, dtype=np.float32)
+        if total == 0:
+            return result
+        per_batch = max(1, BATCH_RAYS // rays)
+        batches = [(s, min(total, s + per_batch)) for s in range(0, total, per_batch)]
+
+        def select(batch):
+            lo, hi = batch
+            return slice(lo, hi) if points is None else points[lo:hi]
+
+        with ThreadPoolExecutor(1) as producer:
+            pending = producer.submit(self._directions, select(batches[0]))
+            for index, (lo, hi) in enumerate(batches):
+                o, d = pending.result()
+                if index + 1 < len(batches):
+                    pending = producer.submit(self._directions, select(batches[index + 1]))
+                hit = self.scene.occluded(o, d, self.max_distance).reshape(hi - lo, rays)
+                result[lo:hi] = 1.0 - np.count_nonzero(hit, axis=1) / np.float32(rays)
+        return result
+
+
 def ambient_occlusion(
     origins: np.ndarray,
     normals: np.ndarray,
@@ -168,58 +261,14 @@ def ambient_occlusion(
     -------
     (k,) float32 in [0, 1]
     """
-    if int(rays) < 1:
-        raise ValueError(f"rays = {rays!r}: must be a positive integer")
-    rays = int(rays)
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    origins = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
-    normals = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
-    count = len(origins)
-    if count == 0:
-        return np.zeros(0, dtype=np.float32)
-    sets = _direction_sets(rays, rng)  # (SET_COUNT, rays, 3) around +Z
-    choice = rng.integers(0, SET_COUNT, size=count, dtype=np.int32)
-    lift = normals if offset_normals is None else np.asarray(offset_normals, np.float32)
-    start = origins + np.float32(offset) * lift
-    points_per_batch = max(1, BATCH_RAYS // rays)
-    batches = [(s, min(count, s + points_per_batch)) for s in range(0, count, points_per_batch)]
-
-    # only points whose shading normal leans away from the geometric one need the mirror step
-    if offset_normals is None:
-        leaning = np.zeros(count, dtype=bool)
-    else:
-        leaning = np.einsum("kd,kd->k", normals, lift) < LEANING_COS
-    # flat panels share normals: their direction sets are turned into world space once per
-    # normal, and a point then only looks its set up (no per-ray arithmetic at all)
-    group, group_normals = _shared_normals(normals)
-    tables = np.matmul(sets[None], _frames(group_normals)[:, None]) if len(group_normals) else None
-
-    def directions(batch):
-        lo, hi = batch
-        own = group[lo:hi]
-        shared = own >= 0
-        if shared.all():
-            d = tables[own, choice[lo:hi]]
-        else:
-            n = normals[lo:hi]
-            d = np.matmul(sets[choice[lo:hi]], _frames(n))  # (p, rays, 3)
-            if shared.any():
-                d[shared] = tables[own[shared], choice[lo:hi][shared]]
-        lean = np.flatnonzero(leaning[lo:hi])
-        if len(lean):
-            g = lift[lo:hi][lean][:, :, None]  # (q, 3, 1)
-            sub = d[lean]
-            below = np.minimum(np.matmul(sub, g), 0.0)  # (q, rays, 1)
-            d[lean] = sub - 2.0 * below * g.transpose(0, 2, 1)
-        return np.repeat(start[lo:hi], rays, axis=0), d.reshape(-1, 3)
-
-    result = np.empty(count, dtype=np.float32)
-    with ThreadPoolExecutor(1) as producer:
-        pending = producer.submit(directions, batches[0])
-        for index, (lo, hi) in enumerate(batches):
-            o, d = pending.result()
-            if index + 1 < len(batches):
-                pending = producer.submit(directions, batches[index + 1])
-            hit = scene.occluded(o, d, max_distance).reshape(hi - lo, rays)
-            result[lo:hi] = 1.0 - np.count_nonzero(hit, axis=1) / np.float32(rays)
-    return result
+    tracer = OcclusionTracer(
+        origins,
+        normals,
+        scene,
+        rays=rays,
+        max_distance=max_distance,
+        offset=offset,
+        rng=rng,
+        offset_normals=offset_normals,
+    )
+    return tracer.trace()

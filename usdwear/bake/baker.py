@@ -16,7 +16,8 @@ import numpy as np
 
 from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.mesh import MeshGeometry
-from usdwear.bake.ao import ambient_occlusion
+from usdwear.bake.ao import OcclusionTracer
+from usdwear.bake.ao_grid import grid_step, grid_ambient_occlusion
 from usdwear.bake.curvature import surface_curvature
 from usdwear.bake.lookup import texel_lookup, validate_uvs
 from usdwear.bake.normals import (
@@ -97,6 +98,7 @@ class ResolvedBake:
     seed: int
     bake_alone: bool
     tile: int | None = None
+    ao_step: int = 1
 
 
 def _check_settings(geometry: MeshGeometry, settings: BakeSettings) -> None:
@@ -173,6 +175,9 @@ def resolve_settings(geometry: MeshGeometry, settings: BakeSettings) -> Resolved
         seed=int(settings.seed),
         bake_alone=bool(settings.bake_alone),
         tile=None if settings.tile is None else int(settings.tile),
+        ao_step=grid_step(
+            mean_texel_length(geometry, settings.resolution) * geometry.meters_per_unit
+        ),
     )
 
 
@@ -222,9 +227,18 @@ class _Laps:
         self.clock, self.cpu_clock = now, cpu_now
 
 
-def _surface_maps(geometry: MeshGeometry, lookup, resolution: int, normals, corners) -> dict:
+def _finite_texel_sizes(geometry: MeshGeometry, corners, resolution: int) -> np.ndarray:
+    """(m,) float64 metres per texel of each triangle (:func:`texel_sizes`), finite."""
+    sizes = texel_sizes(corners, geometry.uvs, resolution, geometry.meters_per_unit)
+    finite = np.isfinite(sizes)
+    # a degenerate-UV triangle owns no texel centre; keep its value finite all the same
+    sizes[~finite] = np.median(sizes[finite]) if finite.any() else 0.0
+    return sizes
+
+
+def _surface_maps(geometry: MeshGeometry, lookup, normals, sizes) -> dict:
     """The maps of the surface itself at each texel: up-facing, world normal, object-space
-    position (metres) and texel size (metres per texel)."""
+    position (metres) and texel size (metres per texel, ``sizes`` per triangle)."""
     tri, bary = lookup.sample_triangle, lookup.sample_barycentric
     maps = {}
     up = np.asarray(geometry.up_axis, dtype=np.float64)
@@ -233,10 +247,6 @@ def _surface_maps(geometry: MeshGeometry, lookup, resolution: int, normals, corn
     maps["world_normal"] = lookup.expand(normals, 0.0)
     object_corners = geometry.object_points[geometry.triangles] * geometry.meters_per_unit
     maps["position"] = lookup.expand(interpolate_corners(object_corners, tri, bary), 0.0)
-    sizes = texel_sizes(corners, geometry.uvs, resolution, geometry.meters_per_unit)
-    finite = np.isfinite(sizes)
-    # a degenerate-UV triangle owns no texel centre; keep its value finite all the same
-    sizes[~finite] = np.median(sizes[finite]) if finite.any() else 0.0
     maps["texel_size"] = lookup.expand(sizes.astype(np.float32)[tri], 0.0)
     return maps
 
@@ -282,7 +292,7 @@ def bake_resolved(
     ao_seed, curvature_seed = np.random.SeedSequence(resolved.seed).spawn(2)
     scene = _scene(geometry, occluder_corners, workers)
     lap("points")
-    ao = ambient_occlusion(
+    tracer = OcclusionTracer(
         positions,
         normals,
         scene,
@@ -292,7 +302,19 @@ def bake_resolved(
         rng=np.random.default_rng(ao_seed),
         offset_normals=geometric_normals(corners, geometry.normals).astype(np.float32)[tri],
     )
-    del scene
+    sizes = _finite_texel_sizes(geometry, corners, resolved.resolution)
+    texel_length = (sizes / geometry.meters_per_unit).astype(np.float32)[tri]
+    ao, traced = grid_ambient_occlusion(
+        tracer,
+        lookup.sample_texel,
+        resolved.resolution,
+        positions,
+        normals,
+        texel_length,
+        resolved.ao_step,
+    )
+    timings["ao_traced"] = traced
+    del scene, tracer, texel_length
     maps["ao"] = lookup.expand(ao, 1.0)
     del ao
     lap("ao")
@@ -308,7 +330,7 @@ def bake_resolved(
     maps["curvature"] = lookup.expand(curvature, 0.0)
     del curvature
     lap("curvature")
-    maps.update(_surface_maps(geometry, lookup, resolved.resolution, normals, corners))
+    maps.update(_surface_maps(geometry, lookup, normals, sizes))
     del normals
     maps = BakedMaps(
         resolution=resolved.resolution, meters_per_unit=float(geometry.meters_per_unit), **maps

@@ -73,6 +73,8 @@ class TexelLookup:
         Barycentric ``(b1, b2)`` of each sample point in its triangle.
     source : (N, N) int32
         Sample each texel copies after dilation, -1 for texels beyond the dilation distance.
+    sample_texel : (k,) int32
+        Flat (row-major) texel index of each sample, ascending.
     """
 
     resolution: int
@@ -80,6 +82,7 @@ class TexelLookup:
     sample_triangle: np.ndarray
     sample_barycentric: np.ndarray
     source: np.ndarray
+    sample_texel: np.ndarray
 
     @property
     def sample_count(self) -> int:
@@ -359,6 +362,7 @@ def texel_lookup(
         sample_triangle=triangle[sampled],
         sample_barycentric=barycentric[sampled],
         source=source.astype(np.int32, copy=False),
+        sample_texel=np.flatnonzero(sampled).astype(np.int32),
     )
 
 

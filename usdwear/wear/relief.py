@@ -82,21 +82,27 @@ def _axis_slope(height, valid_prev, valid_next, axis: int) -> np.ndarray:
 
 def _same_surface(position, texel_size, axis: int) -> tuple[np.ndarray, np.ndarray]:
     """(valid_prev, valid_next) (N, N) bool: is the neighbour along ``axis`` a continuation
-    of this texel's surface (not across a UV island border, not past the map edge)."""
-    limit = np.float32(ISLAND_JUMP_TEXELS) * texel_size
-    valid = []
-    for shift in (1, -1):
-        # |roll(p) - p| as np.linalg.norm computes it, with one (N, N, 3) temporary
-        step = np.roll(position, shift, axis=axis)
-        step -= position
-        step *= step
-        ok = np.sqrt(step.sum(axis=-1)) <= limit
-        del step
-        edge = [slice(None)] * 2
-        edge[axis] = 0 if shift == 1 else -1
-        ok[tuple(edge)] = False  # np.roll wrapped around the map
-        valid.append(ok)
-    return valid[0], valid[1]
+    of this texel's surface (not across a UV island border, not past the map edge).
+
+    The distance between two neighbours is the same seen from either, so it is computed once
+    per pair (``|p[i+1] - p[i]|`` in the order ``np.linalg.norm`` sums) and compared with each
+    texel's own limit.
+    """
+    limit = np.float32(ISLAND_JUMP_TEXELS) * np.asarray(texel_size, dtype=np.float32)
+    n = position.shape[axis]
+    ahead = [slice(None)] * 2
+    behind = [slice(None)] * 2
+    ahead[axis], behind[axis] = slice(1, n), slice(0, n - 1)
+    ahead, behind = tuple(ahead), tuple(behind)
+    step = position[ahead] - position[behind]
+    step *= step
+    distance = np.sqrt(step.sum(axis=-1))
+    del step
+    valid_prev = np.zeros(limit.shape, dtype=bool)
+    valid_next = np.zeros(limit.shape, dtype=bool)
+    valid_prev[ahead] = distance <= limit[ahead]
+    valid_next[behind] = distance <= limit[behind]
+    return valid_prev, valid_next
 
 
 def normal_from_height(
