@@ -28,6 +28,7 @@ from usdwear.arrays.mesh import MeshGeometry
 from usdwear.arrays.udim import FIRST_TILE, LAST_TILE, layout_tiles, local_uvs, triangle_tiles
 from usdwear.bake.uv_raster import covering_triangles
 from usdwear.errors import GeometryError
+from usdwear.raytrace.embree import checked_workers
 
 log = logging.getLogger(__name__)
 
@@ -161,14 +162,14 @@ def texel_centres(resolution: int, rows: slice | None = None) -> tuple[np.ndarra
     return u, t
 
 
-def _covered_texels(uvs: np.ndarray, resolution: int):
+def _covered_texels(uvs: np.ndarray, resolution: int, workers: int = 1):
     """Texel centres on the flat UV mesh: (N, N) triangle int32 and (N, N, 2) bary float32.
 
     A numpy raster (:func:`usdwear.bake.uv_raster.covering_triangles`), not embree: rays cast
     at the flat UV mesh came back with barycentrics (and, on shared edges, triangles) that
     depended on the CPU's SIMD width, so textures differed by a code or two between machines.
     """
-    return covering_triangles(np.asarray(uvs, dtype=np.float32), resolution)
+    return covering_triangles(np.asarray(uvs, dtype=np.float32), resolution, workers=workers)
 
 
 def _boundary_edges(uvs: np.ndarray, usable: np.ndarray):
@@ -292,8 +293,8 @@ def texel_lookup(
         Texels farther than this (in texels) from every sampled texel get no source (-1);
         ``None`` fills the whole map.
     workers : int or None
-        Unused (the lookup is one numpy raster, no rays); the result is the same
-        for any count.
+        Threads of the UV raster (:func:`usdwear.bake.uv_raster.covering_triangles`);
+        ``None`` = every core this process may run on. The result is the same for any count.
     tile : int or None
         The UDIM tile to look up (its triangles only, moved into the 0-1 square); None: the
         0-1 square, which must then hold every triangle.
@@ -324,7 +325,7 @@ def texel_lookup(
         uvs = np.where(in_tile[:, None, None], local_uvs(uvs, tile), _AWAY)
         usable &= in_tile
         flat_uvs = uvs.astype(np.float32)
-    triangle, barycentric = _covered_texels(flat_uvs, n)
+    triangle, barycentric = _covered_texels(flat_uvs, n, checked_workers(workers))
     covered = triangle >= 0
     border_flat, border_triangle, border_bary = _border_texels(uvs, usable, covered, n)
     triangle.ravel()[border_flat] = border_triangle

@@ -10,6 +10,9 @@ edge (or a shared corner) count for neither side.
 
 from __future__ import annotations
 
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 #: largest grid of the overlap check: 256^2 texels find overlaps larger than ~0.4 % of the UV
@@ -201,7 +204,37 @@ def overlap_fraction(uvs: np.ndarray, *, resolution: int | None = None) -> float
 LOOKUP_CHUNK_PAIRS = 1 << 21
 
 
-def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:
+def _chunk_candidates(tri, n, boxes, start: int, stop: int):
+    """The best (texel, score, triangle, w_b, w_c) of each texel among candidate pairs
+    ``start:stop`` (see :func:`covering_triangles`)."""
+    keep, kept_area, lo, width, pairs, end = boxes
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    pair = np.arange(start, stop, dtype=np.int64)
+    owner = np.searchsorted(end, pair, side="right")
+    local = pair - (end[owner] - pairs[owner])
+    x = lo[owner, 0] + local % width[owner]
+    y = lo[owner, 1] + local // width[owner]
+    k = keep[owner]
+    px, py = x + 0.5, y + 0.5
+    ta, tb, tc = a[k], b[k], c[k]
+    area = kept_area[owner]
+    w_a = ((tb[:, 0] - px) * (tc[:, 1] - py) - (tb[:, 1] - py) * (tc[:, 0] - px)) / area
+    w_b = ((tc[:, 0] - px) * (ta[:, 1] - py) - (tc[:, 1] - py) * (ta[:, 0] - px)) / area
+    w_c = ((ta[:, 0] - px) * (tb[:, 1] - py) - (ta[:, 1] - py) * (tb[:, 0] - px)) / area
+    score = np.minimum(np.minimum(w_a, w_b), w_c)
+    inside = np.flatnonzero(score >= 0.0)
+    texel = (n - 1 - y[inside]) * n + x[inside]
+    score, k = score[inside], k[inside]
+    # the best candidate of each texel in this chunk
+    order = np.lexsort((k, -score, texel))
+    first = order[np.r_[True, texel[order][1:] != texel[order][:-1]]] if len(order) else order
+    chosen = inside[first]
+    return texel[first], score[first], k[first], w_b[chosen], w_c[chosen]
+
+
+def covering_triangles(
+    uvs: np.ndarray, resolution: int, *, workers: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """The triangle whose UVs hold each texel centre, and the centre's barycentrics in it.
 
     The bake's UV lookup (:func:`usdwear.bake.lookup.texel_lookup`). Plain float64 numpy,
@@ -217,6 +250,9 @@ def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np
         UV of each triangle corner, ``st`` convention; outside [0, 1] is ignored.
     resolution : int
         ``N``, texels per side.
+    workers : int
+        Threads that test the candidate (triangle, texel) chunks. The winner of a texel is the
+        maximum of a total order, so the result is the same bytes for any count.
 
     Returns
     -------
@@ -230,36 +266,33 @@ def covering_triangles(uvs: np.ndarray, resolution: int) -> tuple[np.ndarray, np
     best_score = np.full(n * n, -np.inf)
     best_triangle = np.full(n * n, -1, dtype=np.int64)
     weights = np.zeros((n * n, 2))
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     keep, kept_area, lo, width, pairs = _boxes(tri, n)
     end = np.cumsum(pairs)
-    for start in range(0, int(end[-1]) if len(end) else 0, LOOKUP_CHUNK_PAIRS):
-        pair = np.arange(start, min(int(end[-1]), start + LOOKUP_CHUNK_PAIRS), dtype=np.int64)
-        owner = np.searchsorted(end, pair, side="right")
-        local = pair - (end[owner] - pairs[owner])
-        x = lo[owner, 0] + local % width[owner]
-        y = lo[owner, 1] + local // width[owner]
-        k = keep[owner]
-        px, py = x + 0.5, y + 0.5
-        ta, tb, tc = a[k], b[k], c[k]
-        area = kept_area[owner]
-        w_a = ((tb[:, 0] - px) * (tc[:, 1] - py) - (tb[:, 1] - py) * (tc[:, 0] - px)) / area
-        w_b = ((tc[:, 0] - px) * (ta[:, 1] - py) - (tc[:, 1] - py) * (ta[:, 0] - px)) / area
-        w_c = ((ta[:, 0] - px) * (tb[:, 1] - py) - (ta[:, 1] - py) * (tb[:, 0] - px)) / area
-        score = np.minimum(np.minimum(w_a, w_b), w_c)
-        inside = np.flatnonzero(score >= 0.0)
-        texel = (n - 1 - y[inside]) * n + x[inside]
-        score, k = score[inside], k[inside]
-        # the best candidate of each texel in this chunk, then against the chunks before
-        order = np.lexsort((k, -score, texel))
-        first = order[np.r_[True, texel[order][1:] != texel[order][:-1]]] if len(order) else order
-        texel, score, k = texel[first], score[first], k[first]
+    boxes = (keep, kept_area, lo, width, pairs, end)
+    total = int(end[-1]) if len(end) else 0
+    chunks = [(s, min(total, s + LOOKUP_CHUNK_PAIRS)) for s in range(0, total, LOOKUP_CHUNK_PAIRS)]
+
+    def merge(candidates) -> None:
+        texel, score, k, w_b, w_c = candidates
         held = best_score[texel]
         better = (score > held) | ((score == held) & (k < best_triangle[texel]))
-        texel, chosen = texel[better], inside[first[better]]
+        texel = texel[better]
         best_score[texel] = score[better]
         best_triangle[texel] = k[better]
-        weights[texel, 0] = w_b[chosen]
-        weights[texel, 1] = w_c[chosen]
+        weights[texel, 0] = w_b[better]
+        weights[texel, 1] = w_c[better]
+
+    if workers <= 1 or len(chunks) < 2:
+        for start, stop in chunks:
+            merge(_chunk_candidates(tri, n, boxes, start, stop))
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            pending = deque()
+            for start, stop in chunks:  # at most 2 * workers chunks in flight (memory)
+                pending.append(pool.submit(_chunk_candidates, tri, n, boxes, start, stop))
+                if len(pending) >= 2 * workers:
+                    merge(pending.popleft().result())
+            while pending:
+                merge(pending.popleft().result())
     triangle = best_triangle.astype(np.int32).reshape(n, n)
     return triangle, weights.astype(np.float32).reshape(n, n, 2)
