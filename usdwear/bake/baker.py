@@ -17,8 +17,8 @@ import numpy as np
 from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.ao import OcclusionTracer
-from usdwear.bake.ao_grid import grid_step, grid_ambient_occlusion
-from usdwear.bake.curvature import surface_curvature
+from usdwear.bake.texel_grid import grid_step, grid_values
+from usdwear.bake.curvature import CurvatureCloud
 from usdwear.bake.lookup import texel_lookup, validate_uvs
 from usdwear.bake.normals import (
     geometric_normals,
@@ -304,29 +304,39 @@ def bake_resolved(
     )
     sizes = _finite_texel_sizes(geometry, corners, resolved.resolution)
     texel_length = (sizes / geometry.meters_per_unit).astype(np.float32)[tri]
-    ao, traced = grid_ambient_occlusion(
-        tracer,
-        lookup.sample_texel,
-        resolved.resolution,
-        positions,
-        normals,
-        texel_length,
-        resolved.ao_step,
-    )
-    timings["ao_traced"] = traced
-    del scene, tracer, texel_length
+
+    def on_grid(evaluate):
+        """``evaluate`` on the AO/curvature texel grid (:mod:`usdwear.bake.texel_grid`)."""
+        return grid_values(
+            evaluate,
+            lookup.sample_texel,
+            resolved.resolution,
+            positions,
+            normals,
+            texel_length,
+            resolved.ao_step,
+        )
+
+    ao, timings["ao_traced"] = on_grid(tracer.trace)
+    del scene, tracer
     maps["ao"] = lookup.expand(ao, 1.0)
     del ao
     lap("ao")
-    curvature = surface_curvature(
+    cloud = CurvatureCloud(
         corners,
         geometry.normals,
-        positions,
-        normals,
+        lookup.sample_count,
         radius=resolved.curvature_radius,
         rng=np.random.default_rng(curvature_seed),
     )
-    del positions
+
+    def curvature_at(points):
+        if points is None:
+            return cloud.at(positions, normals)
+        return cloud.at(positions[points], normals[points])
+
+    curvature, timings["curvature_evaluated"] = on_grid(curvature_at)
+    del positions, texel_length, cloud
     maps["curvature"] = lookup.expand(curvature, 0.0)
     del curvature
     lap("curvature")

@@ -140,6 +140,51 @@ def interpolate_cloud(points, normals, cloud_points, cloud_normals, values) -> n
     return result
 
 
+class CurvatureCloud:
+    """The mean curvature of a mesh, measured on a surface cloud once and then read at any
+    surface points (:meth:`at`); arguments as :func:`surface_curvature`, ``query_count`` the
+    number of points it will be read at (it caps the cloud's density)."""
+
+    def __init__(
+        self,
+        corner_positions: np.ndarray,
+        corner_normals: np.ndarray,
+        query_count: int,
+        *,
+        radius: float,
+        rng: np.random.Generator | int | None = 0,
+    ):
+        if not radius > 0:
+            raise ValueError(f"radius = {radius!r}: must be a positive distance in stage units")
+        self.radius = radius
+        rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        corners = np.asarray(corner_positions, dtype=np.float64)
+        area = (
+            0.5
+            * np.linalg.norm(
+                np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
+            ).sum()
+        )
+        self.collapsed = not area > 0
+        if self.collapsed:
+            # a collapsed mesh has no shape to measure (and every cloud point would pair up)
+            return
+        wanted = int(np.ceil(area * NEIGHBOURS_TARGET / (np.pi * radius * radius)))
+        # no denser than the points asked for: a coarse map cannot show finer detail anyway
+        ceiling = max(MIN_CLOUD_POINTS, min(MAX_CLOUD_POINTS, CLOUD_PER_QUERY * query_count))
+        count = int(np.clip(wanted, MIN_CLOUD_POINTS, ceiling))
+        self.points, self.normals = sample_surface(corners, corner_normals, count, rng)
+        self.h = cloud_mean_curvature(self.points, self.normals, radius=radius)
+
+    def at(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(k,) float32 ``tanh(radius * H)`` at ``points`` (k, 3) with unit ``normals``; each
+        value depends on its own point only."""
+        if self.collapsed:
+            return np.zeros(len(points), dtype=np.float32)
+        h = interpolate_cloud(points, normals, self.points, self.normals, self.h)
+        return fixedmath.tanh(self.radius * h).astype(np.float32)
+
+
 def surface_curvature(
     corner_positions: np.ndarray,
     corner_normals: np.ndarray,
@@ -172,24 +217,5 @@ def surface_curvature(
     -------
     (k,) float32 in [-1, 1]: > 0 convex, < 0 concave, 0 flat.
     """
-    if not radius > 0:
-        raise ValueError(f"radius = {radius!r}: must be a positive distance in stage units")
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    corners = np.asarray(corner_positions, dtype=np.float64)
-    area = (
-        0.5
-        * np.linalg.norm(
-            np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
-        ).sum()
-    )
-    if not area > 0:
-        # a collapsed mesh has no shape to measure (and every cloud point would pair up)
-        return np.zeros(len(points), dtype=np.float32)
-    wanted = int(np.ceil(area * NEIGHBOURS_TARGET / (np.pi * radius * radius)))
-    # no denser than the points asked for: a coarse map cannot show finer detail anyway
-    ceiling = max(MIN_CLOUD_POINTS, min(MAX_CLOUD_POINTS, CLOUD_PER_QUERY * len(points)))
-    count = int(np.clip(wanted, MIN_CLOUD_POINTS, ceiling))
-    cloud_points, cloud_normals = sample_surface(corners, corner_normals, count, rng)
-    cloud_h = cloud_mean_curvature(cloud_points, cloud_normals, radius=radius)
-    h = interpolate_cloud(points, normals, cloud_points, cloud_normals, cloud_h)
-    return fixedmath.tanh(radius * h).astype(np.float32)
+    cloud = CurvatureCloud(corner_positions, corner_normals, len(points), radius=radius, rng=rng)
+    return cloud.at(points, normals)

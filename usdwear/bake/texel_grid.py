@@ -1,19 +1,22 @@
-"""AO traced on a coarse texel grid and brought up to every texel along position and normal.
+"""AO and curvature evaluated on a coarse texel grid and brought up to every texel along
+position and normal.
 
-At the shipped density (512 texels a metre, 2 mm texels) ambient occlusion changes over
-centimetres except where two surfaces meet, so tracing 64 rays from every texel spends most
-rays re-measuring what the neighbours already know. Here:
+At the shipped density (512 texels a metre, 2 mm texels) ambient occlusion and the curvature
+(measured over a 2-3 cm radius) change over centimetres except where two surfaces meet, so
+tracing 64 rays (or querying the curvature cloud) at every texel spends most of the work
+re-measuring what the neighbours already know. Here:
 
-1. the samples on every ``step``-th texel row and column (the *grid*) are traced in full;
+1. the samples on every ``step``-th texel row and column (the *grid*) are evaluated in full;
 2. every other sample takes the bilinear blend of the (up to four) grid samples around it in
    UV, **if** all of them lie on the same smooth piece of surface: each within
    :data:`REACH_SPANS` grid spacings of it in 3D (no UV seam or island jump between them),
    its normal within :data:`NORMAL_COS` of theirs and off their tangent plane by at most
-   :data:`PLANE_SPAN` grid spacings (no crease or step), and their AO within :data:`AO_RANGE` of one
-   another (no contact shadow between them);
+   :data:`PLANE_SPAN` grid spacings (no crease or step), and their values within
+   :data:`VALUE_RANGE` of one another (no contact shadow or edge between them);
 3. every sample that fails a test — at creases, nosings, seams, island borders, thin parts —
-   is traced in full, with the direction set the full-resolution bake would have given it
-   (:class:`usdwear.bake.ao.OcclusionTracer`): creases stay as sharp as a full bake.
+   is evaluated in full, as the full-resolution bake evaluates it (for AO with the direction
+   set it would have given it, :class:`usdwear.bake.ao.OcclusionTracer`): creases stay as sharp
+   as a full bake.
 
 The grid ``step`` comes from the texel size: the largest power of two whose span stays within
 :data:`GRID_METRES` (4 at 2 mm texels, 1 from 8 mm: coarse maps are traced in full, unchanged).
@@ -25,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usdwear.bake.ao import OcclusionTracer
+from collections.abc import Callable
 
 #: the grid's span stays within this many metres (AO is smooth over it away from contacts)
 GRID_METRES = 0.008
@@ -37,8 +40,9 @@ REACH_SPANS = 2.0
 NORMAL_COS = np.float32(0.97)
 #: ... and at most this fraction of the grid spacing off the sample's tangent plane
 PLANE_SPAN = 0.25
-#: grid samples whose AO differs by more than this are traced between, not blended
-AO_RANGE = np.float32(0.2)
+#: grid samples whose values (AO; curvature in [-1, 1]) differ by more than this are not
+#: blended between
+VALUE_RANGE = np.float32(0.2)
 #: samples blended per block (bounds the temporaries)
 BLOCK = 1 << 20
 
@@ -67,14 +71,14 @@ class _Grid:
         self.index[: grid.shape[0], : grid.shape[1]] = grid
         self.positions, self.normals = positions, normals
         self.texel_length = texel_length
-        self.ao = np.zeros(len(positions), dtype=np.float32)
+        self.values = np.zeros(len(positions), dtype=np.float32)
 
     def samples(self) -> np.ndarray:
         """Sample indices of the grid texels, ascending (row-major texel order)."""
         return self.index[self.index >= 0]
 
     def blend(self, samples: np.ndarray, texels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Blended AO of ``samples`` (at flat ``texels``) and whether each may be blended."""
+        """Blended values of ``samples`` (at flat ``texels``) and whether each may be blended."""
         step = self.step
         row, col = np.divmod(texels, self.n)
         g_row, f_row = np.divmod(row, step)
@@ -110,16 +114,16 @@ class _Grid:
                 & (np.abs(_dot(d, normal)) <= plane)
             )
             ok &= same | ~need
-            value = self.ao[source]
+            value = self.values[source]
             blended += np.where(need, weight * value, np.float32(0.0))
             lo = np.where(need, np.minimum(lo, value), lo)
             hi = np.where(need, np.maximum(hi, value), hi)
-        ok &= hi - lo <= AO_RANGE
+        ok &= hi - lo <= VALUE_RANGE
         return blended, ok
 
 
-def grid_ambient_occlusion(
-    tracer: OcclusionTracer,
+def grid_values(
+    evaluate: Callable[[np.ndarray], np.ndarray],
     sample_texel: np.ndarray,
     n: int,
     positions: np.ndarray,
@@ -127,25 +131,28 @@ def grid_ambient_occlusion(
     texel_length: np.ndarray,
     step: int,
 ) -> tuple[np.ndarray, int]:
-    """(k,) float32 AO of every sample and how many samples were traced.
+    """(k,) float32 value of every sample and how many samples were evaluated in full.
 
+    ``evaluate(indices)``: (p,) float32 values of the samples at ``indices`` (ascending, or
+    None for every sample; each value a function of its sample only, e.g.
+    :meth:`usdwear.bake.ao.OcclusionTracer.trace`);
     ``sample_texel`` (k,) ascending flat texel index of each sample in the ``n x n`` map;
     ``positions``, ``normals`` (k, 3) float32 of the samples; ``texel_length`` (k,) float32
     texel edge length of each sample (stage units); ``step`` from :func:`grid_step`. With
-    ``step`` 1 every sample is traced (the full bake).
+    ``step`` 1 every sample is evaluated (the full bake).
     """
     count = len(sample_texel)
     if step <= 1 or count == 0:
-        return tracer.trace(), count
+        return np.asarray(evaluate(None), dtype=np.float32), count
     sample_index = np.full(n * n, -1, dtype=np.int32)
     sample_index[sample_texel] = np.arange(count, dtype=np.int32)
     grid = _Grid(sample_index.reshape(n, n), positions, normals, texel_length, step)
     del sample_index
-    traced = grid.samples()
-    grid.ao[traced] = tracer.trace(traced)
+    evaluated = grid.samples()
+    grid.values[evaluated] = evaluate(evaluated)
     on_grid = np.zeros(count, dtype=bool)
-    on_grid[traced] = True
-    result = grid.ao.copy()
+    on_grid[evaluated] = True
+    result = grid.values.copy()
     again = [np.zeros(0, dtype=np.int64)]
     between = np.flatnonzero(~on_grid)
     for start in range(0, len(between), BLOCK):
@@ -154,5 +161,5 @@ def grid_ambient_occlusion(
         result[samples[ok]] = blended[ok]
         again.append(samples[~ok])
     again = np.concatenate(again)
-    result[again] = tracer.trace(again)
-    return result, len(traced) + len(again)
+    result[again] = evaluate(again)
+    return result, len(evaluated) + len(again)

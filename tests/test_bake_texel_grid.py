@@ -1,4 +1,4 @@
-"""Grid AO (usdwear.bake.ao_grid): traced on a coarse grid, blended between, traced in full
+"""Grid AO (usdwear.bake.texel_grid): traced on a coarse grid, blended between, traced in full
 where the surface is not smooth; against the full bake of the same mesh."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from usdwear.bake import BakeSettings, occluder_triangles, resolve_settings
-from usdwear.bake.ao_grid import GRID_METRES, MAX_STEP, grid_step
+from usdwear.bake.texel_grid import GRID_METRES, MAX_STEP, grid_step
 from usdwear.bake.baker import bake_resolved
 from usdwear.bake.lookup import texel_lookup
 
@@ -48,6 +48,8 @@ def test_fine_texels_get_a_grid_and_trace_a_fraction(bakes):
     assert resolved.ao_step == 4
     assert full_timings["ao_traced"] == full_timings["samples"]
     assert grid_timings["ao_traced"] < 0.5 * grid_timings["samples"]
+    assert full_timings["curvature_evaluated"] == full_timings["samples"]
+    assert grid_timings["curvature_evaluated"] < 0.5 * grid_timings["samples"]
 
 
 def test_grid_ao_stays_close_to_the_full_bake(bakes):
@@ -57,6 +59,8 @@ def test_grid_ao_stays_close_to_the_full_bake(bakes):
     # the full bake is a 16-ray estimate (noise ~0.1 where half open): the grid smooths it
     assert np.sqrt(np.mean(diff**2)) < 0.06
     assert np.percentile(diff, 99) < 0.25
+    bend = np.abs(grid.curvature[covered].astype(np.float64) - full.curvature[covered])
+    assert np.sqrt(np.mean(bend**2)) < 0.05
 
 
 def test_grid_texels_and_cells_reaching_past_an_island_are_traced_as_the_full_bake(bakes):
@@ -79,9 +83,11 @@ def test_grid_texels_and_cells_reaching_past_an_island_are_traced_as_the_full_ba
     traced = on_grid | reaches_out
     # every crease and nosing of the flight is an island border, so these are its texels
     assert reaches_out.sum() > 1000
-    np.testing.assert_array_equal(
-        grid.ao[rows[traced], cols[traced]], full.ao[rows[traced], cols[traced]]
-    )
+    for name in ("ao", "curvature"):
+        np.testing.assert_array_equal(
+            getattr(grid, name)[rows[traced], cols[traced]],
+            getattr(full, name)[rows[traced], cols[traced]],
+        )
     blended = ~traced
     assert (grid.ao[rows[blended], cols[blended]] != full.ao[rows[blended], cols[blended]]).any()
 
@@ -90,6 +96,7 @@ def test_grid_ao_is_the_same_bytes_for_any_thread_count(bakes):
     _, grid, *_ = bakes
     one, _, _ = _bake(4, workers=1)
     assert one.ao.tobytes() == grid.ao.tobytes()
+    assert one.curvature.tobytes() == grid.curvature.tobytes()
 
 
 def test_coarse_texels_are_traced_in_full():
