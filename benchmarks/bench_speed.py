@@ -62,7 +62,7 @@ def raise_story(stage: Path, python: str, env: dict) -> str:
         "if x.GetName().endswith(':usageScale') and x.HasAuthoredValue()][0]; "
         "a.Set(float(a.Get()) * 1.1); s.GetRootLayer().Save(); print(a.GetPath())"
     )
-    return run_child([python, "-c", script, str(stage)], env)["output"].strip().splitlines()[-1]
+    return run_child([python, "-c", script, str(stage)], env, cwd=stage.parent)["output"].strip().splitlines()[-1]
 
 
 def usdwear_runs(tree: Path, args, label: str) -> dict:
@@ -74,9 +74,11 @@ def usdwear_runs(tree: Path, args, label: str) -> dict:
         env = dict(os.environ, PYTHONPATH=str(tree), USDWEAR_CACHE=str(Path(tmp) / "cache"))
         command = [sys.executable, "-m", "usdwear", "process", str(stage), "--only", args.prim]
         command += ["--resolution", str(args.resolution)]
-        cold = run_child(command, env)
+        # run from the temp folder: ``python -m`` puts the working folder first on sys.path,
+        # and from the repository that would be this tree whatever PYTHONPATH says
+        cold = run_child(command, env, cwd=Path(tmp))
         changed = raise_story(stage, sys.executable, env)
-        story = run_child(command, env)
+        story = run_child(command, env, cwd=Path(tmp))
     return {"cold": cold, "story": story, "changed": changed}
 
 

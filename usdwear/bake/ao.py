@@ -168,26 +168,18 @@ class OcclusionTracer:
             self.leaning = np.zeros(count, dtype=bool)
         else:
             self.leaning = np.einsum("kd,kd->k", normals, lift) < LEANING_COS
-        # flat panels share normals: their direction sets are turned into world space once per
-        # normal, and a point then only looks its set up (no per-ray arithmetic at all)
-        self.group, group_normals = _shared_normals(normals)
-        self.tables = (
-            np.matmul(self.sets[None], _frames(group_normals)[:, None])
-            if len(group_normals)
-            else None
-        )
 
-    def _directions(self, points):
-        """Origins and directions of the rays of ``points`` (a slice or an index array)."""
-        own = self.group[points]
+    def _directions(self, points, own, tables):
+        """Origins and directions of the rays of ``points`` (a slice or an index array);
+        ``own``: their shared-normal group (-1: none), ``tables`` the groups' turned sets."""
         choice = self.choice[points]
         shared = own >= 0
         if shared.all():
-            d = self.tables[own, choice]
+            d = tables[own, choice]
         else:
             d = np.matmul(self.sets[choice], _frames(self.normals[points]))  # (p, rays, 3)
             if shared.any():
-                d[shared] = self.tables[own[shared], choice[shared]]
+                d[shared] = tables[own[shared], choice[shared]]
         lean = np.flatnonzero(self.leaning[points])
         if len(lean):
             g = self.lift[points][lean][:, :, None]  # (q, 3, 1)
@@ -205,17 +197,29 @@ class OcclusionTracer:
             return result
         per_batch = max(1, BATCH_RAYS // rays)
         batches = [(s, min(total, s + per_batch)) for s in range(0, total, per_batch)]
+        # flat panels share normals: their direction sets are turned into world space once per
+        # normal (of the points traced now), and a point then only looks its set up (no
+        # per-ray arithmetic); the rays are the same either way
+        group, group_normals = _shared_normals(
+            self.normals if points is None else self.normals[points]
+        )
+        tables = (
+            np.matmul(self.sets[None], _frames(group_normals)[:, None])
+            if len(group_normals)
+            else None
+        )
 
-        def select(batch):
+        def directions(batch):
             lo, hi = batch
-            return slice(lo, hi) if points is None else points[lo:hi]
+            chosen = slice(lo, hi) if points is None else points[lo:hi]
+            return self._directions(chosen, group[lo:hi], tables)
 
         with ThreadPoolExecutor(1) as producer:
-            pending = producer.submit(self._directions, select(batches[0]))
+            pending = producer.submit(directions, batches[0])
             for index, (lo, hi) in enumerate(batches):
                 o, d = pending.result()
                 if index + 1 < len(batches):
-                    pending = producer.submit(self._directions, select(batches[index + 1]))
+                    pending = producer.submit(directions, batches[index + 1])
                 hit = self.scene.occluded(o, d, self.max_distance).reshape(hi - lo, rays)
                 result[lo:hi] = 1.0 - np.count_nonzero(hit, axis=1) / np.float32(rays)
         return result
