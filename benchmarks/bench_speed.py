@@ -62,7 +62,11 @@ def raise_story(stage: Path, python: str, env: dict) -> str:
         "if x.GetName().endswith(':usageScale') and x.HasAuthoredValue()][0]; "
         "a.Set(float(a.Get()) * 1.1); s.GetRootLayer().Save(); print(a.GetPath())"
     )
-    return run_child([python, "-c", script, str(stage)], env, cwd=stage.parent)["output"].strip().splitlines()[-1]
+    return (
+        run_child([python, "-c", script, str(stage)], env, cwd=stage.parent)["output"]
+        .strip()
+        .splitlines()[-1]
+    )
 
 
 def usdwear_runs(tree: Path, args, label: str) -> dict:

@@ -22,7 +22,9 @@ from usdwear.code_version import SOURCE_CODE, code_digest
 from usdwear.files.atomic import replacing
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials
+from usdwear.errors import UsdwearError
 from usdwear.source import SourceLook, read_source_look, source_inputs
+from usdwear.source.density import artist_density
 from usdwear.wear.layers.bound import ArtistSurface, BoundLayers
 
 log = logging.getLogger(__name__)
@@ -83,6 +85,23 @@ def source_digests(mesh: Usd.Prim, bound: BoundMaterials | None, root_path: str)
         if not_opaque:  # only then: opaque materials keep the records (and hashes) they had
             records[role]["opacity"] = True
     return records
+
+
+def artist_density_of(mesh: Usd.Prim, geometry, bound: BoundMaterials | None, root_path: str):
+    """The densest :class:`usdwear.source.density.ArtistDensity` of the bound roles' materials
+    on ``geometry``, None without a bound role or a measurable texture."""
+    best = None
+    for _role, path in _roles(bound):
+        try:
+            found = artist_density(
+                mesh, geometry, purpose=PURPOSE, material=path, ignore=_ignored(root_path)
+            )
+        except UsdwearError as error:  # the read itself reports what it cannot read
+            log.debug("<%s>: artist texel density not measured (%s)", mesh.GetPath(), error)
+            continue
+        if found is not None and (best is None or found.texels_per_metre > best.texels_per_metre):
+            best = found
+    return best
 
 
 def read_looks(

@@ -82,6 +82,7 @@ from usdwear.pipeline.tasks import (
     bake_settings_for,
     cache_directory,
     collect,
+    detail_capped,
     extract_geometry,
     material_uv_set,
     occluders_for,
@@ -319,6 +320,12 @@ def collect_meshes(run: Run) -> tuple[list[RootTask], list[str]]:
         run.stage, roots, run.options.only, UnwrapCache(run.bake_cache.directory)
     )
     run.skipped = {path: why for root in roots for path, why in root.skipped.items()}
+    for root in roots:
+        for task in root.meshes:
+            capped = detail_capped(task, run.options)
+            if capped:
+                log.warning("%s", capped)
+                root.warnings.append(capped)
     maps = [
         path
         for r in roots

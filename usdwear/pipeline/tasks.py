@@ -24,14 +24,15 @@ from usdwear.errors import GeometryError, UsageError
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.output import contract
 from usdwear.pipeline import auto_uv
-from usdwear.pipeline.bound import source_digests
+from usdwear.pipeline.bound import artist_density_of, source_digests
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets, time_samples
+from usdwear.source.density import ArtistDensity
 from usdwear.schema.applied import settings_chain
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
 from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
-from usdwear.wear.mesh_measures import density_resolution, grain_axis_index
+from usdwear.wear.mesh_measures import density_resolution, density_texels, grain_axis_index
 
 log = logging.getLogger(__name__)
 
@@ -122,6 +123,9 @@ class MeshTask:
     #: story -> ((time, usage scale), ...) where its usageScale is time-sampled (the story
     #: ages: pipeline/aging.py); ``stories[story].usage_scale`` is then the last sample's
     usage_scale_samples: dict[str, tuple] = field(default_factory=dict)
+    #: texels a metre the bound material's textures carry (:func:`wear_geometry`); None: no
+    #: bound role, or no texture it reads could be measured
+    artist: ArtistDensity | None = None
 
 
 @dataclass
@@ -355,7 +359,14 @@ def wear_geometry(
     """The geometry a (non-helper) wear mesh is baked with: ``task.geometry`` as extracted, or
     with automatic UVs (:mod:`usdwear.pipeline.auto_uv`) where its UVs are overlapping or
     unusable (``error``, the extraction's) and ``wear:autoUV`` is on. Raises ``error`` (or
-    the unwrap's) otherwise."""
+    the unwrap's) otherwise. Where the mesh wears its own material, also measures the texels
+    a metre its textures carry into ``task.artist`` (:func:`resolution_of` keeps them)."""
+    geometry = _with_wear_uvs(prim, task, error, unwrap_cache, xform_cache)
+    task.artist = artist_density_of(prim, geometry, task.bound, task.root_path)
+    return geometry
+
+
+def _with_wear_uvs(prim, task, error, unwrap_cache, xform_cache) -> MeshGeometry:
     enabled = auto_uv.auto_uv_enabled(prim)
     if error is not None:
         if not (error.unusable_uvs and enabled):
@@ -372,19 +383,46 @@ def wear_geometry(
 
 #: where a mesh's resolution comes from (:func:`resolution_of`)
 FROM_OPTION, FROM_ATTRIBUTE, FROM_DENSITY = "--resolution", "wear:resolution", "wear:texelDensity"
+FROM_ARTIST = "bound textures"
 
 
 def resolution_of(task: MeshTask, options: ProcessOptions) -> tuple[int, str]:
     """``(texels a side, where from)`` of one mesh: ``process --resolution``, else an authored
     ``wear:resolution`` (nearest ancestor-or-self), else what ``wear:texelDensity`` asks for on
-    its world-space surface (:func:`~usdwear.wear.mesh_measures.density_resolution`)."""
+    its world-space surface (:func:`~usdwear.wear.mesh_measures.density_resolution`), or what
+    its bound textures carry there if that is more (``task.artist``: a story is never
+    blurrier than the asset's own look), up to the largest resolution (then
+    :func:`detail_capped` says so)."""
     if options.resolution:
         return int(options.resolution), FROM_OPTION
     if task.settings.resolution is not None:
         return task.settings.resolution, FROM_ATTRIBUTE
     if task.geometry is None:
         raise GeometryError(task.mesh_path, "WearNotAMesh", "no geometry to size the maps by")
-    return density_resolution(task.geometry, task.settings.texel_density), FROM_DENSITY
+    density, source = task.settings.texel_density, FROM_DENSITY
+    if task.artist is not None and task.artist.texels_per_metre > density:
+        density, source = task.artist.texels_per_metre, FROM_ARTIST
+    return density_resolution(task.geometry, density), source
+
+
+def detail_capped(task: MeshTask, options: ProcessOptions) -> str | None:
+    """The ``WearDetailCapped`` warning of a mesh whose bound textures carry more texels a
+    metre than the largest resolution keeps on its wear UVs, else None."""
+    resolution, source = resolution_of(task, options)
+    if source != FROM_ARTIST:
+        return None
+    wanted = density_texels(task.geometry, task.artist.texels_per_metre)
+    if wanted <= resolution:
+        return None
+    kept = task.artist.texels_per_metre * resolution / wanted
+    width, height = task.artist.size
+    return (
+        f"<{task.mesh_path}> WearDetailCapped: its bound texture {task.artist.texture} "
+        f"({width} x {height}) carries {task.artist.texels_per_metre:.0f} texels a metre, "
+        f"which would need {wanted:.0f}^2 wear texels; {resolution}^2 keeps {kept:.0f} a metre "
+        f"({100 * resolution / wanted:.0f} %). Lay the wear UVs out in UDIM tiles "
+        "(wear:uvSet) or pack them tighter to keep more"
+    )
 
 
 def grain_axis_of(task: MeshTask) -> int:
@@ -486,6 +524,12 @@ def effective_summary(
         source += _owner(mesh, "wear:resolution")
     elif source == FROM_DENSITY:
         source += f" = {task.settings.texel_density:g}" + _owner(mesh, "wear:texelDensity")
+    elif source == FROM_ARTIST:
+        width, height = task.artist.size
+        source += (
+            f": {task.artist.texels_per_metre:.0f} texels a metre ({task.artist.texture}, "
+            f"{width} x {height}), more than wear:texelDensity = {task.settings.texel_density:g}"
+        )
     own = mesh_look(mesh, base=options.look)
     return {
         "resolution": resolution,

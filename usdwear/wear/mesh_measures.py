@@ -90,21 +90,29 @@ def surface_area_m2(geometry: MeshGeometry) -> float:
     return float(area) * float(geometry.meters_per_unit) ** 2
 
 
+def density_texels(geometry: MeshGeometry, texel_density: float) -> float:
+    """Texels a side ``texel_density`` (texels per metre) asks for on ``geometry``'s UVs,
+    unrounded and unclamped: density x sqrt(world area m² / UV area used); 0 without UV area."""
+    if geometry.uvs is None:
+        return 0.0
+    uv_area = uv_area_in_tile(geometry.uvs)
+    area = surface_area_m2(geometry)
+    if not (uv_area > 0 and area > 0):
+        return 0.0
+    return texel_density * math.sqrt(area / uv_area)
+
+
 def density_resolution(geometry: MeshGeometry, texel_density: float) -> int:
     """The resolution ``texel_density`` (texels per metre) asks for on ``geometry``: the next
-    power of two at or above density x sqrt(world area m² / UV area used), clamped to
+    power of two at or above :func:`density_texels`, clamped to
     :data:`DENSITY_RESOLUTION_RANGE`. A mesh without UV area gets the lower end (the bake
     then reports why it cannot be baked)."""
     if not (math.isfinite(texel_density) and texel_density > 0):
         raise UsageInputError("texel_density", texel_density, "must be a number > 0")
     low, high = DENSITY_RESOLUTION_RANGE
-    if geometry.uvs is None:
+    wanted = density_texels(geometry, texel_density)
+    if not wanted > 0:
         return low
-    uv_area = uv_area_in_tile(geometry.uvs)
-    area = surface_area_m2(geometry)
-    if not (uv_area > 0 and area > 0):
-        return low
-    wanted = texel_density * math.sqrt(area / uv_area)
     exponent = math.ceil(math.log2(wanted) - _POWER_SLACK)
     return int(min(max(2 ** max(exponent, 0), low), high))
 
