@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from usdwear.bake import BakeSettings, occluder_triangles, resolve_settings
-from usdwear.bake.texel_grid import GRID_METRES, MAX_STEP, grid_step
 from usdwear.bake.baker import bake_resolved
 from usdwear.bake.lookup import texel_lookup
+from usdwear.bake.texel_grid import GRID_METRES, MAX_STEP, grid_step
 
 
 @pytest.mark.parametrize(

@@ -2,8 +2,9 @@
 (``tests/golden/pixels_256.json``). Recorded before the architecture move, which kept every
 pixel; re-recorded since, on purpose, for per-mesh pattern seeds (122 of 160 textures changed;
 AO-only channels did not), for dust that gathers in sheltered places, and for the same
-bytes on every CPU (issue 21: texel lookup and transcendentals CPU-independent; 93 changed), and for grid AO (issue 22: the four kitchen
-handles' fine texels get the AO grid; 32 changed).
+bytes on every CPU (issue 21: texel lookup and transcendentals CPU-independent; 93 changed),
+and for the AO and curvature grid (issue 22: only the four kitchen handles' texels are fine
+enough; 48 changed).
 ``python tests/golden/record_pixels.py`` rewrites it: only when a look change is meant to change
 pixels, and say so in the commit."""
 

@@ -17,7 +17,6 @@ import numpy as np
 from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.ao import OcclusionTracer
-from usdwear.bake.texel_grid import grid_step, grid_values
 from usdwear.bake.curvature import CurvatureCloud
 from usdwear.bake.lookup import texel_lookup, validate_uvs
 from usdwear.bake.normals import (
@@ -27,6 +26,7 @@ from usdwear.bake.normals import (
     texel_sizes,
 )
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
+from usdwear.bake.texel_grid import grid_step, grid_values
 from usdwear.errors import SettingError
 from usdwear.kernels.fixedmath import dot3
 from usdwear.raytrace import RayScene
@@ -236,6 +236,18 @@ def _finite_texel_sizes(geometry: MeshGeometry, corners, resolution: int) -> np.
     return sizes
 
 
+def _reader_at(read, points: np.ndarray, normals: np.ndarray):
+    """``read(points, normals)`` of the samples at given indices (None: every sample), for
+    :func:`usdwear.bake.texel_grid.grid_values`."""
+
+    def at(indices):
+        if indices is None:
+            return read(points, normals)
+        return read(points[indices], normals[indices])
+
+    return at
+
+
 def _surface_maps(geometry: MeshGeometry, lookup, normals, sizes) -> dict:
     """The maps of the surface itself at each texel: up-facing, world normal, object-space
     position (metres) and texel size (metres per texel, ``sizes`` per triangle)."""
@@ -305,19 +317,8 @@ def bake_resolved(
     sizes = _finite_texel_sizes(geometry, corners, resolved.resolution)
     texel_length = (sizes / geometry.meters_per_unit).astype(np.float32)[tri]
 
-    def on_grid(evaluate):
-        """``evaluate`` on the AO/curvature texel grid (:mod:`usdwear.bake.texel_grid`)."""
-        return grid_values(
-            evaluate,
-            lookup.sample_texel,
-            resolved.resolution,
-            positions,
-            normals,
-            texel_length,
-            resolved.ao_step,
-        )
-
-    ao, timings["ao_traced"] = on_grid(tracer.trace)
+    grid = (lookup.sample_texel, resolved.resolution, positions, normals, texel_length)
+    ao, timings["ao_traced"] = grid_values(tracer.trace, *grid, resolved.ao_step)
     del scene, tracer
     maps["ao"] = lookup.expand(ao, 1.0)
     del ao
@@ -329,14 +330,10 @@ def bake_resolved(
         radius=resolved.curvature_radius,
         rng=np.random.default_rng(curvature_seed),
     )
-
-    def curvature_at(points):
-        if points is None:
-            return cloud.at(positions, normals)
-        return cloud.at(positions[points], normals[points])
-
-    curvature, timings["curvature_evaluated"] = on_grid(curvature_at)
-    del positions, texel_length, cloud
+    curvature, timings["curvature_evaluated"] = grid_values(
+        _reader_at(cloud.at, positions, normals), *grid, resolved.ao_step
+    )
+    del positions, texel_length, cloud, grid
     maps["curvature"] = lookup.expand(curvature, 0.0)
     del curvature
     lap("curvature")

@@ -26,9 +26,9 @@ CPU and thread count.
 
 from __future__ import annotations
 
-import numpy as np
-
 from collections.abc import Callable
+
+import numpy as np
 
 #: the grid's span stays within this many metres (AO is smooth over it away from contacts)
 GRID_METRES = 0.008

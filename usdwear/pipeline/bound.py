@@ -19,10 +19,10 @@ import numpy as np
 from pxr import Usd
 
 from usdwear.code_version import SOURCE_CODE, code_digest
+from usdwear.errors import UsdwearError
 from usdwear.files.atomic import replacing
 from usdwear.output import contract
 from usdwear.schema.finish import BoundMaterials
-from usdwear.errors import UsdwearError
 from usdwear.source import SourceLook, read_source_look, source_inputs
 from usdwear.source.density import artist_density
 from usdwear.wear.layers.bound import ArtistSurface, BoundLayers

@@ -27,10 +27,10 @@ from usdwear.pipeline import auto_uv
 from usdwear.pipeline.bound import artist_density_of, source_digests
 from usdwear.schema import settings as wear_settings
 from usdwear.schema import targets, time_samples
-from usdwear.source.density import ArtistDensity
 from usdwear.schema.applied import settings_chain
 from usdwear.schema.finish import BoundMaterials, bound_materials
 from usdwear.schema.look_files import mesh_look
+from usdwear.source.density import ArtistDensity
 from usdwear.usd.geometry import extract_mesh, instancer_above, scene_meshes
 from usdwear.wear.mesh_measures import density_resolution, density_texels, grain_axis_index
 
