@@ -338,11 +338,11 @@ def test_an_aborted_run_keeps_its_activity_lock_until_its_threads_end(shot, monk
     release = threading.Event()
     real = pipeline_run.write_channels
 
-    def write(channels, folder, relative, options):
+    def write(channels, folder, relative, options, **how):
         if "Floor" in next(iter(relative.values())):
             raise KeyboardInterrupt  # Ctrl-C reaches the main thread through the first mesh
         release.wait(20)  # ... while the second mesh is still writing
-        return real(channels, folder, relative, options)
+        return real(channels, folder, relative, options, **how)
 
     monkeypatch.setattr(pipeline_run, "write_channels", write)
     with pytest.raises(KeyboardInterrupt):

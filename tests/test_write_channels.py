@@ -11,7 +11,7 @@ import pytest
 from usdwear.errors import TextureError
 from usdwear.files.textures import TEMP_MARKER
 from usdwear.output import contract
-from usdwear.pipeline.write import write_channels
+from usdwear.pipeline.write import Writers, write_channels
 
 
 def _relative():
@@ -70,4 +70,28 @@ def test_a_failed_write_is_raised_and_stops_the_derive(tmp_path):
     # each channel waits for a free writer, so the failure is seen within a few channels
     assert len(derived) <= 6
     assert blocked.is_dir()
+    assert not [p for p in tmp_path.rglob("*") if TEMP_MARKER in p.name]
+
+
+def test_a_meshs_writers_write_its_stories_while_the_next_is_derived(tmp_path):
+    relative = _relative()
+    story_a, story_b, alone = tmp_path / "a", tmp_path / "b", tmp_path / "alone"
+    for folder in (story_a, story_b, alone):
+        folder.mkdir()
+    with Writers(2) as writers:
+        write_channels(_channels([]), story_a, relative, "png", writers=writers)
+        write_channels(_channels([]), story_b, relative, "png", writers=writers)
+        writers.finish()
+    write_channels(_channels([]), alone, relative, "png", writers=1)
+    assert _digests(story_a, relative) == _digests(alone, relative) == _digests(story_b, relative)
+
+
+def test_a_failed_write_of_a_shared_writer_is_raised_by_finish(tmp_path):
+    relative = _relative()
+    blocked = tmp_path / relative["normal"]
+    blocked.parent.mkdir(parents=True, exist_ok=True)
+    blocked.mkdir()
+    with Writers(2) as writers, pytest.raises(TextureError):
+        write_channels(_channels([]), tmp_path, relative, "png", writers=writers)
+        writers.finish()
     assert not [p for p in tmp_path.rglob("*") if TEMP_MARKER in p.name]

@@ -88,7 +88,7 @@ from usdwear.pipeline.tasks import (
     occluders_for,
     tiles_of,
 )
-from usdwear.pipeline.write import write_channels
+from usdwear.pipeline.write import WRITERS, Writers, write_channels
 from usdwear.progress import Progress
 from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
@@ -452,13 +452,16 @@ def derive_story(run: Run, task: MeshTask, story: str, baked: MeshBake, tile: in
     )
 
 
-def write_story(run: Run, plan: StoryPlan, channels, tile: int | None = None) -> None:
+def write_story(
+    run: Run, plan: StoryPlan, channels, tile: int | None = None, *, writers=WRITERS
+) -> None:
     """Phase 4: write the story's textures (atomic, each dropped once on disk), named in the
-    run's journal before the first byte is written (``tile``: one UDIM tile's files)."""
+    run's journal before the first byte is written (``tile``: one UDIM tile's files;
+    ``writers``: a ``Writers`` of the mesh, finished by the caller, or a thread count)."""
     relative = {c: tile_path(p, tile) for c, p in plan.relative.items()} if tile else plan.relative
     if run.journal is not None:
         run.journal.add(relative.values())
-    write_channels(channels, run.real_folder, relative, run.options.texture_format)
+    write_channels(channels, run.real_folder, relative, run.options.texture_format, writers=writers)
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
@@ -480,24 +483,30 @@ def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryRe
     pending = [(story, sample, plan) for story, sample, plan in plans if plan.needs_write]
     cached = None
     tiles = (tiles_of(task) or (None,)) if pending else ()
-    for tile in tiles:
-        tile_key = key if tile is None else mesh_bake_key(run, task, tile)
-        baked = bake_mesh_maps(run, task, tile_key, tile=tile)
-        cached = baked.cached if cached is None else cached and baked.cached
-        tiled = () if tile is None else (tile,)  # a single-tile mesh calls the phases as before
-        for story, sample, plan in pending:
-            if run.aborted.is_set():  # aborted while this mesh was baked or written
-                return [], cached
-            try:
-                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
-            except PatternEntryError as error:
-                # a damaged pattern entry (now removed): compute the patterns again and derive
-                # the story once more (its textures are rewritten whole)
-                log.warning("<%s>: %s", task.mesh_path, error)
-                fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
-                baked = fresh._replace(cached=baked.cached)
-                write_story(run, plan, derive_story(run, sample, story, baked, *tiled), *tiled)
-        del baked
+    # one set of writer threads for the mesh: a story's last files are still encoded while
+    # the next story is derived
+    with Writers() as writers:
+        for tile in tiles:
+            tile_key = key if tile is None else mesh_bake_key(run, task, tile)
+            baked = bake_mesh_maps(run, task, tile_key, tile=tile)
+            cached = baked.cached if cached is None else cached and baked.cached
+            tiled = () if tile is None else (tile,)  # a single-tile mesh: the phases as before
+            for story, sample, plan in pending:
+                if run.aborted.is_set():  # aborted while this mesh was baked or written
+                    return [], cached
+                try:
+                    channels = derive_story(run, sample, story, baked, *tiled)
+                    write_story(run, plan, channels, *tiled, writers=writers)
+                except PatternEntryError as error:
+                    # a damaged pattern entry (now removed): compute the patterns again and
+                    # derive the story once more (its textures are rewritten whole)
+                    log.warning("<%s>: %s", task.mesh_path, error)
+                    fresh = bake_mesh_maps(run, task, tile_key, fresh=True, tile=tile)
+                    baked = fresh._replace(cached=baked.cached)
+                    channels = derive_story(run, sample, story, baked, *tiled)
+                    write_story(run, plan, channels, *tiled, writers=writers)
+            writers.finish()  # this tile's files on disk before its maps are dropped
+            del baked
     results = [
         aging.story_result(task, story, [plan.result for s, _, plan in plans if s == story])
         for story in root.stories

@@ -1,10 +1,10 @@
 """Phase 4, write: the texture files of one (mesh, story), each atomic, each dropped from
 memory as soon as it is on disk (``usdwear.files.textures`` encodes and writes them).
 
-Encoding a 4096^2 PNG takes about a second and OpenImageIO releases the GIL while it
-compresses, so the channels are written by :data:`WRITERS` threads while the caller's
-generator derives the next one (the normal map comes last): the files' bytes do not depend on
-the order they are written in.
+Encoding a 4096^2 PNG takes one to five seconds and OpenImageIO releases the GIL while it
+compresses, so the files are written by :data:`WRITERS` threads (:class:`Writers`) while the
+caller derives the next channel, or the next story of the mesh: the files' bytes do not depend
+on the order they are written in.
 """
 
 from __future__ import annotations
@@ -32,40 +32,78 @@ def _write_one(folder: Path, relative: str, channel: str, array, texture_format:
     write_texture(path, array, kind=kind, bit_depth=bit_depth)
 
 
+class Writers:
+    """Texture writes on ``count`` threads, at most ``count`` running and one more array
+    waiting (memory stays bounded however fast the channels come).
+
+    :meth:`submit` raises the first failed write seen so far; :meth:`finish` waits for every
+    write and raises the first failure. As a context manager it waits for the writes started
+    even when the block fails, so no half-written file is left to a crashed writer.
+    """
+
+    def __init__(self, count: int = WRITERS):
+        self.count = max(1, int(count))
+        self._pool = ThreadPoolExecutor(self.count, thread_name_prefix="usdwear-write")
+        self._running: set[Future] = set()
+
+    def _settle(self, block: bool) -> None:
+        if not self._running:
+            return
+        done, self._running = wait(
+            self._running, timeout=None if block else 0, return_when=FIRST_EXCEPTION
+        )
+        for future in done:
+            future.result()  # a failed write stops the caller here
+
+    def submit(self, folder: Path, relative: str, channel: str, array, texture_format: str):
+        self._settle(block=False)
+        while len(self._running) >= self.count:
+            self._settle(block=True)
+        self._running.add(
+            self._pool.submit(_write_one, folder, relative, channel, array, texture_format)
+        )
+
+    def finish(self) -> None:
+        """Wait for every write; raise the first that failed."""
+        running, self._running = self._running, set()
+        done, _ = wait(running)
+        for future in done:
+            future.result()
+
+    def __enter__(self) -> Writers:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._pool.shutdown(wait=True)
+
+
 def write_channels(
     channels: Iterable[tuple[str, np.ndarray]],
     folder: Path,
     relative: dict,
     texture_format: str,
     *,
-    writers: int = WRITERS,
+    writers: Writers | int = WRITERS,
 ) -> None:
-    """Write the texture files of one (mesh, story) atomically, ``writers`` at a time.
+    """Write the texture files of one (mesh, story) atomically.
 
     ``channels``: ``(channel, array)`` pairs (``usdwear.pipeline.derive.channel_arrays``);
     ``relative``: channel -> path under ``folder`` (``contract.texture_paths``); ``folder``:
-    the texture folder as it resolves. The first failure is raised once every write started
-    has ended; no channel is derived after it.
+    the texture folder as it resolves. ``writers``: a :class:`Writers` the caller finishes
+    (the files may still be written when this returns), or a thread count (then every file
+    is on disk when this returns). A failed write is raised and no channel is derived after
+    it.
     """
+    if isinstance(writers, Writers):
+        for channel, array in channels:
+            writers.submit(folder, relative[channel], channel, array, texture_format)
+            del array
+        return
     if writers <= 1:
         for channel, array in channels:
             _write_one(folder, relative[channel], channel, array, texture_format)
             del array
         return
-    with ThreadPoolExecutor(writers, thread_name_prefix="usdwear-write") as pool:
-        running: set[Future] = set()
-        for channel, array in channels:
-            running.add(
-                pool.submit(_write_one, folder, relative[channel], channel, array, texture_format)
-            )
-            del array
-            done, running = wait(running, timeout=0)
-            for future in done:
-                future.result()  # a failed write stops the derive here
-            if len(running) >= writers:  # at most one array waits while the next is derived
-                done, running = wait(running, return_when=FIRST_EXCEPTION)
-                for future in done:
-                    future.result()
-        done, _ = wait(running)
-        for future in done:
-            future.result()
+    with Writers(writers) as own:
+        write_channels(channels, folder, relative, texture_format, writers=own)
+        own.finish()
