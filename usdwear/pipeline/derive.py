@@ -146,8 +146,10 @@ def channel_arrays(
     """``(channel, array)`` of one (mesh, story), one at a time, for the write phase.
 
     Base colour, roughness and occlusion come from ``usdwear.wear.stack.story_channels`` (masks in
-    row blocks); the normal map is derived after the base colour was handed out and handed out
-    second (the writers encode the longest file while the rest are written).
+    row blocks); the normal map is derived only after they were handed out, so a caller that
+    drops each array once it is written holds no more than the surface maps, the arrays its
+    writers encode and one normal (the writers take each array at once and encode it while
+    the normal is derived).
     ``bound``: the asset's own materials (``usdwear.wear.layers.bound.BoundLayers``,
     pipeline/bound.py); their normal map is combined with the relief normal.
     """
@@ -167,16 +169,11 @@ def channel_arrays(
         if getattr(surface, name) is not None
     ]
     del surface
-    # the base colour first, then the normal map (derived while the base colour is encoded):
-    # its 16-bit PNG is the longest write, so it starts second, not last; each array is held
-    # by nobody here once yielded
-    yield channels.pop(0)
+    while channels:  # handed out one by one, held by nobody here once yielded
+        yield channels.pop(0)
     normal = wear_normal(height, maps, patterns.look, artist_normal)
     del height, artist_normal
     yield "normal", normal
-    del normal
-    while channels:
-        yield channels.pop(0)
 
 
 def derive_whole(

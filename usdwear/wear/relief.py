@@ -67,17 +67,21 @@ ISLAND_JUMP_TEXELS = 3.0
 
 def _axis_slope(height, valid_prev, valid_next, axis: int) -> np.ndarray:
     """dh per texel along ``axis``: central difference where both neighbours are on the same
-    surface, one-sided where only one is, 0 where neither (an isolated texel)."""
+    surface, one-sided where only one is, 0 where neither (an isolated texel). Written in
+    place under masks (two shifted copies of the map, no other full-size temporaries)."""
     prev = np.roll(height, 1, axis=axis)
     nxt = np.roll(height, -1, axis=axis)
-    central = (nxt - prev) * np.float32(0.5)
-    forward = nxt - height
-    backward = height - prev
-    return np.where(
-        valid_prev & valid_next,
-        central,
-        np.where(valid_next, forward, np.where(valid_prev, backward, np.float32(0.0))),
-    ).astype(np.float32)
+    out = np.zeros(height.shape, dtype=np.float32)
+    both = valid_prev & valid_next
+    np.subtract(nxt, prev, out=out, where=both)
+    np.multiply(out, np.float32(0.5), out=out, where=both)
+    np.subtract(nxt, height, out=out, where=valid_next & ~valid_prev)
+    np.subtract(height, prev, out=out, where=valid_prev & ~valid_next)
+    return out
+
+
+#: rows of the neighbour-distance pass at a time (bounds its (rows, N, 3) temporaries)
+SAME_SURFACE_ROWS = 256
 
 
 def _same_surface(position, texel_size, axis: int) -> tuple[np.ndarray, np.ndarray]:
@@ -85,23 +89,29 @@ def _same_surface(position, texel_size, axis: int) -> tuple[np.ndarray, np.ndarr
     of this texel's surface (not across a UV island border, not past the map edge).
 
     The distance between two neighbours is the same seen from either, so it is computed once
-    per pair (``|p[i+1] - p[i]|`` in the order ``np.linalg.norm`` sums) and compared with each
-    texel's own limit.
+    per pair (``|p[i+1] - p[i]|`` in the order ``np.linalg.norm`` sums), in blocks of
+    :data:`SAME_SURFACE_ROWS` rows, and compared with each texel's own limit.
     """
     limit = np.float32(ISLAND_JUMP_TEXELS) * np.asarray(texel_size, dtype=np.float32)
-    n = position.shape[axis]
-    ahead = [slice(None)] * 2
-    behind = [slice(None)] * 2
-    ahead[axis], behind[axis] = slice(1, n), slice(0, n - 1)
-    ahead, behind = tuple(ahead), tuple(behind)
-    step = position[ahead] - position[behind]
-    step *= step
-    distance = np.sqrt(step.sum(axis=-1))
-    del step
+    rows, cols = limit.shape
     valid_prev = np.zeros(limit.shape, dtype=bool)
     valid_next = np.zeros(limit.shape, dtype=bool)
-    valid_prev[ahead] = distance <= limit[ahead]
-    valid_next[behind] = distance <= limit[behind]
+    pairs = rows - 1 if axis == 0 else rows  # row pairs (i, i+1), or rows of column pairs
+    for first in range(0, pairs, SAME_SURFACE_ROWS):
+        last = min(pairs, first + SAME_SURFACE_ROWS)
+        if axis == 0:
+            step = position[first + 1 : last + 1] - position[first:last]
+        else:
+            step = position[first:last, 1:] - position[first:last, :-1]
+        step *= step
+        distance = np.sqrt(step.sum(axis=-1))
+        del step
+        if axis == 0:
+            valid_prev[first + 1 : last + 1] = distance <= limit[first + 1 : last + 1]
+            valid_next[first:last] = distance <= limit[first:last]
+        else:
+            valid_prev[first:last, 1:] = distance <= limit[first:last, 1:]
+            valid_next[first:last, :-1] = distance <= limit[first:last, :-1]
     return valid_prev, valid_next
 
 
