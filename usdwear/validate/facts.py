@@ -142,6 +142,14 @@ class StageFacts:
         self.stage = stage
         self._mesh_cache: dict[tuple, MeshFacts] = {}
         self._image_cache: dict[tuple, object] = {}
+        #: kept across variant passes, keyed by what they depend on: a file's decode check by
+        #: (real path, size, mtime); a mesh's current inputs (its geometry, settings and bake
+        #: keys; usdwear.pipeline.provenance.current_inputs) by mesh path, options and look;
+        #: the wearStory variants a pass selects bind usdwear's own materials only, which the
+        #: inputs never read
+        self.decoded: dict[tuple, str | None] = {}
+        self.inputs_memo: dict = {}
+        self.occluders = None
         self.recompose()
 
     def recompose(self) -> None:

@@ -137,8 +137,8 @@ def _check_output_unreadable(facts: StageFacts):
     """Every file WearOutputMissing finds (each shader's, each time sample's, each tile's)
     decoded whole (:func:`usdwear.files.image_check.decode_problem`): a truncated texture
     resolves but renders as garbage or not at all. Each file is decoded once per pass (both
-    render contexts read it), keyed by its real path, size and modification time."""
-    decoded: dict[tuple, str | None] = {}
+    render contexts read it) per run, keyed by its real path, size and modification time."""
+    decoded = facts.decoded
     names = [
         w.shader
         for table in (contract.ALL_WIRING, contract.ALL_MTLX_WIRING)
