@@ -26,7 +26,7 @@ from usdwear.bake.normals import (
     texel_sizes,
 )
 from usdwear.bake.occluder_index import OccluderIndex, OccludersOf
-from usdwear.bake.texel_grid import grid_step, grid_values
+from usdwear.bake.texel_grid import TexelGrid, grid_step
 from usdwear.errors import SettingError
 from usdwear.kernels.fixedmath import dot3
 from usdwear.raytrace import RayScene
@@ -317,8 +317,15 @@ def bake_resolved(
     sizes = _finite_texel_sizes(geometry, corners, resolved.resolution)
     texel_length = (sizes / geometry.meters_per_unit).astype(np.float32)[tri]
 
-    grid = (lookup.sample_texel, resolved.resolution, positions, normals, texel_length)
-    ao, timings["ao_traced"] = grid_values(tracer.trace, *grid, resolved.ao_step)
+    grid = TexelGrid(
+        lookup.sample_texel,
+        resolved.resolution,
+        positions,
+        normals,
+        texel_length,
+        resolved.ao_step,
+    )
+    ao, timings["ao_traced"] = grid.values(tracer.trace)
     del scene, tracer
     maps["ao"] = lookup.expand(ao, 1.0)
     del ao
@@ -330,8 +337,8 @@ def bake_resolved(
         radius=resolved.curvature_radius,
         rng=np.random.default_rng(curvature_seed),
     )
-    curvature, timings["curvature_evaluated"] = grid_values(
-        _reader_at(cloud.at, positions, normals), *grid, resolved.ao_step
+    curvature, timings["curvature_evaluated"] = grid.values(
+        _reader_at(cloud.at, positions, normals)
     )
     del positions, texel_length, cloud, grid
     maps["curvature"] = lookup.expand(curvature, 0.0)

@@ -59,71 +59,116 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
-class _Grid:
-    """The traced grid samples and the tests a sample between them must pass to be blended."""
+class TexelGrid:
+    """The grid of one bake: which samples are grid samples, and which samples between them
+    lie on one smooth piece of surface with all the grid corners their blend needs (the
+    geometric tests, done once and used for AO and curvature alike).
 
-    def __init__(self, sample_index, positions, normals, texel_length, step):
-        n = sample_index.shape[0]
+    ``sample_texel`` (k,) ascending flat texel index of each sample in the ``n x n`` map;
+    ``positions``, ``normals`` (k, 3) float32 of the samples; ``texel_length`` (k,) float32
+    texel edge length of each sample (stage units); ``step`` from :func:`grid_step` (1: no
+    grid, every sample is evaluated).
+    """
+
+    def __init__(self, sample_texel, n: int, positions, normals, texel_length, step: int):
+        self.count = count = len(sample_texel)
         self.n, self.step = n, step
-        grid = sample_index[::step, ::step]
+        if step <= 1 or count == 0:
+            return
+        sample_index = np.full(n * n, -1, dtype=np.int32)
+        sample_index[sample_texel] = np.arange(count, dtype=np.int32)
+        grid = sample_index.reshape(n, n)[::step, ::step]
+        del sample_index
         # one row and column of "no sample" past the end: the far corners of the last cells
         self.index = np.full((grid.shape[0] + 1, grid.shape[1] + 1), -1, dtype=np.int32)
         self.index[: grid.shape[0], : grid.shape[1]] = grid
-        self.positions, self.normals = positions, normals
-        self.texel_length = texel_length
-        self.values = np.zeros(len(positions), dtype=np.float32)
+        self.grid_samples = self.index[self.index >= 0]
+        on_grid = np.zeros(count, dtype=bool)
+        on_grid[self.grid_samples] = True
+        self.between = np.flatnonzero(~on_grid)
+        self.texels = sample_texel
+        self.smooth = np.zeros(len(self.between), dtype=bool)
+        for start in range(0, len(self.between), BLOCK):
+            samples = self.between[start : start + BLOCK]
+            self.smooth[start : start + BLOCK] = self._smooth(
+                samples, positions, normals, texel_length
+            )
 
-    def samples(self) -> np.ndarray:
-        """Sample indices of the grid texels, ascending (row-major texel order)."""
-        return self.index[self.index >= 0]
-
-    def blend(self, samples: np.ndarray, texels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Blended values of ``samples`` (at flat ``texels``) and whether each may be blended."""
+    def _corners(self, samples: np.ndarray):
+        """((grid row, grid column, weight), ...) of the four corners of each sample's cell."""
         step = self.step
-        row, col = np.divmod(texels, self.n)
+        row, col = np.divmod(self.texels[samples].astype(np.int64), self.n)
         g_row, f_row = np.divmod(row, step)
         g_col, f_col = np.divmod(col, step)
         a = f_row.astype(np.float32) / np.float32(step)
         b = f_col.astype(np.float32) / np.float32(step)
         one = np.float32(1.0)
-        corners = (
+        return (
             (g_row, g_col, (one - a) * (one - b)),
             (g_row, g_col + 1, (one - a) * b),
             (g_row + 1, g_col, a * (one - b)),
             (g_row + 1, g_col + 1, a * b),
         )
-        p, normal = self.positions[samples], self.normals[samples]
-        span = self.texel_length[samples] * np.float32(step)
+
+    def _smooth(self, samples, positions, normals, texel_length) -> np.ndarray:
+        """Whether every corner a sample's blend needs is a grid sample on its surface."""
+        p, normal = positions[samples], normals[samples]
+        span = texel_length[samples] * np.float32(self.step)
         reach = span * np.float32(REACH_SPANS)
         reach2 = reach * reach
         plane = span * np.float32(PLANE_SPAN)
         ok = np.ones(len(samples), dtype=bool)
+        for r, c, weight in self._corners(samples):
+            corner = self.index[r, c]
+            source = np.maximum(corner, 0)
+            d = positions[source] - p
+            same = (
+                (corner >= 0)
+                & (_dot(d, d) <= reach2)
+                & (_dot(normals[source], normal) >= NORMAL_COS)
+                & (np.abs(_dot(d, normal)) <= plane)
+            )
+            ok &= same | ~(weight > 0)
+        return ok
+
+    def _blend(self, samples: np.ndarray, values: np.ndarray):
+        """Blended ``values`` of ``samples`` and whether their corners' values agree."""
         blended = np.zeros(len(samples), dtype=np.float32)
         lo = np.full(len(samples), np.inf, dtype=np.float32)
         hi = np.full(len(samples), -np.inf, dtype=np.float32)
-        for r, c, weight in corners:
+        for r, c, weight in self._corners(samples):
             need = weight > 0
-            corner = self.index[r, c]
-            have = corner >= 0
-            source = np.maximum(corner, 0)
-            d = self.positions[source] - p
-            same = (
-                have
-                & (_dot(d, d) <= reach2)
-                & (_dot(self.normals[source], normal) >= NORMAL_COS)
-                & (np.abs(_dot(d, normal)) <= plane)
-            )
-            ok &= same | ~need
-            value = self.values[source]
+            value = values[np.maximum(self.index[r, c], 0)]
             blended += np.where(need, weight * value, np.float32(0.0))
             lo = np.where(need, np.minimum(lo, value), lo)
             hi = np.where(need, np.maximum(hi, value), hi)
-        ok &= hi - lo <= VALUE_RANGE
-        return blended, ok
+        return blended, hi - lo <= VALUE_RANGE
+
+    def values(self, evaluate: Callable[[np.ndarray | None], np.ndarray]):
+        """(k,) float32 value of every sample and how many were evaluated in full.
+
+        ``evaluate(indices)``: (p,) float32 values of the samples at ``indices`` (ascending,
+        or None for every sample; each value a function of its sample only, e.g.
+        :meth:`usdwear.bake.ao.OcclusionTracer.trace`).
+        """
+        if self.step <= 1 or self.count == 0:
+            return np.asarray(evaluate(None), dtype=np.float32), self.count
+        result = np.zeros(self.count, dtype=np.float32)
+        result[self.grid_samples] = evaluate(self.grid_samples)
+        again = [self.between[~self.smooth]]
+        for start in range(0, len(self.between), BLOCK):
+            smooth = self.smooth[start : start + BLOCK]
+            samples = self.between[start : start + BLOCK][smooth]
+            blended, agree = self._blend(samples, result)
+            result[samples[agree]] = blended[agree]
+            again.append(samples[~agree])
+        again = np.sort(np.concatenate(again))
+        result[again] = evaluate(again)
+        return result, len(self.grid_samples) + len(again)
 
 
 def grid_values(
-    evaluate: Callable[[np.ndarray], np.ndarray],
+    evaluate: Callable[[np.ndarray | None], np.ndarray],
     sample_texel: np.ndarray,
     n: int,
     positions: np.ndarray,
@@ -131,35 +176,6 @@ def grid_values(
     texel_length: np.ndarray,
     step: int,
 ) -> tuple[np.ndarray, int]:
-    """(k,) float32 value of every sample and how many samples were evaluated in full.
-
-    ``evaluate(indices)``: (p,) float32 values of the samples at ``indices`` (ascending, or
-    None for every sample; each value a function of its sample only, e.g.
-    :meth:`usdwear.bake.ao.OcclusionTracer.trace`);
-    ``sample_texel`` (k,) ascending flat texel index of each sample in the ``n x n`` map;
-    ``positions``, ``normals`` (k, 3) float32 of the samples; ``texel_length`` (k,) float32
-    texel edge length of each sample (stage units); ``step`` from :func:`grid_step`. With
-    ``step`` 1 every sample is evaluated (the full bake).
-    """
-    count = len(sample_texel)
-    if step <= 1 or count == 0:
-        return np.asarray(evaluate(None), dtype=np.float32), count
-    sample_index = np.full(n * n, -1, dtype=np.int32)
-    sample_index[sample_texel] = np.arange(count, dtype=np.int32)
-    grid = _Grid(sample_index.reshape(n, n), positions, normals, texel_length, step)
-    del sample_index
-    evaluated = grid.samples()
-    grid.values[evaluated] = evaluate(evaluated)
-    on_grid = np.zeros(count, dtype=bool)
-    on_grid[evaluated] = True
-    result = grid.values.copy()
-    again = [np.zeros(0, dtype=np.int64)]
-    between = np.flatnonzero(~on_grid)
-    for start in range(0, len(between), BLOCK):
-        samples = between[start : start + BLOCK]
-        blended, ok = grid.blend(samples, sample_texel[samples].astype(np.int64))
-        result[samples[ok]] = blended[ok]
-        again.append(samples[~ok])
-    again = np.concatenate(again)
-    result[again] = evaluate(again)
-    return result, len(evaluated) + len(again)
+    """:meth:`TexelGrid.values` of a grid made for this one evaluation."""
+    grid = TexelGrid(sample_texel, n, positions, normals, texel_length, step)
+    return grid.values(evaluate)
