@@ -150,6 +150,7 @@ class StageFacts:
         self.decoded: dict[tuple, str | None] = {}
         self.inputs_memo: dict = {}
         self.occluders = None
+        self._per_run: dict = {}
         self.recompose()
 
     def recompose(self) -> None:
@@ -182,6 +183,14 @@ class StageFacts:
         if key not in self._per_pass:
             self._per_pass[key] = compute()
         return self._per_pass[key]
+
+    def per_run(self, key, compute):
+        """``compute()``, once per run for ``key`` (kept across variant passes): for what a
+        wearStory variant cannot change, such as the asset's own material as a mesh reads it
+        (the variants bind usdwear's materials, which that read ignores)."""
+        if key not in self._per_run:
+            self._per_run[key] = compute()
+        return self._per_run[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

@@ -53,24 +53,31 @@ def _check_bound_twice(facts: StageFacts):
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
         uv_set = facts.settings(mesh).uv_set
+        # the read does not depend on the wearStory variant a pass selects: once per run
+        key = ("source read", str(mesh.GetPath()), uv_set, bound, str(root.GetPath()))
+        yield from facts.per_run(key, lambda: list(_unreadable(root, mesh, bound, uv_set)))
+
+
+def _unreadable(root, mesh, bound, uv_set: str):
+    """(mesh path, message) of every warning the read of ``mesh``'s bound roles gives."""
+    try:
+        geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
+    except GeometryError:
+        return  # the geometry rules report it
+    told = set()
+    # a UDIM layout is read one tile at a time, as process reads it
+    for tile in layout_tiles(geometry.uvs) or (None,):
         try:
-            geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
+            maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
         except GeometryError:
-            continue  # the geometry rules report it
-        told = set()
-        # a UDIM layout is read one tile at a time, as process reads it
-        for tile in layout_tiles(geometry.uvs) or (None,):
-            try:
-                maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
-            except GeometryError:
-                break  # a layout process cannot bake: the geometry rules report it
-            looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
-            for role, look in looks.items():
-                what = "wear:finish" if role == "finish" else "wear:underMaterial"
-                for message in look.warnings:
-                    if (what, message) not in told:
-                        told.add((what, message))
-                        yield mesh.GetPath(), f"{what} = bound: {message}"
+            break  # a layout process cannot bake: the geometry rules report it
+        looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
+        for role, look in looks.items():
+            what = "wear:finish" if role == "finish" else "wear:underMaterial"
+            for message in look.warnings:
+                if (what, message) not in told:
+                    told.add((what, message))
+                    yield mesh.GetPath(), f"{what} = bound: {message}"
 
 
 def _check_other_uv_sets(facts: StageFacts):
