@@ -8,6 +8,8 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 
 from __future__ import annotations
 
+import functools
+
 from usdwear.arrays.udim import layout_tiles
 from usdwear.bake.lookup import lookup_only_maps
 from usdwear.errors import GeometryError, SettingError
@@ -55,7 +57,13 @@ def _check_unreadable(facts: StageFacts):
         uv_set = facts.settings(mesh).uv_set
         # the read does not depend on the wearStory variant a pass selects: once per run
         key = ("source read", str(mesh.GetPath()), uv_set, bound, str(root.GetPath()))
-        yield from facts.per_run(key, lambda: list(_unreadable(root, mesh, bound, uv_set)))
+        yield from facts.per_run(
+            key, functools.partial(_unreadable_list, root, mesh, bound, uv_set)
+        )
+
+
+def _unreadable_list(root, mesh, bound, uv_set: str) -> list:
+    return list(_unreadable(root, mesh, bound, uv_set))
 
 
 def _unreadable(root, mesh, bound, uv_set: str):
