@@ -173,8 +173,8 @@ def test_a_run_whose_inputs_moved_authors_nothing(shot, monkeypatch):
     real = pipeline_run.write_story
     edited = []
 
-    def write_then_someone_edits(run, plan, channels):
-        real(run, plan, channels)
+    def write_then_someone_edits(run, plan, channels, *tile, **how):
+        real(run, plan, channels, *tile, **how)
         if not edited:  # the artist repaints while the slow run is still going
             edited.append(True)
             time.sleep(0.01)
