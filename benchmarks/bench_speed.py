@@ -27,32 +27,14 @@ import argparse
 import os
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-from machine import describe
+from machine import describe, run_child
 
 REPO = Path(__file__).resolve().parents[1]
 STAIRWELL = REPO / "sample_stages" / "stairwell" / "stairwell.usda"
-
-
-def run_child(command: list[str], env: dict, cwd: Path | None = None) -> dict:
-    """Run ``command``; its wall and CPU seconds, peak RSS (bytes) and output."""
-    started = time.perf_counter()
-    child = subprocess.Popen(
-        command, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
-    output = child.stdout.read()
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - started
-    child.returncode = os.waitstatus_to_exitcode(status)
-    if child.returncode != 0:
-        raise SystemExit(f"{' '.join(command)} failed ({child.returncode}):\n{output[-3000:]}")
-    cpu = usage.ru_utime + usage.ru_stime
-    return {"wall": wall, "cpu": cpu, "peak": usage.ru_maxrss * 1024, "output": output}
 
 
 def raise_story(stage: Path, python: str, env: dict) -> str:

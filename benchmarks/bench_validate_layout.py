@@ -19,25 +19,20 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
-from machine import describe
+from machine import describe, run_child
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def timed(command: list[str], env: dict, cwd: Path, allowed=(0,)) -> tuple[float, str]:
-    started = time.perf_counter()
-    done = subprocess.run(command, env=env, cwd=cwd, capture_output=True, text=True)
-    seconds = time.perf_counter() - started
-    if done.returncode not in allowed:
-        raise SystemExit(f"{' '.join(command)} -> {done.returncode}\n{done.stderr[-3000:]}")
-    return seconds, done.stdout + done.stderr
+    """(wall seconds, output) of ``command`` (:func:`machine.run_child`)."""
+    run = run_child(command, env, cwd, allowed)
+    return run["wall"], run["output"]
 
 
 def builtin_pass(stage: Path, env: dict, cwd: Path) -> float:
