@@ -59,9 +59,9 @@ RAW_COLOR_SPACE = "Raw"
 #: within float precision, the same on every CPU; measured cost is small, see benchmarks)
 _OCIO_OPTIMIZATION = OCIO.OPTIMIZATION_LOSSLESS
 
-#: zlib level for PNG (libpng's default is 6). Measured on a noisy 1024^2 RGB map: level 6
-#: 0.23 s / 2.04 MB, level 3 0.18 s / 2.09 MB, level 1 0.17 s / 2.10 MB (adaptive row filter).
-PNG_COMPRESSION_LEVEL = 3
+#: zlib level by PNG max code (libpng's default is 6). 8-bit, a noisy 1024^2 RGB map: 6 0.23 s /
+#: 2.04 MB, 3 0.18 s / 2.09 MB, 1 0.17 s / 2.10 MB; 16-bit (a 4096^2 normal map): 3 1.86 s, 1 1.31 s
+PNG_COMPRESSION_LEVELS = {255: 3, 65535: 1}  # both 42 MB there; 8-bit grows 5-12 % at level 1
 #: PNG row filter (libpng PNG_FILTER_UP): one fixed filter instead of libpng's per-row search
 #: of all five halves the write time for ~3 % larger files (0.088 s vs 0.18 s at level 3).
 PNG_ROW_FILTER = 0x20
@@ -561,7 +561,7 @@ def _spec(shape: tuple[int, int, int], kind: str, encoding: _Encoding) -> oiio.I
     # an empty DateTime keeps OpenEXR from stamping the write time (capDate): same bytes
     spec.attribute("DateTime", "")
     if encoding.extension == ".png":
-        spec.attribute("png:compressionLevel", PNG_COMPRESSION_LEVEL)
+        spec.attribute("png:compressionLevel", PNG_COMPRESSION_LEVELS[encoding.max_code])
         spec.attribute("png:filter", PNG_ROW_FILTER)
     else:
         spec.attribute("compression", EXR_COMPRESSION)
