@@ -109,3 +109,19 @@ def test_a_texture_that_does_not_resolve_is_left_out(tmp_path):
     prim = stage.GetPrimAtPath(MESH)
     density = artist_density(prim, extract_mesh(prim))
     assert density.texels_per_metre == pytest.approx(256.0, rel=1e-6)  # packed / normal
+
+
+def test_place2d_scale_enlarges_the_image_and_transform2d_repeats_it():
+    from usdwear.source.density import _coordinates
+    from usdwear.source.graph import Link, Node
+
+    reader = Node("st", "ND_texcoord_vector2", {"index": 0.0})
+    place = Node(
+        "place", "ND_place2d_vector2", {"texcoord": Link(reader, "out"), "scale": (4.0, 4.0)}
+    )
+    image = Node("image", "ND_image_color3", {"texcoord": Link(place, "out")})
+    assert _coordinates(image, "st") == ("st", 1.0 / 16.0)
+    primvar = Node("read", "UsdPrimvarReader_float2", {"varname": "st1"})
+    transform = Node("t", "UsdTransform2d", {"in": Link(primvar, "result"), "scale": (2.0, 3.0)})
+    texture = Node("tex", "UsdUVTexture", {"st": Link(transform, "result")})
+    assert _coordinates(texture, "st") == ("st1", 6.0)

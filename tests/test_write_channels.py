@@ -95,3 +95,35 @@ def test_a_failed_write_of_a_shared_writer_is_raised_by_finish(tmp_path):
         write_channels(_channels([]), tmp_path, relative, "png", writers=writers)
         writers.finish()
     assert not [p for p in tmp_path.rglob("*") if TEMP_MARKER in p.name]
+
+
+def test_a_long_write_does_not_hold_back_the_next_file(monkeypatch):
+    # a sliding window: with one write still encoding (a 4096^2 normal map), the next file
+    # starts as soon as the other writer is free, not once both are done
+    import threading
+
+    from usdwear.pipeline import write as write_module
+
+    release = threading.Event()
+    started = []
+
+    def fake_write(folder, relative, channel, array, texture_format):
+        started.append(relative)
+        if relative == "long":
+            release.wait(30)
+
+    monkeypatch.setattr(write_module, "_write_one", fake_write)
+    with Writers(2) as writers:
+        writers.submit(None, "long", "normal", None, "png")
+        writers.submit(None, "short", "roughness", None, "png")
+        third = threading.Thread(
+            target=writers.submit, args=(None, "third", "occlusion", None, "png")
+        )
+        third.start()
+        third.join(20)  # a guard against a hang, not a time limit: it returns at once
+        submitted_while_long_runs = not third.is_alive()
+        release.set()
+        third.join()
+        writers.finish()
+    assert submitted_while_long_runs
+    assert started[:2] == ["long", "short"] and "third" in started

@@ -96,7 +96,9 @@ def artist_density_of(mesh: Usd.Prim, geometry, bound: BoundMaterials | None, ro
             found = artist_density(
                 mesh, geometry, purpose=PURPOSE, material=path, ignore=_ignored(root_path)
             )
-        except UsdwearError as error:  # the read itself reports what it cannot read
+        except (UsdwearError, ValueError, TypeError, IndexError) as error:
+            # an odd value in the network only costs the measurement: the read itself reports
+            # what it cannot read
             log.debug("<%s>: artist texel density not measured (%s)", mesh.GetPath(), error)
             continue
         if found is not None and (best is None or found.texels_per_metre > best.texels_per_metre):

@@ -10,7 +10,7 @@ on the order they are written in.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 
 import numpy as np
@@ -47,11 +47,13 @@ class Writers:
         self._running: set[Future] = set()
 
     def _settle(self, block: bool) -> None:
+        """Drop the finished writes (raising a failure); ``block``: wait for one to finish."""
         if not self._running:
             return
-        done, self._running = wait(
-            self._running, timeout=None if block else 0, return_when=FIRST_EXCEPTION
-        )
+        if block:  # a sliding window: the next file starts as soon as any write is done
+            done, self._running = wait(self._running, return_when=FIRST_COMPLETED)
+        else:
+            done, self._running = wait(self._running, timeout=0)
         for future in done:
             future.result()  # a failed write stops the caller here
 

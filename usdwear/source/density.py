@@ -22,6 +22,7 @@ writes nothing.
 from __future__ import annotations
 
 import functools
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +36,7 @@ from usdwear.source.read import _face_materials
 from usdwear.source.texels import corner_layout
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
 from usdwear.usd.primvars import corner_primvar, find_primvar
-from usdwear.usd.uv_sets import FALLBACK_UV_SETS
+from usdwear.usd.uv_sets import AUTO_UV_SET, FALLBACK_UV_SETS
 
 _UDIM_MARKERS = ("<UDIM>", "<udim>", "<UVTILE>", "_MAPID_")
 
@@ -59,9 +60,19 @@ class ArtistDensity:
     size: tuple[int, int]
 
 
+def _stamp(path: str) -> tuple[int, int]:
+    """(size, mtime) of a file, (0, 0) for an asset that is no plain file (a usdz member)."""
+    try:
+        info = os.stat(path)
+    except OSError:
+        return 0, 0
+    return info.st_size, info.st_mtime_ns
+
+
 @functools.lru_cache(maxsize=1024)
-def _image_size(path: str) -> tuple[int, int] | None:
-    """(width, height) from the file's header, None when it does not open."""
+def _image_size(path: str, size: int = 0, mtime: int = 0) -> tuple[int, int] | None:
+    """(width, height) from the file's header, None when it does not open (``size`` and
+    ``mtime`` key the cache: a file replaced on disk is read again)."""
     image = oiio.ImageInput.open(path)
     if image is None:
         oiio.geterror()  # clear it: an unreadable texture is the read's warning, not ours
@@ -89,11 +100,15 @@ def _coordinates(node: Node, default_set: str) -> tuple[str, float]:
         if not isinstance(value, Link):
             return default_set, repeats
         upstream = value.node
-        if upstream.node_id in ("UsdTransform2d", "ND_place2d_vector2"):
+        if upstream.node_id == "UsdTransform2d":  # in * scale: scale repeats the image
             repeats *= _repeats(upstream.authored("scale"))
-            value = upstream.inputs.get(
-                "in" if upstream.node_id == "UsdTransform2d" else "texcoord"
-            )
+            value = upstream.inputs.get("in")
+        elif upstream.node_id == "ND_place2d_vector2":  # texcoord / scale: scale enlarges it
+            scale = _repeats(upstream.authored("scale"))
+            if not scale > 0:
+                return default_set, 0.0  # a collapsed placement: nothing to measure
+            repeats /= scale
+            value = upstream.inputs.get("texcoord")
         elif upstream.node_id == "UsdPrimvarReader_float2":
             return str(upstream.authored("varname") or default_set), repeats
         elif upstream.node_id == "ND_geompropvalue_vector2":
@@ -159,7 +174,10 @@ def artist_density(
         np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
     )
     primvars = UsdGeom.PrimvarsAPI(prim)
-    default_set = next((n for n in FALLBACK_UV_SETS if primvars.HasPrimvar(n)), geometry.uv_set)
+    # the mesh's own UV set, never usdwear's automatic one (the overlay authors it after the
+    # first process, so measuring it would size process and validate differently)
+    own_set = geometry.auto_uv.source_uv_set if geometry.auto_uv is not None else geometry.uv_set
+    default_set = next((n for n in FALLBACK_UV_SETS if primvars.HasPrimvar(n)), own_set)
     best = np.zeros(len(world))
     source = np.full(len(world), -1, dtype=np.int64)
     found: list[tuple[str, tuple[int, int]]] = []
@@ -173,8 +191,8 @@ def artist_density(
         if not mine.any():
             continue
         for authored, resolved, uv_set, repeats in _textures(network.surface, default_set):
-            size = _image_size(resolved)
-            if size is None:
+            size = _image_size(resolved, *_stamp(resolved))
+            if size is None or not repeats > 0 or not uv_set or uv_set == AUTO_UV_SET:
                 continue
             if uv_set not in areas:
                 try:
