@@ -1,10 +1,10 @@
 """Phase 4, write: the texture files of one (mesh, story), each atomic, each dropped from
 memory as soon as it is on disk (``usdwear.files.textures`` encodes and writes them).
 
-Encoding a 4096^2 PNG takes one to five seconds and OpenImageIO releases the GIL while it
-compresses, so the files are written by :data:`WRITERS` threads (:class:`Writers`) while the
-caller derives the next channel, or the next story of the mesh: the files' bytes do not depend
-on the order they are written in.
+Encoding a 4096^2 PNG takes up to two seconds (the 16-bit normal map) and OpenImageIO releases
+the GIL while it compresses, so the files are written by :data:`WRITERS` threads
+(:class:`Writers`) while the caller derives the next channel, or the next story of the mesh:
+the files' bytes do not depend on the order they are written in.
 """
 
 from __future__ import annotations
