@@ -238,7 +238,7 @@ def _finite_texel_sizes(geometry: MeshGeometry, corners, resolution: int) -> np.
 
 def _reader_at(read, points: np.ndarray, normals: np.ndarray):
     """``read(points, normals)`` of the samples at given indices (None: every sample), for
-    :func:`usdwear.bake.texel_grid.grid_values`."""
+    :meth:`usdwear.bake.texel_grid.TexelGrid.values`."""
 
     def at(indices):
         if indices is None:

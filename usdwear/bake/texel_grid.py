@@ -165,17 +165,3 @@ class TexelGrid:
         again = np.sort(np.concatenate(again))
         result[again] = evaluate(again)
         return result, len(self.grid_samples) + len(again)
-
-
-def grid_values(
-    evaluate: Callable[[np.ndarray | None], np.ndarray],
-    sample_texel: np.ndarray,
-    n: int,
-    positions: np.ndarray,
-    normals: np.ndarray,
-    texel_length: np.ndarray,
-    step: int,
-) -> tuple[np.ndarray, int]:
-    """:meth:`TexelGrid.values` of a grid made for this one evaluation."""
-    grid = TexelGrid(sample_texel, n, positions, normals, texel_length, step)
-    return grid.values(evaluate)

@@ -26,19 +26,18 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import OpenImageIO as oiio
 from pxr import Sdf, Usd, UsdGeom
 
 from usdwear.arrays.mesh import MeshGeometry
-from usdwear.errors import UsdwearError
+from usdwear.errors import TextureError, UsdwearError
+from usdwear.files.textures import image_info
+from usdwear.source.evaluate import _UDIM_MARKERS
 from usdwear.source.graph import AssetFile, Link, Node, walk
 from usdwear.source.read import _face_materials
 from usdwear.source.texels import corner_layout
 from usdwear.source.usd_network import DEFAULT_CONTEXTS, read_material_network
 from usdwear.usd.primvars import corner_primvar, find_primvar
 from usdwear.usd.uv_sets import AUTO_UV_SET, FALLBACK_UV_SETS
-
-_UDIM_MARKERS = ("<UDIM>", "<udim>", "<UVTILE>", "_MAPID_")
 
 
 @dataclass(frozen=True)
@@ -71,17 +70,14 @@ def _stamp(path: str) -> tuple[int, int]:
 
 @functools.lru_cache(maxsize=1024)
 def _image_size(path: str, size: int = 0, mtime: int = 0) -> tuple[int, int] | None:
-    """(width, height) from the file's header, None when it does not open (``size`` and
-    ``mtime`` key the cache: a file replaced on disk is read again)."""
-    image = oiio.ImageInput.open(path)
-    if image is None:
-        oiio.geterror()  # clear it: an unreadable texture is the read's warning, not ours
-        return None
+    """(width, height) from the file's header (:func:`usdwear.files.textures.image_info`),
+    None when it does not open (``size`` and ``mtime`` key the cache: a file replaced on disk
+    is read again)."""
     try:
-        spec = image.spec()
-        return int(spec.width), int(spec.height)
-    finally:
-        image.close()
+        info = image_info(path)
+    except TextureError:  # an unreadable texture is the read's warning, not ours
+        return None
+    return info.width, info.height
 
 
 def _repeats(value) -> float:

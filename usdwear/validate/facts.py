@@ -142,14 +142,6 @@ class StageFacts:
         self.stage = stage
         self._mesh_cache: dict[tuple, MeshFacts] = {}
         self._image_cache: dict[tuple, object] = {}
-        #: kept across variant passes, keyed by what they depend on: a file's decode check by
-        #: (real path, size, mtime); a mesh's current inputs (its geometry, settings and bake
-        #: keys; usdwear.pipeline.provenance.current_inputs) by mesh path, options and look;
-        #: the wearStory variants a pass selects bind usdwear's own materials only, which the
-        #: inputs never read
-        self.decoded: dict[tuple, str | None] = {}
-        self.inputs_memo: dict = {}
-        self.occluders = None
         self._per_run: dict = {}
         self.recompose()
 
@@ -186,8 +178,10 @@ class StageFacts:
 
     def per_run(self, key, compute):
         """``compute()``, once per run for ``key`` (kept across variant passes): for what a
-        wearStory variant cannot change, such as the asset's own material as a mesh reads it
-        (the variants bind usdwear's materials, which that read ignores)."""
+        wearStory variant cannot change, because the variants bind usdwear's own materials,
+        which these never read: the asset's own material as a mesh reads it, a mesh's current
+        inputs, the stage's occluders, a texture file's decode check (keyed by real path, size
+        and mtime)."""
         if key not in self._per_run:
             self._per_run[key] = compute()
         return self._per_run[key]

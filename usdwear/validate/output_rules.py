@@ -502,10 +502,8 @@ def _check_output_stale(facts: StageFacts):
                     f"{wear_settings.VARIANT_SET} variant {name!r} belongs to no story of the "
                     "wear root any more; run usdwear process again",
                 )
-    # the stage's occluders, read and indexed once for every material's bake key; each mesh's
-    # geometry and bake keys once for all of its stories and every variant pass
-    scene = facts.occluders
-    memo = facts.inputs_memo
+    # each mesh's geometry and bake keys once for all of its stories and every variant pass
+    memo = facts.per_run("inputs memo", dict)
     unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
@@ -514,8 +512,8 @@ def _check_output_stale(facts: StageFacts):
             continue  # WearOutputIncomplete
         try:
             options = provenance.recorded_options(data)
-            if scene is None:
-                scene = facts.occluders = OccluderIndex(scene_meshes(facts.stage))
+            # the stage's occluders, read and indexed once for every material's bake key
+            scene = facts.per_run("occluders", lambda: OccluderIndex(scene_meshes(facts.stage)))
             current = provenance.current_inputs(
                 mesh, story, options=options, scene=scene, memo=memo, unwrap_cache=unwrap
             )

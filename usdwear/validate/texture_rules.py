@@ -138,7 +138,7 @@ def _check_output_unreadable(facts: StageFacts):
     decoded whole (:func:`usdwear.files.image_check.decode_problem`): a truncated texture
     resolves but renders as garbage or not at all. Each file is decoded once per pass (both
     render contexts read it) per run, keyed by its real path, size and modification time."""
-    decoded = facts.decoded
+    decoded = facts.per_run("decoded", dict)
     names = [
         w.shader
         for table in (contract.ALL_WIRING, contract.ALL_MTLX_WIRING)
