@@ -4,7 +4,8 @@ forced, byte for byte against a child on this machine's own path.
 
 The piece: the UV lookup of a sphere, embree hits of random rays (triangle, barycentrics,
 distance), the test cube's stage processed at 128² (noise, materials, wear, relief normals,
-AO, PNG), a wood sample at fine positions and a traffic contact field. Forced (see
+AO, PNG), a wood sample at fine positions, a traffic contact field and wide and narrow
+Gaussian blurs (the wide one runs through FFTs: numpy's complex multiply fuses with FMA3). Forced (see
 ``tests/cpu_force/sitecustomize.py`` and ``benchmarks/cpu_paths.py``, which runs everything):
 
 * ``no-avx512``: numpy without its AVX-512 targets, embree at AVX2, OpenBLAS at Haswell (the
@@ -93,6 +94,9 @@ x = rng.uniform(-40.0, 40.0, 20_000)
 out["fixedmath"] = md5(fm.exp(x), fm.expm1(x), fm.log(np.abs(x)), fm.tanh(x),
                        fm.arctan2(x, x[::-1]), fm.power(np.abs(x), 0.45),
                        fm.gaussian_filter(x.reshape(100, 200), 2.5, mode="nearest"))
+from usdwear.kernels.ops import gaussian_blur
+field = rng.random((300, 200), dtype=np.float32)
+out["fft_blur"] = md5(gaussian_blur(field, 9.0), gaussian_blur(field, 2.0))
 with tempfile.TemporaryDirectory() as tmp:
     shutil.copytree(repo / "sample_stages" / "test_cube", Path(tmp) / "test_cube")
     result = process(Path(tmp) / "test_cube" / "test_cube.usda",

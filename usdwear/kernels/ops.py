@@ -180,11 +180,24 @@ def _fft_blur_axis(image: np.ndarray, sigma_px: float, axis: int) -> np.ndarray:
     size = sp_fft.next_fast_len(length + 4 * radius, real=True)
     spectrum = sp_fft.rfft(padded, size, axis=axis)
     kernel_spectrum = sp_fft.rfft(kernel.astype(np.float32), size)
-    spectrum *= kernel_spectrum[:, None] if axis == 0 else kernel_spectrum[None, :]
-    full = sp_fft.irfft(spectrum, size, axis=axis)
+    factor = kernel_spectrum[:, None] if axis == 0 else kernel_spectrum[None, :]
+    full = sp_fft.irfft(_complex_product(spectrum, factor), size, axis=axis)
     index = [slice(None), slice(None)]
     index[axis] = slice(2 * radius, 2 * radius + length)
     out = np.ascontiguousarray(full[tuple(index)], dtype=np.float32)
+    return out
+
+
+def _complex_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a * b`` for complex arrays, each real product and sum rounded on its own.
+
+    numpy's complex multiply is picked per CPU: with FMA3 (AVX2 and up) it fuses
+    ``ar br - ai bi`` into one rounding, without it rounds twice, so the same blur differed in
+    the last bit between an AVX2 and an older x86-64 CPU (a kitchen handle's normal map, issue
+    21). Four real multiplies and two adds are IEEE-754 the same everywhere."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
+    out.real = a.real * b.real - a.imag * b.imag
+    out.imag = a.real * b.imag + a.imag * b.real
     return out
 
 
