@@ -4,7 +4,8 @@ pixel; re-recorded since, on purpose, for per-mesh pattern seeds (122 of 160 tex
 AO-only channels did not), for dust that gathers in sheltered places, and for the same
 bytes on every CPU (issue 21: texel lookup and transcendentals CPU-independent; 93 changed),
 and for the AO and curvature grid (issue 22: only the four kitchen handles' texels are fine
-enough; 48 changed).
+enough; 48 changed), and for the FFT blur's unfused complex product (1 changed: a kitchen
+handle's normal map, 2 texels by one 16-bit code, now the same at every numpy CPU level).
 ``python tests/golden/record_pixels.py`` rewrites it: only when a look change is meant to change
 pixels, and say so in the commit."""
 
