@@ -2,11 +2,11 @@
 
 Every case starts from a copy of a shot processed once (``shot.usda``, its overlay and
 ``shot_wear/``), breaks one thing and runs ``usdwear.cli.main`` in-process. The contract for all
-of them: exit 1 for a content problem, 2 for a usage or tool error (0 only where the contract
-documents a warning and a fallback, said at the case); one ``usdwear <command>: error:`` line
-per error naming what it is about, no traceback; the source files untouched; a failed run
-leaves the previous overlay as it was; every texture left in the texture folder is one the
-overlay on disk references.
+of them: exit 1 for a content problem, 2 for a usage error, 3 for a tool or storage failure (0
+only where the contract documents a warning and a fallback, said at the case); one ``usdwear
+<command>: error:`` line per error naming what it is about, no traceback; the source files
+untouched; a failed run leaves the previous overlay as it was; every texture left in the texture
+folder is one the overlay on disk references.
 """
 
 from __future__ import annotations
@@ -774,7 +774,7 @@ def _(folder):
     return _process(folder, "-o", str(folder / "other.wear.usda"))
 
 
-@case("files", "read_only_texture_folder", 2, "shot_wear")
+@case("files", "read_only_texture_folder", 3, "shot_wear")
 def _(folder):
     if os.geteuid() == 0:
         pytest.skip("running as root: chmod cannot make a folder read-only")
@@ -800,7 +800,7 @@ def _(folder):
 @case(
     "files",
     "usda_header_then_random_bytes",
-    2,
+    1,
     "junk.usda",
     outputs=(("junk.wear.usda", "junk_wear"),),
 )
@@ -826,7 +826,7 @@ def _(folder):
     return ["process", str(folder / "scene.usda"), "--rays", "4"]
 
 
-@case("files", "empty_stage_file", 2, "empty.usda", outputs=(("empty.wear.usda", "empty_wear"),))
+@case("files", "empty_stage_file", 1, "empty.usda", outputs=(("empty.wear.usda", "empty_wear"),))
 def _(folder):
     (folder / "empty.usda").write_bytes(b"")  # not even a header: USD cannot open it
     return ["process", str(folder / "empty.usda"), "--rays", "4"]

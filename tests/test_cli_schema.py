@@ -117,7 +117,7 @@ def test_version_and_log_flags_after_the_command(tmp_path, capsys):
 def test_a_syntax_error_names_file_line_and_column(tmp_path, capsys):
     bad = tmp_path / "bad.usda"
     bad.write_text('#usda 1.0\ndef Xform "A" {\n  float x = \n')
-    assert main(["info", str(bad)]) == 2
+    assert main(["info", str(bad)]) == 1  # the file is there, its content is broken
     err = capsys.readouterr().err
     assert f"{bad}:3:3:" in err and "Traceback" not in err
 

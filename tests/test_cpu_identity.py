@@ -5,7 +5,8 @@ forced, byte for byte against a child on this machine's own path.
 The piece: the UV lookup of a sphere, embree hits of random rays (triangle, barycentrics,
 distance), the test cube's stage processed at 128² (noise, materials, wear, relief normals,
 AO, PNG), a wood sample at fine positions, a traffic contact field and wide and narrow
-Gaussian blurs (the wide one runs through FFTs: numpy's complex multiply fuses with FMA3). Forced (see
+Gaussian blurs (the wide one runs through FFTs: numpy's complex multiply fuses with FMA3).
+Forced (see
 ``tests/cpu_force/sitecustomize.py`` and ``benchmarks/cpu_paths.py``, which runs everything):
 
 * ``no-avx512``: numpy without its AVX-512 targets, embree at AVX2, OpenBLAS at Haswell (the

@@ -24,7 +24,7 @@ from pxr import Sdf, Usd, UsdGeom
 from stages import write_floor_and_block
 
 from usdwear.cli import main
-from usdwear.errors import OutputError, UsageError
+from usdwear.errors import OutputError, StorageError, UsageError
 from usdwear.output import folder as output_folder
 from usdwear.pipeline import ProcessOptions, process, scaleout
 from usdwear.progress import Progress
@@ -349,13 +349,11 @@ def test_a_worker_that_cannot_see_the_stage_names_shared_storage(cluster, tmp_pa
     stage = Usd.Stage.Open(str(shot))  # saved and whole: it may go to the cluster
     moved = shot.with_name("elsewhere.usda")
     shot.rename(moved)  # the workers open the path, which no longer holds the stage
-    result = process(stage, ProcessOptions(dask=cluster.scheduler_address, **FAST))
-    assert [e.split(" not processed: ")[0] for e in result.errors] == [
-        "</Asset/Floor>",
-        "</Asset/Block>",
-    ]
-    assert all("same paths as the submitting machine (shared storage)" in e for e in result.errors)
-    assert not result.overlay_written and not shot.with_name("shot.wear.usda").exists()
+    # the storage, not a mesh: the run stops at the first worker's report (exit 3)
+    with pytest.raises(StorageError, match=r"same paths as the submitting machine \(shared"):
+        process(stage, ProcessOptions(dask=cluster.scheduler_address, **FAST))
+    assert StorageError.exit_code == 3
+    assert not shot.with_name("shot.wear.usda").exists()
 
 
 def _aborted(name: str) -> bool:

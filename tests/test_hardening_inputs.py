@@ -416,9 +416,9 @@ def test_a_usda_header_followed_by_junk_is_a_stage_error(tmp_path, capsys):
         open_stage(path)
     message = str(raised.value)
     assert message.startswith(f"{path}: USD cannot open this stage: ")
-    assert message.isprintable() and raised.value.exit_code == 2
+    assert message.isprintable() and raised.value.exit_code == 1  # broken content
     for command in ("process", "validate", "info"):
-        assert main([command, str(path)]) == 2
+        assert main([command, str(path)]) == 1
         err = capsys.readouterr().err
         assert "USD cannot open this stage" in err and "Traceback" not in err
 

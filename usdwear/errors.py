@@ -6,12 +6,25 @@ to do, on one line: ``</Garage/Stairs> wear:minUsage = 1.4: must be in [0, 1]``.
 
 from __future__ import annotations
 
+#: exit codes of every ``usdwear`` command (a farm retries 3, fixes the job on 2, looks at 1)
+EXIT_OK = 0
+#: content problems: validate findings, a mesh or stage that cannot be processed as authored
+EXIT_CONTENT = 1
+#: usage errors: bad flags, values out of range, paths given that name nothing usable
+EXIT_USAGE = 2
+#: environment and tool failures: I/O, permissions, a full disk, a lock held by another run,
+#: USD's own runtime errors, a Dask worker that cannot see the run's storage
+EXIT_ENVIRONMENT = 3
+#: Ctrl-C (SIGINT); SIGTERM and SIGHUP end a run the same way with 128 + their number
+EXIT_INTERRUPTED = 130
+
 
 class UsdwearError(Exception):
-    """Base of every error usdwear raises on purpose. The CLI prints it as one line (exit 1/2)."""
+    """Base of every error usdwear raises on purpose. The CLI prints it as one line and exits
+    with its ``exit_code`` (:data:`EXIT_CONTENT` unless the kind says otherwise)."""
 
     #: exit code the CLI returns for this kind of error
-    exit_code = 1
+    exit_code = EXIT_CONTENT
 
     def __reduce__(self):
         # subclasses build their message from several arguments (GeometryError(prim, code,
@@ -27,16 +40,36 @@ def _rebuild(cls, args, attributes):
     return error
 
 
-class SchemaRegistrationError(UsdwearError):
-    """The WearAPI schemas could not be registered with USD's plugin system."""
+class EnvironmentFailure(UsdwearError):
+    """The machine, the file system or USD itself failed, not the content or the command
+    (exit 3: worth running again once the environment is fixed)."""
 
-    exit_code = 2
+    exit_code = EXIT_ENVIRONMENT
+
+
+class SchemaRegistrationError(EnvironmentFailure):
+    """The WearAPI schemas could not be registered with USD's plugin system (exit 3)."""
 
 
 class StageError(UsdwearError):
-    """A stage could not be opened or is not usable at all."""
+    """A stage could not be opened or is not usable at all: a path that names no stage file
+    or prim (exit 2); :class:`BrokenStageError` and :class:`StorageError` are the other kinds."""
 
-    exit_code = 2
+    exit_code = EXIT_USAGE
+
+
+class BrokenStageError(StageError):
+    """A stage file exists but USD cannot open it (a syntax error, a truncated crate): the
+    content is broken (exit 1)."""
+
+    exit_code = EXIT_CONTENT
+
+
+class StorageError(StageError, EnvironmentFailure):
+    """A layer, a lock or a package could not be written or read back (a full disk, a refused
+    write), or a Dask worker cannot see the run's files: the storage failed (exit 3)."""
+
+    exit_code = EXIT_ENVIRONMENT
 
 
 class SettingError(UsdwearError):
@@ -103,14 +136,14 @@ class TextureError(UsdwearError):
 class UsageError(UsdwearError):
     """The command was asked for something that cannot be done as asked (exit code 2)."""
 
-    exit_code = 2
+    exit_code = EXIT_USAGE
 
 
 class OutputError(UsdwearError):
     """The output cannot be written safely where it goes: a symbolic link or a file inside the
     texture folder, a folder where the overlay goes, a cache folder that is a file (exit 2)."""
 
-    exit_code = 2
+    exit_code = EXIT_USAGE
 
 
 class InputsChangedError(UsdwearError):
@@ -125,14 +158,14 @@ class UnresolvedDependencyError(StageError):
     ``dependencies`` lists them (:class:`usdwear.usd.stage_io.UnresolvedDependency`).
     """
 
-    exit_code = 1
+    exit_code = EXIT_CONTENT
 
     def __init__(self, message: str, dependencies=()):
         super().__init__(message)
         self.dependencies = tuple(dependencies)
 
 
-class LayerBusyError(UsdwearError):
+class LayerBusyError(EnvironmentFailure):
     """Another usdwear run (``apply``, ``traffic``) held the lock of the layer this run edits
     for longer than the run may wait (``USDWEAR_LOCK_WAIT`` seconds): nothing was written
-    (exit 1; run again once the other run is done)."""
+    (exit 3; run again once the other run is done)."""

@@ -1,9 +1,10 @@
 """The ``usdwear`` command line.
 
 Thin by design: each command parses its arguments, calls the library (``usdwear.pipeline``,
-``usdwear.schema.settings``, ...), formats the result and returns an exit code:
-0 success, 1 content problems (validation failures, processing errors), 2 usage errors or
-tool failures. Errors print as one line naming prim, attribute and fix; ``--debug`` shows
+``usdwear.schema.settings``, ...), formats the result and returns an exit code
+(:mod:`usdwear.cli.codes`): 0 success, 1 content problems (validate findings, meshes that
+cannot be processed), 2 usage errors, 3 environment and tool failures (I/O, a full disk, a
+USD runtime error). Errors print as one line naming prim, attribute and fix; ``--debug`` shows
 the traceback. SIGTERM and SIGHUP end a run as Ctrl-C does (the same clean-up, one line
 ``interrupted (SIGTERM)``), with exit code 128 + the signal's number (SIGINT 130, SIGHUP
 129, SIGTERM 143).
@@ -28,7 +29,14 @@ with startup.held():  # loaded now: a signal inside an extension's set-up would 
     from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade, UsdUtils  # noqa: F401
 
     from usdwear.cli.apply import add_apply, add_info
-    from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK, EXIT_USAGE  # noqa: F401 - re-exported
+    from usdwear.cli.codes import (  # noqa: F401 - re-exported
+        EXIT_CODES_HELP,
+        EXIT_CONTENT,
+        EXIT_ENVIRONMENT,
+        EXIT_INTERRUPTED,
+        EXIT_OK,
+        EXIT_USAGE,
+    )
     from usdwear.cli.process import add_bake, add_package, add_process
     from usdwear.errors import UsdwearError
     from usdwear.files.atomic import os_error_reason
@@ -98,9 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="usdwear",
         description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
         "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
-        epilog="exit codes: 0 success, 1 content problems (validation failures, processing "
-        "errors), 2 usage errors or tool failures, 128 + N ended by signal N (Ctrl-C 130, "
-        "SIGHUP 129, SIGTERM 143: the run cleans up as for Ctrl-C). Environment: USDWEAR_CACHE "
+        epilog=EXIT_CODES_HELP + " Environment: USDWEAR_CACHE "
         "(bake and pattern cache folder), USDWEAR_RAY_THREADS (default: the cores this process "
         "may use), USDWEAR_NOISE_THREADS (default: 2), PXR_PLUGINPATH_NAME (see plugin-path).",
     )
@@ -112,6 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     for add in _COMMANDS:
         add(sub)
     for command in sub.choices.values():
+        if not command.epilog:
+            command.epilog = EXIT_CODES_HELP
         # also after the command (usdwear process shot.usda --debug); SUPPRESS keeps a flag
         # given before the command from being reset by the subcommand's default
         _add_log_flags(command, argparse.SUPPRESS)
@@ -209,13 +217,13 @@ def main(argv: list[str] | None = None) -> int:
         return 128 + ended.signum
     except KeyboardInterrupt:
         print(f"usdwear {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # the reader went away (usdwear info STAGE | head): not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return EXIT_OK
     except (OSError, MemoryError, Tf.ErrorException) as error:
-        # the file system, the machine or USD itself failed: a tool failure (exit 2), told in
+        # the file system, the machine or USD itself failed: a tool failure (exit 3), told in
         # one line like every other error (--debug shows the traceback)
         if args.debug:
             raise
@@ -230,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             line = f"{type(error).__name__}: {' '.join(str(error).split()) or 'out of memory'}"
         print(f"usdwear {args.command}: error: {line}", file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_ENVIRONMENT
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from usdwear.errors import LayerBusyError, StageError
+from usdwear.errors import LayerBusyError, StorageError
 from usdwear.files.atomic import os_error_reason
 
 #: seconds a run waits for another run's lock of the same layer before it gives up
@@ -65,7 +65,9 @@ def layer_lock(layer: str | os.PathLike, command: str) -> Iterator[None]:
             reason = "it is a symbolic link: delete it"
         else:
             reason = os_error_reason(error, path.parent)
-        raise StageError(f"{layer}: its edit lock {path.name} cannot be made ({reason})") from None
+        raise StorageError(
+            f"{layer}: its edit lock {path.name} cannot be made ({reason})"
+        ) from None
     try:
         limit = wait_limit()
         deadline = time.monotonic() + limit

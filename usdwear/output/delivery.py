@@ -22,7 +22,13 @@ from pathlib import Path
 
 from pxr import Ar, Sdf, Tf, UsdUtils
 
-from usdwear.errors import StageError, UnresolvedDependencyError, UsageError
+from usdwear.errors import (
+    BrokenStageError,
+    StageError,
+    StorageError,
+    UnresolvedDependencyError,
+    UsageError,
+)
 from usdwear.files.atomic import free_space, fsync_file, os_error_reason
 from usdwear.output import contract
 from usdwear.usd.stage_io import tf_error_reason
@@ -55,7 +61,7 @@ def _dependencies(overlay: Path) -> tuple[list[Sdf.Layer], list[str], list[str]]
     try:
         layers, assets, unresolved = UsdUtils.ComputeAllDependencies(str(overlay))
     except Tf.ErrorException as error:
-        raise StageError(f"{overlay}: cannot be read ({tf_error_reason(error)})") from None
+        raise BrokenStageError(f"{overlay}: cannot be read ({tf_error_reason(error)})") from None
     finally:
         for diagnostic in diagnostics.TakeUncoalescedDiagnostics():
             log.debug("while listing the overlay's files: %s", diagnostic.commentary)
@@ -119,7 +125,7 @@ def _check_complete(temp: Path, output: Path) -> None:
     if broken is None and not names:
         broken = "no layer in it"
     if broken is not None:
-        raise StageError(
+        raise StorageError(
             f"-o {output}: the package written does not read back whole ({broken}); "
             f"{free_space(output.parent)}: "
             "free space (or write elsewhere) and package again"
@@ -160,16 +166,16 @@ def package_overlay(overlay: str | os.PathLike, output: str | os.PathLike) -> De
         problems = [d.commentary for d in diagnostics.TakeUncoalescedDiagnostics()]
         if not written or not temp.is_file():
             why = "; ".join(problems[-3:]) or "UsdUtils.CreateNewUsdzPackage failed"
-            raise StageError(f"{overlay}: cannot be packaged ({why})")
+            raise StorageError(f"{overlay}: cannot be packaged ({why})")
         for problem in problems:
             log.warning("while packaging %s: %s", overlay, problem)
         _check_complete(temp, output)
         os.replace(temp, output)
     except Tf.ErrorException as error:
-        raise StageError(f"{overlay}: cannot be packaged ({tf_error_reason(error)})") from None
+        raise StorageError(f"{overlay}: cannot be packaged ({tf_error_reason(error)})") from None
     except OSError as error:
         reason = os_error_reason(error, output.parent)
-        raise StageError(f"-o {output}: the package could not be written ({reason})") from None
+        raise StorageError(f"-o {output}: the package could not be written ({reason})") from None
     finally:
         del diagnostics
         temp.unlink(missing_ok=True)

@@ -57,6 +57,7 @@ from usdwear.cache.bake import BakeCache, bake_key
 from usdwear.cache.patterns import PatternEntryError, PatternStore
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import (
+    EnvironmentFailure,
     GeometryError,
     InputsChangedError,
     OutputError,
@@ -603,8 +604,10 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
         for (_, task), future in zip(tasks, futures, strict=True):
             try:
                 story_results, cached = future.result()
-            except OutputError:
-                raise  # the folder itself is unsafe: no mesh can be written, stop the run
+            except (OutputError, EnvironmentFailure):
+                # the folder itself is unsafe, or the storage or a worker failed: no mesh
+                # can be written, stop the run (exit 2 / 3, not one mesh's content)
+                raise
             except (GeometryError, UsageMapError, UsdwearError) as error:
                 named = str(error) if task.mesh_path in str(error) else None
                 result.errors.append(named or f"<{task.mesh_path}> not processed: {error}")

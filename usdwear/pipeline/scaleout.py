@@ -48,7 +48,13 @@ from pathlib import Path
 
 from pxr import Usd
 
-from usdwear.errors import InputsChangedError, OutputError, StageError, UsageError, UsdwearError
+from usdwear.errors import (
+    InputsChangedError,
+    OutputError,
+    StorageError,
+    UsageError,
+    UsdwearError,
+)
 from usdwear.output import folder
 from usdwear.pipeline.tasks import ProcessOptions
 from usdwear.progress import Progress
@@ -465,7 +471,7 @@ def _on_worker(spec, fn, root_path: str, mesh_path: str):
     except OutputError:
         raise  # the folder is unsafe (a link, a file): the client stops the run
     except UsdwearError as error:  # most often: the worker does not see the client's files
-        raise StageError(
+        raise StorageError(
             f"the Dask worker on {socket.gethostname()} cannot open the run ({error}); every "
             f"worker needs {spec[1]}, what it references, its usage maps, the cache and the "
             "texture folder at the same paths as the submitting machine (shared storage)"

@@ -15,12 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from usdwear.errors import UsdwearError
+from usdwear.errors import EXIT_OK, UsdwearError
 from usdwear.threads import ray_threads_from_environment
 
 log = logging.getLogger(__name__)
 
-EXIT_OK = 0
 DEFAULT_SIZE = (512, 512)
 DEFAULT_SAMPLES = 4
 #: tile size of ``--maps`` grids, pixels

@@ -13,11 +13,10 @@ import logging
 import math
 from pathlib import Path
 
+from usdwear.errors import EXIT_OK
 from usdwear.traffic.defaults import CONTACTS_SCALE, DEFAULT_DAYS, DEFAULT_WALKERS_PER_DAY
 
 log = logging.getLogger(__name__)
-
-EXIT_OK = 0
 
 
 def _number(text: str) -> float:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from pxr import Pcp, Sdf, Tf, Usd, UsdUtils
 
-from usdwear.errors import StageError, UnresolvedDependencyError
+from usdwear.errors import BrokenStageError, StageError, StorageError, UnresolvedDependencyError
 from usdwear.files.assets import exists
 from usdwear.files.atomic import (
     free_space,
@@ -71,12 +71,14 @@ def open_stage(path: str | os.PathLike, *, load_payloads: bool = True) -> Usd.St
         load = Usd.Stage.LoadAll if load_payloads else Usd.Stage.LoadNone
         stage = Usd.Stage.Open(str(path), load)
     except Tf.ErrorException as error:
-        raise StageError(f"{path}: USD cannot open this stage: {tf_error_reason(error)}") from error
+        raise BrokenStageError(
+            f"{path}: USD cannot open this stage: {tf_error_reason(error)}"
+        ) from error
     finally:
         _log_diagnostics(diagnostics)
         del diagnostics
     if stage is None:
-        raise StageError(f"{path}: USD cannot open this stage")
+        raise BrokenStageError(f"{path}: USD cannot open this stage")
     return stage
 
 
@@ -220,7 +222,7 @@ def save_layer_atomically(layer: Sdf.Layer, path: str | os.PathLike) -> Path:
         with replacing(path, suffix=path.suffix) as temporary:
             _export_verified(layer, temporary, path)
     except OSError as error:
-        raise StageError(
+        raise StorageError(
             f"{path}: the layer could not be written ({os_error_reason(error, path.parent)})"
         ) from None
     return path
@@ -245,7 +247,7 @@ def _export_verified(layer: Sdf.Layer, temporary: Path, path: Path) -> None:
         if Sdf.Layer.OpenAsAnonymous(str(temporary)) is None:
             written, reason = False, "it does not read back"
     if not written:
-        raise StageError(
+        raise StorageError(
             f"{path}: the layer could not be written ({reason}; {free_space(path.parent)})"
         )
 

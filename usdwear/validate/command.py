@@ -1,7 +1,8 @@
 """``usdwear validate``: argument parsing and the run function (registered by usdwear.cli).
 
-Exit codes: 0 clean, 1 failures (errors; warnings too with ``--strict``), 2 usage error or a
-stage that cannot be opened.
+Exit codes (:mod:`usdwear.cli.codes`): 0 clean, 1 failures (errors; warnings too with
+``--strict``; a stage USD cannot open), 2 usage errors (no such stage, bad flags), 3 the report
+or the environment failed (a report that cannot be written, I/O).
 """
 
 from __future__ import annotations
@@ -11,14 +12,12 @@ import sys
 import textwrap
 from pathlib import Path
 
-from usdwear.errors import StageError
+from usdwear.errors import EXIT_CONTENT, EXIT_ENVIRONMENT, EXIT_OK, EXIT_USAGE, StageError
 from usdwear.files.atomic import replacing
 from usdwear.validate import validate_file
 from usdwear.validate.registry import builtin_validator_names, register_validators
 from usdwear.validate.report import FORMATTERS
 from usdwear.validate.rules import RULES
-
-EXIT_OK, EXIT_CONTENT, EXIT_USAGE = 0, 1, 2
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -30,8 +29,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "as opened and with every wearStory variant of every wear root selected. A source "
         "stage is checked as input; if the overlay process writes for it exists beside it "
         "(shot.wear.usda for shot.usda, cube.wear.usd for cube.usd), that overlay is checked "
-        "too (present, complete, fresh). Exit 0 clean, 1 failures, 2 usage error or a stage "
-        "that cannot be opened.",
+        "too (present, complete, fresh). Exit 0 clean, 1 failures (or a stage USD cannot "
+        "open), 2 usage errors (no such stage), 3 a report that cannot be written or another "
+        "environment failure.",
     )
     parser.add_argument("stage", metavar="STAGE", nargs="?", help="source or overlay stage")
     parser.add_argument(
@@ -114,7 +114,10 @@ def run(args) -> int:
             return _usage(problem)
     if args.list_rules:
         failed = _write(_list_rules(), args.output)
-        return _usage(failed) if failed else EXIT_OK
+        if failed:
+            print(f"usdwear validate: error: {failed}", file=sys.stderr)
+            return EXIT_ENVIRONMENT
+        return EXIT_OK
     if not args.stage:
         return _usage("STAGE is required (or use --list-rules)")
     if args.rules:
@@ -133,10 +136,11 @@ def run(args) -> int:
         )
     except StageError as error:
         print(f"usdwear validate: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
+        return error.exit_code
     failed = _write(FORMATTERS[args.format](report), args.output)
-    if failed:
-        return _usage(failed)
+    if failed:  # the folder was checked before the run: what failed now is the storage
+        print(f"usdwear validate: error: {failed}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     if args.output:
         # keep a one-line summary on the console when the report goes to a file
         counts = report.counts()
