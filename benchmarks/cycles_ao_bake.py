@@ -4,12 +4,12 @@
         --resolution 4096 --samples 64 --distance D [--out ao.png]
 
 Runs under a Python with ``bpy`` (the ``[render]`` extra, in its own environment: see
-README). Imports the stage with Blender's own USD importer (every mesh, so the neighbours
-occlude as in usdwear's stage-aware bake), gives the named mesh an image of ``--resolution``
-squared on its UV map, and bakes Cycles' ``AO`` pass on the CPU (all cores, ``--samples``
-non-adaptive samples, AO distance ``--distance`` in stage units = Blender metres for a metre
-stage). Prints one line ``cycles_ao_seconds <s>`` (the bake call alone, import excluded) and
-writes the baked image if ``--out`` is given (row 0 = top, as usdwear's maps).
+docs/rendering.md). Imports the stage with Blender's own USD importer (every mesh, so the
+neighbours occlude as in usdwear's stage-aware bake), gives the named mesh an image of
+``--resolution`` squared on its UV map, and bakes Cycles' ``AO`` pass on the CPU (all cores,
+``--samples`` non-adaptive samples, AO distance ``--distance`` in stage units = Blender metres
+for a metre stage). Prints one line ``cycles_ao_seconds <s>`` (the bake call alone, import
+excluded) and writes the baked image if ``--out`` is given (row 0 = top, as usdwear's maps).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ What it does, in a temp folder (the repo is never touched):
 1. copies the sample stage twice (three times with ``--kill-worker``);
 2. runs ``usdwear process`` on the first copy, timed (this machine, one process);
 3. starts ``dask scheduler`` and two ``dask worker ADDRESS --nthreads 1`` processes from the
-   command line, as README shows (``--preload usdwear.pipeline``: imported once at start, not
+   command line, as docs/dask.md shows (``--preload usdwear.pipeline``: imported once at start, not
    timed in the first task; ``--no-nanny``: a killed worker stays dead, so its task really
    moves to the other one);
 4. runs ``usdwear process --dask ADDRESS`` on the second copy, timed, and compares the
