@@ -210,14 +210,11 @@ def main(argv: list[str] | None = None) -> int:
     except UsdwearError as error:
         if args.debug:
             raise
-        print(f"usdwear {args.command}: error: {error}", file=sys.stderr)
-        return error.exit_code
+        return _fail(args, error, str(error), error.exit_code)
     except Terminated as ended:
-        print(f"usdwear {args.command}: interrupted ({ended})", file=sys.stderr)
-        return 128 + ended.signum
-    except KeyboardInterrupt:
-        print(f"usdwear {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _fail(args, ended, f"interrupted ({ended})", 128 + ended.signum, "")
+    except KeyboardInterrupt as ended:
+        return _fail(args, ended, "interrupted", EXIT_INTERRUPTED, "")
     except BrokenPipeError:
         # the reader went away (usdwear info STAGE | head): not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
@@ -228,17 +225,24 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         if isinstance(error, Tf.ErrorException):
-            from usdwear.usd.stage_io import (
-                tf_error_reason,
-            )  # its text may not even decode
+            from usdwear.usd.stage_io import tf_error_reason  # its text may not even decode
 
             line = f"{type(error).__name__}: {tf_error_reason(error)}"
         elif isinstance(error, OSError):
             line = _os_error_line(error, args.command)
         else:
             line = f"{type(error).__name__}: {' '.join(str(error).split()) or 'out of memory'}"
-        print(f"usdwear {args.command}: error: {line}", file=sys.stderr)
-        return EXIT_ENVIRONMENT
+        return _fail(args, error, line, EXIT_ENVIRONMENT)
+
+
+def _fail(args, error: BaseException, line: str, code: int, label: str = "error: ") -> int:
+    """Tell a failed command in one stderr line and, under ``--json``, in its document too."""
+    print(f"usdwear {args.command}: {label}{line}", file=sys.stderr)
+    if getattr(args, "json", False) or getattr(args, "format", None) == "json":
+        from usdwear.json_output import emit_error
+
+        emit_error(args.command, type(error).__name__, line, code)
+    return code
 
 
 if __name__ == "__main__":

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 from pathlib import Path
@@ -14,6 +13,7 @@ from usdwear.cli.codes import EXIT_OK
 from usdwear.errors import SettingError, StoryNameError
 from usdwear.errors import UsageError as _UsageError
 from usdwear.files.layer_lock import layer_lock
+from usdwear.json_output import add_json_flag, emit
 from usdwear.schema import settings as wear_settings
 from usdwear.schema.apply import apply_wear
 from usdwear.schema.asset_paths import URI_PATTERN, relative_to_folder
@@ -141,6 +141,7 @@ def add_apply(sub):
         else:
             p.add_argument(flag, dest=field, type=kind or _on_off, help=text)
     p.add_argument("-o", "--output", help="write the edited root layer here instead")
+    add_json_flag(p, "what was applied and where")
     p.set_defaults(run=_run_apply)
 
 
@@ -216,6 +217,14 @@ def _save_applied(stage, prim, args, package: bool) -> int:
             written.subLayerPaths[0] = _relative_asset_path(args.stage, Path(args.output).parent)
             layer = written
     out = save_layer_atomically(layer, args.output or args.stage)
+    if args.json:
+        payload = {
+            "prim": args.prim_path,
+            "story": args.story,
+            "layer": str(out),
+            "over": str(args.stage) if package else None,
+        }
+        return emit("apply", payload)
     print(
         f"applied WearAPI to <{args.prim_path}>"
         + (f", story {args.story}" if args.story else "")
@@ -367,7 +376,7 @@ def add_info(sub):
         "mesh whose UVs cannot carry a wear texture.",
     )
     p.add_argument("stage", metavar="STAGE")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_json_flag(p, "the description")
     p.set_defaults(run=_run_info)
 
 
@@ -384,7 +393,7 @@ def _run_info(args) -> int:
         lambda mesh, **how: effective_summary(mesh, xform_cache=cache, **how),
     )
     if args.json:
-        print(json.dumps(description, indent=2, sort_keys=True))
+        return emit("info", description)
     else:
         print(format_description(description))
     return EXIT_OK

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from usdwear.cli.codes import EXIT_CONTENT, EXIT_OK
 from usdwear.errors import UsageError as _UsageError
+from usdwear.json_output import add_json_flag, emit
 
 # --- process -------------------------------------------------------------------------------
 
@@ -108,7 +108,7 @@ def add_process(sub):
         "named); a failed mesh keeps the material the previous overlay gave it, else shows "
         "the asset as authored. Default: all or nothing, the overlay is NOT updated",
     )
-    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_json_flag(p, "the summary")
     p.set_defaults(run=_run_process)
 
 
@@ -137,13 +137,13 @@ def _run_process(args) -> int:
         dask=args.dask,
     )
     result = process(args.stage, options, progress=TerminalProgress())
+    code = EXIT_CONTENT if result.errors else EXIT_OK
+    for error in result.errors:
+        print(f"usdwear process: error: {error}", file=sys.stderr)
     if args.json:
-        print(json.dumps(result.as_dict(), indent=2, sort_keys=True))
-    else:
-        for error in result.errors:
-            print(f"usdwear process: error: {error}", file=sys.stderr)
-        print(result.summary())
-    return EXIT_CONTENT if result.errors else EXIT_OK
+        return emit("process", result.as_dict(), code)
+    print(result.summary())
+    return code
 
 
 # --- bake ----------------------------------------------------------------------------------
@@ -166,6 +166,7 @@ def add_bake(sub):
         help="bake cache folder (default: the one process uses, when it exists: "
         "$USDWEAR_CACHE or STAGE_wear/.cache; else always bake)",
     )
+    add_json_flag(p, "the images written and the errors")
     p.set_defaults(run=_run_bake)
 
 
@@ -183,10 +184,14 @@ def _run_bake(args) -> int:
     written, errors = bake_to_images(
         args.stage, Path(args.out), options, progress=TerminalProgress()
     )
+    code = EXIT_CONTENT if errors else EXIT_OK
     for error in errors:
         print(f"usdwear bake: error: {error}", file=sys.stderr)
+    if args.json:
+        payload = {"folder": str(args.out), "images": [str(p) for p in written], "errors": errors}
+        return emit("bake", payload, code)
     print(f"{len(written)} map images written to {args.out}")
-    return EXIT_CONTENT if errors else EXIT_OK
+    return code
 
 
 # --- package ---------------------------------------------------------------------------------
@@ -204,6 +209,7 @@ def add_package(sub):
     )
     p.add_argument("overlay", metavar="OVERLAY")
     p.add_argument("-o", "--output", required=True, metavar="OUTPUT.usdz", help="package to write")
+    add_json_flag(p, "the package written")
     p.set_defaults(run=_run_package)
 
 
@@ -211,6 +217,14 @@ def _run_package(args) -> int:
     from usdwear.output.delivery import package_overlay
 
     delivery = package_overlay(args.overlay, args.output)
+    if args.json:
+        payload = {
+            "overlay": str(args.overlay),
+            "package": str(delivery.path),
+            "layers": delivery.layers,
+            "assets": delivery.assets,
+        }
+        return emit("package", payload)
     print(
         f"packaged {args.overlay} -> {delivery.path} ({delivery.layers} layer(s), "
         f"{delivery.assets} asset(s))"

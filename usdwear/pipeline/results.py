@@ -4,6 +4,7 @@ story) and a :class:`ProcessResult` summary (what ``process --json`` prints)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass, field
 
 from usdwear.output import contract
@@ -66,6 +67,25 @@ class StoryResult:
         return len(written), len(self.texture_files() - written)
 
 
+def _record(text: str) -> dict | None:
+    """The inputs record as an object; its ``look`` (stored as JSON text) as one too."""
+    if not text:
+        return None
+    record = json.loads(text)
+    if isinstance(record.get("look"), str) and record["look"].startswith("{"):
+        record["look"] = json.loads(record["look"])
+    return record
+
+
+def _material(result: StoryResult) -> dict:
+    data = dataclasses.asdict(result)
+    data["record"] = _record(result.record)
+    for sample in data["samples"].values():
+        sample["record"] = _record(sample.get("record", ""))
+    data["samples"] = {repr(float(time)): sample for time, sample in data["samples"].items()}
+    return data
+
+
 def _count(n: int, one: str, many: str | None = None) -> str:
     return f"{n} {one if n == 1 else (many or one + 's')}"
 
@@ -94,8 +114,10 @@ class ProcessResult:
     results: list[StoryResult] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        """Plain data for ``--json``: each material's inputs ``record`` as the object it is
+        (``None`` when unknown), not the JSON text the overlay stores."""
         data = {k: v for k, v in self.__dict__.items() if k != "results"}
-        data["materials"] = [dataclasses.asdict(r) for r in self.results]
+        data["materials"] = [_material(r) for r in self.results]
         return data
 
     def _warned(self, code: str) -> int:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from usdwear.errors import EXIT_OK, UsdwearError
+from usdwear.json_output import add_json_flag, emit
 from usdwear.threads import ray_threads_from_environment
 
 log = logging.getLogger(__name__)
@@ -118,6 +119,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="with --maps: bake resolution (default: the mesh's wear:resolution)",
     )
     parser.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG to write")
+    add_json_flag(parser, "the picture written")
     parser.set_defaults(run=run)
     return parser
 
@@ -147,6 +149,10 @@ def run_maps(args) -> int:
     maps = debug_maps(args.stage, args.maps, story, resolution=args.resolution)
     grid = maps_grid(maps, tile=MAPS_TILE)
     write_texture(output, grid, kind="data")
+    if args.json:
+        payload = {"output": str(output), "mesh": args.maps, "story": args.story,
+                   "maps": list(maps)}  # fmt: skip
+        return emit("preview", payload)
     print(f"usdwear preview: wrote {output}: {len(maps)} maps of <{args.maps}>")
     return EXIT_OK
 
@@ -180,6 +186,16 @@ def run(args) -> int:
     picture = tiles[0][1] if len(tiles) == 1 else labelled_grid(tiles, columns=columns)
     write_texture(output, picture, kind="color")
     seconds = time.monotonic() - started
+    if args.json:
+        payload = {
+            "output": str(output),
+            "stories": list(stories),
+            "times": list(args.times) if args.times else None,
+            "size": [width, height],
+            "samples": args.samples,
+            "seconds": round(seconds, 3),
+        }
+        return emit("preview", payload)
     at = f" at times {', '.join(f'{t:g}' for t in args.times)}" if args.times else ""
     print(
         f"usdwear preview: wrote {output}: {', '.join(stories)}{at} at {width}x{height}, "

@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 from usdwear.errors import EXIT_OK
+from usdwear.json_output import add_json_flag, emit
 from usdwear.traffic.defaults import CONTACTS_SCALE, DEFAULT_DAYS, DEFAULT_WALKERS_PER_DAY
 
 log = logging.getLogger(__name__)
@@ -90,6 +91,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="map only the wear meshes at or under PRIM (repeatable); others keep their maps",
     )
     parser.add_argument("-o", "--output", metavar="OUT.usda", help="write the layer here")
+    add_json_flag(parser, "what was simulated and written")
     parser.set_defaults(run=run)
     return parser
 
@@ -119,6 +121,29 @@ def run(args) -> int:
     result = simulate_traffic(stage, options, TerminalProgress())
     written = write_and_author(stage, result, options.output)
     folder = maps_folder(written, result.story)
+    if args.json:
+        payload = {
+            "story": result.story,
+            "routes": list(result.routes),
+            "people": result.people if math.isfinite(result.people) else None,
+            "simulated_walkers": result.simulated_walkers,
+            "footsteps": result.footsteps,
+            "grips": result.grips,
+            "maps": [
+                {
+                    "mesh": m.mesh_path,
+                    "name": m.name,
+                    "resolution": m.resolution,
+                    "peak_contacts": float(m.peak_contacts),
+                }
+                for m in result.maps
+            ],
+            "folder": str(folder),
+            "layer": str(written),
+            "untouched": list(result.untouched),
+            "missed_routes": list(result.missed_routes),
+        }
+        return emit("traffic", payload)
     people = f"{result.people:,.0f}" if math.isfinite(result.people) else "?"
     print(
         f"traffic {result.story}: {len(result.routes)} route(s), {people} walkers "

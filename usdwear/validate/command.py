@@ -38,6 +38,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--format", choices=("text", "json", "junit"), default="text", help="report format"
     )
     parser.add_argument(
+        "--json",
+        action="store_const",
+        const="json",
+        dest="format",
+        help="the same as --format json: one JSON document (schemaVersion; docs/schemas/)",
+    )
+    parser.add_argument(
         "--output",
         metavar="FILE",
         help="write the report here (atomically; the folder must exist) and print only the "

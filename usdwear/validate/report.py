@@ -91,7 +91,12 @@ def format_text(report: Report) -> str:
 
 
 def format_json(report: Report) -> str:
-    return json.dumps(report.as_dict(), indent=2, sort_keys=True)
+    """The ``validate`` document of :mod:`usdwear.json_output` (``--format json``, ``--json``)."""
+    from usdwear.errors import EXIT_CONTENT, EXIT_OK
+    from usdwear.json_output import document
+
+    code = EXIT_OK if report.passed else EXIT_CONTENT
+    return json.dumps(document("validate", report.as_dict(), code), indent=2, sort_keys=True)
 
 
 def _junit_site(site: str, report: Report) -> str:
