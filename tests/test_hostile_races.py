@@ -101,7 +101,7 @@ def test_an_apply_that_cannot_get_the_layer_lock_waits_then_fails_by_name(tmp_pa
             [sys.executable, "-m", "usdwear", "apply", "/Asset", str(shot), "--seed", "9"],
             env=env, capture_output=True, text=True,
         )  # fmt: skip
-    assert done.returncode == 1, done.stderr
+    assert done.returncode == 3, done.stderr  # another run holds it: retry later
     assert "another usdwear run has been editing it" in done.stderr, done.stderr
     assert ".shot.usda.lock" in done.stderr and "Traceback" not in done.stderr
     assert shot.read_bytes() == before

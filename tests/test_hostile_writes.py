@@ -139,7 +139,7 @@ def test_process_on_a_full_disk_fails_by_name_and_leaves_nothing_broken(disk, tm
         line = error_line(capsys)
         kinds = {"does not read back whole": "texture", "layer could not be written": "layer"}
         failures |= {kind for words, kind in kinds.items() if words in line}
-        assert code in (1, 2), line
+        assert code == 3, line  # the storage failed: an environment failure
         assert not shot.with_name("shot.wear.usda").exists(), leave
         assert leftovers(shot) == [], (leave, line)
     # both a texture and the overlay itself met the full disk along the way
@@ -181,7 +181,7 @@ def test_package_on_a_full_disk_fails_by_name_and_leaves_no_package(disk, tmp_pa
     before = files(disk)
     fill(disk, 16_000)
     package = disk / "delivery.usdz"
-    assert main(["package", str(shot.with_name("shot.wear.usda")), "-o", str(package)]) == 2
+    assert main(["package", str(shot.with_name("shot.wear.usda")), "-o", str(package)]) == 3
     line = error_line(capsys)
     assert "delivery.usdz" in line and ("read back whole" in line or "no space left" in line)
     assert files(disk) == before  # no package, no temp file
@@ -196,7 +196,7 @@ def test_traffic_against_an_immutable_stage_changes_no_map(tmp_path, capsys):
     assert main([*flags, "--resolution", "32"]) == 0
     before = files(tmp_path)
     with immutable(stage):
-        assert main([*flags, "--resolution", "32", "--seed", "3"]) == 2
+        assert main([*flags, "--resolution", "32", "--seed", "3"]) == 3
     assert "not allowed to write" in error_line(capsys)
     assert files(tmp_path) == before
 
@@ -208,7 +208,7 @@ def test_traffic_in_an_immutable_stage_folder_leaves_no_new_maps(tmp_path, capsy
     before = files(folder)
     with immutable(folder):
         code = main(["traffic", str(stage), "--story", "busy", "--paths", "/Set/Routes"])
-        assert code == 2
+        assert code == 3
         assert "not allowed to write" in error_line(capsys)
         assert files(folder) == before and not (folder / "maps").exists()
 
@@ -217,15 +217,15 @@ def test_an_immutable_overlay_folder_is_a_named_line_and_leaves_no_journal(tmp_p
     shot = write_floor_and_block(tmp_path / "shot")
     cache = tmp_path / "cache"
     with immutable(shot.parent):
-        assert process(shot, cache) == 2
+        assert process(shot, cache) == 3
         assert "not allowed to write" in error_line(capsys)
     (shot.parent / "shot_wear").mkdir()
     with immutable(shot.parent):
-        assert process(shot, cache) == 2
+        assert process(shot, cache) == 3
         assert "not allowed to write" in error_line(capsys)
         assert leftovers(shot) == []
     with immutable(shot.parent / "shot_wear"):
-        assert process(shot, cache) == 2
+        assert process(shot, cache) == 3
         assert "not allowed to write" in error_line(capsys)
     assert leftovers(shot) == []
 
@@ -235,7 +235,7 @@ def test_a_250_character_stage_name_is_a_named_line(tmp_path, capsys):
     long = shot.with_name("s" * 245 + ".usda")
     shot.rename(long)
     code = process(long, tmp_path / "cache")
-    assert code == 2
+    assert code == 3
     assert "too long" in error_line(capsys)
     assert not any(p.name.endswith(".journal") for p in tmp_path.rglob("*"))
 

@@ -180,7 +180,7 @@ def test_exit_codes(tmp_path, capsys):
     assert _run([not_square, "--strict"]) == 1
     garbage = tmp_path / "garbage.usda"
     garbage.write_text("this is not usd\n")
-    assert _run([str(garbage)]) == 2
+    assert _run([str(garbage)]) == 1  # there, but not USD: content
     assert _run([str(tmp_path / "missing.usda")]) == 2
     assert _run([str(BAD / "param_out_of_range.usda"), "--rule", "NoSuchRule"]) == 2
     assert _run([]) == 2
@@ -244,7 +244,7 @@ def test_text_output_to_a_file_still_prints_the_summary(tmp_path, capsys):
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs /proc")
 def test_a_report_that_cannot_be_written_is_one_line_naming_the_file(capsys):
     clean = str(DATA / "clean" / "wear_quad.usda")
-    assert _run([clean, "--format", "junit", "--output", "/proc/v.xml"]) == 2
+    assert _run([clean, "--format", "junit", "--output", "/proc/v.xml"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "/proc/v.xml" in err[0] and ".v.xml." not in err[0]
 

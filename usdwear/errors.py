@@ -133,6 +133,13 @@ class TextureError(UsdwearError):
     """An image could not be read or written."""
 
 
+class TextureWriteError(TextureError, EnvironmentFailure):
+    """A texture written does not flush or read back whole (a full disk, a failing device):
+    the storage failed, not the content (exit 3)."""
+
+    exit_code = EXIT_ENVIRONMENT
+
+
 class UsageError(UsdwearError):
     """The command was asked for something that cannot be done as asked (exit code 2)."""
 

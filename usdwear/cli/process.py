@@ -108,6 +108,24 @@ def add_process(sub):
         "named); a failed mesh keeps the material the previous overlay gave it, else shows "
         "the asset as authored. Default: all or nothing, the overlay is NOT updated",
     )
+    p.add_argument(
+        "--look",
+        metavar="FILE",
+        help="the run's look: a TOML look file (as wear:look, without [parameters]; "
+        "usdwear/presets/*.toml are examples) that every mesh's wear:lookPreset and wear:look "
+        "override; recorded in the materials, so validate judges staleness against it and a "
+        "later run without --look keeps it; 'default' goes back to the default look",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        dest="look_set",
+        default=[],
+        metavar="PART.FIELD=VALUE",
+        help="change one field of the run's look, over --look or else over the default look "
+        "(recorded like --look), e.g. --set dirt.stain.amount=0.6 or --set "
+        "materials.paint.roughness=0.6 (repeatable)",
+    )
     add_json_flag(p, "the summary")
     p.set_defaults(run=_run_process)
 
@@ -116,13 +134,16 @@ def _run_process(args) -> int:
 
     from usdwear.pipeline import ProcessOptions, process
     from usdwear.progress import TerminalProgress
+    from usdwear.schema.run_look import command_line_look
 
     if args.resolution is not None and not 16 <= args.resolution <= 8192:
         raise _UsageError(f"--resolution {args.resolution}: must be in [16, 8192]")
     for flag, value in (("--rays", args.rays), ("--jobs", args.jobs)):
         if value < 1:
             raise _UsageError(f"{flag} {value}: must be at least 1")
+    look = command_line_look(args.look, args.look_set)
     options = ProcessOptions(
+        look=look,
         output=Path(args.output) if args.output else None,
         stories=args.stories,
         only=args.only,

@@ -13,7 +13,7 @@ import os
 
 import OpenImageIO as oiio
 
-from usdwear.errors import TextureError
+from usdwear.errors import TextureWriteError
 from usdwear.files.atomic import free_space, fsync_file, os_error_reason
 
 #: texels decoded per band
@@ -59,16 +59,18 @@ def decode_problem(path: str | os.PathLike, shape: tuple[int, ...] | None = None
 
 def check_written(temp: str | os.PathLike, path: str | os.PathLike, shape) -> None:
     """Flush ``temp`` (a file just written for ``path``) to its device and decode all of it:
-    TextureError naming ``path`` unless it holds the whole ``shape`` (height, width,
+    TextureWriteError naming ``path`` unless it holds the whole ``shape`` (height, width,
     channels). A writer renames ``temp`` over ``path`` only after this."""
     folder = os.path.dirname(os.path.abspath(path))
     try:
         fsync_file(temp)
     except OSError as error:
-        raise TextureError(f"{path}: write failed ({os_error_reason(error, folder)})") from None
+        raise TextureWriteError(
+            f"{path}: write failed ({os_error_reason(error, folder)})"
+        ) from None
     problem = decode_problem(temp, shape)
     if problem:
-        raise TextureError(
+        raise TextureWriteError(
             f"{path}: the file written does not read back whole ({problem}); "
             f"{free_space(folder)}: free space and run again"
         )

@@ -41,7 +41,7 @@ from pathlib import Path, PurePosixPath
 
 from pxr import Usd
 
-from usdwear.errors import OutputError
+from usdwear.errors import OutputError, StorageError
 from usdwear.files.atomic import os_error_reason
 from usdwear.files.textures import TEMP_MARKER
 from usdwear.output import author, contract
@@ -306,7 +306,7 @@ class Journal:
             except OSError as error:
                 # no texture may be written that the journal does not name: stop the run
                 reason = os_error_reason(error, self.path.parent)
-                raise OutputError(
+                raise StorageError(
                     f"{self.path}: the run's journal cannot be written ({reason})"
                 ) from error
 

@@ -80,6 +80,8 @@ def _record(text: str) -> dict | None:
 def _material(result: StoryResult) -> dict:
     data = dataclasses.asdict(result)
     data["record"] = _record(result.record)
+    if data["options"] and isinstance(data["options"].get("look"), str):
+        data["options"]["look"] = json.loads(data["options"]["look"])
     for sample in data["samples"].values():
         sample["record"] = _record(sample.get("record", ""))
     data["samples"] = {repr(float(time)): sample for time, sample in data["samples"].items()}
