@@ -20,14 +20,15 @@ from __future__ import annotations
 import importlib
 import sys
 
-#: where usdwear runs: its output folders are locked with ``flock`` (shared and exclusive,
-#: upgraded without waiting), opened with ``O_NOFOLLOW`` and its caches read with ``os.pread``
+#: where usdwear runs: it opens its lock and journal files with ``O_NOFOLLOW``, reads its
+#: caches with ``os.pread`` and notes ``SIGHUP`` while it loads (its locks, through
+#: ``portalocker``, would work on Windows too)
 SUPPORTED_PLATFORMS = ("linux", "darwin")
 if not sys.platform.startswith(SUPPORTED_PLATFORMS):
     raise ImportError(
-        f"usdwear runs on Linux and macOS, not on {sys.platform}: it locks its texture folders "
-        "with flock, opens them with O_NOFOLLOW and reads its caches with os.pread, which this "
-        "platform lacks (on Windows, run it under WSL2)"
+        f"usdwear runs on Linux and macOS, not on {sys.platform}: it opens its texture "
+        "folders' files with O_NOFOLLOW, reads its caches with os.pread and handles SIGHUP, "
+        "which this platform lacks (on Windows, run it under WSL2)"
     )
 
 from usdwear import startup as _startup  # noqa: E402 - after the platform check

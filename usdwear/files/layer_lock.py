@@ -1,12 +1,12 @@
 """The edit lock of one layer file: ``apply`` and ``traffic`` read, edit and save a layer in
 place, so two of them at once on one layer would each save their own edit over the other's.
 
-Under the lock (``flock``, exclusive, on ``.<layer name>.lock`` beside the layer, the
-mechanism of :func:`usdwear.output.folder.overlay_lock`) one run at a time re-reads the layer
-from disk, edits it and renames the new file into place; the next waits, then re-reads the
-layer with that edit in it. The lock file stays (deleting a locked file lets a waiting run
-lock a different inode); the lock itself ends with the process that holds it, so a killed
-run never leaves a layer locked.
+Under the lock (exclusive, on ``.<layer name>.lock`` beside the layer, through
+:mod:`usdwear.files.file_lock` as :func:`usdwear.output.folder.overlay_lock`) one run at a
+time re-reads the layer from disk, edits it and renames the new file into place; the next
+waits, then re-reads the layer with that edit in it. The lock file stays (deleting a locked
+file lets a waiting run lock a different inode); the lock itself ends with the process that
+holds it, so a killed run never leaves a layer locked.
 
 A run waits at most ``USDWEAR_LOCK_WAIT`` seconds (default :data:`DEFAULT_WAIT`) and then
 fails with :class:`usdwear.errors.LayerBusyError`, having written nothing.
@@ -15,7 +15,6 @@ fails with :class:`usdwear.errors.LayerBusyError`, having written nothing.
 from __future__ import annotations
 
 import errno
-import fcntl
 import os
 import time
 from collections.abc import Iterator
@@ -23,13 +22,13 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from usdwear.errors import LayerBusyError, StageError
+from usdwear.files import file_lock
 from usdwear.files.atomic import os_error_reason
 
 #: seconds a run waits for another run's lock of the same layer before it gives up
 DEFAULT_WAIT = 600.0
 WAIT_VARIABLE = "USDWEAR_LOCK_WAIT"
 _POLL = 0.05
-_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
 
 
 def lock_path(layer: str | os.PathLike) -> Path:
@@ -59,7 +58,7 @@ def layer_lock(layer: str | os.PathLike, command: str) -> Iterator[None]:
     path = lock_path(layer)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)  # apply -o into a new folder
-        fd = os.open(path, _FLAGS, 0o666)
+        fd = os.open(path, file_lock.OPEN_FLAGS, 0o666)
     except OSError as error:
         if error.errno in (errno.ELOOP, errno.EMLINK):
             reason = "it is a symbolic link: delete it"
@@ -69,18 +68,14 @@ def layer_lock(layer: str | os.PathLike, command: str) -> Iterator[None]:
     try:
         limit = wait_limit()
         deadline = time.monotonic() + limit
-        while True:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except BlockingIOError:
-                if time.monotonic() >= deadline:
-                    raise LayerBusyError(
-                        f"{layer}: another usdwear run has been editing it for over "
-                        f"{limit:g} s (it holds {path.name}); {command} wrote nothing: run "
-                        f"again when that run is done (or set {WAIT_VARIABLE} to wait longer)"
-                    ) from None
-                time.sleep(_POLL)
+        while not file_lock.try_lock_exclusive(fd):
+            if time.monotonic() >= deadline:
+                raise LayerBusyError(
+                    f"{layer}: another usdwear run has been editing it for over "
+                    f"{limit:g} s (it holds {path.name}); {command} wrote nothing: run "
+                    f"again when that run is done (or set {WAIT_VARIABLE} to wait longer)"
+                ) from None
+            time.sleep(_POLL)
         yield
     finally:
-        os.close(fd)  # releases the lock
+        file_lock.release(fd)

@@ -101,7 +101,7 @@ HASH_CHARS = 12
 TEXTURE_NAME = re.compile(
     rf"^[A-Za-z0-9_]+\.[0-9a-f]{{12}}\.[A-Za-z]+(\.{TILE_NUMBER})?\.(png|exr|tx)$"
 )
-#: in a texture folder: the shared ``flock`` of every run writing into it
+#: in a texture folder: the shared lock of every run writing into it
 ACTIVE_LOCK = ".active.lock"
 #: the bake and pattern caches' folder inside a texture folder (default location)
 CACHE_FOLDER = ".cache"

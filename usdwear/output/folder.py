@@ -13,8 +13,8 @@ What usdwear may delete, and where (docs/output_contract.md says the same for us
 - never a file another overlay that writes into the same folder (``shot.wear.usda`` beside
   ``shot.wear.usdc``) references.
 
-Two locks, both ``flock`` on files in the texture folder. The files stay, because deleting a
-locked file lets a waiting run lock a different inode:
+Two locks, both on files in the texture folder (:mod:`usdwear.files.file_lock`). The files
+stay, because deleting a locked file lets a waiting run lock a different inode:
 
 - the *overlay lock* (``.<overlay name>.lock``), exclusive: one run at a time re-reads the
   overlay on disk, merges into it and renames the new one into place;
@@ -26,7 +26,6 @@ locked file lets a waiting run lock a different inode:
 from __future__ import annotations
 
 import errno
-import fcntl
 import logging
 import os
 import re
@@ -42,6 +41,7 @@ from pathlib import Path, PurePosixPath
 from pxr import Usd
 
 from usdwear.errors import OutputError
+from usdwear.files import file_lock
 from usdwear.files.atomic import os_error_reason
 from usdwear.files.textures import TEMP_MARKER
 from usdwear.output import author, contract
@@ -51,7 +51,7 @@ log = logging.getLogger(__name__)
 #: journal files in the texture folder: ``.run-<host>-<pid>-<ns>.journal``
 JOURNAL_PREFIX = ".run-"
 JOURNAL_SUFFIX = ".journal"
-_OPEN_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC
+_OPEN_FLAGS = file_lock.OPEN_FLAGS | os.O_APPEND
 
 
 def real_folder(overlay: Path) -> Path:
@@ -90,10 +90,10 @@ def overlay_lock(overlay: Path) -> Iterator[None]:
     folder = real_folder(overlay)
     fd = _open_no_follow(folder / f".{Path(overlay).name}.lock", "overlay lock")
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        file_lock.lock_exclusive(fd)
         yield
     finally:
-        os.close(fd)  # releases the lock
+        file_lock.release(fd)
 
 
 class ActiveRun:
@@ -102,7 +102,7 @@ class ActiveRun:
     def __init__(self, folder: Path):
         folder.mkdir(parents=True, exist_ok=True)
         self._fd = _open_no_follow(folder / contract.ACTIVE_LOCK, "activity lock")
-        fcntl.flock(self._fd, fcntl.LOCK_SH)
+        file_lock.lock_shared(self._fd)
 
     def alone(self) -> bool:
         """Try (without waiting) to hold the lock exclusively: True if no other run is active.
@@ -110,14 +110,13 @@ class ActiveRun:
         Converting may drop the shared lock first; call it only when this run writes no more.
         """
         try:
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return file_lock.try_upgrade(self._fd)
         except OSError:
             return False
-        return True
 
     def close(self) -> None:
         if self._fd >= 0:
-            os.close(self._fd)  # releases the lock
+            file_lock.release(self._fd)
             self._fd = -1
 
     def close_when_done(self, pool: ThreadPoolExecutor) -> None:
