@@ -1,16 +1,25 @@
-"""usdwear inside a host's Python: locks without fcntl."""
+"""usdwear inside a host's Python (Blender, Houdini, Maya, a studio USD build; docs/hosts.md):
+locks without fcntl, an install that adds no second pxr and one line when pxr is missing or too
+old. Offline and a few seconds each."""
 
 from __future__ import annotations
 
+import importlib.metadata
+import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
+from packaging.requirements import Requirement
 
 from usdwear.files import file_lock
+from usdwear.schema import usd_build
+from usdwear.schema.asset_paths import evaluated_path
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "usdwear"
@@ -91,3 +100,122 @@ def test_a_lock_file_planted_as_a_link_is_refused(tmp_path):
     (tmp_path / "x.lock").symlink_to(tmp_path / "target")
     with pytest.raises(OSError):
         _open(tmp_path / "x.lock")
+
+
+# --- installing into a Python that has its own pxr -----------------------------------------
+
+
+def _pyproject() -> dict:
+    return tomllib.loads((REPO / "pyproject.toml").read_text())
+
+
+def _host_requirements() -> list[Requirement]:
+    lines = (REPO / "requirements-host.txt").read_text().splitlines()
+    return [Requirement(line) for line in lines if line.strip() and not line.startswith("#")]
+
+
+def test_the_host_requirements_are_the_dependencies_less_usd_core():
+    core = [Requirement(r) for r in _pyproject()["project"]["dependencies"]]
+    assert any(r.name == "usd-core" for r in core)  # the normal install brings pxr
+    assert sorted(map(str, _host_requirements())) == sorted(
+        str(r) for r in core if r.name != "usd-core"
+    )
+
+
+def _closure(requirements: list[Requirement]) -> set[str]:
+    """Distribution names the requirements pull in, through the installed distributions'
+    own Requires-Dist (markers evaluated for this Python, the extras asked for)."""
+    seen: set[str] = set()
+    todo = [(r, frozenset(r.extras)) for r in requirements]
+    while todo:
+        requirement, extras = todo.pop()
+        name = re.sub(r"[-_.]+", "-", requirement.name).lower()
+        if name in seen:
+            continue
+        seen.add(name)
+        for text in importlib.metadata.requires(requirement.name) or []:
+            child = Requirement(text)
+            if child.marker is None or any(
+                child.marker.evaluate({"extra": extra}) for extra in (extras or {""})
+            ):
+                todo.append((child, frozenset(child.extras)))
+    return seen
+
+
+def test_no_host_requirement_pulls_usd_core_in():
+    pulled = _closure(_host_requirements())
+    assert "numpy" in pulled and "portalocker" in pulled
+    assert "usd-core" not in pulled
+
+
+def _package_copy(tmp_path: Path) -> Path:
+    """pyproject, README and the package in a folder of their own (a build writes egg-info
+    into the folder it builds from: not into the checkout)."""
+    source = tmp_path / "src"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    shutil.copytree(PACKAGE, source / "usdwear", ignore=shutil.ignore_patterns("__pycache__"))
+    return source
+
+
+def test_the_host_install_adds_usdwear_alone_and_without_pxr_import_says_what_to_install(
+    tmp_path,
+):
+    # the wheel is built here (this Python has setuptools), installed into a bare venv
+    wheels = tmp_path / "wheels"
+    build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-index"]
+    build += ["--no-build-isolation", "-w", str(wheels), str(_package_copy(tmp_path))]
+    built = subprocess.run(build, capture_output=True, text=True, timeout=300)
+    assert built.returncode == 0, built.stderr
+    venv = tmp_path / "host"
+    subprocess.run([sys.executable, "-m", "venv", venv], check=True)  # pip from ensurepip
+    python = venv / "bin" / "python"
+    bare = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    install = [python, "-m", "pip", "install", "--no-deps", "--no-index"]
+    install += ["--report", tmp_path / "r.json", *wheels.glob("usdwear-*.whl")]
+    done = subprocess.run(install, env=bare, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert [item["metadata"]["name"] for item in report["install"]] == ["usdwear"]
+    requires = report["install"][0]["metadata"]["requires_dist"]
+    assert any(Requirement(r).name == "usd-core" for r in requires)  # pip install . has it
+
+    # the venv has no pxr (no usd-core, no host): one line naming the fix, no bare error
+    failed = subprocess.run(
+        [python, "-c", "import usdwear"], env=bare, cwd=tmp_path, capture_output=True, text=True
+    )  # fmt: skip
+    assert failed.returncode == 1
+    last = failed.stderr.strip().splitlines()[-1]
+    assert last.startswith("ModuleNotFoundError: usdwear needs OpenUSD's Python module pxr")
+    assert "pip install usd-core" in last
+
+
+def test_a_host_pxr_older_than_the_minimum_fails_with_its_version_and_place(tmp_path):
+    fake = tmp_path / "old" / "pxr"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("")
+    (fake / "Usd.py").write_text("def GetVersion():\n    return (0, 24, 11)\n")
+    done = _python("import usdwear", path=f"{tmp_path / 'old'}{os.pathsep}{REPO}")
+    assert done.returncode == 1
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: usdwear needs USD 25.02 or later")
+    assert "is USD 24.11" in last and str(fake) in last
+
+
+def test_this_usd_passes_the_check():
+    from pxr import Usd
+
+    assert tuple(Usd.GetVersion()) >= usd_build.MINIMUM_USD
+    usd_build.require_usd()
+
+
+def test_an_asset_path_of_usd_before_25_05_has_its_evaluated_path_in_path():
+    class OldAssetPath:  # Sdf.AssetPath of USD 25.02: no evaluatedPath
+        path = "maps/used.png"
+
+    class NewAssetPath:
+        path = "maps/used.png"
+        evaluatedPath = "maps/used.png"
+
+    assert evaluated_path(OldAssetPath()) == evaluated_path(NewAssetPath()) == "maps/used.png"

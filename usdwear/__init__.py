@@ -35,6 +35,9 @@ from usdwear import startup as _startup  # noqa: E402 - after the platform check
 from usdwear.version import __version__  # noqa: E402
 
 with _startup.held():  # a signal inside pxr's set-up would leave it half made
+    from usdwear.schema import usd_build as _usd_build
+
+    _usd_build.require_usd()  # no pxr, or one too old: one line saying what to install
     from usdwear import schema as _schema
 
     _schema.register()

@@ -1,0 +1,40 @@
+"""Which USD usdwear runs on: the ``pxr`` of usd-core or the host's own (Blender, Houdini,
+Maya, a studio build, installed with ``--no-deps``: docs/hosts.md).
+
+:func:`require_usd` runs first on ``import usdwear``, so a Python without ``pxr`` or with one
+too old fails with one line that says what to install instead of a traceback from deep inside.
+"""
+
+from __future__ import annotations
+
+#: the oldest USD usdwear was run on (Blender 4.5's, 25.02: docs/hosts.md); usd-core's own
+#: floor in pyproject.toml is higher only because that is what the wheel path was built on
+MINIMUM_USD = (0, 25, 2)
+
+
+def _version_text(version: tuple[int, ...]) -> str:
+    return f"{version[1]}.{version[2]:02d}"
+
+
+def require_usd() -> None:
+    """Import ``pxr.Usd``; raise ModuleNotFoundError (no ``pxr``) or ImportError (older than
+    :data:`MINIMUM_USD`) with one line naming the fix. Any other failure inside the host's
+    ``pxr`` (a missing library) is raised as it is."""
+    try:
+        from pxr import Usd
+    except ModuleNotFoundError as error:
+        if error.name != "pxr":
+            raise
+        raise ModuleNotFoundError(
+            "usdwear needs OpenUSD's Python module pxr, and this Python has none: "
+            "python -m pip install usd-core (or use the Python of a host that ships pxr, "
+            "docs/hosts.md)",
+            name="pxr",
+        ) from None
+    version = tuple(Usd.GetVersion())
+    if version < MINIMUM_USD:
+        raise ImportError(
+            f"usdwear needs USD {_version_text(MINIMUM_USD)} or later; the pxr this Python "
+            f"imports ({Usd.__file__}) is USD {_version_text(version)}: use a newer host, or "
+            "a Python without it and python -m pip install usd-core"
+        )
