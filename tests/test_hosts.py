@@ -19,7 +19,6 @@ from packaging.requirements import Requirement
 
 from usdwear.files import file_lock
 from usdwear.schema import usd_build
-from usdwear.schema.asset_paths import evaluated_path
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "usdwear"
@@ -199,7 +198,7 @@ def test_a_host_pxr_older_than_the_minimum_fails_with_its_version_and_place(tmp_
     done = _python("import usdwear", path=f"{tmp_path / 'old'}{os.pathsep}{REPO}")
     assert done.returncode == 1
     last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("ImportError: usdwear needs USD 25.02 or later")
+    assert last.startswith("ImportError: usdwear needs USD 25.05 or later")
     assert "is USD 24.11" in last and str(fake) in last
 
 
@@ -208,14 +207,3 @@ def test_this_usd_passes_the_check():
 
     assert tuple(Usd.GetVersion()) >= usd_build.MINIMUM_USD
     usd_build.require_usd()
-
-
-def test_an_asset_path_of_usd_before_25_05_has_its_evaluated_path_in_path():
-    class OldAssetPath:  # Sdf.AssetPath of USD 25.02: no evaluatedPath
-        path = "maps/used.png"
-
-    class NewAssetPath:
-        path = "maps/used.png"
-        evaluatedPath = "maps/used.png"
-
-    assert evaluated_path(OldAssetPath()) == evaluated_path(NewAssetPath()) == "maps/used.png"

@@ -91,14 +91,6 @@ def resolve_asset(layer: Sdf.Layer | None, stage: Usd.Stage | None, path: str) -
     return resolved, identifier
 
 
-def evaluated_path(value) -> str:
-    """The path of the ``Sdf.AssetPath`` ``value`` after ``${VAR}`` expression variables.
-
-    USD 25.05 and later keep it in ``evaluatedPath``; before (Blender 4.5's USD 25.02) the
-    value's ``path`` already holds it."""
-    return getattr(value, "evaluatedPath", "") or value.path
-
-
 def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | None]:
     """(asset to read, authored path) of the ``Sdf.AssetPath`` ``value`` of ``attr``.
 
@@ -111,7 +103,7 @@ def asset_file(attr: Usd.Attribute | None, value) -> tuple[str | None, str | Non
     if value is None or not value.path:
         return None, None
     authored = value.path
-    path = evaluated_path(value)
+    path = value.evaluatedPath or authored  # after `${VAR}` expression variables
     stage = attr.GetStage() if attr is not None else None
     resolved, looked_for = resolve_asset(authoring_layer(attr), stage, path)
     return resolved or looked_for, authored

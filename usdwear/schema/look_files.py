@@ -37,7 +37,7 @@ from usdwear.errors import AssetError, SettingError, UsageInputError
 from usdwear.files.assets import read_asset
 from usdwear.look import DEFAULT_LOOK, Look
 from usdwear.schema import settings
-from usdwear.schema.asset_paths import authoring_layer, evaluated_path, resolve_asset
+from usdwear.schema.asset_paths import authoring_layer, resolve_asset
 
 #: the table of wear-setting values in a preset or look file
 PARAMETERS = "parameters"
@@ -175,7 +175,7 @@ def read_look_file(attr: Usd.Attribute) -> LookTable:
     authored = value.path
     prim_path = attr.GetPrim().GetPath()
     resolved, looked_for = resolve_asset(
-        authoring_layer(attr), attr.GetStage(), evaluated_path(value)
+        authoring_layer(attr), attr.GetStage(), value.evaluatedPath or authored
     )
     if not resolved:
         raise SettingError(

@@ -7,9 +7,10 @@ too old fails with one line that says what to install instead of a traceback fro
 
 from __future__ import annotations
 
-#: the oldest USD usdwear was run on (Blender 4.5's, 25.02: docs/hosts.md); usd-core's own
-#: floor in pyproject.toml is higher only because that is what the wheel path was built on
-MINIMUM_USD = (0, 25, 2)
+#: the oldest USD usdwear runs on, usd-core's floor in pyproject.toml: validate registers
+#: its rules with UsdValidation's RegisterStageValidator and reads Sdf.AssetPath's
+#: evaluatedPath, both new in 25.05 (Blender 4.5's USD 25.02 has neither: docs/hosts.md)
+MINIMUM_USD = (0, 25, 5)
 
 
 def _version_text(version: tuple[int, ...]) -> str:
