@@ -1,6 +1,6 @@
 """usdwear inside a host's Python (Blender, Houdini, Maya, a studio USD build; docs/hosts.md):
-locks without fcntl, an install that adds no second pxr and one line when pxr is missing or too
-old. Offline and a few seconds each."""
+locks without fcntl, an install that adds no second pxr, one line when pxr is missing or too
+old, and the progress object a host UI passes to process. Offline and a few seconds each."""
 
 from __future__ import annotations
 
@@ -17,11 +17,14 @@ from pathlib import Path
 import pytest
 from packaging.requirements import Requirement
 
+import usdwear
 from usdwear.files import file_lock
+from usdwear.progress import Progress
 from usdwear.schema import usd_build
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "usdwear"
+CUBE = REPO / "sample_stages" / "test_cube"
 
 
 def _python(code: str, *, python: str = sys.executable, path: str | Path = REPO):
@@ -207,3 +210,56 @@ def test_this_usd_passes_the_check():
 
     assert tuple(Usd.GetVersion()) >= usd_build.MINIMUM_USD
     usd_build.require_usd()
+
+
+# --- the progress object of a host UI ------------------------------------------------------
+
+
+class RecordingProgress(Progress):
+    def __init__(self):
+        self.calls: list[tuple] = []
+
+    def start(self, phase, total):
+        super().start(phase, total)
+        self.calls.append(("start", phase, total))
+
+    def advance(self, steps=1):
+        super().advance(steps)
+        self.calls.append(("advance", self.done, self.total))
+
+    def finish(self):
+        self.calls.append(("finish",))
+
+
+def _cube(tmp_path: Path) -> Path:
+    shutil.copytree(CUBE, tmp_path / "cube")
+    return tmp_path / "cube" / "test_cube.usda"
+
+
+def test_process_reports_each_mesh_to_the_progress_object_a_host_passes(tmp_path):
+    progress = RecordingProgress()
+    options = usdwear.ProcessOptions(resolution=64, ao_rays=4)
+    result = usdwear.process(_cube(tmp_path), options, progress=progress)
+    assert result.errors == [] and result.meshes == 1
+    assert progress.calls == [("start", "process", 1), ("advance", 1, 1), ("finish",)]
+
+
+def test_an_exception_raised_from_advance_ends_the_run_with_nothing_written(tmp_path):
+    # not a cancel API (there is none): what a host that raises from its progress gets today
+    class Stop(Exception):
+        pass
+
+    class StoppingProgress(Progress):
+        def advance(self, steps=1):
+            raise Stop
+
+    shot = _cube(tmp_path)
+    before = sorted(p.relative_to(shot.parent) for p in shot.parent.rglob("*"))
+    options = usdwear.ProcessOptions(resolution=64, ao_rays=4)
+    with pytest.raises(Stop):
+        usdwear.process(shot, options, progress=StoppingProgress())
+    after = {p.relative_to(shot.parent) for p in shot.parent.rglob("*") if p.is_file()}
+    textures = {p for p in after if p.suffix in (".png", ".exr", ".tx")} - set(before)
+    assert textures == set()
+    assert not (shot.parent / "test_cube.wear.usda").exists()
+    assert not [p for p in after if p.name.endswith(".journal")]
