@@ -53,7 +53,7 @@ def layer_lock(layer: str | os.PathLike, command: str) -> Iterator[None]:
     """Hold the edit lock of ``layer`` (a file that may not exist yet) for the block.
 
     ``command`` names the run in the error (``apply``, ``traffic``). Raises LayerBusyError
-    after :func:`wait_limit` seconds, StageError if the lock file cannot be made (a read-only
+    after :func:`wait_limit` seconds, StorageError if the lock file cannot be made (a read-only
     folder: the layer could not be saved there either)."""
     path = lock_path(layer)
     try:
