@@ -215,3 +215,16 @@ def test_class_prims_are_not_wear_roots_and_settings_stop_at_the_root():
     mesh = UsdGeom.Mesh.Define(stage, "/World/Asset/Mesh").GetPrim()
     assert [p.GetPath() for p in settings.find_wear_roots(stage)] == ["/World/Asset"]
     assert settings.effective_settings(mesh).seed == 0  # the fallback, not /World's 99
+
+
+def test_every_schema_doc_brief_is_a_whole_sentence():
+    # usdGenSchema cuts userDocBrief at the first ". ": an "e.g. " in a doc string left stock
+    # USD tools (usdview, the schema registry) showing "... (e.g." (issue 25)
+    import re
+
+    text = (PLUGIN_DIR / "generatedSchema.usda").read_text()
+    briefs = re.findall(r'userDocBrief = "(.*?)"\n', text)
+    assert len(briefs) > 20
+    cut = [b for b in briefs if not b.endswith(".") or re.search(r"\b(e\.g|i\.e|etc)\.$", b)]
+    assert not cut, cut
+    assert "e.g." not in SCHEMA_SOURCE.read_text()
