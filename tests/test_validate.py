@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -11,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pxr import Sdf, Usd
+from stages import write_floor_and_block
 
 from usdwear.bake.uv_raster import overlap_fraction, uv_coverage
+from usdwear.cli import main
 from usdwear.validate import RULES, mtlx_rules, validate_file, validate_stage
 from usdwear.validate import command as validate_command
 from usdwear.validate.registry import register_rule
@@ -56,8 +59,23 @@ def _as_wear_root(fixture: Path, tmp_path: Path) -> Path:
     return Path(layer.identifier)
 
 
+def _no_overlay(finding) -> bool:
+    """The warning every source with WearAPI and no overlay beside it gets (the fixtures are
+    inputs, never processed)."""
+    return finding.code == "WearOutputMissing" and "no overlay beside the stage" in finding.message
+
+
+def _inputs(findings) -> tuple:
+    return tuple(f for f in findings if not _no_overlay(f))
+
+
+def _source_report(path, **kwargs):
+    report = validate_file(path, **kwargs)
+    return dataclasses.replace(report, findings=_inputs(report.findings))
+
+
 def _wear_codes(findings) -> set[str]:
-    return {f.code for f in findings if f.code.startswith("Wear")}
+    return {f.code for f in _inputs(findings) if f.code.startswith("Wear")}
 
 
 @pytest.mark.parametrize("fixture", _bad_fixtures(), ids=lambda p: p.stem)
@@ -91,7 +109,7 @@ def test_input_defects_report_only_their_code(name):
 
 def test_clean_wear_stage_has_no_findings():
     report = validate_file(DATA / "clean" / "wear_quad.usda")
-    assert report.findings == ()
+    assert _inputs(report.findings) == ()
     assert report.passed
 
 
@@ -108,14 +126,14 @@ def test_sample_stages_have_no_findings(stage, tmp_path):
     report = validate_file(folder / stage.name, strict=True)
     # the step stool's MaterialX document is a note where USD has no usdMtlx (usd-core)
     noted = "WearMtlxReadDirectly" if not mtlx_rules.usd_reads_mtlx() else None
-    assert [f"{f.prim_path} {f.code}" for f in report.findings if f.code != noted] == []
+    assert [f"{f.prim_path} {f.code}" for f in _inputs(report.findings) if f.code != noted] == []
 
 
 # --- reports ------------------------------------------------------------------------------
 
 
 def test_json_and_junit_carry_the_same_findings():
-    report = validate_file(BAD / "usage_map_missing.usda")
+    report = _source_report(BAD / "usage_map_missing.usda")
     assert report.findings
     from_json = parse_json(format_json(report))
     assert from_json == list(report.findings)
@@ -134,8 +152,8 @@ def test_json_and_junit_carry_the_same_findings():
 
 
 def test_junit_testcases_are_named_by_rule_and_site(tmp_path):
-    bad = validate_file(BAD / "usage_map_missing.usda")
-    clean = validate_file(DATA / "clean" / "wear_quad.usda")
+    bad = _source_report(BAD / "usage_map_missing.usda")
+    clean = _source_report(DATA / "clean" / "wear_quad.usda")
     for report in (bad, clean):
         cases = list(ET.fromstring(format_junit(report)).iter("testcase"))
         names = [c.get("name") for c in cases]
@@ -218,7 +236,7 @@ def test_output_file_formats(tmp_path, capsys):
     assert ("/Asset", "WearDefaultStoryUnknown", ERROR) in parse_junit(out.read_text())
     text = tmp_path / "report.txt"
     assert _run([bad, "--output", str(text)]) == 1
-    assert text.read_text().startswith("</Asset> WearDefaultStoryUnknown: ")
+    assert "\n</Asset> WearDefaultStoryUnknown: " in "\n" + text.read_text()
     capsys.readouterr()
 
 
@@ -298,3 +316,17 @@ def test_validators_print_no_raw_usd_warnings_beside_the_report(capfd):
     out, err = capfd.readouterr()
     assert "WearUsageMapMissing" in out
     assert "Warning: in" not in out + err  # the finding says it once; no TF_WARNING echo
+
+
+def test_a_source_with_wear_api_and_no_overlay_warns_that_the_output_is_missing(tmp_path, capsys):
+    # issue 25: validate passed such a source silently, as if its output had been checked
+    shot = write_floor_and_block(tmp_path)
+    report = validate_file(shot)
+    (missing,) = [f for f in report.findings if f.code == "WearOutputMissing"]
+    assert missing.severity == "warning" and missing.prim_path == "/Asset"
+    assert "shot.wear.usda" in missing.message and report.passed
+    assert _run([str(shot), "--strict"]) == 1
+    assert main(["process", str(shot), "--resolution", "32", "--rays", "2"]) == 0
+    again = validate_file(shot)  # the overlay beside it is validated instead
+    assert not [f for f in again.findings if "no overlay beside" in f.message]
+    capsys.readouterr()

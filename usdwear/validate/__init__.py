@@ -23,8 +23,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from usdwear.output import contract
+from usdwear.schema import settings as wear_settings
 from usdwear.usd.stage_io import open_stage
-from usdwear.validate.findings import Finding, Rule
+from usdwear.validate.findings import WARNING, Finding, Rule
 from usdwear.validate.registry import (
     KEYWORD,
     builtin_validator_names,
@@ -64,12 +65,35 @@ def overlay_beside(path: str | os.PathLike) -> Path | None:
     return candidate
 
 
+def _no_overlay_beside(path: Path, stage) -> list[Finding]:
+    """A warning per wear root of a source stage that has no overlay beside it: WearAPI is
+    there, so it is meant to be processed, yet validate would pass it without a word about
+    the output (issue 25). A warning, not an error: CI may validate sources before process
+    runs; ``--strict`` makes it fail."""
+    if contract.PROVENANCE_KEY in stage.GetRootLayer().customLayerData:
+        return []  # an overlay itself
+    expected = contract.default_overlay_path(path)
+    return [
+        Finding(
+            str(root.GetPath()),
+            "WearOutputMissing",
+            f"WearAPI is applied here but there is no overlay beside the stage "
+            f"({expected.name}): run usdwear process {path.name}, or validate the overlay "
+            "where it was written (-o)",
+            WARNING,
+            "WearOutputMissing",
+        )
+        for root in wear_settings.find_wear_roots(stage)
+    ]
+
+
 def validate_file(
     path: str | os.PathLike,
     *,
     codes: Sequence[str] | None = None,
     builtins: bool = True,
     strict: bool = False,
+    variants: bool = True,
 ) -> Report:
     """Validate a source stage (and its overlay beside it, if any) or an overlay stage.
 
@@ -94,9 +118,15 @@ def validate_file(
         targets.append((overlay, open_stage(overlay)))
     label_files = len(targets) > 1
     merged: dict[tuple, Finding] = {}
+    if len(targets) == 1 and (codes is None or "WearOutputMissing" in codes):
+        for finding in _no_overlay_beside(path, stage):
+            merged[finding.key()] = finding
     for target_path, target in targets:
         label = str(target_path) if label_files else ""
-        for finding in validate_stage(target, codes=codes, builtins=builtins, label=label):
+        found = validate_stage(
+            target, codes=codes, builtins=builtins, variants=variants, label=label
+        )
+        for finding in found:
             key = finding.key()
             if key in merged:
                 contexts = merged[key].contexts + tuple(
