@@ -176,3 +176,10 @@ class LayerBusyError(EnvironmentFailure):
     """Another usdwear run (``apply``, ``traffic``) held the lock of the layer this run edits
     for longer than the run may wait (``USDWEAR_LOCK_WAIT`` seconds): nothing was written
     (exit 3; run again once the other run is done)."""
+
+
+class RunCancelled(UsdwearError):
+    """A host asked the run to stop (:meth:`usdwear.progress.Progress.cancel`): it stopped at
+    its next progress report, removed what it had written and authored nothing (exit 130)."""
+
+    exit_code = EXIT_INTERRUPTED

@@ -19,6 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from usdwear.progress import report
 from usdwear.raytrace import RayScene
 
 #: number of distinct stratified direction patterns points choose from
@@ -222,6 +223,7 @@ class OcclusionTracer:
                     pending = producer.submit(directions, batches[index + 1])
                 hit = self.scene.occluded(o, d, self.max_distance).reshape(hi - lo, rays)
                 result[lo:hi] = 1.0 - np.count_nonzero(hit, axis=1) / np.float32(rays)
+                report("bake rays", hi * rays, total * rays)
         return result
 
 

@@ -136,6 +136,13 @@ def _add_log_flags(parser: argparse.ArgumentParser, default) -> None:
     parser.add_argument(
         "-v", "--verbose", action="store_true", default=default, help="show info logs"
     )
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        default=default,
+        help="no progress (bars on a terminal, a line per finished step in a log otherwise)",
+    )
 
 
 class Terminated(KeyboardInterrupt):

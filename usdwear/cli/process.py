@@ -133,7 +133,7 @@ def add_process(sub):
 def _run_process(args) -> int:
 
     from usdwear.pipeline import ProcessOptions, process
-    from usdwear.progress import TerminalProgress
+    from usdwear.progress import for_command as progress_for
     from usdwear.schema.run_look import command_line_look
 
     if args.resolution is not None and not 16 <= args.resolution <= 8192:
@@ -157,7 +157,7 @@ def _run_process(args) -> int:
         keep_going=args.keep_going,
         dask=args.dask,
     )
-    result = process(args.stage, options, progress=TerminalProgress())
+    result = process(args.stage, options, progress=progress_for(args))
     code = EXIT_CONTENT if result.errors else EXIT_OK
     for error in result.errors:
         print(f"usdwear process: error: {error}", file=sys.stderr)
@@ -194,7 +194,7 @@ def add_bake(sub):
 def _run_bake(args) -> int:
 
     from usdwear.pipeline import ProcessOptions, bake_to_images
-    from usdwear.progress import TerminalProgress
+    from usdwear.progress import for_command as progress_for
 
     options = ProcessOptions(
         only=args.only,
@@ -203,7 +203,7 @@ def _run_bake(args) -> int:
         cache_dir=Path(args.cache_dir) if args.cache_dir else None,
     )
     written, errors = bake_to_images(
-        args.stage, Path(args.out), options, progress=TerminalProgress()
+        args.stage, Path(args.out), options, progress=progress_for(args)
     )
     code = EXIT_CONTENT if errors else EXIT_OK
     for error in errors:

@@ -25,6 +25,7 @@ import numpy as np
 
 from usdwear.errors import UsageInputError
 from usdwear.kernels.fixedmath import integer_power
+from usdwear.progress import report
 
 #: number of points evaluated per chunk (keeps temporaries cache-resident); fixed, so chunk
 #: boundaries never depend on the number of threads
@@ -265,7 +266,12 @@ def chunk_size() -> int:
 
 
 def for_each_chunk(
-    count: int, work, *, step: int | None = None, workers: int = DEFAULT_WORKERS
+    count: int,
+    work,
+    *,
+    step: int | None = None,
+    workers: int = DEFAULT_WORKERS,
+    label: str | None = None,
 ) -> None:
     """Call ``work(start, stop)`` for every ``step`` (default :data:`CHUNK`) of ``range(count)``,
     on ``workers`` threads.
@@ -274,20 +280,29 @@ def for_each_chunk(
     so the result does not depend on ``workers``. numpy releases the GIL inside its loops,
     so the threads run in parallel. Called from inside a ``work`` (a material evaluated per
     chunk calls the noise), it runs serially in that thread whatever its ``workers``.
+    ``label``: the rows done are reported under it (:func:`usdwear.progress.report`) as the
+    blocks finish.
     """
     workers = check_workers(workers)
     step = int(CHUNK if step is None else step)
     bounds = [(start, min(start + step, count)) for start in range(0, count, step)]
     workers = min(workers, len(bounds))
-    if workers <= 1 or getattr(_in_worker, "active", False):
+    nested = getattr(_in_worker, "active", False)
+    if nested:
+        label = None  # the outer loop reports
+    if workers <= 1 or nested:
         for start, stop in bounds:
             _run_marked(work, start, stop)
+            if label:
+                report(label, stop, count)
         return
     pool = _pool(workers)
     futures = [pool.submit(_run_marked, work, start, stop) for start, stop in bounds]
     try:
-        for future in futures:
+        for future, (_, stop) in zip(futures, bounds, strict=True):
             future.result()
+            if label:
+                report(label, stop, count)
     except BaseException:
         for future in futures:  # a failed block: the rest is not worth computing
             future.cancel()

@@ -61,6 +61,7 @@ from usdwear.errors import (
     GeometryError,
     InputsChangedError,
     OutputError,
+    RunCancelled,
     UsageError,
     UsageMapError,
     UsdwearError,
@@ -90,7 +91,7 @@ from usdwear.pipeline.tasks import (
     tiles_of,
 )
 from usdwear.pipeline.write import WRITERS, Writers, write_channels
-from usdwear.progress import Progress
+from usdwear.progress import Progress, reporting
 from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
@@ -120,6 +121,8 @@ class Run:
     scene: list = field(default_factory=list)
     #: set on Ctrl-C or a failure elsewhere: meshes stop before their next story
     aborted: threading.Event = field(default_factory=threading.Event)
+    #: where the meshes' work is reported (usdwear.progress.reporting); None on a Dask worker
+    progress: Progress | None = None
     #: mesh path -> bake key of the mesh alone, hashed once per run when a record needs it
     mesh_keys: dict = field(default_factory=dict)
     #: file -> (mtime ns, size, inode) of every layer and usage map the run reads, taken when
@@ -466,6 +469,13 @@ def write_story(
 
 
 def process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
+    """Phases 2-4 of one mesh (:func:`_process_mesh`), its work reported to the run's
+    progress (bake rays, pattern and derive rows, encodes) under the mesh's path."""
+    with reporting(run.progress, task.mesh_path):
+        return _process_mesh(run, root, task)
+
+
+def _process_mesh(run: Run, root: RootTask, task: MeshTask) -> tuple[list[StoryResult], object]:
     """Phases 2-4 for every story of one mesh; baked only if some story must be written, one
     UDIM tile after the other for a mesh laid out in tiles (each tile's maps are dropped
     before the next is baked). Every story sample (one per distinct usage scale of a story
@@ -594,6 +604,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     records: dict = {}
 
     # threads of this process, or the workers of a Dask cluster (--dask): pipeline.scaleout
+    run.progress = progress
     pool = scaleout.mesh_pool(run, progress, open_run, collect_meshes)
     progress.start("process", len(tasks))
     # the activity lock before the journal, the journal before the first texture write
@@ -604,7 +615,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
         for (_, task), future in zip(tasks, futures, strict=True):
             try:
                 story_results, cached = future.result()
-            except (OutputError, EnvironmentFailure):
+            except (OutputError, EnvironmentFailure, RunCancelled):
                 # the folder itself is unsafe, or the storage or a worker failed: no mesh
                 # can be written, stop the run (exit 2 / 3, not one mesh's content)
                 raise
@@ -626,6 +637,7 @@ def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
                 result.textures_written += written
                 result.textures_skipped += skipped
             pool.advance()
+            progress.check()  # a host's cancel between meshes
     except BaseException as failure:
         # Ctrl-C or a failure: meshes not started yet are dropped, running ones stop before
         # their next story (a worker may already have picked up the next mesh); on Ctrl-C the

@@ -18,6 +18,7 @@ import numpy as np
 from usdwear.files.textures import write_texture
 from usdwear.output import contract
 from usdwear.output.folder import prepare_write
+from usdwear.progress import report
 
 #: texture files encoded at once
 WRITERS = 2
@@ -45,6 +46,7 @@ class Writers:
         self.count = max(1, int(count))
         self._pool = ThreadPoolExecutor(self.count, thread_name_prefix="usdwear-write")
         self._running: set[Future] = set()
+        self._submitted = self._written = 0
 
     def _settle(self, block: bool) -> None:
         """Drop the finished writes (raising a failure); ``block``: wait for one to finish."""
@@ -56,6 +58,9 @@ class Writers:
             done, self._running = wait(self._running, timeout=0)
         for future in done:
             future.result()  # a failed write stops the caller here
+        self._written += len(done)
+        if done:
+            report("encode", self._written, self._submitted)
 
     def submit(self, folder: Path, relative: str, channel: str, array, texture_format: str):
         self._settle(block=False)
@@ -64,6 +69,7 @@ class Writers:
         self._running.add(
             self._pool.submit(_write_one, folder, relative, channel, array, texture_format)
         )
+        self._submitted += 1
 
     def finish(self) -> None:
         """Wait for every write; raise the first that failed."""
@@ -71,6 +77,9 @@ class Writers:
         done, _ = wait(running)
         for future in done:
             future.result()
+        self._written += len(done)
+        if done:
+            report("encode", self._written, self._submitted)
 
     def __enter__(self) -> Writers:
         return self

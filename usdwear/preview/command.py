@@ -132,10 +132,10 @@ def _check_output(path: Path) -> Path:
     return path
 
 
-def _terminal_progress():
-    from usdwear.progress import TerminalProgress
+def _terminal_progress(args):
+    from usdwear.progress import for_command
 
-    return TerminalProgress()
+    return for_command(args)
 
 
 def run_maps(args) -> int:
@@ -178,7 +178,7 @@ def run(args) -> int:
     rendered = render_stories(
         stage, stories, camera_path=args.camera, width=width, height=height,
         samples=args.samples, seed=args.seed, environment_shadows=args.ambient_shadows,
-        progress=_terminal_progress(), workers=workers, times=args.times,
+        progress=_terminal_progress(args), workers=workers, times=args.times,
     )  # fmt: skip
     tiles = [(label, np.clip(image, 0.0, 1.0)) for label, image in rendered]
     # a strip in time: one row per story, one column per time

@@ -98,7 +98,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     # the machinery loads only when the command runs (usdwear --help stays light)
-    from usdwear.progress import TerminalProgress
+    from usdwear.progress import for_command
     from usdwear.threads import ray_threads_from_environment
     from usdwear.traffic.author import maps_folder, target_layer_path, write_and_author
     from usdwear.traffic.simulate import TrafficOptions, check_options, simulate_traffic
@@ -118,7 +118,7 @@ def run(args) -> int:
     check_options(options)  # before the stage is opened: a usage error costs nothing
     stage = open_stage(args.stage)
     target_layer_path(stage, options.output)  # refuse an unwritable target before walking
-    result = simulate_traffic(stage, options, TerminalProgress())
+    result = simulate_traffic(stage, options, for_command(args))
     written = write_and_author(stage, result, options.output)
     folder = maps_folder(written, result.story)
     if args.json:

@@ -284,7 +284,7 @@ def precompute_patterns(
     workers = noise.check_workers(workers)
     step = rows_per_block(maps.resolution, block_rows)
     job = _PatternJob(maps, params, allocate or _allocate_in_memory, step=step, workers=workers)
-    noise.for_each_chunk(job.n, job.layers, step=step, workers=workers)
+    noise.for_each_chunk(job.n, job.layers, step=step, workers=workers, label="patterns rows")
     usage_warp = job.usage_warp()
     coat = job.coats()
     material = job.under
@@ -533,7 +533,7 @@ def story_channels(
         )
         _layer_rows(maps, masks, patterns, rows, surface, bound, layer_rows=p)
 
-    noise.for_each_chunk(n, work, step=step, workers=workers)
+    noise.for_each_chunk(n, work, step=step, workers=workers, label="derive rows")
     return surface
 
 
