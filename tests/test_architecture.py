@@ -21,6 +21,8 @@ FLOORS = {
     "version": 0,
     "errors": 0,
     "progress": 0,
+    #: the --json document of every command (header, error document)
+    "json_output": 0,
     "threads": 0,
     "code_version": 0,
     #: signals held while usdwear loads its libraries (import usdwear, the command line)
@@ -51,7 +53,13 @@ FLOORS = {
     "__main__": 9,
 }
 #: parts on one floor that may use each other in one direction only: (user, used)
-SAME_FLOOR = {("threads", "errors"), ("code_version", "version")}
+SAME_FLOOR = {
+    ("threads", "errors"),
+    ("code_version", "version"),
+    ("progress", "errors"),
+    ("json_output", "errors"),
+    ("json_output", "version"),
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -185,6 +193,8 @@ LAZY_COMMAND_MODULES = {
     "usdwear.cli.process",
     "usdwear.preview.command",
     "usdwear.traffic.command",
+    # usdwear-checker: its own console script, loads the validators when it runs
+    "usdwear.validate.checker",
 }
 
 

@@ -15,6 +15,7 @@ import json
 import sys
 
 from usdwear.errors import EXIT_OK
+from usdwear.version import __version__
 
 #: version of every command's JSON document
 SCHEMA_VERSION = 1
@@ -25,8 +26,6 @@ COMMANDS = ("process", "bake", "validate", "apply", "info", "package", "preview"
 
 def document(command: str, payload: dict, exit_code: int = EXIT_OK) -> dict:
     """The command's document: the common header and ``payload``'s keys."""
-    from usdwear.version import __version__
-
     header = {
         "schemaVersion": SCHEMA_VERSION,
         "command": command,

@@ -108,6 +108,12 @@ def add_process(sub):
         "named); a failed mesh keeps the material the previous overlay gave it, else shows "
         "the asset as authored. Default: all or nothing, the overlay is NOT updated",
     )
+    _add_look_flags(p)
+    add_json_flag(p, "the summary")
+    p.set_defaults(run=_run_process)
+
+
+def _add_look_flags(p) -> None:
     p.add_argument(
         "--look",
         metavar="FILE",
@@ -126,8 +132,6 @@ def add_process(sub):
         "(recorded like --look), e.g. --set dirt.stain.amount=0.6 or --set "
         "materials.paint.roughness=0.6 (repeatable)",
     )
-    add_json_flag(p, "the summary")
-    p.set_defaults(run=_run_process)
 
 
 def _run_process(args) -> int:

@@ -68,7 +68,7 @@ def _line(finding) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import usdwear  # noqa: F401  (registers the schema before a stage opens)
+    # importing this module imported the package usdwear first: the schema is registered
     from usdwear.validate import validate_file
     from usdwear.validate.command import _list_rules
     from usdwear.validate.registry import register_validators

@@ -15,6 +15,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from usdwear.errors import EXIT_CONTENT, EXIT_OK
+from usdwear.json_output import document
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding
 
 #: name of the JUnit ``testsuites`` element
@@ -92,9 +94,6 @@ def format_text(report: Report) -> str:
 
 def format_json(report: Report) -> str:
     """The ``validate`` document of :mod:`usdwear.json_output` (``--format json``, ``--json``)."""
-    from usdwear.errors import EXIT_CONTENT, EXIT_OK
-    from usdwear.json_output import document
-
     code = EXIT_OK if report.passed else EXIT_CONTENT
     return json.dumps(document("validate", report.as_dict(), code), indent=2, sort_keys=True)
 
