@@ -1133,8 +1133,8 @@ def _address_space_cap(enabled: bool, headroom: int = 3 << 30):
 
 
 def _run(argv: list[str]) -> int:
-    try:
-        return main(argv)
+    try:  # -q: a slow case's farm-log progress lines are not what the cases check
+        return main([*argv, "-q"])
     except SystemExit as exit:  # argparse refuses some flags before main can
         return int(exit.code)
 

@@ -15,8 +15,9 @@ shows; :meth:`Progress.cancel` (from any thread) makes the run stop at its next 
 textures stay as they were. Methods may be called from several threads at once (``--jobs``).
 
 :class:`TerminalProgress` is the command line's: bars with rate and ETA through ``tqdm`` on a
-terminal; off a terminal (a farm log) one plain line per finished piece of work and per
-finished step, with elapsed seconds; nothing with ``--quiet``.
+terminal; off a terminal (a farm log) one plain line per finished piece of work that took over
+:data:`SHOW_AFTER_SECONDS` and per step finished after that long, with elapsed seconds;
+nothing with ``--quiet``.
 """
 
 from __future__ import annotations
@@ -122,10 +123,10 @@ class TerminalProgress(Progress):
     def advance(self, steps: int = 1) -> None:
         with self._lock:
             super().advance(steps)
+            seconds = time.monotonic() - self._started
             if self._bar is not None:
                 self._bar.update(steps)
-            elif not self.quiet:
-                seconds = time.monotonic() - self._started
+            elif not self.quiet and seconds >= SHOW_AFTER_SECONDS:  # a quick run stays quiet
                 self._line(f"{self.phase}: {self.done}/{self.total} done, {seconds:.1f} s")
 
     def detail(self, subject: str, what: str, done: int, total: int) -> None:

@@ -25,7 +25,7 @@ from pathlib import Path
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.stage_io import open_stage
-from usdwear.validate.findings import WARNING, Finding, Rule
+from usdwear.validate.findings import ERROR, WARNING, Finding, Rule
 from usdwear.validate.registry import (
     KEYWORD,
     builtin_validator_names,
@@ -66,10 +66,10 @@ def overlay_beside(path: str | os.PathLike) -> Path | None:
 
 
 def _no_overlay_beside(path: Path, stage) -> list[Finding]:
-    """A warning per wear root of a source stage that has no overlay beside it: WearAPI is
-    there, so it is meant to be processed, yet validate would pass it without a word about
-    the output (issue 25). A warning, not an error: CI may validate sources before process
-    runs; ``--strict`` makes it fail."""
+    """A warning per wear root of a source stage that has no overlay beside it and no input
+    error: WearAPI is there, so it is meant to be processed, yet validate would pass it without
+    a word about the output (issue 25). A warning, not an error: CI may validate sources
+    before process runs; ``--strict`` makes it fail."""
     if contract.PROVENANCE_KEY in stage.GetRootLayer().customLayerData:
         return []  # an overlay itself
     expected = contract.default_overlay_path(path)
@@ -118,9 +118,6 @@ def validate_file(
         targets.append((overlay, open_stage(overlay)))
     label_files = len(targets) > 1
     merged: dict[tuple, Finding] = {}
-    if len(targets) == 1 and (codes is None or "WearOutputMissing" in codes):
-        for finding in _no_overlay_beside(path, stage):
-            merged[finding.key()] = finding
     for target_path, target in targets:
         label = str(target_path) if label_files else ""
         found = validate_stage(
@@ -137,6 +134,11 @@ def validate_file(
                     finding.rule, contexts,
                 )  # fmt: skip
             merged[key] = finding
+    wanted = codes is None or "WearOutputMissing" in codes
+    if len(targets) == 1 and wanted and not any(f.severity == ERROR for f in merged.values()):
+        # inputs process would take, and no output: say so (inputs with errors come first)
+        for finding in _no_overlay_beside(path, stage):
+            merged[finding.key()] = finding
     ran = (
         tuple(codes)
         if codes is not None
