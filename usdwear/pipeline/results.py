@@ -67,23 +67,15 @@ class StoryResult:
         return len(written), len(self.texture_files() - written)
 
 
-def _record(text: str) -> dict | None:
-    """The inputs record as an object; its ``look`` (stored as JSON text) as one too."""
-    if not text:
-        return None
-    record = json.loads(text)
-    if isinstance(record.get("look"), str) and record["look"].startswith("{"):
-        record["look"] = json.loads(record["look"])
-    return record
-
-
 def _material(result: StoryResult) -> dict:
+    """A material as plain nested data: its inputs record and a recorded run look (both kept
+    as JSON text in the overlay) as objects; the record's ``look`` is a digest, a string."""
     data = dataclasses.asdict(result)
-    data["record"] = _record(result.record)
+    data["record"] = json.loads(result.record) if result.record else None
     if data["options"] and isinstance(data["options"].get("look"), str):
         data["options"]["look"] = json.loads(data["options"]["look"])
     for sample in data["samples"].values():
-        sample["record"] = _record(sample.get("record", ""))
+        sample["record"] = json.loads(sample["record"]) if sample.get("record") else None
     data["samples"] = {repr(float(time)): sample for time, sample in data["samples"].items()}
     return data
 
