@@ -64,10 +64,13 @@ def paint(
     variation = (np.float32(1.0) - mix) * variation + mix * roller
     del roller
     base = tint(variation, color, look.color_variation)
-    height = under.height * np.float32(look.relief_kept) + np.float32(look.orange_peel_depth) * (
-        peel - np.float32(0.5)
-    )
-    # never below the under-surface: the coat covers it
+    # the coat levels the relief it covers: it keeps relief_kept of it and fills the rest up to
+    # the relief's nominal peak (relief() = 1), so grains show through as a faint texture and
+    # the coat is thickest in the pores; a grain above that peak is still covered by a film
+    kept = np.float32(look.relief_kept)
+    peak = np.float32(0.5 * under.relief_depth)
+    height = under.height * kept + (np.float32(1.0) - kept) * peak
+    height += np.float32(look.orange_peel_depth) * (peel - np.float32(0.5))
     height = np.maximum(height + np.float32(look.thickness), under.height + np.float32(1e-6))
     if mean_under_roughness is not None:
         mean_under = np.float32(mean_under_roughness)
