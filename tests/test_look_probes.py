@@ -8,7 +8,9 @@ Probes (metres, Z up, each built as a real USD stage in a temporary folder):
 - *worn stairs*: three painted-wood steps (0.3 m wide) at usage 0.8 with the stairs switch on,
   blue paint, 2.4 mm texels;
 - *copies*: two instanceable references of one box under one wear root and one seed;
-- *corner*: a 1 m floor slab against two walls that meet in a corner, usage 0 (nobody walks).
+- *corner*: a 1 m floor slab against two walls that meet in a corner, usage 0 (nobody walks);
+- *small box*: the ramp box at a quarter of the size, whose texels at 512 are the size the
+  default texel density (512 a metre) gives the 1 m box (1.5 mm): the relief's slopes there.
 
 Each assertion message prints the figure measured now; the comments give the figures of
 31a1cc1, when the probes were written (three of the six requirements were not met then).
@@ -95,12 +97,12 @@ def face_texels(face: int, n: int, inset: int = 1) -> tuple[np.ndarray, np.ndarr
     return inside, np.clip((u - u0) / (u1 - u0), 0, 1)
 
 
-def write_box(folder: Path, usage: np.ndarray) -> Path:
-    """``box.usda``: a 1 m painted-cement box standing at the origin, wear root /Probe, baked
-    alone (no floor: its bottom faces down, unoccluded), usage map ``usage``."""
+def write_box(folder: Path, usage: np.ndarray, size: float = 1.0) -> Path:
+    """``box.usda``: a ``size`` m painted-cement box standing at the origin, wear root /Probe,
+    baked alone (no floor: its bottom faces down, unoccluded), usage map ``usage``."""
     stage, path = _new_stage(folder, "box.usda")
     root = UsdGeom.Xform.Define(stage, "/Probe").GetPrim()
-    define_box(stage, "/Probe/Box", (1, 1, 1), (0, 0, 0.5))
+    define_box(stage, "/Probe/Box", (size, size, size), (0, 0, size / 2))
     usage_map = _write_usage(folder / "usage.png", usage)
     settings.apply_wear(root, usage_map=usage_map, bake_alone=True, under_material="cement")
     stage.Save()
@@ -252,6 +254,20 @@ def ramp_box(tmp_path_factory):
     return used, clean
 
 
+#: the small box: 0.25 m at 512 texels, about the 1 m box's texel size at default density
+SMALL_BOX, SMALL_RESOLUTION = 0.25, 512
+
+
+@pytest.fixture(scope="module")
+def small_box(tmp_path_factory):
+    """``(used, clean)`` of the small ramp box (:data:`SMALL_BOX`), as :func:`ramp_box`."""
+    folder = tmp_path_factory.mktemp("small_box")
+    n = SMALL_RESOLUTION
+    used = processed(write_box(folder / "ramp", box_ramp(n), SMALL_BOX), n)["/Probe/Box"]
+    clean = processed(write_box(folder / "clean", np.zeros((n, n)), SMALL_BOX), n)["/Probe/Box"]
+    return used, clean
+
+
 @pytest.fixture(scope="module")
 def worn_stairs(tmp_path_factory):
     path = write_stairs(tmp_path_factory.mktemp("stairs"))
@@ -308,6 +324,64 @@ def test_imperfection_rises_with_usage_on_every_face_orientation(ramp_box):
     assert not failures, (
         f"imperfect fraction at usage < 0.2 -> >= 0.8 per face: {'; '.join(figures)}; "
         f"too little rise on {', '.join(failures)}"
+    )
+
+
+# --- 1b. every face wears with use (issue 23, part 1) ------------------------------------------
+
+#: the issue's "reads differently": sRGB base colour moved by more than this, or roughness ...
+READS_COLOUR, READS_ROUGHNESS = 0.08, 0.1
+#: ... on at least this share of a face's texels at usage >= 0.8, at most this at <= 0.05
+HEAVY_SHARE, LIGHT_SHARE = 1 / 3, 0.1
+
+
+def test_every_face_reads_used_at_heavy_use_and_clean_at_light_use(ramp_box):
+    """On every face of the ramp box, sides and bottom included (a door, a cabinet side, a
+    riser): at usage >= 0.8 at least a third of the texels read differently from the clean box
+    (sRGB base colour > 0.08 or roughness > 0.1); at usage <= 0.05 at most a tenth. Before the
+    contact wear of steep faces (look.walk.rub) the sides read used on 3-5 % at 512."""
+    used, clean = ramp_box
+    colour = np.abs(used["baseColor"][..., :3] - clean["baseColor"][..., :3]).max(axis=-1)
+    rough = np.abs(used["roughness"][..., 0] - clean["roughness"][..., 0])
+    reads = (colour > READS_COLOUR) | (rough > READS_ROUGHNESS)
+    figures, failures = [], []
+    for face, name in enumerate(BOX_FACE_NAMES):
+        inside, usage = face_texels(face, RAMP_RESOLUTION, inset=2)
+        light = float(reads[inside & (usage <= 0.05)].mean())
+        heavy = float(reads[inside & (usage >= 0.8)].mean())
+        figures.append(f"{name}: {light:.1%} -> {heavy:.1%}")
+        if name != "bottom" and (heavy < HEAVY_SHARE or light > LIGHT_SHARE):
+            failures.append(name)
+    # the bottom faces the floor: nothing walks or rubs there, only its edges wear
+    assert not failures, f"share reading used, usage <= 0.05 -> >= 0.8: {'; '.join(figures)}"
+
+
+# --- 1c. a coat that covers (issue 23, part 2) ---------------------------------------------------
+
+#: p90 normal tilt of clean paint at most this (grains show faintly, never as blisters) ...
+CLEAN_TILT_DEGREES = 1.5
+
+
+def test_clean_paint_covers_its_under_material_softly(small_box):
+    """At the default density's texel size, the p90 normal tilt of the clean box's paint is
+    <= 1.5 degrees, and of worn-through texels with their 2-texel rim >= 3 degrees. Before the
+    coat levelled the relief it covers, cement grains above the 0.1 mm coat poked through at
+    their full slope: 5.4 degrees on clean paint."""
+    used, clean = small_box
+    n = SMALL_RESOLUTION
+    faces = box_coverage(n, inset=2)
+    clean_p90 = float(np.percentile(tilt_degrees(clean)[faces], 90))
+    cement = np.asarray(DEFAULT_LOOK.materials.cement.color)
+    albedo = linear_albedo(used)
+    # worn through: the texel's albedo is nearer the bare cement's than the clean paint's
+    paint = linear_albedo(clean)
+    worn = faces & (np.abs(albedo - cement).sum(-1) < np.abs(albedo - paint).sum(-1))
+    rim = faces & ndimage.binary_dilation(worn, iterations=2)
+    assert worn.mean() > 0.01, f"only {worn.mean():.2%} of the small box is worn through"
+    rim_p90 = float(np.percentile(tilt_degrees(used)[rim], 90))
+    assert clean_p90 <= CLEAN_TILT_DEGREES and rim_p90 >= RIM_TILT_DEGREES, (
+        f"p90 tilt: clean paint {clean_p90:.2f} deg (<= {CLEAN_TILT_DEGREES}), worn through "
+        f"and rim {rim_p90:.2f} deg (>= {RIM_TILT_DEGREES})"
     )
 
 

@@ -34,6 +34,7 @@ STREAMS: dict[str, int] = {
     "dust.noise": 106,
     "usage.slope_grunge": 107,
     "dirt.band_shift": 108,
+    "walk.rub": 109,
 }
 
 #: families of noises: (first offset, stride, most members); member k of a family takes

@@ -11,10 +11,35 @@ from usdwear.look.rules import (
     _amount,
     _LookPart,
     _non_negative,
+    _part,
     _positive,
     _weights,
     _window,
 )
+
+
+@dataclass(frozen=True)
+class RubLook(_LookPart):
+    """Contact on steep faces: hands, shoulders, bags and shoe tips rub walls, doors, risers
+    and cabinet sides where use is high. Where feet abrade floors, contact burnishes and scuffs:
+    mostly a sheen (lower roughness) in patches, rubbed through to the under-material only
+    where the rubbing peaks, and dirt from hands (``look.dirt.wall_contact``) comes with it."""
+
+    #: usage (slope-blurred) at which rubbing starts and where it is full
+    use_range: tuple[float, float] = _window(0.15, 0.9, _AMOUNT)
+    #: size of the rub patches (fBm), fraction of pattern_scale
+    grunge_size: float = _positive(0.35)
+    #: input window that spreads the rub patches over [0, 1]
+    grunge_window: tuple[float, float] = _window(0.3, 0.75)
+    #: how far the patches push the rub threshold (as the walk's grunge_depth)
+    grunge_depth: float = _non_negative(0.9)
+    #: soft threshold of the rubbing (input window on use minus the patches' push)
+    scan: tuple[float, float] = _window(0.0, 0.45)
+    #: how far the walk grunge (chips and grain) pushes the rub-through threshold: the coat
+    #: wears through only where rubbing is strong and the grunge peaks, in chips
+    through_depth: float = _non_negative(1.6)
+    #: soft threshold of the rub-through (input window on the rubbed mask minus that push)
+    through_scan: tuple[float, float] = _window(0.3, 0.45)
 
 
 @dataclass(frozen=True)
@@ -37,6 +62,8 @@ class WalkLook(_LookPart):
     edge_boost: float = _non_negative(2.5)
     #: soft threshold of the abrasion (input window on use minus grunge push)
     scan: tuple[float, float] = _window(0.05, 0.3)
+    #: contact on steep faces (burnish, scuffs, rub-through)
+    rub: RubLook = _part(RubLook)
 
 
 @dataclass(frozen=True)

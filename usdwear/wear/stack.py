@@ -367,7 +367,11 @@ def story_masks(
     edge_masks = edge.masks(used, p.edge, look)
     walk_masks = walk.masks(used, p.walk, look, usage_low=edge_masks.usage_low, stairs=stairs)
     scratch_masks = scratches.masks(used, p.scratches, look)
-    terms = (walk_masks.walk_wear, walk_masks.stairs_wear if stairs else None)
+    terms = (
+        walk_masks.walk_wear,
+        walk_masks.stairs_wear if stairs else None,
+        walk_masks.rub_through,
+    )
     combined, edge_wear = edge.combine(edge_masks, terms, look, scratch_masks.cut)
     dirt_masks = dirt.masks(used, p.dirt, look, wear_high=edge_masks.high, wear_low=edge_masks.low)
     dust_masks = dust.masks(p.dust, dust_band=dirt_masks.dust_band, dirt_levels=dirt_masks.levels)
@@ -376,6 +380,7 @@ def story_masks(
         "usage_high": edge_masks.usage_high,
         "usage_low": edge_masks.usage_low,
         "walk_wear": walk_masks.walk_wear,
+        "rub_through": walk_masks.rub_through,
         "wear_combined": combined,
         "wear_mix": dirt_masks.wear_mix,
         "usage_dirt": dirt_masks.usage_dirt,

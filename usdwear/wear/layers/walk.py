@@ -30,6 +30,8 @@ class WalkPatterns(LayerMaps):
     walk_reach: np.ndarray = map_field()  # the walk field plus the edge boost (>= 0)
     walk_grunge: np.ndarray = map_field()  # [0, 1]
     stairs_filter: np.ndarray = map_field()  # [0, 1], box E
+    rub_reach: np.ndarray = map_field()  # [0, 1], steep faces that can be touched, times AO
+    rub_grunge: np.ndarray = map_field()  # [0, 1], the rub patches
 
 
 def patterns(block: PatternBlock, shape: EdgeShape, edge: EdgePatterns) -> WalkPatterns:
@@ -45,7 +47,24 @@ def patterns(block: PatternBlock, shape: EdgeShape, edge: EdgePatterns) -> WalkP
         in_high=walk.grunge_window[1],
     )
     walk_edge = np.float32(walk.edge_boost) * shape.core * shape.exposure
-    return WalkPatterns(walk_field + walk_edge, walk_grunge, _stairs_filter(block))
+    rub_reach, rub_grunge = _rub_field(block)
+    return WalkPatterns(
+        walk_field + walk_edge, walk_grunge, _stairs_filter(block), rub_reach, rub_grunge
+    )
+
+
+def _rub_field(block: PatternBlock) -> tuple[np.ndarray, np.ndarray]:
+    """Where steep faces can be rubbed (the wall mask times exposure from raw AO: a recess
+    nobody reaches into is not rubbed) and the rub patches, (R, N) float32."""
+    rub = block.look.walk.rub
+    exposure_range = block.look.surface.exposure_ao_range
+    reach = block.wall * ops.levels(block.ao, in_low=exposure_range[0], in_high=exposure_range[1])
+    noise = block.texels.fbm(
+        scale=block.pattern_scale * rub.grunge_size,
+        seed=seeds.stream(block.seed, "walk.rub"),
+        octaves=4,
+    )
+    return reach, ops.levels(noise, in_low=rub.grunge_window[0], in_high=rub.grunge_window[1])
 
 
 def _stairs_filter(block: PatternBlock) -> np.ndarray:
@@ -78,6 +97,7 @@ class WalkMasks:
 
     walk_wear: np.ndarray
     stairs_wear: np.ndarray  # zeros without the stairs switch
+    rub_through: np.ndarray  # where contact on steep faces wears through the coat
     polish: np.ndarray
 
 
@@ -95,7 +115,18 @@ def masks(
     polish = np.minimum(p.walk_reach, one) * ops.levels(
         used, in_low=look.layer.polish_range[0], in_high=look.layer.polish_range[1]
     )
-    return WalkMasks(walk_wear, stairs_wear, polish)
+    # contact burnishes steep faces in patches and rubs through where it peaks
+    rub = walk.rub
+    rub_use = ops.levels(used, in_low=rub.use_range[0], in_high=rub.use_range[1])
+    rubbed = ops.smoothstep(
+        rub_use * p.rub_reach - np.float32(rub.grunge_depth) * (one - p.rub_grunge), *rub.scan
+    )
+    rubbed *= p.rub_reach
+    np.maximum(polish, rubbed, out=polish)
+    rub_through = ops.smoothstep(
+        rubbed - np.float32(rub.through_depth) * (one - p.walk_grunge), *rub.through_scan
+    )
+    return WalkMasks(walk_wear, stairs_wear, rub_through, polish)
 
 
 def layer(surface: Surface, story: StoryRows) -> None:
