@@ -9,9 +9,14 @@ An entry is one file: the raw arrays, then a JSON footer describing the PatternC
 where each array lies, then a 16-byte trailer (footer length, magic). Nothing is unpickled, so
 a store shared on a farm (``$USDWEAR_CACHE``) can never run code from a file someone else wrote.
 Arrays stay on disk: :func:`precompute_patterns` writes its row blocks straight into the file
-and a loaded entry reads rows with ``os.pread`` when the story step asks for them (no memory
-mapping, whose resident pages would count as the process's memory), so a 4096^2 mesh never
-holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps the file it opened).
+and a loaded entry reads rows at their offsets when the story step asks for them
+(``usdwear.files.positional``: ``os.pread`` on POSIX, a seek and a read under the descriptor's
+lock on Windows; no memory mapping, whose resident pages would count as the process's memory),
+so a 4096^2 mesh never holds its ~1.8 GB of patterns. Writes are atomic renames (a reader keeps
+the file it opened). Windows renames and deletes no file that is open: there the writer closes
+its entry before the rename and reads it back by its path, a damaged entry is closed before it
+is removed, and a run that finds another process's entry of the same key in the way of its
+rename uses that entry (same key, same rows).
 Every array carries a CRC-32 per chunk of rows (the story step's row block) in the footer; a
 loaded entry checks its shapes and dtypes at once and each chunk as it is read, so an entry is
 read once, not twice. A truncated or foreign entry is recomputed on load; a zero-filled (a
@@ -29,6 +34,7 @@ import json
 import logging
 import os
 import struct
+import sys
 import weakref
 import zlib
 from dataclasses import asdict
@@ -39,6 +45,7 @@ import numpy as np
 from usdwear.arrays.baked import BakedMaps
 from usdwear.code_version import PATTERN_CODE, code_digest
 from usdwear.errors import UsdwearError
+from usdwear.files import positional
 from usdwear.files.atomic import replacing
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.kernels.ops import SlopeWarp
@@ -63,6 +70,8 @@ _TRAILER = 16
 _ALIGN = 64
 #: the only array dtypes an entry may hold
 _DTYPES = {"<f4", "<f2", "<i4", "|b1"}
+#: whether the platform renames and deletes a file that is open (not Windows)
+RENAMES_OPEN_FILES = sys.platform != "win32"
 
 
 class PatternEntryError(UsdwearError):
@@ -123,8 +132,8 @@ class StoredArray:
         done = 0
         while done < size:  # pread may return less than asked for
             try:
-                got = os.preadv(
-                    self._handle.fd, [view[done:]], self.offset + first * row_bytes + done
+                got = positional.pread_into(
+                    self._handle.fd, view[done:], self.offset + first * row_bytes + done
                 )
             except OSError as error:
                 raise PatternEntryError(
@@ -174,7 +183,8 @@ class StoredArray:
         data = memoryview(block.reshape(-1).view(np.uint8))
         done = 0
         while done < len(data):
-            done += os.pwrite(self._handle.fd, data[done:], self.offset + first * row_bytes + done)
+            at = self.offset + first * row_bytes + done
+            done += positional.pwrite(self._handle.fd, data[done:], at)
 
     def __array__(self, dtype=None, copy=None):
         whole = self[:]
@@ -189,13 +199,18 @@ class StoredArray:
         return out
 
 
+def _close_descriptor(fd: int) -> None:
+    positional.forget(fd)  # first: a descriptor opened after the close gets a lock of its own
+    os.close(fd)
+
+
 class _Handle:
     """An open entry file; closed when no StoredArray refers to it any more."""
 
     def __init__(self, path: Path, flags: int):
         self.path = path
-        self.fd = os.open(path, flags)
-        self._close = weakref.finalize(self, os.close, self.fd)
+        self.fd = os.open(path, flags | positional.BINARY)
+        self._close = weakref.finalize(self, _close_descriptor, self.fd)
 
     def close(self) -> None:
         """Close now (a failed write: do not hold a deleted temp file's space until the
@@ -215,6 +230,8 @@ class _Handle:
             return False
         if (mine.st_dev, mine.st_ino) != (there.st_dev, there.st_ino):
             return True  # already replaced by a fresh entry
+        if not RENAMES_OPEN_FILES:
+            self.close()  # Windows deletes no open file (the entry is damaged: nothing reads on)
         try:
             os.unlink(self.path)
         except FileNotFoundError:
@@ -258,7 +275,10 @@ class _EntryWriter:
         structure = dict(structure, arrays=layout)
         footer = json.dumps(structure).encode()
         trailer = struct.pack("<Q", len(footer)) + _MAGIC
-        os.pwrite(self.handle.fd, footer + trailer, self.end)
+        data = memoryview(footer + trailer)
+        done = 0
+        while done < len(data):
+            done += positional.pwrite(self.handle.fd, data[done:], self.end + done)
         os.ftruncate(self.handle.fd, self.end + len(footer) + len(trailer))
 
 
@@ -357,22 +377,34 @@ class PatternStore:
             log.warning("pattern cache entry %s is unusable (%s): computing again", path, error)
             return None
 
-    def _write(self, key: str, make) -> _Handle:
-        """Write a new entry of ``key`` atomically; return the descriptor that wrote it.
+    def _write(self, key: str, make) -> _Handle | None:
+        """Write a new entry of ``key`` atomically; return the descriptor that wrote it, or
+        None where the platform renames no open file (Windows): the entry was closed before
+        its rename (or another process's entry of ``key`` was in its way), read it by its path.
 
         ``make(allocate)`` returns the PatternCache, every array made with ``allocate(name,
         shape, dtype)`` (so it lies in the entry); a failure closes the temp file at once.
         """
-        with replacing(self.path_for(key)) as temporary:
-            writer = _EntryWriter(temporary)
-            try:
-                arrays: dict = {}
-                structure = {"key": key, "patterns": _flatten(make(writer.allocate), "p", arrays)}
-                writer.finish(structure, arrays)
-            except BaseException:
-                writer.handle.close()
+        written = False
+        try:
+            with replacing(self.path_for(key)) as temporary:
+                writer = _EntryWriter(temporary)
+                try:
+                    arrays: dict = {}
+                    patterns = _flatten(make(writer.allocate), "p", arrays)
+                    writer.finish({"key": key, "patterns": patterns}, arrays)
+                except BaseException:
+                    writer.handle.close()
+                    raise
+                written = True
+                if not RENAMES_OPEN_FILES:
+                    writer.handle.close()
+        except PermissionError:
+            # Windows: another process reads its entry of this key, so ours cannot replace it
+            if RENAMES_OPEN_FILES or not written or not self.path_for(key).exists():
                 raise
-        return writer.handle
+            return None
+        return writer.handle if RENAMES_OPEN_FILES else None
 
     def store(self, key: str, patterns: PatternCache) -> Path:
         """Write computed ``patterns`` (in memory or another entry's) under ``key``."""
@@ -386,7 +418,9 @@ class PatternStore:
                 stored[name][:] = np.asarray(value)
             return _rebuild(description, stored, _KNOWN_TYPES)
 
-        self._write(key, copy).close()
+        handle = self._write(key, copy)
+        if handle is not None:
+            handle.close()
         return self.path_for(key)
 
     def get_or_compute(
@@ -414,8 +448,11 @@ class PatternStore:
             ),
         )
         # read back through the descriptor that wrote it: the entry stays ours even if another
-        # process replaces or a clean-up removes the path meanwhile
+        # process replaces or a clean-up removes the path meanwhile. Windows (None): by its
+        # path, checked, since the file there may be another process's entry of this key
         try:
+            if handle is None:
+                return _read_entry(_Handle(self.path_for(key), os.O_RDONLY), key), False
             return _read_entry(handle, key, verify=False), False
         except Exception as error:
             raise OSError(
@@ -428,14 +465,14 @@ def _read_entry(handle: _Handle, key: str, *, verify: bool = True) -> PatternCac
     complete, intact entry of ``key``. ``verify=False`` skips the checksums (an entry this
     process has just written through ``handle``)."""
     size = os.fstat(handle.fd).st_size
-    trailer = os.pread(handle.fd, _TRAILER, size - _TRAILER) if size >= _TRAILER else b""
+    trailer = positional.pread(handle.fd, _TRAILER, size - _TRAILER) if size >= _TRAILER else b""
     if len(trailer) != _TRAILER or trailer[8:] != _MAGIC:
         raise ValueError("not a usdwear pattern entry")
     (length,) = struct.unpack("<Q", trailer[:8])
     start = size - _TRAILER - length
     if start < 0:
         raise ValueError("truncated footer")
-    header = json.loads(os.pread(handle.fd, length, start).decode())
+    header = json.loads(positional.pread(handle.fd, length, start).decode())
     if header.get("key") != key:
         raise ValueError("entry does not hold this key")
     n = header["patterns"]["fields"]["resolution"]["value"]
