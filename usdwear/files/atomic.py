@@ -14,7 +14,9 @@ from __future__ import annotations
 import errno
 import os
 import re
+import shutil
 import stat
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -44,9 +46,19 @@ def replacing(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path
         temporary.unlink(missing_ok=True)
 
 
+#: how :func:`fsync_file` opens a file: read-only and never through a final symbolic link on
+#: POSIX; for writing (nothing created or cut) on Windows, whose ``FlushFileBuffers`` needs
+#: write access and which has no ``O_NOFOLLOW`` (there a planted link is followed)
+FSYNC_FLAGS = (
+    os.O_WRONLY | getattr(os, "O_BINARY", 0)
+    if sys.platform == "win32"
+    else os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+)
+
+
 def fsync_file(path: str | os.PathLike) -> None:
     """Flush ``path``'s data to its device (OSError if it cannot: ``ENOSPC``, ``EIO``)."""
-    handle = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    handle = os.open(path, FSYNC_FLAGS)
     try:
         os.fsync(handle)
     finally:
@@ -64,8 +76,12 @@ def write_bytes_synced(path: str | os.PathLike, data: bytes) -> None:
 
 
 def free_bytes(folder: str | os.PathLike) -> int | None:
-    """Bytes an unprivileged writer may still use on ``folder``'s device, None if unknown."""
+    """Bytes an unprivileged writer may still use on ``folder``'s device, None if unknown
+    (``statvfs`` on POSIX; ``shutil.disk_usage``, the caller's free bytes, where it has none:
+    Windows)."""
     try:
+        if not hasattr(os, "statvfs"):
+            return shutil.disk_usage(folder).free
         info = os.statvfs(folder)
     except OSError:
         return None
