@@ -4,7 +4,8 @@ A KeyboardInterrupt raised inside the set-up of an extension module (pxr's, nump
 OpenImageIO's) leaves it half made. In a soak (benchmarks/soak.py) a Ctrl-C 0.4 s after
 ``usdwear process`` started was swallowed there: pxr printed "converter already registered",
 and the run went on and exited 0. So while usdwear imports them (``import usdwear``, the
-command line's modules) SIGINT, SIGTERM and SIGHUP are only noted (:func:`held`):
+command line's modules) SIGINT, SIGTERM and SIGHUP (where the platform has it: not Windows)
+are only noted (:func:`held`):
 
 - the ``usdwear`` command (its script or ``python -m usdwear``) then ends with the first of
   them before doing anything: ``usdwear: interrupted (SIGTERM) while starting``, exit 128 + N
@@ -22,7 +23,10 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: the signals held: SIGINT, SIGTERM and SIGHUP where the platform has it (Windows has none)
+SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
 #: the signals that arrived while held (the command line tells the first)
 ARRIVED: list[int] = []
 _depth = 0

@@ -7,7 +7,7 @@ cannot be processed), 2 usage errors, 3 environment and tool failures (I/O, a fu
 USD runtime error). Errors print as one line naming prim, attribute and fix; ``--debug`` shows
 the traceback. SIGTERM and SIGHUP end a run as Ctrl-C does (the same clean-up, one line
 ``interrupted (SIGTERM)``), with exit code 128 + the signal's number (SIGINT 130, SIGHUP
-129, SIGTERM 143).
+129, SIGTERM 143). Windows has no SIGHUP: there only Ctrl-C and SIGTERM are handled.
 """
 
 from __future__ import annotations
@@ -157,8 +157,11 @@ def _terminate(signum, frame):
     raise Terminated(signum)
 
 
-#: the signals that end a run the way Ctrl-C does
-ENDING_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+#: the signals that end a run the way Ctrl-C does (SIGHUP where the platform has it: Windows
+#: has none; its console close and Ctrl-Break are not handled)
+ENDING_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
 
 
 @contextlib.contextmanager
