@@ -7,8 +7,6 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import OpenImageIO as oiio
@@ -253,15 +251,7 @@ def test_a_map_missing_from_the_package_is_reported_alike_by_process_and_validat
     assert missing
 
 
-# --- portability (issue 14, part 6) -----------------------------------------------------------
-
-
-def test_import_names_the_supported_platforms_elsewhere():
-    code = "import sys; sys.platform = 'win32'; import usdwear"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.returncode != 0
-    last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("ImportError: usdwear runs on Linux and macOS, not on win32")
+# --- portability (issue 14, part 6; import on Windows: tests/test_portability.py) ----------------
 
 
 def test_the_declared_opencolorio_floor_has_the_colour_spaces_textures_use():

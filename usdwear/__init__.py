@@ -13,26 +13,18 @@ The public API (everything else is private):
 - :func:`validate_stage`, :func:`validate_file` (``usdwear validate``): findings.
 
 They load on first use, so ``import usdwear`` stays cheap.
+
+It imports on Linux, macOS and Windows: what is POSIX-only (``os.pread``, ``O_NOFOLLOW``,
+``SIGHUP``, ``statvfs``) has a fallback where the platform lacks it (docs/hosts.md, "Windows").
+Linux and macOS are tested; Windows only through a test that takes those names away on Linux.
 """
 
 from __future__ import annotations
 
 import importlib
-import sys
 
-#: where usdwear runs: it opens its lock and journal files with ``O_NOFOLLOW``, reads its
-#: caches with ``os.pread`` and notes ``SIGHUP`` while it loads (its locks, through
-#: ``portalocker``, would work on Windows too)
-SUPPORTED_PLATFORMS = ("linux", "darwin")
-if not sys.platform.startswith(SUPPORTED_PLATFORMS):
-    raise ImportError(
-        f"usdwear runs on Linux and macOS, not on {sys.platform}: it opens its texture "
-        "folders' files with O_NOFOLLOW, reads its caches with os.pread and handles SIGHUP, "
-        "which this platform lacks (on Windows, run it under WSL2)"
-    )
-
-from usdwear import startup as _startup  # noqa: E402 - after the platform check
-from usdwear.version import __version__  # noqa: E402
+from usdwear import startup as _startup
+from usdwear.version import __version__
 
 with _startup.held():  # a signal inside pxr's set-up would leave it half made
     from usdwear.schema import usd_build as _usd_build
