@@ -150,3 +150,66 @@ def test_the_error_document_names_the_kind_and_the_exit_code(documents):
     code, doc = documents["failed info"]
     assert code == 2 and doc["error"]["kind"] == "StageError"
     assert "no such stage file" in doc["error"]["message"]
+
+
+# --- a command line argparse refuses (issue 25) ------------------------------------------------
+
+
+def _refused(argv: list[str], capsys) -> tuple[str, str]:
+    """stdout and stderr of a command line argparse refuses (exit 2, as argparse exits)."""
+    with pytest.raises(SystemExit) as refused:
+        main(argv)
+    assert refused.value.code == 2
+    out, err = capsys.readouterr()
+    assert err.startswith("usage: usdwear"), err  # argparse's own usage, as without --json
+    return out, err
+
+
+#: (command line, its command, words argparse's message holds)
+REFUSED = {
+    "unknown option": (["process", "x.usda", "--bogus"], "process", "--bogus"),
+    "bad value": (["process", "x.usda", "--resolution", "abc"], "process", "'abc'"),
+    "missing argument": (["info"], "info", "STAGE"),
+    "value missing": (["apply", "/A", "x.usda", "--seed"], "apply", "--seed"),
+    "bad choice": (["validate", "x.usda", "--format", "xml"], "validate", "'xml'"),
+    "validate's unknown option": (["validate", "x.usda", "--bogus"], "validate", "--bogus"),
+}
+JSON_FLAGS = {"validate": (["--json"], ["--format", "json"], ["--format=json"])}
+
+
+@pytest.mark.parametrize(
+    ("name", "flag"),
+    [(n, f) for n, (_, c, _) in REFUSED.items() for f in JSON_FLAGS.get(c, (["--json"],))],
+)
+def test_a_refused_command_line_prints_the_error_document(capsys, name, flag):
+    argv, command, words = REFUSED[name]
+    out, err = _refused([*argv, *flag], capsys)
+    doc = json.loads(out)  # the whole of stdout is one document
+    jsonschema.validate(doc, _schema(command))
+    assert doc["command"] == command and doc["exit_code"] == 2 and doc["schemaVersion"] == 1
+    assert doc["error"]["kind"] == "ArgumentError"
+    assert words in doc["error"]["message"] and f"error: {doc['error']['message']}" in err
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_tells_a_refused_command_line_in_its_document(capsys, command):
+    out, err = _refused([command, "--json", "--no-such-option"], capsys)
+    doc = json.loads(out)
+    jsonschema.validate(doc, _schema(command))
+    assert doc["command"] == command and doc["exit_code"] == 2
+    assert doc["error"]["message"] and f"error: {doc['error']['message']}\n" in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["process", "x.usda", "--bogus"],  # no --json: argparse alone, as ever
+        ["--json"],  # no command to name
+        ["nosuch", "--json"],
+        ["plugin-path", "--json"],  # plugin-path has no document
+        ["process", "x.usda", "--bogus", "--", "--json"],  # after "--", an operand
+    ],
+)
+def test_no_document_without_json_or_a_command_to_name(capsys, argv):
+    out, err = _refused(argv, capsys)
+    assert out == "" and "error:" in err

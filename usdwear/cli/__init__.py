@@ -101,8 +101,37 @@ _COMMANDS = (
 )
 
 
+class CommandLineError(SystemExit):
+    """argparse refused the command line (an unknown option, a bad value, a missing argument):
+    it has printed the usage and its ``error:`` line on stderr; exit code 2, as always.
+
+    Attributes
+    ----------
+    prog : str
+        The parser that refused it: ``usdwear`` or ``usdwear <command>``.
+    message : str
+        argparse's words (``unrecognized arguments: --bogus``).
+    """
+
+    def __init__(self, prog: str, message: str, code):
+        super().__init__(code)
+        self.prog = prog
+        self.message = message
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser (its subcommands' parsers are of this class too), whose refusal is
+    raised as :class:`CommandLineError`, so that ``--json`` can tell it in a document."""
+
+    def error(self, message: str):
+        try:
+            super().error(message)  # the usage and "usdwear X: error: ..." on stderr, exit 2
+        except SystemExit as refused:
+            raise CommandLineError(self.prog, message, refused.code) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="usdwear",
         description="Usage-based wear for OpenUSD: bake geometry maps, simulate worn paint, "
         "dirt and dust from painted usage maps, and write UsdPreviewSurface story variants.",
@@ -204,7 +233,11 @@ def _os_error_line(error: OSError, command: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     with startup.held():  # build_parser imports the commands' modules (validate: MaterialX)
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except CommandLineError as refused:
+            _tell_refused(parser, refused, sys.argv[1:] if argv is None else argv)
+            raise  # exit 2, as argparse does
     number = startup.pop_arrived()
     if number is not None:  # while usdwear was starting: nothing was done
         print(
@@ -243,6 +276,30 @@ def main(argv: list[str] | None = None) -> int:
         else:
             line = f"{type(error).__name__}: {' '.join(str(error).split()) or 'out of memory'}"
         return _fail(args, error, line, EXIT_ENVIRONMENT)
+
+
+def _tell_refused(parser, refused: CommandLineError, argv: list[str]) -> None:
+    """Under ``--json`` (``--format json`` for validate), the error document of a command line
+    argparse refused, on stdout (its usage and error line are on stderr already). None when the
+    command itself is missing or unknown, or has no JSON document: there is no command to name.
+    """
+    words = list(argv)
+    if "--" in words:
+        words = words[: words.index("--")]  # after it, --json would be an operand
+    command = refused.prog.rpartition(" ")[2] if refused.prog != parser.prog else None
+    if command is None:  # the top parser: extra arguments are refused there, after the command
+        command = next((w for w in words if not w.startswith("-")), None)
+    from usdwear.json_output import COMMANDS, emit_error
+
+    if command not in COMMANDS or not _asks_for_json(words):
+        return
+    emit_error(command, "ArgumentError", refused.message, EXIT_USAGE)
+
+
+def _asks_for_json(words: list[str]) -> bool:
+    """Whether the command line has ``--json``, ``--format json`` or ``--format=json``."""
+    pairs = zip(words, [*words[1:], None], strict=True)
+    return any(w in ("--json", "--format=json") or (w, n) == ("--format", "json") for w, n in pairs)
 
 
 def _fail(args, error: BaseException, line: str, code: int, label: str = "error: ") -> int:
