@@ -16,6 +16,7 @@ there, paths with drive letters and backslashes.
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
@@ -23,10 +24,13 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from usdwear.files import atomic, positional
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, PYTHONPATH=str(REPO))
@@ -257,3 +261,63 @@ def test_the_added_story_reads_the_stored_patterns_through_the_fallback(runs):
     before, after = windows["pattern_seeks"]
     assert before > 0 and after > before  # the second run read rows by seek and read
     assert not any(path.endswith(".patterns.bin") for path in windows["open"])
+
+
+# --- the fallbacks one by one, in this process ---------------------------------------------------
+
+
+@pytest.fixture
+def without_positional_calls(monkeypatch):
+    for name in ("_PREAD", "_PREADV", "_PWRITE"):
+        monkeypatch.setattr(positional, name, None)
+
+
+def test_seek_and_read_under_a_lock_returns_each_thread_its_own_bytes(
+    tmp_path, without_positional_calls
+):
+    data = np.random.default_rng(5).integers(0, 256, 1 << 20, dtype=np.uint8).tobytes()
+    path = tmp_path / "rows.bin"
+    path.write_bytes(b"\0" * len(data))
+    fd = os.open(path, os.O_RDWR | positional.BINARY)
+    try:
+        block = 4096
+        offsets = list(range(0, len(data), block))
+        with ThreadPoolExecutor(8) as pool:  # writes, then reads, from many threads at once
+            list(pool.map(lambda at: positional.pwrite(fd, data[at : at + block], at), offsets))
+
+            def read(at: int) -> bytes:
+                buffer = bytearray(block)
+                assert positional.pread_into(fd, memoryview(buffer), at) == block
+                assert positional.pread(fd, block, at) == bytes(buffer)
+                return bytes(buffer)
+
+            for _ in range(5):  # unlocked, seeks and reads of two threads interleave
+                assert b"".join(pool.map(read, offsets)) == data
+        assert positional.pread(fd, 10, len(data) - 4) == data[-4:]  # short at the end
+        assert positional.pread_into(fd, memoryview(bytearray(8)), len(data)) == 0
+    finally:
+        positional.forget(fd)
+        os.close(fd)
+    assert path.read_bytes() == data
+
+
+def test_free_bytes_without_statvfs_asks_shutil(tmp_path, monkeypatch):
+    real = shutil.disk_usage(tmp_path)
+
+    def windows_disk_usage(folder):  # shutil's own calls statvfs here: Windows' answers alike
+        if not os.path.isdir(folder):
+            raise FileNotFoundError(errno.ENOENT, "The system cannot find the path", folder)
+        return real
+
+    monkeypatch.delattr(os, "statvfs")
+    monkeypatch.setattr(shutil, "disk_usage", windows_disk_usage)
+    assert atomic.free_bytes(tmp_path) == real.free
+    assert atomic.free_bytes(tmp_path / "nope") is None
+
+
+def test_a_file_open_elsewhere_on_windows_is_named_as_such():
+    error = PermissionError(errno.EACCES, "The process cannot access the file", "x.png")
+    assert "permissions" in atomic.os_error_reason(error)
+    error.winerror = 32  # ERROR_SHARING_VIOLATION (Python sets it on Windows only)
+    reason = atomic.os_error_reason(error, "/shot_wear")
+    assert reason.startswith("a file in /shot_wear is open in another program")

@@ -95,9 +95,19 @@ def free_space(folder: str | os.PathLike) -> str:
     return f"{free} bytes free there" if free is not None else "free space there unknown"
 
 
+#: Windows' ERROR_SHARING_VIOLATION and ERROR_LOCK_VIOLATION: a file open elsewhere, which
+#: Python raises as a PermissionError (EACCES) though no permission is missing
+_WINDOWS_IN_USE = {32, 33}
+
+
 def os_error_reason(error: OSError, folder: str | os.PathLike | None = None) -> str:
     """One line for a failed write: what happened and what to do (no errno numbers)."""
     where = f" in {os.path.abspath(folder)}" if folder is not None else ""
+    if getattr(error, "winerror", None) in _WINDOWS_IN_USE:
+        return (
+            f"a file{where} is open in another program, and Windows renames and deletes no "
+            "open file: close it (a viewer, a DCC, another usdwear run) and run again"
+        )
     if error.errno in (errno.ENOSPC, errno.EDQUOT):
         return f"no space left{where}: free space there (or write elsewhere) and run again"
     if error.errno in (errno.EPERM, errno.EACCES, errno.EROFS):
