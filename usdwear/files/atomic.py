@@ -14,7 +14,9 @@ from __future__ import annotations
 import errno
 import os
 import re
+import shutil
 import stat
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -44,9 +46,19 @@ def replacing(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path
         temporary.unlink(missing_ok=True)
 
 
+#: how :func:`fsync_file` opens a file: read-only and never through a final symbolic link on
+#: POSIX; for writing (nothing created or cut) on Windows, whose ``FlushFileBuffers`` needs
+#: write access and which has no ``O_NOFOLLOW`` (there a planted link is followed)
+FSYNC_FLAGS = (
+    os.O_WRONLY | getattr(os, "O_BINARY", 0)
+    if sys.platform == "win32"
+    else os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+)
+
+
 def fsync_file(path: str | os.PathLike) -> None:
     """Flush ``path``'s data to its device (OSError if it cannot: ``ENOSPC``, ``EIO``)."""
-    handle = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    handle = os.open(path, FSYNC_FLAGS)
     try:
         os.fsync(handle)
     finally:
@@ -64,8 +76,12 @@ def write_bytes_synced(path: str | os.PathLike, data: bytes) -> None:
 
 
 def free_bytes(folder: str | os.PathLike) -> int | None:
-    """Bytes an unprivileged writer may still use on ``folder``'s device, None if unknown."""
+    """Bytes an unprivileged writer may still use on ``folder``'s device, None if unknown
+    (``statvfs`` on POSIX; ``shutil.disk_usage``, the caller's free bytes, where it has none:
+    Windows)."""
     try:
+        if not hasattr(os, "statvfs"):
+            return shutil.disk_usage(folder).free
         info = os.statvfs(folder)
     except OSError:
         return None
@@ -79,9 +95,19 @@ def free_space(folder: str | os.PathLike) -> str:
     return f"{free} bytes free there" if free is not None else "free space there unknown"
 
 
+#: Windows' ERROR_SHARING_VIOLATION and ERROR_LOCK_VIOLATION: a file open elsewhere, which
+#: Python raises as a PermissionError (EACCES) though no permission is missing
+_WINDOWS_IN_USE = {32, 33}
+
+
 def os_error_reason(error: OSError, folder: str | os.PathLike | None = None) -> str:
     """One line for a failed write: what happened and what to do (no errno numbers)."""
     where = f" in {os.path.abspath(folder)}" if folder is not None else ""
+    if getattr(error, "winerror", None) in _WINDOWS_IN_USE:
+        return (
+            f"a file{where} is open in another program, and Windows renames and deletes no "
+            "open file: close it (a viewer, a DCC, another usdwear run) and run again"
+        )
     if error.errno in (errno.ENOSPC, errno.EDQUOT):
         return f"no space left{where}: free space there (or write elsewhere) and run again"
     if error.errno in (errno.EPERM, errno.EACCES, errno.EROFS):
