@@ -40,8 +40,9 @@ def test_material_albedos_in_documented_ranges():
         "wood": (wood(position, pattern_scale=0.25, seed=0), 0.04, 0.5),
         "dust": (dust(position, pattern_scale=0.25, seed=0), 0.4, 0.6),
     }
-    # stain: a mid grey-brown discolouration; film: a light grey on top; deposit: a dark crust
-    ranges = {"stain": (0.12, 0.26), "film": (0.2, 0.4), "deposit": (0.03, 0.08)}
+    # stain: a dark warm brown the paint is discoloured by (its transmittance keeps the
+    # paint's hue); film: a thin greasy veil, lighter; deposit: a dark crust
+    ranges = {"stain": (0.06, 0.13), "film": (0.1, 0.2), "deposit": (0.03, 0.08)}
     for level in DIRT_LEVELS:
         checks[level] = (dirt(position, level=level, pattern_scale=0.25, seed=0), *ranges[level])
     for name, (sample, lo, hi) in checks.items():
@@ -112,9 +113,15 @@ def test_dirt_lies_on_exposed_under_material_too():
     patterns, masks, channels = _wood_stairs_in_full_use()
     grimy = (masks.edge_wear == 1) & (masks.dirt_stain > 0.2) & (masks.dust == 0)
     assert grimy.any()
-    stain = patterns.dirt.clump_layers(patterns.look.materials.grime)[0].base_color[grimy]
+    grime = patterns.look.materials.grime
+    stain = patterns.dirt.clump_layers(grime)[0].base_color[grimy]
     mask = masks.dirt_stain[grimy, None]
-    expected = patterns.under.base_color[grimy] * (1 - mask) + stain * mask
+    # a stain lets grime.stain.transmittance of what is below through, filtered by its hue
+    through = grime.stain.transmittance
+    hue = np.asarray(grime.stain.color) / max(grime.stain.color)
+    under = patterns.under.base_color[grimy]
+    seen = under * (through * hue) + stain * (1 - through)
+    expected = under * (1 - mask) + seen * mask
     assert np.allclose(channels.base_color[grimy], expected, atol=1e-5)
 
 

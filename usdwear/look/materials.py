@@ -98,6 +98,9 @@ class WoodLook(_LookPart):
     #: roughness, and how much rougher latewood is
     roughness: float = _amount(0.62)
     latewood_roughness: float = _amount(0.1)
+    #: share of the ring grooves' relief the wear reads (the rest of what it reads: fibres and
+    #: the figure): paint wears through along the grain, not in bars a growth ring apart
+    wear_rings: float = _amount(0.15)
 
     @property
     def relief_depth(self) -> float:
@@ -136,6 +139,15 @@ class PaintLook(_LookPart):
     roughness_variation: float = _amount(0.05)
     #: how much of the under-material's roughness variation shows through
     roughness_kept: float = _non_negative(0.25)
+    #: the primer between coat and under-material (linear albedo, roughness): where the coat
+    #: is worn through it shows as a pale ring along the patch's edge, the lip that tells a
+    #: chip from a decal
+    primer_color: tuple[float, float, float] = _color(0.6, 0.59, 0.56)
+    primer_roughness: float = _amount(0.7)
+    #: the worn-through mask's range over which the primer comes in, and the range over which
+    #: the under-material then replaces it (the primer ring lies between the two)
+    primer_edge: tuple[float, float] = _window(0.15, 0.4, _AMOUNT)
+    exposed_edge: tuple[float, float] = _window(0.4, 0.8, _AMOUNT)
 
 
 @dataclass(frozen=True)
@@ -151,9 +163,14 @@ class GrimeLayerLook(_LookPart):
     thickness: float = _non_negative()
     #: clump size, fraction of pattern_scale
     clump_size: float = _positive()
+    #: share of what lies below that shows through the layer, filtered by the layer's hue
+    #: (``color`` over its largest component): a stain or a film discolours the paint and
+    #: keeps its hue, so dark paint darkens and browns instead of turning pale; 0 is an
+    #: opaque layer of ``color`` (a crust)
+    transmittance: float = _amount(0.0)
 
 
-def _grime(color, *, roughness, thickness, variation=0.12, clump_size=0.05):
+def _grime(color, *, roughness, thickness, variation=0.12, clump_size=0.05, transmittance=0.0):
     """A grime layer field; dirt levels share their colour swing (0.12) and all layers
     their clump size."""
     return _part(
@@ -163,6 +180,7 @@ def _grime(color, *, roughness, thickness, variation=0.12, clump_size=0.05):
         roughness=roughness,
         thickness=thickness,
         clump_size=clump_size,
+        transmittance=transmittance,
     )
 
 
@@ -170,18 +188,24 @@ def _grime(color, *, roughness, thickness, variation=0.12, clump_size=0.05):
 class GrimeLook(_LookPart):
     """The three dirt levels and dust, each of its own colour and sheen (thesis 3.2.4, 4.1):
 
-    - stain, heavy use: "the original clean paint is never fully seen": a neutral grey-brown
-      the paint is discoloured towards, a little glossier where shoes and hands polish it;
+    - stain, heavy use: "the original clean paint is never fully seen": a warm grey-brown
+      the paint is discoloured by (it keeps the paint's hue), a little glossier where shoes
+      and hands polish it;
     - film, medium use: "a little color and is barely visible ... sitting on top the paint":
-      a light, matte grey;
+      a thin greasy veil that darkens the paint a little and gives it a sheen (not a pale
+      frost);
     - deposit, low use: "much darker and thicker": a dark, matte crust;
     - dust (light grey-beige), where nobody goes.
 
     Low saturation throughout: brownish dirt over green paint reads as rust rings.
     """
 
-    stain: GrimeLayerLook = _grime((0.2, 0.185, 0.16), roughness=0.62, thickness=0.0)
-    film: GrimeLayerLook = _grime((0.31, 0.3, 0.28), roughness=0.86, thickness=0.00002)
+    stain: GrimeLayerLook = _grime(
+        (0.11, 0.09, 0.065), roughness=0.62, thickness=0.0, transmittance=0.65
+    )
+    film: GrimeLayerLook = _grime(
+        (0.16, 0.145, 0.12), roughness=0.55, thickness=0.00002, transmittance=0.7
+    )
     deposit: GrimeLayerLook = _grime((0.055, 0.048, 0.04), roughness=0.88, thickness=0.0004)
     dust: GrimeLayerLook = _grime(
         (0.52, 0.48, 0.42), roughness=0.92, thickness=0.00008, variation=0.06

@@ -34,10 +34,10 @@ class RubLook(_LookPart):
     #: how far the patches push the rub threshold (as the walk's grunge_depth)
     grunge_depth: float = _non_negative(0.9)
     #: soft threshold of the rubbing (input window on use minus the patches' push)
-    scan: tuple[float, float] = _window(0.0, 0.45)
+    scan: tuple[float, float] = _window(0.0, 0.7)
     #: how far the walk grunge (chips and grain) pushes the rub-through threshold: the coat
     #: wears through only where rubbing is strong and the grunge peaks, in chips
-    through_depth: float = _non_negative(1.6)
+    through_depth: float = _non_negative(0.9)
     #: soft threshold of the rub-through (input window on the rubbed mask minus that push)
     through_scan: tuple[float, float] = _window(0.3, 0.45)
 

@@ -25,12 +25,17 @@ class MaterialSample:
     relief_depth : float
         Typical peak-to-valley depth of ``height`` in metres: ``height / relief_depth + 0.5``
         is a unitless [0, 1]-ish relief the wear filters read (thesis 4.1 box C).
+    wear_relief : (N, N) float32 or None
+        The [0, 1] relief the wear filters read instead of :meth:`relief`, where a material's
+        relief has a periodic part the wear must not follow (wood's growth rings: paint wears
+        where hands and feet go, not in bars along the rings). None: :meth:`relief`.
     """
 
     base_color: np.ndarray
     roughness: np.ndarray
     height: np.ndarray
     relief_depth: float
+    wear_relief: np.ndarray | None = None
 
     def rows(self, rows: slice = slice(None)) -> MaterialSample:
         """Rows ``rows`` of every map as float32 (views when stored as float32)."""
@@ -39,12 +44,18 @@ class MaterialSample:
             roughness=np.asarray(self.roughness[rows], dtype=np.float32),
             height=np.asarray(self.height[rows], dtype=np.float32),
             relief_depth=self.relief_depth,
+            wear_relief=None if self.wear_relief is None else self.wear_relief[rows],
         )
 
     def relief(self) -> np.ndarray:
         """(N, N) float32 unitless relief in [0, 1]: 0 deep pits / grooves, 1 peaks."""
         out = self.height * np.float32(1.0 / self.relief_depth) + np.float32(0.5)
         return np.clip(out, 0.0, 1.0)
+
+    def relief_for_wear(self) -> np.ndarray:
+        """The relief the wear filters read: ``wear_relief`` if the material gives one, else
+        :meth:`relief`."""
+        return self.relief() if self.wear_relief is None else self.wear_relief
 
 
 def tint(variation: np.ndarray, color, amount: float) -> np.ndarray:

@@ -128,9 +128,18 @@ def wood(
     )
     height += np.float32(0.5 * ring_depth)
     roughness = np.float32(look.roughness) + np.float32(look.latewood_roughness) * shown
+    # what the wear reads: the fibres and the figure, and only wear_rings of the ring grooves
+    # (paint wears where hands and feet go, breaking along the grain, never in bars a ring apart)
+    wear_height = np.float32(fibre_depth) * (fibres - np.float32(0.5))
+    wear_height += np.float32(look.wear_rings * ring_depth) * (np.float32(0.5) - latewood)
+    wear_height += np.float32(0.5 * look.relief_depth) * (warp - np.float32(0.5))
+    wear_relief = np.clip(
+        wear_height * np.float32(1.0 / look.relief_depth) + np.float32(0.5), 0.0, 1.0
+    )
     return MaterialSample(
         base_color=np.clip(base, 0.02, 0.9).astype(np.float32),
         roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32),
         height=height.astype(np.float32),
         relief_depth=look.relief_depth,
+        wear_relief=wear_relief.astype(np.float32),
     )

@@ -194,7 +194,7 @@ class _PatternJob:
         self.under.roughness[rows] = material.roughness
         self.under.height[rows] = material.height
         self.under_roughness[rows] = material.roughness
-        block = self._block(rows, texels, material.relief())
+        block = self._block(rows, texels, material.relief_for_wear())
         del material
         shape = edge.edge_shape(block)
         edge_maps = edge.patterns(block, shape, low_stretch=self.low_stretch)

@@ -53,7 +53,8 @@ def material_in_chunks(
     base_color = np.empty((rows * cols, 3), dtype=np.float32)
     roughness = np.empty(rows * cols, dtype=np.float32)
     height = np.empty(rows * cols, dtype=np.float32)
-    depths = set()
+    wear_relief = np.empty(rows * cols, dtype=np.float32)
+    depths, own_wear_relief = set(), set()
 
     def work(start: int, stop: int) -> None:
         # inside a chunk: the material's own noise runs serially in this thread
@@ -61,7 +62,9 @@ def material_in_chunks(
         base_color[start:stop] = sample.base_color[0]
         roughness[start:stop] = sample.roughness[0]
         height[start:stop] = sample.height[0]
+        wear_relief[start:stop] = sample.relief_for_wear()[0]
         depths.add(sample.relief_depth)
+        own_wear_relief.add(sample.wear_relief is not None)
 
     noise.for_each_chunk(rows * cols, work, workers=workers)
     (relief_depth,) = depths  # a constant of the material and its options
@@ -70,6 +73,7 @@ def material_in_chunks(
         roughness=roughness.reshape(rows, cols),
         height=height.reshape(rows, cols),
         relief_depth=relief_depth,
+        wear_relief=wear_relief.reshape(rows, cols) if True in own_wear_relief else None,
     )
 
 
@@ -155,6 +159,7 @@ class NoiseTexels:
             roughness=self.expand(sample.roughness),
             height=self.expand(sample.height),
             relief_depth=sample.relief_depth,
+            wear_relief=None if sample.wear_relief is None else self.expand(sample.wear_relief),
         )
 
     def rotated(self, frame: np.ndarray) -> NoiseTexels:

@@ -146,14 +146,24 @@ def blend(into: np.ndarray, top, mask: np.ndarray) -> None:
     into += step
 
 
-def cover(surface: Surface, grime, mask: np.ndarray) -> None:
-    """Grime (a dirt level or dust: ``grime`` its MaterialSample on these rows) over the
-    surface by ``mask``: its colour and roughness blended in, its thickness added; it is a
-    dielectric and opaque (metallic 0, opacity 1: it covers glass)."""
+def cover(surface: Surface, grime, mask: np.ndarray, look=None) -> None:
+    """Grime (a dirt level or dust: ``grime`` its MaterialSample on these rows, ``look`` its
+    :class:`usdwear.look.GrimeLayerLook`) over the surface by ``mask``: its colour blended in
+    (``look.transmittance`` of what is below showing through, filtered by the grime's hue),
+    its roughness blended in, its thickness added; it is a dielectric and opaque where it is
+    (metallic 0, opacity 1: it covers glass)."""
     for channel, own in ((surface.metallic, 0.0), (surface.opacity, 1.0)):
         if channel is not None:
             blend(channel, np.full_like(channel, own), mask)
-    blend(surface.base_color, grime.base_color, mask)
+    through = 0.0 if look is None else float(look.transmittance)
+    if through > 0.0:
+        colour = np.asarray(look.color, dtype=np.float32)
+        hue = colour / np.float32(max(float(colour.max()), 1e-6))
+        seen = surface.base_color * (np.float32(through) * hue)
+        seen += grime.base_color * np.float32(1.0 - through)
+        blend(surface.base_color, seen, mask)
+    else:
+        blend(surface.base_color, grime.base_color, mask)
     blend(surface.roughness, grime.roughness, mask)
     surface.height[...] += grime.height * mask
 

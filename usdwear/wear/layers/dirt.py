@@ -174,7 +174,7 @@ class DirtLevel:
         grime is a dielectric and opaque (it covers glass)."""
         grime = story.look.materials.grime
         sample = story.patterns.dirt.clump_layers(grime)[self.index].rows()
-        cover(surface, sample, story.masks.dirt_levels()[self.index])
+        cover(surface, sample, story.masks.dirt_levels()[self.index], grime.layer(self.name))
 
 
 STAIN, FILM, DEPOSIT = (DirtLevel(i) for i in range(len(DIRT_LEVELS)))

@@ -93,4 +93,5 @@ def layer(surface: Surface, story: StoryRows) -> None:
     mask = story.masks.dust
     if surface.artist_normal is not None:
         blend(surface.artist_normal, FLAT, mask)  # dust hides the asset's own relief
-    cover(surface, story.patterns.dust.clump_layer(story.look.materials.grime).rows(), mask)
+    grime = story.look.materials.grime
+    cover(surface, story.patterns.dust.clump_layer(grime).rows(), mask, grime.layer(DUST))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from usdwear.kernels import ops
 from usdwear.materials import UNDER_MATERIALS, MaterialSample
 from usdwear.materials.wood import grain_stretch
 from usdwear.wear.layers.base import FLAT, StoryRows, Surface, blend
@@ -65,8 +66,19 @@ def layer(surface: Surface, story: StoryRows) -> None:
             else:
                 below = np.float32(own)
             blend(channel, np.broadcast_to(below, channel.shape), wear)
-    blend(surface.base_color, under.base_color, wear)
-    blend(surface.roughness, under.roughness, wear)
+    paint = story.look.materials.paint
+    if bound is None or bound.finish is None:
+        # the procedural coat wears through its primer first: a pale ring round the patch
+        primer = ops.smoothstep(wear, *paint.primer_edge)
+        blend(surface.base_color, np.asarray(paint.primer_color, np.float32), primer)
+        blend(surface.roughness, np.float32(paint.primer_roughness), primer)
+        del primer
+        exposed = ops.smoothstep(wear, *paint.exposed_edge)
+    else:
+        exposed = wear  # the asset's own finish: what lies under it is not known
+    blend(surface.base_color, under.base_color, exposed)
+    blend(surface.roughness, under.roughness, exposed)
+    del exposed
     blend(surface.height, under.height, wear)
     # a chipped coat lifts into a lip along the edge of the worn patch (a rim in close-up)
     rim = wear * (np.float32(1.0) - wear)
