@@ -394,21 +394,37 @@ MAX_BIN_JUMP = 0.2
 EDGE_ZONE_TEXELS = 10
 
 
+def _mean_of_bins(fractions) -> np.ndarray:
+    """Per bin, the mean of the faces' fractions that are not nan (nan where none is)."""
+    stacked = np.asarray(fractions)
+    counts = np.sum(~np.isnan(stacked), axis=0)
+    sums = np.where(np.isnan(stacked), 0.0, stacked).sum(axis=0)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
 def test_no_jump_between_neighbouring_usage_bins(ramp_box):
     """On the linear ramp the imperfect fraction moves by <= 0.2 between neighbouring 1/40
-    bins on every face (a hard usage threshold shows as a contour line: finding 6). The ramp
-    rises towards a face border, so its last bins lie on the box's convex edges: texels within
-    EDGE_ZONE_TEXELS of the border, and the end bins, are left out."""
+    bins, on the top, the bottom and the four sides (a hard usage threshold shows as a contour
+    line: finding 6). The ramp rises towards a face border, so its last bins lie on the box's
+    convex edges: texels within EDGE_ZONE_TEXELS of the border, and the end bins, are left out.
+    The sides share one orientation, so their fractions are averaged per bin: a usage threshold
+    steps all four at the same usage, while one face's bin (~500 texels at 512) also moves by
+    where a 10 cm rub patch happens to end (up to 0.24 on one side, 0.16 on their mean)."""
     # 31a1cc1: sides 0.23-0.30 at usage 0.225, top 0.49 at 0.05, bottom 0.21 (fails)
     edges = np.arange(1, 40) / 40
-    fractions = _fraction_by_bin(*ramp_box, edges=edges, inset=EDGE_ZONE_TEXELS)
+    per_face = _fraction_by_bin(*ramp_box, edges=edges, inset=EDGE_ZONE_TEXELS)
+    fractions = {
+        "sides": _mean_of_bins([per_face[name] for name in VERTICAL]),
+        "top": per_face["top"],
+        "bottom": per_face["bottom"],
+    }
     jumps = {}
     for name, fraction in fractions.items():
         steps = np.abs(np.diff(fraction))  # nan next to the bins the edge zone emptied
         k = int(np.nanargmax(steps))
         jumps[name] = (float(steps[k]), edges[k + 1], fraction[k], fraction[k + 1])
     worst = {name: j for name, j in jumps.items() if j[0] > MAX_BIN_JUMP}
-    assert not worst, "largest jump per face: " + "; ".join(
+    assert not worst, "largest jump: " + "; ".join(
         f"{name}: {jump:.2f} at usage {at:.3f} ({before:.2f} -> {after:.2f})"
         for name, (jump, at, before, after) in jumps.items()
     )

@@ -201,10 +201,10 @@ class GrimeLook(_LookPart):
     """
 
     stain: GrimeLayerLook = _grime(
-        (0.11, 0.09, 0.065), roughness=0.62, thickness=0.0, transmittance=0.65
+        (0.1, 0.092, 0.078), roughness=0.62, thickness=0.0, transmittance=0.65
     )
     film: GrimeLayerLook = _grime(
-        (0.16, 0.145, 0.12), roughness=0.55, thickness=0.00002, transmittance=0.7
+        (0.15, 0.145, 0.135), roughness=0.55, thickness=0.00002, transmittance=0.7
     )
     deposit: GrimeLayerLook = _grime((0.055, 0.048, 0.04), roughness=0.88, thickness=0.0004)
     dust: GrimeLayerLook = _grime(
