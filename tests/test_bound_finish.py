@@ -328,7 +328,8 @@ def test_a_resolving_mtlx_reference_is_a_note_and_a_missing_one_an_error(tmp_pat
     assert "usdValidation:CompositionErrorTest.CompositionError" not in codes
     assert not [c for c in codes if "InvalidResourcePath" in c]
     (note,) = codes["WearMtlxReadDirectly"]
-    assert note.severity == "info" and note.prim_path == "/MaterialX"
+    assert note.severity == "info" and note.prim_path == "/"
+    assert "usdMtlx" in note.message and "knight.mtlx" in note.message
     assert "WearMtlxUnresolved" not in codes
     assert validate_file(path).passed
 

@@ -1,19 +1,21 @@
 """Rules on the ``.mtlx`` documents a stage references (``references = @look.mtlx@</MaterialX>``,
-the layout usdMtlx gives a document, as public assets such as the chess set's pieces use).
+or ``@look.mtlx@</MaterialX/Materials>`` as the public chess set's looks do: the layout usdMtlx
+gives a document).
 
 usd-core ships no usdMtlx file-format plugin: such a reference composes nothing there, and
 USD's own validators then report the reference as a composition error and the binding to a
 material inside it as invalid, although the asset is fine and usdwear reads the document with
 the ``materialx`` package. In a USD build without that plugin those two built-in findings are
-replaced by one note per document (``WearMtlxReadDirectly``, :func:`covered_by_mtlx_note`); a
-document that does not resolve at all is an error (``WearMtlxUnresolved``) in every build.
+replaced by one note for the stage naming the plugin and the documents
+(``WearMtlxReadDirectly``, :func:`covered_by_mtlx_note`; other formats without a plugin:
+:mod:`usdwear.validate.formats`); a document that does not resolve is an error
+(``WearMtlxUnresolved``) in every build, and a binding to a material the document does not
+have stays USD's finding.
 """
 
 from __future__ import annotations
 
 import functools
-import os
-import re
 from collections.abc import Iterator
 from typing import NamedTuple
 
@@ -22,19 +24,15 @@ from pxr import Sdf, Usd
 
 from usdwear.files.assets import read_asset
 from usdwear.source.usd_network import MTLX_EXTENSION, resolve_asset
+from usdwear.validate import formats
 from usdwear.validate.facts import StageFacts
-from usdwear.validate.findings import ERROR, INFO, Finding, Rule
+from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, Finding, Rule
 
-#: the built-in findings a .mtlx reference gives in a USD build that cannot read it
-_COMPOSITION_ERROR = "usdValidation:CompositionErrorTest.CompositionError"
-_INVALID_BINDING = "usdShadeValidators:MaterialBindingCollectionValidator.InvalidResourcePath"
-#: the asset a composition error names: a file, or a file in a package (``p.usdz[look.mtlx]``)
-_ASSET_IN_MESSAGE = re.compile(r"@([^@]+\.mtlx\]*)(?::SDF_FORMAT_ARGS:[^@]*)?@", re.IGNORECASE)
-#: where usdMtlx puts a document's materials: ``<referenced prim>/Materials/<name>``, the
-#: document read as the layer of a ``/MaterialX`` prim
+#: where usdMtlx puts a document's materials: ``/MaterialX/Materials/<name>``, the document
+#: read as the layer of a ``/MaterialX`` prim; a reference maps its target prim (``/MaterialX``,
+#: ``/MaterialX/Materials``; none: the default prim, ``/MaterialX``) onto the referencing prim
 MATERIALS_SCOPE = "Materials"
 MTLX_ROOT = Sdf.Path("/MaterialX")
-_TARGET_IN_MESSAGE = re.compile(r"invalid material <([^>]+)>")
 
 
 class MtlxReference(NamedTuple):
@@ -51,7 +49,7 @@ class MtlxReference(NamedTuple):
 @functools.cache
 def usd_reads_mtlx() -> bool:
     """Whether this USD build has a file format for ``.mtlx`` (usd-core has none)."""
-    return Sdf.FileFormat.FindByExtension("mtlx") is not None
+    return formats.readable_extension(MTLX_EXTENSION.lstrip("."))
 
 
 def mtlx_references(stage: Usd.Stage) -> list[MtlxReference]:
@@ -91,12 +89,25 @@ def document_materials(resolved: str) -> frozenset:
     return frozenset(m.getName() for m in document.getMaterialNodes())
 
 
+def material_paths(reference: MtlxReference) -> set[Sdf.Path]:
+    """Where the document's materials compose on the stage where usdMtlx reads it: each
+    ``/MaterialX/Materials/<name>`` under the reference's target prim, moved onto the
+    referencing prim."""
+    target = MTLX_ROOT if reference.target.isEmpty else reference.target
+    found = set()
+    for name in reference.materials:
+        inside = MTLX_ROOT.AppendChild(MATERIALS_SCOPE).AppendChild(name)
+        if inside.HasPrefix(target):
+            found.add(inside.ReplacePrefix(target, reference.prim))
+    return found
+
+
 def _readable(facts: StageFacts) -> list[MtlxReference]:
-    """References that resolve, to the document's root as usdMtlx lays it out."""
+    """References that resolve to a readable document, to a prim of usdMtlx's layout."""
     return [
         r
         for r in _references(facts)
-        if r.resolved and (r.target.isEmpty or r.target == MTLX_ROOT) and r.materials
+        if r.resolved and r.materials and (r.target.isEmpty or r.target.HasPrefix(MTLX_ROOT))
     ]
 
 
@@ -107,32 +118,16 @@ def _references(facts: StageFacts) -> list[MtlxReference]:
 def covered_by_mtlx_note(facts: StageFacts, finding: Finding) -> bool:
     """True for a built-in finding that only says this USD build cannot compose a ``.mtlx``
     reference that resolves (and that :data:`RULES`' note reports instead): the reference's
-    composition error, and a binding to a material inside the referenced document."""
-    if usd_reads_mtlx() or finding.code not in (_COMPOSITION_ERROR, _INVALID_BINDING):
+    composition error ("Cannot determine file format"), and a binding to a material the
+    referenced document has, where usdMtlx would compose it (a typo stays USD's finding)."""
+    codes = (formats.COMPOSITION_ERROR, formats.INVALID_BINDING)
+    if usd_reads_mtlx() or finding.code not in codes:
         return False
     readable = _readable(facts)
-    if finding.code == _COMPOSITION_ERROR:
-        match = _ASSET_IN_MESSAGE.search(finding.message)
-        if match is None:
-            return False
-        named = _same_file(match.group(1))
-        return any(
-            _same_file(r.resolved) == named and str(r.prim) == finding.prim_path for r in readable
-        )
-    match = _TARGET_IN_MESSAGE.search(finding.message)
-    if match is None or not Sdf.Path.IsValidPathString(match.group(1)):
-        return False
-    # a binding to a material the document has, where usdMtlx would put it (a typo stays)
-    target = Sdf.Path(match.group(1))
-    return any(
-        target.GetParentPath() == r.prim.AppendChild(MATERIALS_SCOPE) and target.name in r.materials
-        for r in readable
-    )
-
-
-def _same_file(path: str) -> str:
-    """``path`` comparable with another spelling of it (a package path is kept as written)."""
-    return path if path.endswith("]") else os.path.realpath(path)
+    target = formats.binding_target(finding)
+    if target is None:
+        return any(formats.is_composition_error_on(finding, r) for r in readable)
+    return any(target in material_paths(r) for r in readable)
 
 
 def _check_unresolved(facts: StageFacts) -> Iterator[tuple[str, str]]:
@@ -150,17 +145,24 @@ def _check_unresolved(facts: StageFacts) -> Iterator[tuple[str, str]]:
 def _check_read_directly(facts: StageFacts) -> Iterator[Finding]:
     if usd_reads_mtlx():
         return
-    for reference in _readable(facts):
-        yield Finding(
-            str(reference.prim),
-            "WearMtlxReadDirectly",
-            f"references the MaterialX document {reference.resolved}: this USD build has no "
-            "MaterialX file-format plugin (usd-core), so it composes nothing there; usdwear "
-            "reads the document with the materialx package, and USD's composition and binding "
-            "findings on it are left out of this report",
-            INFO,
-            "WearMtlxReadDirectly",
-        )
+    readable = _readable(facts)
+    if not readable:
+        return
+    files = sorted({r.resolved for r in readable})
+    prims = {str(r.prim) for r in readable}
+    version = ".".join(str(part) for part in Usd.GetVersion())
+    yield Finding(
+        STAGE_SITE,
+        "WearMtlxReadDirectly",
+        f"this USD build ({version}) has no {formats.plugin_for('mtlx')} file-format plugin "
+        f"(usd-core has none): {len(files)} MaterialX document(s) referenced from "
+        f"{len(prims)} prim(s) compose nothing here: {', '.join(files)}. usdwear reads them "
+        "with the materialx package; USD's CompositionError on those references and "
+        "InvalidResourcePath on bindings to materials they have are left out of this report "
+        "(an environment note, not a problem of the asset)",
+        INFO,
+        "WearMtlxReadDirectly",
+    )
 
 
 RULES = [
@@ -177,9 +179,10 @@ RULES = [
         "WearMtlxReadDirectly",
         INFO,
         "A .mtlx document is referenced and resolves, but this USD build (usd-core) has no "
-        "MaterialX file-format plugin: usdwear reads the document with the materialx package. "
-        "USD's own CompositionError on the reference and InvalidResourcePath on bindings into "
-        "it are left out (they say only that this build cannot compose it).",
+        "MaterialX file-format plugin (usdMtlx): usdwear reads the document with the materialx "
+        "package. One note for the stage names the plugin and the documents; USD's own "
+        "CompositionError on the references and InvalidResourcePath on bindings to materials "
+        "the documents have are left out (they say only that this build cannot compose them).",
         _check_read_directly,
     ),
 ]

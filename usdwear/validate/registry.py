@@ -34,6 +34,7 @@ from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
 from usdwear.validate.facts import StageFacts, file_input_files
 from usdwear.validate.findings import ERROR, INFO, STAGE_SITE, WARNING, Finding, Rule, rule_failure
+from usdwear.validate.formats import covered_by_format_warning
 from usdwear.validate.mtlx_rules import covered_by_mtlx_note
 from usdwear.validate.rules import RULES
 
@@ -239,6 +240,7 @@ def _run_pass(
         if not _unknowable_mtlx_id(facts.stage, f)
         and not _unreadable_udim(facts.stage, f)
         and not covered_by_mtlx_note(facts, f)
+        and not covered_by_format_warning(facts, f)
     ]
 
 
@@ -285,14 +287,21 @@ def unknowable_mtlx_error(stage: Usd.Stage, error: UsdValidation.ValidationError
     """True for a built-in validator's error that only says this USD build cannot know
     MaterialX: a node id of usdwear's output (see :func:`_unknowable_mtlx_id`), or a ``.mtlx``
     reference that resolves and a binding into it (:func:`mtlx_rules.covered_by_mtlx_note`),
-    for callers that run ``UsdValidation`` themselves."""
+    or a reference to a file of another format it has no plugin for
+    (:func:`formats.covered_by_format_warning`), for callers that run ``UsdValidation``
+    themselves."""
     findings = _from_error(error)
     if not findings:
         return False
     if all(_unknowable_mtlx_id(stage, f) for f in findings):
         return True
     facts = _facts_for(stage)  # the pass's own facts while one runs
-    return all(_unknowable_mtlx_id(stage, f) or covered_by_mtlx_note(facts, f) for f in findings)
+    return all(
+        _unknowable_mtlx_id(stage, f)
+        or covered_by_mtlx_note(facts, f)
+        or covered_by_format_warning(facts, f)
+        for f in findings
+    )
 
 
 def _unknowable_mtlx_id(stage: Usd.Stage, finding: Finding) -> bool:

@@ -6,6 +6,8 @@ The rules live with what they check:
 - :mod:`~usdwear.validate.source_rules`: the asset's own material where it wears
   (``wear:finish`` / ``wear:underMaterial = bound``);
 - :mod:`~usdwear.validate.mtlx_rules`: the ``.mtlx`` documents the stage references;
+- :mod:`~usdwear.validate.formats`: references to files this USD build has no file-format
+  plugin for (an environment finding, not the asset's error);
 - :mod:`~usdwear.validate.usage_rules`: the usage maps a bake would read;
 - :mod:`~usdwear.validate.geometry_rules`: UV layout, edge topology and what extraction for a
   bake says of each wear mesh (the codes of :data:`usdwear.usd.geometry.GEOMETRY_CODES`,
@@ -23,6 +25,7 @@ filters match them, never the wording).
 from __future__ import annotations
 
 from usdwear.validate import (
+    formats,
     geometry_rules,
     mtlx_rules,
     output_rules,
@@ -67,6 +70,7 @@ def all_rules() -> list[Rule]:
         *settings_rules.RULES,
         *source_rules.RULES,
         *mtlx_rules.RULES,
+        *formats.RULES,
         *usage_rules.RULES,
         *geometry_rules.MESH_RULES,
         *geometry_rules.EXTRACTION_RULES,
