@@ -494,6 +494,44 @@ def _owner(prim: Usd.Prim, attribute: str) -> str:
     return f" on <{attr.GetPrim().GetPath()}>" if attr else " (schema default)"
 
 
+def effective_resolution(
+    mesh: Usd.Prim,
+    options: ProcessOptions | None = None,
+    *,
+    xform_cache: UsdGeom.XformCache | None = None,
+    targeted: bool = False,
+    unwrap_cache: UnwrapCache | None = None,
+) -> tuple[MeshTask, int, str]:
+    """``(task, resolution, where from)`` of one wear mesh as :func:`effective_summary` shows
+    them (the task with its geometry: automatic UVs from ``unwrap_cache`` where process keeps
+    them, else unwrapped again). Raises as :func:`effective_summary`."""
+    options = options or ProcessOptions()
+    root = wear_settings.wear_root_of(mesh)
+    task = mesh_task(mesh, root, "", [], options.look)
+    try:
+        task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
+        error = None
+    except GeometryError as failed:
+        if not targeted:
+            raise
+        error = failed
+    # as process bakes it: with automatic UVs where its own are unusable or overlap
+    unwrap = unwrap_cache if unwrap_cache is not None else UnwrapCache(None)
+    task.geometry = wear_geometry(mesh, task, error, unwrap, xform_cache=xform_cache)
+    resolution, source = resolution_of(task, options)
+    if source == FROM_ATTRIBUTE:
+        source += _owner(mesh, "wear:resolution")
+    elif source == FROM_DENSITY:
+        source += f" = {task.settings.texel_density:g}" + _owner(mesh, "wear:texelDensity")
+    elif source == FROM_ARTIST:
+        width, height = task.artist.size
+        source += (
+            f": {task.artist.texels_per_metre:.0f} texels a metre ({task.artist.texture}, "
+            f"{width} x {height}), more than wear:texelDensity = {task.settings.texel_density:g}"
+        )
+    return task, resolution, source
+
+
 def effective_summary(
     mesh: Usd.Prim,
     options: ProcessOptions | None = None,
@@ -508,28 +546,9 @@ def effective_summary(
     unless ``targeted`` (the caller knows it is no helper mesh): then, as in process, the mesh
     gets automatic UVs while ``wear:autoUV`` is on (overlapping UVs get them either way)."""
     options = options or ProcessOptions()
-    root = wear_settings.wear_root_of(mesh)
-    task = mesh_task(mesh, root, "", [], options.look)
-    try:
-        task.geometry = extract_mesh(mesh, uv_set=task.settings.uv_set, xform_cache=xform_cache)
-        error = None
-    except GeometryError as failed:
-        if not targeted:
-            raise
-        error = failed
-    # as process bakes it: with automatic UVs where its own are unusable or overlap
-    task.geometry = wear_geometry(mesh, task, error, UnwrapCache(None), xform_cache=xform_cache)
-    resolution, source = resolution_of(task, options)
-    if source == FROM_ATTRIBUTE:
-        source += _owner(mesh, "wear:resolution")
-    elif source == FROM_DENSITY:
-        source += f" = {task.settings.texel_density:g}" + _owner(mesh, "wear:texelDensity")
-    elif source == FROM_ARTIST:
-        width, height = task.artist.size
-        source += (
-            f": {task.artist.texels_per_metre:.0f} texels a metre ({task.artist.texture}, "
-            f"{width} x {height}), more than wear:texelDensity = {task.settings.texel_density:g}"
-        )
+    task, resolution, source = effective_resolution(
+        mesh, options, xform_cache=xform_cache, targeted=targeted
+    )
     own = mesh_look(mesh, base=options.look)
     return {
         "resolution": resolution,

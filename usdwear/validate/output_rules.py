@@ -23,7 +23,7 @@ from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
+from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_resolution
 from usdwear.schema import settings as wear_settings
 from usdwear.usd.geometry import scene_meshes
 from usdwear.validate.facts import StageFacts, file_samples, material_tiles
@@ -564,6 +564,29 @@ def _stale_samples(mesh, story: str, material, data: dict, options, scene, curre
 # WearOutputOverridden
 
 
+def _natural_resolution(facts: StageFacts, mesh, used: ProcessOptions) -> tuple[int, str] | None:
+    """``(resolution, where from)`` ``mesh`` gets without ``--resolution`` (authored, or from
+    the density), None where it cannot be told (WearParameterOutOfRange, the geometry or
+    look rules report why). Once per run for each mesh, settings and look, however many
+    stories and passes ask; automatic UVs as process cached them, as WearOutputStale reads."""
+    look = used.look.digest() if used.look is not None else None
+    try:
+        settings = facts.settings(mesh)
+    except SettingError:
+        return None
+
+    def measure():
+        options = ProcessOptions(look=used.look)
+        unwrap = facts.per_run("unwrap cache", lambda: _unwrap_cache(facts.stage))
+        try:
+            _task, resolution, source = effective_resolution(mesh, options, unwrap_cache=unwrap)
+        except UsdwearError:
+            return None
+        return resolution, source
+
+    return facts.per_run(("natural resolution", str(mesh.GetPath()), settings, look), measure)
+
+
 def _check_output_overridden(facts: StageFacts):
     default_rays = ProcessOptions.ao_rays
     for _root, _story, mesh, material in generated_materials(facts):
@@ -574,11 +597,9 @@ def _check_output_overridden(facts: StageFacts):
         resolution = int(used.resolution or 0)
         wanted = None
         if resolution:
-            try:  # what the mesh gets without --resolution: authored, or from the density
-                natural = effective_summary(mesh, ProcessOptions(look=used.look))
-                wanted, source = natural["resolution"], natural["resolution_from"]
-            except UsdwearError:
-                pass  # reported by WearParameterOutOfRange, the geometry or look rules
+            natural = _natural_resolution(facts, mesh, used)
+            if natural is not None:
+                wanted, source = natural
         if resolution and wanted is not None and resolution != wanted:
             yield (
                 material.GetPath(),
