@@ -34,6 +34,7 @@ from usdwear.files.textures import (
     image_info,
     read_image,
 )
+from usdwear.source import memo
 from usdwear.source.filtering import MipTexture, build_mip_texture
 
 #: colour-space names meaning "do not convert"
@@ -113,7 +114,22 @@ class TextureCache:
     def get(self, path: str, colour_space: str) -> MipTexture:
         """The texture at ``path`` (a resolved asset path) decoded from ``colour_space``
         (``auto`` allowed); TextureError or AssetError if it cannot be read. Each file is
-        read once per colour space it is decoded from, ``auto`` and what it means alike."""
+        read once per colour space it is decoded from, ``auto`` and what it means alike; in a
+        run that reads the same plain file for many meshes (:func:`usdwear.source.memo.
+        reading_once`), once in that run (its digest recorded here all the same)."""
+        identity = memo.file_identity(path) if memo.active() else None
+        if identity is None:
+            return self._get(path, colour_space)
+
+        def decoded():
+            return self._get(path, colour_space), self.digests[path]
+
+        texture, self.digests[path] = memo.remember(
+            ("texture", identity, colour_space), decoded, lambda v: _nbytes(v[0])
+        )
+        return texture
+
+    def _get(self, path: str, colour_space: str) -> MipTexture:
         pixels = None
         if colour_space == "auto":
             if path not in self._auto:
@@ -129,3 +145,7 @@ class TextureCache:
                 raise TextureError(f"{path}: colour space {colour_space!r}: {error}") from None
             self._textures[key] = build_mip_texture(linear)
         return self._textures[key]
+
+
+def _nbytes(texture: MipTexture) -> int:
+    return sum(level.nbytes for level in texture.levels)

@@ -21,6 +21,7 @@ import os
 import MaterialX as mx
 
 from usdwear.files.assets import beside, exists, outer_file, read_asset
+from usdwear.source import memo
 from usdwear.source.graph import AssetFile, Link, Network, Node, as_constant, mtlx_library
 
 
@@ -33,16 +34,15 @@ def read_document(path: str, material_name: str, material_path: str) -> Network:
     """
     network = Network(material_path, "mtlx-document", None, documents=[path])
     label = f"<{material_path}> ({os.path.basename(path)}"
-    document = mx.createDocument()
+    identity = memo.file_identity(path) if outer_file(path) == path else None
     try:
-        if outer_file(path) == path:  # a plain file: includes are found beside it
-            mx.readFromXmlFile(document, path, mx.FileSearchPath(os.path.dirname(path)))
-        else:  # inside a package or behind a resolver: its bytes through Ar (no xi:include)
-            mx.readFromXmlString(document, read_asset(path).data.decode("utf-8"))
+        if identity is None:
+            document = _parsed(path)
+        else:  # parsed once in a run that reads it many times (usdwear.source.memo)
+            document = memo.remember(("mtlx document", identity), lambda: _parsed(path))
     except Exception as error:  # noqa: BLE001 - MaterialX raises its own exception types
         network.warnings.append(f"{label}): cannot read the MaterialX document ({error})")
         return network
-    document.importLibrary(mtlx_library())
     materials = [m for m in document.getMaterialNodes() if not m.hasSourceUri()]
     chosen = next((m for m in materials if m.getName() == material_name), None)
     if chosen is None and len(materials) == 1:
@@ -64,6 +64,18 @@ def read_document(path: str, material_name: str, material_path: str) -> Network:
     converter = _Converter(path, label)
     network.surface = converter.node(shader)
     return network
+
+
+def _parsed(path: str) -> mx.Document:
+    """The document at ``path`` with the standard libraries imported (MaterialX raises what
+    it cannot read)."""
+    document = mx.createDocument()
+    if outer_file(path) == path:  # a plain file: includes are found beside it
+        mx.readFromXmlFile(document, path, mx.FileSearchPath(os.path.dirname(path)))
+    else:  # inside a package or behind a resolver: its bytes through Ar (no xi:include)
+        mx.readFromXmlString(document, read_asset(path).data.decode("utf-8"))
+    document.importLibrary(mtlx_library())
+    return document
 
 
 class _Converter:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from usdwear.output import contract
 from usdwear.schema import settings as wear_settings
+from usdwear.source import memo
 from usdwear.usd.stage_io import open_stage
 from usdwear.validate.findings import ERROR, WARNING, Finding, Rule
 from usdwear.validate.registry import (
@@ -118,22 +119,31 @@ def validate_file(
         targets.append((overlay, open_stage(overlay)))
     label_files = len(targets) > 1
     merged: dict[tuple, Finding] = {}
-    for target_path, target in targets:
-        label = str(target_path) if label_files else ""
-        found = validate_stage(
-            target, codes=codes, builtins=builtins, variants=variants, label=label
-        )
-        for finding in found:
-            key = finding.key()
-            if key in merged:
-                contexts = merged[key].contexts + tuple(
-                    c for c in finding.contexts if c not in merged[key].contexts
-                )
-                finding = Finding(
-                    finding.prim_path, finding.code, finding.message, finding.severity,
-                    finding.rule, contexts,
-                )  # fmt: skip
-            merged[key] = finding
+    shared: dict = {}  # the overlay composes the source: what reads only the source, once
+    with memo.reading_once():  # a .mtlx or texture many meshes read: once in the run
+        found = [
+            finding
+            for target_path, target in targets
+            for finding in validate_stage(
+                target,
+                codes=codes,
+                builtins=builtins,
+                variants=variants,
+                label=str(target_path) if label_files else "",
+                shared=shared,
+            )  # fmt: skip
+        ]
+    for finding in found:
+        key = finding.key()
+        if key in merged:
+            contexts = merged[key].contexts + tuple(
+                c for c in finding.contexts if c not in merged[key].contexts
+            )
+            finding = Finding(
+                finding.prim_path, finding.code, finding.message, finding.severity,
+                finding.rule, contexts,
+            )  # fmt: skip
+        merged[key] = finding
     wanted = codes is None or "WearOutputMissing" in codes
     if len(targets) == 1 and wanted and not any(f.severity == ERROR for f in merged.values()):
         # inputs process would take, and no output: say so (inputs with errors come first)

@@ -138,11 +138,13 @@ class StageFacts:
     and world transform; the file's size and modification time).
     """
 
-    def __init__(self, stage: Usd.Stage):
+    def __init__(self, stage: Usd.Stage, shared: dict | None = None):
         self.stage = stage
         self._mesh_cache: dict[tuple, MeshFacts] = {}
         self._image_cache: dict[tuple, object] = {}
         self._per_run: dict = {}
+        # what the stages of one validate_file run share (the source and its overlay)
+        self._shared: dict = {} if shared is None else shared
         self.recompose()
 
     def recompose(self) -> None:
@@ -185,6 +187,16 @@ class StageFacts:
         if key not in self._per_run:
             self._per_run[key] = compute()
         return self._per_run[key]
+
+    def across_stages(self, key, compute):
+        """``compute()``, once for ``key`` in every stage that shares this run's memo (the
+        source and its overlay in one ``validate_file``), for what reads only the source's
+        own opinions: the overlay composes the current source file and adds usdwear's own
+        materials, bindings and variants, which these never read (the asset's own material
+        as a mesh reads it: see :meth:`per_run`). Without a shared memo, :meth:`per_run`."""
+        if key not in self._shared:
+            self._shared[key] = compute()
+        return self._shared[key]
 
     # -- wear roots -----------------------------------------------------------------------
 

@@ -384,6 +384,7 @@ def validate_stage(
     builtins: bool = True,
     variants: bool = True,
     label: str = "",
+    shared: dict | None = None,
 ) -> list[Finding]:
     """Run usdwear rules and built-in USD validators on ``stage`` and each wearStory variant.
 
@@ -401,6 +402,9 @@ def validate_stage(
         Also validate with every wearStory variant of every wear root selected.
     label : str
         Prefix of each finding's contexts (the stage file when several stages are checked).
+    shared : dict, optional
+        A memo kept across the stages of one run (a source and its overlay): what reads only
+        the source's own opinions is computed once (``StageFacts.across_stages``).
 
     Returns
     -------
@@ -417,7 +421,7 @@ def validate_stage(
     registry = UsdValidation.ValidationRegistry()
     validators = registry.GetOrLoadValidatorsByName(names)
     context = UsdValidation.ValidationContext(validators=validators)
-    facts = StageFacts(stage)
+    facts = StageFacts(stage, shared)
     collector = _Collector()
     prefix = f"{label} " if label else ""
     told: set = set()  # a warning is shown once per run, not once per variant pass

@@ -55,9 +55,10 @@ def _check_bound_twice(facts: StageFacts):
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
         uv_set = facts.settings(mesh).uv_set
-        # the read does not depend on the wearStory variant a pass selects: once per run
+        # the read does not depend on the wearStory variant a pass selects, nor on the
+        # overlay (usdwear's own materials are passed over): once per run of both stages
         key = ("source read", str(mesh.GetPath()), uv_set, bound, str(root.GetPath()))
-        yield from facts.per_run(
+        yield from facts.across_stages(
             key, functools.partial(_unreadable_list, root, mesh, bound, uv_set)
         )
 
