@@ -134,17 +134,19 @@ class StageFacts:
 
     Composition-dependent facts (wear roots, their meshes and ids, settings, variant
     selections) are dropped by :meth:`recompose` after the command switches a variant; mesh
-    extraction and image headers are kept, keyed by what they depend on (the mesh's prim stack
-    and world transform; the file's size and modification time).
+    extraction and image headers are kept, keyed by what they depend on (the mesh's attribute
+    values, UV set, stage metrics and world transform; the file's size and modification time),
+    and shared with the other stage of a ``validate_file`` run (:meth:`across_stages`).
     """
 
     def __init__(self, stage: Usd.Stage, shared: dict | None = None):
         self.stage = stage
-        self._mesh_cache: dict[tuple, MeshFacts] = {}
-        self._image_cache: dict[tuple, object] = {}
         self._per_run: dict = {}
         # what the stages of one validate_file run share (the source and its overlay)
         self._shared: dict = {} if shared is None else shared
+        # keyed by what they read (the mesh's values, a file's size and mtime): shared too
+        self._mesh_cache: dict[tuple, MeshFacts] = self._shared.setdefault(("facts", "mesh"), {})
+        self._image_cache: dict[tuple, object] = self._shared.setdefault(("facts", "image"), {})
         self.recompose()
 
     def recompose(self) -> None:
@@ -293,14 +295,13 @@ class StageFacts:
         for prim in prims:
             if prim.GetPath() in self._mesh_by_path:
                 continue
-            matrix = self._xform_cache.GetLocalToWorldTransform(prim)
-            stack = tuple((spec.layer.identifier, str(spec.path)) for spec in prim.GetPrimStack())
-            key = (str(prim.GetPath()), stack, tuple(tuple(row) for row in matrix))
+            uv_set = self._uv_set(prim)
+            key = self._mesh_key(prim, uv_set)
             cached = self._mesh_cache.get(key)
             if cached is not None:
                 self._mesh_by_path[prim.GetPath()] = cached
                 continue
-            pending.append((prim, key, self._extract(prim)))
+            pending.append((prim, key, self._extract(prim, uv_set)))
         layouts = {}
         for _prim, _key, got in pending:
             if not isinstance(got, GeometryError):
@@ -323,12 +324,32 @@ class StageFacts:
             self._mesh_cache[key] = facts
             self._mesh_by_path[prim.GetPath()] = facts
 
-    def _extract(self, prim: Usd.Prim):
-        """The mesh's geometry as validate reads it, or the GeometryError extraction gave."""
+    def _uv_set(self, prim: Usd.Prim) -> str:
         try:
-            uv_set = self.settings(prim).uv_set
+            return self.settings(prim).uv_set
         except SettingError:
-            uv_set = "st"  # the setting itself is reported by WearParameterOutOfRange
+            return "st"  # the setting itself is reported by WearParameterOutOfRange
+
+    def _mesh_key(self, prim: Usd.Prim, uv_set: str) -> tuple:
+        """What extraction reads of ``prim``: its path, the UV set, the stage's up axis and
+        metres per unit, its world transform and the value of every attribute it has
+        (default and earliest sample), so a pass or a stage that composes the same mesh
+        (another wearStory variant, which binds another material; the overlay, over the
+        same source) reuses its facts, and one that changes any of it does not."""
+        matrix = self._xform_cache.GetLocalToWorldTransform(prim)
+        digest = hashlib.sha256()
+        for attr in prim.GetAttributes():
+            digest.update(f"{attr.GetName()}:{attr.GetTypeName()};".encode())
+            times = attr.GetTimeSamples()
+            for time in (Usd.TimeCode.Default(), *(times[:1])):
+                digest.update(_value_bytes(attr.Get(time)))
+            digest.update(f"{len(times)};".encode())
+        metrics = (UsdGeom.GetStageUpAxis(self.stage), UsdGeom.GetStageMetersPerUnit(self.stage))
+        rows = tuple(tuple(row) for row in matrix)
+        return (str(prim.GetPath()), uv_set, metrics, rows, digest.hexdigest())
+
+    def _extract(self, prim: Usd.Prim, uv_set: str):
+        """The mesh's geometry as validate reads it, or the GeometryError extraction gave."""
         try:
             with _quiet_geometry_logs():
                 return extract_mesh(
@@ -373,6 +394,16 @@ class StageFacts:
             except TextureError as error:
                 self._image_cache[key] = error
         return self._image_cache[key]
+
+
+def _value_bytes(value) -> bytes:
+    """An attribute value as bytes: numeric arrays by their data, anything else by repr."""
+    if value is None:
+        return b"<none>;"
+    array = np.asarray(value) if not isinstance(value, str) else None
+    if array is not None and array.dtype.kind in "biuf":
+        return f"{array.dtype.str}{array.shape}".encode() + array.tobytes() + b";"
+    return repr(value).encode() + b";"
 
 
 def _layout_key(uvs: np.ndarray) -> tuple[str, str]:
