@@ -9,6 +9,9 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 from __future__ import annotations
 
 import functools
+import hashlib
+
+import numpy as np
 
 from usdwear.arrays.udim import layout_tiles
 from usdwear.bake.lookup import lookup_only_maps
@@ -59,15 +62,29 @@ def _check_unreadable(facts: StageFacts):
         # overlay (usdwear's own materials are passed over): once per run of both stages
         key = ("source read", str(mesh.GetPath()), uv_set, bound, str(root.GetPath()))
         yield from facts.across_stages(
-            key, functools.partial(_unreadable_list, root, mesh, bound, uv_set)
+            key, functools.partial(_unreadable_list, facts, root, mesh, bound, uv_set)
         )
 
 
-def _unreadable_list(root, mesh, bound, uv_set: str) -> list:
-    return list(_unreadable(root, mesh, bound, uv_set))
+def _unreadable_list(facts: StageFacts, root, mesh, bound, uv_set: str) -> list:
+    return list(_unreadable(facts, root, mesh, bound, uv_set))
 
 
-def _unreadable(root, mesh, bound, uv_set: str):
+def _lookup(facts: StageFacts, geometry, tile):
+    """:func:`lookup_only_maps` at :data:`CHECK_RESOLUTION`, once per UV layout in the run
+    (the copies of an asset a layout places share theirs: the lookup reads only the UVs and
+    the metres per unit). A layout it refuses raises its GeometryError, never kept."""
+    uvs = np.ascontiguousarray(geometry.uvs)
+    digest = hashlib.sha256(f"{uvs.dtype.str}{uvs.shape}".encode() + uvs.tobytes()).hexdigest()
+    key = ("check lookup", digest, tile, float(geometry.meters_per_unit))
+    if key in facts.across_stages("check lookups", dict):
+        return facts.across_stages("check lookups", dict)[key]
+    maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
+    facts.across_stages("check lookups", dict)[key] = maps
+    return maps
+
+
+def _unreadable(facts: StageFacts, root, mesh, bound, uv_set: str):
     """(mesh path, message) of every warning the read of ``mesh``'s bound roles gives."""
     try:
         geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
@@ -77,7 +94,7 @@ def _unreadable(root, mesh, bound, uv_set: str):
     # a UDIM layout is read one tile at a time, as process reads it
     for tile in layout_tiles(geometry.uvs) or (None,):
         try:
-            maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
+            maps = _lookup(facts, geometry, tile)
         except GeometryError:
             break  # a layout process cannot bake: the geometry rules report it
         looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
