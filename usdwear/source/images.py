@@ -18,8 +18,11 @@ Alpha (channel 4, or 2 of a grey+alpha image) is never colour-converted.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
+import threading
+from collections.abc import Iterator
 
 import numpy as np
 import PyOpenColorIO as OCIO
@@ -87,6 +90,33 @@ def decode(pixels: np.ndarray, colour_space: str) -> np.ndarray:
     return result
 
 
+#: colour spaces whose decode of [0, 1] values stays in [0, 1] and cannot fail
+_MONOTONE_SPACES = frozenset({"sRGB", "srgb_texture", "srgb_rec709_scene"})
+#: stored formats read as values in [0, 1]
+_UNIT_FORMATS = frozenset({"uint8", "uint16"})
+_VALUES = threading.local()
+
+
+@contextlib.contextmanager
+def values_unused() -> Iterator[None]:
+    """Inside (on this thread): a read whose texture values nobody uses, only what it says
+    (``validate``'s WearBoundMaterialUnreadable). Every file is still read, decoded and
+    digested as always, so a file that does not resolve, open or decode, and a colour space
+    OpenColorIO does not know, give the same messages; but a texture stored as unsigned
+    integers (values in [0, 1]) and decoded raw or from sRGB (which keeps [0, 1] in [0, 1])
+    is not colour-converted nor filtered into a mip pyramid: it is one black texel. The one
+    message that reads values, a UsdUVTexture normal map without scale/bias "reads in [0,
+    1]" (``surfaces._normal``: the filtered values' minimum >= 0), is the same for any such
+    texture: bilinear, trilinear and anisotropic taps are convex blends of non-negative
+    values."""
+    previous = getattr(_VALUES, "unused", False)
+    _VALUES.unused = True
+    try:
+        yield
+    finally:
+        _VALUES.unused = previous
+
+
 class TextureCache:
     """Textures of one read, each file decoded once per colour space; records every file
     read and its sha256 (for :func:`usdwear.source.source_inputs_digest`)."""
@@ -94,6 +124,8 @@ class TextureCache:
     def __init__(self):
         self._textures: dict[tuple[str, str], MipTexture] = {}
         self._auto: dict[str, str] = {}  # path -> the colour space ``auto`` means for it
+        self._formats: dict[str, str] = {}  # path -> its stored pixel format
+        self._values_unused = getattr(_VALUES, "unused", False)
         self.digests: dict[str, str] = {}
 
     def _stored(self, path: str) -> tuple[np.ndarray, str]:
@@ -109,6 +141,7 @@ class TextureCache:
             except TextureError as error:  # named by the asset, not the private copy
                 raise TextureError(str(error).replace(local, path)) from None
         colour = info.channels >= 3
+        self._formats[path] = info.format
         return pixels, "sRGB" if colour and info.format in _AUTO_SRGB_FORMATS else "raw"
 
     def get(self, path: str, colour_space: str) -> MipTexture:
@@ -124,9 +157,8 @@ class TextureCache:
         def decoded():
             return self._get(path, colour_space), self.digests[path]
 
-        texture, self.digests[path] = memo.remember(
-            ("texture", identity, colour_space), decoded, lambda v: _nbytes(v[0])
-        )
+        key = ("texture", identity, colour_space, self._values_unused)
+        texture, self.digests[path] = memo.remember(key, decoded, lambda v: _nbytes(v[0]))
         return texture
 
     def _get(self, path: str, colour_space: str) -> MipTexture:
@@ -139,6 +171,12 @@ class TextureCache:
         if key not in self._textures:
             if pixels is None:
                 pixels, self._auto[path] = self._stored(path)
+            unit = self._formats.get(path) in _UNIT_FORMATS
+            space_keeps_unit = colour_space.lower() in RAW_NAMES or colour_space in _MONOTONE_SPACES
+            if self._values_unused and unit and space_keeps_unit:
+                black = np.zeros((1, 1, pixels.shape[2]), dtype=np.float32)
+                self._textures[key] = MipTexture((black,))  # see values_unused
+                return self._textures[key]
             try:
                 linear = decode(pixels, colour_space)
             except OCIO.Exception as error:

@@ -20,6 +20,7 @@ from usdwear.output import contract
 from usdwear.pipeline.bound import PURPOSE, read_looks
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.source import texture_uv_sets
+from usdwear.source.images import values_unused
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, WARNING, Rule
@@ -97,7 +98,8 @@ def _unreadable(facts: StageFacts, root, mesh, bound, uv_set: str):
             maps = _lookup(facts, geometry, tile)
         except GeometryError:
             break  # a layout process cannot bake: the geometry rules report it
-        looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
+        with values_unused():  # only the read's messages are wanted, never its pixels
+            looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
         for role, look in looks.items():
             what = "wear:finish" if role == "finish" else "wear:underMaterial"
             for message in look.warnings:
