@@ -147,6 +147,9 @@ class StageFacts:
         # keyed by what they read (the mesh's values, a file's size and mtime): shared too
         self._mesh_cache: dict[tuple, MeshFacts] = self._shared.setdefault(("facts", "mesh"), {})
         self._image_cache: dict[tuple, object] = self._shared.setdefault(("facts", "image"), {})
+        # USD runs the validators of a pass on several threads: the first to ask reads the
+        # meshes, the others wait for its facts instead of extracting every mesh again
+        self._mesh_lock = self._shared.setdefault(("facts", "mesh lock"), threading.RLock())
         self.recompose()
 
     def recompose(self) -> None:
@@ -290,7 +293,11 @@ class StageFacts:
         """Read the MeshFacts of many meshes at once: the UV overlaps of the layouts not yet
         known are rasterised in batches (:func:`uv_raster.overlap_fractions`), each distinct
         layout once (a layout's copies of one asset share theirs; the fraction reads nothing
-        else)."""
+        else). One thread at a time: a rule asking while another reads waits for its facts."""
+        with self._mesh_lock:
+            self._prepare(prims)
+
+    def _prepare(self, prims) -> None:
         pending = []
         for prim in prims:
             if prim.GetPath() in self._mesh_by_path:
