@@ -518,6 +518,14 @@ def effective_resolution(
     # as process bakes it: with automatic UVs where its own are unusable or overlap
     unwrap = unwrap_cache if unwrap_cache is not None else UnwrapCache(None)
     task.geometry = wear_geometry(mesh, task, error, unwrap, xform_cache=xform_cache)
+    resolution, source = resolution_with_source(task, mesh, options)
+    return task, resolution, source
+
+
+def resolution_with_source(task: MeshTask, mesh: Usd.Prim, options: ProcessOptions):
+    """``(resolution, where from)`` of a task with its geometry (:func:`resolution_of`), the
+    source spelled as ``usdwear info`` shows it (the prim authoring the setting, the
+    texture that sets the density)."""
     resolution, source = resolution_of(task, options)
     if source == FROM_ATTRIBUTE:
         source += _owner(mesh, "wear:resolution")
@@ -529,7 +537,7 @@ def effective_resolution(
             f": {task.artist.texels_per_metre:.0f} texels a metre ({task.artist.texture}, "
             f"{width} x {height}), more than wear:texelDensity = {task.settings.texel_density:g}"
         )
-    return task, resolution, source
+    return resolution, source
 
 
 def effective_summary(

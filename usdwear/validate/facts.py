@@ -150,6 +150,9 @@ class StageFacts:
         # USD runs the validators of a pass on several threads: the first to ask reads the
         # meshes, the others wait for its facts instead of extracting every mesh again
         self._mesh_lock = self._shared.setdefault(("facts", "mesh lock"), threading.RLock())
+        #: held by rules computing a per-run fact others ask for at the same time (a mesh's
+        #: current inputs): the second waits and finds it in the memo
+        self.run_lock = threading.RLock()
         self.recompose()
 
     def recompose(self) -> None:
