@@ -13,24 +13,18 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator
-from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
 from usdwear.arrays import udim
-from usdwear.bake.occluder_index import OccluderIndex
-from usdwear.cache.unwrap import UnwrapCache
-from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
+from usdwear.errors import GeometryError, SettingError, TextureError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
 from usdwear.pipeline.tasks import (
     ProcessOptions,
-    cache_directory,
-    effective_resolution,
-    resolution_with_source,
 )
 from usdwear.schema import settings as wear_settings
-from usdwear.usd.geometry import scene_meshes
+from usdwear.validate import run_inputs
 from usdwear.validate.facts import StageFacts, file_samples, material_tiles
 from usdwear.validate.findings import ERROR, WARNING, Rule
 from usdwear.validate.staleness import aging_cause, stale_cause
@@ -401,13 +395,6 @@ def _file_feeding(
     return None
 
 
-def _unwrap_cache(stage: Usd.Stage) -> UnwrapCache:
-    """The overlay's cache of automatic UVs, read only (none for an anonymous root layer)."""
-    overlay = stage.GetRootLayer().realPath
-    folder = cache_directory(ProcessOptions(), Path(overlay)) if overlay else None
-    return UnwrapCache(folder, store=False)
-
-
 def _file_key(value: Sdf.AssetPath) -> str:
     """What two contexts must agree on: the resolved file (the authored path if unresolved,
     as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
@@ -497,26 +484,6 @@ def _check_contexts_differ(facts: StageFacts):
 # WearOutputStale
 
 
-def _scene(facts: StageFacts) -> OccluderIndex:
-    """The stage's occluders, read and indexed once per run for every material's bake key."""
-    with facts.run_lock:
-        return facts.per_run("occluders", lambda: OccluderIndex(scene_meshes(facts.stage)))
-
-
-def _current_inputs(facts: StageFacts, mesh, story: str, options: ProcessOptions):
-    """:func:`provenance.current_inputs` of one (mesh, story) as the output was made
-    (``options``), with the run's memo (each mesh's geometry, settings and bake keys once for
-    all of its stories and every pass), occluders and automatic UVs as process cached them
-    (read only). One thread at a time: WearOutputStale and WearOutputOverridden ask for the
-    same meshes at once, and the second then finds the first's in the memo."""
-    memo = facts.per_run("inputs memo", dict)
-    with facts.run_lock:
-        unwrap = facts.per_run("unwrap cache", lambda: _unwrap_cache(facts.stage))
-        return provenance.current_inputs(
-            mesh, story, options=options, scene=_scene(facts), memo=memo, unwrap_cache=unwrap
-        )
-
-
 def _check_output_stale(facts: StageFacts):
     for root, names, _selected in _output_roots(facts):
         stories = facts.stories(root)
@@ -534,8 +501,8 @@ def _check_output_stale(facts: StageFacts):
             continue  # WearOutputIncomplete
         try:
             options = provenance.recorded_options(data)
-            scene = _scene(facts)
-            current = _current_inputs(facts, mesh, story, options)
+            scene = run_inputs.scene(facts)
+            current = run_inputs.current_inputs(facts, mesh, story, options)
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
@@ -583,40 +550,6 @@ def _stale_samples(mesh, story: str, material, data: dict, options, scene, curre
 # WearOutputOverridden
 
 
-def _natural_resolution(
-    facts: StageFacts, mesh, story: str, used: ProcessOptions
-) -> tuple[int, str] | None:
-    """``(resolution, where from)`` ``mesh`` gets without ``--resolution`` (authored, or from
-    the density), None where it cannot be told (WearParameterOutOfRange, the geometry or
-    look rules report why): :func:`effective_resolution`. Once per run for each mesh,
-    settings and look, however many stories and passes ask; automatic UVs as process cached
-    them. Where the mesh extracts (validate's own read of it), the task WearOutputStale
-    builds of it is the very one effective_resolution would (the same extraction, automatic
-    UVs and artist's density): it is taken from the shared inputs instead of read again."""
-    look = used.look.digest() if used.look is not None else None
-    try:
-        settings = facts.settings(mesh)
-    except SettingError:
-        return None
-
-    def measure():
-        options = ProcessOptions(look=used.look)
-        if facts.mesh(mesh).error is None:
-            try:
-                task = _current_inputs(facts, mesh, story, used).task
-                return resolution_with_source(task, mesh, options)
-            except (UsdwearError, OSError):
-                pass  # effective_resolution decides, as without the shared inputs
-        unwrap = facts.per_run("unwrap cache", lambda: _unwrap_cache(facts.stage))
-        try:
-            _task, resolution, source = effective_resolution(mesh, options, unwrap_cache=unwrap)
-        except UsdwearError:
-            return None
-        return resolution, source
-
-    return facts.per_run(("natural resolution", str(mesh.GetPath()), settings, look), measure)
-
-
 def _check_output_overridden(facts: StageFacts):
     default_rays = ProcessOptions.ao_rays
     for _root, story, mesh, material in generated_materials(facts):
@@ -627,7 +560,7 @@ def _check_output_overridden(facts: StageFacts):
         resolution = int(used.resolution or 0)
         wanted = None
         if resolution:
-            natural = _natural_resolution(facts, mesh, story, used)
+            natural = run_inputs.natural_resolution(facts, mesh, story, used)
             if natural is not None:
                 wanted, source = natural
         if resolution and wanted is not None and resolution != wanted:
