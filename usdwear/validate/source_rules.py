@@ -73,11 +73,12 @@ def _unreadable_list(facts: StageFacts, root, mesh, bound, uv_set: str) -> list:
 
 def _lookup(facts: StageFacts, geometry, tile):
     """:func:`lookup_only_maps` at :data:`CHECK_RESOLUTION`, once per UV layout in the run
-    (the copies of an asset a layout places share theirs: the lookup reads only the UVs and
-    the metres per unit). A layout it refuses raises its GeometryError, never kept."""
+    (the copies of an asset a layout places share theirs: the lookup reads only the UVs, the
+    triangle count and the metres per unit). A layout it refuses raises its GeometryError
+    (which names the mesh), never kept."""
     uvs = np.ascontiguousarray(geometry.uvs)
     digest = hashlib.sha256(f"{uvs.dtype.str}{uvs.shape}".encode() + uvs.tobytes()).hexdigest()
-    key = ("check lookup", digest, tile, float(geometry.meters_per_unit))
+    key = ("check lookup", digest, geometry.triangle_count, tile, float(geometry.meters_per_unit))
     if key in facts.across_stages("check lookups", dict):
         return facts.across_stages("check lookups", dict)[key]
     maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
