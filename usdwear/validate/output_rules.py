@@ -13,19 +13,18 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator
-from pathlib import Path
 
 from pxr import Sdf, Usd, UsdShade
 
 from usdwear.arrays import udim
-from usdwear.bake.occluder_index import OccluderIndex
-from usdwear.cache.unwrap import UnwrapCache
-from usdwear.errors import GeometryError, SettingError, TextureError, UsdwearError
+from usdwear.errors import GeometryError, SettingError, TextureError
 from usdwear.output import contract
 from usdwear.pipeline import provenance
-from usdwear.pipeline.tasks import ProcessOptions, cache_directory, effective_summary
+from usdwear.pipeline.tasks import (
+    ProcessOptions,
+)
 from usdwear.schema import settings as wear_settings
-from usdwear.usd.geometry import scene_meshes
+from usdwear.validate import run_inputs
 from usdwear.validate.facts import StageFacts, file_samples, material_tiles
 from usdwear.validate.findings import ERROR, WARNING, Rule
 from usdwear.validate.staleness import aging_cause, stale_cause
@@ -396,13 +395,6 @@ def _file_feeding(
     return None
 
 
-def _unwrap_cache(stage: Usd.Stage) -> UnwrapCache:
-    """The overlay's cache of automatic UVs, read only (none for an anonymous root layer)."""
-    overlay = stage.GetRootLayer().realPath
-    folder = cache_directory(ProcessOptions(), Path(overlay)) if overlay else None
-    return UnwrapCache(folder, store=False)
-
-
 def _file_key(value: Sdf.AssetPath) -> str:
     """What two contexts must agree on: the resolved file (the authored path if unresolved,
     as a ``<UDIM>`` path always is: both contexts name the same tiles by the same path)."""
@@ -502,9 +494,6 @@ def _check_output_stale(facts: StageFacts):
                     f"{wear_settings.VARIANT_SET} variant {name!r} belongs to no story of the "
                     "wear root any more; run usdwear process again",
                 )
-    # each mesh's geometry and bake keys once for all of its stories and every variant pass
-    memo = facts.per_run("inputs memo", dict)
-    unwrap = _unwrap_cache(facts.stage)  # automatic UVs as process cached them (read only)
     for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         recorded = data.get("inputsHash") if data else None
@@ -512,11 +501,8 @@ def _check_output_stale(facts: StageFacts):
             continue  # WearOutputIncomplete
         try:
             options = provenance.recorded_options(data)
-            # the stage's occluders, read and indexed once for every material's bake key
-            scene = facts.per_run("occluders", lambda: OccluderIndex(scene_meshes(facts.stage)))
-            current = provenance.current_inputs(
-                mesh, story, options=options, scene=scene, memo=memo, unwrap_cache=unwrap
-            )
+            scene = run_inputs.scene(facts)
+            current = run_inputs.current_inputs(facts, mesh, story, options)
         except (SettingError, GeometryError, TextureError, OSError) as error:
             log.debug("<%s> inputs hash not computable: %s", mesh.GetPath(), error)
             continue  # the input rules report why
@@ -566,7 +552,7 @@ def _stale_samples(mesh, story: str, material, data: dict, options, scene, curre
 
 def _check_output_overridden(facts: StageFacts):
     default_rays = ProcessOptions.ao_rays
-    for _root, _story, mesh, material in generated_materials(facts):
+    for _root, story, mesh, material in generated_materials(facts):
         data = _provenance(material)
         if not data or not isinstance(data.get("options"), dict):
             continue  # made before options were recorded: nothing to compare
@@ -574,11 +560,9 @@ def _check_output_overridden(facts: StageFacts):
         resolution = int(used.resolution or 0)
         wanted = None
         if resolution:
-            try:  # what the mesh gets without --resolution: authored, or from the density
-                natural = effective_summary(mesh, ProcessOptions(look=used.look))
-                wanted, source = natural["resolution"], natural["resolution_from"]
-            except UsdwearError:
-                pass  # reported by WearParameterOutOfRange, the geometry or look rules
+            natural = run_inputs.natural_resolution(facts, mesh, story, used)
+            if natural is not None:
+                wanted, source = natural
         if resolution and wanted is not None and resolution != wanted:
             yield (
                 material.GetPath(),

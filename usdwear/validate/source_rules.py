@@ -9,6 +9,9 @@ texel lies), so every warning ``process`` would log is reported here with the sa
 from __future__ import annotations
 
 import functools
+import hashlib
+
+import numpy as np
 
 from usdwear.arrays.udim import layout_tiles
 from usdwear.bake.lookup import lookup_only_maps
@@ -17,6 +20,7 @@ from usdwear.output import contract
 from usdwear.pipeline.bound import PURPOSE, read_looks
 from usdwear.schema.finish import BoundTwiceError, bound_materials
 from usdwear.source import texture_uv_sets
+from usdwear.source.images import values_unused
 from usdwear.usd.geometry import extract_mesh
 from usdwear.validate.facts import StageFacts
 from usdwear.validate.findings import ERROR, INFO, WARNING, Rule
@@ -55,18 +59,34 @@ def _check_bound_twice(facts: StageFacts):
 def _check_unreadable(facts: StageFacts):
     for root, mesh, bound in _bound_meshes(facts):
         uv_set = facts.settings(mesh).uv_set
-        # the read does not depend on the wearStory variant a pass selects: once per run
+        # the read does not depend on the wearStory variant a pass selects, nor on the
+        # overlay (usdwear's own materials are passed over): once per run of both stages
         key = ("source read", str(mesh.GetPath()), uv_set, bound, str(root.GetPath()))
-        yield from facts.per_run(
-            key, functools.partial(_unreadable_list, root, mesh, bound, uv_set)
+        yield from facts.across_stages(
+            key, functools.partial(_unreadable_list, facts, root, mesh, bound, uv_set)
         )
 
 
-def _unreadable_list(root, mesh, bound, uv_set: str) -> list:
-    return list(_unreadable(root, mesh, bound, uv_set))
+def _unreadable_list(facts: StageFacts, root, mesh, bound, uv_set: str) -> list:
+    return list(_unreadable(facts, root, mesh, bound, uv_set))
 
 
-def _unreadable(root, mesh, bound, uv_set: str):
+def _lookup(facts: StageFacts, geometry, tile):
+    """:func:`lookup_only_maps` at :data:`CHECK_RESOLUTION`, once per UV layout in the run
+    (the copies of an asset a layout places share theirs: the lookup reads only the UVs, the
+    triangle count and the metres per unit). A layout it refuses raises its GeometryError
+    (which names the mesh), never kept."""
+    uvs = np.ascontiguousarray(geometry.uvs)
+    digest = hashlib.sha256(f"{uvs.dtype.str}{uvs.shape}".encode() + uvs.tobytes()).hexdigest()
+    key = ("check lookup", digest, geometry.triangle_count, tile, float(geometry.meters_per_unit))
+    if key in facts.across_stages("check lookups", dict):
+        return facts.across_stages("check lookups", dict)[key]
+    maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
+    facts.across_stages("check lookups", dict)[key] = maps
+    return maps
+
+
+def _unreadable(facts: StageFacts, root, mesh, bound, uv_set: str):
     """(mesh path, message) of every warning the read of ``mesh``'s bound roles gives."""
     try:
         geometry = extract_mesh(mesh, uv_set=uv_set, smooth_normals=False)
@@ -76,10 +96,11 @@ def _unreadable(root, mesh, bound, uv_set: str):
     # a UDIM layout is read one tile at a time, as process reads it
     for tile in layout_tiles(geometry.uvs) or (None,):
         try:
-            maps = lookup_only_maps(geometry, CHECK_RESOLUTION, tile=tile)
+            maps = _lookup(facts, geometry, tile)
         except GeometryError:
             break  # a layout process cannot bake: the geometry rules report it
-        looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
+        with values_unused():  # only the read's messages are wanted, never its pixels
+            looks = read_looks(mesh, geometry, maps, bound, str(root.GetPath()))
         for role, look in looks.items():
             what = "wear:finish" if role == "finish" else "wear:underMaterial"
             for message in look.warnings:
