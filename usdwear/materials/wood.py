@@ -39,6 +39,17 @@ def _mean_latewood(look: WoodLook) -> np.float32:
     return np.float32(profile.mean())
 
 
+def _wear_relief(fibres, latewood, warp, fibre_depth: float, ring_depth: float, look: WoodLook):
+    """What the wear reads of wood (:attr:`MaterialSample.wear_relief`): the fibres and the
+    figure, and only ``look.wear_rings`` of the ring grooves, so paint wears where hands and
+    feet go, breaking along the grain, never in bars a growth ring apart. (N, N) in [0, 1]."""
+    height = np.float32(fibre_depth) * (fibres - np.float32(0.5))
+    height += np.float32(look.wear_rings * ring_depth) * (np.float32(0.5) - latewood)
+    height += np.float32(0.5 * look.relief_depth) * (warp - np.float32(0.5))
+    relief = height * np.float32(1.0 / look.relief_depth) + np.float32(0.5)
+    return np.clip(relief, 0.0, 1.0).astype(np.float32)
+
+
 def wood(
     position: np.ndarray,
     *,
@@ -128,18 +139,11 @@ def wood(
     )
     height += np.float32(0.5 * ring_depth)
     roughness = np.float32(look.roughness) + np.float32(look.latewood_roughness) * shown
-    # what the wear reads: the fibres and the figure, and only wear_rings of the ring grooves
-    # (paint wears where hands and feet go, breaking along the grain, never in bars a ring apart)
-    wear_height = np.float32(fibre_depth) * (fibres - np.float32(0.5))
-    wear_height += np.float32(look.wear_rings * ring_depth) * (np.float32(0.5) - latewood)
-    wear_height += np.float32(0.5 * look.relief_depth) * (warp - np.float32(0.5))
-    wear_relief = np.clip(
-        wear_height * np.float32(1.0 / look.relief_depth) + np.float32(0.5), 0.0, 1.0
-    )
+    wear_relief = _wear_relief(fibres, latewood, warp, fibre_depth, ring_depth, look)
     return MaterialSample(
         base_color=np.clip(base, 0.02, 0.9).astype(np.float32),
         roughness=np.clip(roughness, 0.0, 1.0).astype(np.float32),
         height=height.astype(np.float32),
         relief_depth=look.relief_depth,
-        wear_relief=wear_relief.astype(np.float32),
+        wear_relief=wear_relief,
     )
