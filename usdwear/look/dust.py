@@ -29,7 +29,7 @@ class DustLook(_LookPart):
     #: up_facing range for dust (flatter than for dirt: dust slides off sooner)
     up_range: tuple[float, float] = _window(0.55, 0.85, _UP)
     #: the normal amount an open, up-facing surface holds, as a fraction of a corner's
-    open_floor: float = _amount(0.6)
+    open_floor: float = _amount(0.45)
     #: occlusion (1 - AO) at which sheltering starts adding dust, and where it is full
     shelter_range: tuple[float, float] = _window(0.04, 0.3, _AMOUNT)
     #: size of the dust noise, fraction of pattern_scale, and its input window (a gentle
@@ -37,4 +37,4 @@ class DustLook(_LookPart):
     noise_size: float = _positive(0.3)
     noise_range: tuple[float, float] = _window(-0.5, 1.2)
     #: strength of the dust mask (dust greys the paint; it never hides it)
-    amount: float = _amount(0.85)
+    amount: float = _amount(0.6)
