@@ -19,51 +19,10 @@ import argparse
 import collections
 import json
 import resource
-import sys
-import threading
 import time
 
 from machine import describe
-
-#: innermost frames of a thread that waits rather than works
-WAITING = {"wait", "acquire", "_worker", "get", "result", "select", "poll"}
-
-
-class Sampler:
-    """Counts every other thread's innermost usdwear frame every ``interval`` seconds."""
-
-    def __init__(self, interval: float):
-        self.interval = interval
-        self.inner = collections.Counter()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self):
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join()
-
-    def _run(self) -> None:
-        me = threading.get_ident()
-        while not self._stop.wait(self.interval):
-            for ident, frame in sys._current_frames().items():
-                if ident != me:
-                    self._count(frame)
-
-    def _count(self, frame) -> None:
-        top, names = frame, []
-        while frame is not None:
-            if "/usdwear/" in frame.f_code.co_filename:
-                path = frame.f_code.co_filename.split("/usdwear/")[1]
-                names.append(f"{path}:{frame.f_code.co_name}")
-            frame = frame.f_back
-        if names and not (
-            "/usdwear/" not in top.f_code.co_filename and top.f_code.co_name in WAITING
-        ):
-            self.inner[names[0]] += 1
+from profile_threads import Sampler  # its innermost-function count is what this prints
 
 
 def main() -> None:

@@ -22,6 +22,19 @@ BOX_FACES = (
 )
 _CHART_PADDING = 0.03
 
+#: a one-material MaterialX document (M_red, a red standard_surface) for stages that
+#: reference a ``.mtlx`` look
+RED_MTLX = """<?xml version="1.0"?>
+<materialx version="1.38">
+  <standard_surface name="SR_red" type="surfaceshader">
+    <input name="base_color" type="color3" value="0.8, 0.1, 0.1" />
+  </standard_surface>
+  <surfacematerial name="M_red" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR_red" />
+  </surfacematerial>
+</materialx>
+"""
+
 
 #: names of define_box's faces, in atlas order (face k's outward normal is BOX_FACES[k][0])
 BOX_FACE_NAMES = ("+X", "-X", "+Y", "-Y", "top", "bottom")

@@ -11,23 +11,13 @@ import numpy as np
 import pytest
 from fixtures import make_source_looks as fx
 from pxr import Usd
+from stages import RED_MTLX
 
 from usdwear.bake.lookup import lookup_only_maps
 from usdwear.files.textures import write_texture
 from usdwear.source import images, memo, mtlx_document, read_source_look
 from usdwear.source.images import TextureCache
 from usdwear.usd.geometry import extract_mesh
-
-MTLX = """<?xml version="1.0"?>
-<materialx version="1.38">
-  <standard_surface name="SR_red" type="surfaceshader">
-    <input name="base_color" type="color3" value="0.8, 0.1, 0.1" />
-  </standard_surface>
-  <surfacematerial name="M_red" type="material">
-    <input name="surfaceshader" type="surfaceshader" nodename="SR_red" />
-  </surfacematerial>
-</materialx>
-"""
 
 
 @pytest.fixture
@@ -50,13 +40,13 @@ def _touch_later(path) -> None:
 
 def test_a_document_is_parsed_once_in_a_run_and_again_after_an_edit(tmp_path, parses):
     path = str(tmp_path / "look.mtlx")
-    (tmp_path / "look.mtlx").write_text(MTLX)
+    (tmp_path / "look.mtlx").write_text(RED_MTLX)
     outside = [mtlx_document.read_document(path, "M_red", "/M") for _ in range(2)]
     assert len(parses) == 2  # no run: every read parses
     with memo.reading_once():
         inside = [mtlx_document.read_document(path, "M_red", f"/M{i}") for i in range(3)]
         assert len(parses) == 3
-        (tmp_path / "look.mtlx").write_text(MTLX.replace("SR_red", "SR_blue"))
+        (tmp_path / "look.mtlx").write_text(RED_MTLX.replace("SR_red", "SR_blue"))
         _touch_later(path)
         edited = mtlx_document.read_document(path, "M_red", "/M")
         assert len(parses) == 4

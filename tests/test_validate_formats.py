@@ -12,22 +12,12 @@ from pathlib import Path
 
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
+from stages import RED_MTLX
 
 from usdwear.validate import formats, mtlx_rules, validate_file
 
 COMPOSITION_ERROR = formats.COMPOSITION_ERROR
 INVALID_BINDING = formats.INVALID_BINDING
-
-MTLX = """<?xml version="1.0"?>
-<materialx version="1.38">
-  <standard_surface name="SR_red" type="surfaceshader">
-    <input name="base_color" type="color3" value="0.8, 0.1, 0.1" />
-  </standard_surface>
-  <surfacematerial name="M_red" type="material">
-    <input name="surfaceshader" type="surfaceshader" nodename="SR_red" />
-  </surfacematerial>
-</materialx>
-"""
 
 no_mtlx = pytest.mark.skipif(mtlx_rules.usd_reads_mtlx(), reason="this USD reads .mtlx")
 no_abc = pytest.mark.skipif(formats.readable_extension("abc"), reason="this USD reads .abc")
@@ -44,7 +34,7 @@ def _quad(stage: Usd.Stage, path: str, material: str) -> None:
 
 def _stage(folder: Path, *, target: str = "/MaterialX/Materials") -> Path:
     """/Asset/Materials references look.mtlx's ``target``; /Asset/Quad binds M_red in it."""
-    (folder / "look.mtlx").write_text(MTLX)
+    (folder / "look.mtlx").write_text(RED_MTLX)
     path = folder / "asset.usda"
     stage = Usd.Stage.CreateNew(str(path))
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
