@@ -54,7 +54,7 @@ def material_in_chunks(
     roughness = np.empty(rows * cols, dtype=np.float32)
     height = np.empty(rows * cols, dtype=np.float32)
     wear_relief = np.empty(rows * cols, dtype=np.float32)
-    depths, own_wear_relief = set(), set()
+    depths = set()
 
     def work(start: int, stop: int) -> None:
         # inside a chunk: the material's own noise runs serially in this thread
@@ -64,7 +64,6 @@ def material_in_chunks(
         height[start:stop] = sample.height[0]
         wear_relief[start:stop] = sample.relief_for_wear()[0]
         depths.add(sample.relief_depth)
-        own_wear_relief.add(sample.wear_relief is not None)
 
     noise.for_each_chunk(rows * cols, work, workers=workers)
     (relief_depth,) = depths  # a constant of the material and its options
@@ -73,7 +72,7 @@ def material_in_chunks(
         roughness=roughness.reshape(rows, cols),
         height=height.reshape(rows, cols),
         relief_depth=relief_depth,
-        wear_relief=wear_relief.reshape(rows, cols) if True in own_wear_relief else None,
+        wear_relief=wear_relief.reshape(rows, cols),  # computed once here, for every material
     )
 
 

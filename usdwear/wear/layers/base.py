@@ -146,7 +146,7 @@ def blend(into: np.ndarray, top, mask: np.ndarray) -> None:
     into += step
 
 
-def cover(surface: Surface, grime, mask: np.ndarray, look=None) -> None:
+def cover(surface: Surface, grime, mask: np.ndarray, look) -> None:
     """Grime (a dirt level or dust: ``grime`` its MaterialSample on these rows, ``look`` its
     :class:`usdwear.look.GrimeLayerLook`) over the surface by ``mask``: its colour blended in
     (``look.transmittance`` of what is below showing through, filtered by the grime's hue),
@@ -155,14 +155,14 @@ def cover(surface: Surface, grime, mask: np.ndarray, look=None) -> None:
     for channel, own in ((surface.metallic, 0.0), (surface.opacity, 1.0)):
         if channel is not None:
             blend(channel, np.full_like(channel, own), mask)
-    through = 0.0 if look is None else float(look.transmittance)
+    through = float(look.transmittance)
     if through > 0.0:
         colour = np.asarray(look.color, dtype=np.float32)
         hue = colour / np.float32(max(float(colour.max()), 1e-6))
         seen = surface.base_color * (np.float32(through) * hue)
         seen += grime.base_color * np.float32(1.0 - through)
         blend(surface.base_color, seen, mask)
-    else:
+    else:  # an opaque layer: its own colour
         blend(surface.base_color, grime.base_color, mask)
     blend(surface.roughness, grime.roughness, mask)
     surface.height[...] += grime.height * mask
