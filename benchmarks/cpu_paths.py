@@ -6,7 +6,8 @@ Forced paths (environment of the child; ``tests/cpu_force/sitecustomize.py`` doe
 * numpy's SIMD dispatch: ``NPY_DISABLE_CPU_FEATURES`` (no AVX-512; no AVX2/FMA either);
 * OpenBLAS's kernels (numpy's and scipy's copies): ``OPENBLAS_CORETYPE``;
 * embree's ISA: ``USDWEAR_FORCE_EMBREE="isa=..."`` (embreex has no device config);
-* ``amd-avx2``: all three at the reporter's AVX2-without-AVX-512 level at once.
+* numba's target of the compiled noise: ``NUMBA_CPU_NAME`` with ``NUMBA_CPU_FEATURES``;
+* ``amd-avx2``: all four at the reporter's AVX2-without-AVX-512 level at once.
 
 Each child computes what ``tests/test_pixel_identity.py`` compares (every sample stage
 processed at 256², 16 AO rays; pixels decoded) and what ``test_regenerating_gives_byte_identical_
@@ -45,7 +46,12 @@ NO_AVX2 = "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
 
 #: name -> environment overrides (None removes the variable)
 PATHS: dict[str, dict[str, str | None]] = {
-    "native": {"OPENBLAS_CORETYPE": None, "NPY_DISABLE_CPU_FEATURES": None},
+    "native": {
+        "OPENBLAS_CORETYPE": None,
+        "NPY_DISABLE_CPU_FEATURES": None,
+        "NUMBA_CPU_NAME": None,
+        "NUMBA_CPU_FEATURES": None,
+    },
     "numpy-no-avx512": {"NPY_DISABLE_CPU_FEATURES": NO_AVX512},
     "numpy-x86-v2": {"NPY_DISABLE_CPU_FEATURES": NO_AVX2},
     "openblas-haswell": {"OPENBLAS_CORETYPE": "Haswell"},
@@ -54,10 +60,14 @@ PATHS: dict[str, dict[str, str | None]] = {
     "embree-avx2": {"USDWEAR_FORCE_EMBREE": "isa=avx2"},
     "embree-avx": {"USDWEAR_FORCE_EMBREE": "isa=avx"},
     "embree-sse4.2": {"USDWEAR_FORCE_EMBREE": "isa=sse4.2"},
+    "numba-haswell": {"NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": "+avx2,+fma"},
+    "numba-x86-v2": {"NUMBA_CPU_NAME": "x86-64-v2", "NUMBA_CPU_FEATURES": "+sse4.2"},
     "amd-avx2": {
         "NPY_DISABLE_CPU_FEATURES": NO_AVX512,
         "OPENBLAS_CORETYPE": "Haswell",
         "USDWEAR_FORCE_EMBREE": "isa=avx2",
+        "NUMBA_CPU_NAME": "haswell",
+        "NUMBA_CPU_FEATURES": "+avx2,+fma",
     },
 }
 

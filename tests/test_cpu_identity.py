@@ -3,7 +3,8 @@ between an AVX-512 and an AVX2-only machine, made in child processes with the CP
 forced, byte for byte against a child on this machine's own path.
 
 The piece: the UV lookup of a sphere, embree hits of random rays (triangle, barycentrics,
-distance), the test cube's stage processed at 128² (noise, materials, wear, relief normals,
+distance), the compiled noise kernels (numba for the forced CPU, ``NUMBA_CPU_NAME``), the test
+cube's stage processed at 128² (noise, materials, wear, relief normals,
 AO, PNG), a wood sample at fine positions, a traffic contact field and wide and narrow
 Gaussian blurs (the wide one runs through FFTs: numpy's complex multiply fuses with FMA3).
 Forced (see
@@ -37,6 +38,10 @@ FORCED = {
             "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
             "USDWEAR_FORCE_EMBREE": "isa=avx2",
             "OPENBLAS_CORETYPE": "Haswell",
+            # the compiled noise (usdwear.kernels.noise_compiled) for an AVX2 CPU, its own
+            # numba cache entry (the cache is keyed by CPU name and features)
+            "NUMBA_CPU_NAME": "haswell",
+            "NUMBA_CPU_FEATURES": "+avx2,+fma",  # without it numba keeps the host's features
         },
     ),
     "no-avx2": (
@@ -45,6 +50,8 @@ FORCED = {
             "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
             "USDWEAR_FORCE_EMBREE": "isa=sse4.2",
             "OPENBLAS_CORETYPE": "Prescott",
+            "NUMBA_CPU_NAME": "x86-64-v2",
+            "NUMBA_CPU_FEATURES": "+sse4.2",
         },
     ),
 }
@@ -98,6 +105,11 @@ out["fixedmath"] = md5(fm.exp(x), fm.expm1(x), fm.log(np.abs(x)), fm.tanh(x),
 from usdwear.kernels.ops import gaussian_blur
 field = rng.random((300, 200), dtype=np.float32)
 out["fft_blur"] = md5(gaussian_blur(field, 9.0), gaussian_blur(field, 2.0))
+from usdwear.kernels import noise
+cloud = rng.uniform(-3.0, 3.0, (300_000, 3)).astype(np.float32)
+out["noise"] = md5(noise.fbm(cloud, scale=0.05, seed=3, octaves=5, stretch=(9.0, 1.0, 1.0)),
+                   noise.worley(cloud, scale=0.02, seed=4))
+out["noise_compiled"] = noise.USE_COMPILED
 with tempfile.TemporaryDirectory() as tmp:
     shutil.copytree(repo / "sample_stages" / "test_cube", Path(tmp) / "test_cube")
     result = process(Path(tmp) / "test_cube" / "test_cube.usda",
@@ -118,7 +130,13 @@ print(json.dumps(out))
 
 def _child(overrides: dict[str, str]) -> dict:
     env = dict(os.environ)
-    for name in ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "USDWEAR_FORCE_EMBREE"):
+    for name in (
+        "NPY_DISABLE_CPU_FEATURES",
+        "OPENBLAS_CORETYPE",
+        "USDWEAR_FORCE_EMBREE",
+        "NUMBA_CPU_NAME",
+        "NUMBA_CPU_FEATURES",
+    ):
         env.pop(name, None)
     env.update(overrides)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), str(REPO / "tests" / "cpu_force")])
@@ -144,6 +162,7 @@ def test_a_forced_cpu_path_makes_the_same_bytes(path, native):
     assert not forced["cpu"][target], f"NPY_DISABLE_CPU_FEATURES did not turn {target} off"
     keys = sorted(k for k in native if k not in ("cpu", "usdwear"))
     assert len(keys) > 5 and sorted(k for k in forced if k not in ("cpu", "usdwear")) == keys
+    assert native["noise_compiled"] and forced["noise_compiled"]
     changed = [key for key in keys if forced[key] != native[key]]
     assert not changed, f"{path}: {changed}"
 

@@ -24,6 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from usdwear.errors import UsageInputError
+from usdwear.kernels import noise_compiled
 from usdwear.kernels.fixedmath import integer_power
 from usdwear.progress import report
 
@@ -32,6 +33,9 @@ from usdwear.progress import report
 CHUNK = 1 << 16
 #: worker threads of a chunked evaluation unless the caller passes ``workers``
 DEFAULT_WORKERS = 2
+#: evaluate fbm and worley with the compiled loops of :mod:`usdwear.kernels.noise_compiled`
+#: (the same bytes; False runs the numpy reference below, e.g. to compare the two)
+USE_COMPILED = noise_compiled.AVAILABLE
 
 # Large odd constants of a spatial hash (Teschner-style primes) and a murmur-like finaliser.
 _HASH_X = np.uint32(0x8DA6B343)
@@ -360,6 +364,18 @@ def fbm(
         weight = np.float32(amplitudes[octave] * norm * float(_GRADIENT_NORM))
         octave_terms.append((matrix, offset, salt, weight))
     out = np.empty(flat.shape[0], dtype=np.float32)
+    if USE_COMPILED:
+        matrices, offsets, salts, weights = (
+            np.ascontiguousarray(np.stack([term[i] for term in octave_terms])) for i in range(4)
+        )
+
+        def compiled(start: int, stop: int) -> None:
+            noise_compiled.fbm_points(
+                flat[start:stop], out[start:stop], matrices, offsets, salts, weights
+            )
+
+        for_each_chunk(flat.shape[0], compiled, workers=workers)
+        return out.reshape(shape)
 
     def work(start: int, stop: int) -> None:
         x, y, z = _columns(flat, start, stop)
@@ -431,6 +447,17 @@ def worley(
     out = np.empty(flat.shape[0], dtype=np.float32)
     jitter = np.float32(WORLEY_JITTER / 255.0)
     byte_mask = np.uint32(0xFF)
+    inv_max = np.float32(1.0) / _WORLEY_MAX_DISTANCE
+    if USE_COMPILED:
+        centre = np.float32(0.5 - WORLEY_JITTER / 2.0)
+
+        def compiled(start: int, stop: int) -> None:
+            noise_compiled.worley_points(
+                flat[start:stop], out[start:stop], matrix, offset, salt, jitter, centre, inv_max
+            )
+
+        for_each_chunk(flat.shape[0], compiled, workers=workers)
+        return out.reshape(shape)
 
     def work(start: int, stop: int) -> None:
         qx, qy, qz = _rotate(*_columns(flat, start, stop), matrix, offset)
@@ -460,7 +487,7 @@ def worley(
                             d2 += delta
                     best = d2 if best is None else np.minimum(best, d2, out=best)
         np.sqrt(best, out=best)
-        best *= np.float32(1.0) / _WORLEY_MAX_DISTANCE
+        best *= inv_max
         np.clip(best, 0.0, 1.0, out=out[start:stop])
 
     for_each_chunk(flat.shape[0], work, workers=workers)

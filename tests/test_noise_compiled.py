@@ -1,0 +1,65 @@
+"""The compiled noise loops (usdwear.kernels.noise_compiled, numba) make the very bytes of the
+numpy reference in usdwear.kernels.noise: every fbm and worley a look uses, on points where
+the lattice arithmetic is delicate (cell borders, signed zeros, negative cells, far offsets).
+The same on CPUs without AVX-512 or AVX2: tests/test_cpu_identity.py (NUMBA_CPU_NAME)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from usdwear.kernels import noise, noise_compiled
+
+pytestmark = pytest.mark.skipif(not noise_compiled.AVAILABLE, reason="numba not importable")
+
+
+def _points() -> np.ndarray:
+    rng = np.random.default_rng(22)
+    spread = rng.standard_normal((200_000, 3)) * (4.0, 0.6, 30.0)
+    near_zero = rng.uniform(-1e-6, 1e-6, (20_000, 3))
+    # points on lattice planes of the first octave at scale 0.01 (fractions of exactly 0)
+    on_cells = np.round(rng.uniform(-50.0, 50.0, (20_000, 3))) * 0.01
+    signed_zeros = np.array([[0.0, -0.0, 0.0], [-0.0, -0.0, -0.0], [1e-30, -1e-30, 0.5]])
+    return np.concatenate([spread, near_zero, on_cells, signed_zeros]).astype(np.float32)
+
+
+def _both(monkeypatch, fn):
+    monkeypatch.setattr(noise, "USE_COMPILED", False)
+    reference = fn()
+    monkeypatch.setattr(noise, "USE_COMPILED", True)
+    compiled = fn()
+    return reference, compiled
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(scale=0.01, seed=0, octaves=1),
+        dict(scale=0.07, seed=5, octaves=4, stretch=(20.0, 1.0, 1.0)),
+        dict(scale=1.3, seed=123_456_789, octaves=6, lacunarity=2.2, gain=0.6),
+        dict(scale=0.002, seed=-7, octaves=3, stretch=(1.0, 0.25, 4.0)),
+    ],
+)
+def test_compiled_fbm_is_the_reference_byte_for_byte(monkeypatch, options):
+    points = _points()
+    reference, compiled = _both(monkeypatch, lambda: noise.fbm(points, **options))
+    assert compiled.dtype == reference.dtype == np.float32
+    assert np.array_equal(compiled.view(np.uint32), reference.view(np.uint32))
+    assert 0.05 < float(reference.std()) < 0.3  # a real pattern, not a constant
+
+
+@pytest.mark.parametrize("scale, seed", [(0.01, 0), (0.03, 9), (2.5, 2**31 + 11)])
+def test_compiled_worley_is_the_reference_byte_for_byte(monkeypatch, scale, seed):
+    points = _points()
+    reference, compiled = _both(monkeypatch, lambda: noise.worley(points, scale=scale, seed=seed))
+    assert np.array_equal(compiled.view(np.uint32), reference.view(np.uint32))
+    assert float(reference.min()) < 0.2 and float(reference.max()) > 0.8
+
+
+def test_compiled_noise_does_not_depend_on_the_threads_or_the_shape(monkeypatch):
+    monkeypatch.setattr(noise, "USE_COMPILED", True)
+    points = _points()[:150_001]
+    whole = noise.fbm(points, scale=0.05, seed=1, workers=2)
+    assert np.array_equal(noise.fbm(points, scale=0.05, seed=1, workers=1), whole)
+    grid = noise.fbm(points[:150_000].reshape(300, 500, 3), scale=0.05, seed=1)
+    assert np.array_equal(grid.ravel(), whole[:150_000])
