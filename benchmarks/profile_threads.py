@@ -43,8 +43,13 @@ WAITING = {"wait", "acquire", "_worker", "get", "result", "select", "poll"}
 class Sampler:
     """Counts every other thread's innermost usdwear frame and phase every ``interval`` s."""
 
-    def __init__(self, interval: float):
+    def __init__(self, interval: float, focus: str | None = None):
         self.interval = interval
+        self.focus = focus
+        self.focus_inner = collections.Counter()
+        self.cpu = collections.defaultdict(lambda: [0.0, 0.0])
+        self._last_cpu: dict[int, tuple[float, float]] = {}
+        self._ticks = os.sysconf("SC_CLK_TCK")
         self.inner = collections.Counter()
         self.phase = collections.Counter()
         self.per_thread = collections.Counter()
@@ -62,11 +67,30 @@ class Sampler:
     def _run(self) -> None:
         me = threading.get_ident()
         while not self._stop.wait(self.interval):
+            natives = {t.ident: t.native_id for t in threading.enumerate()}
             for ident, frame in sys._current_frames().items():
                 if ident != me:
-                    self._count(ident, frame)
+                    phase = self._count(ident, frame)
+                    self._charge(natives.get(ident), phase)
 
-    def _count(self, ident: int, frame) -> None:
+    def _charge(self, native_id, phase) -> None:
+        """The thread's user and sys CPU seconds since its last sample, to ``phase`` (from
+        /proc/self/task/<tid>/stat, clock ticks: coarse per sample, right over a run)."""
+        if native_id is None:
+            return
+        try:
+            with open(f"/proc/self/task/{native_id}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+        except OSError:
+            return
+        now = (int(fields[11]) / self._ticks, int(fields[12]) / self._ticks)
+        last = self._last_cpu.get(native_id, now)
+        self._last_cpu[native_id] = now
+        key = phase or "(waiting)"
+        self.cpu[key][0] += now[0] - last[0]
+        self.cpu[key][1] += now[1] - last[1]
+
+    def _count(self, ident: int, frame):
         names = []
         top = frame
         while frame is not None:
@@ -77,20 +101,31 @@ class Sampler:
         if not names or (
             "/usdwear/" not in top.f_code.co_filename and top.f_code.co_name in WAITING
         ):
-            return
+            return None
         self.inner[names[0]] += 1
         self.per_thread[ident] += 1
         phases = [n for n in names if n.startswith(PHASE_PREFIXES)]
-        self.phase[phases[-1] if phases else names[-1]] += 1
+        phase = phases[-1] if phases else names[-1]
+        self.phase[phase] += 1
+        if self.focus and phase == self.focus:
+            self.focus_inner[names[0]] += 1
+        return phase
 
     def report(self, rows: int) -> None:
         total = sum(self.inner.values()) or 1
         busy = sorted(self.per_thread.values(), reverse=True)
         print(f"busy samples per thread: {busy}")
-        for title, counter in (("phase", self.phase), ("innermost usdwear function", self.inner)):
+        tables = [("phase", self.phase), ("innermost usdwear function", self.inner)]
+        if self.focus:
+            tables.append((f"innermost function inside {self.focus}", self.focus_inner))
+        for title, counter in tables:
             print(f"--- by {title} (share of busy samples, ~thread-seconds) ---")
             for name, count in counter.most_common(rows):
                 print(f"{100 * count / total:5.1f}%  {count * self.interval:7.1f} s  {name}")
+        print("--- CPU seconds by phase (user, sys; /proc per-thread clock ticks) ---")
+        ranked = sorted(self.cpu.items(), key=lambda item: -sum(item[1]))
+        for name, (user, system) in ranked[:rows]:
+            print(f"{user:7.1f} s user {system:7.1f} s sys  {name}")
 
 
 def _raise_one_story(stage_path: Path) -> str:
@@ -111,12 +146,14 @@ def _raise_one_story(stage_path: Path) -> str:
     return str(attr.GetPath())
 
 
-def _profiled_run(stage: Path, options, interval: float, rows: int, title: str) -> None:
+def _profiled_run(
+    stage: Path, options, interval: float, rows: int, title: str, focus: str | None = None
+) -> None:
     from usdwear.pipeline import process
 
     before = resource.getrusage(resource.RUSAGE_SELF)
     started = time.perf_counter()
-    with Sampler(interval) as sampler:
+    with Sampler(interval, focus) as sampler:
         result = process(stage, options)
     wall = time.perf_counter() - started
     after = resource.getrusage(resource.RUSAGE_SELF)
@@ -136,6 +173,9 @@ def main() -> None:
     parser.add_argument("--story-change", action="store_true")
     parser.add_argument("--interval", type=float, default=0.005)
     parser.add_argument("--rows", type=int, default=20)
+    parser.add_argument(
+        "--focus", help="a phase (e.g. wear/stack.py:layers): its innermost functions too"
+    )
     args = parser.parse_args()
     print(describe())
     with tempfile.TemporaryDirectory() as tmp:
@@ -148,10 +188,11 @@ def main() -> None:
         stage = copy / args.stage.name
         options = ProcessOptions(resolution=args.resolution, only=[args.only])
         where = f"{args.only} at {args.resolution}^2"
-        _profiled_run(stage, options, args.interval, args.rows, f"cold, {where}")
+        _profiled_run(stage, options, args.interval, args.rows, f"cold, {where}", args.focus)
         if args.story_change:
             changed = _raise_one_story(stage)
-            _profiled_run(stage, options, args.interval, args.rows, f"story change ({changed})")
+            title = f"story change ({changed})"
+            _profiled_run(stage, options, args.interval, args.rows, title, args.focus)
 
 
 if __name__ == "__main__":

@@ -461,3 +461,29 @@ def test_usage_map_formats_are_accepted(tmp_path, name):
     # 0.6 is 8-bit code 153 exactly and within 1e-4 in half; JPEG is lossy, a flat colour nearly
     tolerance = 2 / U8 if name.endswith(".jpg") else 1e-4
     np.testing.assert_allclose(read_usage_map(path, resolution=8), 0.6, atol=tolerance)
+
+
+def test_a_png_that_is_not_whole_fails_its_chunk_checksums(tmp_path):
+    """What check_written asks of a PNG just written (image_check.png_problem): a whole file
+    passes; cut short anywhere, zero-filled from anywhere, a flipped byte or bytes after IEND
+    fail, as a full decode fails them; a wrong shape is named."""
+    from usdwear.files.image_check import decode_problem, png_problem
+
+    rng = np.random.default_rng(5)
+    path = write_texture(
+        tmp_path / "n.png", rng.random((96, 64, 3), dtype=np.float32), bit_depth=16
+    )
+    whole = path.read_bytes()
+    assert png_problem(path, (96, 64, 3)) is None and decode_problem(path, (96, 64, 3)) is None
+    assert "holds 64x96x3, not 96x64x3" == png_problem(path, (64, 96, 3))
+    broken = tmp_path / "broken.png"
+    for cut in (0, 7, 20, 40, len(whole) // 2, len(whole) - 13, len(whole) - 1):
+        for damaged in (whole[:cut], whole[:cut] + bytes(len(whole) - cut)):
+            broken.write_bytes(damaged)
+            assert png_problem(broken) is not None, cut
+    flipped = bytearray(whole)
+    flipped[len(whole) // 2] ^= 0x10
+    broken.write_bytes(bytes(flipped))
+    assert "fails its CRC-32" in png_problem(broken)
+    broken.write_bytes(whole + b"\0")
+    assert png_problem(broken) == "bytes after its IEND chunk"
