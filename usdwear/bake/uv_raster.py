@@ -15,6 +15,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from usdwear.bake import uv_raster_compiled
+
+#: search the covering triangles with the compiled loop (the same bytes; False: the numpy
+#: reference in chunks of candidate pairs)
+USE_COMPILED = uv_raster_compiled.AVAILABLE
 #: largest grid of the overlap check: 256^2 texels find overlaps larger than ~0.4 % of the UV
 #: width, far below anything a 1024^2 wear texture would show, at CI speed
 DEFAULT_RESOLUTION = 256
@@ -267,6 +272,13 @@ def covering_triangles(
     best_triangle = np.full(n * n, -1, dtype=np.int64)
     weights = np.zeros((n * n, 2))
     keep, kept_area, lo, width, pairs = _boxes(tri, n)
+    if USE_COMPILED:
+        uv_raster_compiled.best_cover(
+            tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights
+        )
+        return best_triangle.astype(np.int32).reshape(n, n), weights.astype(np.float32).reshape(
+            n, n, 2
+        )
     end = np.cumsum(pairs)
     boxes = (keep, kept_area, lo, width, pairs, end)
     total = int(end[-1]) if len(end) else 0

@@ -23,6 +23,7 @@ from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.mesh import MeshGeometry
 from usdwear.bake.baker import BakeSettings, bake_resolved, occluder_triangles, resolve_settings
 from usdwear.code_version import BAKE_CODE, code_digest
+from usdwear.files import positional
 from usdwear.files.atomic import replacing
 
 log = logging.getLogger(__name__)
@@ -114,6 +115,9 @@ class BakeCache:
         arrays = {name: getattr(maps, name) for name in BakedMaps.ARRAY_FIELDS}
         path = self.path_for(key)
         with replacing(path) as temporary, open(temporary, "wb") as stream:
+            # the blocks reserved first (the writes only copy), the rest cut off after
+            reserve = sum(np.asarray(array).nbytes for array in arrays.values()) + (1 << 20)
+            positional.reserve(stream.fileno(), 0, reserve)
             np.savez(
                 stream,
                 key=np.array(key),
@@ -122,6 +126,7 @@ class BakeCache:
                 meters_per_unit=np.array(maps.meters_per_unit),
                 **arrays,
             )
+            stream.truncate(stream.tell())
         return path
 
     def get_or_bake(

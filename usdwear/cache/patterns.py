@@ -255,7 +255,9 @@ class _EntryWriter:
         dtype = np.dtype(dtype).newbyteorder("<") if np.dtype(dtype).itemsize > 1 else dtype
         array = StoredArray(self.handle, self.end, shape, dtype)
         self.allocated[id(array)] = array
-        self.end += -(-array.nbytes // _ALIGN) * _ALIGN
+        size = -(-array.nbytes // _ALIGN) * _ALIGN
+        positional.reserve(self.handle.fd, self.end, size)  # blocks now, writes only copy
+        self.end += size
         return array
 
     def finish(self, structure: dict, arrays: dict[str, StoredArray]) -> None:
