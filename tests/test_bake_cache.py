@@ -96,7 +96,7 @@ def test_corrupt_entry_is_rebuilt_with_a_warning(tmp_path, caplog, damage):
     elif damage == "garbage":
         path.write_bytes(b"not a bake")
     else:
-        # flip one byte in the middle of the array data (zip CRC or our checksum catches it)
+        # flip one byte in the middle of the array data (the member's zip CRC-32 catches it)
         middle = len(data) // 2
         path.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1 :])
     with caplog.at_level(logging.WARNING, logger="usdwear.cache.bake"):

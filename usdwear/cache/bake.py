@@ -4,15 +4,19 @@ The key (:func:`bake_key`, sha256 hex) covers the digest of the bake code
 (``usdwear.code_version.BAKE_CODE``), the resolved settings, the mesh arrays the bake reads
 and the occluder triangles within AO reach, so moving a neighbour misses while editing a
 far-away mesh does not. Entries are uncompressed ``.npz`` files (fast to
-load: a story change re-reads them) written to a temporary file and renamed into place, so a
-reader never sees a half-written entry. Each entry stores its key and a sha256 of its arrays;
-an entry that fails to load or verify is logged and rebuilt.
+load: a story change re-reads them, each member straight into its array) written to a
+temporary file and renamed into place, so a reader never sees a half-written entry. Each entry
+stores its key; every member is checked against its zip CRC-32 as it is read. An entry that
+fails to load or verify is logged and rebuilt.
 """
 
 from __future__ import annotations
 
 import hashlib
 import logging
+import struct
+import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import astuple
 from pathlib import Path
@@ -62,11 +66,62 @@ def bake_key(
     return _key_and_inputs(geometry, occluders, settings)[0]
 
 
-def _content_checksum(arrays: dict) -> str:
-    digest = hashlib.sha256()
-    for name in BakedMaps.ARRAY_FIELDS:
-        _hash_array(digest, name, arrays[name])
-    return digest.hexdigest()
+#: bytes of a stored member read (and checksummed) per call
+READ_BYTES = 1 << 24
+
+
+def _read_member(stream, info: zipfile.ZipInfo) -> np.ndarray:
+    """One ``.npy`` member of an uncompressed ``.npz``, read straight into its array and
+    checked against the member's CRC-32 (the zip's own checksum of header and data).
+
+    ``np.load`` reads a member through Python byte strings and copies them into the array;
+    here one ``readinto`` fills the array (a 4096^2 bake's 850 MB: 0.6 s against 2.6 s)."""
+    if info.compress_type != zipfile.ZIP_STORED:
+        raise ValueError(f"{info.filename} is compressed")
+    stream.seek(info.header_offset)
+    local = stream.read(30)
+    if len(local) != 30 or local[:4] != b"PK\x03\x04":
+        raise ValueError(f"{info.filename}: no local file header")
+    name_length, extra_length = struct.unpack("<HH", local[26:30])
+    start = info.header_offset + 30 + name_length + extra_length
+    stream.seek(start)
+    version = np.lib.format.read_magic(stream)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+    else:
+        raise ValueError(f"{info.filename}: .npy version {version}")
+    if dtype.hasobject or fortran:
+        raise ValueError(f"{info.filename}: not a C-ordered plain array")
+    header_length = stream.tell() - start
+    if header_length + int(np.prod(shape)) * dtype.itemsize != info.file_size:
+        raise ValueError(f"{info.filename}: holds {info.file_size} bytes, not its array's")
+    stream.seek(start)
+    crc = zlib.crc32(stream.read(header_length))
+    array = np.empty(shape, dtype=dtype)
+    view = memoryview(array.reshape(-1).view(np.uint8))
+    done = 0
+    while done < len(view):
+        got = stream.readinto(view[done : done + READ_BYTES])
+        if not got:
+            raise ValueError(f"{info.filename}: the file ends inside its data")
+        crc = zlib.crc32(view[done : done + got], crc)
+        done += got
+    if crc != info.CRC:
+        raise ValueError(f"{info.filename}: CRC-32 mismatch")
+    return array
+
+
+def _read_entry(stream) -> dict[str, np.ndarray]:
+    """Every member of an uncompressed ``.npz`` by name (without ``.npy``), each checked."""
+    with zipfile.ZipFile(stream) as archive:
+        members = archive.infolist()
+    return {
+        info.filename.removesuffix(".npy"): _read_member(stream, info)
+        for info in members
+        if info.filename.endswith(".npy")
+    }
 
 
 class BakeCache:
@@ -92,17 +147,14 @@ class BakeCache:
         if not path.exists():
             return None
         try:
-            # open the file ourselves: np.load leaks its handle when the content is not npz
-            with open(path, "rb") as stream, np.load(stream, allow_pickle=False) as entry:
-                arrays = {name: entry[name] for name in BakedMaps.ARRAY_FIELDS}
-                stored_key = str(entry["key"])
-                checksum = str(entry["checksum"])
-                resolution = int(entry["resolution"])
-                meters_per_unit = float(entry["meters_per_unit"])
+            with open(path, "rb") as stream:
+                entry = _read_entry(stream)
+            arrays = {name: entry[name] for name in BakedMaps.ARRAY_FIELDS}
+            stored_key = str(entry["key"])
+            resolution = int(entry["resolution"])
+            meters_per_unit = float(entry["meters_per_unit"])
             if stored_key != key:
                 raise ValueError(f"entry holds key {stored_key[:12]}...")
-            if checksum != _content_checksum(arrays):
-                raise ValueError("array checksum mismatch")
             if arrays["coverage"].shape != (resolution, resolution):
                 raise ValueError(f"maps are {arrays['coverage'].shape}, expected {resolution}^2")
         except Exception as error:  # any unreadable entry is rebuilt, never trusted
@@ -121,7 +173,6 @@ class BakeCache:
             np.savez(
                 stream,
                 key=np.array(key),
-                checksum=np.array(_content_checksum(arrays)),
                 resolution=np.array(maps.resolution),
                 meters_per_unit=np.array(maps.meters_per_unit),
                 **arrays,
