@@ -8,8 +8,10 @@ ray and writer threads. This samples every thread's stack every ``--interval`` s
 queue), its innermost usdwear function and its phase (the outermost bake, wear, cache, files
 or pipeline/derive-write function on its stack). Printed: wall and CPU seconds,
 (user + sys) / wall, peak memory, busy samples per thread, then both tables as shares of all
-busy samples with the thread-seconds they stand for. Time inside native code (embree, numpy,
-OpenImageIO) counts against the usdwear function that called it.
+busy samples with the thread-seconds they stand for, the user and system CPU seconds charged
+to each phase (per-thread clock ticks from /proc) and the peak resident memory seen while each
+phase ran. ``--focus PHASE`` adds the innermost functions inside that phase. Time inside
+native code (embree, numpy, OpenImageIO) counts against the usdwear function that called it.
 
 Works on a copy of the stairwell sample (``--stage`` for another) in a temp folder with its
 own bake and pattern cache: a cold run (bake, patterns, every story), then with
@@ -50,6 +52,8 @@ class Sampler:
         self.cpu = collections.defaultdict(lambda: [0.0, 0.0])
         self._last_cpu: dict[int, tuple[float, float]] = {}
         self._ticks = os.sysconf("SC_CLK_TCK")
+        self._page = os.sysconf("SC_PAGE_SIZE")
+        self.peak_rss: dict[str, int] = {}
         self.inner = collections.Counter()
         self.phase = collections.Counter()
         self.per_thread = collections.Counter()
@@ -68,10 +72,21 @@ class Sampler:
         me = threading.get_ident()
         while not self._stop.wait(self.interval):
             natives = {t.ident: t.native_id for t in threading.enumerate()}
+            rss = self._rss()
             for ident, frame in sys._current_frames().items():
                 if ident != me:
                     phase = self._count(ident, frame)
                     self._charge(natives.get(ident), phase)
+                    if phase and rss > self.peak_rss.get(phase, 0):
+                        self.peak_rss[phase] = rss
+
+    def _rss(self) -> int:
+        """Resident bytes of the process now (/proc/self/statm), 0 where unreadable."""
+        try:
+            with open("/proc/self/statm") as statm:
+                return int(statm.read().split()[1]) * self._page
+        except OSError:
+            return 0
 
     def _charge(self, native_id, phase) -> None:
         """The thread's user and sys CPU seconds since its last sample, to ``phase`` (from
@@ -126,6 +141,9 @@ class Sampler:
         ranked = sorted(self.cpu.items(), key=lambda item: -sum(item[1]))
         for name, (user, system) in ranked[:rows]:
             print(f"{user:7.1f} s user {system:7.1f} s sys  {name}")
+        print("--- peak resident memory while a phase ran (GB; the process, any thread) ---")
+        for name, rss in sorted(self.peak_rss.items(), key=lambda item: -item[1])[:rows]:
+            print(f"{rss / 1e9:6.2f} GB  {name}")
 
 
 def _raise_one_story(stage_path: Path) -> str:

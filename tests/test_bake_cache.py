@@ -107,3 +107,24 @@ def test_corrupt_entry_is_rebuilt_with_a_warning(tmp_path, caplog, damage):
     # the repaired entry is good again
     _, hit = cache.get_or_bake(_floor(), [], SETTINGS)
     assert hit
+
+
+def test_a_hit_can_leave_out_the_maps_only_patterns_read(tmp_path):
+    """A story change reads no curvature, world normal or up-facing (patterns stored): the
+    rest are the very arrays, every member still checked against its CRC-32."""
+    from usdwear.pipeline.run import PATTERN_ONLY_MAPS
+
+    cache = BakeCache(tmp_path)
+    maps, _ = cache.get_or_bake(_floor(), [], SETTINGS)
+    partial, hit = cache.get_or_bake(_floor(), [], SETTINGS, skip=PATTERN_ONLY_MAPS)
+    assert hit
+    for name in maps.ARRAY_FIELDS:
+        if name in PATTERN_ONLY_MAPS:
+            assert getattr(partial, name) is None
+        else:
+            np.testing.assert_array_equal(getattr(partial, name), getattr(maps, name))
+    path = cache.path_for(bake_key(_floor(), [], SETTINGS))
+    data = bytearray(path.read_bytes())
+    data[data.index(b"ao.npy") + 200] ^= 0xFF  # inside the AO member's data
+    path.write_bytes(bytes(data))
+    assert cache.load(bake_key(_floor(), [], SETTINGS), skip=PATTERN_ONLY_MAPS) is None

@@ -113,14 +113,15 @@ def _read_member(stream, info: zipfile.ZipInfo) -> np.ndarray:
     return array
 
 
-def _read_entry(stream) -> dict[str, np.ndarray]:
-    """Every member of an uncompressed ``.npz`` by name (without ``.npy``), each checked."""
+def _read_entry(stream, skip: Sequence[str] = ()) -> dict[str, np.ndarray]:
+    """Every member of an uncompressed ``.npz`` by name (without ``.npy``) but those named in
+    ``skip``, each checked."""
     with zipfile.ZipFile(stream) as archive:
         members = archive.infolist()
     return {
         info.filename.removesuffix(".npy"): _read_member(stream, info)
         for info in members
-        if info.filename.endswith(".npy")
+        if info.filename.endswith(".npy") and info.filename.removesuffix(".npy") not in skip
     }
 
 
@@ -141,15 +142,18 @@ class BakeCache:
         """Where the entry of ``key`` lives."""
         return self.directory / f"{key}{_ENTRY_SUFFIX}"
 
-    def load(self, key: str) -> BakedMaps | None:
-        """The cached maps of ``key``, or None if absent or unusable (corrupt ones are logged)."""
+    def load(self, key: str, *, skip: Sequence[str] = ()) -> BakedMaps | None:
+        """The cached maps of ``key``, or None if absent or unusable (corrupt ones are logged).
+        ``skip``: array fields not read (None in the maps; e.g. what only patterns read)."""
         path = self.path_for(key)
         if not path.exists():
             return None
         try:
             with open(path, "rb") as stream:
-                entry = _read_entry(stream)
-            arrays = {name: entry[name] for name in BakedMaps.ARRAY_FIELDS}
+                entry = _read_entry(stream, skip=skip)
+            arrays = {name: entry.get(name) for name in BakedMaps.ARRAY_FIELDS}
+            if any(arrays[name] is None for name in BakedMaps.ARRAY_FIELDS if name not in skip):
+                raise ValueError("arrays missing")
             stored_key = str(entry["key"])
             resolution = int(entry["resolution"])
             meters_per_unit = float(entry["meters_per_unit"])
@@ -187,16 +191,18 @@ class BakeCache:
         settings: BakeSettings = None,
         *,
         workers: int | None = None,
+        skip: Sequence[str] = (),
     ) -> tuple[BakedMaps, bool]:
         """Cached maps of these inputs, baking (and storing) them on a miss.
 
         ``workers`` are the ray-tracing threads of a bake (see :func:`usdwear.bake.bake_mesh`);
-        they change no byte of the maps, so they are not part of the key.
+        they change no byte of the maps, so they are not part of the key. ``skip``: array
+        fields a hit does not read (None in its maps); a fresh bake has them all.
         Returns ``(maps, hit)``; ``hit`` is True when nothing was baked.
         """
         settings = BakeSettings() if settings is None else settings
         key, resolved, corners = _key_and_inputs(geometry, occluders, settings)
-        cached = self.load(key)
+        cached = self.load(key, skip=skip)
         if cached is not None:
             log.debug("%s: bake cache hit %s", geometry.prim_path, key[:12])
             return cached, True

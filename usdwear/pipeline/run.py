@@ -54,7 +54,7 @@ from usdwear.arrays.baked import BakedMaps
 from usdwear.arrays.udim import tile_files, tile_path
 from usdwear.cache import CACHE_ENTRY_NAME
 from usdwear.cache.bake import BakeCache, bake_key
-from usdwear.cache.patterns import PatternEntryError, PatternStore
+from usdwear.cache.patterns import PatternEntryError, PatternStore, pattern_key
 from usdwear.cache.unwrap import UnwrapCache
 from usdwear.errors import (
     EnvironmentFailure,
@@ -361,26 +361,35 @@ class MeshBake(NamedTuple):
     bound: object = None
 
 
+#: bake maps only the patterns read (curvature, the world normal, up-facing): a story never
+PATTERN_ONLY_MAPS = ("curvature", "world_normal", "up_facing")
+
+
 def bake_mesh_maps(
     run: Run, task: MeshTask, key: str, *, fresh: bool = False, tile: int | None = None
 ) -> MeshBake:
     """Phase 2: the mesh's bake maps and story-independent patterns, from the caches when they
     hold them (``fresh``: patterns computed again whatever the store holds). ``tile``: the
     maps of one UDIM tile, ``key`` that tile's bake key."""
+    params = derive.wear_parameters(task)
+    # stored patterns: the stories read only usage lookup, AO, texel size and position, so
+    # the rest of the bake (335 MB at 4096^2) is not even read
+    patterns = None if fresh else run.pattern_store.load(pattern_key(key, params))
     maps, cached = run.bake_cache.get_or_bake(
         task.geometry,
         occluders_for(task, run.scene),
         bake_settings_for(task, run.options, tile),
         workers=run.ray_threads,
+        skip=PATTERN_ONLY_MAPS if patterns is not None else (),
     )
-    patterns, _ = run.pattern_store.get_or_compute(
-        maps, derive.wear_parameters(task), key, fresh=fresh, workers=run.noise_threads
-    )
+    if patterns is None:
+        patterns, _ = run.pattern_store.get_or_compute(
+            maps, params, key, fresh=fresh, workers=run.noise_threads
+        )
     # before the bake's lookup is dropped; kept beside the bakes
     bound = read_bound_layers(run.stage, task, maps, run.bake_cache.directory, key)
-    # the stories read only usage lookup, AO, texel size and position: drop the rest of the
-    # bake (335 MB at 4096^2) while they run
-    maps = dataclasses.replace(maps, curvature=None, world_normal=None, up_facing=None)
+    # and dropped while the stories run
+    maps = dataclasses.replace(maps, **dict.fromkeys(PATTERN_ONLY_MAPS))
     return MeshBake(maps, patterns, cached, bound)
 
 
