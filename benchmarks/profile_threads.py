@@ -50,6 +50,7 @@ class Sampler:
         self.focus = focus
         self.focus_inner = collections.Counter()
         self.cpu = collections.defaultdict(lambda: [0.0, 0.0])
+        self.focus_cpu = collections.defaultdict(lambda: [0.0, 0.0])
         self._last_cpu: dict[int, tuple[float, float]] = {}
         self._ticks = os.sysconf("SC_CLK_TCK")
         self._page = os.sysconf("SC_PAGE_SIZE")
@@ -75,8 +76,8 @@ class Sampler:
             rss = self._rss()
             for ident, frame in sys._current_frames().items():
                 if ident != me:
-                    phase = self._count(ident, frame)
-                    self._charge(natives.get(ident), phase)
+                    phase, inner = self._count(ident, frame)
+                    self._charge(natives.get(ident), phase, inner)
                     if phase and rss > self.peak_rss.get(phase, 0):
                         self.peak_rss[phase] = rss
 
@@ -88,7 +89,7 @@ class Sampler:
         except OSError:
             return 0
 
-    def _charge(self, native_id, phase) -> None:
+    def _charge(self, native_id, phase, inner=None) -> None:
         """The thread's user and sys CPU seconds since its last sample, to ``phase`` (from
         /proc/self/task/<tid>/stat, clock ticks: coarse per sample, right over a run)."""
         if native_id is None:
@@ -104,6 +105,9 @@ class Sampler:
         key = phase or "(waiting)"
         self.cpu[key][0] += now[0] - last[0]
         self.cpu[key][1] += now[1] - last[1]
+        if self.focus and phase == self.focus:
+            self.focus_cpu[inner][0] += now[0] - last[0]
+            self.focus_cpu[inner][1] += now[1] - last[1]
 
     def _count(self, ident: int, frame):
         names = []
@@ -116,7 +120,7 @@ class Sampler:
         if not names or (
             "/usdwear/" not in top.f_code.co_filename and top.f_code.co_name in WAITING
         ):
-            return None
+            return None, None
         self.inner[names[0]] += 1
         self.per_thread[ident] += 1
         phases = [n for n in names if n.startswith(PHASE_PREFIXES)]
@@ -124,7 +128,7 @@ class Sampler:
         self.phase[phase] += 1
         if self.focus and phase == self.focus:
             self.focus_inner[names[0]] += 1
-        return phase
+        return phase, names[0]
 
     def report(self, rows: int) -> None:
         total = sum(self.inner.values()) or 1
@@ -141,6 +145,11 @@ class Sampler:
         ranked = sorted(self.cpu.items(), key=lambda item: -sum(item[1]))
         for name, (user, system) in ranked[:rows]:
             print(f"{user:7.1f} s user {system:7.1f} s sys  {name}")
+        if self.focus:
+            print(f"--- CPU seconds by innermost function inside {self.focus} ---")
+            ranked = sorted(self.focus_cpu.items(), key=lambda item: -sum(item[1]))
+            for name, (user, system) in ranked[:rows]:
+                print(f"{user:7.1f} s user {system:7.1f} s sys  {name}")
         print("--- peak resident memory while a phase ran (GB; the process, any thread) ---")
         for name, rss in sorted(self.peak_rss.items(), key=lambda item: -item[1])[:rows]:
             print(f"{rss / 1e9:6.2f} GB  {name}")

@@ -20,7 +20,12 @@ import numpy as np
 from usdwear.arrays.baked import BakedMaps
 from usdwear.kernels import ops
 from usdwear.look import Look
+from usdwear.wear import relief_compiled
 from usdwear.wear.texels import texels_per_metre
+
+#: the normals of a height with positions by the compiled per-texel loop (the same bytes;
+#: False: the numpy reference below)
+USE_COMPILED = relief_compiled.AVAILABLE
 
 #: smallest texel size used for the normal map, metres (guards empty texels)
 MIN_TEXEL_SIZE = 1e-6
@@ -134,6 +139,12 @@ def normal_from_height(
     """
     height = np.asarray(height, dtype=np.float32)
     size = np.maximum(np.asarray(texel_size, dtype=np.float32), np.float32(MIN_TEXEL_SIZE))
+    if USE_COMPILED and position is not None and min(height.shape) > 1:
+        position = np.ascontiguousarray(position, dtype=np.float32)
+        return relief_compiled.normals(
+            np.ascontiguousarray(height), np.ascontiguousarray(size), position,
+            ISLAND_JUMP_TEXELS,
+        )  # fmt: skip
     inv = np.float32(1.0) / size
     if min(height.shape) > 1:
         if position is None:

@@ -1,7 +1,9 @@
-"""The compiled noise loops (usdwear.kernels.noise_compiled, numba) make the very bytes of the
-numpy reference in usdwear.kernels.noise: every fbm and worley a look uses, on points where
-the lattice arithmetic is delicate (cell borders, signed zeros, negative cells, far offsets).
-The same on CPUs without AVX-512 or AVX2: tests/test_cpu_identity.py (NUMBA_CPU_NAME)."""
+"""The compiled loops (numba) make the very bytes of their numpy references: the noise
+(usdwear.kernels.noise_compiled: every fbm and worley a look uses, on points where the
+lattice arithmetic is delicate: cell borders, signed zeros, negative cells, far offsets) and
+the normal map's island-aware slopes (usdwear.wear.relief_compiled). The UV raster's:
+tests/test_uv_raster_batch.py. The same on CPUs without AVX-512 or AVX2:
+tests/test_cpu_identity.py (NUMBA_CPU_NAME)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import numpy as np
 import pytest
 
 from usdwear.kernels import noise, noise_compiled
+from usdwear.wear import relief
 
 pytestmark = pytest.mark.skipif(not noise_compiled.AVAILABLE, reason="numba not importable")
 
@@ -63,3 +66,28 @@ def test_compiled_noise_does_not_depend_on_the_threads_or_the_shape(monkeypatch)
     assert np.array_equal(noise.fbm(points, scale=0.05, seed=1, workers=1), whole)
     grid = noise.fbm(points[:150_000].reshape(300, 500, 3), scale=0.05, seed=1)
     assert np.array_equal(grid.ravel(), whole[:150_000])
+
+
+def test_compiled_normals_are_the_reference_byte_for_byte(monkeypatch):
+    """Island borders (a 5 m jump), a jump right at the 3-texel limit, texels without a size
+    (clamped), uneven sizes, a sliver of one row and of one column."""
+    rng = np.random.default_rng(3)
+    n = 300
+    rows, cols = np.mgrid[0:n, 0:n].astype(np.float32)
+    position = np.stack([cols * 0.002, rows * 0.002, np.sin(cols * 0.01) * 0.01], -1)
+    position = position.astype(np.float32)
+    position[:, n // 2 :] += np.float32(5.0)
+    position[n // 3, :] += np.float32(0.006)  # exactly 3 texels of 0.002 m away, about
+    height = rng.random((n, n), dtype=np.float32) * np.float32(1e-4)
+    size = np.full((n, n), 0.002, np.float32)
+    size[::7] = 0.0
+    size[:, ::11] = np.float32(0.0013)
+    for rows_cols in (slice(None), slice(0, 2)):
+        block = (rows_cols, slice(None))
+        for h, s, p in ((height, size, position), (height.T, size.T, position.transpose(1, 0, 2))):
+            monkeypatch.setattr(relief, "USE_COMPILED", False)
+            reference = relief.normal_from_height(h[block], s[block], p[block])
+            monkeypatch.setattr(relief, "USE_COMPILED", True)
+            compiled = relief.normal_from_height(h[block], s[block], p[block])
+            assert np.array_equal(compiled.view(np.uint32), reference.view(np.uint32))
+    assert (reference[..., 2] < 0.999).any()  # slopes, not a flat map
