@@ -17,9 +17,11 @@ from usdwear.kernels import noise
 from usdwear.kernels.noise import DEFAULT_WORKERS
 from usdwear.materials import MaterialSample
 
-#: texels per row block of the per-texel filters (about 1 MB per float32 map); the pattern
-#: store checksums its arrays in blocks of this size too
-BLOCK_TEXELS = 1 << 18
+#: texels per row block of the per-texel filters (256 KB per float32 map: a block's dozens of
+#: temporaries stay in the CPU's caches; 1 << 18 made a 4096^2 story change 9.9 s against 7.5 s
+#: here, 1 << 14 9.9 s again: Python's cost per numpy call); the pattern store checksums its
+#: arrays in blocks of this size too
+BLOCK_TEXELS = 1 << 16
 #: skip the noise on unused texels only when at least this fraction of the map is unused (below
 #: it, scattering the results back costs about what the skipped noise would)
 NOISE_SKIP_MIN_FRACTION = 0.1
