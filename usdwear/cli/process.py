@@ -65,9 +65,10 @@ def add_process(sub):
         "--jobs",
         type=int,
         default=1,
-        help="meshes processed in parallel (default 1: rays and noise already use every "
-        "core; more jobs overlap the single-threaded parts at the cost of memory: each job "
-        "holds one mesh: up to ~1.7 GB at 4096^2); ignored with --dask",
+        help="meshes processed in parallel (default 1; one 4096^2 mesh keeps ~1.4 cores "
+        "busy, so on a layout --jobs 2 fills two cores: the stairwell sample at its default "
+        "density took 233 s at --jobs 2 on two cores; each job holds one mesh: up to ~1.9 GB "
+        "at 4096^2); ignored with --dask",
     )
     p.add_argument(
         "--dask",
