@@ -15,7 +15,7 @@ README = ROOT / "README.md"
 MAX_README_LINES = 250
 PROCESS_COMMAND = (
     "python -m pip install -e . && python -m usdwear process "
-    "sample_stages/stairwell/stairwell.usda --resolution 1024"
+    "sample_stages/stairwell/stairwell.usda --jobs 2"
 )
 
 _FENCE = re.compile(r"^(```|~~~).*?^\1[ \t]*$", re.MULTILINE | re.DOTALL)
