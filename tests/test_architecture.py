@@ -193,6 +193,9 @@ LAZY_COMMAND_MODULES = {
     "usdwear.cli.process",
     "usdwear.preview.command",
     "usdwear.traffic.command",
+    "usdwear.validate.command",
+    # the package's public names (validate_file, RULES, ...) load on first use
+    "usdwear.validate",
     # usdwear-checker: its own console script, loads the validators when it runs
     "usdwear.validate.checker",
 }

@@ -14,10 +14,6 @@ from pathlib import Path
 
 from usdwear.errors import EXIT_CONTENT, EXIT_ENVIRONMENT, EXIT_OK, EXIT_USAGE, StageError
 from usdwear.files.atomic import replacing
-from usdwear.validate import validate_file
-from usdwear.validate.registry import builtin_validator_names, register_validators
-from usdwear.validate.report import FORMATTERS
-from usdwear.validate.rules import RULES
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -67,6 +63,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _list_rules() -> str:
+    from usdwear.validate.registry import builtin_validator_names
+    from usdwear.validate.rules import RULES
+
     lines = []
     for rule in RULES.values():
         lines.append(f"{rule.code} ({rule.severity})")
@@ -113,7 +112,13 @@ def _usage(message: str) -> int:
 
 
 def run(args) -> int:
-    """Run ``usdwear validate`` for parsed ``args``; the exit code."""
+    """Run ``usdwear validate`` for parsed ``args``; the exit code (the rules are loaded here:
+    building the command line imports none of them)."""
+    from usdwear.validate.registry import builtin_validator_names, register_validators
+    from usdwear.validate.report import FORMATTERS
+    from usdwear.validate.rules import RULES
+    from usdwear.validate.stage_file import validate_file
+
     register_validators()
     if args.output:
         problem = _output_problem(args.output)
