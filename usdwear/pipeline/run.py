@@ -94,6 +94,7 @@ from usdwear.pipeline.write import WRITERS, Writers, write_channels
 from usdwear.progress import Progress, reporting
 from usdwear.schema import require_registered
 from usdwear.schema.targets import skipped_message
+from usdwear.source import memo
 from usdwear.threads import noise_threads_from_environment, ray_threads_from_environment
 from usdwear.usd.stage_io import open_stage, require_resolved_dependencies
 
@@ -372,8 +373,7 @@ def bake_mesh_maps(
     hold them (``fresh``: patterns computed again whatever the store holds). ``tile``: the
     maps of one UDIM tile, ``key`` that tile's bake key."""
     params = derive.wear_parameters(task)
-    # stored patterns: the stories read only usage lookup, AO, texel size and position, so
-    # the rest of the bake (335 MB at 4096^2) is not even read
+    # patterns stored: the bake's PATTERN_ONLY_MAPS (335 MB at 4096^2) are not even read
     patterns = None if fresh else run.pattern_store.load(pattern_key(key, params))
     maps, cached = run.bake_cache.get_or_bake(
         task.geometry,
@@ -388,8 +388,7 @@ def bake_mesh_maps(
         )
     # before the bake's lookup is dropped; kept beside the bakes
     bound = read_bound_layers(run.stage, task, maps, run.bake_cache.directory, key)
-    # and dropped while the stories run
-    maps = dataclasses.replace(maps, **dict.fromkeys(PATTERN_ONLY_MAPS))
+    maps = dataclasses.replace(maps, **dict.fromkeys(PATTERN_ONLY_MAPS))  # not while stories run
     return MeshBake(maps, patterns, cached, bound)
 
 
@@ -602,7 +601,8 @@ def process(
 def _run_phases(run: Run, progress: Progress, started: float) -> ProcessResult:
     where = str(run.source) if run.source else run.stage.GetRootLayer().identifier
     result = ProcessResult(source=where, overlay=str(run.overlay))
-    roots, errors = collect_meshes(run)
+    with memo.reading_once(budget=0):  # each .mtlx parsed once, however many meshes read it
+        roots, errors = collect_meshes(run)
     result.errors.extend(errors)
     result.warnings = [skipped_message(p, why) for p, why in run.skipped.items()]
     result.warnings += [warning for root in roots for warning in root.warnings]  # WearAutoUV

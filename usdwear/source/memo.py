@@ -4,9 +4,10 @@
 its overlay, and every rule that follows a material parses its ``.mtlx`` document: the chess
 set's 21 meshes parsed 7 documents 189 times and decoded the same 2048² textures for each
 copy of a piece. Inside :func:`reading_once` (``usdwear.validate.validate_file`` enters it for
-its run) :func:`remember` keeps such results by the file's identity (real path, size,
-modification time, inode and device: :func:`file_identity`), so an edited file is a new key;
-outside it nothing is kept and every read is a fresh one (``process`` keeps its own caches).
+its run; ``process`` for its collect phase, with no budget for decoded textures, so only the
+parsed documents are kept) :func:`remember` keeps such results by the file's identity (real
+path, size, modification time, inode and device: :func:`file_identity`), so an edited file is
+a new key; outside it nothing is kept and every read is a fresh one.
 
 Rules run on USD's validation threads at once: the store is shared by every thread of the
 run (a lock guards it; two threads may compute the same entry, and the result is the same).
