@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from fixtures import make_source_looks as fx
 from pxr import Usd
@@ -125,3 +126,28 @@ def test_place2d_scale_enlarges_the_image_and_transform2d_repeats_it():
     transform = Node("t", "UsdTransform2d", {"in": Link(primvar, "result"), "scale": (2.0, 3.0)})
     texture = Node("tex", "UsdUVTexture", {"st": Link(transform, "result")})
     assert _coordinates(texture, "st") == ("st1", 6.0)
+
+
+@pytest.mark.parametrize("greedy_drops", [0, 32])
+def test_the_kept_triangles_are_found_in_order_whatever_the_path(monkeypatch, greedy_drops):
+    """source.texels._kept_rows: the rows of the full triangulation the geometry kept (it drops
+    zero-area triangles, duplicates of one face together), by the greedy walk or the hashed
+    sort; a reordered set is no subsequence (None: WearBadTopology)."""
+    from usdwear.source import texels
+
+    monkeypatch.setattr(texels, "GREEDY_DROPS", greedy_drops)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        n = int(rng.integers(1, 300))
+        faces = np.sort(rng.integers(0, n // 2 + 1, n))
+        triangles = rng.integers(0, 5, (n, 3))
+        full = np.column_stack([faces, triangles])
+        _, group = np.unique(full, axis=0, return_inverse=True)
+        keep = (rng.random(n) > rng.choice([0.0, 0.02, 0.3]))[group.reshape(-1)]
+        rows = texels._kept_rows(faces, triangles, faces[keep], triangles[keep])
+        assert rows is not None and np.array_equal(rows, np.flatnonzero(keep))
+    swapped = texels._kept_rows(
+        np.array([0, 0]), np.array([[1, 2, 3], [4, 5, 6]]), np.array([0, 0]),
+        np.array([[4, 5, 6], [1, 2, 3]]),
+    )  # fmt: skip
+    assert swapped is None

@@ -67,15 +67,45 @@ def corner_layout(prim: Usd.Prim, geometry: MeshGeometry) -> dict:
     }
 
 
+#: dropped triangles :func:`_greedy_rows` looks for one by one before sorting every row
+GREEDY_DROPS = 32
+
+
+def _greedy_rows(full: np.ndarray, kept: np.ndarray) -> np.ndarray | None:
+    """The rows of ``full`` that ``kept`` is, matched in order (each kept row to the first
+    equal row after the previous match); None if more than :data:`GREEDY_DROPS` rows were
+    dropped or ``kept`` is no subsequence. One array comparison per dropped row: a mesh drops
+    a handful of zero-area triangles, where sorting all rows cost ~0.2 s a 50 k-face mesh."""
+    offset = np.zeros(len(kept), dtype=np.int64)
+    shift = start = 0
+    while True:
+        if start + shift + len(kept) - start > len(full):
+            return None
+        differs = np.flatnonzero(
+            (full[start + shift : shift + len(kept)] != kept[start:]).any(axis=1)
+        )
+        if not differs.size:
+            return np.arange(len(kept), dtype=np.int64) + offset
+        start += int(differs[0])
+        shift += 1
+        if shift > min(GREEDY_DROPS, len(full) - len(kept)):
+            return None
+        offset[start:] += 1
+
+
 def _kept_rows(all_faces, all_triangles, faces, triangles) -> np.ndarray | None:
     """Rows of the full triangulation that the geometry kept (it drops zero-area triangles,
     keeping order), or None if the geometry's triangles are not such a subsequence."""
     full = np.column_stack([all_faces, all_triangles])
     kept = np.column_stack([faces, triangles])
-    keys, inverse = np.unique(np.concatenate([full, kept]), axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    full_keys, kept_keys = inverse[: len(full)], inverse[len(full) :]
-    if len(keys) == 0:
+    rows = _greedy_rows(full, kept)
+    if rows is not None:
+        return rows
+    # one 64-bit key per row (np.unique of rows sorts them as byte strings: ~30x slower); a
+    # collision could only pair rows that differ, which the last check below refuses
+    both = _row_keys(np.concatenate([full, kept]))
+    full_keys, kept_keys = both[: len(full)], both[len(full) :]
+    if len(full_keys) == 0:
         return None
     order = np.argsort(full_keys, kind="stable")
     first = np.searchsorted(full_keys[order], kept_keys)
@@ -85,9 +115,20 @@ def _kept_rows(all_faces, all_triangles, faces, triangles) -> np.ndarray | None:
     if np.any(position >= len(order)):
         return None
     rows = order[position]
-    if not np.array_equal(full_keys[rows], kept_keys) or np.any(np.diff(rows) <= 0):
+    if not np.array_equal(full[rows], kept) or np.any(np.diff(rows) <= 0):
         return None
     return rows
+
+
+def _row_keys(rows: np.ndarray) -> np.ndarray:
+    """A uint64 hash of each (n, k) int64 row (a multiply-xorshift mix of its columns)."""
+    key = np.zeros(len(rows), dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        for column in rows.T:
+            key ^= column.astype(np.uint64)
+            key *= np.uint64(0x9E3779B97F4A7C15)
+            key ^= key >> np.uint64(29)
+    return key
 
 
 def _rank_within_groups(keys: np.ndarray) -> np.ndarray:
