@@ -27,6 +27,7 @@ def _points() -> np.ndarray:
 
 
 def _both(monkeypatch, fn):
+    assert noise_compiled.ready()  # numba works here: the comparison is a real one
     monkeypatch.setattr(noise, "USE_COMPILED", False)
     reference = fn()
     monkeypatch.setattr(noise, "USE_COMPILED", True)
@@ -91,3 +92,42 @@ def test_compiled_normals_are_the_reference_byte_for_byte(monkeypatch):
             compiled = relief.normal_from_height(h[block], s[block], p[block])
             assert np.array_equal(compiled.view(np.uint32), reference.view(np.uint32))
     assert (reference[..., 2] < 0.999).any()  # slopes, not a flat map
+
+
+def test_a_numba_that_fails_runs_the_numpy_reference_with_one_warning(monkeypatch, caplog):
+    """numba installed but not importable (built for another numpy) or unable to compile: one
+    warning, then the numpy reference of every compiled loop, the same bytes."""
+    import logging
+
+    from usdwear.bake import uv_raster, uv_raster_compiled
+    from usdwear.kernels.jit import Compiled
+    from usdwear.wear import relief_compiled
+
+    def broken(numba):
+        raise ImportError("Numba needs NumPy 2.3 or less")
+
+    points = _points()[:50_000]
+    monkeypatch.setattr(noise, "USE_COMPILED", False)
+    reference = noise.fbm(points, scale=0.05, seed=2), noise.worley(points, scale=0.02, seed=2)
+    uvs = np.random.default_rng(4).uniform(0.0, 1.0, (50, 3, 2))
+    monkeypatch.setattr(uv_raster, "USE_COMPILED", False)
+    raster = uv_raster.covering_triangles(uvs, 64)
+    monkeypatch.setattr(noise, "USE_COMPILED", True)
+    monkeypatch.setattr(uv_raster, "USE_COMPILED", True)
+    monkeypatch.setattr(relief, "USE_COMPILED", True)
+    for module in (noise_compiled, uv_raster_compiled, relief_compiled):
+        name = "KERNELS" if module is noise_compiled else "KERNEL"
+        monkeypatch.setattr(module, name, Compiled(f"test {module.__name__}", broken))
+    with caplog.at_level(logging.WARNING, logger="usdwear.kernels.jit"):
+        for _ in range(2):
+            got = noise.fbm(points, scale=0.05, seed=2), noise.worley(points, scale=0.02, seed=2)
+            assert all(np.array_equal(a, b) for a, b in zip(got, reference, strict=True))
+            again = uv_raster.covering_triangles(uvs, 64)
+            assert all(np.array_equal(a, b) for a, b in zip(again, raster, strict=True))
+            height = np.zeros((8, 8), np.float32)
+            size = np.full((8, 8), 0.01, np.float32)
+            position = np.zeros((8, 8, 3), np.float32)
+            assert relief.normal_from_height(height, size, position).shape == (8, 8, 3)
+    warned = [r for r in caplog.records if "compiled loops are not available" in r.getMessage()]
+    assert len(warned) == 3  # once per set of loops, not once per call
+    assert "NumPy 2.3" in warned[0].getMessage()

@@ -272,7 +272,7 @@ def covering_triangles(
     best_triangle = np.full(n * n, -1, dtype=np.int64)
     weights = np.zeros((n * n, 2))
     keep, kept_area, lo, width, pairs = _boxes(tri, n)
-    if USE_COMPILED:
+    if USE_COMPILED and uv_raster_compiled.ready():
         uv_raster_compiled.best_cover(
             tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights
         )

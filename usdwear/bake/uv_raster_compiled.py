@@ -5,19 +5,18 @@ The weights are the reference's float64 expressions in the reference's order (nu
 fused multiply-add without fastmath), and a texel goes to the candidate the reference's total
 order picks (largest smallest weight, then the lowest triangle index), so the triangle and
 barycentric maps are the reference's bytes on every CPU (``tests/test_uv_raster_batch.py``).
-:data:`AVAILABLE` is False when numba cannot be imported; the numpy reference runs then.
+Without a working numba the numpy reference runs.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib.util
-import threading
-
 import numpy as np
 
-#: whether numba can be imported here (imported on the first call only)
-AVAILABLE = importlib.util.find_spec("numba") is not None
+from usdwear.kernels.jit import FOUND, Compiled
+
+#: whether numba can be found here (imported on the first call only; if that fails,
+#: :func:`ready` is False and the numpy reference runs)
+AVAILABLE = FOUND
 
 
 def _smallest(a, b):
@@ -57,20 +56,21 @@ def _best_cover(tri, n, keep, kept_area, lo, width, pairs, best_score, best_tria
                 weights[texel, 1] = w_c
 
 
-_compile_lock = threading.Lock()
-
-
-@functools.cache
-def _kernel():
-    import numba
-
+def _build(numba):
     global _smallest
     _smallest = numba.njit(inline="always")(_smallest)
     return numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")(_best_cover)
 
 
+#: the compiled loop, built on first use (None: numba failed, warned once)
+KERNEL = Compiled("usdwear UV raster", _build)
+
+
+def ready() -> bool:
+    """Whether the compiled loop runs here (imports and compiles it on the first call)."""
+    return KERNEL.get() is not None
+
+
 def best_cover(tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights):
-    """Compiled :func:`_best_cover` (see there)."""
-    with _compile_lock:
-        kernel = _kernel()
-    kernel(tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights)
+    """Compiled :func:`_best_cover` (see there); call only when :func:`ready`."""
+    KERNEL.get()(tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights)

@@ -364,7 +364,7 @@ def fbm(
         weight = np.float32(amplitudes[octave] * norm * float(_GRADIENT_NORM))
         octave_terms.append((matrix, offset, salt, weight))
     out = np.empty(flat.shape[0], dtype=np.float32)
-    if USE_COMPILED:
+    if USE_COMPILED and noise_compiled.ready():
         matrices, offsets, salts, weights = (
             np.ascontiguousarray(np.stack([term[i] for term in octave_terms])) for i in range(4)
         )
@@ -448,7 +448,7 @@ def worley(
     jitter = np.float32(WORLEY_JITTER / 255.0)
     byte_mask = np.uint32(0xFF)
     inv_max = np.float32(1.0) / _WORLEY_MAX_DISTANCE
-    if USE_COMPILED:
+    if USE_COMPILED and noise_compiled.ready():
         centre = np.float32(0.5 - WORLEY_JITTER / 2.0)
 
         def compiled(start: int, stop: int) -> None:

@@ -11,24 +11,23 @@ reference's order. That keeps every byte on every CPU:
 * every integer step is truncated to uint32 (numba widens small integers), as numpy's uint32
   arrays wrap.
 
-``tests/test_noise_compiled.py`` compares them with the numpy reference byte for byte, also
-compiled for a generic x86-64 CPU (``NUMBA_CPU_NAME=generic``) in a child process.
-:data:`AVAILABLE` is False when numba cannot be imported; the reference runs then.
+``tests/test_compiled_kernels.py`` compares them with the numpy reference byte for byte;
+``tests/test_cpu_identity.py`` compiles them for Haswell and x86-64-v2 in child processes
+(``NUMBA_CPU_NAME``, ``NUMBA_CPU_FEATURES``). Without a working numba the reference runs.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib.util
 import math
-import threading
 
 import numpy as np
 
-#: whether numba can be imported here (it is a dependency; the numpy reference keeps working
-#: without it). numba itself is imported on the first compiled call: a run that evaluates no
-#: noise (a story change, validate) never pays its import
-AVAILABLE = importlib.util.find_spec("numba") is not None
+from usdwear.kernels.jit import FOUND, Compiled
+
+#: whether numba can be found here (it is a dependency). numba itself is imported on the first
+#: compiled call: a run that evaluates no noise (a story change, validate) never pays its import;
+#: if it fails there, :func:`kernels` is None and the numpy reference runs
+AVAILABLE = FOUND
 
 _HASH_X = np.uint32(0x8DA6B343)
 _HASH_Y = np.uint32(0xD8163841)
@@ -205,37 +204,45 @@ def _worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max):
         out[i] = min(max(value, _ZERO), _ONE)
 
 
-_compile_lock = threading.Lock()
-
-
-@functools.cache
-def _kernels():
+def _build(numba):
     """``(fbm_points, worley_points)`` compiled (loaded from numba's on-disk cache when this
     machine compiled them before)."""
-    import numba
-
     inline = numba.njit(inline="always")
     names = ("_floor", "_fade", "_lerp", "_signed", "_corner", "_gradient")
     names += ("_worley_axis", "_feature_d2", "_cell_d2")
-    scope = globals()
+    scope = dict(globals())
     for name in names:  # the scalar helpers inlined into the loops that call them
         scope[name] = inline(scope[name])
+    globals().update(scope)
     # nogil: the noise threads run in parallel; cache: compiled once per machine and source;
     # no fastmath: no contraction into FMA, no reassociation (the bytes of the reference)
     jit = numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")
-    scope["_octave"] = jit(_octave)
+    globals()["_octave"] = jit(_octave)
     return jit(_fbm_points), jit(_worley_points)
 
 
-def fbm_points(points, out, matrices, offsets, salts, weights) -> None:
-    """Compiled :func:`_fbm_points` (see there)."""
-    with _compile_lock:
-        kernel = _kernels()[0]
-    kernel(points, out, matrices, offsets, salts, weights)
+#: the compiled loops, built on first use (None: numba failed, warned once)
+KERNELS = Compiled("usdwear noise", _build)
 
 
-def worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max) -> None:
-    """Compiled :func:`_worley_points` (see there)."""
-    with _compile_lock:
-        kernel = _kernels()[1]
-    kernel(points, out, matrix, offset, salt, jitter, centre, inv_max)
+def ready() -> bool:
+    """Whether the compiled loops run here (imports and compiles them on the first call)."""
+    return KERNELS.get() is not None
+
+
+def fbm_points(points, out, matrices, offsets, salts, weights) -> bool:
+    """Compiled :func:`_fbm_points` (see there); False (nothing written) without numba."""
+    kernels = KERNELS.get()
+    if kernels is None:
+        return False
+    kernels[0](points, out, matrices, offsets, salts, weights)
+    return True
+
+
+def worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max) -> bool:
+    """Compiled :func:`_worley_points` (see there); False (nothing written) without numba."""
+    kernels = KERNELS.get()
+    if kernels is None:
+        return False
+    kernels[1](points, out, matrix, offset, salt, jitter, centre, inv_max)
+    return True

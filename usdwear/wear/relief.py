@@ -139,7 +139,8 @@ def normal_from_height(
     """
     height = np.asarray(height, dtype=np.float32)
     size = np.maximum(np.asarray(texel_size, dtype=np.float32), np.float32(MIN_TEXEL_SIZE))
-    if USE_COMPILED and position is not None and min(height.shape) > 1:
+    compiled = position is not None and min(height.shape) > 1 and np.shape(size) == height.shape
+    if USE_COMPILED and compiled and relief_compiled.ready():
         position = np.ascontiguousarray(position, dtype=np.float32)
         return relief_compiled.normals(
             np.ascontiguousarray(height), np.ascontiguousarray(size), position,

@@ -3,21 +3,21 @@ one pass per texel instead of ~30 full-map array passes (the story's normal map,
 thread while the writers encode, was ~1.2 s of a 4096^2 story change).
 
 The reference's float32 steps in its order, no fused multiply-add (no fastmath), so the very
-bytes on every CPU (``tests/test_wear_noise_ops.py`` compares them, the cross-CPU children
-force numba's target). :data:`AVAILABLE` is False without numba; the numpy reference runs.
+bytes on every CPU (``tests/test_compiled_kernels.py`` compares them, the cross-CPU children
+force numba's target). Without a working numba the numpy reference runs.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib.util
 import math
-import threading
 
 import numpy as np
 
-#: whether numba can be imported here (imported on the first call only)
-AVAILABLE = importlib.util.find_spec("numba") is not None
+from usdwear.kernels.jit import FOUND, Compiled
+
+#: whether numba can be found here (imported on the first call only; if that fails,
+#: :func:`ready` is False and the numpy reference runs)
+AVAILABLE = FOUND
 
 _HALF = np.float32(0.5)
 _ONE = np.float32(1.0)
@@ -68,24 +68,28 @@ def _normals(height, size, position, jump, out):
             out[r, c, 2] = _ONE / length
 
 
-_compile_lock = threading.Lock()
-
-
-@functools.cache
-def _kernel():
-    import numba
-
+def _build(numba):
     global _distance, _slope
     _distance = numba.njit(inline="always")(_distance)
     _slope = numba.njit(inline="always")(_slope)
     return numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")(_normals)
 
 
+#: the compiled loop, built on first use (None: numba failed, warned once)
+KERNEL = Compiled("usdwear normal map", _build)
+
+
+def ready() -> bool:
+    """Whether the compiled loop runs here (imports and compiles it on the first call)."""
+    return KERNEL.get() is not None
+
+
 def normals(height, size, position, jump) -> np.ndarray:
-    """(R, C, 3) float32 normals of ``height`` (R, C) with texel sizes ``size`` (clamped,
-    float32), ``position`` (R, C, 3) float32 and the island jump (float32 texels)."""
+    """(R, C, 3) float32 normals of ``height`` (R, C) with texel sizes ``size`` (R, C, clamped,
+    float32), ``position`` (R, C, 3) float32 and the island jump (texels); call only when
+    :func:`ready`."""
+    if size.shape != height.shape or position.shape != height.shape + (3,):
+        raise ValueError(f"shapes {height.shape}, {size.shape}, {position.shape} do not agree")
     out = np.empty(height.shape + (3,), dtype=np.float32)
-    with _compile_lock:
-        kernel = _kernel()
-    kernel(height, size, position, np.float32(jump), out)
+    KERNEL.get()(height, size, position, np.float32(jump), out)
     return out
