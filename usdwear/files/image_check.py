@@ -80,6 +80,8 @@ def png_problem(path: str | os.PathLike, shape: tuple[int, ...] | None = None) -
             if len(head) < 8:
                 return "the file ends before its IEND chunk"
             length, kind = struct.unpack(">I4s", head)
+            if first and (kind != b"IHDR" or length != 13):
+                return "no IHDR chunk first"
             crc = zlib.crc32(kind)
             left = length
             data = b""
@@ -95,8 +97,6 @@ def png_problem(path: str | os.PathLike, shape: tuple[int, ...] | None = None) -
             if len(stored) < 4 or struct.unpack(">I", stored)[0] != crc:
                 return f"a {kind.decode('latin-1')} chunk fails its CRC-32"
             if first:
-                if kind != b"IHDR" or length != 13:
-                    return "no IHDR chunk first"
                 width, height, _depth, colour = struct.unpack(">IIBB", data[:10])
                 found = (height, width, _PNG_CHANNELS.get(colour, 0))
                 if shape is not None and found != tuple(shape):

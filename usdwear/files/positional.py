@@ -14,9 +14,11 @@ only through them (the fallback moves the descriptor's position).
 
 from __future__ import annotations
 
+import ctypes
 import errno
 import io
 import os
+import sys
 import threading
 
 #: ``O_BINARY`` where the platform has it (Windows), else 0: OR it into every ``os.open``
@@ -26,9 +28,27 @@ BINARY = getattr(os, "O_BINARY", 0)
 _PREAD = getattr(os, "pread", None)
 _PREADV = getattr(os, "preadv", None)
 _PWRITE = getattr(os, "pwrite", None)
-_FALLOCATE = getattr(os, "posix_fallocate", None)
 #: errors of a file system that cannot reserve blocks (the writes then allocate them)
 _NO_RESERVE = {errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS, errno.ENOTSUP}
+
+
+def _linux_fallocate():
+    """libc's ``fallocate`` (Linux): the system call itself. Not ``os.posix_fallocate``: glibc
+    emulates that by writing a byte per block where the file system cannot reserve (NFS),
+    which would cost a write per 4 KB of a 2 GB entry."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        function = libc.fallocate
+    except (OSError, AttributeError):
+        return None
+    function.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int64, ctypes.c_int64]
+    function.restype = ctypes.c_int
+    return function
+
+
+_FALLOCATE = _linux_fallocate()
 
 _locks: dict[int, threading.Lock] = {}
 _locks_lock = threading.Lock()
@@ -82,17 +102,17 @@ def pwrite(fd: int, data, offset: int) -> int:
 
 def reserve(fd: int, offset: int, length: int) -> None:
     """Reserve the blocks of ``[offset, offset + length)`` of ``fd`` before writing them
-    (``posix_fallocate``, where the platform has it; the file grows to cover the range).
+    (Linux ``fallocate``; elsewhere nothing: the writes allocate). The file grows to cover the
+    range.
 
     Writes that extend a file make the file system allocate its blocks page by page (ext4's
-    delayed allocation); into a reserved range they only copy: 1 GB written in 1 MB pieces took
+    delayed allocation); into a reserved range they only copy: 1 GB written in 4 MB pieces took
     0.66 s of system time reserved against 1.90 s not (a fresh ext4 file here). A full disk
     raises ``OSError(ENOSPC)`` here, as the write would; a file system that cannot reserve
-    (some network ones) is left to allocate as it writes."""
+    (tmpfs before 3.5, some network ones) is left to allocate as it writes."""
     if _FALLOCATE is None or length <= 0:
         return
-    try:
-        _FALLOCATE(fd, offset, length)
-    except OSError as error:
-        if error.errno not in _NO_RESERVE:
-            raise
+    if _FALLOCATE(fd, 0, offset, length) != 0:
+        code = ctypes.get_errno()
+        if code not in _NO_RESERVE:
+            raise OSError(code, os.strerror(code))

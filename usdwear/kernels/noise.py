@@ -364,7 +364,7 @@ def fbm(
         weight = np.float32(amplitudes[octave] * norm * float(_GRADIENT_NORM))
         octave_terms.append((matrix, offset, salt, weight))
     out = np.empty(flat.shape[0], dtype=np.float32)
-    if USE_COMPILED and noise_compiled.ready():
+    if USE_COMPILED and octave_terms and noise_compiled.ready():
         matrices, offsets, salts, weights = (
             np.ascontiguousarray(np.stack([term[i] for term in octave_terms])) for i in range(4)
         )
