@@ -103,7 +103,7 @@ def test_a_numba_that_fails_runs_the_numpy_reference_with_one_warning(monkeypatc
     from usdwear.kernels.jit import Compiled
     from usdwear.wear import relief_compiled
 
-    def broken(numba):
+    def broken(numba, cache=True):
         raise ImportError("Numba needs NumPy 2.3 or less")
 
     points = _points()[:50_000]
@@ -131,3 +131,24 @@ def test_a_numba_that_fails_runs_the_numpy_reference_with_one_warning(monkeypatc
     warned = [r for r in caplog.records if "compiled loops are not available" in r.getMessage()]
     assert len(warned) == 3  # once per set of loops, not once per call
     assert "NumPy 2.3" in warned[0].getMessage()
+
+
+def test_without_a_writable_numba_cache_the_loops_compile_in_the_process(caplog):
+    """numba raises at decoration when no cache folder is writable: built again uncached."""
+    import logging
+
+    from usdwear.kernels.jit import Compiled
+
+    calls = []
+
+    def build(numba, cache=True):
+        calls.append(cache)
+        if cache:
+            raise RuntimeError("cannot cache function '_normals': no locator available")
+        return ("kernel",)
+
+    with caplog.at_level(logging.INFO, logger="usdwear.kernels.jit"):
+        compiled = Compiled("test", build)
+        assert compiled.get() == ("kernel",) and compiled.get() == ("kernel",)
+    assert calls == [True, False]
+    assert "no writable cache" in caplog.text

@@ -56,10 +56,10 @@ def _best_cover(tri, n, keep, kept_area, lo, width, pairs, best_score, best_tria
                 weights[texel, 1] = w_c
 
 
-def _build(numba):
+def _build(numba, cache: bool = True):
     global _smallest
     _smallest = numba.njit(inline="always")(_smallest)
-    return numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")(_best_cover)
+    return numba.njit(nogil=True, cache=cache, fastmath=False, error_model="numpy")(_best_cover)
 
 
 #: the compiled loop, built on first use (None: numba failed, warned once)

@@ -20,7 +20,8 @@ FOUND = importlib.util.find_spec("numba") is not None
 
 
 class Compiled:
-    """The loops ``build(numba)`` returns, made once per process; None when numba fails."""
+    """The loops ``build(numba, cache=...)`` returns, made once per process; None when numba
+    fails."""
 
     def __init__(self, name: str, build):
         self.name = name
@@ -28,6 +29,19 @@ class Compiled:
         self._lock = threading.Lock()
         self._done = False
         self._kernels = None
+
+    def _built(self, numba):
+        """``build(numba, cache=True)``; where numba has no writable cache folder (a read-only
+        install, a farm node's read-only home) ``cache=False``: compiled in every process."""
+        try:
+            return self._build(numba, cache=True)
+        except RuntimeError as error:
+            if "cache" not in str(error).lower() and "locator" not in str(error).lower():
+                raise
+            log.info(
+                "%s: numba has no writable cache (%s): compiling in this process", self.name, error
+            )
+            return self._build(numba, cache=False)
 
     def get(self):
         """The built loops, or None (numba missing or failing: warned once)."""
@@ -40,7 +54,7 @@ class Compiled:
                         raise ImportError("numba is not installed")
                     import numba
 
-                    self._kernels = self._build(numba)
+                    self._kernels = self._built(numba)
                 except Exception as error:  # noqa: BLE001 - any failure: the numpy reference
                     log.warning(
                         "%s: the compiled loops are not available (%s: %s); running the numpy "

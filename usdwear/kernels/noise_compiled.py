@@ -204,7 +204,7 @@ def _worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max):
         out[i] = min(max(value, _ZERO), _ONE)
 
 
-def _build(numba):
+def _build(numba, cache: bool = True):
     """``(fbm_points, worley_points)`` compiled (loaded from numba's on-disk cache when this
     machine compiled them before)."""
     inline = numba.njit(inline="always")
@@ -216,7 +216,7 @@ def _build(numba):
     globals().update(scope)
     # nogil: the noise threads run in parallel; cache: compiled once per machine and source;
     # no fastmath: no contraction into FMA, no reassociation (the bytes of the reference)
-    jit = numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")
+    jit = numba.njit(nogil=True, cache=cache, fastmath=False, error_model="numpy")
     globals()["_octave"] = jit(_octave)
     return jit(_fbm_points), jit(_worley_points)
 

@@ -68,11 +68,11 @@ def _normals(height, size, position, jump, out):
             out[r, c, 2] = _ONE / length
 
 
-def _build(numba):
+def _build(numba, cache: bool = True):
     global _distance, _slope
     _distance = numba.njit(inline="always")(_distance)
     _slope = numba.njit(inline="always")(_slope)
-    return numba.njit(nogil=True, cache=True, fastmath=False, error_model="numpy")(_normals)
+    return numba.njit(nogil=True, cache=cache, fastmath=False, error_model="numpy")(_normals)
 
 
 #: the compiled loop, built on first use (None: numba failed, warned once)
