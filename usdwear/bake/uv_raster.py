@@ -237,6 +237,41 @@ def _chunk_candidates(tri, n, boxes, start: int, stop: int):
     return texel[first], score[first], k[first], w_b[chosen], w_c[chosen]
 
 
+def _best_cover_in_chunks(tri, n, boxes, best, workers: int) -> None:
+    """The numpy reference of the covering search: candidate (triangle, texel) pairs in
+    chunks of :data:`LOOKUP_CHUNK_PAIRS` (on ``workers`` threads), merged into ``best``
+    (``best_score``, ``best_triangle``, ``weights``) by the total order."""
+    keep, kept_area, lo, width, pairs = boxes
+    best_score, best_triangle, weights = best
+    end = np.cumsum(pairs)
+    chunk_boxes = (keep, kept_area, lo, width, pairs, end)
+    total = int(end[-1]) if len(end) else 0
+    chunks = [(s, min(total, s + LOOKUP_CHUNK_PAIRS)) for s in range(0, total, LOOKUP_CHUNK_PAIRS)]
+
+    def merge(candidates) -> None:
+        texel, score, k, w_b, w_c = candidates
+        held = best_score[texel]
+        better = (score > held) | ((score == held) & (k < best_triangle[texel]))
+        texel = texel[better]
+        best_score[texel] = score[better]
+        best_triangle[texel] = k[better]
+        weights[texel, 0] = w_b[better]
+        weights[texel, 1] = w_c[better]
+
+    if workers <= 1 or len(chunks) < 2:
+        for start, stop in chunks:
+            merge(_chunk_candidates(tri, n, chunk_boxes, start, stop))
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            pending = deque()
+            for start, stop in chunks:  # at most 2 * workers chunks in flight (memory)
+                pending.append(pool.submit(_chunk_candidates, tri, n, chunk_boxes, start, stop))
+                if len(pending) >= 2 * workers:
+                    merge(pending.popleft().result())
+            while pending:
+                merge(pending.popleft().result())
+
+
 def covering_triangles(
     uvs: np.ndarray, resolution: int, *, workers: int = 1
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -271,40 +306,11 @@ def covering_triangles(
     best_score = np.full(n * n, -np.inf)
     best_triangle = np.full(n * n, -1, dtype=np.int64)
     weights = np.zeros((n * n, 2))
-    keep, kept_area, lo, width, pairs = _boxes(tri, n)
+    boxes = _boxes(tri, n)
+    best = (best_score, best_triangle, weights)
     if USE_COMPILED and uv_raster_compiled.ready():
-        uv_raster_compiled.best_cover(
-            tri, n, keep, kept_area, lo, width, pairs, best_score, best_triangle, weights
-        )
-        return best_triangle.astype(np.int32).reshape(n, n), weights.astype(np.float32).reshape(
-            n, n, 2
-        )
-    end = np.cumsum(pairs)
-    boxes = (keep, kept_area, lo, width, pairs, end)
-    total = int(end[-1]) if len(end) else 0
-    chunks = [(s, min(total, s + LOOKUP_CHUNK_PAIRS)) for s in range(0, total, LOOKUP_CHUNK_PAIRS)]
-
-    def merge(candidates) -> None:
-        texel, score, k, w_b, w_c = candidates
-        held = best_score[texel]
-        better = (score > held) | ((score == held) & (k < best_triangle[texel]))
-        texel = texel[better]
-        best_score[texel] = score[better]
-        best_triangle[texel] = k[better]
-        weights[texel, 0] = w_b[better]
-        weights[texel, 1] = w_c[better]
-
-    if workers <= 1 or len(chunks) < 2:
-        for start, stop in chunks:
-            merge(_chunk_candidates(tri, n, boxes, start, stop))
+        uv_raster_compiled.best_cover(tri, n, *boxes, *best)
     else:
-        with ThreadPoolExecutor(workers) as pool:
-            pending = deque()
-            for start, stop in chunks:  # at most 2 * workers chunks in flight (memory)
-                pending.append(pool.submit(_chunk_candidates, tri, n, boxes, start, stop))
-                if len(pending) >= 2 * workers:
-                    merge(pending.popleft().result())
-            while pending:
-                merge(pending.popleft().result())
+        _best_cover_in_chunks(tri, n, boxes, best, workers)
     triangle = best_triangle.astype(np.int32).reshape(n, n)
     return triangle, weights.astype(np.float32).reshape(n, n, 2)

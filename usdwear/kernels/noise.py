@@ -37,11 +37,9 @@ DEFAULT_WORKERS = 2
 #: (the same bytes; False runs the numpy reference below, e.g. to compare the two)
 USE_COMPILED = noise_compiled.AVAILABLE
 
-# Large odd constants of a spatial hash (Teschner-style primes) and a murmur-like finaliser.
-_HASH_X = np.uint32(0x8DA6B343)
-_HASH_Y = np.uint32(0xD8163841)
-_HASH_Z = np.uint32(0xCB1AB31F)
-_HASH_MIX = np.uint32(0x5BD1E995)
+# the spatial hash's constants: one definition, shared with the compiled loops
+_HASH_X, _HASH_Y, _HASH_Z = noise_compiled.HASH_X, noise_compiled.HASH_Y, noise_compiled.HASH_Z
+_HASH_MIX = noise_compiled.HASH_MIX
 _SEED_MIX = 0x9E3779B9
 
 #: gradient noise with corner gradients (±1, ±1, ±1) peaks near this magnitude; scales to ~[-1, 1]

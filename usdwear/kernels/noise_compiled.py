@@ -29,10 +29,12 @@ from usdwear.kernels.jit import FOUND, Compiled
 #: if it fails there, :func:`kernels` is None and the numpy reference runs
 AVAILABLE = FOUND
 
-_HASH_X = np.uint32(0x8DA6B343)
-_HASH_Y = np.uint32(0xD8163841)
-_HASH_Z = np.uint32(0xCB1AB31F)
-_HASH_MIX = np.uint32(0x5BD1E995)
+# Large odd constants of a spatial hash (Teschner-style primes) and a murmur-like finaliser;
+# the numpy reference (usdwear.kernels.noise) takes them from here
+HASH_X = np.uint32(0x8DA6B343)
+HASH_Y = np.uint32(0xD8163841)
+HASH_Z = np.uint32(0xCB1AB31F)
+HASH_MIX = np.uint32(0x5BD1E995)
 _ONE = np.float32(1.0)
 _ZERO = np.float32(0.0)
 _HALF = np.float32(0.5)
@@ -75,7 +77,7 @@ def _signed(value, bit):
 def _corner(hxy, hz, fx, fy, fz):
     h = np.uint32(hxy ^ hz)
     h = np.uint32(h ^ (h >> np.uint32(13)))
-    h = np.uint32(h * _HASH_MIX)
+    h = np.uint32(h * HASH_MIX)
     out = _signed(fx, (h >> np.uint32(31)) & np.uint32(1))
     out = out + _signed(fy, (h >> np.uint32(30)) & np.uint32(1))
     return out + _signed(fz, (h >> np.uint32(29)) & np.uint32(1))
@@ -85,12 +87,12 @@ def _gradient(x, y, z, salt):
     """One gradient-noise value of a rotated point (lattice spacing 1), as the reference's
     ``_gradient_chunk`` computes it."""
     cx, cy, cz = _floor(x), _floor(y), _floor(z)
-    hx0 = np.uint32(np.uint32(np.int32(cx)) * _HASH_X)
-    hy0 = np.uint32(np.uint32(np.int32(cy)) * _HASH_Y)
-    hz0 = np.uint32(np.uint32(np.int32(cz)) * _HASH_Z)
-    hx1 = np.uint32(hx0 + _HASH_X)
-    hy1 = np.uint32(hy0 + _HASH_Y)
-    hz1 = np.uint32(hz0 + _HASH_Z)
+    hx0 = np.uint32(np.uint32(np.int32(cx)) * HASH_X)
+    hy0 = np.uint32(np.uint32(np.int32(cy)) * HASH_Y)
+    hz0 = np.uint32(np.uint32(np.int32(cz)) * HASH_Z)
+    hx1 = np.uint32(hx0 + HASH_X)
+    hy1 = np.uint32(hy0 + HASH_Y)
+    hz1 = np.uint32(hz0 + HASH_Z)
     hx0 = np.uint32(hx0 ^ salt)
     hx1 = np.uint32(hx1 ^ salt)
     fx, fy, fz = x - cx, y - cy, z - cz
@@ -167,7 +169,7 @@ def _cell_d2(hxy, hz, bx, by, bz, jitter):
     """Squared distance to the feature point of one searched cell (the reference's order)."""
     h = np.uint32(hxy ^ hz)
     h = np.uint32(h ^ (h >> np.uint32(13)))
-    h = np.uint32(h * _HASH_MIX)
+    h = np.uint32(h * HASH_MIX)
     h = np.uint32(h ^ (h >> np.uint32(15)))
     return _feature_d2(h, bx, by, bz, jitter)
 
@@ -184,9 +186,9 @@ def _worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max):
     zs = np.ascontiguousarray(points[:, 2])
     for i in range(xs.shape[0]):
         x, y, z = xs[i], ys[i], zs[i]
-        hx0, hx1, fx, sx = _worley_axis(x * m00 + y * m10 + z * m20 + o0, _HASH_X)
-        hy0, hy1, fy, sy = _worley_axis(x * m01 + y * m11 + z * m21 + o1, _HASH_Y)
-        hz0, hz1, fz, sz = _worley_axis(x * m02 + y * m12 + z * m22 + o2, _HASH_Z)
+        hx0, hx1, fx, sx = _worley_axis(x * m00 + y * m10 + z * m20 + o0, HASH_X)
+        hy0, hy1, fy, sy = _worley_axis(x * m01 + y * m11 + z * m21 + o1, HASH_Y)
+        hz0, hz1, fz, sz = _worley_axis(x * m02 + y * m12 + z * m22 + o2, HASH_Z)
         hx0, hx1 = np.uint32(hx0 ^ salt), np.uint32(hx1 ^ salt)
         bx0, by0, bz0 = centre - fx, centre - fy, centre - fz
         bx1, by1, bz1 = sx + bx0, sy + by0, sz + bz0
@@ -230,19 +232,11 @@ def ready() -> bool:
     return KERNELS.get() is not None
 
 
-def fbm_points(points, out, matrices, offsets, salts, weights) -> bool:
-    """Compiled :func:`_fbm_points` (see there); False (nothing written) without numba."""
-    kernels = KERNELS.get()
-    if kernels is None:
-        return False
-    kernels[0](points, out, matrices, offsets, salts, weights)
-    return True
+def fbm_points(points, out, matrices, offsets, salts, weights) -> None:
+    """Compiled :func:`_fbm_points` (see there); call only when :func:`ready`."""
+    KERNELS.get()[0](points, out, matrices, offsets, salts, weights)
 
 
-def worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max) -> bool:
-    """Compiled :func:`_worley_points` (see there); False (nothing written) without numba."""
-    kernels = KERNELS.get()
-    if kernels is None:
-        return False
-    kernels[1](points, out, matrix, offset, salt, jitter, centre, inv_max)
-    return True
+def worley_points(points, out, matrix, offset, salt, jitter, centre, inv_max) -> None:
+    """Compiled :func:`_worley_points` (see there); call only when :func:`ready`."""
+    KERNELS.get()[1](points, out, matrix, offset, salt, jitter, centre, inv_max)

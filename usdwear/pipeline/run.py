@@ -382,9 +382,9 @@ def bake_mesh_maps(
         workers=run.ray_threads,
         skip=PATTERN_ONLY_MAPS if patterns is not None else (),
     )
-    if patterns is None:
+    if patterns is None:  # no usable entry (just tried): computed, not loaded again
         patterns, _ = run.pattern_store.get_or_compute(
-            maps, params, key, fresh=fresh, workers=run.noise_threads
+            maps, params, key, fresh=True, workers=run.noise_threads
         )
     # before the bake's lookup is dropped; kept beside the bakes
     bound = read_bound_layers(run.stage, task, maps, run.bake_cache.directory, key)

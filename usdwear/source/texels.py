@@ -79,7 +79,7 @@ def _greedy_rows(full: np.ndarray, kept: np.ndarray) -> np.ndarray | None:
     offset = np.zeros(len(kept), dtype=np.int64)
     shift = start = 0
     while True:
-        if start + shift + len(kept) - start > len(full):
+        if shift + len(kept) > len(full):
             return None
         differs = np.flatnonzero(
             (full[start + shift : shift + len(kept)] != kept[start:]).any(axis=1)
